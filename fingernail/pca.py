@@ -78,7 +78,6 @@ def fit_pca(
     x: np.ndarray,
     variance_kept: float = 0.99,
     max_components: int | None = None,
-    weights: np.ndarray | None = None,
 ) -> PCAModel:
     """Fit a PCA to samples ``x`` of shape ``(n, d)``.
 
@@ -89,10 +88,8 @@ def fit_pca(
     variance_kept
         Keep the fewest components explaining at least this fraction of the variance.
     max_components
-        Optional upper bound on the number of components.
-    weights
-        Unused placeholder is *not* offered: weighting belongs to the caller (e.g. the
-        appearance model scales ``b_s`` before calling). Must be None.
+        Optional upper bound on the number of components. Weighting (e.g. the appearance
+        model's W_s) belongs to the caller: scale the data before calling.
 
     Returns
     -------
@@ -100,8 +97,6 @@ def fit_pca(
         With components oriented so that each one's largest-magnitude entry is positive
         (a deterministic sign; eigen-solvers may return either).
     """
-    if weights is not None:
-        raise TypeError("fit_pca takes no weights; scale the data before calling")
     x = np.asarray(x, dtype=np.float64)
     if x.ndim != 2 or x.shape[0] < 1:
         raise ValueError(f"x must be (n, d) with n >= 1, got shape {x.shape}")
