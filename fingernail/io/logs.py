@@ -98,3 +98,126 @@ def write_trajectory_log(path: str | os.PathLike[str], meta: Mapping[str, object
                 pacsv.write_csv(pa.Table.from_arrays(arrays, names=list(LOG_COLUMNS)), fh,
                                 pacsv.WriteOptions(include_header=False, delimiter="\t",
                                                    quoting_style="none"))
+
+
+# --------------------------------------------------------------------------- ingest
+
+def _arrow_types() -> dict[str, pa.DataType]:
+    return {c: (pa.int32() if c in INT_COLUMNS else pa.float64()) for c in LOG_COLUMNS}
+
+
+def read_log_header(path: str | os.PathLike[str]) -> tuple[dict[str, str], list[str], int]:
+    """Read the metadata lines and the header of one trajectory log.
+
+    Returns
+    -------
+    meta, header, n_head
+        ``key: value`` metadata, the header's column names, and the number of lines before
+        the first data row (metadata lines + header).
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise DataError(p, "log file is missing")
+    if p.stat().st_size == 0:
+        raise DataError(p, "log file is empty")
+    meta: dict[str, str] = {}
+    with open(p, "rb") as fh:
+        for lineno, raw in enumerate(fh, start=1):
+            try:
+                line = raw.decode("ascii").rstrip("\r\n")
+            except UnicodeDecodeError:
+                raise DataError(p, "not an ASCII text line", line=lineno) from None
+            if line.startswith("#"):
+                key, sep, value = line[1:].partition(":")
+                if sep:
+                    meta[key.strip()] = value.strip()
+                continue
+            header = line.split("\t")
+            break
+        else:
+            raise DataError(p, "no header line (file has only metadata)", line=lineno if meta else None)
+    for key in META_KEYS:
+        if key not in meta:
+            raise DataError(p, f"metadata line '# {key}: …' is missing")
+        if not meta[key].isdigit():
+            raise DataError(p, f"metadata {key!r} must be a whole number, got {meta[key]!r}")
+    if header != list(LOG_COLUMNS):
+        missing = [c for c in LOG_COLUMNS if c not in header]
+        extra = [c for c in header if c not in LOG_COLUMNS]
+        if missing or extra:
+            what = "; ".join(filter(None, [missing and f"missing column(s) {missing}",
+                                           extra and f"unexpected column(s) {extra}"]))
+        else:
+            what = "columns are in the wrong order"
+        raise DataError(p, f"header does not match the log format: {what}", line=lineno)
+    return meta, header, lineno
+
+
+def _locate_bad_line(path: Path, first_data_line: int) -> tuple[int, str]:
+    """Slow path, only after the fast reader failed: find the first bad line and why."""
+    n_cols = len(LOG_COLUMNS)
+    with open(path, "rb") as fh:
+        for lineno, raw in enumerate(fh, start=1):
+            if lineno < first_data_line:
+                continue
+            fields = raw.decode("ascii", errors="replace").rstrip("\r\n").split("\t")
+            if len(fields) != n_cols:
+                return lineno, f"expected {n_cols} tab-separated fields, got {len(fields)}"
+            for name, value in zip(LOG_COLUMNS, fields):
+                try:
+                    int(value) if name in INT_COLUMNS else float(value)
+                except ValueError:
+                    return lineno, f"column {name!r}: {value!r} is not a number"
+    return -1, "unreadable"
+
+
+def read_trajectory_log(path: str | os.PathLike[str]) -> pa.Table:
+    """Read one trajectory log into a typed Arrow table.
+
+    The data rows are parsed by pyarrow's multithreaded CSV reader; the trajectory,
+    region and visit metadata become int columns. Any defect — empty file, missing or
+    malformed metadata, header mismatch, missing/extra field, non-numeric value,
+    truncated last line (no final newline), no data rows — raises :class:`DataError`
+    naming the file and, where it applies, the line.
+    """
+    p = Path(path)
+    meta, _, n_head = read_log_header(p)
+    with open(p, "rb") as fh:
+        fh.seek(-1, os.SEEK_END)
+        if fh.read(1) != b"\n":
+            n_lines = sum(1 for _ in open(p, "rb"))
+            raise DataError(p, "last line is truncated (no final newline; was the write interrupted?)",
+                            line=n_lines)
+    try:
+        table = pacsv.read_csv(
+            p,
+            read_options=pacsv.ReadOptions(skip_rows=n_head, column_names=list(LOG_COLUMNS)),
+            parse_options=pacsv.ParseOptions(delimiter="\t"),
+            convert_options=pacsv.ConvertOptions(column_types=_arrow_types(), strings_can_be_null=False,
+                                                 quoted_strings_can_be_null=False, null_values=[]),
+        )
+    except (pa.ArrowInvalid, pa.ArrowTypeError) as exc:
+        line, why = _locate_bad_line(p, n_head + 1)
+        raise DataError(p, f"{why} ({exc})" if line < 0 else why, line=None if line < 0 else line) from None
+    if table.num_rows == 0:
+        raise DataError(p, "log has a header but no data rows")
+    n = table.num_rows
+    return table.append_column("trajectory", pa.array(np.full(n, int(meta["trajectory"]), np.int16))) \
+                .append_column("region", pa.array(np.full(n, int(meta["region"]), np.int8))) \
+                .append_column("visit", pa.array(np.full(n, int(meta["visit"]), np.int8)))
+
+
+def ingest_logs(paths: list[str | os.PathLike[str]]) -> pa.Table:
+    """Read a session's trajectory logs into one table (file order kept).
+
+    Raises :class:`DataError` for the first bad file; headers must agree across files
+    (each is checked against :data:`LOG_COLUMNS`, the format every file shares).
+    """
+    if not paths:
+        raise DataError(None, "no log files given")
+    from concurrent.futures import ThreadPoolExecutor
+
+    # Arrow releases the GIL while parsing, so files are read two at a time as well.
+    with ThreadPoolExecutor(max_workers=min(4, len(paths))) as pool:
+        tables = list(pool.map(read_trajectory_log, paths))
+    return pa.concat_tables(tables)

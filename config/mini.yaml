@@ -1,0 +1,20 @@
+# CI study: small and fast, but with ≥3 subjects, both fingers and both LEDs so that the
+# statistics downstream have groups.
+study:
+  name: mini
+  seed: 7
+  subjects: [S01, S02, S03]
+  fingers: [index, thumb]
+  leds: [white, green]
+data_source: simulate
+data_dir: data
+results_dir: results
+simulation:
+  grid: random
+  grid_density: coarse
+  camera:
+    frame_width: 320
+    frame_height: 240
+    aoi: [0, 0, 320, 240]
+    finger_scale: 0.4
+    bits: 8

@@ -1,0 +1,87 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: fingernail workflow configuration
+description: Documented key by key in config/README.md. Unknown keys are rejected.
+type: object
+additionalProperties: false
+required: [study, data_source]
+properties:
+  study:
+    type: object
+    additionalProperties: false
+    required: [subjects, fingers, leds, seed]
+    properties:
+      name:
+        type: string
+        default: study
+      seed:
+        type: integer
+        minimum: 0
+        description: study seed; every session's seed derives from it and the session id
+      subjects:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items:
+          type: string
+          pattern: "^S[0-9]{2,3}$"
+      fingers:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items:
+          enum: [index, thumb]
+      leds:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items:
+          enum: [white, green]
+  data_source:
+    enum: [simulate, recorded]
+    description: simulate = the workflow generates data/raw with the simulated rig; recorded = data/raw is given
+  data_dir:
+    type: string
+    default: data
+  results_dir:
+    type: string
+    default: results
+  simulation:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      grid:
+        enum: [random, cartesian, cylindrical]
+        default: random
+      grid_density:
+        enum: [full, coarse]
+        default: full
+      camera:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          frame_width:
+            type: integer
+            minimum: 64
+            default: 1024
+          frame_height:
+            type: integer
+            minimum: 48
+            default: 768
+          aoi:
+            type: array
+            items:
+              type: integer
+              minimum: 0
+            minItems: 4
+            maxItems: 4
+            default: [0, 0, 1024, 768]
+          finger_scale:
+            type: number
+            exclusiveMinimum: 0
+            maximum: 2
+            default: 1.0
+          bits:
+            enum: [8, 16]
+            default: 8

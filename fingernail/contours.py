@@ -1,0 +1,332 @@
+"""Hand-clicked finger and nail contours -> smoothed landmarks (dissertation §3.4.2, B.2,
+B.7.1, §3.6.3).
+
+The finger contour is an open polyline around the outside edge of the finger, the nail
+contour a closed loop along the nail edge. Smoothing (§3.4.2):
+
+1. arc-length linear interpolation of both to 51 points (B.1–B.5; the nail loop closed by
+   repeating its first point, the repeat dropped afterwards);
+2. finger angle θ_f = mean of the total-least-squares angles of the first ("right") and
+   last ("left") thirds of the finger contour, with the 1.5π wrap correction (B.2.3–B.2.4);
+3. most distal nail point = zero crossing of the perpendicular coordinate through the nail
+   centroid on the distal side (eq. 3.1, B.6); the nail re-interpolated starting there;
+4. L_n = distance between the two nail crossings;
+5. finger contour cut by the line perpendicular to the finger axis 1.5·L_n proximal of its
+   most distal point (eq. 3.2), the proximal part dropped;
+6. final resampling (30 finger + 45 nail points for the standard 75).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+POINT_VARIANTS = ("75", "50", "25", "15", "6", "sides")
+N_INITIAL = 51  # §3.4.2: both contours first interpolated to 51 points
+SIDE_POINTS = 5  # §3.6.3: 5 points along each side of the finger
+
+
+class ContourError(ValueError):
+    """Clicked contours that cannot be smoothed; the message says what is wrong."""
+
+
+@dataclass(frozen=True)
+class Landmarks:
+    """Smoothed landmarks of one image.
+
+    Attributes
+    ----------
+    points
+        ``(n, 2)`` ``(x, y)``: the finger landmarks first, then the nail landmarks.
+    n_finger, n_nail
+        How many of each.
+    variant
+        One of :data:`POINT_VARIANTS`.
+    finger_segments
+        ``(start, stop)`` index ranges of the finger polylines in ``points``: one
+        ``((0, n_finger),)`` for the point-density variants, two (right side, left side)
+        for ``"sides"``.
+    """
+
+    points: np.ndarray
+    n_finger: int
+    n_nail: int
+    variant: str
+    finger_segments: tuple[tuple[int, int], ...]
+
+    @property
+    def finger(self) -> np.ndarray:
+        return self.points[: self.n_finger]
+
+    @property
+    def nail(self) -> np.ndarray:
+        return self.points[self.n_finger:]
+
+
+def variant_counts(points: str) -> tuple[int, int]:
+    """``(n_finger, n_nail)`` of a point variant.
+
+    B.7.1: finger:nail about 2:3 with at least 3 each (75 -> 30+45, 50 -> 20+30,
+    25 -> 10+15, 15 -> 6+9, 6 -> 3+3); ``"sides"`` -> 2·5 side points + 45 nail points.
+    """
+    if points == "sides":
+        return 2 * SIDE_POINTS, 45
+    if points not in POINT_VARIANTS:
+        raise ContourError(f"unknown point variant {points!r}; expected one of {POINT_VARIANTS}")
+    n = int(points)
+    nf = max(3, int(round(0.4 * n)))
+    return nf, n - nf
+
+
+# ----------------------------------------------------------------------------- interpolation
+
+def interp_open(pts: np.ndarray, n: int) -> np.ndarray:
+    """``n`` points evenly spaced in arc length along an open polyline (B.1–B.5)."""
+    pts = np.asarray(pts, dtype=np.float64)
+    d = np.hypot(*np.diff(pts, axis=0).T)
+    keep = np.concatenate([[True], d > 0])  # repeated clicks carry no arc length
+    pts, t = pts[keep], np.concatenate([[0.0], np.cumsum(d[d > 0])])
+    if len(pts) < 2:
+        raise ContourError("contour has no length (all points coincide)")
+    tj = np.linspace(0.0, t[-1], n)
+    return np.column_stack([np.interp(tj, t, pts[:, 0]), np.interp(tj, t, pts[:, 1])])
+
+
+def interp_closed(pts: np.ndarray, n: int) -> np.ndarray:
+    """``n`` points evenly spaced around a closed loop starting at its first point
+    (B.2.1: the first point repeated at the end, ``n + 1`` points, the repeat dropped)."""
+    pts = np.asarray(pts, dtype=np.float64)
+    return interp_open(np.vstack([pts, pts[:1]]), n + 1)[:-1]
+
+
+# ----------------------------------------------------------------------------- angles
+
+def tls_angle(pts: np.ndarray) -> float:
+    """Angle of a series of points with the positive x-axis (B.2.3–B.2.4).
+
+    The independent variable is the coordinate with the larger range (B.7–B.8); the line
+    is a total-least-squares fit of the σ-scaled coordinates (B.9–B.15). Choice: the
+    differences of B.2.3 are taken last minus first (signed), so that ``atan2`` gives the
+    direction in which the points run (``max − min`` would lose it).
+    """
+    pts = np.asarray(pts, dtype=np.float64)
+    x, y = pts[:, 0], pts[:, 1]
+    swap = np.ptp(x) <= np.ptp(y)
+    u, v = (y, x) if swap else (x, y)  # u independent, v dependent
+    su, sv = u.std(), v.std()
+    if su == 0:
+        raise ContourError("cannot estimate the finger angle: a side has no extent")
+    if sv == 0:  # exactly straight along the independent axis
+        slope, icpt = 0.0, float(v[0])
+    else:
+        c = np.column_stack([u / su, np.ones_like(u), v / sv])
+        vt = np.linalg.svd(c, full_matrices=False)[2]
+        vmat = vt.T
+        if abs(vmat[2, 2]) < 1e-15:
+            raise ContourError("cannot estimate the finger angle: degenerate side")
+        a1, a0 = -vmat[:2, 2] / vmat[2, 2]  # B.13
+        slope, icpt = a1 * sv / su, a0 * sv  # B.14–B.15
+    du = u[-1] - u[0]
+    dv = (slope * u[-1] + icpt) - (slope * u[0] + icpt)
+    dx, dy = (dv, du) if swap else (du, dv)
+    return float(np.arctan2(dy, dx))
+
+
+def finger_angle(finger: np.ndarray) -> float:
+    """θ_f from a (51-point) finger contour (§3.4.2.1).
+
+    The first third ("right" side) is taken in click order and the last third ("left"
+    side) reversed, so that both run towards the fingertip; if their angles differ by more
+    than 1.5π the positive one is reduced by 2π before averaging.
+    """
+    n3 = len(finger) // 3
+    th_r = tls_angle(finger[:n3])
+    th_l = tls_angle(finger[-n3:][::-1])
+    if abs(th_r - th_l) > 1.5 * np.pi:
+        if th_r > th_l:
+            th_r -= 2 * np.pi
+        else:
+            th_l -= 2 * np.pi
+    return 0.5 * (th_r + th_l)
+
+
+# ----------------------------------------------------------------------------- crossings
+
+def _frame(pts: np.ndarray, origin: np.ndarray, theta: float) -> tuple[np.ndarray, np.ndarray]:
+    """Parallel and perpendicular coordinates in the frame rotated by ``theta`` about
+    ``origin`` (eq. 3.1)."""
+    d = pts - origin
+    c, s = np.cos(theta), np.sin(theta)
+    return d[:, 0] * c + d[:, 1] * s, -d[:, 0] * s + d[:, 1] * c
+
+
+def zero_crossings(pts: np.ndarray, origin: np.ndarray, theta: float,
+                   closed: bool) -> list[tuple[int, float, np.ndarray]]:
+    """Where a polyline crosses the line through ``origin`` at angle ``theta``.
+
+    Returns ``(i, x_par, point)`` for each consecutive pair ``(i, i+1)`` (``(n−1, 0)``
+    included when ``closed``) whose perpendicular coordinates change sign; ``x_par`` is the
+    parallel coordinate at the crossing (B.6) and ``point`` its image position.
+    """
+    par, perp = _frame(pts, origin, theta)
+    n = len(pts)
+    i = np.arange(n if closed else n - 1)
+    j = (i + 1) % n
+    sign_i = np.sign(perp[i])
+    hit = (sign_i != np.sign(perp[j])) & ~((perp[i] == 0) & (i > 0) & (np.sign(perp[i - 1]) == 0))
+    # a vertex exactly on the line is one crossing: count it on the pair that starts there
+    hit &= ~((perp[j] == 0) & (perp[i] != 0))
+    out = []
+    for k in np.flatnonzero(hit):
+        a, b = i[k], j[k]
+        w = 0.0 if perp[b] == perp[a] else -perp[a] / (perp[b] - perp[a])  # B.6
+        x_par = par[a] + w * (par[b] - par[a])
+        out.append((int(a), float(x_par), pts[a] + w * (pts[b] - pts[a])))
+    return out
+
+
+def _segments_intersect(poly: np.ndarray) -> bool:
+    """Whether a closed polygon intersects itself (non-adjacent edges cross)."""
+    p = poly
+    q = np.roll(poly, -1, axis=0)
+    n = len(p)
+    i, j = np.triu_indices(n, k=2)
+    adj = (i == 0) & (j == n - 1)
+    i, j = i[~adj], j[~adj]
+
+    def orient(a, b, c):
+        return np.sign((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1])
+                       - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
+
+    o1 = orient(p[i], q[i], p[j])
+    o2 = orient(p[i], q[i], q[j])
+    o3 = orient(p[j], q[j], p[i])
+    o4 = orient(p[j], q[j], q[i])
+    return bool(np.any((o1 * o2 < 0) & (o3 * o4 < 0)))
+
+
+def _signed_area(poly: np.ndarray) -> float:
+    x, y = poly[:, 0], poly[:, 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+def point_in_polygon(pts: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Even-odd rule test of points ``(k, 2)`` against a closed polygon ``(n, 2)``."""
+    pts = np.atleast_2d(pts)
+    x, y = pts[:, 0:1], pts[:, 1:2]
+    x0, y0 = poly[:, 0][None], poly[:, 1][None]
+    x1, y1 = np.roll(poly[:, 0], -1)[None], np.roll(poly[:, 1], -1)[None]
+    cond = (y0 > y) != (y1 > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xc = x0 + (y - y0) * (x1 - x0) / (y1 - y0)
+    return np.count_nonzero(cond & (x < xc), axis=1) % 2 == 1
+
+
+# ----------------------------------------------------------------------------- smoothing
+
+def _check_clicks(pts: np.ndarray, name: str) -> np.ndarray:
+    pts = np.asarray(pts, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise ContourError(f"{name} clicks must be (n, 2), got shape {pts.shape}")
+    if len(pts) < 4:
+        raise ContourError(f"{name} contour has {len(pts)} points; at least 4 are needed")
+    if not np.all(np.isfinite(pts)):
+        raise ContourError(f"{name} contour contains non-finite coordinates")
+    return pts
+
+
+def smooth_landmarks(finger_clicks: np.ndarray, nail_clicks: np.ndarray,
+                     points: str = "75") -> Landmarks:
+    """Smoothed landmarks from the clicked contours of one image (§3.4.2).
+
+    Parameters
+    ----------
+    finger_clicks
+        ``(m, 2)`` open polyline around the outside edge of the finger, starting at the
+        proximal end of one side.
+    nail_clicks
+        ``(k, 2)`` closed loop along the nail edge (first point not repeated).
+    points
+        Variant: ``"75"`` (30 finger + 45 nail, the standard), ``"50"``, ``"25"``,
+        ``"15"``, ``"6"`` (B.7.1) or ``"sides"`` (§3.6.3).
+
+    Returns
+    -------
+    Landmarks
+        Finger landmarks from the first clicked side to the last, then the nail loop
+        starting at its most distal point. Choice: the nail loop is put in the same
+        rotational sense as the finger contour (so that annotators clicking either way
+        give corresponding landmarks).
+
+    Raises
+    ------
+    ContourError
+        Fewer than 4 points on a contour, a self-intersecting nail loop, a nail outside
+        the finger, no zero crossing, or a finger contour too short to cut at 1.5·L_n.
+    """
+    finger_clicks = _check_clicks(finger_clicks, "finger")
+    nail_clicks = _check_clicks(nail_clicks, "nail")
+    if _segments_intersect(nail_clicks):
+        raise ContourError("nail contour intersects itself")
+    nf, nn = variant_counts(points)
+
+    finger = interp_open(finger_clicks, N_INITIAL)  # step 1
+    nail = interp_closed(nail_clicks, N_INITIAL)
+    finger_poly = finger  # closed by the segment between its end points
+    centroid = nail.mean(axis=0)
+    if not point_in_polygon(centroid, finger_poly)[0]:
+        raise ContourError("nail lies outside the finger contour")
+
+    theta = finger_angle(finger)  # step 2
+    v_f = np.array([np.cos(theta), np.sin(theta)])
+
+    # the nail runs in the same rotational sense as the finger contour (closed)
+    if np.sign(_signed_area(nail)) != np.sign(_signed_area(finger_poly)):
+        nail = np.vstack([nail[:1], nail[1:][::-1]])
+
+    cross = zero_crossings(nail, centroid, theta, closed=True)  # step 3, eq. 3.1
+    distal = [c for c in cross if c[1] > 0]
+    proximal = [c for c in cross if c[1] < 0]
+    if not distal or not proximal:
+        raise ContourError("the finger axis through the nail centroid does not cross the "
+                           "nail contour on both sides (no zero crossing)")
+    d_i, _, p_dist = max(distal, key=lambda c: c[1])
+    _, _, p_prox = min(proximal, key=lambda c: c[1])
+    nail_loop = np.vstack([p_dist, nail[d_i + 1:], nail[: d_i + 1]])
+    length_n = float(np.hypot(*(p_dist - p_prox)))  # step 4
+
+    fcross = zero_crossings(finger, finger.mean(axis=0), theta, closed=False)
+    tips = [c for c in fcross if c[1] > 0]
+    if not tips:
+        raise ContourError("the finger axis does not cross the finger contour distally")
+    p0 = max(tips, key=lambda c: c[1])[2]
+
+    if points == "sides":
+        segs = []
+        rights, lefts = [], []
+        for origin in (p_prox, centroid):
+            cr = zero_crossings(finger, origin, theta + np.pi / 2, closed=False)
+            if len(cr) < 2:
+                raise ContourError("a line across the finger through the nail does not "
+                                   "cross both finger sides")
+            rights.append(min(cr, key=lambda c: c[0]))
+            lefts.append(max(cr, key=lambda c: c[0]))
+        (rp_i, _, rp), (rc_i, _, rc) = rights  # proximal, centroid crossings, right side
+        (lp_i, _, lp), (lc_i, _, lc) = lefts
+        right = np.vstack([rp, finger[rp_i + 1: rc_i + 1], rc])
+        left = np.vstack([lc, finger[lc_i + 1: lp_i + 1], lp])
+        segs = [interp_open(right, SIDE_POINTS), interp_open(left, SIDE_POINTS)]
+        pts = np.vstack(segs + [interp_closed(nail_loop, nn)])
+        return Landmarks(pts, nf, nn, points, ((0, SIDE_POINTS), (SIDE_POINTS, 2 * SIDE_POINTS)))
+
+    p_e = p0 - 1.5 * length_n * v_f  # step 5, eq. 3.2
+    ecross = zero_crossings(finger, p_e, theta + np.pi / 2, closed=False)
+    if len(ecross) < 2:
+        raise ContourError(f"finger contour does not reach 1.5·L_n = {1.5 * length_n:.1f} px "
+                           "proximal of the fingertip on both sides")
+    a_i, _, pa = min(ecross, key=lambda c: c[0])
+    b_i, _, pb = max(ecross, key=lambda c: c[0])
+    cut = np.vstack([pa, finger[a_i + 1: b_i + 1], pb])
+    pts = np.vstack([interp_open(cut, nf), interp_closed(nail_loop, nn)])  # step 6
+    return Landmarks(pts, nf, nn, points, ((0, nf),))

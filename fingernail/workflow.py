@@ -1,0 +1,38 @@
+"""Glue for the thin scripts under ``scripts/``: logging into the rule's ``log:`` file."""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+
+@contextlib.contextmanager
+def rule_logging(log_path: str | None, name: str = "fingernail") -> Iterator[logging.Logger]:
+    """Log to the rule's log file (and stderr); record any exception with its traceback.
+
+    Used as ``with rule_logging(snakemake.log[0]) as log: ...`` in every script, so a
+    failing rule leaves the reason in ``logs/{rule}/...log``.
+    """
+    logger = logging.getLogger(name)
+    logger.setLevel(logging.INFO)
+    logger.handlers.clear()
+    fmt = logging.Formatter("%(asctime)s %(levelname)s %(message)s")
+    handlers: list[logging.Handler] = [logging.StreamHandler(sys.stderr)]
+    if log_path:
+        Path(log_path).parent.mkdir(parents=True, exist_ok=True)
+        handlers.append(logging.FileHandler(log_path, mode="w", encoding="utf-8"))
+    for h in handlers:
+        h.setFormatter(fmt)
+        logger.addHandler(h)
+    try:
+        yield logger
+    except Exception:
+        logger.exception("rule failed")
+        raise
+    finally:
+        for h in handlers:
+            h.close()
+        logger.handlers.clear()
