@@ -1,0 +1,159 @@
+"""EigenNail Magnitude Model (dissertation §4.4.2, eqs 4.3–4.4; §3.7).
+
+Principal Components Regression: a PCA of the registered pixel vectors keeps the first
+``k`` EigenNails explaining 99 % of the variance (eq. 4.3, ``g = ḡ + Σ w``); the Nail-Space
+coordinates ``w`` of every image are related to Fx, Fy, Fz at once by linear least squares
+with an offset (eq. 4.4, ``F = K w + F_0``). The pipeline passes the green channel.
+
+Besides :meth:`EigenNailModel.fit`/:meth:`~EigenNailModel.predict`,
+:class:`EigenNailFactory` offers the validation shortcut used by
+:func:`fingernail.validation.validate`: the Gram matrix ``X Xᵀ`` of all images is computed
+once, and each split's PCA comes from the eigen-decomposition of the centred training
+block of it — the same small-sample computation :func:`fingernail.pca.fit_pca` performs,
+so predictions are identical up to rounding (tested).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fingernail.pca import PCAModel, fit_pca, n_components_for
+
+VARIANCE_KEPT = 0.99  # §4.4.2: "retain 99% of the variation"
+
+
+def _check_xf(x: np.ndarray, f: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    x = np.asarray(x)
+    if x.ndim != 2:
+        raise ValueError(f"X must be (n_images, n_pixels), got shape {x.shape}")
+    if f is None:
+        return x, None
+    f = np.asarray(f, dtype=np.float64)
+    if f.ndim != 2 or f.shape[1] != 3 or f.shape[0] != x.shape[0]:
+        raise ValueError(f"F must be ({x.shape[0]}, 3) Fx, Fy, Fz to match X, got shape {f.shape}")
+    if x.shape[0] < 2:
+        raise ValueError(f"need at least 2 images to fit, got {x.shape[0]}")
+    return x, f
+
+
+def _lstsq_with_offset(w: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Least squares ``F ≈ w K^T + F_0`` (eq. 4.4); returns ``(K^T (k, 3), F_0 (3,))``."""
+    a = np.hstack([w, np.ones((w.shape[0], 1))])
+    sol, *_ = np.linalg.lstsq(a, f, rcond=None)
+    return sol[:-1], sol[-1]
+
+
+@dataclass(frozen=True)
+class EigenNailModel:
+    """A fitted EigenNail Magnitude Model.
+
+    Attributes
+    ----------
+    pca
+        The EigenNails (``pca.components`` are ``Σᵀ`` of eq. 4.3).
+    coef
+        ``(k, 3)`` = ``Kᵀ`` of eq. 4.4 (one column per force direction).
+    offset
+        ``(3,)`` = ``F_0``.
+    """
+
+    pca: PCAModel
+    coef: np.ndarray
+    offset: np.ndarray
+
+    @classmethod
+    def fit(cls, x: np.ndarray, f: np.ndarray, variance_kept: float = VARIANCE_KEPT) -> "EigenNailModel":
+        """Fit to pixels ``x`` ``(n, d)`` and forces ``f`` ``(n, 3)``."""
+        x, f = _check_xf(x, f)
+        pca = fit_pca(x, variance_kept=variance_kept)
+        coef, offset = _lstsq_with_offset(pca.project(x), f)
+        return cls(pca=pca, coef=coef, offset=offset)
+
+    def nail_space(self, x: np.ndarray) -> np.ndarray:
+        """Nail-Space coordinates ``w`` ``(n, k)`` of pixel rows ``x``."""
+        return self.pca.project(x)
+
+    def predict(self, x: np.ndarray) -> np.ndarray:
+        """Forces ``(n, 3)`` predicted for pixel rows ``x`` ``(n, d)``."""
+        x, _ = _check_xf(x)
+        if x.shape[1] != self.pca.mean.size:
+            raise ValueError(f"X has {x.shape[1]} pixels, the model was fitted on {self.pca.mean.size}")
+        return self.nail_space(x) @ self.coef + self.offset
+
+    @property
+    def n_components(self) -> int:
+        return self.pca.n_components
+
+
+def fit_eigennail(x: np.ndarray, f: np.ndarray, variance_kept: float = VARIANCE_KEPT) -> EigenNailModel:
+    """Functional alias of :meth:`EigenNailModel.fit`."""
+    return EigenNailModel.fit(x, f, variance_kept)
+
+
+@dataclass(frozen=True)
+class EigenNailFactory:
+    """Model factory for validation: ``factory(X, F) -> EigenNailModel``, plus the Gram
+    shortcut (``prepare`` once, ``fit_predict`` per split) that
+    :func:`fingernail.validation.validate` uses when present."""
+
+    variance_kept: float = VARIANCE_KEPT
+
+    def __call__(self, x: np.ndarray, f: np.ndarray) -> EigenNailModel:
+        return EigenNailModel.fit(x, f, self.variance_kept)
+
+    def prepare(self, x: np.ndarray, block_rows: int = 128) -> np.ndarray:
+        """Gram matrix ``(X − x̄)(X − x̄)ᵀ`` ``(n, n)`` of all images, in float64.
+
+        Centring on the overall mean first keeps the products precise (pixel values share
+        a large common offset); any centring is fine because each split re-centres on its
+        own training mean. Rows are converted to float64 in blocks to bound memory.
+        """
+        x, _ = _check_xf(x)
+        n = x.shape[0]
+        mu = x.mean(axis=0, dtype=np.float64)
+        gram = np.empty((n, n))
+        for s in range(0, n, block_rows):
+            a = x[s:s + block_rows].astype(np.float64) - mu
+            for t in range(s, n, block_rows):
+                b = a if t == s else x[t:t + block_rows].astype(np.float64) - mu
+                blk = a @ b.T
+                gram[s:s + a.shape[0], t:t + b.shape[0]] = blk
+                gram[t:t + b.shape[0], s:s + a.shape[0]] = blk.T
+        return gram
+
+    def fit_predict(self, gram: np.ndarray, train: np.ndarray, test: np.ndarray,
+                    f_train: np.ndarray) -> np.ndarray:
+        """Fit on the ``train`` rows and predict the ``test`` rows, from the Gram matrix.
+
+        With ``C`` the centring of the ``m`` training rows and ``G`` the Gram matrix:
+        ``C G_TT C / (m−1) = U Λ Uᵀ`` gives the EigenNails ``P = X_Tcᵀ U / sqrt((m−1)Λ)``
+        (as in :func:`fingernail.pca.fit_pca`), so the Nail-Space coordinates of any image
+        ``j`` are ``w_j = Uᵀ C (G_Tj − G_TT 1/m) / sqrt((m−1)Λ)`` — pixels never touched.
+        """
+        m = train.size
+        if m < 2:
+            raise ValueError(f"need at least 2 training images, got {m}")
+        gtt = gram[np.ix_(train, train)]
+        rmean = gtt.mean(axis=1)
+        gc = gtt - rmean[:, None] - rmean[None, :] + rmean.mean()
+        ev, u = np.linalg.eigh(gc / (m - 1))
+        ev, u = ev[::-1], u[:, ::-1]
+        total = float(np.clip(ev, 0, None).sum())
+        k = n_components_for(ev, self.variance_kept) if total > 0 else 0
+        k = min(k, m - 1)
+        lam = np.clip(ev[:k], 0, None)
+        ok = lam > 0
+        u, lam = u[:, :k][:, ok], lam[ok]
+        scale = 1.0 / np.sqrt((m - 1) * lam)
+        gtv = gram[np.ix_(train, test)]
+        kc = gtv - gtv.mean(axis=0)[None, :] - rmean[:, None] + rmean.mean()
+        w_test = (kc.T @ u) * scale
+        # the training coordinates w_T = U sqrt((m−1)Λ) have zero mean and orthogonal
+        # columns, so the least squares of eq. 4.4 is closed-form: F_0 = mean F and
+        # Kᵀ = (w_Tᵀ w_T)⁻¹ w_Tᵀ F = Uᵀ (F − F̄) / sqrt((m−1)Λ)
+        f_train = np.asarray(f_train, dtype=np.float64)
+        offset = f_train.mean(axis=0)
+        coef = (u.T @ (f_train - offset)) * scale[:, None]
+        return w_test @ coef + offset
