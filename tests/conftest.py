@@ -1,0 +1,62 @@
+"""Shared fixtures: a small, hand-made session in the data contract (no simulator needed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fingernail.io import (LOG_COLUMNS, Session, SessionId, encode_force, image_name, raw_dir,
+                           write_image, write_session, write_trajectory_log)
+from fingernail.io.session import REGION_ORDER_LENGTH
+
+ROWS_PER_TRAJECTORY = 40
+IMAGE_SIZE = (32, 24)  # (w, h)
+
+
+def region_order(rng: np.random.Generator) -> str:
+    digits = np.repeat(np.arange(1, 10), 3)
+    return "".join(map(str, rng.permutation(digits)))
+
+
+def write_fixture_session(data_root: Path, sid: SessionId, seed: int = 0,
+                          images_per_trajectory: int = 2, bits: int = 8) -> Session:
+    """Write a tiny but complete session: session.json, 27 logs, images with encoded forces."""
+    rng = np.random.default_rng(seed)
+    d = raw_dir(data_root, sid)
+    order = region_order(rng)
+    number = 0
+    w, h = IMAGE_SIZE
+    dtype = np.uint8 if bits == 8 else np.uint16
+    for k in range(1, REGION_ORDER_LENGTH + 1):
+        n = ROWS_PER_TRAJECTORY
+        cols = {c: rng.normal(0, 0.1, n) for c in LOG_COLUMNS}
+        cols["t_s"] = (k - 1) * n / 1000 + np.arange(n) / 1000
+        force = rng.uniform(-3, 3, (n, 3))
+        cols["fs_x_N"], cols["fs_y_N"], cols["fs_z_N"] = force.T
+        cols["capture"] = np.zeros(n, np.int64)
+        cols["event"] = np.zeros(n, np.int64)
+        for j in range(images_per_trajectory):
+            row = (j + 1) * n // (images_per_trajectory + 1)
+            number += 1
+            cols["capture"][row] = number
+            # the rig encodes the logged sensor force (rounded as the log stores it)
+            f = np.round(force[row], 5)
+            img = rng.integers(0, 2**bits, (h, w, 3)).astype(dtype)
+            write_image(d / "images" / image_name(number), encode_force(img, f, bits))
+        write_trajectory_log(d / "logs" / f"traj_{k:02d}.txt",
+                             {"trajectory": k, "region": order[k - 1], "visit": 1}, cols)
+    s = Session(subject=sid.subject, finger=sid.finger, led=sid.led, grid="cartesian",
+                region_order=order, n_images=number, bits=bits,
+                camera={"frame_width": w, "frame_height": h, "aoi": [0, 0, w, h]},
+                rig={}, software_version="test", start_time="2014-01-01T00:00:00", faults=[],
+                simulated=False)
+    write_session(d, s)
+    s.path = d
+    return s
+
+
+@pytest.fixture
+def fixture_session(tmp_path: Path) -> Session:
+    return write_fixture_session(tmp_path / "data", SessionId("S01", "index", "white"))

@@ -1,0 +1,90 @@
+"""The workflow's configuration schema and a dry run over a fixture data directory."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from snakemake.exceptions import WorkflowError
+from snakemake.utils import validate
+
+from fingernail.io import SessionId
+
+REPO = Path(__file__).resolve().parents[1]
+SCHEMA = str(REPO / "config" / "schema" / "config.schema.yaml")
+
+
+def _load(name):
+    return yaml.safe_load((REPO / "config" / name).read_text())
+
+
+@pytest.mark.parametrize("name", ["config.yaml", "mini.yaml", "paper.yaml"])
+def test_shipped_configs_validate(name):
+    cfg = _load(name)
+    validate(cfg, SCHEMA)
+    assert cfg["data_source"] == "simulate"
+
+
+def test_mini_has_groups_for_statistics():
+    study = _load("mini.yaml")["study"]
+    assert len(study["subjects"]) >= 3
+    assert set(study["fingers"]) == {"index", "thumb"} and set(study["leds"]) == {"white", "green"}
+
+
+def test_unknown_key_is_rejected_readably():
+    cfg = _load("config.yaml")
+    cfg["study"]["subjetcs"] = ["S01"]
+    with pytest.raises(WorkflowError, match=r"Additional properties are not allowed \('subjetcs' was unexpected\)"):
+        validate(cfg, SCHEMA)
+
+
+def test_wrong_type_is_rejected_readably():
+    cfg = _load("config.yaml")
+    cfg["study"]["seed"] = "forty-two"
+    with pytest.raises(WorkflowError, match=r"'forty-two' is not of type 'integer'"):
+        validate(cfg, SCHEMA)
+    cfg = _load("config.yaml")
+    cfg["data_source"] = "hardware"
+    with pytest.raises(WorkflowError, match="'hardware' is not one of"):
+        validate(cfg, SCHEMA)
+
+
+def _snakemake(workdir: Path, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(workdir), *args],
+        capture_output=True, text=True, timeout=300,
+    )
+
+
+def _recorded_study(tmp_path: Path) -> Path:
+    from conftest import write_fixture_session
+
+    for subject in ("S01", "S02"):
+        write_fixture_session(tmp_path / "data", SessionId(subject, "index", "white"), images_per_trajectory=1)
+    cfg = tmp_path / "study.yaml"
+    cfg.write_text(yaml.safe_dump({
+        "study": {"seed": 1, "subjects": ["S01", "S02"], "fingers": ["index"], "leds": ["white"]},
+        "data_source": "recorded",
+    }))
+    return cfg
+
+
+def test_dry_run_on_fixture_data(tmp_path):
+    cfg = _recorded_study(tmp_path)
+    r = _snakemake(tmp_path, "-n", "--configfile", str(cfg))
+    assert r.returncode == 0, r.stdout + r.stderr
+    out = r.stdout + r.stderr
+    assert "ingest_logs" in out and "decode_forces" in out
+    for subject in ("S01", "S02"):
+        assert f"results/{subject}/index_white/forces.parquet" in out
+
+
+def test_invalid_config_stops_the_workflow(tmp_path):
+    cfg = _recorded_study(tmp_path)
+    bad = yaml.safe_load(cfg.read_text())
+    bad["study"]["led"] = "white"
+    cfg.write_text(yaml.safe_dump(bad))
+    r = _snakemake(tmp_path, "-n", "--configfile", str(cfg))
+    assert r.returncode != 0
+    assert "'led' was unexpected" in r.stdout + r.stderr
