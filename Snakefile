@@ -19,3 +19,13 @@ rule all:
     input:
         get_all_targets(),
     default_target: True
+
+
+# `snakemake -j2 subject_S03` recomputes one subject (all its fingers and LEDs) alone.
+for _subject in config["study"]["subjects"]:
+
+    rule:
+        name:
+            f"subject_{_subject}"
+        input:
+            get_all_targets(subject=_subject),

@@ -28,10 +28,12 @@ wildcard_constraints:
     led="white|green",
 
 
-def session_targets(pattern):
-    """Expand a {subject}/{finger}_{led} pattern over the study's sessions."""
+def session_targets(pattern, subject=None):
+    """Expand a {subject}/{finger}_{led} pattern over the study's sessions (or one subject's)."""
     return [
-        pattern.format(subject=s.subject, finger=s.finger, led=s.led) for s in SESSIONS
+        pattern.format(subject=s.subject, finger=s.finger, led=s.led)
+        for s in SESSIONS
+        if subject is None or s.subject == subject
     ]
 
 
@@ -48,5 +50,10 @@ def get_session_images(wildcards):
     return RAW.format(**wildcards) + "/images"
 
 
-def get_all_targets():
-    return session_targets(RES + "/log.parquet") + session_targets(RES + "/forces.parquet")
+def get_all_targets(subject=None):
+    """Every final artefact of the study, or of one subject."""
+    return [
+        f
+        for pattern in (RES + "/log.parquet", RES + "/forces.parquet")
+        for f in session_targets(pattern, subject)
+    ]
