@@ -173,10 +173,8 @@ def zero_crossings(pts: np.ndarray, origin: np.ndarray, theta: float,
     n = len(pts)
     i = np.arange(n if closed else n - 1)
     j = (i + 1) % n
-    sign_i = np.sign(perp[i])
-    hit = (sign_i != np.sign(perp[j])) & ~((perp[i] == 0) & (i > 0) & (np.sign(perp[i - 1]) == 0))
-    # a vertex exactly on the line is one crossing: count it on the pair that starts there
-    hit &= ~((perp[j] == 0) & (perp[i] != 0))
+    # a vertex exactly on the line counts as the positive side: one crossing, not two
+    hit = (perp[i] >= 0) != (perp[j] >= 0)
     out = []
     for k in np.flatnonzero(hit):
         a, b = i[k], j[k]

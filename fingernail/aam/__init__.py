@@ -56,3 +56,14 @@ Model building and fitting (``fingernail.aam``)::
         mean_shape (n, 2) in the model frame, reference_mask (H, W) bool at level 0,
         texture_shape(level) -> (H, W, n_channels) for unravelling sample_texture vectors.
 """
+
+from fingernail.aam.build import build_aam
+from fingernail.aam.model import AAM, AAMParams, FORMAT_VERSION
+from fingernail.aam.search import FitParams, FitResult, Pose, fit, sample_texture
+from fingernail.aam.texture import CHANNELS
+from fingernail.contours import (POINT_VARIANTS, ContourError, Landmarks,
+                                 smooth_landmarks)
+
+__all__ = ["AAM", "AAMParams", "CHANNELS", "FORMAT_VERSION", "FitParams", "FitResult",
+           "Landmarks", "ContourError", "POINT_VARIANTS", "Pose", "build_aam", "fit",
+           "sample_texture", "smooth_landmarks"]

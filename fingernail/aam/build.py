@@ -1,0 +1,155 @@
+"""Building an AAM from training images and landmarks (§3.4.3–3.4.6)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from fingernail.aam.appearance import fit_appearance, shape_weight
+from fingernail.aam.model import AAM, AAMParams, Level
+from fingernail.aam.search import _Evaluator, pyramid, sample_level, shape_from_bs
+from fingernail.aam.shape import apply_similarity, fit_shape_model, similarity_fit
+from fingernail.aam.texture import CHANNELS, normalise_set
+from fingernail.aam.warp import make_frame, signed_areas, triangulate
+from fingernail.contours import Landmarks
+from fingernail.pca import fit_pca
+
+
+def _loo_residual(gn: np.ndarray, variance_kept: float) -> float:
+    """Median relative residual of each training texture reconstructed by a texture PCA
+    of the others (the residual a well-registered new image can expect)."""
+    k = len(gn)
+    if k < 3:
+        return 0.0
+    out = []
+    for i in range(k):
+        p = fit_pca(np.delete(gn, i, axis=0), variance_kept=variance_kept)
+        rec = p.reconstruct(p.project(gn[i]))
+        out.append(np.linalg.norm(gn[i] - rec) / np.linalg.norm(rec))
+    return float(np.median(out))
+
+
+def build_aam(images: Sequence[np.ndarray], landmarks: Sequence[np.ndarray | Landmarks],
+              channel: str = "rgb", params: AAMParams = AAMParams(),
+              n_finger: int | None = None,
+              finger_segments: tuple[tuple[int, int], ...] | None = None) -> AAM:
+    """Build shape, texture, appearance and search models (§3.4.3–3.4.6).
+
+    Parameters
+    ----------
+    images
+        Training images, ``(H, W, 3)`` RGB.
+    landmarks
+        Their smoothed landmarks: :class:`~fingernail.contours.Landmarks` or ``(n, 2)``
+        arrays (then ``n_finger`` is required; finger landmarks first).
+    channel
+        ``rgb`` (standard), ``gray``, ``red``, ``green`` or ``blue``.
+    params
+        :class:`AAMParams`.
+    """
+    if channel not in CHANNELS:
+        raise ValueError(f"unknown channel {channel!r}; expected one of {CHANNELS}")
+    if len(images) != len(landmarks) or len(images) < 2:
+        raise ValueError(f"need >= 2 images with one landmark set each, got {len(images)} "
+                         f"images and {len(landmarks)} landmark sets")
+    if isinstance(landmarks[0], Landmarks):
+        n_finger = landmarks[0].n_finger
+        finger_segments = landmarks[0].finger_segments
+        shapes = np.stack([np.asarray(l.points, np.float64) for l in landmarks])
+    else:
+        if n_finger is None:
+            raise ValueError("n_finger is required when landmarks are plain arrays")
+        shapes = np.stack([np.asarray(l, np.float64) for l in landmarks])
+    if finger_segments is None:
+        finger_segments = ((0, n_finger),)
+    if shapes.ndim != 3 or shapes.shape[2] != 2:
+        raise ValueError(f"landmarks must all be (n, 2) of one n, got {shapes.shape}")
+
+    # shape model (§3.4.3)
+    shape_pca, b_s, size = fit_shape_model(shapes, params.variance_kept)
+    model = AAM(channel=channel, params=params, n_finger=int(n_finger),
+                finger_segments=tuple(finger_segments), triangles=np.zeros((0, 3), np.int64),
+                shape=shape_pca, size=size)
+    mean_model = model.mean_shape
+    triangles = triangulate(mean_model, n_finger, finger_segments)  # §3.4.4 repairs
+    model.triangles = triangles
+    poses = np.stack([similarity_fit(shape_from_bs(model, b), s) for b, s in zip(b_s, shapes)])
+    pyrs = [pyramid(model, im, params.levels) for im in images]
+    ref_sign = np.sign(signed_areas(mean_model, triangles))
+
+    for l in range(params.levels):
+        sc = 0.5 ** l
+        frame = make_frame(mean_model * sc, triangles, params.margin)
+        nch = pyrs[0][l].shape[2]
+        # texture model (§3.4.4): warp every training image to the mean shape
+        g = np.stack([sample_level_frame(frame, p[l], s * sc) for p, s in zip(pyrs, shapes)])
+        g = g.astype(np.float64)
+        bad = np.zeros(g.shape, bool)
+        for i, s in enumerate(shapes):  # reversed triangles: pixels dropped for that image
+            rev = np.sign(signed_areas(s, triangles)) != ref_sign
+            if rev.any():
+                px = np.isin(frame.tri_of_pixel, np.flatnonzero(rev))
+                bad[i] = np.tile(px, nch)
+        if bad.any():  # filled with the other images' mean so the vector keeps its length
+            fill = np.where(bad, np.nan, g)
+            col = np.nanmean(fill, axis=0)
+            g = np.where(bad, np.nan_to_num(col)[None, :], g)
+        gn, gbar = normalise_set(g)
+        tex = fit_pca(gn, variance_kept=params.variance_kept)
+        b_g = tex.project(gn)
+        r = shape_weight(shape_pca.variances, tex.variances, params.appearance_weight)
+        app, c = fit_appearance(b_s, b_g, r, params.variance_kept)
+        lv = Level(frame=frame, gbar=gbar, texture=tex, r=r, appearance=app,
+                   regression=np.zeros((app.n_components + 4, g.shape[1])),
+                   residual_ref=_loo_residual(gn, params.variance_kept))
+        model.levels.append(lv)
+        lv.regression = _learn_regression(model, l, [p[l] for p in pyrs], c, poses, params)
+        lv.__post_init__()
+    return model
+
+
+def sample_level_frame(frame, img_l, lm_l):
+    return np.ascontiguousarray(frame.sample(img_l, lm_l).T).ravel()
+
+
+def _learn_regression(model: AAM, level: int, imgs: list[np.ndarray], c_train: np.ndarray,
+                      poses: np.ndarray, params: AAMParams) -> np.ndarray:
+    """Regression matrix from residuals to parameter corrections (Cootes 2001 §4).
+
+    Each parameter is displaced systematically (both signs, several sizes) from its known
+    value on every training image; the residual gradient ∂r/∂p is the average central
+    difference, and the regression is its pseudo-inverse R = (JᵀJ)⁻¹Jᵀ, so that the
+    correction is δp = R·r.
+    """
+    lv = model.levels[level]
+    lv.__post_init__()
+    kc = lv.appearance.n_components
+    sd_c = np.sqrt(np.maximum(lv.appearance.variances, 1e-300))
+    tscale = 2.0 ** level
+    deltas: list[list[float]] = []
+    for j in range(kc):
+        deltas.append([d * sd_c[j] for d in params.c_displacements])
+    deltas.append(list(params.scale_displacements))
+    deltas.append(list(params.rotation_displacements))
+    deltas.append([d * tscale for d in params.translation_displacements])
+    deltas.append([d * tscale for d in params.translation_displacements])
+    m = len(lv.gbar)
+    jac = np.zeros((m, kc + 4))
+    for i, img in enumerate(imgs):
+        ev = _Evaluator(model, level, img)
+        for j in range(kc + 4):
+            for d in deltas[j]:
+                diff = np.zeros(m)
+                for sgn in (1.0, -1.0):
+                    p = np.zeros(kc + 4)
+                    p[j] = sgn * d
+                    c = c_train[i] + p[:kc]
+                    dq = np.array([1.0 + p[kc], p[kc + 1], p[kc + 2], p[kc + 3]])
+                    from fingernail.aam.shape import compose
+                    q = compose(poses[i], dq)
+                    r, _ = ev.residual(c, q)
+                    diff += sgn * r
+                jac[:, j] += diff / (2 * d)
+    jac /= len(imgs) * np.array([len(x) for x in deltas])[None, :]
+    return np.linalg.pinv(jac)

@@ -1,0 +1,276 @@
+"""Multi-resolution AAM search (§3.4.6; Cootes, Edwards & Taylor 2001 §4).
+
+At each pyramid level, coarsest first: sample the image at the current estimate, normalise
+(B.31–B.33), predict the correction of the appearance parameters and the pose from the
+residual with the learnt linear regression, and try damped steps (1, 0.5, 0.25); accept the
+first that lowers the residual; at most 7 iterations per level; stop early when no step
+improves or the residual is under a threshold.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from fingernail.aam.model import AAM, Level
+from fingernail.aam.shape import apply_similarity, compose, invert, similarity_fit
+from fingernail.aam.texture import normalise, to_channels
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Similarity of the model-frame shape: ``landmarks = scale·R(theta)·x_model + (tx, ty)``.
+
+    theta is positive clockwise in image coordinates (x right, y down), in radians.
+    """
+
+    tx: float
+    ty: float
+    theta: float = 0.0
+    scale: float = 1.0
+
+    def as_q(self) -> np.ndarray:
+        return np.array([self.scale * np.cos(self.theta), self.scale * np.sin(self.theta),
+                         self.tx, self.ty])
+
+    @classmethod
+    def from_q(cls, q: np.ndarray) -> "Pose":
+        a, b, tx, ty = (float(v) for v in q)
+        return cls(tx=tx, ty=ty, theta=float(np.arctan2(b, a)), scale=float(np.hypot(a, b)))
+
+
+@dataclass(frozen=True)
+class FitParams:
+    """Search settings.
+
+    Attributes
+    ----------
+    max_iter
+        Iterations per level (§3.4.6: 7).
+    steps
+        Damped step sizes tried in turn.
+    levels
+        Pyramid levels to search, coarsest first; None = all, from the coarsest.
+    residual_tol
+        Stop a level when the relative residual is below this (the "predefined minimum").
+    min_improvement
+        Stop a level when an accepted step lowers the residual by less than this fraction.
+    converged_factor
+        ``converged`` rule: final relative residual ≤ converged_factor × the model's median
+        leave-one-out residual of the training images at full resolution.
+    """
+
+    max_iter: int = 7
+    steps: tuple[float, ...] = (1.0, 0.5, 0.25)
+    levels: tuple[int, ...] | None = None
+    residual_tol: float = 0.0
+    min_improvement: float = 1e-4
+    converged_factor: float = 2.0
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """Outcome of a search.
+
+    ``residual`` is the relative residual |g_image − g_model| / |g_model| of the normalised
+    textures at full resolution; ``iterations`` counts accepted iterations per searched
+    level, coarsest first.
+    """
+
+    landmarks: np.ndarray
+    pose: Pose
+    b_s: np.ndarray
+    b_g: np.ndarray
+    c: np.ndarray
+    residual: float
+    iterations: tuple[int, ...]
+    converged: bool
+
+
+def pyramid(model: AAM, image: np.ndarray, n_levels: int | None = None) -> list[np.ndarray]:
+    """Gaussian pyramid of the image in the model's channels, ``(H, W, C)`` float32."""
+    img = to_channels(image, model.channel)
+    n = len(model.levels) if n_levels is None else n_levels
+    out = [img]
+    for _ in range(1, n):
+        d = cv2.pyrDown(out[-1])
+        out.append(d if d.ndim == 3 else d[:, :, None])
+    return out
+
+
+def shape_from_bs(model: AAM, b_s: np.ndarray) -> np.ndarray:
+    """Model-frame shape ``(n, 2)`` of shape parameters (eq. 3.4)."""
+    return model.size * (model.shape.mean + b_s @ model.shape.components).reshape(-1, 2)
+
+
+def split_c(model: AAM, lv: Level, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(b_s, b_g)`` of appearance parameters (eq. 3.7)."""
+    b = lv.appearance.mean + c @ lv.appearance.components
+    ks = model.shape.n_components
+    return b[:ks] / lv.r, b[ks:]
+
+
+def c_from(lv: Level, b_s: np.ndarray, b_g: np.ndarray) -> np.ndarray:
+    return lv.appearance.project(np.concatenate([lv.r * b_s, b_g]))
+
+
+def sample_level(lv: Level, img_l: np.ndarray, landmarks_l: np.ndarray) -> np.ndarray:
+    """Channel-major texture vector (float32) of a level image at level landmarks."""
+    return np.ascontiguousarray(lv.frame.sample(img_l, landmarks_l).T).ravel()
+
+
+class _Evaluator:
+    """Residual of parameters ``(c, q)`` at one level of one image."""
+
+    def __init__(self, model: AAM, level: int, img_l: np.ndarray) -> None:
+        self.model, self.level, self.lv, self.img = model, level, model.levels[level], img_l
+        self.scale = 0.5 ** level
+
+    def landmarks(self, c: np.ndarray, q: np.ndarray) -> np.ndarray:
+        b_s, _ = split_c(self.model, self.lv, c)
+        return apply_similarity(q, shape_from_bs(self.model, b_s))
+
+    def residual(self, c: np.ndarray, q: np.ndarray) -> np.ndarray:
+        lv = self.lv
+        g = sample_level(lv, self.img, self.landmarks(c, q) * self.scale)
+        gn = normalise(g, lv.gbar32)
+        _, b_g = split_c(self.model, lv, c)
+        gm = lv.tex_mean32 + b_g.astype(np.float32) @ lv.tex_comp32
+        return gn - gm, gm
+
+
+def _rel(r: np.ndarray, gm: np.ndarray) -> float:
+    return float(np.sqrt(np.dot(r, r) / max(np.dot(gm, gm), 1e-300)))
+
+
+def params_from_landmarks(model: AAM, landmarks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pose ``q`` and shape parameters ``b_s`` best matching image landmarks."""
+    lm = np.asarray(landmarks, np.float64)
+    q = similarity_fit(model.mean_shape, lm)
+    x = apply_similarity(invert(q), lm) / model.size
+    b_s = model.shape.project(x.ravel())
+    return q, b_s
+
+
+def _c_at_level(model: AAM, level: int, img_l: np.ndarray, b_s: np.ndarray,
+                q: np.ndarray) -> np.ndarray:
+    """Appearance parameters at a level from shape parameters and the sampled texture."""
+    lv = model.levels[level]
+    lm = apply_similarity(q, shape_from_bs(model, b_s)) * 0.5 ** level
+    gn = normalise(sample_level(lv, img_l, lm).astype(np.float64), lv.gbar)
+    b_g = lv.texture.project(gn)
+    return c_from(lv, b_s, b_g)
+
+
+def search_level(ev: _Evaluator, c: np.ndarray, q: np.ndarray, params: FitParams
+                 ) -> tuple[np.ndarray, np.ndarray, float, int]:
+    """Regression search at one level; returns ``(c, q, relative residual, iterations)``."""
+    kc = len(c)
+    r, gm = ev.residual(c, q)
+    e = float(np.dot(r, r))
+    rel = _rel(r, gm)
+    its = 0
+    for _ in range(params.max_iter):
+        if rel <= params.residual_tol:
+            break
+        dp = (ev.lv.reg32 @ r).astype(np.float64)
+        accepted = False
+        for k in params.steps:
+            d = k * dp
+            c_new = c - d[:kc]
+            dq = np.array([1.0 + d[kc], d[kc + 1], d[kc + 2], d[kc + 3]])
+            q_new = compose(q, invert(dq))
+            r_new, gm_new = ev.residual(c_new, q_new)
+            e_new = float(np.dot(r_new, r_new))
+            if e_new < e:
+                accepted = True
+                gain = (e - e_new) / e if e > 0 else 0.0
+                c, q, r, gm, e = c_new, q_new, r_new, gm_new, e_new
+                rel = _rel(r, gm)
+                break
+        if not accepted:
+            break
+        its += 1
+        if gain < params.min_improvement:
+            break
+    return c, q, rel, its
+
+
+def fit(model: AAM, image: np.ndarray, init: np.ndarray | Pose,
+        params: FitParams = FitParams()) -> FitResult:
+    """Fit the model to an image by the multi-resolution regression search.
+
+    Parameters
+    ----------
+    model
+        A built :class:`AAM`.
+    image
+        ``(H, W, 3)`` RGB (or ``(H, W)`` gray for single-channel models).
+    init
+        Initial landmarks ``(n, 2)`` (e.g. the previous image's fit), or a :class:`Pose`
+        of the mean shape.
+    params
+        :class:`FitParams`.
+
+    Returns
+    -------
+    FitResult
+        ``converged`` is True when the final relative residual is at most
+        ``params.converged_factor`` times the model's median leave-one-out training
+        residual (``Level.residual_ref`` at full resolution).
+    """
+    levels = tuple(range(len(model.levels) - 1, -1, -1)) if params.levels is None \
+        else tuple(params.levels)
+    if not levels or any(not 0 <= l < len(model.levels) for l in levels):
+        raise ValueError(f"levels must lie in 0..{len(model.levels) - 1}, got {levels}")
+    pyr = pyramid(model, image, max(levels) + 1)
+    if isinstance(init, Pose):
+        q, b_s = init.as_q(), np.zeros(model.shape.n_components)
+    else:
+        init = np.asarray(init, np.float64)
+        if init.shape != (model.n_landmarks, 2):
+            raise ValueError(f"init landmarks must be ({model.n_landmarks}, 2), got {init.shape}")
+        q, b_s = params_from_landmarks(model, init)
+    its: list[int] = []
+    rel = np.inf
+    c = None
+    for l in levels:
+        c = _c_at_level(model, l, pyr[l], b_s, q)
+        ev = _Evaluator(model, l, pyr[l])
+        c, q, rel, n_it = search_level(ev, c, q, params)
+        b_s, _ = split_c(model, model.levels[l], c)
+        its.append(n_it)
+    last = levels[-1]
+    lv = model.levels[last]
+    if last != 0:  # report the residual at full resolution
+        c0 = _c_at_level(model, 0, pyramid(model, image, 1)[0], b_s, q)
+        r, gm = _Evaluator(model, 0, pyramid(model, image, 1)[0]).residual(c0, q)
+        rel, lv, c = _rel(r, gm), model.levels[0], c0
+    b_s, b_g = split_c(model, lv, c)
+    lm = apply_similarity(q, shape_from_bs(model, b_s))
+    conv = bool(np.isfinite(rel) and rel <= params.converged_factor * model.levels[0].residual_ref)
+    return FitResult(landmarks=lm, pose=Pose.from_q(q), b_s=b_s, b_g=b_g, c=c, residual=rel,
+                     iterations=tuple(its), converged=conv)
+
+
+def sample_texture(model: AAM, image: np.ndarray, landmarks: np.ndarray,
+                   normalise: bool = False, level: int = 0) -> np.ndarray:
+    """Warp an image to the mean shape and raster-scan it (B.28).
+
+    Returns a float64 vector ``(C · n_pixels,)``: the reference pixels in row-major order
+    of the reference frame, channel after channel (``model.texture_image`` unravels it).
+    With ``normalise`` the photometric normalisation B.31–B.33 against the model's mean
+    texture is applied.
+    """
+    lm = np.asarray(landmarks, np.float64)
+    if lm.shape != (model.n_landmarks, 2):
+        raise ValueError(f"landmarks must be ({model.n_landmarks}, 2), got {lm.shape}")
+    img = pyramid(model, image, level + 1)[level]
+    lv = model.levels[level]
+    g = sample_level(lv, img, lm * 0.5 ** level).astype(np.float64)
+    return _normalise(g, lv.gbar) if normalise else g
+
+
+_normalise = normalise
