@@ -1,0 +1,374 @@
+"""The synthetic finger camera: render one frame of a subject under force (issue 3).
+
+Per render the camera (i) adds the subject's colour-response maps weighted by their
+sigmoid responses to the lagged force (:mod:`.perfusion`), (ii) resamples the canonical
+patch once with ``cv2.remap`` through the pose (similarity) composed with the force
+deformation field, (iii) composites it over the static dark background and restraint,
+(iv) applies LED colour, vignetting and slow lighting drift, and (v) adds shot + read
+noise and quantises.
+
+Image model (§3.3): Point Grey FLEA, 1024×768 RGB, fixed gain/exposure; LED box above and
+behind the finger with a shield against ambient light. Under the green LED the red and
+blue channels only see the LED's small out-of-band emission and the filters' cross-talk,
+so the image is essentially the green channel (``green_led_rgb``).
+
+Noise (documented shortcut): generating 2.4 M normals per frame costs ~25 ms, so the
+standard normals come from a bank of iid N(0, 1) values (fixed seed, built once per AOI
+size, ``NOISE_BANK_PAD`` larger than the AOI in each direction plus two spare channels).
+Each render draws, from its own ``rng``, a random 2-D offset into the bank, a random
+channel offset and a random sign: 128² × 3 × 2 ≈ 98 000 distinct fields. Within one image
+the noise is exactly iid N(0, 1) scaled by ``sqrt(read² + K·signal)`` (signal-dependent
+shot noise); two renders use independent windows unless they draw the same offset
+(probability 1e-5). Frames are only correlated through shifted copies, which no
+per-pixel statistic of the pipeline can see.
+
+Exactness of truth: the image samples the patch at ``A⁻¹q − D(A⁻¹q)`` (``A`` patch → AOI
+similarity, ``D`` the bilinearly interpolated displacement field); truth contour points
+``c`` are mapped by solving ``p − D(p) = c`` by fixed-point iteration with the same
+bilinear ``D`` and taking ``A p``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+from scipy.ndimage import map_coordinates
+
+from fingernail.acquisition.sim.perfusion import Perfusion
+from fingernail.acquisition.sim.pose import Pose, pose_matrix
+from fingernail.acquisition.sim.subject import Subject
+
+LEDS = ("white", "green")
+NOISE_BANK_PAD = 128
+NOISE_BANK_SEED = 0x5EED_F1E4
+_NOISE_BANKS: dict[tuple[int, int], np.ndarray] = {}
+
+
+@dataclass(frozen=True)
+class CameraParams:
+    """Camera, optics and lighting.
+
+    Attributes
+    ----------
+    frame_width, frame_height :
+        Sensor size, px (FLEA: 1024×768, §3.3).
+    aoi :
+        ``(x0, y0, w, h)`` window actually read out (recorded in session.json); ``None``
+        means the full frame.
+    finger_scale :
+        1.0 = paper scale (finger region ≈300×300 px); CI uses small frames and scales.
+    bits :
+        8 or 16 (16-bit output = the 8-bit scale × 257, same physical noise).
+    exposure_dn :
+        Grey level (8-bit DN) of a perfect white reflector at the frame centre.
+    read_noise_dn :
+        Read-noise standard deviation, 8-bit DN.
+    shot_dn_per_e :
+        Conversion gain K, DN per electron: shot-noise variance = K · signal (DN²).
+    blur_sigma_px :
+        Optional Gaussian lens blur (0 = off).
+    vignetting :
+        Relative fall-off at the frame corners, ``1 / (1 + v r²)²`` with r = 1 at a corner.
+    illum_gradient :
+        Relative brightness gradient along the finger axis (LED above and behind).
+    drift_amplitude, drift_period_s, drift_phase_rad :
+        Slow global lighting drift ``1 + a1 sin(2πt/T1 + φ1) + a2 sin(2πt/T2 + φ2)``
+        (LED temperature).
+    white_led_rgb, green_led_rgb :
+        Per-channel illumination × channel sensitivity of the two LED boxes.
+    background_reflectance :
+        The dark cloth behind the finger.
+    glare :
+        Add specular highlights (off by default; for robustness tests).
+    """
+
+    frame_width: int = 1024
+    frame_height: int = 768
+    aoi: tuple[int, int, int, int] | None = None
+    finger_scale: float = 1.0
+    bits: int = 8
+    exposure_dn: float = 215.0
+    read_noise_dn: float = 1.2
+    shot_dn_per_e: float = 0.02
+    blur_sigma_px: float = 0.0
+    vignetting: float = 0.12
+    illum_gradient: float = 0.06
+    drift_amplitude: tuple[float, float] = (0.008, 0.005)
+    drift_period_s: tuple[float, float] = (700.0, 2300.0)
+    drift_phase_rad: tuple[float, float] = (0.0, 1.3)
+    white_led_rgb: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    green_led_rgb: tuple[float, float, float] = (0.05, 1.0, 0.14)
+    background_reflectance: float = 0.025
+    glare: bool = False
+
+    @property
+    def window(self) -> tuple[int, int, int, int]:
+        """The AOI as ``(x0, y0, w, h)`` (full frame if ``aoi`` is None), validated."""
+        x0, y0, w, h = self.aoi if self.aoi is not None else (0, 0, self.frame_width, self.frame_height)
+        if w < 1 or h < 1 or x0 < 0 or y0 < 0 or x0 + w > self.frame_width or y0 + h > self.frame_height:
+            raise ValueError(f"AOI {self.aoi} does not fit in the {self.frame_width}×{self.frame_height} frame")
+        return int(x0), int(y0), int(w), int(h)
+
+    def led_rgb(self, led: str) -> np.ndarray:
+        if led not in LEDS:
+            raise ValueError(f"led must be one of {LEDS}, got {led!r}")
+        return np.asarray(self.white_led_rgb if led == "white" else self.green_led_rgb, np.float32)
+
+    def lighting_gain(self, t_s: float) -> float:
+        """Global lighting factor at time ``t_s``."""
+        a, T, ph = self.drift_amplitude, self.drift_period_s, self.drift_phase_rad
+        return float(1.0 + sum(ai * np.sin(2 * np.pi * t_s / Ti + pi) for ai, Ti, pi in zip(a, T, ph)))
+
+
+@dataclass
+class RenderTruth:
+    """What was rendered: exact force, pose and dense contours in AOI image coordinates."""
+
+    force_N: np.ndarray
+    pose: Pose
+    finger: np.ndarray       # (m, 2) open contour
+    nail: np.ndarray         # (k, 2) closed contour, first point not repeated
+    flags: dict = field(default_factory=dict)
+
+
+# ----------------------------------------------------------------------------- static parts
+
+def _noise_bank(h: int, w: int) -> np.ndarray:
+    key = (h, w)
+    if key not in _NOISE_BANKS:
+        g = np.random.default_rng(NOISE_BANK_SEED)
+        _NOISE_BANKS[key] = g.standard_normal((h + NOISE_BANK_PAD, w + NOISE_BANK_PAD, 5), dtype=np.float32)
+    return _NOISE_BANKS[key]
+
+
+def _illumination(subject: Subject, cam: CameraParams) -> np.ndarray:
+    """(H, W) frame illumination: vignetting × gradient along the finger axis."""
+    W, H = cam.frame_width, cam.frame_height
+    x = (np.arange(W, dtype=np.float32) - (W - 1) / 2) / ((W - 1) / 2)
+    y = (np.arange(H, dtype=np.float32) - (H - 1) / 2) / ((H - 1) / 2)
+    X, Y = np.meshgrid(x, y)
+    r2 = (X ** 2 * W ** 2 + Y ** 2 * H ** 2) / (W ** 2 + H ** 2)
+    v = 1.0 / (1.0 + cam.vignetting * r2) ** 2
+    a = subject.ref_angle_rad
+    prox = -np.sin(a) * X + np.cos(a) * Y  # canonical +y (proximal) direction in the frame
+    return (v * (1.0 + cam.illum_gradient * prox)).astype(np.float32)
+
+
+def _restraint_layer(subject: Subject, cam: CameraParams) -> tuple[np.ndarray, np.ndarray]:
+    """Static restraint in frame px: colour (H, W, 3) reflectance and coverage (H, W)."""
+    W, H = cam.frame_width, cam.frame_height
+    r = subject.restraint
+    sc = cam.finger_scale
+    M = subject.canonical_to_frame()
+    # canonical coords of every frame pixel (the restraint is aligned with the reference finger)
+    Minv = cv2.invertAffineTransform(M)
+    xs, ys = np.meshgrid(np.arange(W, dtype=np.float32), np.arange(H, dtype=np.float32))
+    u = Minv[0, 0] * xs + Minv[0, 1] * ys + Minv[0, 2] + subject.origin[0]
+    v = Minv[1, 0] * xs + Minv[1, 1] * ys + Minv[1, 2] + subject.origin[1]
+    hw = r["half_width_px"]
+    inner = hw + r["wall_gap_px"]
+    outer = inner + r["wall_width_px"]
+    soft = 0.7
+    def box(lo, hi, t):
+        return np.clip((t - lo) / soft + 0.5, 0, 1) * np.clip((hi - t) / soft + 0.5, 0, 1)
+    au = np.abs(u)
+    walls = box(inner, outer, au) * np.clip((v - r["wall_start_y"]) / soft + 0.5, 0, 1)
+    strap = box(r["strap_y"], r["strap_y"] + r["strap_h"], v) * box(-outer, outer, u)
+    g = r["grey"]
+    tex = np.random.default_rng(subject.seed_entropy % (2 ** 32)).standard_normal((H, W)).astype(np.float32)
+    tex = cv2.GaussianBlur(tex, (0, 0), 1.2 * sc + 0.3)
+    wall_col = g * (1.0 + 0.06 * tex) * (1.0 + 1.6 * np.exp(-(au - inner) / (2.5 * sc + 0.5)) * (au >= inner))  # bevel highlight
+    # screw heads on the walls
+    for sgn in (-1.0, 1.0):
+        for k in range(2):
+            cu, cv_ = sgn * (inner + 0.5 * r["wall_width_px"]), r["wall_start_y"] + (60 + 110 * k) * sc
+            rr = np.hypot(u - cu, v - cv_)
+            head = np.clip((7.0 * sc - rr) / soft + 0.5, 0, 1)
+            wall_col = wall_col * (1 - head) + head * g * (2.2 - 0.15 * rr / (sc + 1e-6)) * (1 - 0.7 * (rr < 2.5 * sc))
+    strap_col = 0.045 * (1.0 + 0.35 * cv2.GaussianBlur(np.random.default_rng(subject.seed_entropy % (2 ** 32) + 1)
+                                                       .standard_normal((H, W)).astype(np.float32), (0, 0), 0.8))
+    strap_col = strap_col * (1.0 + 0.8 * box(r["strap_y"], r["strap_y"] + 3 * sc, v))  # lit edge
+    cover = np.clip(walls + strap, 0, 1)
+    col = np.where(strap > 0, strap_col, wall_col)
+    rgb = (col[..., None] * np.array([1.0, 1.0, 1.05], np.float32)).astype(np.float32)
+    return rgb, cover.astype(np.float32)
+
+
+def _static(subject: Subject, cam: CameraParams, led: str) -> dict:
+    """Per (subject, camera, LED) cache of the AOI background, restraint and lit patch."""
+    key = (cam.frame_width, cam.frame_height, cam.window, led, cam.exposure_dn, cam.vignetting,
+           cam.illum_gradient, cam.white_led_rgb, cam.green_led_rgb, cam.background_reflectance,
+           cam.blur_sigma_px, cam.glare)
+    st = subject.cache.get(key)
+    if st is not None:
+        return st
+    x0, y0, w, h = cam.window
+    led_rgb = cam.led_rgb(led) * np.float32(cam.exposure_dn)
+    illum = _illumination(subject, cam)
+    rgb, cover = _restraint_layer(subject, cam)
+    tex = np.random.default_rng(subject.seed_entropy % (2 ** 32) + 2).standard_normal(illum.shape).astype(np.float32)
+    bg_ref = cam.background_reflectance * (1.0 + 0.15 * cv2.GaussianBlur(tex, (0, 0), 6.0))
+    bg = (bg_ref[..., None] * (1 - cover[..., None]) + rgb * cover[..., None]) * illum[..., None] * led_rgb
+    if cam.blur_sigma_px > 0:
+        bg = cv2.GaussianBlur(bg, (0, 0), cam.blur_sigma_px)
+    sl = (slice(y0, y0 + h), slice(x0, x0 + w))
+    lit = subject.base * led_rgb
+    if cam.glare:
+        lit = lit + subject.glare[..., None] * np.float32(cam.exposure_dn) * cam.led_rgb(led)
+    patch = np.dstack([lit, subject.alpha]).astype(np.float32)
+    maps = [cm.rgb * led_rgb for cm in subject.colour_maps]
+    st = dict(bg=np.ascontiguousarray(bg[sl], dtype=np.float32), illum=np.ascontiguousarray(illum[sl]),
+              restraint_rgb=np.ascontiguousarray((rgb * illum[..., None] * led_rgb)[sl]),
+              restraint_cover=np.ascontiguousarray(cover[sl]), patch=patch, maps=maps)
+    subject.cache[key] = st
+    return st
+
+
+# ----------------------------------------------------------------------------- geometry
+
+def patch_to_aoi(subject: Subject, pose: Pose, cam: CameraParams) -> np.ndarray:
+    """2×3 affine from patch px to AOI px for ``pose``."""
+    M0 = np.vstack([subject.canonical_to_frame(), [0, 0, 1]])
+    Mp = np.vstack([pose_matrix(pose, tuple(subject.ref_centre_xy)), [0, 0, 1]])
+    x0, y0, _, _ = cam.window
+    T = np.array([[1, 0, -x0], [0, 1, -y0], [0, 0, 1]], float)
+    return (T @ Mp @ M0)[:2]
+
+
+def _bilinear(field2: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Bilinear samples of a (H, W, 2) field at (n, 2) patch points (zero outside)."""
+    coords = [pts[:, 1], pts[:, 0]]
+    return np.column_stack([map_coordinates(field2[..., k], coords, order=1, mode="constant", cval=0.0)
+                            for k in range(2)])
+
+
+def deform_points(pts: np.ndarray, dfield: np.ndarray, iterations: int = 8) -> np.ndarray:
+    """Forward-map patch points through the deformation: solve ``p − D(p) = c``."""
+    p = pts.copy()
+    for _ in range(iterations):
+        p = pts + _bilinear(dfield, p)
+    return p
+
+
+def _apply_affine(M: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    return pts @ M[:, :2].T + M[:, 2]
+
+
+# ----------------------------------------------------------------------------- render
+
+def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Pose, led: str,
+           rng: np.random.Generator, camera: CameraParams, t_s: float = 0.0) -> tuple[np.ndarray, RenderTruth]:
+    """Render one frame.
+
+    Parameters
+    ----------
+    subject :
+        From :func:`make_subject` with a camera of the same frame size and finger scale.
+    force_N :
+        ``(3,)`` instantaneous force (drives the deformation; colour follows ``perfusion``).
+    perfusion :
+        Lagged hemodynamic state (:class:`Perfusion`).
+    pose :
+        Pose relative to the reference placement.
+    led :
+        ``"white"`` or ``"green"``.
+    rng :
+        Source of the noise (the only randomness of a render).
+    camera :
+        :class:`CameraParams`.
+    t_s :
+        Session time, drives the slow lighting drift.
+
+    Returns
+    -------
+    image, truth :
+        ``(h, w, 3)`` RGB of the AOI (uint8, or uint16 if ``camera.bits == 16``) and its
+        :class:`RenderTruth`.
+    """
+    f = np.asarray(force_N, float).reshape(-1)
+    if f.shape != (3,) or not np.all(np.isfinite(f)):
+        raise ValueError(f"force_N must be 3 finite numbers, got {force_N!r}")
+    if (camera.frame_width, camera.frame_height) != subject.frame_size or camera.finger_scale != subject.finger_scale:
+        raise ValueError("camera frame size / finger_scale differ from those the subject was built for; "
+                         "pass the same CameraParams to make_subject")
+    if camera.bits not in (8, 16):
+        raise ValueError(f"camera.bits must be 8 or 16, got {camera.bits}")
+    st = _static(subject, camera, led)
+    x0, y0, w, h = camera.window
+
+    # (i) colour: precomputed maps weighted by sigmoid responses of the lagged force
+    patch = st["patch"].copy()
+    feff = perfusion.force_eff_N
+    for cm, m in zip(subject.colour_maps, st["maps"]):
+        s = cm.response(feff)
+        if s != 0.0:
+            patch[cm.rows, cm.cols, :3] += np.float32(s) * m
+
+    # (ii) geometry: deformation field and pose, one remap
+    c = subject.displacement_coefficients(f).astype(np.float32)
+    dfield = c[0] * subject.disp[0]
+    dfield += c[1] * subject.disp[1]
+    if c[2] != 0.0:
+        dfield += c[2] * subject.disp[2]
+    A = patch_to_aoi(subject, pose, camera)
+    Ainv = cv2.invertAffineTransform(A)
+    Hp, Wp = subject.patch_shape
+    corners = _apply_affine(A, np.array([[-1, -1], [Wp, -1], [-1, Hp], [Wp, Hp]], float))
+    rx0 = int(max(0, np.floor(corners[:, 0].min()))); rx1 = int(min(w, np.ceil(corners[:, 0].max()) + 1))
+    ry0 = int(max(0, np.floor(corners[:, 1].min()))); ry1 = int(min(h, np.ceil(corners[:, 1].max()) + 1))
+
+    gain = np.float32(camera.lighting_gain(t_s))
+    frame = st["bg"] * gain
+    if rx1 > rx0 and ry1 > ry0:
+        Mroi = Ainv.copy()
+        Mroi[:, 2] = Ainv[:, :2] @ np.array([rx0, ry0], float) + Ainv[:, 2]
+        dw = cv2.warpAffine(dfield, Mroi, (rx1 - rx0, ry1 - ry0), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                            borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        gx = np.arange(rx1 - rx0, dtype=np.float32)[None, :]
+        gy = np.arange(ry1 - ry0, dtype=np.float32)[:, None]
+        mx = (np.float32(Mroi[0, 0]) * gx + np.float32(Mroi[0, 1]) * gy + np.float32(Mroi[0, 2])) - dw[..., 0]
+        my = (np.float32(Mroi[1, 0]) * gx + np.float32(Mroi[1, 1]) * gy + np.float32(Mroi[1, 2])) - dw[..., 1]
+        fg = cv2.remap(patch, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        # (iii) composite over background, then the static restraint on top
+        roi = (slice(ry0, ry1), slice(rx0, rx1))
+        region = frame[roi]
+        a = fg[..., 3:4]
+        lit = fg[..., :3] * (st["illum"][roi][..., None] * gain)
+        region += a * (lit - region)
+        cov = st["restraint_cover"][roi][..., None]
+        region += cov * (st["restraint_rgb"][roi] * gain - region)
+        if camera.blur_sigma_px > 0:
+            region[:] = cv2.GaussianBlur(region, (0, 0), camera.blur_sigma_px, borderType=cv2.BORDER_REPLICATE)
+
+    # (v) noise: signal-dependent Gaussian from the bank, then quantisation
+    bank = _noise_bank(h, w)
+    oy, ox, ch = (int(v) for v in rng.integers(0, [NOISE_BANK_PAD, NOISE_BANK_PAD, 3]))
+    sign = np.float32(1.0 if rng.random() < 0.5 else -1.0)
+    noise = bank[oy:oy + h, ox:ox + w, ch:ch + 3]
+    if camera.read_noise_dn > 0 or camera.shot_dn_per_e > 0:
+        sig = np.maximum(frame, 0)
+        sig *= np.float32(camera.shot_dn_per_e)
+        sig += np.float32(camera.read_noise_dn ** 2)
+        np.sqrt(sig, out=sig)
+        sig *= noise
+        if sign < 0:
+            frame -= sig
+        else:
+            frame += sig
+    if camera.bits == 16:
+        frame *= np.float32(257.0)
+        top = 65535.0
+    else:
+        top = 255.0
+    frame += np.float32(0.5)
+    np.clip(frame, 0.0, top, out=frame)
+    img = frame.astype(np.uint16 if camera.bits == 16 else np.uint8)
+
+    # truth: contours through the same deformation and pose
+    fc = _apply_affine(A, deform_points(subject.finger_contour, dfield))
+    nc = _apply_affine(A, deform_points(subject.nail_contour, dfield))
+    flags = {"led": led, "lighting_gain": float(gain), "glare": bool(camera.glare),
+             "nail_in_aoi": bool(np.all((nc >= 0) & (nc <= [w - 1, h - 1])))}
+    return img, RenderTruth(force_N=f.copy(), pose=pose, finger=fc, nail=nc, flags=flags)

@@ -1,0 +1,561 @@
+"""One subject's finger as precomputed maps, drawn from a seed (issue 3).
+
+Geometry and colour are built once per subject and finger in a *canonical patch*: the
+finger points up (−y), the nail centre is the canonical origin, x is lateral (image right
+for an index finger), one patch pixel is one image pixel at pose scale 1. Per render the
+camera only combines these maps (:mod:`fingernail.acquisition.sim.camera`).
+
+Sources: §1.3.2 and §2.3.1 (colour patterns from blood flow under the nail), §3.3
+(1024×768 camera, finger region ≈300×300 px near the centre, index up / thumb left,
+figs 3.6–3.7), §3.4 and fig 3.5 (nail outline, lunula, free margin vary between
+subjects), figs 2.23–2.24 and 3.13 (where colour responds to Fx, Fy, Fz), fig 3.11 (nail
+moves relative to the finger edge), figs 4.4–4.5 (saturating sigmoid response).
+
+Colour response (fig 4.4): each region *k* has a map ``M_k`` (reflectance change per
+unit response, RGB) and a response ``s_k = sigma(w_k . f + b_k) - sigma(b_k)`` of the
+lagged force ``f`` of its tissue group (zero at zero force). Normal-force regions of the
+nail bed saturate near 6 N (half response at ``nail_f50_N``), skin regions keep
+responding towards 10 N; shear regions use the odd response ``2 sigma(w . f) - 1``. Blood
+absorbs green most, so every map changes green most, red least.
+
+Sign conventions (force frame of §1.1: x lateral, y distal, z away from the nail, so
+pressing is Fz < 0; canonical patch: x = the lateral force axis, −y = distal):
+
+- **+Fx** moves the nail towards +x relative to the finger edges (the rigid nail and bone
+  follow the load while the side skin is compressed on the +x side and stretched on the
+  −x side) and whitens the +x half of the nail while the −x half reddens.
+- **+Fy** moves the nail distally relative to the finger edges; the distal band of the
+  nail whitens and the band across the middle reddens (the opposing bands of fig 2.23b).
+- **Pressing (Fz < 0)** whitens a band near the distal end of the nail and the distal
+  skin, darkens the skin along the nail sides, reddens the proximal nail and skin, and
+  flattens/widens the distal finger (its sides move outwards, the tip distally).
+
+In the image an index finger points up, so +Fx is image +x (right) and +Fy image −y; a
+thumb points left (canonical frame rotated by −90°), so +Fx is image −y (up) and +Fy
+image −x.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import cv2
+import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    from fingernail.acquisition.sim.camera import CameraParams
+
+FINGERS = ("index", "thumb")
+PX_PER_MM_PAPER = 13.6  # ≈22 mm field across the 300 px finger region of §3.3
+N_FINGER_POINTS = 400   # dense truth contours have a fixed length (contours.npz is (n, m, 2))
+N_NAIL_POINTS = 320
+SUPERSAMPLE = 4         # masks are drawn 4× finer and area-averaged (sub-pixel edges)
+
+
+@dataclass(frozen=True)
+class SubjectParams:
+    """Distribution of subject anatomy, colour and response (all draws are per subject).
+
+    Pairs ``(a, b)`` named ``*_range`` are uniform ranges, pairs named ``*_mean_sd`` are
+    normal; lengths in mm (scaled by ``PX_PER_MM_PAPER * finger_scale``).
+    """
+
+    finger_width_mm_mean_sd: tuple[float, float] = (15.5, 1.1)   # index, across the nail
+    thumb_width_ratio_mean_sd: tuple[float, float] = (1.27, 0.05)
+    finger_taper_range: tuple[float, float] = (0.0, 0.06)         # widening per finger width proximally
+    nail_width_frac_mean_sd: tuple[float, float] = (0.66, 0.035)  # nail width / finger width
+    nail_aspect_index_mean_sd: tuple[float, float] = (1.05, 0.1)  # nail-bed length / width
+    nail_aspect_thumb_mean_sd: tuple[float, float] = (0.88, 0.08)
+    nail_squareness_range: tuple[float, float] = (2.2, 4.0)       # superellipse exponent (2 = ellipse)
+    tip_gap_mm_range: tuple[float, float] = (2.6, 4.2)            # onychodermal band -> fingertip
+    free_margin_mm_range: tuple[float, float] = (0.3, 2.2)        # white tip length
+    lunula_prob_index: float = 0.45
+    lunula_prob_thumb: float = 0.85
+    lunula_frac_range: tuple[float, float] = (0.14, 0.28)         # of the nail length
+    melanin_range: tuple[float, float] = (0.0, 0.8)               # skin tone, 0 light .. 1 dark
+    blood_range: tuple[float, float] = (0.8, 1.2)                 # nail-bed redness
+    n_wrinkles_range: tuple[int, int] = (3, 8)                    # knuckle creases
+    hangnail_prob: float = 0.35
+    n_marks_mean: float = 1.2                                     # freckles, small scars
+    tau_s_range: tuple[float, float] = (0.1, 0.4)                 # hemodynamic lag, issue 3
+    nail_f50_N: float = 2.6      # |Fz| of half response of nail-bed regions (≈96 % at 6 N)
+    nail_width_N: float = 0.95
+    skin_f50_N: float = 5.0      # skin regions: ≈94 % at 10 N
+    skin_width_N: float = 1.8
+    shear_width_N: float = 2.2   # odd shear response 2 sigma(F/w) - 1 (0.6 at 3 N)
+    response_gain_sd: float = 0.2        # log-normal spread of every region's amplitude
+    cross_weight_sd_per_N: float = 0.1   # pixels respond to all three directions (fig 4.5)
+    shift_x_px_per_N_mean_sd: tuple[float, float] = (0.9, 0.2)   # paper scale, fig 3.11
+    shift_y_px_per_N_mean_sd: tuple[float, float] = (0.7, 0.15)
+    widen_px_at_6N_mean_sd: tuple[float, float] = (2.5, 0.5)     # each side, distal finger
+    placement_offset_px: float = 25.0    # paper-scale spread of the reference nail centre
+    placement_angle_deg: float = 4.0     # spread of the finger axis about up/left
+
+
+@dataclass
+class ColourMap:
+    """One force-responsive region: ``M`` is added inside ``rows × cols`` of the patch."""
+
+    name: str
+    group: int                # 0 nail, 1 skin (index into Perfusion.force_eff_N)
+    weights_per_N: np.ndarray  # (3,)
+    bias: float
+    odd: bool                  # shear response 2 sigma - 1 instead of sigma - sigma(b)
+    rows: slice
+    cols: slice
+    rgb: np.ndarray            # (h, w, 3) float32 reflectance per unit response
+
+    def response(self, f_eff: np.ndarray) -> float:
+        """Response of this region to the lagged forces ``(2, 3)``."""
+        z = float(self.weights_per_N @ f_eff[self.group]) + self.bias
+        if self.odd:
+            return 2.0 / (1.0 + np.exp(-z)) - 1.0
+        return 1.0 / (1.0 + np.exp(-z)) - 1.0 / (1.0 + np.exp(-self.bias))
+
+
+@dataclass
+class Subject:
+    """One subject's finger (see the module docstring for frames and conventions).
+
+    Patch arrays are indexed ``[row, col]``; patch pixel ``(col, row)`` has canonical
+    coordinates ``(col + origin[0], row + origin[1])``.
+    """
+
+    seed_entropy: int
+    seed_key: tuple
+    finger: str
+    params: SubjectParams
+    frame_size: tuple[int, int]      # (width, height) the maps were built for
+    finger_scale: float
+    px_per_mm: float
+    origin: np.ndarray               # canonical coords of patch pixel (0, 0)
+    alpha: np.ndarray                # (H, W) finger coverage
+    base: np.ndarray                 # (H, W, 3) reflectance at rest
+    glare: np.ndarray                # (H, W) specular highlight (used if camera.glare)
+    colour_maps: list[ColourMap]
+    disp: np.ndarray                 # (3, H, W, 2) displacement per unit of cx, cy, cz (px)
+    shift_px_per_N: np.ndarray       # (2,) lateral, longitudinal nail shift
+    widen_px_at_6N: float
+    finger_contour: np.ndarray       # (m, 2) patch px, open U from one proximal end round the tip
+    nail_contour: np.ndarray         # (k, 2) patch px, closed
+    ref_centre_xy: np.ndarray        # frame px of the nail centre at Pose()
+    ref_angle_rad: float             # canonical -> frame rotation (clockwise positive)
+    tau_s: np.ndarray                # (2,) nail, skin
+    restraint: dict                  # geometry of the visible restraint (frame px)
+    info: dict = field(default_factory=dict)   # drawn anatomy, for reports
+    cache: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def patch_shape(self) -> tuple[int, int]:
+        return self.alpha.shape
+
+    def canonical_to_frame(self) -> np.ndarray:
+        """2×3 affine: patch px -> frame px at the reference placement."""
+        c, s = np.cos(self.ref_angle_rad), np.sin(self.ref_angle_rad)
+        r = np.array([[c, -s], [s, c]])
+        t = self.ref_centre_xy + r @ self.origin
+        return np.hstack([r, t[:, None]])
+
+    def displacement_coefficients(self, force_N: np.ndarray) -> np.ndarray:
+        """Coefficients ``(cx, cy, cz)`` of the three displacement fields for ``force_N``."""
+        f = np.asarray(force_N, float)
+        cx = self.shift_px_per_N[0] * f[0]
+        cy = self.shift_px_per_N[1] * f[1]
+        # tissue stiffens: widening saturates (tanh); a plate cannot pull the pad wider
+        cz = self.widen_px_at_6N * np.tanh(max(-f[2], 0.0) / 6.0) / np.tanh(1.0)
+        return np.array([cx, cy, cz])
+
+
+# ----------------------------------------------------------------------------- helpers
+
+def _smoothstep(e0: float, e1: float, x: np.ndarray) -> np.ndarray:
+    t = np.clip((x - e0) / (e1 - e0), 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+def _gauss(x: np.ndarray, mu: float, sd: float) -> np.ndarray:
+    return np.exp(-0.5 * ((x - mu) / sd) ** 2)
+
+
+def _resample_closed(pts: np.ndarray, n: int, start: float = 0.0) -> np.ndarray:
+    """``n`` points equally spaced in arc length along the closed polygon ``pts``."""
+    p = np.vstack([pts, pts[:1]])
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
+    t = (start + np.arange(n) / n) % 1.0 * s[-1]
+    return np.column_stack([np.interp(t, s, p[:, 0]), np.interp(t, s, p[:, 1])])
+
+
+def _resample_open(pts: np.ndarray, n: int) -> np.ndarray:
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+    t = np.linspace(0.0, s[-1], n)
+    return np.column_stack([np.interp(t, s, pts[:, 0]), np.interp(t, s, pts[:, 1])])
+
+
+def _coverage(polys: list[np.ndarray], shape: tuple[int, int]) -> np.ndarray:
+    """Anti-aliased coverage (0..1) of polygons given in patch px (pixel centres at integers)."""
+    k = SUPERSAMPLE
+    big = np.zeros((shape[0] * k, shape[1] * k), np.uint8)
+    shift = 4
+    fine = [np.round(((p + 0.5) * k - 0.5) * (1 << shift)).astype(np.int32) for p in polys]
+    cv2.fillPoly(big, fine, 255, lineType=cv2.LINE_8, shift=shift)
+    small = cv2.resize(big, (shape[1], shape[0]), interpolation=cv2.INTER_AREA)
+    return small.astype(np.float32) / 255.0
+
+
+def _smooth_noise(rng: np.random.Generator, shape: tuple[int, int], sigma: float | tuple[float, float]) -> np.ndarray:
+    """Unit-variance Gaussian-filtered white noise (texture)."""
+    sx, sy = (sigma, sigma) if np.isscalar(sigma) else sigma
+    n = rng.standard_normal(shape).astype(np.float32)
+    n = cv2.GaussianBlur(n, (0, 0), sigmaX=sx, sigmaY=sy, borderType=cv2.BORDER_REFLECT)
+    return n / max(float(n.std()), 1e-6)
+
+
+def _superellipse(a: float, b_top: float, b_bottom: float, p_top: float, p_bottom: float,
+                  n: int = 2000) -> np.ndarray:
+    """Closed outline centred at 0: half-width ``a``, extends ``b_top`` up (−y) and ``b_bottom`` down."""
+    t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    c, s = np.cos(t), np.sin(t)
+    up = s > 0
+    p = np.where(up, p_top, p_bottom)
+    x = a * np.sign(c) * np.abs(c) ** (2.0 / p)
+    y = np.where(up, -b_top, b_bottom) * np.abs(s) ** (2.0 / p)
+    return np.column_stack([x, y])
+
+
+def _seed_sequences(seed: int | np.random.SeedSequence, finger: str) -> tuple[np.random.SeedSequence, np.random.SeedSequence, int, tuple]:
+    """Person-level and finger-level seed sequences (same person for index and thumb)."""
+    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(int(seed))
+    key = tuple(ss.spawn_key)
+    person = np.random.SeedSequence(ss.entropy, spawn_key=key + (0,))
+    fing = np.random.SeedSequence(ss.entropy, spawn_key=key + (1 + FINGERS.index(finger),))
+    return person, fing, ss.entropy, key
+
+
+# ----------------------------------------------------------------------------- builder
+
+def make_subject(seed: int | np.random.SeedSequence, finger: str,
+                 params: SubjectParams | None = None,
+                 camera: "CameraParams | None" = None) -> Subject:
+    """Draw one subject's finger model.
+
+    Parameters
+    ----------
+    seed :
+        Integer or ``SeedSequence``; the same seed with ``finger`` index or thumb is the
+        same person (shared skin tone, nail colour, proportions).
+    finger :
+        ``"index"`` or ``"thumb"``.
+    params :
+        Distribution of subjects; :class:`SubjectParams` defaults if ``None``.
+    camera :
+        Frame size and finger scale the maps are built for (``CameraParams()`` if None).
+        Render with a camera of the same frame size and finger scale; AOI, noise, blur,
+        bit depth and glare may differ.
+    """
+    from fingernail.acquisition.sim.camera import CameraParams
+
+    if finger not in FINGERS:
+        raise ValueError(f"finger must be one of {FINGERS}, got {finger!r}")
+    P = params or SubjectParams()
+    cam = camera or CameraParams()
+    person_ss, finger_ss, entropy, key = _seed_sequences(seed, finger)
+    rp = np.random.default_rng(person_ss)   # person-level draws (fixed order!)
+    rf = np.random.default_rng(finger_ss)   # finger-level draws
+    ppm = PX_PER_MM_PAPER * cam.finger_scale
+    sc = cam.finger_scale
+    thumb = finger == "thumb"
+
+    # --- person-level draws ---------------------------------------------------------
+    width_index_mm = rp.normal(*P.finger_width_mm_mean_sd)
+    thumb_ratio = rp.normal(*P.thumb_width_ratio_mean_sd)
+    melanin = rp.uniform(*P.melanin_range)
+    blood = rp.uniform(*P.blood_range)
+    nail_frac_person = rp.normal(*P.nail_width_frac_mean_sd)
+    tau_nail = rp.uniform(*P.tau_s_range)
+    tau_skin = float(np.clip(tau_nail * rp.uniform(1.0, 1.4), *P.tau_s_range))
+    hue = rp.normal(0.0, 1.0, 3)                  # small individual colour cast
+    gain_person = np.exp(rp.normal(0.0, P.response_gain_sd * 0.6))
+
+    # --- finger-level anatomy -------------------------------------------------------
+    width_mm = width_index_mm * (thumb_ratio if thumb else 1.0) * np.exp(rf.normal(0, 0.02))
+    hw = 0.5 * width_mm * ppm                    # finger half-width, px
+    taper = rf.uniform(*P.finger_taper_range)
+    nail_frac = float(np.clip(nail_frac_person + rf.normal(0, 0.015), 0.52, 0.78))
+    a_n = nail_frac * hw                          # nail half-width
+    aspect = rf.normal(*(P.nail_aspect_thumb_mean_sd if thumb else P.nail_aspect_index_mean_sd))
+    L_n = float(np.clip(aspect, 0.65, 1.45)) * 2 * a_n   # nail-bed length (cuticle -> band)
+    p_side = rf.uniform(*P.nail_squareness_range)
+    p_dist = rf.uniform(1.8, 2.6)                 # onychodermal band is a flatter arc
+    b_d = 0.5 * L_n * rf.uniform(0.85, 1.0)
+    b_p = L_n - b_d
+    gap = rf.uniform(*P.tip_gap_mm_range) * ppm   # band -> fingertip outline
+    fm = min(rf.uniform(*P.free_margin_mm_range) * ppm, gap - 0.8 * ppm)
+    r_tip = hw * rf.uniform(0.85, 1.15)
+    p_tip = rf.uniform(2.0, 2.7)
+    lunula = rf.random() < (P.lunula_prob_thumb if thumb else P.lunula_prob_index)
+    lunula_h = rf.uniform(*P.lunula_frac_range) * L_n
+    n_wr = int(rf.integers(P.n_wrinkles_range[0], P.n_wrinkles_range[1] + 1))
+    hangnail = rf.random() < P.hangnail_prob
+    n_marks = int(rf.poisson(P.n_marks_mean))
+    y_tip = -(b_d + gap)                          # canonical y of the fingertip on the axis
+    y_cap = y_tip + r_tip                         # where the straight sides begin
+    y_end = b_p + rf.uniform(0.9, 1.3) * hw       # proximal end of the truth finger contour
+
+    # --- reference placement (frame px) ---------------------------------------------
+    W, H = cam.frame_width, cam.frame_height
+    off = rf.normal(0.0, 1.0, 2) * P.placement_offset_px * sc
+    # the nail sits slightly distal of the frame centre so the finger enters from the edge
+    centre = np.array([W / 2.0, H / 2.0]) + off + (np.array([-0.25 * hw, 0.0]) if thumb else np.array([0.0, -0.25 * hw]))
+    angle = (-np.pi / 2 if thumb else 0.0) + np.deg2rad(rf.normal(0.0, P.placement_angle_deg / 2))
+    # proximal extent: beyond the frame edge plus pose margin
+    far = (W - centre[0]) if thumb else (H - centre[1])
+    y_max = far / max(np.cos(angle if not thumb else angle + np.pi / 2), 0.5) + 40 * sc + hw * 0.3
+    margin = 14 * sc + 6
+    x_lim = hw * (1 + taper * (y_max - y_cap) / (2 * hw)) + margin
+    origin = np.array([np.floor(-x_lim), np.floor(y_tip - margin)])
+    Hp = int(np.ceil(y_max - origin[1])) + 1
+    Wp = int(np.ceil(x_lim - origin[0])) + 1
+    shape = (Hp, Wp)
+    ys = np.arange(Hp, dtype=np.float32) + np.float32(origin[1])
+    xs = np.arange(Wp, dtype=np.float32) + np.float32(origin[0])
+    X, Y = np.meshgrid(xs, ys)
+
+    # --- outlines (canonical coords) ------------------------------------------------
+    wob_f = rf.normal(0, 1, 4)
+    def half_width(y):
+        yy = np.maximum(y - y_cap, 0.0)
+        w = hw * (1.0 + taper * yy / (2 * hw))
+        w = w + 0.012 * hw * (wob_f[0] * np.sin(yy / (1.7 * hw) + wob_f[1]) + wob_f[2] * np.sin(yy / (0.7 * hw) + wob_f[3]))
+        return w
+    phi = np.linspace(0.0, np.pi, 600)
+    cap = np.column_stack([
+        half_width(y_cap) * np.sign(np.cos(phi)) * np.abs(np.cos(phi)) ** (2 / p_tip),
+        y_cap - r_tip * np.abs(np.sin(phi)) ** (2 / p_tip)])  # from +x side round the tip to -x
+    ys_side = np.linspace(y_cap, y_end, 400)[1:]
+    left = np.column_stack([-half_width(ys_side), ys_side])[::-1]      # proximal -> cap
+    right = np.column_stack([half_width(ys_side), ys_side])            # cap -> proximal
+    finger_open = np.vstack([left, cap[::-1], right])                  # -x proximal, tip, +x proximal
+    ys_long = np.linspace(y_end, y_max + margin, 50)[1:]
+    mask_poly = np.vstack([np.column_stack([-half_width(ys_long[::-1]), ys_long[::-1]]), finger_open,
+                           np.column_stack([half_width(ys_long), ys_long])])
+    nail_poly = _superellipse(a_n, b_d, b_p, p_dist, p_side)
+    # nail sides of real nails are flatter than the ends: blend towards squareness
+    wob_n = rf.normal(0, 0.006, 3)
+    tt = np.arctan2(nail_poly[:, 1], nail_poly[:, 0])
+    nail_poly = nail_poly * (1.0 + wob_n[0] * np.sin(2 * tt) + wob_n[1] * np.sin(3 * tt + wob_n[2] * 100))[:, None]
+    plate_poly = _superellipse(a_n * 0.985, b_d + fm, b_p, rf.uniform(2.0, 3.2), p_side)
+    # trimmed free edge: small irregularity
+    irr = 1.0 + 0.01 * _smooth_noise(rf, (1, len(plate_poly)), (25, 0.1))[0]
+    plate_poly = plate_poly * np.where(plate_poly[:, 1] < 0, irr, 1.0)[:, None]
+
+    to_px = lambda p: p - origin  # canonical -> patch px
+    a_f = _coverage([to_px(mask_poly)], shape)
+    a_nail = _coverage([to_px(nail_poly)], shape)
+    a_plate = np.maximum(_coverage([to_px(plate_poly)], shape), a_nail)
+    a_fm = np.clip(a_plate - a_nail, 0, 1) * a_f
+    if lunula:
+        lun = _superellipse(a_n * rf.uniform(0.6, 0.8), lunula_h, lunula_h, 2.0, 2.0)
+        lun[:, 1] += b_p
+        a_lun = cv2.GaussianBlur(_coverage([to_px(lun)], shape), (0, 0), 1.8 * sc + 0.5) * a_nail
+    else:
+        a_lun = np.zeros(shape, np.float32)
+
+    # --- shading: a cylinder/dome lit from above-behind -----------------------------
+    inside = (a_f > 0.5).astype(np.uint8)
+    d_in = cv2.distanceTransform(inside, cv2.DIST_L2, 5).astype(np.float32)
+    R = hw
+    nz = np.sqrt(np.clip(d_in * (2 * R - d_in), 0, None)) / R
+    nz = np.clip(nz, 0, 1)
+    shade = 0.42 + 0.58 * nz ** 0.7
+    shade *= (1.0 + 0.05 * np.clip(Y / (3 * hw), -1, 1)).astype(np.float32)  # LED behind: brighter proximally
+    nail_plate_d = cv2.distanceTransform((a_plate < 0.5).astype(np.uint8), cv2.DIST_L2, 5).astype(np.float32)
+    groove = 1.0 - 0.30 * np.exp(-nail_plate_d / (2.2 * sc + 0.8))    # shadow in the nail folds
+
+    # --- colours (linear reflectance) -----------------------------------------------
+    light_skin = np.array([0.80, 0.60, 0.50])
+    dark_skin = np.array([0.42, 0.27, 0.19])
+    skin_rgb = light_skin * (1 - melanin) + dark_skin * melanin
+    skin_rgb = skin_rgb * (1 + 0.025 * hue)
+    bed_rgb = np.array([0.86, 0.56 - 0.08 * (blood - 1), 0.56 - 0.06 * (blood - 1)]) * (1 - 0.25 * melanin) \
+        + 0.04 * (hue * np.array([1, 0.5, 0.5]))
+    lun_rgb = np.array([0.90, 0.80, 0.76]) * (1 - 0.12 * melanin)
+    fm_rgb = np.array([0.93, 0.90, 0.82]) * rf.uniform(0.92, 1.0)
+    tip_rgb = skin_rgb * np.array([1.03, 0.94, 0.96])   # hyponychium / fold skin, pinker
+
+    tex_fine = _smooth_noise(rf, shape, 0.8 * sc + 0.3)
+    tex_mid = _smooth_noise(rf, shape, 3.0 * sc + 0.5)
+    tex_low = _smooth_noise(rf, shape, 14.0 * sc + 1.0)
+    pores = (rf.random(shape) < 0.004).astype(np.float32)
+    pores = cv2.GaussianBlur(pores, (0, 0), 0.9 * sc + 0.4) * 6.0
+    lum_skin = 1.0 + 0.025 * tex_fine + 0.03 * tex_mid + 0.04 * tex_low - 0.15 * np.clip(pores, 0, 1)
+    blotch = 0.05 * tex_low[..., None] * np.array([0.6, 1.0, 0.8], np.float32)  # redder patches
+    skin = (skin_rgb[None, None, :].astype(np.float32) * lum_skin[..., None]) * (1 - blotch)
+
+    # periungual skin: pinker near the nail and at the tip
+    near_nail = np.exp(-nail_plate_d / (0.15 * hw))[..., None]
+    tipness = _smoothstep(-b_d + 0.02 * hw, y_tip, Y)[..., None]
+    skin = skin * (1 - 0.6 * near_nail - 0.5 * tipness * (1 - near_nail)) + \
+        tip_rgb.astype(np.float32) * (0.6 * near_nail + 0.5 * tipness * (1 - near_nail))
+
+    # wrinkles: creases over the distal joint and fine cross-hatching (drawn 2× and blurred)
+    k2 = 2
+    crease = np.zeros((Hp * k2, Wp * k2), np.uint8)
+    y_joint = b_p + rf.uniform(0.35, 0.75) * hw
+    for i in range(n_wr):
+        y0 = y_joint + rf.normal(0.0, 0.18 * hw)
+        bend = rf.uniform(-0.08, 0.12) * hw
+        xs_c = np.linspace(-1.05, 1.05, 40) * hw * rf.uniform(0.55, 1.0) + rf.normal(0, 0.1 * hw)
+        yc = y0 + bend * (xs_c / hw) ** 2 + 1.0 * sc * np.sin(xs_c / (rf.uniform(8, 20) * sc) + rf.uniform(0, 6))
+        pts = np.round((np.column_stack([xs_c, yc]) - origin + 0.5) * k2 * 16 - 8).astype(np.int32)
+        cv2.polylines(crease, [pts], False, int(rf.uniform(120, 255)), max(1, int(round(rf.uniform(1.5, 3.5) * sc))),
+                      cv2.LINE_AA, shift=4)
+    n_hatch = int(120 * (hw / 100.0))
+    for i in range(n_hatch):  # fine skin lines, mostly away from the nail
+        c0 = np.array([rf.uniform(-hw, hw), rf.uniform(y_tip + 0.2 * hw, y_max)])
+        ang = rf.choice([0.6, -0.6, 0.05]) + rf.normal(0, 0.25)
+        ln = rf.uniform(6, 22) * sc
+        d = np.array([np.cos(ang), np.sin(ang)]) * ln / 2
+        pts = np.round((np.stack([c0 - d, c0 + d]) - origin + 0.5) * k2 * 16 - 8).astype(np.int32)
+        cv2.polylines(crease, [pts], False, int(rf.uniform(40, 110)), 1, cv2.LINE_AA, shift=4)
+    crease_f = cv2.resize(crease, (Wp, Hp), interpolation=cv2.INTER_AREA).astype(np.float32) / 255.0
+    crease_f = cv2.GaussianBlur(crease_f, (0, 0), 0.6 * sc + 0.3) * (1 - a_plate)
+    skin = skin * (1 - 0.22 * crease_f[..., None] * np.array([0.85, 1.0, 1.0], np.float32))
+
+    # marks: freckles / small scars
+    for i in range(n_marks):
+        c0 = np.array([rf.uniform(-0.9 * hw, 0.9 * hw), rf.uniform(y_tip + 0.3 * hw, y_end + 0.5 * hw)])
+        r0 = rf.uniform(1.5, 4.0) * sc + 0.6
+        g = np.exp(-0.5 * ((X - c0[0]) ** 2 + (Y - c0[1]) ** 2) / r0 ** 2)[..., None]
+        col = np.array([0.55, 0.40, 0.32]) if rf.random() < 0.6 else np.array([0.95, 0.55, 0.55])
+        skin = skin * (1 - 0.5 * g) + (skin_rgb * col / np.array([0.8, 0.6, 0.5]) * 0.8).astype(np.float32) * 0.5 * g
+
+    # nail: bed colour with longitudinal ridges, lunula, free margin, gloss
+    ridges = _smooth_noise(rf, shape, (0.7 * sc + 0.3, 25 * sc + 2))
+    bed_var = 1.0 + 0.025 * ridges + 0.02 * tex_mid
+    ln_ = np.where(Y < 0, -Y / b_d, -Y / b_p)    # -1 cuticle .. +1 onychodermal band
+    bed = bed_rgb[None, None, :].astype(np.float32) * bed_var[..., None]
+    bed = bed * (1 - 0.06 * _gauss(ln_, 0.92, 0.08)[..., None] * np.array([0.5, 1.0, 1.0], np.float32))  # onychodermal band
+    bed = bed * (1 - a_lun[..., None]) + lun_rgb.astype(np.float32) * a_lun[..., None]
+    fmv = 1.0 + 0.02 * tex_fine + 0.03 * ridges
+    fm_col = fm_rgb[None, None, :].astype(np.float32) * fmv[..., None]
+    gloss = 1.0 + 0.06 * np.exp(-0.5 * ((X / (0.5 * a_n)) ** 2 + ((Y + 0.1 * L_n) / (0.6 * L_n)) ** 2))
+    nail_shade = (0.55 + 0.45 * nz ** 0.5) * gloss
+
+    skin_sh = skin * (shade * groove)[..., None]
+    nail_col = bed * nail_shade[..., None]
+    fm_c = fm_col * nail_shade[..., None]
+    base = skin_sh * (1 - a_plate)[..., None] + nail_col * a_nail[..., None] + fm_c * a_fm[..., None]
+    base = base + skin_sh * np.clip(a_plate - a_nail - a_fm, 0, 1)[..., None]  # plate beyond the finger
+
+    if hangnail:
+        side = rf.choice([-1.0, 1.0])
+        yh = rf.uniform(-0.1, 0.8) * b_p
+        xh = side * (a_n + rf.uniform(1.5, 3.5) * sc)
+        ang = side * rf.uniform(0.3, 0.8) + np.pi / 2
+        ln = rf.uniform(8, 16) * sc
+        d = np.array([np.cos(ang), np.sin(ang)]) * ln
+        flap = np.zeros((Hp * k2, Wp * k2), np.uint8)
+        pts = np.round((np.stack([[xh, yh], [xh + d[0], yh + d[1]]]) - origin + 0.5) * k2 * 16 - 8).astype(np.int32)
+        cv2.polylines(flap, [pts], False, 255, max(1, int(round(2.2 * sc))), cv2.LINE_AA, shift=4)
+        flap_f = cv2.resize(flap, (Wp, Hp), interpolation=cv2.INTER_AREA).astype(np.float32) / 255.0
+        sh = np.roll(flap_f, (int(round(1.5 * sc)) + 1, 0), axis=(0, 1))
+        base = base * (1 - 0.25 * sh[..., None] * (1 - flap_f[..., None])) * (1 - a_plate[..., None] * 0)
+        base = base * (1 - flap_f[..., None]) + (np.array([0.95, 0.82, 0.75]) * skin_rgb / 0.75).astype(np.float32) * flap_f[..., None] * (1 - a_nail[..., None]) \
+            + base * flap_f[..., None] * a_nail[..., None]
+
+    base = np.clip(base, 0, 1).astype(np.float32)
+
+    # --- glare (optional specular highlights on the nail plate and skin) -------------
+    gx, gy = rf.normal(0, 0.25 * a_n), rf.normal(-0.1 * L_n, 0.15 * L_n)
+    glare = 0.9 * np.exp(-0.5 * (((X - gx) / (0.35 * a_n)) ** 2 + ((Y - gy) / (0.12 * L_n)) ** 2)) * a_plate
+    glare += 0.25 * np.exp(-0.5 * (((X - 0.5 * hw) / (0.1 * hw)) ** 2 + ((Y - b_p - 0.6 * hw) / (0.5 * hw)) ** 2)) * a_f
+    glare = glare.astype(np.float32)
+
+    # --- colour response maps (figs 2.23, 2.24, 3.13, 4.4) ---------------------------
+    an = X / a_n
+    nail_in = a_nail
+    skin_out = a_f * (1 - a_plate)
+    bandwin = _smoothstep(-1.15, -0.9, ln_) * (1 - _smoothstep(1.0, 1.3, ln_))
+    green_heavy = lambda r, g, b: np.array([r, g, b], np.float32)
+    def gain():
+        return float(gain_person * np.exp(rf.normal(0.0, P.response_gain_sd)))
+    def cross(primary: int, w: float) -> np.ndarray:
+        v = rf.normal(0.0, P.cross_weight_sd_per_N, 3)
+        v[primary] = w
+        return v
+    nz_w, nz_b = -1.0 / P.nail_width_N, -P.nail_f50_N / P.nail_width_N
+    sk_w, sk_b = -1.0 / P.skin_width_N, -P.skin_f50_N / P.skin_width_N
+    shear = 1.0 / P.shear_width_N
+    side_skin = skin_out * np.exp(-0.5 * ((np.abs(X) - a_n) / (0.12 * hw)) ** 2) * bandwin
+    maps_spec = [
+        # name, group, weights, bias, odd, shape, rgb
+        ("z_nail_distal", 0, cross(2, nz_w), nz_b, False,
+         nail_in * _gauss(ln_, 0.68 + rf.normal(0, 0.05), 0.2) * (1 - 0.35 * an ** 2), green_heavy(0.05, 0.17, 0.11)),
+        ("z_nail_proximal", 0, cross(2, nz_w), nz_b, False,
+         nail_in * _gauss(ln_, -0.55, 0.35) * (1 - a_lun), green_heavy(0.005, -0.07, -0.035)),
+        ("z_skin_sides", 1, cross(2, sk_w), sk_b, False, side_skin, green_heavy(0.0, -0.07, -0.045)),
+        ("z_skin_distal", 1, cross(2, sk_w), sk_b, False,
+         skin_out * _smoothstep(-b_d - 0.3 * fm, -b_d - fm - 0.15 * gap, Y) * np.exp(-0.5 * (X / (0.75 * hw)) ** 2),
+         green_heavy(0.045, 0.12, 0.085)),
+        ("z_skin_proximal", 1, cross(2, sk_w), sk_b, False,
+         skin_out * _gauss(Y, b_p + 0.3 * hw, 0.3 * hw) * np.exp(-0.5 * (X / (0.8 * hw)) ** 2),
+         green_heavy(0.01, -0.05, -0.03)),
+        ("x_asymmetric", 0, cross(0, shear), 0.0, True,
+         nail_in * np.tanh(2.2 * an) * (0.6 + 0.4 * _gauss(ln_, 0.2, 0.7)) + 0.6 * side_skin * np.sign(X),
+         green_heavy(0.025, 0.11, 0.065)),
+        ("y_bands", 0, cross(1, shear), 0.0, True,
+         nail_in * (_gauss(ln_, 0.78, 0.14) - 0.8 * _gauss(ln_, 0.05, 0.22)), green_heavy(0.025, 0.11, 0.065)),
+    ]
+    colour_maps = []
+    for name, grp, w, b, odd, shp, rgb in maps_spec:
+        shp = shp.astype(np.float32)
+        nzr = np.abs(shp) > 1e-3
+        rr, cc = np.any(nzr, axis=1), np.any(nzr, axis=0)
+        if not rr.any():
+            continue
+        r0, r1 = np.argmax(rr), len(rr) - np.argmax(rr[::-1])
+        c0, c1 = np.argmax(cc), len(cc) - np.argmax(cc[::-1])
+        m = shp[r0:r1, c0:c1, None] * (rgb * gain() * (1 - 0.3 * melanin))[None, None, :]
+        colour_maps.append(ColourMap(name, grp, np.asarray(w, float), float(b), odd,
+                                     slice(int(r0), int(r1)), slice(int(c0), int(c1)), m.astype(np.float32)))
+
+    # --- displacement fields (fig 3.11; distal flattening under Fz) -----------------
+    Sx = 1.0 - _smoothstep(a_n * 1.05, hw * 0.97, np.abs(X))
+    Sy = _smoothstep(y_tip, -b_d - fm - 0.1 * (gap - fm), Y) * (1.0 - _smoothstep(b_p + 0.1 * hw, b_p + 1.0 * hw, Y))
+    Wn = (Sx * Sy).astype(np.float32)
+    Tz = 1.0 - _smoothstep(-0.3 * b_d, b_p + 0.6 * hw, Y)
+    disp = np.zeros((3, Hp, Wp, 2), np.float32)
+    disp[0, ..., 0] = Wn                         # +x per unit cx
+    disp[1, ..., 1] = -Wn                        # distal (−y) per unit cy
+    disp[2, ..., 0] = np.sign(X) * _smoothstep(a_n * 0.9, hw, np.abs(X)) * Tz
+    disp[2, ..., 1] = -0.6 * (1.0 - _smoothstep(y_tip, -b_d - fm, Y)) * np.exp(-0.5 * (X / hw) ** 2)
+
+    shift = np.array([max(0.2, rf.normal(*P.shift_x_px_per_N_mean_sd)),
+                      max(0.2, rf.normal(*P.shift_y_px_per_N_mean_sd))]) * sc
+    widen = max(0.5, rf.normal(*P.widen_px_at_6N_mean_sd)) * sc
+
+    # --- restraint: cradle walls beside the proximal finger and a strap across it ----
+    restraint = {
+        "wall_gap_px": float(rf.uniform(18, 40) * sc),
+        "wall_width_px": float(rf.uniform(60, 90) * sc),
+        "wall_start_y": float(b_p + rf.uniform(0.2, 0.6) * hw),
+        "strap_y": float(y_end + rf.uniform(0.35, 0.6) * hw),
+        "strap_h": float(rf.uniform(45, 70) * sc),
+        "grey": float(rf.uniform(0.10, 0.16)),
+        "half_width_px": float(hw),
+    }
+
+    finger_c = _resample_open(finger_open, N_FINGER_POINTS) - origin
+    nail_c = _resample_closed(nail_poly, N_NAIL_POINTS) - origin
+    info = dict(finger_width_mm=float(width_mm), nail_width_px=float(2 * a_n), nail_length_px=float(L_n),
+                free_margin_px=float(fm), lunula=bool(lunula), melanin=float(melanin), hangnail=bool(hangnail),
+                n_wrinkles=n_wr, n_marks=n_marks, squareness=float(p_side), tip_y=float(y_tip),
+                nail_half_lengths=(float(b_d), float(b_p)), finger_half_width_px=float(hw))
+    return Subject(
+        seed_entropy=int(entropy), seed_key=key, finger=finger, params=P,
+        frame_size=(W, H), finger_scale=float(cam.finger_scale), px_per_mm=float(ppm), origin=origin,
+        alpha=a_f.astype(np.float32), base=base, glare=glare, colour_maps=colour_maps, disp=disp,
+        shift_px_per_N=shift, widen_px_at_6N=float(widen), finger_contour=finger_c, nail_contour=nail_c,
+        ref_centre_xy=centre, ref_angle_rad=float(angle), tau_s=np.array([tau_nail, tau_skin]),
+        restraint=restraint, info=info)
