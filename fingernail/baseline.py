@@ -83,7 +83,8 @@ def _block_factor(box: CropBox, target_pixels: int | None) -> int:
         return 1
     if target_pixels < 1:
         raise ValueError(f"target_pixels must be >= 1, got {target_pixels}")
-    return max(1, int(np.floor(np.sqrt(box.width * box.height / target_pixels))))
+    k = int(np.floor(np.sqrt(box.width * box.height / target_pixels)))
+    return max(1, min(k, box.width, box.height))  # at least one block fits
 
 
 def crop_pixels(
@@ -106,8 +107,8 @@ def crop_pixels(
         ``"red"``, ``"green"`` (the pipeline's EigenNail channel) or ``"blue"``.
     target_pixels
         If given, block-average by the integer factor ``floor(sqrt(area / target))`` so the
-        result has about (at least) ``target_pixels`` pixels; trailing rows/columns that do
-        not fill a block are dropped.
+        result has about ``target_pixels`` pixels (between a quarter of it and, up to
+        the dropped trailing rows/columns that do not fill a block, a little over it).
 
     Returns
     -------

@@ -28,7 +28,7 @@ def _panel(ax: plt.Axes, stats: pd.DataFrame, by: list[str], title: str) -> None
             sel = sel[sel[col] == val]
         sel = sel.set_index("direction").reindex(directions)
         n = int(np.nanmax(sel["n_subjects"].to_numpy(dtype=float))) if len(sel) else 0
-        label = (" / ".join(str(v) for v in g) if g else "all data sets") + f" (n={n})"
+        label = (" / ".join(str(v) for v in g) if g else "all data sets") + f" (n={n} subjects)"
         ci = sel["ci_N"].to_numpy(dtype=float)
         ax.bar(x + (gi - (len(groups) - 1) / 2) * width, sel["mean_N"].to_numpy(dtype=float), width,
                yerr=np.where(np.isfinite(ci), ci, 0.0), capsize=3, label=label)
@@ -36,7 +36,6 @@ def _panel(ax: plt.Axes, stats: pd.DataFrame, by: list[str], title: str) -> None
     ax.set_xlabel("force direction")
     ax.set_title(title)
     ax.grid(axis="y", alpha=0.3)
-    ax.legend(fontsize=8)
 
 
 def figure_force_rms(
@@ -79,7 +78,10 @@ def figure_force_rms(
                "EigenNail, fixed unregistered crop")
     axes[0, 0].set_ylabel(f"force prediction RMS error (N), mean ± {pct} CI")
     axes[0, 0].set_ylim(bottom=0)
-    fig.tight_layout()
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    # one legend under the panels: it never hides a bar, whatever the bar heights
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 4), fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.09, 1, 1))
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=120, format="png")
     plt.close(fig)
