@@ -58,12 +58,13 @@ Model building and fitting (``fingernail.aam``)::
 """
 
 from fingernail.aam.build import build_aam
+from fingernail.aam.init import InitParams, initialise
 from fingernail.aam.model import AAM, AAMParams, FORMAT_VERSION
 from fingernail.aam.search import FitParams, FitResult, Pose, fit, sample_texture
 from fingernail.aam.texture import CHANNELS
 from fingernail.contours import (POINT_VARIANTS, ContourError, Landmarks,
                                  smooth_landmarks)
 
-__all__ = ["AAM", "AAMParams", "CHANNELS", "FORMAT_VERSION", "FitParams", "FitResult",
+__all__ = ["AAM", "AAMParams", "CHANNELS", "FORMAT_VERSION", "FitParams", "FitResult", "InitParams", "initialise",
            "Landmarks", "ContourError", "POINT_VARIANTS", "Pose", "build_aam", "fit",
            "sample_texture", "smooth_landmarks"]

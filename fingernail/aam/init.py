@@ -1,0 +1,145 @@
+"""Automatic initialisation: find the finger in a whole image without a manual pose.
+
+A coarse exhaustive search at a low pyramid level: the mean shape is placed on a grid of
+translations over the image × a few rotations × a few scales, each placement is scored by
+the relative normalised texture residual of the mean appearance (the AAM search's own
+measure), and the best few well-separated placements are refined by :func:`fit`; the
+lowest final residual wins.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from fingernail.aam.model import AAM
+from fingernail.aam.search import FitParams, FitResult, Pose, fit, pyramid
+from fingernail.aam.texture import normalise
+
+
+@dataclass(frozen=True)
+class InitParams:
+    """Settings of :func:`initialise`.
+
+    Attributes
+    ----------
+    level
+        Pyramid level of the coarse search; None = the coarsest level whose reference
+        frame has at least ``min_pixels`` pixels.
+    min_pixels
+        See ``level``.
+    rotations
+        Rotations (rad) of the mean shape tried, relative to the model's mean orientation.
+    scales
+        Scales tried.
+    candidates
+        How many of the best, mutually separated placements are refined by ``fit``.
+    fit_params
+        Settings of the refining searches.
+    """
+
+    level: int | None = None
+    min_pixels: int = 150
+    rotations: tuple[float, ...] = (-0.2, -0.1, 0.0, 0.1, 0.2)
+    scales: tuple[float, ...] = (0.9, 1.0, 1.1)
+    candidates: int = 3
+    fit_params: FitParams = FitParams()
+
+
+def _level(model: AAM, p: InitParams) -> int:
+    if p.level is not None:
+        if not 0 <= p.level < len(model.levels):
+            raise ValueError(f"init level must lie in 0..{len(model.levels) - 1}")
+        return p.level
+    for l in range(len(model.levels) - 1, -1, -1):
+        if model.levels[l].frame.n_pixels >= p.min_pixels:
+            return l
+    return 0
+
+
+def coarse_scores(model: AAM, image: np.ndarray, level: int, params: InitParams,
+                  rng: np.random.Generator | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Candidate poses ``(k, 4)`` as ``(tx, ty, theta, scale)`` (level-0 pixels) and their
+    scores ``(k,)`` (lower is better) over every translation of the level image.
+
+    The score of a placement is 1 − the zero-mean normalised correlation between the image
+    and the mean texture drawn at that rotation and scale, over the mesh's pixels (a
+    monotone proxy of the normalised residual that ``cv2.matchTemplate`` computes for all
+    translations at once). ``rng`` is accepted for interface stability; the search is
+    exhaustive and deterministic.
+    """
+    lv = model.levels[level]
+    img = pyramid(model, image, level + 1)[level]
+    h, w = img.shape[:2]
+    sc = 0.5 ** level
+    offset = lv.frame.shape[0] - model.mean_shape[0] * sc  # frame px = model·sc + offset
+    tex = model.texture_image(lv.texture.mean, level).astype(np.float32)
+    msk = model.texture_image(np.ones(len(lv.texture.mean)), level).astype(np.float32)
+    radius = float(np.abs(lv.frame.pixels - offset).max()) + 2.0
+    poses, scores = [], []
+    for th in params.rotations:
+        for s in params.scales:
+            half = int(np.ceil(radius * s)) + 1
+            size = 2 * half + 1
+            if size >= min(h, w):
+                continue
+            c, sn = s * np.cos(th), s * np.sin(th)
+            # frame px p -> template px: sR(p − offset) + half
+            a = np.array([[c, -sn], [sn, c]])
+            aff = np.hstack([a, (half - a @ offset)[:, None]])
+            t_img = cv2.warpAffine(tex, aff, (size, size), flags=cv2.INTER_LINEAR)
+            t_msk = cv2.warpAffine(msk, aff, (size, size), flags=cv2.INTER_LINEAR)
+            if t_img.ndim == 2:
+                t_img, t_msk = t_img[:, :, None], t_msk[:, :, None]
+            t_msk = (t_msk > 0.999).astype(np.float32)
+            res = cv2.matchTemplate(img, t_img, cv2.TM_CCOEFF_NORMED, mask=t_msk)
+            res = np.nan_to_num(res, nan=-1.0, posinf=-1.0, neginf=-1.0)
+            ys, xs = np.mgrid[0:res.shape[0], 0:res.shape[1]]
+            t = np.column_stack([xs.ravel() + half, ys.ravel() + half]) / sc
+            poses.append(np.column_stack([t, np.full((len(t), 2), (th, s))]))
+            scores.append(1.0 - res.ravel())
+    if not poses:
+        raise ValueError(f"image {w}x{h} at level {level} is smaller than the model")
+    return np.concatenate(poses), np.concatenate(scores)
+
+
+def initialise(model: AAM, image: np.ndarray, rng: np.random.Generator | None = None,
+               params: InitParams = InitParams()) -> FitResult:
+    """Find the finger in a whole image and fit the model there.
+
+    Parameters
+    ----------
+    model
+        A built AAM.
+    image
+        The whole image (e.g. the area of interest).
+    rng
+        Optional generator: jitters the translation grid (None = a fixed grid).
+    params
+        :class:`InitParams`.
+
+    Returns
+    -------
+    FitResult
+        The best refined fit; its ``landmarks`` / ``pose`` start a sequential search.
+    """
+    level = _level(model, params)
+    poses, scores = coarse_scores(model, image, level, params, rng)
+    order = np.argsort(scores, kind="stable")
+    sep = 0.25 * model.size / np.sqrt(model.n_landmarks)  # ≈ a quarter of the shape radius
+    chosen: list[np.ndarray] = []
+    for i in order:
+        p = poses[i]
+        if all(np.hypot(*(p[:2] - c[:2])) > sep for c in chosen):
+            chosen.append(p)
+        if len(chosen) >= params.candidates:
+            break
+    best = None
+    for p in chosen:
+        res = fit(model, image, Pose(p[0], p[1], p[2], p[3]), params.fit_params)
+        if best is None or res.residual < best.residual:
+            best = res
+    return best
