@@ -13,6 +13,9 @@ validate(config, "config/schema/config.schema.yaml")
 
 include: "rules/common.smk"
 include: "rules/ingest.smk"
+include: "rules/register.smk"
+include: "rules/evaluate.smk"
+include: "rules/study.smk"
 
 
 rule all:

@@ -1,5 +1,7 @@
 # Helpers shared by every rule file: the study's sessions, path patterns, wildcard
 # constraints and the get_* input functions.
+import os
+
 from fingernail.io.paths import SessionId
 from fingernail.io.session import REGION_ORDER_LENGTH
 
@@ -22,10 +24,16 @@ SID = "{subject}/{finger}_{led}"
 TRAJECTORIES = [f"{k:02d}" for k in range(1, REGION_ORDER_LENGTH + 1)]
 
 
+VARIANTS = config["analysis"]["variants"]
+# the study summary is made for the standard model when it is configured, else the first
+STANDARD = "75_rgb" if "75_rgb" in VARIANTS else VARIANTS[0]
+
+
 wildcard_constraints:
     subject=r"S\d{2,3}",
     finger="index|thumb",
     led="white|green",
+    variant=r"(75|50|25|15|6|sides)_(rgb|gray|red|green|blue)",
 
 
 def session_targets(pattern, subject=None):
@@ -50,10 +58,30 @@ def get_session_images(wildcards):
     return RAW.format(**wildcards) + "/images"
 
 
+def get_truth_dir(wildcards):
+    """The session's truth directory when it has (or will have) one, else ''."""
+    d = TRUTH.format(**wildcards)
+    return d if SIMULATE or os.path.isdir(d) else ""
+
+
+def get_truth_files(wildcards):
+    d = get_truth_dir(wildcards)
+    return [d + "/truth.parquet", d + "/contours.npz"] if d else []
+
+
+PER_VARIANT = (
+    RES + "/regerror/{variant}.parquet",
+    RES + "/validation/eigennail/{variant}.parquet",
+    RES + "/validation/eigennail_fixedcrop/{variant}.parquet",
+)
+
+
 def get_all_targets(subject=None):
-    """Every final artefact of the study, or of one subject."""
-    return [
-        f
-        for pattern in (RES + "/log.parquet", RES + "/forces.parquet")
-        for f in session_targets(pattern, subject)
-    ]
+    """Every final artefact of the study, or of one subject (without the study summary)."""
+    files = [f for f in session_targets(RES + "/log.parquet", subject)]
+    for variant in VARIANTS:
+        for pattern in PER_VARIANT:
+            files += session_targets(pattern.replace("{variant}", variant), subject)
+    if subject is None:
+        files += [RESULTS + "/study/summary.parquet", RESULTS + "/study/figures/force_rms.png"]
+    return files

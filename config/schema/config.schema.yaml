@@ -85,3 +85,76 @@ properties:
           bits:
             enum: [8, 16]
             default: 8
+  analysis:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      variants:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items:
+          type: string
+          pattern: "^(75|50|25|15|6|sides)_(rgb|gray|red|green|blue)$"
+        default: [75_rgb]
+      simulated_annotator:
+        type: boolean
+        default: true
+      training:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          core_shear_N:
+            type: number
+            exclusiveMinimum: 0
+            default: 0.5
+      registration:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          max_passes:
+            type: integer
+            minimum: 1
+            default: 3
+          jump_factor:
+            type: number
+            minimum: 1
+            default: 1.5
+          group_method:
+            enum: [all, force, runs]
+            default: all
+      registration_error:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          kernel_width_N:
+            type: number
+            exclusiveMinimum: 0
+            default: 0.25
+          cutoff_N:
+            type: number
+            exclusiveMinimum: 0
+            default: 0.5
+      validation:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          n_splits:
+            type: integer
+            minimum: 1
+            default: 100
+          validation_fraction:
+            type: number
+            exclusiveMinimum: 0
+            exclusiveMaximum: 1
+            default: 0.25
+          variance_kept:
+            type: number
+            exclusiveMinimum: 0
+            maximum: 1
+            default: 0.99

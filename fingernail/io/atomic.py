@@ -66,19 +66,41 @@ def write_json(path: str | os.PathLike[str], obj: Any) -> None:
     write_text(path, json.dumps(obj, indent=2, sort_keys=True) + "\n")
 
 
-def write_parquet(path: str | os.PathLike[str], table: Any) -> None:
+SUMMARY_KEY = b"fingernail.summary"
+
+
+def write_parquet(path: str | os.PathLike[str], table: Any, summary: dict | None = None) -> None:
     """Write a pandas DataFrame or pyarrow Table to Parquet atomically.
 
     Written without pandas' index and with a fixed writer configuration so that the same
-    data gives the same bytes.
+    data gives the same bytes. ``summary`` (JSON-serialisable data-set figures, e.g. the
+    RMS of a per-image table) is kept in the file's schema metadata; read it back with
+    :func:`read_parquet_summary`.
     """
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     if not isinstance(table, pa.Table):
         table = pa.Table.from_pandas(table, preserve_index=False)
+    if summary is not None:
+        meta = dict(table.schema.metadata or {})
+        meta[SUMMARY_KEY] = json.dumps(summary, sort_keys=True).encode("utf-8")
+        table = table.replace_schema_metadata(meta)
     with atomic_path(path) as tmp:
         pq.write_table(table, tmp, compression="zstd", store_schema=True)
+
+
+def write_csv(path: str | os.PathLike[str], frame: Any) -> None:
+    """Write a pandas DataFrame as CSV (no index) atomically, for people to read."""
+    write_text(path, frame.to_csv(index=False, float_format="%.6g"))
+
+
+def read_parquet_summary(path: str | os.PathLike[str]) -> dict:
+    """The ``summary`` stored by :func:`write_parquet` (empty dict if none)."""
+    import pyarrow.parquet as pq
+
+    meta = pq.read_schema(path).metadata or {}
+    return json.loads(meta[SUMMARY_KEY]) if SUMMARY_KEY in meta else {}
 
 
 def write_npz(path: str | os.PathLike[str], compressed: bool = True, **arrays: np.ndarray) -> None:

@@ -1,0 +1,120 @@
+"""Where the clicks of a training image come from.
+
+A session's own ``annotations/`` (hand-clicked) come first. For a simulated session, and
+only when the configuration allows it, the simulated annotator supplies the clicks from
+the ground truth. Otherwise :class:`AnnotationsNeeded` lists exactly which images need
+annotating and in what format.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from fingernail.io import Annotation, DataError, Session, annotation_path, image_name, read_annotations
+from fingernail.io.truth import read_truth
+from fingernail.seeds import derive_rng
+
+SOURCE_SESSION = "session"
+SOURCE_SIMULATED = "simulated"
+
+
+class AnnotationsNeeded(DataError):
+    """Training images without clicks, and no allowed way to get them."""
+
+    def __init__(self, session_dir: Path, images: Sequence[str]) -> None:
+        self.images = list(images)
+        example = (
+            '{"image": "%s", "finger": [[x, y], ...], "nail": [[x, y], ...], "annotator": "your name"}'
+            % self.images[0]
+        )
+        super().__init__(
+            session_dir / "annotations",
+            f"{len(self.images)} training image(s) need hand-clicked contours: "
+            + ", ".join(self.images)
+            + ". Write one JSON file per image, annotations/<image number>.json, as " + example
+            + " — finger: an open polyline (at least 4 points) around the outside edge of the finger;"
+            " nail: a closed loop (at least 4 points, first point not repeated) along the nail edge"
+            " inside the free margin.",
+        )
+
+
+@dataclass
+class AnnotationSource:
+    """Supplies the clicks of any image of one session.
+
+    Parameters
+    ----------
+    session
+        The session (its ``annotations/`` are read once).
+    truth_dir
+        ``data/truth/...`` of a simulated session, or None.
+    allow_simulated
+        Whether the simulated annotator may click where the session has no annotation.
+    study_seed
+        Seeds the simulated annotator per image (stable whatever order images are asked in).
+    """
+
+    session: Session
+    truth_dir: Path | None
+    allow_simulated: bool
+    study_seed: int
+
+    def __post_init__(self) -> None:
+        assert self.session.path is not None
+        self._own = read_annotations(self.session.path)
+        self._truth = None
+
+    @property
+    def can_simulate(self) -> bool:
+        return bool(self.allow_simulated and self.session.simulated and self.truth_dir is not None)
+
+    def missing(self, numbers: Sequence[int]) -> list[int]:
+        """Images among ``numbers`` that can get no clicks."""
+        if self.can_simulate:
+            return []
+        return [int(k) for k in numbers if int(k) not in self._own]
+
+    def require(self, numbers: Sequence[int]) -> None:
+        """Raise :class:`AnnotationsNeeded` unless every image can be annotated."""
+        missing = self.missing(numbers)
+        if missing:
+            assert self.session.path is not None
+            raise AnnotationsNeeded(self.session.path, [image_name(k) for k in missing])
+
+    def get(self, number: int) -> tuple[Annotation, str]:
+        """The clicks of image ``number`` and their source (``session`` or ``simulated``)."""
+        number = int(number)
+        if number in self._own:
+            return self._own[number], SOURCE_SESSION
+        self.require([number])
+        return self._simulate(number), SOURCE_SIMULATED
+
+    def _simulate(self, number: int) -> Annotation:
+        from fingernail.acquisition.sim import Pose, RenderTruth, simulate_annotation
+
+        if self._truth is None:
+            self._truth = read_truth(self.truth_dir)
+        table, contours = self._truth
+        rows = np.flatnonzero(table["image"].to_numpy() == number)
+        if rows.size != 1:
+            raise DataError(Path(self.truth_dir) / "truth.parquet", f"no truth row for image {number}")
+        r = table.iloc[rows[0]]
+        truth = RenderTruth(
+            force_N=np.array([r["fx_N"], r["fy_N"], r["fz_N"]], dtype=np.float64),
+            pose=Pose(tx_px=float(r["tx_px"]), ty_px=float(r["ty_px"]), theta_rad=float(r["theta_rad"]),
+                      scale=float(r["scale"])),
+            finger=np.asarray(contours["finger"][rows[0]], np.float64),
+            nail=np.asarray(contours["nail"][rows[0]], np.float64),
+        )
+        rng = derive_rng(self.study_seed, str(self.session.id), "simulated_annotator", str(number))
+        return simulate_annotation(truth, rng, image_name(number))
+
+
+def annotation_file(directory: str | os.PathLike[str], number: int) -> Path:
+    """Where the annotations artefact keeps image ``number``'s clicks."""
+    return annotation_path(directory, image_name(number))

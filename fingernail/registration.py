@@ -1,0 +1,224 @@
+"""Registering a whole data set with the AAM (dissertation §3.4.6, fig. 3.2).
+
+Every image is searched in capture order, each search starting from the previous image's
+result. The dissertation placed a manual pose on the first image and re-placed it by hand
+after jumps; here the first image, and any image whose search from the previous result
+looks like a jump, start from :func:`fingernail.aam.initialise` instead — no manual pose.
+
+Images whose search does not converge are set aside. After the pass they are grouped, one
+random member of each group is annotated and added to the training set, the models are
+rebuilt and the set-aside images registered again; this repeats until none remain or
+``max_passes`` is reached, and then fails loudly naming the images (§3.4.6). No image is
+ever dropped silently.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+from tqdm import tqdm
+
+from fingernail.aam import AAM, FitParams, FitResult, fit, initialise
+from fingernail.training import group_images
+
+START_AUTO = "auto"
+START_PREVIOUS = "previous"
+
+
+class RegistrationFailed(RuntimeError):
+    """Images still unregistered after the last refinement pass."""
+
+    def __init__(self, images: Sequence[int | str], passes: int, where: str = "") -> None:
+        self.images = list(images)
+        shown = ", ".join(str(i) for i in self.images[:30]) + (" …" if len(self.images) > 30 else "")
+        super().__init__(
+            f"{where + ': ' if where else ''}{len(self.images)} image(s) did not converge after "
+            f"{passes} registration pass(es): {shown}. Annotate one of them (see annotations/) or "
+            "raise registration.max_passes."
+        )
+
+
+@dataclass(frozen=True)
+class RegistrationParams:
+    """Settings of the data-set registration.
+
+    Attributes
+    ----------
+    fit
+        Search settings for every image.
+    jump_factor
+        A search from the previous result whose residual exceeds ``jump_factor`` × the
+        median residual of the images registered so far (or that does not converge)
+        counts as a jump: the image is searched again from the automatic initialisation
+        and the better of the two results is kept.
+    max_passes
+        Registration passes in all, the first included (the dissertation needed at most 2).
+    group_method
+        How set-aside images are grouped before one per group joins the training set
+        (:func:`fingernail.training.group_images`): ``"all"`` = one group, the literal
+        reading of §3.4.6 (one image added per pass); ``"force"`` = force-space groups.
+    """
+
+    fit: FitParams = field(default_factory=FitParams)
+    jump_factor: float = 1.5
+    max_passes: int = 3
+    group_method: str = "all"
+
+
+@dataclass
+class ImageFit:
+    """The registration of one image."""
+
+    index: int
+    result: FitResult
+    start: str
+    registration_pass: int
+
+
+def _fit_image(model: AAM, image: np.ndarray, previous: FitResult | None, typical: float,
+               params: RegistrationParams, rng: np.random.Generator) -> tuple[FitResult, str]:
+    if previous is not None:
+        r = fit(model, image, previous.landmarks, params.fit)
+        if r.converged and (not np.isfinite(typical) or r.residual <= params.jump_factor * typical):
+            return r, START_PREVIOUS
+        a = initialise(model, image, rng=rng)
+        return (a, START_AUTO) if a.residual < r.residual else (r, START_PREVIOUS)
+    return initialise(model, image, rng=rng), START_AUTO
+
+
+def register_sequence(
+    model: AAM,
+    images: Sequence[np.ndarray],
+    indices: Sequence[int],
+    params: RegistrationParams,
+    rng: np.random.Generator,
+    registration_pass: int = 1,
+    starts: dict[int, FitResult] | None = None,
+    progress: bool = True,
+) -> dict[int, ImageFit]:
+    """Search ``images[i]`` for ``i`` in ``indices`` (in that order), each from the last.
+
+    Parameters
+    ----------
+    starts
+        Earlier converged results by image index: an image whose immediate predecessor in
+        capture order is here starts from it (used when re-registering set-aside images).
+    """
+    out: dict[int, ImageFit] = {}
+    residuals: list[float] = []
+    previous: FitResult | None = None
+    last_index = None
+    starts = starts or {}
+    for i in tqdm(indices, desc=f"register pass {registration_pass}", unit="img", disable=not progress,
+                  mininterval=1.0):
+        if last_index is None or i != last_index + 1:
+            previous = starts.get(i - 1)
+        typical = float(np.median(residuals)) if residuals else np.nan
+        result, start = _fit_image(model, images[i], previous, typical, params, rng)
+        out[i] = ImageFit(i, result, start, registration_pass)
+        if result.converged:
+            residuals.append(result.residual)
+            previous = result
+        # after a failure the next image still starts from the last good result
+        last_index = i
+    return out
+
+
+@dataclass
+class DatasetRegistration:
+    """Outcome of :func:`register_dataset`."""
+
+    fits: list[ImageFit]
+    training: list[int]
+    added: dict[int, int]  # image index -> pass after which it joined the training set
+    model: AAM
+
+    def to_frame(self, numbers: Sequence[int]) -> pd.DataFrame:
+        """Per image: landmarks, pose, b_s, b_g, c, residual, iterations, converged, pass."""
+        rows = []
+        for f in self.fits:
+            r = f.result
+            rows.append({
+                "image": int(numbers[f.index]),
+                "landmarks": np.asarray(r.landmarks, np.float64).ravel().tolist(),
+                "tx_px": r.pose.tx, "ty_px": r.pose.ty, "theta_rad": r.pose.theta, "scale": r.pose.scale,
+                "b_s": np.asarray(r.b_s, np.float64).tolist(),
+                "b_g": np.asarray(r.b_g, np.float64).tolist(),
+                "c": np.asarray(r.c, np.float64).tolist(),
+                "residual": float(r.residual),
+                "iterations": list(r.iterations),
+                "total_iterations": int(sum(r.iterations)),
+                "converged": bool(r.converged),
+                "start": f.start,
+                "registration_pass": int(f.registration_pass),
+                "training": f.index in self.training,
+                "added_after_pass": int(self.added.get(f.index, 0)),
+            })
+        return pd.DataFrame(rows)
+
+
+def register_dataset(
+    images: Sequence[np.ndarray],
+    forces: np.ndarray,
+    training: Sequence[int],
+    build: Callable[[list[int]], AAM],
+    annotate: Callable[[int], None],
+    params: RegistrationParams,
+    rng: np.random.Generator,
+    progress: bool = True,
+    where: str = "",
+    names: Sequence[str] | None = None,
+) -> DatasetRegistration:
+    """Register every image; refine the training set until all converge (§3.4.6).
+
+    Parameters
+    ----------
+    images
+        The data set in capture order.
+    forces
+        ``(n, 3)`` measured forces (for grouping set-aside images).
+    training
+        Indices of the initial training images (already annotated).
+    build
+        ``build(training_indices) -> AAM``; called once per pass.
+    annotate
+        ``annotate(index)`` makes the clicks of a newly chosen training image available to
+        ``build`` (it raises if nobody can supply them).
+    params, rng
+        Settings and the generator for auto-initialisation and picking group members.
+    where, names
+        The data set and its image names, for the error message.
+
+    Raises
+    ------
+    RegistrationFailed
+        If images remain unconverged after ``params.max_passes`` passes.
+    """
+    n = len(images)
+    train = list(training)
+    added: dict[int, int] = {}
+    model = build(train)
+    fits = register_sequence(model, images, range(n), params, rng, 1, progress=progress)
+    for p in range(2, params.max_passes + 1):
+        pending = sorted(i for i, f in fits.items() if not f.result.converged)
+        if not pending:
+            break
+        groups = group_images(forces, pending, method=params.group_method)
+        for g in np.unique(groups):
+            members = np.asarray(pending)[groups == g]
+            members = members[~np.isin(members, train)]
+            if members.size:
+                pick = int(rng.choice(members))
+                annotate(pick)
+                train.append(pick)
+                added[pick] = p - 1
+        model = build(train)
+        good = {i: f.result for i, f in fits.items() if f.result.converged}
+        fits.update(register_sequence(model, images, pending, params, rng, p, starts=good, progress=progress))
+    failed = sorted(i for i, f in fits.items() if not f.result.converged)
+    if failed:
+        raise RegistrationFailed([names[i] for i in failed] if names else failed, params.max_passes, where)
+    return DatasetRegistration([fits[i] for i in range(n)], train, added, model)
