@@ -72,3 +72,15 @@ def test_errors():
     m = EigenNailModel.fit(x, f)
     with pytest.raises(ValueError, match="fitted on 30"):
         m.predict(np.zeros((2, 31)))
+
+
+def test_gram_shortcut_rank_deficient_keep_all():
+    # fewer pixels than images and all variance kept: round-off directions must not blow up
+    rng = np.random.default_rng(5)
+    x = rng.normal(size=(50, 6)) + 100
+    f = x[:, :3] * 2 + rng.normal(scale=0.01, size=(50, 3))
+    train, test = np.arange(40), np.arange(40, 50)
+    fac = EigenNailFactory(variance_kept=1.0)
+    fast = fac.fit_predict(fac.prepare(x), train, test, f[train])
+    plain = fac(x[train], f[train]).predict(x[test])
+    np.testing.assert_allclose(fast, plain, atol=1e-8)

@@ -94,3 +94,12 @@ def test_errors():
         group_images(np.zeros((3, 3)), method="bogus")
     with pytest.raises(ValueError, match="indices"):
         group_images(np.zeros((3, 3)), [5])
+
+
+def test_groups_agree_with_the_rig_regions():
+    # the training groups are the rig's calibration regions (appendix C.1)
+    from fingernail.acquisition.grids import region_of
+
+    rng = np.random.default_rng(11)
+    f = np.column_stack([rng.uniform(-4, 4, 5000), rng.uniform(-4, 4, 5000), rng.uniform(-6, 0, 5000)])
+    assert np.array_equal(force_region(f), region_of(f))

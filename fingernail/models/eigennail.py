@@ -144,7 +144,9 @@ class EigenNailFactory:
         k = n_components_for(ev, self.variance_kept) if total > 0 else 0
         k = min(k, m - 1)
         lam = np.clip(ev[:k], 0, None)
-        ok = lam > 0
+        # directions with round-off variance only (rank-deficient data, variance_kept≈1)
+        # would be amplified by 1/sqrt(λ); they carry nothing, so drop them
+        ok = lam > (ev[0] if ev.size else 0.0) * 1e-12 * m
         u, lam = u[:, :k][:, ok], lam[ok]
         scale = 1.0 / np.sqrt((m - 1) * lam)
         gtv = gram[np.ix_(train, test)]
