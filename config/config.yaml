@@ -19,3 +19,6 @@ simulation:
     aoi: [256, 192, 512, 384]
     finger_scale: 1.0
     bits: 8
+analysis:
+  variants: [75_rgb]
+  simulated_annotator: true

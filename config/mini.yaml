@@ -18,3 +18,6 @@ simulation:
     aoi: [0, 0, 320, 240]
     finger_scale: 0.4
     bits: 8
+analysis:
+  variants: [75_rgb]
+  simulated_annotator: true

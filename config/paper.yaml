@@ -17,3 +17,6 @@ simulation:
     aoi: [0, 0, 1024, 768]
     finger_scale: 1.0
     bits: 8
+analysis:
+  variants: [75_rgb]
+  simulated_annotator: true
