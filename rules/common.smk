@@ -2,6 +2,11 @@
 # constraints and the get_* input functions.
 import os
 
+# One BLAS/OpenMP thread per job: `snakemake -j2` runs two jobs on the two cores, and
+# multithreaded BLAS inside each would oversubscribe them (measured 4x slower validation).
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 from fingernail.io.paths import SessionId
 from fingernail.io.session import REGION_ORDER_LENGTH
 
