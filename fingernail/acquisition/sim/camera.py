@@ -13,14 +13,15 @@ blue channels only see the LED's small out-of-band emission and the filters' cro
 so the image is essentially the green channel (``green_led_rgb``).
 
 Noise (documented shortcut): generating 2.4 M normals per frame costs ~25 ms, so the
-standard normals come from a bank of iid N(0, 1) values (fixed seed, built once per AOI
-size, ``NOISE_BANK_PAD`` larger than the AOI in each direction plus two spare channels).
-Each render draws, from its own ``rng``, a random 2-D offset into the bank, a random
-channel offset and a random sign: 128² × 3 × 2 ≈ 98 000 distinct fields. Within one image
+standard normals come from a flat bank of iid N(0, 1) values (fixed seed, built once per
+AOI size, ``NOISE_BANK_PAD`` = 131 072 values longer than one image). Each render draws,
+from its own ``rng``, a random offset into the bank and a random sign, and reads one
+contiguous window as its (h, w, 3) field: 2^18 ≈ 262 000 distinct fields. Within one image
 the noise is exactly iid N(0, 1) scaled by ``sqrt(read² + K·signal)`` (signal-dependent
-shot noise); two renders use independent windows unless they draw the same offset
-(probability 1e-5). Frames are only correlated through shifted copies, which no
-per-pixel statistic of the pipeline can see.
+shot noise); two renders share values only through a shifted copy (different offsets),
+which pairs every pixel with a *different* pixel/channel of the other frame, so per-pixel
+statistics across frames (differences, temporal variance) are those of independent noise
+except with probability 4e-6 (same offset and sign).
 
 Exactness of truth: the image samples the patch at ``A⁻¹q − D(A⁻¹q)`` (``A`` patch → AOI
 similarity, ``D`` the bilinearly interpolated displacement field); truth contour points
@@ -34,14 +35,13 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
-from scipy.ndimage import map_coordinates
 
 from fingernail.acquisition.sim.perfusion import Perfusion
 from fingernail.acquisition.sim.pose import Pose, pose_matrix
 from fingernail.acquisition.sim.subject import Subject
 
 LEDS = ("white", "green")
-NOISE_BANK_PAD = 128
+NOISE_BANK_PAD = 1 << 17
 NOISE_BANK_SEED = 0x5EED_F1E4
 _NOISE_BANKS: dict[tuple[int, int], np.ndarray] = {}
 
@@ -135,12 +135,12 @@ class RenderTruth:
 
 # ----------------------------------------------------------------------------- static parts
 
-def _noise_bank(h: int, w: int) -> np.ndarray:
-    key = (h, w)
-    if key not in _NOISE_BANKS:
+def _noise_bank(n: int) -> np.ndarray:
+    """Flat bank of ``n + NOISE_BANK_PAD`` iid N(0, 1) float32 values (fixed seed)."""
+    if n not in _NOISE_BANKS:
         g = np.random.default_rng(NOISE_BANK_SEED)
-        _NOISE_BANKS[key] = g.standard_normal((h + NOISE_BANK_PAD, w + NOISE_BANK_PAD, 5), dtype=np.float32)
-    return _NOISE_BANKS[key]
+        _NOISE_BANKS[n] = g.standard_normal(n + NOISE_BANK_PAD, dtype=np.float32)
+    return _NOISE_BANKS[n]
 
 
 def _illumination(subject: Subject, cam: CameraParams) -> np.ndarray:
@@ -238,13 +238,20 @@ def patch_to_aoi(subject: Subject, pose: Pose, cam: CameraParams) -> np.ndarray:
 
 
 def _bilinear(field2: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    """Bilinear samples of a (H, W, 2) field at (n, 2) patch points (zero outside)."""
-    coords = [pts[:, 1], pts[:, 0]]
-    return np.column_stack([map_coordinates(field2[..., k], coords, order=1, mode="constant", cval=0.0)
-                            for k in range(2)])
+    """Bilinear samples of a (H, W, 2) field at (n, 2) patch points (zero outside the patch)."""
+    H, W = field2.shape[:2]
+    x, y = pts[:, 0], pts[:, 1]
+    x0 = np.floor(x).astype(np.int64); y0 = np.floor(y).astype(np.int64)
+    fx = (x - x0)[:, None]; fy = (y - y0)[:, None]
+    out = np.zeros((len(pts), 2))
+    for dy, dx, wgt in ((0, 0, (1 - fx) * (1 - fy)), (0, 1, fx * (1 - fy)), (1, 0, (1 - fx) * fy), (1, 1, fx * fy)):
+        xi, yi = x0 + dx, y0 + dy
+        ok = (xi >= 0) & (xi < W) & (yi >= 0) & (yi < H)
+        out[ok] += wgt[ok] * field2[yi[ok], xi[ok]]
+    return out
 
 
-def deform_points(pts: np.ndarray, dfield: np.ndarray, iterations: int = 8) -> np.ndarray:
+def deform_points(pts: np.ndarray, dfield: np.ndarray, iterations: int = 6) -> np.ndarray:
     """Forward-map patch points through the deformation: solve ``p − D(p) = c``."""
     p = pts.copy()
     for _ in range(iterations):
@@ -320,7 +327,7 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Po
     ry0 = int(max(0, np.floor(corners[:, 1].min()))); ry1 = int(min(h, np.ceil(corners[:, 1].max()) + 1))
 
     gain = np.float32(camera.lighting_gain(t_s))
-    frame = st["bg"] * gain
+    frame = st["bg"].copy()   # lighting drift is applied in the final cast
     if rx1 > rx0 and ry1 > ry0:
         Mroi = Ainv.copy()
         Mroi[:, 2] = Ainv[:, :2] @ np.array([rx0, ry0], float) + Ainv[:, 2]
@@ -335,40 +342,33 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Po
         roi = (slice(ry0, ry1), slice(rx0, rx1))
         region = frame[roi]
         a = fg[..., 3:4]
-        lit = fg[..., :3] * (st["illum"][roi][..., None] * gain)
+        lit = fg[..., :3] * st["illum"][roi][..., None]
         region += a * (lit - region)
         cov = st["restraint_cover"][roi][..., None]
-        region += cov * (st["restraint_rgb"][roi] * gain - region)
+        region += cov * (st["restraint_rgb"][roi] - region)
         if camera.blur_sigma_px > 0:
             region[:] = cv2.GaussianBlur(region, (0, 0), camera.blur_sigma_px, borderType=cv2.BORDER_REPLICATE)
 
-    # (v) noise: signal-dependent Gaussian from the bank, then quantisation
-    bank = _noise_bank(h, w)
-    oy, ox, ch = (int(v) for v in rng.integers(0, [NOISE_BANK_PAD, NOISE_BANK_PAD, 3]))
-    sign = np.float32(1.0 if rng.random() < 0.5 else -1.0)
-    noise = bank[oy:oy + h, ox:ox + w, ch:ch + 3]
+    # (v) noise: signal-dependent Gaussian from the bank; gain, rounding and saturation in one cast
+    n = h * w * 3
+    bank = _noise_bank(n)
+    off = int(rng.integers(0, NOISE_BANK_PAD))
+    sign = 1.0 if rng.random() < 0.5 else -1.0
+    scale = 257.0 if camera.bits == 16 else 1.0
+    depth = cv2.CV_16U if camera.bits == 16 else cv2.CV_8U
     if camera.read_noise_dn > 0 or camera.shot_dn_per_e > 0:
-        sig = np.maximum(frame, 0)
-        sig *= np.float32(camera.shot_dn_per_e)
+        sig = np.multiply(frame, np.float32(camera.shot_dn_per_e * gain))
         sig += np.float32(camera.read_noise_dn ** 2)
-        np.sqrt(sig, out=sig)
-        sig *= noise
-        if sign < 0:
-            frame -= sig
-        else:
-            frame += sig
-    if camera.bits == 16:
-        frame *= np.float32(257.0)
-        top = 65535.0
+        np.sqrt(sig, out=sig)   # frame >= 0 up to map overshoot far smaller than read²/K
+        sig *= bank[off:off + n].reshape(h, w, 3)
+        img = cv2.addWeighted(frame, float(gain) * scale, sig, sign * scale, 0.0, dtype=depth)
     else:
-        top = 255.0
-    frame += np.float32(0.5)
-    np.clip(frame, 0.0, top, out=frame)
-    img = frame.astype(np.uint16 if camera.bits == 16 else np.uint8)
+        img = cv2.addWeighted(frame, float(gain) * scale, frame, 0.0, 0.0, dtype=depth)
 
     # truth: contours through the same deformation and pose
-    fc = _apply_affine(A, deform_points(subject.finger_contour, dfield))
-    nc = _apply_affine(A, deform_points(subject.nail_contour, dfield))
+    m = len(subject.finger_contour)
+    both = _apply_affine(A, deform_points(np.vstack([subject.finger_contour, subject.nail_contour]), dfield))
+    fc, nc = both[:m], both[m:]
     flags = {"led": led, "lighting_gain": float(gain), "glare": bool(camera.glare),
              "nail_in_aoi": bool(np.all((nc >= 0) & (nc <= [w - 1, h - 1])))}
     return img, RenderTruth(force_N=f.copy(), pose=pose, finger=fc, nail=nc, flags=flags)

@@ -344,11 +344,12 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
     wob_n = rf.normal(0, 0.006, 3)
     tt = np.arctan2(nail_poly[:, 1], nail_poly[:, 0])
     nail_poly = nail_poly * (1.0 + wob_n[0] * np.sin(2 * tt) + wob_n[1] * np.sin(3 * tt + wob_n[2] * 100))[:, None]
-    plate_poly = _superellipse(a_n * 0.985, b_d + fm, b_p, rf.uniform(2.0, 3.2), p_side)
-    # trimmed free edge: small irregularity
-    irr = 1.0 + 0.01 * _smooth_noise(rf, (1, len(plate_poly)), (25, 0.1))[0]
-    plate_poly = plate_poly * np.where(plate_poly[:, 1] < 0, irr, 1.0)[:, None]
-
+    # nail plate = bed + free margin: the white crescent beyond the onychodermal band is
+    # thickest on the axis and thins out towards the lateral folds; trimmed edge slightly irregular
+    plate_poly = nail_poly.copy()
+    irr = 1.0 + 0.08 * _smooth_noise(rf, (1, len(plate_poly)), (40, 0.1))[0]
+    thick = fm * np.clip(1.0 - (plate_poly[:, 0] / a_n) ** 2, 0, 1) ** rf.uniform(0.35, 0.6) * irr
+    plate_poly[:, 1] -= np.where(plate_poly[:, 1] < 0, thick, 0.0)
     to_px = lambda p: p - origin  # canonical -> patch px
     a_f = _coverage([to_px(mask_poly)], shape)
     a_nail = _coverage([to_px(nail_poly)], shape)
@@ -435,7 +436,11 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
     bed_var = 1.0 + 0.025 * ridges + 0.02 * tex_mid
     ln_ = np.where(Y < 0, -Y / b_d, -Y / b_p)    # -1 cuticle .. +1 onychodermal band
     bed = bed_rgb[None, None, :].astype(np.float32) * bed_var[..., None]
-    bed = bed * (1 - 0.06 * _gauss(ln_, 0.92, 0.08)[..., None] * np.array([0.5, 1.0, 1.0], np.float32))  # onychodermal band
+    # onychodermal band: a narrow amber-grey line where the bed ends under the free margin;
+    # it marks the distal nail contour even when pressing whitens the bed next to it
+    d_nail_in = cv2.distanceTransform((a_nail > 0.5).astype(np.uint8), cv2.DIST_L2, 5).astype(np.float32)
+    ody = np.exp(-np.maximum(d_nail_in - 0.5, 0) / (1.6 * sc + 0.6)) * _smoothstep(-0.2 * b_d, -0.6 * b_d, Y)
+    bed = bed * (1 - 0.2 * ody[..., None] * np.array([0.55, 1.0, 1.1], np.float32))
     bed = bed * (1 - a_lun[..., None]) + lun_rgb.astype(np.float32) * a_lun[..., None]
     fmv = 1.0 + 0.02 * tex_fine + 0.03 * ridges
     fm_col = fm_rgb[None, None, :].astype(np.float32) * fmv[..., None]
@@ -491,7 +496,7 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
     maps_spec = [
         # name, group, weights, bias, odd, shape, rgb
         ("z_nail_distal", 0, cross(2, nz_w), nz_b, False,
-         nail_in * _gauss(ln_, 0.68 + rf.normal(0, 0.05), 0.2) * (1 - 0.35 * an ** 2), green_heavy(0.05, 0.17, 0.11)),
+         nail_in * _gauss(ln_, 0.68 + rf.normal(0, 0.05), 0.2) * (1 - 0.35 * an ** 2) * (1 - ody), green_heavy(0.05, 0.17, 0.11)),
         ("z_nail_proximal", 0, cross(2, nz_w), nz_b, False,
          nail_in * _gauss(ln_, -0.55, 0.35) * (1 - a_lun), green_heavy(0.005, -0.07, -0.035)),
         ("z_skin_sides", 1, cross(2, sk_w), sk_b, False, side_skin, green_heavy(0.0, -0.07, -0.045)),
@@ -505,7 +510,7 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
          nail_in * np.tanh(2.2 * an) * (0.6 + 0.4 * _gauss(ln_, 0.2, 0.7)) + 0.6 * side_skin * np.sign(X),
          green_heavy(0.025, 0.11, 0.065)),
         ("y_bands", 0, cross(1, shear), 0.0, True,
-         nail_in * (_gauss(ln_, 0.78, 0.14) - 0.8 * _gauss(ln_, 0.05, 0.22)), green_heavy(0.025, 0.11, 0.065)),
+         nail_in * (_gauss(ln_, 0.78, 0.14) - 0.8 * _gauss(ln_, 0.05, 0.22)) * (1 - ody), green_heavy(0.025, 0.11, 0.065)),
     ]
     colour_maps = []
     for name, grp, w, b, odd, shp, rgb in maps_spec:

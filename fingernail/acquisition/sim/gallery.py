@@ -1,0 +1,106 @@
+"""Gallery of synthetic finger images (issue 3, "Show it").
+
+``python -m fingernail.acquisition.sim.gallery --out results/figures/`` writes
+
+- ``sim_gallery.png``: 3 subjects × {index, thumb} × {white, green} at zero force,
+  ±Fx 3 N, ±Fy 3 N and pressing 6 N (Fz = −6 N), each followed by a row of green-channel
+  differences from zero force (±``--diff-range`` DN, yellow brighter / green darker as in
+  figs 2.23–2.24); colour shown after the hemodynamic lag has settled.
+- ``sim_frames.png``: two full 1024×768 frames (index/white, thumb/green) showing the
+  framing, the dark background and the restraint.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+import numpy as np
+
+from fingernail.acquisition.sim.camera import CameraParams, render
+from fingernail.acquisition.sim.perfusion import Perfusion
+from fingernail.acquisition.sim.pose import Pose
+from fingernail.acquisition.sim.subject import make_subject
+from fingernail.io.atomic import atomic_path
+
+FORCES = {
+    "zero": (0.0, 0.0, 0.0),
+    "+Fx 3 N": (3.0, 0.0, 0.0), "−Fx 3 N": (-3.0, 0.0, 0.0),
+    "+Fy 3 N": (0.0, 3.0, 0.0), "−Fy 3 N": (0.0, -3.0, 0.0),
+    "press 6 N": (0.0, 0.0, -6.0),
+}
+
+
+def _crop(img: np.ndarray, centre: np.ndarray, half: int) -> np.ndarray:
+    cx, cy = int(round(centre[0])), int(round(centre[1]))
+    pad = np.pad(img, ((half, half), (half, half), (0, 0)))
+    return pad[cy:cy + 2 * half, cx:cx + 2 * half]
+
+
+def make_gallery(out_dir: str | os.PathLike[str], seeds=(11, 12, 13), diff_range: float = 20.0) -> list[Path]:
+    """Render the gallery figures into ``out_dir``; return the written paths."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LinearSegmentedColormap
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    cam = CameraParams()
+    cmap = LinearSegmentedColormap.from_list("gy", ["#1a7a1a", "#000000", "#f2e21b"])
+    sessions = [(s, f, led) for s in seeds for f in ("index", "thumb") for led in ("white", "green")]
+    ncol = len(FORCES)
+    fig, axes = plt.subplots(2 * len(sessions), ncol, figsize=(1.55 * ncol, 1.55 * 2 * len(sessions)),
+                             gridspec_kw=dict(wspace=0.03, hspace=0.03))
+    for i, (seed, finger, led) in enumerate(sessions):
+        subj = make_subject(seed, finger, camera=cam)
+        half = int(1.35 * subj.info["finger_half_width_px"])
+        imgs = {}
+        for name, f in FORCES.items():
+            img, truth = render(subj, np.array(f), Perfusion.settled(subj, f), Pose(), led,
+                                np.random.default_rng(1000 + i), cam)
+            imgs[name] = _crop(img, subj.ref_centre_xy, half)
+        g0 = imgs["zero"][..., 1].astype(float)
+        for j, name in enumerate(FORCES):
+            ax, axd = axes[2 * i, j], axes[2 * i + 1, j]
+            ax.imshow(imgs[name])
+            d = imgs[name][..., 1].astype(float) - g0
+            axd.imshow(d, cmap=cmap, vmin=-diff_range, vmax=diff_range)
+            for a in (ax, axd):
+                a.set_xticks([]); a.set_yticks([])
+            if i == 0:
+                ax.set_title(name, fontsize=8)
+            if j == 0:
+                ax.set_ylabel(f"S{seed} {finger}\n{led}", fontsize=7)
+                axd.set_ylabel(f"ΔG ±{diff_range:g}", fontsize=7)
+    paths = [out / "sim_gallery.png", out / "sim_frames.png"]
+    with atomic_path(paths[0], suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
+    for ax, (finger, led) in zip(axes, (("index", "white"), ("thumb", "green"))):
+        subj = make_subject(seeds[0], finger, camera=cam)
+        img, truth = render(subj, np.zeros(3), Perfusion.initial(subj), Pose(), led, np.random.default_rng(5), cam)
+        ax.imshow(img)
+        ax.set_title(f"S{seeds[0]} {finger} {led}, full 1024×768 frame", fontsize=9)
+        ax.set_xticks([]); ax.set_yticks([])
+    with atomic_path(paths[1], suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
+    plt.close(fig)
+    return paths
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="results/figures/", help="output directory")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[11, 12, 13], help="subject seeds")
+    ap.add_argument("--diff-range", type=float, default=20.0, help="± DN of the difference rows")
+    a = ap.parse_args(argv)
+    for p in make_gallery(a.out, tuple(a.seeds), a.diff_range):
+        print(p)
+
+
+if __name__ == "__main__":
+    main()
