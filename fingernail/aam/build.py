@@ -9,7 +9,7 @@ import numpy as np
 from fingernail.aam.appearance import fit_appearance, shape_weight
 from fingernail.aam.model import AAM, AAMParams, Level
 from fingernail.aam.search import _Evaluator, pyramid, sample_level, shape_from_bs
-from fingernail.aam.shape import apply_similarity, fit_shape_model, similarity_fit
+from fingernail.aam.shape import compose, fit_shape_model, similarity_fit
 from fingernail.aam.texture import CHANNELS, normalise_set
 from fingernail.aam.warp import make_frame, signed_areas, triangulate
 from fingernail.contours import Landmarks
@@ -146,10 +146,13 @@ def _learn_regression(model: AAM, level: int, imgs: list[np.ndarray], c_train: n
                     p[j] = sgn * d
                     c = c_train[i] + p[:kc]
                     dq = np.array([1.0 + p[kc], p[kc + 1], p[kc + 2], p[kc + 3]])
-                    from fingernail.aam.shape import compose
                     q = compose(poses[i], dq)
                     r, _ = ev.residual(c, q)
                     diff += sgn * r
                 jac[:, j] += diff / (2 * d)
     jac /= len(imgs) * np.array([len(x) for x in deltas])[None, :]
-    return np.linalg.pinv(jac)
+    # the Jacobian rows are in the search's pixel-major order; store channel-major
+    r_int = np.linalg.pinv(jac)
+    out = np.empty_like(r_int)
+    out[:, lv.perm] = r_int
+    return out

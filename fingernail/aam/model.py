@@ -84,11 +84,17 @@ class Level:
     residual_ref: float       # median leave-one-out relative residual of training images
 
     def __post_init__(self) -> None:
-        # float32 copies for the search's inner loop
-        self.tex_mean32 = self.texture.mean.astype(np.float32)
-        self.tex_comp32 = np.ascontiguousarray(self.texture.components.astype(np.float32))
-        self.reg32 = np.ascontiguousarray(self.regression.astype(np.float32))
-        self.gbar32 = self.gbar.astype(np.float32)
+        # float32 copies for the search's inner loop, in pixel-major order (the order
+        # cv2.remap returns; avoids a transpose per sample). ``perm`` maps it to the
+        # stored channel-major order: internal[k] = channel_major[perm[k]].
+        m = self.frame.n_pixels
+        nch = len(self.gbar) // m
+        self.perm = (np.arange(nch)[None, :] * m + np.arange(m)[:, None]).ravel()
+        self.tex_mean32 = self.texture.mean[self.perm].astype(np.float32)
+        self.tex_comp32 = np.ascontiguousarray(
+            self.texture.components[:, self.perm].astype(np.float32))
+        self.reg32 = np.ascontiguousarray(self.regression[:, self.perm].astype(np.float32))
+        self.gbar32 = self.gbar[self.perm].astype(np.float32)
 
     def arrays(self, l: int) -> dict[str, np.ndarray]:
         f = self.frame

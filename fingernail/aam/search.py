@@ -57,6 +57,9 @@ class FitParams:
         Stop a level when the relative residual is below this (the "predefined minimum").
     min_improvement
         Stop a level when an accepted step lowers the residual by less than this fraction.
+    min_step_px
+        Stop a level when the predicted correction moves no landmark by more than this
+        (full-resolution pixels): the estimate no longer changes.
     converged_factor
         ``converged`` rule: final relative residual ≤ converged_factor × the model's median
         leave-one-out residual of the training images at full resolution.
@@ -67,6 +70,7 @@ class FitParams:
     levels: tuple[int, ...] | None = None
     residual_tol: float = 0.0
     min_improvement: float = 1e-4
+    min_step_px: float = 0.02
     converged_factor: float = 2.0
 
 
@@ -132,13 +136,65 @@ class _Evaluator:
         b_s, _ = split_c(self.model, self.lv, c)
         return apply_similarity(q, shape_from_bs(self.model, b_s))
 
-    def residual(self, c: np.ndarray, q: np.ndarray) -> np.ndarray:
+    def sample(self, b_s: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Pixel-major texture (float32) at shape parameters and pose. The warp is linear
+        in the landmarks and the landmarks are linear in ``b_s``, so the source
+        coordinates are a small product with precomputed per-mode coordinate maps
+        followed by the similarity (``cv2.transform``) — no per-pixel gather."""
+        lv, f = self.lv, self.lv.frame
+        basis = _basis(self.model, lv)
+        coef = np.empty(len(b_s) + 1, np.float32)
+        coef[0] = 1.0
+        coef[1:] = b_s
+        s = (coef @ basis).reshape(f._rows, f._cols, 2)
+        a, b, tx, ty = q * self.scale
+        maps = cv2.transform(s, np.array([[a, -b, tx], [b, a, ty]], np.float32))
+        out = cv2.remap(self.img, maps, None, interpolation=cv2.INTER_LINEAR,
+                        borderMode=cv2.BORDER_REPLICATE)
+        return out.reshape(-1)[: f.n_pixels * self.img.shape[2]]
+
+    def residual(self, c: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Residual ``g_image − g_model`` (pixel-major, float32) and the model texture."""
         lv = self.lv
-        g = sample_level(lv, self.img, self.landmarks(c, q) * self.scale)
-        gn = normalise(g, lv.gbar32)
-        _, b_g = split_c(self.model, lv, c)
+        b_s, b_g = split_c(self.model, lv, c)
+        g = self.sample(b_s, q)
         gm = lv.tex_mean32 + b_g.astype(np.float32) @ lv.tex_comp32
-        return gn - gm, gm
+        return _normalised_minus(g, lv.gbar32, gm), gm
+
+    def start(self, b_s: np.ndarray, q: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Appearance parameters at this level from shape parameters and the texture
+        sampled there (its projection on the texture model), with their residual."""
+        lv = self.lv
+        gn = normalise(self.sample(b_s, q), lv.gbar32)
+        b_g = lv.tex_comp32 @ (gn - lv.tex_mean32)
+        c = c_from(lv, b_s, b_g.astype(np.float64))
+        _, b_g2 = split_c(self.model, lv, c)
+        gm = lv.tex_mean32 + b_g2.astype(np.float32) @ lv.tex_comp32
+        return c, gn - gm, gm
+
+
+def _basis(model: AAM, lv: Level) -> np.ndarray:
+    """``(k_s + 1, 2·m_pad)`` float32: the warp's source-coordinate maps (model frame,
+    pixel-major ``x, y`` pairs) of the mean shape and of each shape mode; cached."""
+    cached = getattr(lv, "_basis", None)
+    if cached is None:
+        modes = np.vstack([model.shape.mean, model.shape.components]) * model.size
+        cached = np.stack([(lv.frame.matrix @ mo.reshape(-1, 2).astype(np.float32)).ravel()
+                           for mo in modes]).astype(np.float32)
+        lv._basis = cached
+    return cached
+
+
+def _normalised_minus(g: np.ndarray, gbar: np.ndarray, gm: np.ndarray) -> np.ndarray:
+    """``normalise(g, gbar) − gm`` in few passes (gbar has zero mean, so α = g·gbar)."""
+    alpha = float(g @ gbar)
+    inv = 1.0 / alpha if alpha != 0 else 1.0
+    beta = float(g.mean())
+    r = g * np.float32(inv)
+    r -= gm
+    r -= np.float32(beta * inv)
+    return r
 
 
 def _rel(r: np.ndarray, gm: np.ndarray) -> float:
@@ -154,21 +210,13 @@ def params_from_landmarks(model: AAM, landmarks: np.ndarray) -> tuple[np.ndarray
     return q, b_s
 
 
-def _c_at_level(model: AAM, level: int, img_l: np.ndarray, b_s: np.ndarray,
-                q: np.ndarray) -> np.ndarray:
-    """Appearance parameters at a level from shape parameters and the sampled texture."""
-    lv = model.levels[level]
-    lm = apply_similarity(q, shape_from_bs(model, b_s)) * 0.5 ** level
-    gn = normalise(sample_level(lv, img_l, lm).astype(np.float64), lv.gbar)
-    b_g = lv.texture.project(gn)
-    return c_from(lv, b_s, b_g)
-
-
-def search_level(ev: _Evaluator, c: np.ndarray, q: np.ndarray, params: FitParams
+def search_level(ev: _Evaluator, c: np.ndarray, q: np.ndarray, params: FitParams,
+                 start: tuple[np.ndarray, np.ndarray] | None = None
                  ) -> tuple[np.ndarray, np.ndarray, float, int]:
-    """Regression search at one level; returns ``(c, q, relative residual, iterations)``."""
+    """Regression search at one level; returns ``(c, q, relative residual, iterations)``.
+    ``start`` = the residual and model texture at ``(c, q)`` if already known."""
     kc = len(c)
-    r, gm = ev.residual(c, q)
+    r, gm = ev.residual(c, q) if start is None else start
     e = float(np.dot(r, r))
     rel = _rel(r, gm)
     its = 0
@@ -176,6 +224,12 @@ def search_level(ev: _Evaluator, c: np.ndarray, q: np.ndarray, params: FitParams
         if rel <= params.residual_tol:
             break
         dp = (ev.lv.reg32 @ r).astype(np.float64)
+        if params.min_step_px > 0:
+            lm0 = ev.landmarks(c, q)
+            lm1 = ev.landmarks(c - dp[:kc], compose(q, invert(np.array(
+                [1.0 + dp[kc], dp[kc + 1], dp[kc + 2], dp[kc + 3]]))))
+            if np.max(np.abs(lm1 - lm0)) < params.min_step_px:
+                break
         accepted = False
         for k in params.steps:
             d = k * dp
@@ -237,16 +291,15 @@ def fit(model: AAM, image: np.ndarray, init: np.ndarray | Pose,
     rel = np.inf
     c = None
     for l in levels:
-        c = _c_at_level(model, l, pyr[l], b_s, q)
         ev = _Evaluator(model, l, pyr[l])
-        c, q, rel, n_it = search_level(ev, c, q, params)
+        c, r0, gm0 = ev.start(b_s, q)
+        c, q, rel, n_it = search_level(ev, c, q, params, (r0, gm0))
         b_s, _ = split_c(model, model.levels[l], c)
         its.append(n_it)
     last = levels[-1]
     lv = model.levels[last]
     if last != 0:  # report the residual at full resolution
-        c0 = _c_at_level(model, 0, pyramid(model, image, 1)[0], b_s, q)
-        r, gm = _Evaluator(model, 0, pyramid(model, image, 1)[0]).residual(c0, q)
+        c0, r, gm = _Evaluator(model, 0, pyr[0]).start(b_s, q)
         rel, lv, c = _rel(r, gm), model.levels[0], c0
     b_s, b_g = split_c(model, lv, c)
     lm = apply_similarity(q, shape_from_bs(model, b_s))

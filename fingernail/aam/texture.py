@@ -47,6 +47,10 @@ def normalise(g: np.ndarray, gbar: np.ndarray) -> np.ndarray:
     α = ``g^T gbar``. (With ``gbar`` of zero mean and unit variance the result is of order
     1/m; only ratios matter.)"""
     g = np.asarray(g)
+    if g.ndim == 1:  # the search's hot path
+        gc = g - g.mean()
+        alpha = gc @ gbar
+        return gc * (1.0 / alpha) if alpha != 0 else gc
     beta = g.mean(axis=-1, keepdims=True)
     alpha = (g - beta) @ gbar
     alpha = np.where(np.abs(alpha) > 0, alpha, 1.0)

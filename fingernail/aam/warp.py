@@ -105,12 +105,14 @@ class Frame:
 
     def __post_init__(self) -> None:
         m = len(self.pixels)
-        verts = self.triangles[self.tri_of_pixel]
-        rows = np.repeat(np.arange(m), 3)
-        self.matrix = sp.csr_matrix((self.weights.ravel(), (rows, verts.ravel())),
-                                    shape=(m, len(self.shape)))
         self._cols = 1024
         self._rows = -(-m // self._cols)
+        verts = self.triangles[self.tri_of_pixel]
+        rows = np.repeat(np.arange(m), 3)
+        # padded to rows × cols so that the product reshapes straight into a remap map
+        self.matrix = sp.csr_matrix(
+            (self.weights.ravel().astype(np.float32), (rows, verts.ravel())),
+            shape=(self._rows * self._cols, len(self.shape)), dtype=np.float32)
 
     @property
     def n_pixels(self) -> int:
@@ -123,19 +125,16 @@ class Frame:
 
     def source_coords(self, landmarks: np.ndarray) -> np.ndarray:
         """``(m, 2)`` image coordinates of every reference pixel for ``landmarks``."""
-        return self.matrix @ np.asarray(landmarks, dtype=np.float64)
+        return (self.matrix @ np.asarray(landmarks, dtype=np.float32))[: self.n_pixels]
 
     def sample(self, image: np.ndarray, landmarks: np.ndarray) -> np.ndarray:
-        """Pixel values ``(m, C)`` (float32) of ``image`` warped from ``landmarks``."""
-        xy = self.source_coords(landmarks).astype(np.float32)
-        total = self._rows * self._cols
-        m = len(xy)
-        maps = np.zeros((total, 2), np.float32)
-        maps[:m] = xy
-        maps = maps.reshape(self._rows, self._cols, 2)
+        """Pixel values ``(m, C)`` (float32) of ``image`` warped from ``landmarks``: one
+        sparse product for the source coordinates, one ``cv2.remap``."""
+        maps = (self.matrix @ np.asarray(landmarks, dtype=np.float32)).reshape(
+            self._rows, self._cols, 2)
         out = cv2.remap(image, maps, None, interpolation=cv2.INTER_LINEAR,
                         borderMode=cv2.BORDER_REPLICATE)
-        return out.reshape(total, -1)[:m]
+        return out.reshape(self._rows * self._cols, -1)[: self.n_pixels]
 
 
 def make_frame(shape: np.ndarray, triangles: np.ndarray, margin: float = 1.0) -> Frame:

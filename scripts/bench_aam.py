@@ -1,0 +1,157 @@
+"""Benchmark of the AAM library on a simulated session (issue 5).
+
+Simulates one subject's session with the synthetic finger camera, builds the 75-point
+model (channel ``rgb`` by default) from the smoothed clicks of ~10 training images at varied
+forces, and fits held-out images of the same subject on one core:
+
+* sequential-registration case (timed): the search starts from the true landmarks
+  displaced by a random translation of at most 5 px;
+* displaced case: from the mean shape at the true pose displaced by 10 px, 5° and 5 %.
+
+Landmark error = distance from each fitted landmark to the dense true contour (finger
+landmarks to the finger contour, nail landmarks to the nail loop), RMS per image.
+Last line: ``fit_ms_median=… landmark_rms_px_median=… converged_pct=… pixels=…``.
+``--quick`` uses small frames and few images (well under a minute).
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import time  # noqa: E402
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+
+from fingernail.aam import (AAMParams, FitParams, Pose, build_aam, fit,  # noqa: E402
+                            smooth_landmarks)
+from fingernail.aam.shape import similarity_fit  # noqa: E402
+from fingernail.acquisition.sim import (CameraParams, Perfusion, make_subject,  # noqa: E402
+                                        render, simulate_annotation)
+from fingernail.acquisition.sim import Pose as CamPose  # noqa: E402
+
+
+def seg_distance(points: np.ndarray, poly: np.ndarray, closed: bool) -> np.ndarray:
+    """Distance of each point to a dense polyline."""
+    a = poly
+    b = np.roll(poly, -1, axis=0)
+    if not closed:
+        a, b = a[:-1], b[:-1]
+    ab = b - a
+    ap = points[:, None, :] - a[None]
+    t = np.clip((ap * ab[None]).sum(-1) / np.maximum((ab ** 2).sum(-1), 1e-12), 0, 1)
+    d = points[:, None, :] - (a[None] + t[..., None] * ab[None])
+    return np.sqrt((d ** 2).sum(-1)).min(axis=1)
+
+
+def landmark_rms(lm: np.ndarray, n_finger: int, truth) -> float:
+    d = np.concatenate([seg_distance(lm[:n_finger], truth.finger, False),
+                        seg_distance(lm[n_finger:], truth.nail, True)])
+    return float(np.sqrt(np.mean(d ** 2)))
+
+
+def simulate(n: int, camera: CameraParams, seed: int, finger: str):
+    """``n`` images of one subject at varied forces and small pose changes."""
+    subj = make_subject(seed, finger, camera=camera)
+    rng = np.random.default_rng(seed + 1)
+    out = []
+    for i in range(n):
+        fz = rng.uniform(-8.0, -0.5)
+        shear = rng.uniform(-0.5, 0.5, 2) * abs(fz)
+        force = np.array([shear[0], shear[1], fz])
+        perf = Perfusion.initial(subj).advance(force, 2.0)
+        pose = CamPose(rng.normal(0, 2), rng.normal(0, 2), rng.normal(0, 0.01),
+                       1 + rng.normal(0, 0.005))
+        img, truth = render(subj, force, perf, pose, "white", rng, camera, t_s=2.0 * i)
+        out.append((img, truth))
+    return out, rng
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="small frames, few images")
+    ap.add_argument("--channel", default="rgb")
+    ap.add_argument("--points", default="75")
+    ap.add_argument("--finger", default="index")
+    ap.add_argument("--train", type=int, default=10)
+    ap.add_argument("--test", type=int, default=40)
+    ap.add_argument("--seed", type=int, default=3)
+    ap.add_argument("--train-from-truth", action="store_true",
+                    help="train on landmarks smoothed from the dense true contours instead of "
+                         "simulated clicks (isolates the search from annotation error)")
+    ap.add_argument("--min-improvement", type=float, default=FitParams().min_improvement)
+    ap.add_argument("--max-iter", type=int, default=FitParams().max_iter)
+    args = ap.parse_args()
+    cv2.setNumThreads(1)
+    if args.quick:
+        camera = CameraParams(frame_width=256, frame_height=192, finger_scale=0.4)
+        n_train, n_test = min(args.train, 8), min(args.test, 12)
+    else:
+        # paper scale: a 512×384 AOI around the finger (finger region ≈ 300×300 px)
+        camera = CameraParams(aoi=(256, 192, 512, 384))
+        n_train, n_test = args.train, args.test
+    data, rng = simulate(n_train + n_test, camera, args.seed, args.finger)
+    train, test = data[:n_train], data[n_train:]
+    lms = []
+    for i, (img, truth) in enumerate(train):
+        a = simulate_annotation(truth, rng, f"{i + 1:06d}.png")
+        if args.train_from_truth:
+            a.finger, a.nail = truth.finger, truth.nail
+        lms.append(smooth_landmarks(a.finger, a.nail, args.points))
+    annot = [landmark_rms(l.points, l.n_finger, t) for l, (_, t) in zip(lms, train)]
+    t0 = time.perf_counter()
+    model = build_aam([im for im, _ in train], lms, args.channel, AAMParams())
+    build_s = time.perf_counter() - t0
+    nf = model.n_finger
+    print(f"model: build_s={build_s:.1f} pixels={model.n_pixels} channels={model.n_channels} "
+          f"shape_modes={model.shape.n_components} "
+          f"texture_modes={model.levels[0].texture.n_components} "
+          f"appearance_modes={model.levels[0].appearance.n_components} "
+          f"training_landmark_rms_px_median={np.median(annot):.3f}")
+
+    params = FitParams(min_improvement=args.min_improvement, max_iter=args.max_iter)
+    # warm-up (allocations, caches)
+    fit(model, test[0][0], Pose(*_true_pose(model, test[0][1], args.points)), params)
+
+    seq_ms, seq_err, seq_conv = [], [], []
+    disp_err, disp_conv = [], []
+    for img, truth in test:
+        true_lm = smooth_landmarks(truth.finger, truth.nail, args.points).points
+        # sequential case: true landmarks shifted by <= 5 px
+        phi, rad = rng.uniform(0, 2 * np.pi), rng.uniform(0, 5.0)
+        init = true_lm + rad * np.array([np.cos(phi), np.sin(phi)])
+        t0 = time.perf_counter()
+        res = fit(model, img, init, params)
+        seq_ms.append(1e3 * (time.perf_counter() - t0))
+        seq_err.append(landmark_rms(res.landmarks, nf, truth))
+        seq_conv.append(res.converged)
+        # displaced case: mean shape at the true pose + 10 px, ±5°, ±5 %
+        tx, ty, th, s = _true_pose(model, truth, args.points)
+        phi = rng.uniform(0, 2 * np.pi)
+        p0 = Pose(tx + 10 * np.cos(phi), ty + 10 * np.sin(phi),
+                  th + rng.choice([-1, 1]) * np.deg2rad(5), s * (1 + rng.choice([-1, 1]) * 0.05))
+        r2 = fit(model, img, p0, params)
+        disp_err.append(landmark_rms(r2.landmarks, nf, truth))
+        disp_conv.append(r2.converged)
+    seq_err, disp_err = np.array(seq_err), np.array(disp_err)
+    print(f"displaced_10px_5deg_5pct: landmark_rms_px_median={np.median(disp_err):.3f} "
+          f"p90={np.percentile(disp_err, 90):.3f} converged_pct={100 * np.mean(disp_conv):.1f} "
+          f"within_1px_pct={100 * np.mean(disp_err <= 1.0):.1f}")
+    print(f"sequential_5px: landmark_rms_px_p90={np.percentile(seq_err, 90):.3f} "
+          f"fit_ms_p90={np.percentile(seq_ms, 90):.2f} images={len(test)} threads=1")
+    print(f"fit_ms_median={np.median(seq_ms):.2f} landmark_rms_px_median={np.median(seq_err):.3f} "
+          f"converged_pct={100 * np.mean(seq_conv):.1f} pixels={model.n_pixels}")
+
+
+def _true_pose(model, truth, points):
+    q = similarity_fit(model.mean_shape, smooth_landmarks(truth.finger, truth.nail, points).points)
+    return q[2], q[3], float(np.arctan2(q[1], q[0])), float(np.hypot(q[0], q[1]))
+
+
+if __name__ == "__main__":
+    main()
