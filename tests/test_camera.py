@@ -226,10 +226,11 @@ def sample_bilinear(img, x, y):
 
 
 def edge_offsets(img, pts, closed):
-    g = cv2.GaussianBlur(img.astype(np.float32).sum(axis=2), (0, 0), 0.7)
+    # colour edge strength: root of the summed squared gradients of R, G and B
+    g = cv2.GaussianBlur(img.astype(np.float32), (0, 0), 0.7)
     gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3) / 8
     gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3) / 8
-    mag = np.hypot(gx, gy)
+    mag = np.sqrt((gx ** 2 + gy ** 2).sum(axis=2))
     nxt = np.roll(pts, -1, axis=0) if closed else np.vstack([pts[1:], 2 * pts[-1] - pts[-2]])
     prv = np.roll(pts, 1, axis=0) if closed else np.vstack([2 * pts[0] - pts[1], pts[:-1]])
     tan = nxt - prv

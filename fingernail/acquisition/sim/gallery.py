@@ -55,7 +55,7 @@ def make_gallery(out_dir: str | os.PathLike[str], seeds=(11, 12, 13), diff_range
                              gridspec_kw=dict(wspace=0.03, hspace=0.03))
     for i, (seed, finger, led) in enumerate(sessions):
         subj = make_subject(seed, finger, camera=cam)
-        half = int(1.35 * subj.info["finger_half_width_px"])
+        half = int(1.6 * subj.info["finger_half_width_px"])
         imgs = {}
         for name, f in FORCES.items():
             img, truth = render(subj, np.array(f), Perfusion.settled(subj, f), Pose(), led,

@@ -348,13 +348,17 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
     # thickest on the axis and thins out towards the lateral folds; trimmed edge slightly irregular
     plate_poly = nail_poly.copy()
     irr = 1.0 + 0.08 * _smooth_noise(rf, (1, len(plate_poly)), (40, 0.1))[0]
-    thick = fm * np.clip(1.0 - (plate_poly[:, 0] / a_n) ** 2, 0, 1) ** rf.uniform(0.35, 0.6) * irr
+    e_thick = rf.uniform(0.35, 0.6)
+    thick = fm * np.clip(1.0 - (plate_poly[:, 0] / a_n) ** 2, 0, 1) ** e_thick * irr
     plate_poly[:, 1] -= np.where(plate_poly[:, 1] < 0, thick, 0.0)
     to_px = lambda p: p - origin  # canonical -> patch px
     a_f = _coverage([to_px(mask_poly)], shape)
-    a_nail = _coverage([to_px(nail_poly)], shape)
+    # the lateral folds overlap the plate a little: soft but symmetric edge (the 50 % level stays on the contour)
+    a_nail = cv2.GaussianBlur(_coverage([to_px(nail_poly)], shape), (0, 0), 0.45 * sc + 0.25)
     a_plate = np.maximum(_coverage([to_px(plate_poly)], shape), a_nail)
-    a_fm = np.clip(a_plate - a_nail, 0, 1) * a_f
+    # where the crescent is thin it is translucent: the skin beneath shows through
+    thin = np.clip(fm * np.clip(1.0 - (X / a_n) ** 2, 0, 1) ** e_thick / (5.0 * sc + 1.0), 0, 1)
+    a_fm = np.clip(a_plate - a_nail, 0, 1) * a_f * thin
     if lunula:
         lun = _superellipse(a_n * rf.uniform(0.6, 0.8), lunula_h, lunula_h, 2.0, 2.0)
         lun[:, 1] += b_p
@@ -374,14 +378,14 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
     groove = 1.0 - 0.30 * np.exp(-nail_plate_d / (2.2 * sc + 0.8))    # shadow in the nail folds
 
     # --- colours (linear reflectance) -----------------------------------------------
-    light_skin = np.array([0.80, 0.60, 0.50])
-    dark_skin = np.array([0.42, 0.27, 0.19])
+    light_skin = np.array([0.86, 0.63, 0.53])
+    dark_skin = np.array([0.46, 0.29, 0.20])
     skin_rgb = light_skin * (1 - melanin) + dark_skin * melanin
     skin_rgb = skin_rgb * (1 + 0.025 * hue)
-    bed_rgb = np.array([0.86, 0.56 - 0.08 * (blood - 1), 0.56 - 0.06 * (blood - 1)]) * (1 - 0.25 * melanin) \
+    bed_rgb = np.array([0.87, 0.63 - 0.08 * (blood - 1), 0.60 - 0.06 * (blood - 1)]) * (1 - 0.25 * melanin) \
         + 0.04 * (hue * np.array([1, 0.5, 0.5]))
-    lun_rgb = np.array([0.90, 0.80, 0.76]) * (1 - 0.12 * melanin)
-    fm_rgb = np.array([0.93, 0.90, 0.82]) * rf.uniform(0.92, 1.0)
+    lun_rgb = np.array([0.90, 0.79, 0.76]) * (1 - 0.12 * melanin)
+    fm_rgb = np.array([0.88, 0.85, 0.77]) * rf.uniform(0.88, 1.0)
     tip_rgb = skin_rgb * np.array([1.03, 0.94, 0.96])   # hyponychium / fold skin, pinker
 
     tex_fine = _smooth_noise(rf, shape, 0.8 * sc + 0.3)
@@ -411,17 +415,19 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
         pts = np.round((np.column_stack([xs_c, yc]) - origin + 0.5) * k2 * 16 - 8).astype(np.int32)
         cv2.polylines(crease, [pts], False, int(rf.uniform(120, 255)), max(1, int(round(rf.uniform(1.5, 3.5) * sc))),
                       cv2.LINE_AA, shift=4)
-    n_hatch = int(120 * (hw / 100.0))
+    n_hatch = int(260 * (hw / 100.0) ** 2)
     for i in range(n_hatch):  # fine skin lines, mostly away from the nail
         c0 = np.array([rf.uniform(-hw, hw), rf.uniform(y_tip + 0.2 * hw, y_max)])
         ang = rf.choice([0.6, -0.6, 0.05]) + rf.normal(0, 0.25)
         ln = rf.uniform(6, 22) * sc
         d = np.array([np.cos(ang), np.sin(ang)]) * ln / 2
         pts = np.round((np.stack([c0 - d, c0 + d]) - origin + 0.5) * k2 * 16 - 8).astype(np.int32)
-        cv2.polylines(crease, [pts], False, int(rf.uniform(40, 110)), 1, cv2.LINE_AA, shift=4)
+        cv2.polylines(crease, [pts], False, int(rf.uniform(30, 90)), 1, cv2.LINE_AA, shift=4)
     crease_f = cv2.resize(crease, (Wp, Hp), interpolation=cv2.INTER_AREA).astype(np.float32) / 255.0
     crease_f = cv2.GaussianBlur(crease_f, (0, 0), 0.6 * sc + 0.3) * (1 - a_plate)
-    skin = skin * (1 - 0.22 * crease_f[..., None] * np.array([0.85, 1.0, 1.0], np.float32))
+    # a crease is a dark fold with a lit ridge on its distal side (light from above-behind)
+    ridge = np.roll(crease_f, -max(1, int(round(1.5 * sc))), axis=0) * (1 - crease_f)
+    skin = skin * (1 - 0.28 * crease_f[..., None] * np.array([0.8, 1.0, 1.0], np.float32) + 0.07 * ridge[..., None])
 
     # marks: freckles / small scars
     for i in range(n_marks):
@@ -433,23 +439,29 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
 
     # nail: bed colour with longitudinal ridges, lunula, free margin, gloss
     ridges = _smooth_noise(rf, shape, (0.7 * sc + 0.3, 25 * sc + 2))
-    bed_var = 1.0 + 0.025 * ridges + 0.02 * tex_mid
+    bed_var = 1.0 + 0.018 * ridges + 0.02 * tex_mid + 0.03 * tex_low
     ln_ = np.where(Y < 0, -Y / b_d, -Y / b_p)    # -1 cuticle .. +1 onychodermal band
     bed = bed_rgb[None, None, :].astype(np.float32) * bed_var[..., None]
     # onychodermal band: a narrow amber-grey line where the bed ends under the free margin;
     # it marks the distal nail contour even when pressing whitens the bed next to it
     d_nail_in = cv2.distanceTransform((a_nail > 0.5).astype(np.uint8), cv2.DIST_L2, 5).astype(np.float32)
-    ody = np.exp(-np.maximum(d_nail_in - 0.5, 0) / (1.6 * sc + 0.6)) * _smoothstep(-0.2 * b_d, -0.6 * b_d, Y)
-    bed = bed * (1 - 0.2 * ody[..., None] * np.array([0.55, 1.0, 1.1], np.float32))
+    ody = np.exp(-np.maximum(d_nail_in - 0.5, 0) / (1.8 * sc + 0.6)) * _smoothstep(-0.2 * b_d, -0.6 * b_d, Y)
+    bed = bed * (1 - 0.3 * ody[..., None] * np.array([0.55, 1.0, 1.1], np.float32))
     bed = bed * (1 - a_lun[..., None]) + lun_rgb.astype(np.float32) * a_lun[..., None]
     fmv = 1.0 + 0.02 * tex_fine + 0.03 * ridges
     fm_col = fm_rgb[None, None, :].astype(np.float32) * fmv[..., None]
-    gloss = 1.0 + 0.06 * np.exp(-0.5 * ((X / (0.5 * a_n)) ** 2 + ((Y + 0.1 * L_n) / (0.6 * L_n)) ** 2))
-    nail_shade = (0.55 + 0.45 * nz ** 0.5) * gloss
+    gloss = 1.0 + 0.05 * np.exp(-0.5 * ((X / (0.5 * a_n)) ** 2 + ((Y + 0.1 * L_n) / (0.6 * L_n)) ** 2))
+    nail_shade = (0.55 + 0.45 * nz ** 0.5) * gloss * (1.0 - 0.12 * np.clip(np.abs(X) / a_n, 0, 1) ** 4)  # plate curves into the folds
+    # the curved plate reflects the LED box as a soft neutral sheen along its lateral thirds
+    sheen = (0.035 * np.exp(-0.5 * ((np.abs(X) - 0.62 * a_n) / (0.16 * a_n)) ** 2)
+             * _smoothstep(-b_d * 1.05, -0.3 * b_d, Y) * (1 - _smoothstep(0.3 * b_p, b_p, Y)))
 
-    skin_sh = skin * (shade * groove)[..., None]
-    nail_col = bed * nail_shade[..., None]
-    fm_c = fm_col * nail_shade[..., None]
+    # subsurface scattering: towards the silhouette the light has travelled through more
+    # blood-filled tissue, so the rim is redder as well as darker
+    rim = (1.0 - nz)[..., None] * np.array([0.0, 0.22, 0.25], np.float32)
+    skin_sh = skin * (shade * groove)[..., None] * (1 - rim)
+    nail_col = bed * nail_shade[..., None] + sheen[..., None]
+    fm_c = fm_col * nail_shade[..., None] + sheen[..., None]
     base = skin_sh * (1 - a_plate)[..., None] + nail_col * a_nail[..., None] + fm_c * a_fm[..., None]
     base = base + skin_sh * np.clip(a_plate - a_nail - a_fm, 0, 1)[..., None]  # plate beyond the finger
 
@@ -496,7 +508,7 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
     maps_spec = [
         # name, group, weights, bias, odd, shape, rgb
         ("z_nail_distal", 0, cross(2, nz_w), nz_b, False,
-         nail_in * _gauss(ln_, 0.68 + rf.normal(0, 0.05), 0.2) * (1 - 0.35 * an ** 2) * (1 - ody), green_heavy(0.05, 0.17, 0.11)),
+         nail_in * _gauss(ln_, 0.6 + rf.normal(0, 0.05), 0.2) * (1 - 0.35 * an ** 2) * (1 - ody), green_heavy(0.04, 0.13, 0.085)),
         ("z_nail_proximal", 0, cross(2, nz_w), nz_b, False,
          nail_in * _gauss(ln_, -0.55, 0.35) * (1 - a_lun), green_heavy(0.005, -0.07, -0.035)),
         ("z_skin_sides", 1, cross(2, sk_w), sk_b, False, side_skin, green_heavy(0.0, -0.07, -0.045)),
@@ -508,9 +520,9 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
          green_heavy(0.01, -0.05, -0.03)),
         ("x_asymmetric", 0, cross(0, shear), 0.0, True,
          nail_in * np.tanh(2.2 * an) * (0.6 + 0.4 * _gauss(ln_, 0.2, 0.7)) + 0.6 * side_skin * np.sign(X),
-         green_heavy(0.025, 0.11, 0.065)),
+         green_heavy(0.02, 0.08, 0.05)),
         ("y_bands", 0, cross(1, shear), 0.0, True,
-         nail_in * (_gauss(ln_, 0.78, 0.14) - 0.8 * _gauss(ln_, 0.05, 0.22)) * (1 - ody), green_heavy(0.025, 0.11, 0.065)),
+         nail_in * (_gauss(ln_, 0.72, 0.14) - 0.8 * _gauss(ln_, 0.05, 0.22)) * (1 - ody), green_heavy(0.02, 0.08, 0.05)),
     ]
     colour_maps = []
     for name, grp, w, b, odd, shp, rgb in maps_spec:
