@@ -117,7 +117,7 @@ def tls_angle(pts: np.ndarray) -> float:
     su, sv = u.std(), v.std()
     if su == 0:
         raise ContourError("cannot estimate the finger angle: a side has no extent")
-    if sv == 0:  # exactly straight along the independent axis
+    if sv <= 1e-9 * su:  # straight along the independent axis (σ-scaling would amplify round-off)
         slope, icpt = 0.0, float(v[0])
     else:
         c = np.column_stack([u / su, np.ones_like(u), v / sv])

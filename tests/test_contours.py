@@ -1,0 +1,160 @@
+"""Contour smoothing (§3.4.2, B.2, B.7.1, §3.6.3)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fingernail.contours import (POINT_VARIANTS, ContourError, finger_angle, interp_closed,
+                                 interp_open, smooth_landmarks, tls_angle, variant_counts)
+
+
+def finger_clicks(cx=200.0, cy=150.0, r=60.0, ls=250.0):
+    """U-shaped finger pointing up (−y): straight sides (so the TLS side angles are
+    exact) and a semicircular tip; starts at the proximal end of the right side."""
+    side = np.linspace(0, 1, 12)
+    right = np.column_stack([np.full(12, cx + r), cy + ls - side * ls])
+    a = np.linspace(0, np.pi, 20)[1:-1]
+    tip = np.column_stack([cx + r * np.cos(a), cy - r * np.sin(a)])
+    left = np.column_stack([np.full(12, cx - r), cy + side * ls])
+    return np.vstack([right, tip, left])
+
+
+def nail_clicks(cx=200.0, cy=150.0, r=60.0, n=17, phase=0.3):
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False) + phase
+    return np.column_stack([cx + 0.6 * r * np.cos(a), cy + 0.2 * r + 0.9 * r * np.sin(a)])
+
+
+def rotate(p, ang, t=(0.0, 0.0), centre=(200.0, 150.0)):
+    c, s = np.cos(ang), np.sin(ang)
+    d = np.asarray(p) - centre
+    return np.column_stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1]]) + centre + t
+
+
+def test_interpolation_is_even_in_arc_length_and_keeps_ends():
+    pts = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 5.0]])
+    out = interp_open(pts, 7)
+    assert np.allclose(out[0], pts[0]) and np.allclose(out[-1], pts[-1])
+    assert np.allclose(np.hypot(*np.diff(out, axis=0).T), 2.5)
+    sq = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [0.0, 4.0]])
+    loop = interp_closed(sq, 8)  # the repeated first point is dropped
+    assert loop.shape == (8, 2) and np.allclose(loop[0], sq[0])
+    assert np.allclose(np.hypot(*np.diff(np.vstack([loop, loop[:1]]), axis=0).T), 2.0)
+
+
+def test_tls_angle_known_lines():
+    x = np.linspace(0, 10, 11)
+    assert tls_angle(np.column_stack([x, 2 * x + 1])) == pytest.approx(np.arctan2(2, 1))
+    assert tls_angle(np.column_stack([x[::-1], 2 * x[::-1] + 1])) == pytest.approx(
+        np.arctan2(-2, -1))
+    up = np.column_stack([np.full(11, 3.0), -x])  # straight up in image coordinates
+    assert tls_angle(up) == pytest.approx(-np.pi / 2)
+
+
+def test_finger_angle_up_and_left_with_wrap():
+    f = interp_open(finger_clicks(), 51)
+    assert finger_angle(f) == pytest.approx(-np.pi / 2)
+    # thumb pointing left: the two side angles straddle ±π; the 1.5π correction keeps
+    # the mean pointing left instead of right
+    left = rotate(f, -np.pi / 2 + 0.01)
+    th = finger_angle(left)
+    assert np.cos(th) == pytest.approx(np.cos(np.pi + 0.01), abs=1e-9)
+    assert np.sin(th) == pytest.approx(np.sin(np.pi + 0.01), abs=1e-9)
+
+
+@pytest.mark.parametrize("variant", POINT_VARIANTS)
+def test_point_counts(variant):
+    lm = smooth_landmarks(finger_clicks(), nail_clicks(), variant)
+    nf, nn = variant_counts(variant)
+    assert lm.points.shape == (nf + nn, 2)
+    assert (lm.n_finger, lm.n_nail) == (nf, nn)
+    expected = {"75": (30, 45), "50": (20, 30), "25": (10, 15), "15": (6, 9), "6": (3, 3),
+                "sides": (10, 45)}[variant]
+    assert (nf, nn) == expected
+
+
+def test_standard_landmarks_geometry():
+    f, n = finger_clicks(), nail_clicks()
+    lm = smooth_landmarks(f, n)
+    nail = lm.nail
+    # first nail landmark = most distal nail point on the axis through the centroid
+    assert nail[0, 0] == pytest.approx(interp_closed(n, 51).mean(0)[0], abs=0.5)
+    assert nail[0, 1] == pytest.approx(nail[:, 1].min(), abs=0.3)
+    # finger cut 1.5·L_n proximal of its most distal point (eq. 3.2), both ends at it
+    ln = nail[:, 1].max() - nail[:, 1].min()
+    tip_y = lm.finger[:, 1].min()
+    assert lm.finger[0, 1] == pytest.approx(tip_y + 1.5 * ln, abs=1.5)
+    assert lm.finger[-1, 1] == pytest.approx(lm.finger[0, 1], abs=1e-6)
+    assert lm.finger[0, 0] > lm.finger[-1, 0]  # starts on the first clicked (right) side
+
+
+def test_reduced_sets_keep_end_points_and_distal_nail_point():
+    f, n = finger_clicks(), nail_clicks()
+    std = smooth_landmarks(f, n, "75")
+    for v in ("50", "25", "15", "6"):
+        lm = smooth_landmarks(f, n, v)
+        assert np.allclose(lm.finger[[0, -1]], std.finger[[0, -1]])
+        assert np.allclose(lm.nail[0], std.nail[0])
+
+
+def test_sides_layout():
+    f, n = finger_clicks(), nail_clicks()
+    lm = smooth_landmarks(f, n, "sides")
+    assert lm.finger_segments == ((0, 5), (5, 10))
+    right, left = lm.points[0:5], lm.points[5:10]
+    assert np.allclose(right[:, 0], 260.0) and np.allclose(left[:, 0], 140.0)
+    nail = lm.nail
+    y_prox, y_cent = nail[:, 1].max(), interp_closed(n, 51).mean(0)[1]
+    # right side runs proximal -> centroid line, left side centroid -> proximal
+    assert right[0, 1] == pytest.approx(y_prox, abs=0.5)
+    assert right[-1, 1] == pytest.approx(y_cent, abs=1e-6)
+    assert left[0, 1] == pytest.approx(y_cent, abs=1e-6)
+    assert left[-1, 1] == pytest.approx(y_prox, abs=0.5)
+    assert np.allclose(nail, smooth_landmarks(f, n, "75").nail)
+
+
+@settings(max_examples=40, deadline=None)
+@given(ang=st.floats(-np.pi, np.pi), tx=st.floats(-100, 100), ty=st.floats(-100, 100),
+       variant=st.sampled_from(POINT_VARIANTS))
+def test_equivariant_under_rotation_and_translation(ang, tx, ty, variant):
+    f, n = finger_clicks(), nail_clicks()
+    base = smooth_landmarks(f, n, variant).points
+    moved = smooth_landmarks(rotate(f, ang, (tx, ty)), rotate(n, ang, (tx, ty)), variant).points
+    assert np.allclose(moved, rotate(base, ang, (tx, ty)), atol=1e-6)
+
+
+def test_thumb_pointing_left_equivariance():
+    f, n = finger_clicks(), nail_clicks()
+    base = smooth_landmarks(f, n).points
+    for ang in (-np.pi / 2, -np.pi / 2 + 1e-3, -np.pi / 2 - 1e-3):
+        moved = smooth_landmarks(rotate(f, ang), rotate(n, ang)).points
+        assert np.allclose(moved, rotate(base, ang), atol=1e-6)
+
+
+def test_nail_click_direction_and_start_do_not_matter():
+    f = finger_clicks()
+    a = smooth_landmarks(f, nail_clicks(n=40, phase=0.0)).points
+    rev = nail_clicks(n=40, phase=0.0)[::-1]
+    b = smooth_landmarks(f, np.roll(rev, 7, axis=0)).points
+    # same landmarks up to the resampling of the 51-point intermediate contour
+    assert np.abs(a - b).max() < 0.5
+
+
+def test_bad_clicks_raise_clear_errors():
+    f, n = finger_clicks(), nail_clicks()
+    with pytest.raises(ContourError, match="at least 4"):
+        smooth_landmarks(f[:3], n)
+    with pytest.raises(ContourError, match="at least 4"):
+        smooth_landmarks(f, n[:3])
+    bow = np.array([[180, 120], [220, 180], [220, 120], [180, 180.0]])
+    with pytest.raises(ContourError, match="intersects itself"):
+        smooth_landmarks(f, bow)
+    with pytest.raises(ContourError, match="outside the finger"):
+        smooth_landmarks(f, n + [400.0, 0.0])
+    short = f[(f[:, 1] < 200)]
+    with pytest.raises(ContourError, match="1.5"):
+        smooth_landmarks(short, n)
+    with pytest.raises(ContourError, match="unknown point variant"):
+        smooth_landmarks(f, n, "80")
