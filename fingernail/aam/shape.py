@@ -67,7 +67,8 @@ def generalised_procrustes(shapes: np.ndarray, tol: float = 1e-4,
         aligned = np.stack([align_to(s, mean) for s in shapes])
         pd_new = np.sqrt(((aligned - mean) ** 2).sum(axis=(1, 2)))
         if pd is not None:
-            denom = np.where(pd_new > 0, pd_new, 1.0)
+            # B.23; distances at round-off level (identical shapes) count as converged
+            denom = np.maximum(pd_new, 1e-9)
             if np.max(np.abs((pd_new - pd) / denom)) < tol:
                 break
         pd = pd_new
