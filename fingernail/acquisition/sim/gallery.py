@@ -8,6 +8,8 @@
   figs 2.23–2.24); colour shown after the hemodynamic lag has settled.
 - ``sim_frames.png``: two full 1024×768 frames (index/white, thumb/green) showing the
   framing, the dark background and the restraint.
+- ``sim_closeups.png``: 400×400 px crops at native resolution (no resampling), subjects ×
+  {index, thumb}, white LED, at rest — for judging texture and detail.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from fingernail.acquisition.sim.perfusion import Perfusion
 from fingernail.acquisition.sim.pose import Pose
 from fingernail.acquisition.sim.subject import make_subject
 from fingernail.io.atomic import atomic_path
+from fingernail.io.images import write_image
 
 FORCES = {
     "zero": (0.0, 0.0, 0.0),
@@ -74,7 +77,7 @@ def make_gallery(out_dir: str | os.PathLike[str], seeds=(11, 12, 13), diff_range
             if j == 0:
                 ax.set_ylabel(f"S{seed} {finger}\n{led}", fontsize=7)
                 axd.set_ylabel(f"ΔG ±{diff_range:g}", fontsize=7)
-    paths = [out / "sim_gallery.png", out / "sim_frames.png"]
+    paths = [out / "sim_gallery.png", out / "sim_frames.png", out / "sim_closeups.png"]
     with atomic_path(paths[0], suffix=".png") as tmp:
         fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
     plt.close(fig)
@@ -89,6 +92,16 @@ def make_gallery(out_dir: str | os.PathLike[str], seeds=(11, 12, 13), diff_range
     with atomic_path(paths[1], suffix=".png") as tmp:
         fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
     plt.close(fig)
+
+    tiles = []
+    for finger in ("index", "thumb"):
+        row = []
+        for seed in seeds:
+            subj = make_subject(seed, finger, camera=cam)
+            img, _ = render(subj, np.zeros(3), Perfusion.initial(subj), Pose(), "white", np.random.default_rng(6), cam)
+            row.append(_crop(img, subj.ref_centre_xy, 200))
+        tiles.append(np.hstack(row))
+    write_image(paths[2], np.vstack(tiles))
     return paths
 
 

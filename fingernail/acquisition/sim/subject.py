@@ -347,9 +347,9 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
     # nail plate = bed + free margin: the white crescent beyond the onychodermal band is
     # thickest on the axis and thins out towards the lateral folds; trimmed edge slightly irregular
     plate_poly = nail_poly.copy()
-    irr = 1.0 + 0.08 * _smooth_noise(rf, (1, len(plate_poly)), (40, 0.1))[0]
+    irr = 1.0 + 0.05 * _smooth_noise(rf, (1, len(plate_poly)), (60, 0.1))[0]
     e_thick = rf.uniform(0.35, 0.6)
-    thick = fm * np.clip(1.0 - (plate_poly[:, 0] / a_n) ** 2, 0, 1) ** e_thick * irr
+    thick = fm * np.clip(1.0 - (plate_poly[:, 0] / a_n) ** 4, 0, 1) ** e_thick * irr
     plate_poly[:, 1] -= np.where(plate_poly[:, 1] < 0, thick, 0.0)
     to_px = lambda p: p - origin  # canonical -> patch px
     a_f = _coverage([to_px(mask_poly)], shape)
@@ -357,12 +357,12 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
     a_nail = cv2.GaussianBlur(_coverage([to_px(nail_poly)], shape), (0, 0), 0.45 * sc + 0.25)
     a_plate = np.maximum(_coverage([to_px(plate_poly)], shape), a_nail)
     # where the crescent is thin it is translucent: the skin beneath shows through
-    thin = np.clip(fm * np.clip(1.0 - (X / a_n) ** 2, 0, 1) ** e_thick / (5.0 * sc + 1.0), 0, 1)
+    thin = np.clip(fm * np.clip(1.0 - (X / a_n) ** 4, 0, 1) ** e_thick / (5.0 * sc + 1.0), 0, 1)
     a_fm = np.clip(a_plate - a_nail, 0, 1) * a_f * thin
     if lunula:
         lun = _superellipse(a_n * rf.uniform(0.6, 0.8), lunula_h, lunula_h, 2.0, 2.0)
         lun[:, 1] += b_p
-        a_lun = cv2.GaussianBlur(_coverage([to_px(lun)], shape), (0, 0), 1.8 * sc + 0.5) * a_nail
+        a_lun = 0.85 * cv2.GaussianBlur(_coverage([to_px(lun)], shape), (0, 0), 3.0 * sc + 0.5) * a_nail
     else:
         a_lun = np.zeros(shape, np.float32)
 
@@ -394,7 +394,7 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
     pores = (rf.random(shape) < 0.004).astype(np.float32)
     pores = cv2.GaussianBlur(pores, (0, 0), 0.9 * sc + 0.4) * 6.0
     lum_skin = 1.0 + 0.025 * tex_fine + 0.03 * tex_mid + 0.04 * tex_low - 0.15 * np.clip(pores, 0, 1)
-    blotch = 0.05 * tex_low[..., None] * np.array([0.6, 1.0, 0.8], np.float32)  # redder patches
+    blotch = 0.08 * tex_low[..., None] * np.array([0.6, 1.0, 0.8], np.float32)  # redder patches
     skin = (skin_rgb[None, None, :].astype(np.float32) * lum_skin[..., None]) * (1 - blotch)
 
     # periungual skin: pinker near the nail and at the tip
@@ -407,14 +407,17 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
     k2 = 2
     crease = np.zeros((Hp * k2, Wp * k2), np.uint8)
     y_joint = b_p + rf.uniform(0.35, 0.75) * hw
-    for i in range(n_wr):
-        y0 = y_joint + rf.normal(0.0, 0.18 * hw)
-        bend = rf.uniform(-0.08, 0.12) * hw
-        xs_c = np.linspace(-1.05, 1.05, 40) * hw * rf.uniform(0.55, 1.0) + rf.normal(0, 0.1 * hw)
-        yc = y0 + bend * (xs_c / hw) ** 2 + 1.0 * sc * np.sin(xs_c / (rf.uniform(8, 20) * sc) + rf.uniform(0, 6))
+    for i in range(2 * n_wr):   # knuckle creases: wavy, of varying length, clustered at the joint
+        y0 = y_joint + rf.normal(0.0, 0.2 * hw)
+        bend = rf.uniform(-0.06, 0.14) * hw
+        half = hw * rf.uniform(0.25, 0.9)
+        xs_c = np.linspace(-half, half, 40) + rf.normal(0, 0.25 * hw)
+        yc = (y0 + bend * (xs_c / hw) ** 2 + 1.2 * sc * np.sin(xs_c / (rf.uniform(6, 16) * sc) + rf.uniform(0, 6))
+              + 0.6 * sc * np.sin(xs_c / (rf.uniform(2.5, 5) * sc) + rf.uniform(0, 6)))
         pts = np.round((np.column_stack([xs_c, yc]) - origin + 0.5) * k2 * 16 - 8).astype(np.int32)
-        cv2.polylines(crease, [pts], False, int(rf.uniform(120, 255)), max(1, int(round(rf.uniform(1.5, 3.5) * sc))),
-                      cv2.LINE_AA, shift=4)
+        major = i < n_wr
+        cv2.polylines(crease, [pts], False, int(rf.uniform(140, 255) if major else rf.uniform(60, 140)),
+                      max(1, int(round(rf.uniform(1.5, 3.5 if major else 2.0) * sc))), cv2.LINE_AA, shift=4)
     n_hatch = int(260 * (hw / 100.0) ** 2)
     for i in range(n_hatch):  # fine skin lines, mostly away from the nail
         c0 = np.array([rf.uniform(-hw, hw), rf.uniform(y_tip + 0.2 * hw, y_max)])
@@ -425,6 +428,9 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
         cv2.polylines(crease, [pts], False, int(rf.uniform(30, 90)), 1, cv2.LINE_AA, shift=4)
     crease_f = cv2.resize(crease, (Wp, Hp), interpolation=cv2.INTER_AREA).astype(np.float32) / 255.0
     crease_f = cv2.GaussianBlur(crease_f, (0, 0), 0.6 * sc + 0.3) * (1 - a_plate)
+    crease_f *= np.clip(0.65 + 0.35 * _smooth_noise(rf, shape, 6.0 * sc + 1.0), 0.2, 1.2)  # depth varies along a line
+    knuckle = _gauss(Y, y_joint, 0.35 * hw)[..., None] * np.array([0.02, 0.07, 0.06], np.float32)
+    skin = skin * (1 - knuckle)
     # a crease is a dark fold with a lit ridge on its distal side (light from above-behind)
     ridge = np.roll(crease_f, -max(1, int(round(1.5 * sc))), axis=0) * (1 - crease_f)
     skin = skin * (1 - 0.28 * crease_f[..., None] * np.array([0.8, 1.0, 1.0], np.float32) + 0.07 * ridge[..., None])
