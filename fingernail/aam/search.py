@@ -52,7 +52,11 @@ class FitParams:
     steps
         Damped step sizes tried in turn.
     levels
-        Pyramid levels to search, coarsest first; None = all, from the coarsest.
+        Pyramid levels to search, coarsest first; None = every level whose reference
+        frame has at least ``min_level_pixels`` pixels, from the coarsest.
+    min_level_pixels
+        See ``levels`` (on small frames the top pyramid levels hold too few pixels to
+        steer the search).
     residual_tol
         Stop a level when the relative residual is below this (the "predefined minimum").
     min_improvement
@@ -68,6 +72,7 @@ class FitParams:
     max_iter: int = 7
     steps: tuple[float, ...] = (1.0, 0.5, 0.25)
     levels: tuple[int, ...] | None = None
+    min_level_pixels: int = 50
     residual_tol: float = 0.0
     min_improvement: float = 1e-4
     min_step_px: float = 0.02
@@ -275,8 +280,11 @@ def fit(model: AAM, image: np.ndarray, init: np.ndarray | Pose,
         ``params.converged_factor`` times the model's median leave-one-out training
         residual (``Level.residual_ref`` at full resolution).
     """
-    levels = tuple(range(len(model.levels) - 1, -1, -1)) if params.levels is None \
-        else tuple(params.levels)
+    if params.levels is None:
+        levels = tuple(l for l in range(len(model.levels) - 1, -1, -1)
+                       if l == 0 or model.levels[l].frame.n_pixels >= params.min_level_pixels)
+    else:
+        levels = tuple(params.levels)
     if not levels or any(not 0 <= l < len(model.levels) for l in levels):
         raise ValueError(f"levels must lie in 0..{len(model.levels) - 1}, got {levels}")
     pyr = pyramid(model, image, max(levels) + 1)
