@@ -89,7 +89,7 @@ class CameraParams:
     aoi: tuple[int, int, int, int] | None = None
     finger_scale: float = 1.0
     bits: int = 8
-    exposure_dn: float = 215.0
+    exposure_dn: float = 235.0
     read_noise_dn: float = 1.2
     shot_dn_per_e: float = 0.02
     blur_sigma_px: float = 0.0

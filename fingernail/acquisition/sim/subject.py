@@ -378,7 +378,7 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
     groove = 1.0 - 0.30 * np.exp(-nail_plate_d / (2.2 * sc + 0.8))    # shadow in the nail folds
 
     # --- colours (linear reflectance) -----------------------------------------------
-    light_skin = np.array([0.86, 0.63, 0.53])
+    light_skin = np.array([0.88, 0.67, 0.57])
     dark_skin = np.array([0.46, 0.29, 0.20])
     skin_rgb = light_skin * (1 - melanin) + dark_skin * melanin
     skin_rgb = skin_rgb * (1 + 0.025 * hue)
@@ -394,7 +394,7 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
     pores = (rf.random(shape) < 0.004).astype(np.float32)
     pores = cv2.GaussianBlur(pores, (0, 0), 0.9 * sc + 0.4) * 6.0
     lum_skin = 1.0 + 0.025 * tex_fine + 0.03 * tex_mid + 0.04 * tex_low - 0.15 * np.clip(pores, 0, 1)
-    blotch = 0.08 * tex_low[..., None] * np.array([0.6, 1.0, 0.8], np.float32)  # redder patches
+    blotch = 0.07 * np.clip(tex_low, 0, None)[..., None] * np.array([0.6, 1.0, 0.8], np.float32)  # redder patches
     skin = (skin_rgb[None, None, :].astype(np.float32) * lum_skin[..., None]) * (1 - blotch)
 
     # periungual skin: pinker near the nail and at the tip
@@ -445,7 +445,7 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
 
     # nail: bed colour with longitudinal ridges, lunula, free margin, gloss
     ridges = _smooth_noise(rf, shape, (0.7 * sc + 0.3, 25 * sc + 2))
-    bed_var = 1.0 + 0.018 * ridges + 0.02 * tex_mid + 0.03 * tex_low
+    bed_var = 1.0 + 0.018 * ridges + 0.015 * tex_mid + 0.015 * tex_low
     ln_ = np.where(Y < 0, -Y / b_d, -Y / b_p)    # -1 cuticle .. +1 onychodermal band
     bed = bed_rgb[None, None, :].astype(np.float32) * bed_var[..., None]
     # onychodermal band: a narrow amber-grey line where the bed ends under the free margin;
@@ -454,7 +454,7 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
     ody = np.exp(-np.maximum(d_nail_in - 0.5, 0) / (1.8 * sc + 0.6)) * _smoothstep(-0.2 * b_d, -0.6 * b_d, Y)
     bed = bed * (1 - 0.3 * ody[..., None] * np.array([0.55, 1.0, 1.1], np.float32))
     bed = bed * (1 - a_lun[..., None]) + lun_rgb.astype(np.float32) * a_lun[..., None]
-    fmv = 1.0 + 0.02 * tex_fine + 0.03 * ridges
+    fmv = 1.0 + 0.015 * tex_fine + 0.012 * ridges
     fm_col = fm_rgb[None, None, :].astype(np.float32) * fmv[..., None]
     gloss = 1.0 + 0.05 * np.exp(-0.5 * ((X / (0.5 * a_n)) ** 2 + ((Y + 0.1 * L_n) / (0.6 * L_n)) ** 2))
     nail_shade = (0.55 + 0.45 * nz ** 0.5) * gloss * (1.0 - 0.12 * np.clip(np.abs(X) / a_n, 0, 1) ** 4)  # plate curves into the folds
