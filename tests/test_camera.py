@@ -351,3 +351,34 @@ def test_pose_process_drifts_within_limits_and_jumps():
     assert np.median(steps[~j]) < 0.2 < np.median(steps[j])
     a = PoseProcess(np.random.default_rng(7)); b = PoseProcess(np.random.default_rng(7))
     assert [a.step(1.0) for _ in range(5)] == [b.step(1.0) for _ in range(5)]
+
+
+# ----------------------------------------------------------------------------- optics options
+
+def test_glare_is_off_by_default_and_adds_highlights(index):
+    img, t = shot(index)
+    g, _ = shot(index, cam=CameraParams(**{**QUIET.__dict__, "glare": True}))
+    m = poly_mask(t.nail, img.shape[:2])
+    d = g[m].astype(float).sum(axis=1) - img[m].astype(float).sum(axis=1)
+    assert np.percentile(d, 99) > 60 and np.median(d) >= 0
+
+
+def test_blur_softens_edges(index):
+    sharp, _ = shot(index)
+    soft, _ = shot(index, cam=CameraParams(**{**QUIET.__dict__, "blur_sigma_px": 1.2}))
+    lap = lambda im: cv2.Laplacian(im[..., 1].astype(np.float32), cv2.CV_32F).var()
+    assert lap(soft) < 0.6 * lap(sharp)
+    assert abs(soft[..., 1].mean() - sharp[..., 1].mean()) < 1.0
+
+
+def test_vignetting_is_mild_and_lighting_scales_the_image(index):
+    from fingernail.acquisition.sim.camera import _illumination
+    ill = _illumination(index, QUIET)
+    h, w = ill.shape
+    corners = ill[[0, 0, -1, -1], [0, -1, 0, -1]]
+    assert 0.7 < corners.min() / ill[h // 2, w // 2] < 0.97
+    cam = CameraParams(**{**QUIET.__dict__, "drift_amplitude": (0.02, 0.0), "drift_period_s": (400.0, 1.0)})
+    a, _ = shot(index, cam=cam)
+    b, _ = render(index, np.zeros(3), Perfusion.initial(index), Pose(), "white", np.random.default_rng(0), cam, t_s=100.0)
+    m = a[..., 1] > 60
+    assert b[..., 1][m].mean() / a[..., 1][m].mean() == pytest.approx(1.02, abs=0.004)

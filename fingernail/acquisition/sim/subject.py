@@ -146,6 +146,12 @@ class Subject:
     info: dict = field(default_factory=dict)   # drawn anatomy, for reports
     cache: dict = field(default_factory=dict, repr=False)
 
+    def __getstate__(self) -> dict:
+        # the render cache (lit maps, background per AOI) is rebuilt on demand: don't ship it
+        state = self.__dict__.copy()
+        state["cache"] = {}
+        return state
+
     @property
     def patch_shape(self) -> tuple[int, int]:
         return self.alpha.shape
@@ -482,10 +488,11 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
         pts = np.round((np.stack([[xh, yh], [xh + d[0], yh + d[1]]]) - origin + 0.5) * k2 * 16 - 8).astype(np.int32)
         cv2.polylines(flap, [pts], False, 255, max(1, int(round(2.2 * sc))), cv2.LINE_AA, shift=4)
         flap_f = cv2.resize(flap, (Wp, Hp), interpolation=cv2.INTER_AREA).astype(np.float32) / 255.0
-        sh = np.roll(flap_f, (int(round(1.5 * sc)) + 1, 0), axis=(0, 1))
-        base = base * (1 - 0.25 * sh[..., None] * (1 - flap_f[..., None])) * (1 - a_plate[..., None] * 0)
-        base = base * (1 - flap_f[..., None]) + (np.array([0.95, 0.82, 0.75]) * skin_rgb / 0.75).astype(np.float32) * flap_f[..., None] * (1 - a_nail[..., None]) \
-            + base * flap_f[..., None] * a_nail[..., None]
+        flap_f *= 1 - a_nail                      # a torn skin sliver beside the nail, never on it
+        shadow = np.roll(flap_f, int(round(1.5 * sc)) + 1, axis=0) * (1 - flap_f)
+        flap_rgb = np.clip(skin_rgb * np.array([1.12, 1.15, 1.15]), 0, 1).astype(np.float32)  # dry, paler skin
+        base = base * (1 - 0.25 * shadow[..., None])
+        base = base * (1 - flap_f[..., None]) + flap_rgb * flap_f[..., None]
 
     base = np.clip(base, 0, 1).astype(np.float32)
 
