@@ -7,6 +7,7 @@ import hashlib
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from fingernail.acquisition.sim import (CameraParams, Perfusion, Pose, PoseParams, PoseProcess, RenderTruth,
                                         make_subject, render)
@@ -382,3 +383,13 @@ def test_vignetting_is_mild_and_lighting_scales_the_image(index):
     b, _ = render(index, np.zeros(3), Perfusion.initial(index), Pose(), "white", np.random.default_rng(0), cam, t_s=100.0)
     m = a[..., 1] > 60
     assert b[..., 1][m].mean() / a[..., 1][m].mean() == pytest.approx(1.02, abs=0.004)
+
+
+@settings(max_examples=8, deadline=None, derandomize=True)
+@given(fx=st.floats(-3, 3), fy=st.floats(-3, 3), fz=st.floats(-10, 0), tx=st.floats(-8, 8), ty=st.floats(-8, 8),
+       th=st.floats(-0.03, 0.03), sc=st.floats(0.98, 1.02))
+def test_truth_follows_the_image_for_any_force_and_pose(index, fx, fy, fz, tx, ty, th, sc):
+    img, t = shot(index, (fx, fy, fz), Pose(tx, ty, th, sc))
+    for pts, closed in ((t.nail, True), (t.finger, False)):
+        off = np.abs(edge_offsets(img, pts, closed))
+        assert np.median(off) <= 0.5 and np.percentile(off, 90) <= 1.0

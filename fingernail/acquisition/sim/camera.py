@@ -23,6 +23,12 @@ which pairs every pixel with a *different* pixel/channel of the other frame, so 
 statistics across frames (differences, temporal variance) are those of independent noise
 except with probability 4e-6 (same offset and sign).
 
+Frames and sign conventions of force effects: see :mod:`.subject` (index up, thumb left;
++Fx moves the nail and whitens its half towards canonical +x, +Fy moves it distally).
+Pose translations are image px: set ``PoseParams.px_scale = finger_scale``.
+
+Gallery: ``python -m fingernail.acquisition.sim.gallery --out results/figures/``.
+
 Exactness of truth: the image samples the patch at ``A⁻¹q − D(A⁻¹q)`` (``A`` patch → AOI
 similarity, ``D`` the bilinearly interpolated displacement field); truth contour points
 ``c`` are mapped by solving ``p − D(p) = c`` by fixed-point iteration with the same

@@ -85,7 +85,7 @@ class SubjectParams:
     skin_width_N: float = 1.8
     shear_width_N: float = 2.2   # odd shear response 2 sigma(F/w) - 1 (0.6 at 3 N)
     response_gain_sd: float = 0.2        # log-normal spread of every region's amplitude
-    cross_weight_sd_per_N: float = 0.1   # pixels respond to all three directions (fig 4.5)
+    cross_weight_sd_per_N: float = 0.06  # pixels respond to all three directions (fig 4.5)
     shift_x_px_per_N_mean_sd: tuple[float, float] = (0.9, 0.2)   # paper scale, fig 3.11
     shift_y_px_per_N_mean_sd: tuple[float, float] = (0.7, 0.15)
     widen_px_at_6N_mean_sd: tuple[float, float] = (2.5, 0.5)     # each side, distal finger
