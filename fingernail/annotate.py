@@ -15,7 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
-from fingernail.io import Annotation, DataError, Session, annotation_path, image_name, read_annotations
+from fingernail.io import Annotation, DataError, Session, image_name, read_annotations
 from fingernail.io.truth import read_truth
 from fingernail.seeds import derive_rng
 
@@ -116,5 +116,5 @@ class AnnotationSource:
 
 
 def annotation_file(directory: str | os.PathLike[str], number: int) -> Path:
-    """Where the annotations artefact keeps image ``number``'s clicks."""
-    return annotation_path(directory, image_name(number))
+    """Where the annotations artefact (a flat directory) keeps image ``number``'s clicks."""
+    return Path(directory) / (Path(image_name(number)).stem + ".json")

@@ -79,7 +79,7 @@ def select_training_stage(forces_path: str, out_path: str, study_seed: int, sess
     forces = read_forces(forces_path)
     rng = derive_rng(study_seed, session_id, "select_training")
     table = select_training(forces[FORCE_COLUMNS].to_numpy(), rng, core_shear_N=core_shear_N)
-    table.insert(0, "image", forces["image"].to_numpy()[table["index"].to_numpy()])
+    table.insert(0, "image", forces["image"].to_numpy()[table["image_index"].to_numpy()])
     write_parquet(out_path, table)
     return table
 
