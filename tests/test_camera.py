@@ -307,6 +307,8 @@ def test_sixteen_distinct_subjects_and_index_thumb_same_person():
     imgs = [render(s, np.zeros(3), Perfusion.initial(s), Pose(), "white", np.random.default_rng(0), cam)[0]
             for s in subs]
     assert len({digest(i) for i in imgs}) == 16
+    a, b = (make_subject(np.random.SeedSequence(42, spawn_key=(k,)), "index", camera=cam) for k in (0, 1))
+    assert a.info != b.info and a.restraint["texture_seed"] != b.restraint["texture_seed"]
     th = make_subject(3, "thumb", camera=cam)
     assert th.info["melanin"] == subs[3].info["melanin"]                     # same skin
     assert th.info["finger_width_mm"] > subs[3].info["finger_width_mm"]       # thumbs are wider

@@ -183,7 +183,7 @@ def _restraint_layer(subject: Subject, cam: CameraParams) -> tuple[np.ndarray, n
     walls = box(inner, outer, au) * np.clip((v - r["wall_start_y"]) / soft + 0.5, 0, 1)
     strap = box(r["strap_y"], r["strap_y"] + r["strap_h"], v) * box(-outer, outer, u)
     g = r["grey"]
-    tex = np.random.default_rng(subject.seed_entropy % (2 ** 32)).standard_normal((H, W)).astype(np.float32)
+    tex = np.random.default_rng(r["texture_seed"]).standard_normal((H, W)).astype(np.float32)
     tex = cv2.GaussianBlur(tex, (0, 0), 1.2 * sc + 0.3)
     wall_col = g * (1.0 + 0.06 * tex) * (1.0 + 1.6 * np.exp(-(au - inner) / (2.5 * sc + 0.5)) * (au >= inner))  # bevel highlight
     # screw heads on the walls
@@ -193,7 +193,7 @@ def _restraint_layer(subject: Subject, cam: CameraParams) -> tuple[np.ndarray, n
             rr = np.hypot(u - cu, v - cv_)
             head = np.clip((7.0 * sc - rr) / soft + 0.5, 0, 1)
             wall_col = wall_col * (1 - head) + head * g * (2.2 - 0.15 * rr / (sc + 1e-6)) * (1 - 0.7 * (rr < 2.5 * sc))
-    strap_col = 0.045 * (1.0 + 0.35 * cv2.GaussianBlur(np.random.default_rng(subject.seed_entropy % (2 ** 32) + 1)
+    strap_col = 0.045 * (1.0 + 0.35 * cv2.GaussianBlur(np.random.default_rng(r["texture_seed"] + 1)
                                                        .standard_normal((H, W)).astype(np.float32), (0, 0), 0.8))
     strap_col = strap_col * (1.0 + 0.8 * box(r["strap_y"], r["strap_y"] + 3 * sc, v))  # lit edge
     cover = np.clip(walls + strap, 0, 1)
@@ -214,7 +214,7 @@ def _static(subject: Subject, cam: CameraParams, led: str) -> dict:
     led_rgb = cam.led_rgb(led) * np.float32(cam.exposure_dn)
     illum = _illumination(subject, cam)
     rgb, cover = _restraint_layer(subject, cam)
-    tex = np.random.default_rng(subject.seed_entropy % (2 ** 32) + 2).standard_normal(illum.shape).astype(np.float32)
+    tex = np.random.default_rng(subject.restraint["texture_seed"] + 2).standard_normal(illum.shape).astype(np.float32)
     bg_ref = cam.background_reflectance * (1.0 + 0.15 * cv2.GaussianBlur(tex, (0, 0), 6.0))
     bg = (bg_ref[..., None] * (1 - cover[..., None]) + rgb * cover[..., None]) * illum[..., None] * led_rgb
     if cam.blur_sigma_px > 0:

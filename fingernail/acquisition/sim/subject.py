@@ -574,6 +574,7 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
         "strap_h": float(rf.uniform(45, 70) * sc),
         "grey": float(rf.uniform(0.10, 0.16)),
         "half_width_px": float(hw),
+        "texture_seed": int(rf.integers(2 ** 31)),   # static textures of restraint/background
     }
 
     finger_c = _resample_open(finger_open, N_FINGER_POINTS) - origin
