@@ -10,7 +10,9 @@ forces, and fits held-out images of the same subject on one core:
 
 Landmark error = distance from each fitted landmark to the dense true contour (finger
 landmarks to the finger contour, nail landmarks to the nail loop), RMS per image.
-Last line: ``fit_ms_median=… landmark_rms_px_median=… converged_pct=… pixels=…``.
+Last line: ``fit_ms_median=… landmark_rms_px_median=… converged_pct=… pixels=…``;
+``fit_ms`` is the CPU time of the (single-threaded) fit, which other processes on a
+shared machine do not inflate; the wall-clock median is printed on the line before.
 ``--quick`` uses small frames and few images (well under a minute).
 """
 
@@ -29,7 +31,7 @@ import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
 from fingernail.aam import (AAMParams, FitParams, Pose, build_aam, fit,  # noqa: E402
-                            smooth_landmarks)
+                            initialise, smooth_landmarks)
 from fingernail.aam.shape import similarity_fit  # noqa: E402
 from fingernail.acquisition.sim import (CameraParams, Perfusion, make_subject,  # noqa: E402
                                         render, simulate_annotation)
@@ -118,16 +120,17 @@ def main() -> None:
     # warm-up (allocations, caches)
     fit(model, test[0][0], Pose(*_true_pose(model, test[0][1], args.points)), params)
 
-    seq_ms, seq_err, seq_conv = [], [], []
+    seq_ms, seq_wall, seq_err, seq_conv = [], [], [], []
     disp_err, disp_conv = [], []
     for img, truth in test:
         true_lm = smooth_landmarks(truth.finger, truth.nail, args.points).points
         # sequential case: true landmarks shifted by <= 5 px
         phi, rad = rng.uniform(0, 2 * np.pi), rng.uniform(0, 5.0)
         init = true_lm + rad * np.array([np.cos(phi), np.sin(phi)])
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         res = fit(model, img, init, params)
-        seq_ms.append(1e3 * (time.perf_counter() - t0))
+        seq_ms.append(1e3 * (time.thread_time() - c0))
+        seq_wall.append(1e3 * (time.perf_counter() - t0))
         seq_err.append(landmark_rms(res.landmarks, nf, truth))
         seq_conv.append(res.converged)
         # displaced case: mean shape at the true pose + 10 px, ±5°, ±5 %
@@ -139,11 +142,23 @@ def main() -> None:
         disp_err.append(landmark_rms(r2.landmarks, nf, truth))
         disp_conv.append(r2.converged)
     seq_err, disp_err = np.array(seq_err), np.array(disp_err)
+    # automatic initialisation on whole AOI images (a few)
+    init_ms, init_err, init_conv = [], [], []
+    for img, truth in test[:5]:
+        t0 = time.perf_counter()
+        r3 = initialise(model, img)
+        init_ms.append(1e3 * (time.perf_counter() - t0))
+        init_err.append(landmark_rms(r3.landmarks, nf, truth))
+        init_conv.append(r3.converged)
+    print(f"initialise: image={test[0][0].shape[1]}x{test[0][0].shape[0]} "
+          f"landmark_rms_px_median={np.median(init_err):.3f} max={np.max(init_err):.3f} "
+          f"converged_pct={100 * np.mean(init_conv):.1f} init_ms_median={np.median(init_ms):.0f}")
     print(f"displaced_10px_5deg_5pct: landmark_rms_px_median={np.median(disp_err):.3f} "
           f"p90={np.percentile(disp_err, 90):.3f} converged_pct={100 * np.mean(disp_conv):.1f} "
           f"within_1px_pct={100 * np.mean(disp_err <= 1.0):.1f}")
     print(f"sequential_5px: landmark_rms_px_p90={np.percentile(seq_err, 90):.3f} "
-          f"fit_ms_p90={np.percentile(seq_ms, 90):.2f} images={len(test)} threads=1")
+          f"fit_ms_p90={np.percentile(seq_ms, 90):.2f} fit_wall_ms_median={np.median(seq_wall):.2f} "
+          f"images={len(test)} threads=1")
     print(f"fit_ms_median={np.median(seq_ms):.2f} landmark_rms_px_median={np.median(seq_err):.3f} "
           f"converged_pct={100 * np.mean(seq_conv):.1f} pixels={model.n_pixels}")
 

@@ -8,7 +8,7 @@ import numpy as np
 
 from fingernail.aam.appearance import fit_appearance, shape_weight
 from fingernail.aam.model import AAM, AAMParams, Level
-from fingernail.aam.search import _Evaluator, pyramid, sample_level, shape_from_bs
+from fingernail.aam.search import _Evaluator, pyramid, search_pyramid, shape_from_bs
 from fingernail.aam.shape import compose, fit_shape_model, similarity_fit
 from fingernail.aam.texture import CHANNELS, normalise_set
 from fingernail.aam.warp import make_frame, signed_areas, triangulate
@@ -76,6 +76,7 @@ def build_aam(images: Sequence[np.ndarray], landmarks: Sequence[np.ndarray | Lan
     model.triangles = triangles
     poses = np.stack([similarity_fit(shape_from_bs(model, b), s) for b, s in zip(b_s, shapes)])
     pyrs = [pyramid(model, im, params.levels) for im in images]
+    spyrs = [search_pyramid(model, im, params.levels) for im in images]
     ref_sign = np.sign(signed_areas(mean_model, triangles))
 
     for l in range(params.levels):
@@ -104,7 +105,7 @@ def build_aam(images: Sequence[np.ndarray], landmarks: Sequence[np.ndarray | Lan
                    regression=np.zeros((app.n_components + 4, g.shape[1])),
                    residual_ref=_loo_residual(gn, params.variance_kept))
         model.levels.append(lv)
-        lv.regression = _learn_regression(model, l, [p[l] for p in pyrs], c, poses, params)
+        lv.regression = _learn_regression(model, l, [p[l] for p in spyrs], c, poses, params)
         lv.__post_init__()
     return model
 
@@ -134,7 +135,7 @@ def _learn_regression(model: AAM, level: int, imgs: list[np.ndarray], c_train: n
     deltas.append(list(params.rotation_displacements))
     deltas.append([d * tscale for d in params.translation_displacements])
     deltas.append([d * tscale for d in params.translation_displacements])
-    m = len(lv.gbar)
+    m = lv.n_internal
     jac = np.zeros((m, kc + 4))
     for i, img in enumerate(imgs):
         ev = _Evaluator(model, level, img)
@@ -151,8 +152,6 @@ def _learn_regression(model: AAM, level: int, imgs: list[np.ndarray], c_train: n
                     diff += sgn * r
                 jac[:, j] += diff / (2 * d)
     jac /= len(imgs) * np.array([len(x) for x in deltas])[None, :]
-    # the Jacobian rows are in the search's pixel-major order; store channel-major
-    r_int = np.linalg.pinv(jac)
-    out = np.empty_like(r_int)
-    out[:, lv.perm] = r_int
-    return out
+    # the Jacobian rows are in the search's internal layout; store channel-major
+    # (padding entries are always zero in the residual, so their columns do not matter)
+    return np.linalg.pinv(jac[lv.int_index])

@@ -84,17 +84,27 @@ class Level:
     residual_ref: float       # median leave-one-out relative residual of training images
 
     def __post_init__(self) -> None:
-        # float32 copies for the search's inner loop, in pixel-major order (the order
-        # cv2.remap returns; avoids a transpose per sample). ``perm`` maps it to the
-        # stored channel-major order: internal[k] = channel_major[perm[k]].
+        # float32 copies for the search's inner loop in its "internal" layout: pixel-major
+        # (the order cv2.remap returns, no transpose per sample).
+        # ``int_index[j]`` is the internal position of channel-major entry ``j``.
         m = self.frame.n_pixels
         nch = len(self.gbar) // m
-        self.perm = (np.arange(nch)[None, :] * m + np.arange(m)[:, None]).ravel()
-        self.tex_mean32 = self.texture.mean[self.perm].astype(np.float32)
-        self.tex_comp32 = np.ascontiguousarray(
-            self.texture.components[:, self.perm].astype(np.float32))
-        self.reg32 = np.ascontiguousarray(self.regression[:, self.perm].astype(np.float32))
-        self.gbar32 = self.gbar[self.perm].astype(np.float32)
+        cint = nch
+        self.n_channels_internal = cint
+        self.n_internal = m * cint
+        self.n_real = m * nch
+        self.int_index = (np.arange(m)[None, :] * cint + np.arange(nch)[:, None]).ravel()
+        self.tex_mean32 = self.to_internal(self.texture.mean)
+        self.tex_comp32 = self.to_internal(self.texture.components)
+        self.reg32 = self.to_internal(self.regression)
+        self.gbar32 = self.to_internal(self.gbar)
+
+    def to_internal(self, a: np.ndarray) -> np.ndarray:
+        """Channel-major array(s) ``(..., C·m)`` -> the search's float32 layout."""
+        a = np.asarray(a)
+        out = np.zeros(a.shape[:-1] + (self.n_internal,), np.float32)
+        out[..., self.int_index] = a
+        return out
 
     def arrays(self, l: int) -> dict[str, np.ndarray]:
         f = self.frame

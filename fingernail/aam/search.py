@@ -76,7 +76,7 @@ class FitParams:
     residual_tol: float = 0.0
     min_improvement: float = 1e-4
     min_step_px: float = 0.02
-    converged_factor: float = 2.0
+    converged_factor: float = 3.0
 
 
 @dataclass(frozen=True)
@@ -101,6 +101,23 @@ class FitResult:
 def pyramid(model: AAM, image: np.ndarray, n_levels: int | None = None) -> list[np.ndarray]:
     """Gaussian pyramid of the image in the model's channels, ``(H, W, C)`` float32."""
     img = to_channels(image, model.channel)
+    n = len(model.levels) if n_levels is None else n_levels
+    out = [img]
+    for _ in range(1, n):
+        d = cv2.pyrDown(out[-1])
+        out.append(d if d.ndim == 3 else d[:, :, None])
+    return out
+
+
+def search_pyramid(model: AAM, image: np.ndarray, n_levels: int | None = None
+                   ) -> list[np.ndarray]:
+    """Like :func:`pyramid`, RGB padded with a zero fourth channel (``cv2.remap`` is
+    faster on 4-channel float images; the samples are cut back to RGB)."""
+    img = to_channels(image, model.channel)
+    if img.shape[2] == 3:
+        pad = np.zeros(img.shape[:2] + (4,), np.float32)
+        pad[:, :, :3] = img
+        img = pad
     n = len(model.levels) if n_levels is None else n_levels
     out = [img]
     for _ in range(1, n):
@@ -155,8 +172,10 @@ class _Evaluator:
         a, b, tx, ty = q * self.scale
         maps = cv2.transform(s, np.array([[a, -b, tx], [b, a, ty]], np.float32))
         out = cv2.remap(self.img, maps, None, interpolation=cv2.INTER_LINEAR,
-                        borderMode=cv2.BORDER_REPLICATE)
-        return out.reshape(-1)[: f.n_pixels * self.img.shape[2]]
+                        borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        if out.ndim == 3 and out.shape[2] == 4:
+            out = cv2.cvtColor(out, cv2.COLOR_RGBA2RGB)
+        return out.reshape(-1)[: lv.n_internal]
 
     def residual(self, c: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Residual ``g_image − g_model`` (pixel-major, float32) and the model texture."""
@@ -164,14 +183,14 @@ class _Evaluator:
         b_s, b_g = split_c(self.model, lv, c)
         g = self.sample(b_s, q)
         gm = lv.tex_mean32 + b_g.astype(np.float32) @ lv.tex_comp32
-        return _normalised_minus(g, lv.gbar32, gm), gm
+        return _normalised_minus(g, lv, gm), gm
 
     def start(self, b_s: np.ndarray, q: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Appearance parameters at this level from shape parameters and the texture
         sampled there (its projection on the texture model), with their residual."""
         lv = self.lv
-        gn = normalise(self.sample(b_s, q), lv.gbar32)
+        gn = _normalised_minus(self.sample(b_s, q), lv, None)
         b_g = lv.tex_comp32 @ (gn - lv.tex_mean32)
         c = c_from(lv, b_s, b_g.astype(np.float64))
         _, b_g2 = split_c(self.model, lv, c)
@@ -191,13 +210,15 @@ def _basis(model: AAM, lv: Level) -> np.ndarray:
     return cached
 
 
-def _normalised_minus(g: np.ndarray, gbar: np.ndarray, gm: np.ndarray) -> np.ndarray:
-    """``normalise(g, gbar) − gm`` in few passes (gbar has zero mean, so α = g·gbar)."""
-    alpha = float(g @ gbar)
+def _normalised_minus(g: np.ndarray, lv: Level, gm: np.ndarray | None) -> np.ndarray:
+    """``normalise(g) − gm`` (B.31–B.33) in the internal layout, in few passes: gbar has
+    zero mean, so α = g·gbar."""
+    alpha = float(g @ lv.gbar32)
     inv = 1.0 / alpha if alpha != 0 else 1.0
-    beta = float(g.mean())
+    beta = float(g.sum()) / lv.n_real
     r = g * np.float32(inv)
-    r -= gm
+    if gm is not None:
+        r -= gm
     r -= np.float32(beta * inv)
     return r
 
@@ -287,7 +308,7 @@ def fit(model: AAM, image: np.ndarray, init: np.ndarray | Pose,
         levels = tuple(params.levels)
     if not levels or any(not 0 <= l < len(model.levels) for l in levels):
         raise ValueError(f"levels must lie in 0..{len(model.levels) - 1}, got {levels}")
-    pyr = pyramid(model, image, max(levels) + 1)
+    pyr = search_pyramid(model, image, max(levels) + 1)
     if isinstance(init, Pose):
         q, b_s = init.as_q(), np.zeros(model.shape.n_components)
     else:

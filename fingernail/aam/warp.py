@@ -132,8 +132,9 @@ class Frame:
         sparse product for the source coordinates, one ``cv2.remap``."""
         maps = (self.matrix @ np.asarray(landmarks, dtype=np.float32)).reshape(
             self._rows, self._cols, 2)
+        # outside the image: 0 (the search does the same)
         out = cv2.remap(image, maps, None, interpolation=cv2.INTER_LINEAR,
-                        borderMode=cv2.BORDER_REPLICATE)
+                        borderMode=cv2.BORDER_CONSTANT, borderValue=0)
         return out.reshape(self._rows * self._cols, -1)[: self.n_pixels]
 
 
