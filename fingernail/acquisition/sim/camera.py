@@ -21,7 +21,9 @@ the noise is exactly iid N(0, 1) scaled by ``sqrt(read² + K·signal)`` (signal-
 shot noise); two renders share values only through a shifted copy (different offsets),
 which pairs every pixel with a *different* pixel/channel of the other frame, so per-pixel
 statistics across frames (differences, temporal variance) are those of independent noise
-except with probability 4e-6 (same offset and sign).
+except with probability 4e-6 (same offset and sign). Outside the finger's bounding box
+the static background's noise level is precomputed without the slow lighting drift (a
+≤ 2 % signal change, i.e. ≤ 0.03 % in sigma at the dark background).
 
 Frames and sign conventions of force effects: see :mod:`.subject` (index up, thumb left;
 +Fx moves the nail and whitens its half towards canonical +x, +Fy moves it distally).
@@ -206,7 +208,7 @@ def _static(subject: Subject, cam: CameraParams, led: str) -> dict:
     """Per (subject, camera, LED) cache of the AOI background, restraint and lit patch."""
     key = (cam.frame_width, cam.frame_height, cam.window, led, cam.exposure_dn, cam.vignetting,
            cam.illum_gradient, cam.white_led_rgb, cam.green_led_rgb, cam.background_reflectance,
-           cam.blur_sigma_px, cam.glare)
+           cam.blur_sigma_px, cam.glare, cam.read_noise_dn, cam.shot_dn_per_e)
     st = subject.cache.get(key)
     if st is not None:
         return st
@@ -224,8 +226,13 @@ def _static(subject: Subject, cam: CameraParams, led: str) -> dict:
     if cam.glare:
         lit = lit + subject.glare[..., None] * np.float32(cam.exposure_dn) * cam.led_rgb(led)
     patch = np.dstack([lit, subject.alpha]).astype(np.float32)
-    maps = [cm.rgb * led_rgb for cm in subject.colour_maps]
-    st = dict(bg=np.ascontiguousarray(bg[sl], dtype=np.float32), illum=np.ascontiguousarray(illum[sl]),
+    # 4-channel (alpha change 0) so each map is one in-place cv2.scaleAdd on a patch view
+    maps = [np.ascontiguousarray(np.dstack([cm.rgb * led_rgb, np.zeros(cm.rgb.shape[:2], np.float32)]))
+            for cm in subject.colour_maps]
+    bg_aoi = np.ascontiguousarray(bg[sl], dtype=np.float32)
+    # noise level of the static background (see the module docstring on lighting drift)
+    bg_sigma = np.sqrt(np.float32(cam.read_noise_dn ** 2) + np.float32(cam.shot_dn_per_e) * bg_aoi)
+    st = dict(bg=bg_aoi, bg_sigma=bg_sigma, illum=np.ascontiguousarray(illum[sl]),
               restraint_rgb=np.ascontiguousarray((rgb * illum[..., None] * led_rgb)[sl]),
               restraint_cover=np.ascontiguousarray(cover[sl]), patch=patch, maps=maps)
     subject.cache[key] = st
@@ -317,7 +324,8 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Po
     for cm, m in zip(subject.colour_maps, st["maps"]):
         s = cm.response(feff)
         if s != 0.0:
-            patch[cm.rows, cm.cols, :3] += np.float32(s) * m
+            view = patch[cm.rows, cm.cols]
+            cv2.scaleAdd(m, float(s), view, dst=view)
 
     # (ii) geometry: deformation field and pose, one remap
     c = subject.displacement_coefficients(f).astype(np.float32)
@@ -333,7 +341,7 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Po
     ry0 = int(max(0, np.floor(corners[:, 1].min()))); ry1 = int(min(h, np.ceil(corners[:, 1].max()) + 1))
 
     gain = np.float32(camera.lighting_gain(t_s))
-    frame = st["bg"].copy()   # lighting drift is applied in the final cast
+    region = None
     if rx1 > rx0 and ry1 > ry0:
         Mroi = Ainv.copy()
         Mroi[:, 2] = Ainv[:, :2] @ np.array([rx0, ry0], float) + Ainv[:, 2]
@@ -346,30 +354,38 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Po
         fg = cv2.remap(patch, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
         # (iii) composite over background, then the static restraint on top
         roi = (slice(ry0, ry1), slice(rx0, rx1))
-        region = frame[roi]
+        region = st["bg"][roi].copy()
         a = fg[..., 3:4]
         lit = fg[..., :3] * st["illum"][roi][..., None]
         region += a * (lit - region)
         cov = st["restraint_cover"][roi][..., None]
         region += cov * (st["restraint_rgb"][roi] - region)
         if camera.blur_sigma_px > 0:
-            region[:] = cv2.GaussianBlur(region, (0, 0), camera.blur_sigma_px, borderType=cv2.BORDER_REPLICATE)
+            region = cv2.GaussianBlur(region, (0, 0), camera.blur_sigma_px, borderType=cv2.BORDER_REPLICATE)
 
-    # (v) noise: signal-dependent Gaussian from the bank; gain, rounding and saturation in one cast
+    # (v) noise: signal-dependent Gaussian from the bank; gain, rounding and saturation in one
+    # cast. The static background uses its precomputed noise level; the finger's box is exact.
     n = h * w * 3
     bank = _noise_bank(n)
     off = int(rng.integers(0, NOISE_BANK_PAD))
     sign = 1.0 if rng.random() < 0.5 else -1.0
     scale = 257.0 if camera.bits == 16 else 1.0
     depth = cv2.CV_16U if camera.bits == 16 else cv2.CV_8U
-    if camera.read_noise_dn > 0 or camera.shot_dn_per_e > 0:
-        sig = np.multiply(frame, np.float32(camera.shot_dn_per_e * gain))
-        sig += np.float32(camera.read_noise_dn ** 2)
-        np.sqrt(sig, out=sig)   # frame >= 0 up to map overshoot far smaller than read²/K
-        sig *= bank[off:off + n].reshape(h, w, 3)
-        img = cv2.addWeighted(frame, float(gain) * scale, sig, sign * scale, 0.0, dtype=depth)
+    noise = bank[off:off + n].reshape(h, w, 3)
+    noisy = camera.read_noise_dn > 0 or camera.shot_dn_per_e > 0
+    if noisy:
+        img = cv2.addWeighted(st["bg"], float(gain) * scale, st["bg_sigma"] * noise, sign * scale, 0.0, dtype=depth)
     else:
-        img = cv2.addWeighted(frame, float(gain) * scale, frame, 0.0, 0.0, dtype=depth)
+        img = cv2.addWeighted(st["bg"], float(gain) * scale, st["bg"], 0.0, 0.0, dtype=depth)
+    if region is not None:
+        if noisy:
+            sig = np.multiply(region, np.float32(camera.shot_dn_per_e * gain))
+            sig += np.float32(camera.read_noise_dn ** 2)
+            np.sqrt(sig, out=sig)   # region >= 0 up to map overshoot far smaller than read²/K
+            sig *= noise[roi]
+            img[roi] = cv2.addWeighted(region, float(gain) * scale, sig, sign * scale, 0.0, dtype=depth)
+        else:
+            img[roi] = cv2.addWeighted(region, float(gain) * scale, region, 0.0, 0.0, dtype=depth)
 
     # truth: contours through the same deformation and pose
     m = len(subject.finger_contour)
