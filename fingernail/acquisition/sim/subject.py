@@ -58,7 +58,18 @@ class SubjectParams:
     """Distribution of subject anatomy, colour and response (all draws are per subject).
 
     Pairs ``(a, b)`` named ``*_range`` are uniform ranges, pairs named ``*_mean_sd`` are
-    normal; lengths in mm (scaled by ``PX_PER_MM_PAPER * finger_scale``).
+    normal; lengths in mm (scaled by ``PX_PER_MM_PAPER * finger_scale``), pixel shifts at
+    paper scale (scaled by ``finger_scale``). Person-level draws (finger width, thumb ratio,
+    skin tone, blood, nail proportions, hemodynamic lag, response gain) are shared by the
+    index finger and thumb of one seed; the rest is drawn per finger.
+
+    Response (fig 4.4): normal-force regions use ``sigma((-Fz - f50) / width)``, so the
+    nail bed (``nail_f50_N``, ``nail_width_N``) is ≈96 % saturated at 6 N while the skin
+    (``skin_f50_N``, ``skin_width_N``) is ≈94 % at 10 N; shear regions use
+    ``2 sigma(F / shear_width_N) - 1``. ``cross_weight_sd_per_N`` adds the other two force
+    directions to every region (fig 4.5); ``response_gain_sd`` spreads amplitudes. The
+    deformation magnitudes follow fig 3.11 ("a few pixels"): lateral and longitudinal nail
+    shift in px per N, and the widening of each side of the distal finger at 6 N.
     """
 
     finger_width_mm_mean_sd: tuple[float, float] = (15.5, 1.1)   # index, across the nail
