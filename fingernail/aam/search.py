@@ -111,13 +111,14 @@ def pyramid(model: AAM, image: np.ndarray, n_levels: int | None = None) -> list[
 
 def search_pyramid(model: AAM, image: np.ndarray, n_levels: int | None = None
                    ) -> list[np.ndarray]:
-    """Like :func:`pyramid`, RGB padded with a zero fourth channel (``cv2.remap`` is
-    faster on 4-channel float images; the samples are cut back to RGB)."""
-    img = to_channels(image, model.channel)
-    if img.shape[2] == 3:
-        pad = np.zeros(img.shape[:2] + (4,), np.float32)
-        pad[:, :, :3] = img
-        img = pad
+    """Like :func:`pyramid`, RGB as a 4-channel float image (``cv2.remap`` is faster on
+    4-channel float images; the samples are cut back to RGB, the fourth channel unused)."""
+    img = np.asarray(image)
+    if model.channel == "rgb" and img.ndim == 3 and img.shape[2] == 3 \
+            and img.dtype in (np.uint8, np.uint16, np.float32):
+        img = cv2.cvtColor(img, cv2.COLOR_RGB2RGBA).astype(np.float32)
+    else:
+        img = to_channels(image, model.channel)
     n = len(model.levels) if n_levels is None else n_levels
     out = [img]
     for _ in range(1, n):
