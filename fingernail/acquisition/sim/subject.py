@@ -483,6 +483,10 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
     # blood-filled tissue, so the rim is redder as well as darker
     rim = (1.0 - nz)[..., None] * np.array([0.0, 0.22, 0.25], np.float32)
     skin_sh = skin * (shade * groove)[..., None] * (1 - rim)
+    # soft sheen of the LED box on the dorsal skin ridge (mildly oily skin), patchy
+    skin_sheen = (0.035 * np.exp(-0.5 * ((X - 0.1 * hw) / (0.3 * hw)) ** 2)
+                  * np.clip(0.6 + 0.5 * tex_low, 0, 1.2) * (1 - near_nail[..., 0]))
+    skin_sh = skin_sh + skin_sheen[..., None]
     nail_col = bed * nail_shade[..., None] + sheen[..., None]
     fm_c = fm_col * nail_shade[..., None] + sheen[..., None]
     base = skin_sh * (1 - a_plate)[..., None] + nail_col * a_nail[..., None] + fm_c * a_fm[..., None]
