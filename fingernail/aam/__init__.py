@@ -23,38 +23,54 @@ Landmarks (``fingernail.contours``)::
 Model building and fitting (``fingernail.aam``)::
 
     AAMParams(levels=4, variance_kept=0.99, appearance_weight="dissertation" | "cootes",
-              normalise=True, ...)                      # frozen dataclass, see model.py
-    build_aam(images: list[np.ndarray], landmarks: list[np.ndarray | Landmarks],
+              c_displacements=(0.25, 0.5), scale_displacements=(0.03, 0.08),
+              rotation_displacements=(0.03, 0.08), translation_displacements=(1.0, 2.5),
+              margin=1.0)                                # frozen dataclass (model.py)
+    build_aam(images: Sequence[np.ndarray], landmarks: Sequence[np.ndarray | Landmarks],
               channel: str = "rgb", params: AAMParams = AAMParams(),
               n_finger: int | None = None, finger_segments=None) -> AAM
         # channel in CHANNELS = ("rgb", "gray", "red", "green", "blue");
-        # landmarks given as Landmarks carry n_finger/finger_segments themselves.
-    FitParams(max_iter=7, steps=(1.0, 0.5, 0.25), levels=None, ...)
-    fit(model: AAM, image: np.ndarray, init: np.ndarray | Pose, params: FitParams = FitParams())
-        -> FitResult
+        # Landmarks carry n_finger/finger_segments themselves (plain arrays need n_finger).
+    FitParams(max_iter=7, steps=(1.0, 0.5, 0.25), levels=None, min_level_pixels=50,
+              residual_tol=0.0, min_improvement=1e-4, min_step_px=0.02,
+              converged_factor=3.0)
+    fit(model: AAM, image: np.ndarray, init: np.ndarray | Pose,
+        params: FitParams = FitParams()) -> FitResult
         # init = initial landmarks (n, 2) (e.g. the previous image's result), or a Pose
         # applied to the mean shape.
     FitResult(landmarks: (n, 2), pose: Pose, b_s, b_g, c, residual: float,
-              iterations: tuple[int, ...]  # per level, coarsest first
+              iterations: tuple[int, ...],   # accepted iterations per searched level,
+                                             # coarsest first
               converged: bool)
-    Pose(tx: float, ty: float, theta: float, scale: float)  # of the model-frame mean shape:
-        # landmarks = scale * R(theta) @ x_model + (tx, ty); theta positive clockwise in
-        # image coordinates (x right, y down).
+        # residual = |g_image − g_model| / |g_model| of the normalised textures at full
+        # resolution; converged = residual <= converged_factor × the model's median
+        # leave-one-out training residual (model.levels[0].residual_ref).
+    Pose(tx: float, ty: float, theta: float = 0.0, scale: float = 1.0)
+        # of the model-frame mean shape: landmarks = scale·R(theta)·x_model + (tx, ty);
+        # theta positive clockwise in image coordinates (x right, y down). x_model is
+        # centred at the origin with the training shapes' mean size, so (tx, ty) is the
+        # shape centroid and scale ≈ 1.
+    InitParams(level=None, min_pixels=150, rotations=(-0.2, -0.1, 0, 0.1, 0.2),
+               scales=(0.9, 1.0, 1.1), candidates=3, fit_params=FitParams())
     initialise(model: AAM, image: np.ndarray, rng: np.random.Generator | None = None,
                params: InitParams = InitParams()) -> FitResult
-        # automatic initialisation, no manual pose: coarse grid over translation × a few
-        # rotations × scales at the coarsest level, scored by the normalised texture
-        # residual of the mean appearance; the best few candidates are refined by ``fit``
-        # and the lowest residual wins. Its ``.landmarks`` / ``.pose`` start ``fit``.
+        # automatic initialisation, no manual pose: exhaustive search over translations ×
+        # rotations × scales at a coarse level, scored by the masked zero-mean normalised
+        # correlation with the mean texture (cv2.matchTemplate); the best few separated
+        # placements are refined by ``fit`` and the lowest residual wins.
     sample_texture(model: AAM, image: np.ndarray, landmarks: (n, 2), normalise: bool = False,
-                   level: int = 0) -> np.ndarray
+                   level: int = 0) -> np.ndarray (float64, C · model.n_pixels)
         # warp to the mean shape; pixels raster-scanned (row-major over the reference
         # mask) per channel, channels concatenated: [ch0 pixels, ch1 pixels, ch2 pixels].
-        # normalise=True applies the photometric normalisation of B.31–B.33.
-    AAM.save(path) / AAM.load(path) -> AAM   # one NPZ, with a format version
-    AAM attributes: channel, n_landmarks, n_finger, n_pixels (per channel, level 0),
-        mean_shape (n, 2) in the model frame, reference_mask (H, W) bool at level 0,
-        texture_shape(level) -> (H, W, n_channels) for unravelling sample_texture vectors.
+        # normalise=True applies the photometric normalisation of B.31–B.33 (zero mean,
+        # α = g·ḡ; values of order 1/m).
+    AAM.save(path) / AAM.load(path) -> AAM   # one NPZ, FORMAT_VERSION; DataError on a
+        # missing file, another version or a missing array
+    AAM attributes: channel, params, n_landmarks, n_finger, finger_segments, n_channels,
+        n_pixels (per channel, level 0), mean_shape (n, 2) in the model frame,
+        reference_mask (H, W) bool at level 0, triangles (T, 3), shape (PCAModel),
+        levels[l].texture / .appearance (PCAModel), .gbar, .r, .residual_ref;
+        texture_shape(level) -> (H, W, C); texture_image(vector, level) -> (H, W, C).
 """
 
 from fingernail.aam.build import build_aam
