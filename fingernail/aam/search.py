@@ -148,43 +148,78 @@ def sample_level(lv: Level, img_l: np.ndarray, landmarks_l: np.ndarray) -> np.nd
     return np.ascontiguousarray(lv.frame.sample(img_l, landmarks_l).T).ravel()
 
 
+class _LevelCache:
+    """Per-level products that make every model quantity an affine function of ``c``
+    (eq. 3.7 composed with 3.4 and 3.6): the model-frame shape ``S0 + c·Sc``, the warp's
+    source coordinates in the model frame ``B0 + c·Bc`` (the piecewise-affine warp is
+    linear in the landmarks) and the model texture ``T0 + c·Tc`` (internal layout).
+    Also ``Bm``: the source coordinates of the mean shape and of each shape mode."""
+
+    def __init__(self, model: AAM, lv: Level) -> None:
+        ks = model.shape.n_components
+        modes = np.vstack([model.shape.mean, model.shape.components]) * model.size
+        self.Bm = np.stack([(lv.frame.matrix @ mo.reshape(-1, 2).astype(np.float32)).ravel()
+                            for mo in modes]).astype(np.float64)
+        am, ac = lv.appearance.mean, lv.appearance.components
+        ws, wc = am[:ks] / lv.r, ac[:, :ks] / lv.r
+        self.S0 = modes[0] + ws @ modes[1:]
+        self.Sc = wc @ modes[1:]
+        self.B0 = (self.Bm[0] + ws @ self.Bm[1:]).astype(np.float32)
+        self.Bc = np.ascontiguousarray((wc @ self.Bm[1:]).astype(np.float32))
+        self.T0 = lv.tex_mean32 + am[ks:].astype(np.float32) @ lv.tex_comp32
+        self.Tc = np.ascontiguousarray(ac[:, ks:].astype(np.float32) @ lv.tex_comp32)
+        self.Bm = self.Bm.astype(np.float32)
+
+
+def _cache(model: AAM, lv: Level) -> _LevelCache:
+    c = getattr(lv, "_cache", None)
+    if c is None:
+        c = lv._cache = _LevelCache(model, lv)
+    return c
+
+
 class _Evaluator:
     """Residual of parameters ``(c, q)`` at one level of one image."""
 
     def __init__(self, model: AAM, level: int, img_l: np.ndarray) -> None:
         self.model, self.level, self.lv, self.img = model, level, model.levels[level], img_l
         self.scale = 0.5 ** level
+        self.cache = _cache(model, self.lv)
+        f = self.lv.frame
+        self._map_shape = (f._rows, f._cols, 2)
 
     def landmarks(self, c: np.ndarray, q: np.ndarray) -> np.ndarray:
-        b_s, _ = split_c(self.model, self.lv, c)
-        return apply_similarity(q, shape_from_bs(self.model, b_s))
+        x = (self.cache.S0 + c @ self.cache.Sc).reshape(-1, 2)
+        a, b, tx, ty = q
+        return x @ np.array([[a, b], [-b, a]]) + (tx, ty)
 
-    def sample(self, b_s: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """Pixel-major texture (float32) at shape parameters and pose. The warp is linear
-        in the landmarks and the landmarks are linear in ``b_s``, so the source
-        coordinates are a small product with precomputed per-mode coordinate maps
-        followed by the similarity (``cv2.transform``) — no per-pixel gather."""
-        lv, f = self.lv, self.lv.frame
-        basis = _basis(self.model, lv)
-        coef = np.empty(len(b_s) + 1, np.float32)
-        coef[0] = 1.0
-        coef[1:] = b_s
-        s = (coef @ basis).reshape(f._rows, f._cols, 2)
+    def _sample_coords(self, s: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Warp with model-frame source coordinates ``s`` placed by pose ``q``: one
+        ``cv2.transform`` (the similarity) and one ``cv2.remap``."""
         a, b, tx, ty = q * self.scale
-        maps = cv2.transform(s, np.array([[a, -b, tx], [b, a, ty]], np.float32))
+        maps = cv2.transform(s.reshape(self._map_shape),
+                             np.array([[a, -b, tx], [b, a, ty]], np.float32))
         out = cv2.remap(self.img, maps, None, interpolation=cv2.INTER_LINEAR,
                         borderMode=cv2.BORDER_CONSTANT, borderValue=0)
         if out.ndim == 3 and out.shape[2] == 4:
             out = cv2.cvtColor(out, cv2.COLOR_RGBA2RGB)
-        return out.reshape(-1)[: lv.n_internal]
+        return out.reshape(-1)[: self.lv.n_internal]
+
+    def sample(self, b_s: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Pixel-major texture (float32) at shape parameters and pose (no per-pixel
+        gather: the source coordinates are a small product with per-mode maps)."""
+        coef = np.empty(len(b_s) + 1, np.float32)
+        coef[0] = 1.0
+        coef[1:] = b_s
+        return self._sample_coords(coef @ self.cache.Bm, q)
 
     def residual(self, c: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Residual ``g_image − g_model`` (pixel-major, float32) and the model texture."""
-        lv = self.lv
-        b_s, b_g = split_c(self.model, lv, c)
-        g = self.sample(b_s, q)
-        gm = lv.tex_mean32 + b_g.astype(np.float32) @ lv.tex_comp32
-        return _normalised_minus(g, lv, gm), gm
+        cc = self.cache
+        c32 = c.astype(np.float32)
+        g = self._sample_coords(cc.B0 + c32 @ cc.Bc, q)
+        gm = cc.T0 + c32 @ cc.Tc
+        return _normalised_minus(g, self.lv, gm), gm
 
     def start(self, b_s: np.ndarray, q: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -194,21 +229,8 @@ class _Evaluator:
         gn = _normalised_minus(self.sample(b_s, q), lv, None)
         b_g = lv.tex_comp32 @ (gn - lv.tex_mean32)
         c = c_from(lv, b_s, b_g.astype(np.float64))
-        _, b_g2 = split_c(self.model, lv, c)
-        gm = lv.tex_mean32 + b_g2.astype(np.float32) @ lv.tex_comp32
+        gm = self.cache.T0 + c.astype(np.float32) @ self.cache.Tc
         return c, gn - gm, gm
-
-
-def _basis(model: AAM, lv: Level) -> np.ndarray:
-    """``(k_s + 1, 2·m_pad)`` float32: the warp's source-coordinate maps (model frame,
-    pixel-major ``x, y`` pairs) of the mean shape and of each shape mode; cached."""
-    cached = getattr(lv, "_basis", None)
-    if cached is None:
-        modes = np.vstack([model.shape.mean, model.shape.components]) * model.size
-        cached = np.stack([(lv.frame.matrix @ mo.reshape(-1, 2).astype(np.float32)).ravel()
-                           for mo in modes]).astype(np.float32)
-        lv._basis = cached
-    return cached
 
 
 def _normalised_minus(g: np.ndarray, lv: Level, gm: np.ndarray | None) -> np.ndarray:
