@@ -177,7 +177,15 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
         if not 1 <= traj <= REGION_ORDER_LENGTH:
             raise ValueError(f"forced fault trajectory must be 1–27, got {traj}")
         forced.setdefault(traj - 1, set()).add(int(target))
-    lanes = run_trajectories(rig, targets, cfg.trajectory, _rng(session_seed(seed, sid, "resets")), forced)
+    cb, pbar = None, None
+    if progress:
+        from tqdm import tqdm
+        pbar = tqdm(total=sum(len(t) for t in targets), desc=f"{sid} rig, 27 trajectories at 1 kHz", unit="img")
+        cb = lambda n: pbar.update(n - pbar.n)  # noqa: E731
+    lanes = run_trajectories(rig, targets, cfg.trajectory, _rng(session_seed(seed, sid, "resets")), forced,
+                             progress=cb)
+    if pbar is not None:
+        pbar.close()
     t_phys = time.perf_counter()
 
     # --- session timeline: trajectory k starts after k−1, a gap, and the rests
@@ -201,8 +209,6 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
     t_prev = 0.0
     faults = []
     bar = None
-    if progress:
-        from tqdm import tqdm
     for k, (lane, region, start) in enumerate(zip(lanes, regions, starts), start=1):
         visit = regions[:k].count(region)
         if progress:
