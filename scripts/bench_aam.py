@@ -88,6 +88,7 @@ def main() -> None:
                          "simulated clicks (isolates the search from annotation error)")
     ap.add_argument("--min-improvement", type=float, default=FitParams().min_improvement)
     ap.add_argument("--max-iter", type=int, default=FitParams().max_iter)
+    ap.add_argument("--min-step-px", type=float, default=FitParams().min_step_px)
     args = ap.parse_args()
     cv2.setNumThreads(1)
     if args.quick:
@@ -116,7 +117,8 @@ def main() -> None:
           f"appearance_modes={model.levels[0].appearance.n_components} "
           f"training_landmark_rms_px_median={np.median(annot):.3f}")
 
-    params = FitParams(min_improvement=args.min_improvement, max_iter=args.max_iter)
+    params = FitParams(min_improvement=args.min_improvement, max_iter=args.max_iter,
+                       min_step_px=args.min_step_px)
     # warm-up (allocations, caches)
     fit(model, test[0][0], Pose(*_true_pose(model, test[0][1], args.points)), params)
 

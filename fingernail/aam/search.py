@@ -60,7 +60,8 @@ class FitParams:
     residual_tol
         Stop a level when the relative residual is below this (the "predefined minimum").
     min_improvement
-        Stop a level when an accepted step lowers the residual by less than this fraction.
+        Stop a level when an accepted step lowers the residual energy |r|² by less than
+        this fraction (the residual "stops improving").
     min_step_px
         Stop a level when the predicted correction moves no landmark by more than this
         (full-resolution pixels): the estimate no longer changes.
@@ -74,8 +75,8 @@ class FitParams:
     levels: tuple[int, ...] | None = None
     min_level_pixels: int = 50
     residual_tol: float = 0.0
-    min_improvement: float = 1e-4
-    min_step_px: float = 0.02
+    min_improvement: float = 0.01
+    min_step_px: float = 0.1
     converged_factor: float = 3.0
 
 
