@@ -11,7 +11,7 @@ from fingernail.aam.model import AAM, AAMParams, Level
 from fingernail.aam.search import _Evaluator, pyramid, search_pyramid, shape_from_bs
 from fingernail.aam.shape import compose, fit_shape_model, similarity_fit
 from fingernail.aam.texture import CHANNELS, normalise_set
-from fingernail.aam.warp import make_frame, signed_areas, triangulate
+from fingernail.aam.warp import Frame, make_frame, signed_areas, triangulate
 from fingernail.contours import Landmarks
 from fingernail.pca import fit_pca
 
@@ -110,7 +110,8 @@ def build_aam(images: Sequence[np.ndarray], landmarks: Sequence[np.ndarray | Lan
     return model
 
 
-def sample_level_frame(frame, img_l, lm_l):
+def sample_level_frame(frame: Frame, img_l: np.ndarray, lm_l: np.ndarray) -> np.ndarray:
+    """Channel-major texture vector of a level image at level landmarks (B.28)."""
     return np.ascontiguousarray(frame.sample(img_l, lm_l).T).ravel()
 
 

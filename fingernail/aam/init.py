@@ -1,10 +1,11 @@
 """Automatic initialisation: find the finger in a whole image without a manual pose.
 
-A coarse exhaustive search at a low pyramid level: the mean shape is placed on a grid of
-translations over the image × a few rotations × a few scales, each placement is scored by
-the relative normalised texture residual of the mean appearance (the AAM search's own
-measure), and the best few well-separated placements are refined by :func:`fit`; the
-lowest final residual wins.
+A coarse exhaustive search at a low pyramid level: the mean shape at every translation
+over the image × a few rotations × a few scales, each placement scored by the zero-mean
+normalised correlation of the image with the mean texture over the mesh (what the
+photometric normalisation B.31–B.33 leaves of the texture residual; computed for all
+translations at once by ``cv2.matchTemplate``); the best few well-separated placements are
+refined by :func:`fit` and the lowest final residual wins.
 """
 
 from __future__ import annotations
@@ -16,7 +17,6 @@ import numpy as np
 
 from fingernail.aam.model import AAM
 from fingernail.aam.search import FitParams, FitResult, Pose, fit, pyramid
-from fingernail.aam.texture import normalise
 
 
 @dataclass(frozen=True)
@@ -117,7 +117,8 @@ def initialise(model: AAM, image: np.ndarray, rng: np.random.Generator | None = 
     image
         The whole image (e.g. the area of interest).
     rng
-        Optional generator: jitters the translation grid (None = a fixed grid).
+        Accepted for interface stability; the coarse search is exhaustive and
+        deterministic, so it is not used.
     params
         :class:`InitParams`.
 

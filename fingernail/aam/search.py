@@ -17,6 +17,7 @@ import numpy as np
 from fingernail.aam.model import AAM, Level
 from fingernail.aam.shape import apply_similarity, compose, invert, similarity_fit
 from fingernail.aam.texture import normalise, to_channels
+from fingernail.aam.texture import normalise as _photometric
 
 
 @dataclass(frozen=True)
@@ -376,7 +377,4 @@ def sample_texture(model: AAM, image: np.ndarray, landmarks: np.ndarray,
     img = pyramid(model, image, level + 1)[level]
     lv = model.levels[level]
     g = sample_level(lv, img, lm * 0.5 ** level).astype(np.float64)
-    return _normalise(g, lv.gbar) if normalise else g
-
-
-_normalise = normalise
+    return _photometric(g, lv.gbar) if normalise else g
