@@ -1,8 +1,11 @@
 """Benchmark of the AAM library on a simulated session (issue 5).
 
 Simulates one subject's session with the synthetic finger camera, builds the 75-point
-model (channel ``rgb`` by default) from the smoothed clicks of ~10 training images at varied
-forces, and fits held-out images of the same subject on one core:
+model (channel ``rgb`` by default) from ~10 training images at varied forces, and fits
+held-out images of the same subject on one core. Two models: ``truth_trained`` (landmarks
+smoothed from the true dense contours: the accuracy of the search itself) and
+``click_trained`` (landmarks smoothed from simulated clicks, as the pipeline does; its
+error includes the annotation error). For each:
 
 * sequential-registration case (timed): the search starts from the true landmarks
   displaced by a random translation of at most 5 px;
@@ -10,7 +13,8 @@ forces, and fits held-out images of the same subject on one core:
 
 Landmark error = distance from each fitted landmark to the dense true contour (finger
 landmarks to the finger contour, nail landmarks to the nail loop), RMS per image.
-Last line: ``fit_ms_median=… landmark_rms_px_median=… converged_pct=… pixels=…``;
+Last line (click-trained model, sequential case):
+``fit_ms_median=… landmark_rms_px_median=… converged_pct=… pixels=…``;
 ``fit_ms`` is the CPU time of the (single-threaded) fit, which other processes on a
 shared machine do not inflate; the wall-clock median is printed on the line before.
 ``--quick`` uses small frames and few images (well under a minute).
@@ -83,9 +87,8 @@ def main() -> None:
     ap.add_argument("--train", type=int, default=10)
     ap.add_argument("--test", type=int, default=40)
     ap.add_argument("--seed", type=int, default=3)
-    ap.add_argument("--train-from-truth", action="store_true",
-                    help="train on landmarks smoothed from the dense true contours instead of "
-                         "simulated clicks (isolates the search from annotation error)")
+    ap.add_argument("--clicks-only", action="store_true",
+                    help="skip the model trained on the true contours")
     ap.add_argument("--min-improvement", type=float, default=FitParams().min_improvement)
     ap.add_argument("--max-iter", type=int, default=FitParams().max_iter)
     ap.add_argument("--min-step-px", type=float, default=FitParams().min_step_px)
@@ -100,26 +103,30 @@ def main() -> None:
         n_train, n_test = args.train, args.test
     data, rng = simulate(n_train + n_test, camera, args.seed, args.finger)
     train, test = data[:n_train], data[n_train:]
-    lms = []
-    for i, (img, truth) in enumerate(train):
-        a = simulate_annotation(truth, rng, f"{i + 1:06d}.png")
-        if args.train_from_truth:
-            a.finger, a.nail = truth.finger, truth.nail
-        lms.append(smooth_landmarks(a.finger, a.nail, args.points))
+    clicks = [simulate_annotation(t, rng, f"{i + 1:06d}.png") for i, (_, t) in enumerate(train)]
+    params = FitParams(min_improvement=args.min_improvement, max_iter=args.max_iter,
+                       min_step_px=args.min_step_px)
+    if not args.clicks_only:
+        # the search alone: trained on landmarks smoothed from the true dense contours
+        exact = [smooth_landmarks(t.finger, t.nail, args.points) for _, t in train]
+        evaluate("truth_trained", exact, train, test, args, params, rng, do_init=False)
+    lms = [smooth_landmarks(a.finger, a.nail, args.points) for a in clicks]
+    evaluate("click_trained", lms, train, test, args, params, rng, do_init=True, final=True)
+
+
+def evaluate(label, lms, train, test, args, params, rng, do_init, final=False) -> None:
+    """Build a model from ``lms`` and print its accuracy/speed lines."""
     annot = [landmark_rms(l.points, l.n_finger, t) for l, (_, t) in zip(lms, train)]
     t0 = time.perf_counter()
     model = build_aam([im for im, _ in train], lms, args.channel, AAMParams())
     build_s = time.perf_counter() - t0
     nf = model.n_finger
-    print(f"model: build_s={build_s:.1f} pixels={model.n_pixels} channels={model.n_channels} "
-          f"shape_modes={model.shape.n_components} "
+    print(f"{label} model: build_s={build_s:.1f} pixels={model.n_pixels} "
+          f"channels={model.n_channels} shape_modes={model.shape.n_components} "
           f"texture_modes={model.levels[0].texture.n_components} "
           f"appearance_modes={model.levels[0].appearance.n_components} "
           f"training_landmark_rms_px_median={np.median(annot):.3f}")
-
-    params = FitParams(min_improvement=args.min_improvement, max_iter=args.max_iter,
-                       min_step_px=args.min_step_px)
-    # warm-up (allocations, caches)
+    # warm-up (allocations, per-level caches)
     fit(model, test[0][0], Pose(*_true_pose(model, test[0][1], args.points)), params)
 
     seq_ms, seq_wall, seq_err, seq_conv = [], [], [], []
@@ -144,25 +151,29 @@ def main() -> None:
         disp_err.append(landmark_rms(r2.landmarks, nf, truth))
         disp_conv.append(r2.converged)
     seq_err, disp_err = np.array(seq_err), np.array(disp_err)
-    # automatic initialisation on whole AOI images (a few)
-    init_ms, init_err, init_conv = [], [], []
-    for img, truth in test[:5]:
-        t0 = time.perf_counter()
-        r3 = initialise(model, img)
-        init_ms.append(1e3 * (time.perf_counter() - t0))
-        init_err.append(landmark_rms(r3.landmarks, nf, truth))
-        init_conv.append(r3.converged)
-    print(f"initialise: image={test[0][0].shape[1]}x{test[0][0].shape[0]} "
-          f"landmark_rms_px_median={np.median(init_err):.3f} max={np.max(init_err):.3f} "
-          f"converged_pct={100 * np.mean(init_conv):.1f} init_ms_median={np.median(init_ms):.0f}")
-    print(f"displaced_10px_5deg_5pct: landmark_rms_px_median={np.median(disp_err):.3f} "
+    if do_init:  # automatic initialisation on whole AOI images (a few)
+        init_ms, init_err, init_conv = [], [], []
+        for img, truth in test[:5]:
+            t0 = time.perf_counter()
+            r3 = initialise(model, img)
+            init_ms.append(1e3 * (time.perf_counter() - t0))
+            init_err.append(landmark_rms(r3.landmarks, nf, truth))
+            init_conv.append(r3.converged)
+        print(f"{label} initialise: image={test[0][0].shape[1]}x{test[0][0].shape[0]} "
+              f"landmark_rms_px_median={np.median(init_err):.3f} max={np.max(init_err):.3f} "
+              f"converged_pct={100 * np.mean(init_conv):.1f} "
+              f"init_ms_median={np.median(init_ms):.0f}")
+    print(f"{label} displaced_10px_5deg_5pct: landmark_rms_px_median={np.median(disp_err):.3f} "
           f"p90={np.percentile(disp_err, 90):.3f} converged_pct={100 * np.mean(disp_conv):.1f} "
           f"within_1px_pct={100 * np.mean(disp_err <= 1.0):.1f}")
-    print(f"sequential_5px: landmark_rms_px_p90={np.percentile(seq_err, 90):.3f} "
+    print(f"{label} sequential_5px: landmark_rms_px_median={np.median(seq_err):.3f} "
+          f"p90={np.percentile(seq_err, 90):.3f} fit_ms_median={np.median(seq_ms):.2f} "
           f"fit_ms_p90={np.percentile(seq_ms, 90):.2f} fit_wall_ms_median={np.median(seq_wall):.2f} "
-          f"images={len(test)} threads=1")
-    print(f"fit_ms_median={np.median(seq_ms):.2f} landmark_rms_px_median={np.median(seq_err):.3f} "
-          f"converged_pct={100 * np.mean(seq_conv):.1f} pixels={model.n_pixels}")
+          f"converged_pct={100 * np.mean(seq_conv):.1f} images={len(test)} threads=1")
+    if final:
+        print(f"fit_ms_median={np.median(seq_ms):.2f} "
+              f"landmark_rms_px_median={np.median(seq_err):.3f} "
+              f"converged_pct={100 * np.mean(seq_conv):.1f} pixels={model.n_pixels}")
 
 
 def _true_pose(model, truth, points):
