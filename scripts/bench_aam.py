@@ -92,6 +92,7 @@ def main() -> None:
     ap.add_argument("--min-improvement", type=float, default=FitParams().min_improvement)
     ap.add_argument("--max-iter", type=int, default=FitParams().max_iter)
     ap.add_argument("--min-step-px", type=float, default=FitParams().min_step_px)
+    ap.add_argument("--residual-tol-ref", type=float, default=FitParams().residual_tol_ref)
     args = ap.parse_args()
     cv2.setNumThreads(1)
     if args.quick:
@@ -105,7 +106,7 @@ def main() -> None:
     train, test = data[:n_train], data[n_train:]
     clicks = [simulate_annotation(t, rng, f"{i + 1:06d}.png") for i, (_, t) in enumerate(train)]
     params = FitParams(min_improvement=args.min_improvement, max_iter=args.max_iter,
-                       min_step_px=args.min_step_px)
+                       min_step_px=args.min_step_px, residual_tol_ref=args.residual_tol_ref)
     if not args.clicks_only:
         # the search alone: trained on landmarks smoothed from the true dense contours
         exact = [smooth_landmarks(t.finger, t.nail, args.points) for _, t in train]

@@ -60,6 +60,10 @@ class FitParams:
         steer the search).
     residual_tol
         Stop a level when the relative residual is below this (the "predefined minimum").
+    residual_tol_ref
+        The same, as a multiple of the level's median leave-one-out training residual
+        (``Level.residual_ref``: what a well-registered new image typically reaches);
+        0 = off. The larger of the two thresholds applies.
     min_improvement
         Stop a level when an accepted step lowers the residual energy |r|² by less than
         this fraction (the residual "stops improving").
@@ -76,6 +80,7 @@ class FitParams:
     levels: tuple[int, ...] | None = None
     min_level_pixels: int = 50
     residual_tol: float = 0.0
+    residual_tol_ref: float = 0.0
     min_improvement: float = 0.01
     min_step_px: float = 0.1
     converged_factor: float = 3.0
@@ -271,8 +276,9 @@ def search_level(ev: _Evaluator, c: np.ndarray, q: np.ndarray, params: FitParams
     e = float(np.dot(r, r))
     rel = _rel(r, gm)
     its = 0
+    tol = max(params.residual_tol, params.residual_tol_ref * ev.lv.residual_ref)
     for _ in range(params.max_iter):
-        if rel <= params.residual_tol:
+        if rel <= tol:
             break
         dp = (ev.lv.reg32 @ r).astype(np.float64)
         if params.min_step_px > 0:
