@@ -4,9 +4,10 @@ One *trajectory* visits the points of one region in their fixed order (§4.3.3).
 targets the desired force ramps linearly (ramp-and-hold, §2.4.4 — the subjects never see
 steps) and then holds. The rig captures one image per target once
 
-1. the measured force has been within tolerance of the target (all axes within
-   ``max(settle_abs_N, settle_rel · |step|)``; 0.05 N is §2.4.1's steady-state goal) for
-   ``force_window_s``, and
+1. the measured force, smoothed over ``settle_filter_s`` (a first-order average that
+   ignores tremor ripple, as the camera's exposure does), has been within tolerance of the
+   target (all axes within ``max(settle_abs_N, settle_rel · |step|)``; 0.05 N is §2.4.1's
+   steady-state goal) for ``force_window_s``, and
 2. the coloration has had ``coloration_wait_s`` more at that force (the hemodynamics lag
    the force by 0.1–0.4 s, §2.4.1; the rig waits about one slow time constant), and
 3. the measured force is encodable in the image (±6 N, :mod:`fingernail.io.codec`).
@@ -52,6 +53,7 @@ class TrajectoryParams:
     settle_abs_N: float = 0.05
     settle_rel: float = 0.02
     force_window_s: float = 0.05
+    settle_filter_s: float = 0.025
     coloration_wait_s: float = 0.3
     target_timeout_s: float = 3.0
     end_hold_s: float = 0.2
@@ -122,7 +124,7 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
         Draws the reset durations.
     forced_faults
         ``{lane: {target index, …}}``: knock the flotor out of the workspace (an injected
-        0.5 m/s kick along the plate) when that target is about to be captured, once each.
+        1.5 m/s kick along the plate) when that target is about to be captured, once each.
     max_ticks
         Safety limit.
     progress
@@ -161,6 +163,8 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
     buf = np.zeros((CH, _NCOL, B))
     k = 0
     need = p.force_window_s + p.coloration_wait_s
+    alpha = DT_S / max(p.settle_filter_s, DT_S)
+    smooth = np.repeat(rest[:, None], B, 1)
     total_captures = 0
     ev_reset, ev_resume = EVENT_CODES["reset"], EVENT_CODES["resume"]
     lim = FORCE_SPAN_N
@@ -194,7 +198,8 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
             pending = np.maximum(pending - 1, 0)
         # --- capture logic
         last_slip = np.where(r.slipping, t_local, last_slip)
-        err = np.abs(meas - f_to).max(0)
+        smooth += alpha * (meas - smooth)
+        err = np.abs(smooth - f_to).max(0)
         within = (phase >= ramp_T) & (err <= tol)
         settled_for = np.where(within, settled_for + DT_S, 0.0)
         encodable = np.abs(meas).max(0) <= lim
@@ -206,7 +211,8 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
                 j = int(idx[b])
                 if j in forced.get(b, ()):  # injected knock: the capture does not happen
                     forced[b].discard(j)
-                    rig.Z[6:9, b] += 0.5 * rig.t0[0]
+                    rig.Z[6:9, b] = 1.5 * rig.t0[0]
+                    settled_for[b] = 0.0
                     continue
                 results[b].captures.append(Capture(_row_index(rows[b], k, b, buf),
                                                    j, float(t_local[b]), meas[:, b].copy(),

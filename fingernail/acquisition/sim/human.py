@@ -36,7 +36,7 @@ class HumanParams:
     twitch_per_min: float = 0.2         # sudden finger movements, fresh
     twitch_m: float = 2.0e-3            # displacement of one twitch (over 50 ms)
     fatigue_gain_loss: float = 0.4      # fraction of follow gain lost when fully tired
-    fatigue_noise_gain: float = 2.0     # drift/tremor/twitches multiply by (1 + this·fatigue)
+    fatigue_noise_gain: float = 1.0     # drift/tremor/twitches multiply by (1 + this·fatigue)
 
 
 def subject_traits(rng: np.random.Generator, finger: str) -> tuple[ContactParams, HumanParams]:

@@ -1,0 +1,134 @@
+"""Flotor dynamics, sensor and contact of the simulated rig."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from fingernail.acquisition.control import Controller, ControllerState, compensate_exact
+from fingernail.acquisition.devices import Flotor, ForceSensor
+from fingernail.acquisition.rig import SimRig
+from fingernail.acquisition.sim.contact import ContactParams
+from fingernail.acquisition.sim.flotor import (FlotorParams, G_WORLD, SimFlotor, dynamics_terms,
+                                               rotation_zyx)
+from fingernail.acquisition.sim.human import still_subject
+from fingernail.acquisition.sim.sensor import (CALIBRATION_A1, SimForceSensor, voltages_to_wrench,
+                                               wrench_to_voltages)
+
+
+def test_sim_devices_implement_the_protocols():
+    assert isinstance(SimFlotor(1, FlotorParams()), Flotor)
+    assert isinstance(SimForceSensor(1), ForceSensor)
+
+
+def test_free_flotor_falls_at_g_without_control():
+    fl = SimFlotor(2, FlotorParams())
+    fl.command_wrench(np.zeros((6, 2)))
+    n = 100
+    for _ in range(n):
+        fl.step(np.zeros((3, 2)))
+    t = n * fl.dt_s
+    # semi-implicit Euler: z = −g·dt²·n(n+1)/2
+    expected = G_WORLD[2] * fl.dt_s ** 2 * n * (n + 1) / 2
+    assert fl.p[2] == pytest.approx(np.full(2, expected), rel=1e-9)
+    assert fl.v[2] == pytest.approx(np.full(2, G_WORLD[2] * t), rel=1e-9)
+    assert np.abs(fl.th).max() < 1e-12 and np.abs(fl.p[:2]).max() < 1e-12
+
+
+def test_free_fall_exact_dynamics_accelerate_at_g():
+    """A.3–A.8 in full: gravity alone accelerates every point at g, with no rotation."""
+    p = FlotorParams()
+    R = rotation_zyx(np.zeros((1, 3)))
+    H, V, G = dynamics_terms(p, R, np.zeros((1, 3)))
+    acc = np.linalg.solve(H[0], -G[0] - V[0])
+    assert acc[:3] == pytest.approx(G_WORLD, abs=1e-12)
+    assert acc[3:] == pytest.approx(np.zeros(3), abs=1e-12)
+
+
+def test_rotation_is_zyx():
+    th = np.array([[0.1, -0.05, 0.2]])
+    c, s = np.cos, np.sin
+    Rx = np.array([[1, 0, 0], [0, c(0.1), -s(0.1)], [0, s(0.1), c(0.1)]])
+    Ry = np.array([[c(-0.05), 0, s(-0.05)], [0, 1, 0], [-s(-0.05), 0, c(-0.05)]])
+    Rz = np.array([[c(0.2), -s(0.2), 0], [s(0.2), c(0.2), 0], [0, 0, 1]])
+    assert rotation_zyx(th)[0] == pytest.approx(Rz @ Ry @ Rx)
+
+
+def test_inertia_about_origin_is_physical():
+    I = FlotorParams().inertia_origin
+    assert np.all(np.linalg.eigvalsh(I) > 0)
+
+
+def test_sensor_matrix_maps_voltages_to_wrench():
+    s = np.array([1.0, 0, 0, 0, 0, 0])
+    assert voltages_to_wrench(s) == pytest.approx(CALIBRATION_A1[:, 0])
+    s = np.array([0.1, -0.2, 0.3, 0.05, -0.4, 0.25])
+    assert voltages_to_wrench(s) == pytest.approx(CALIBRATION_A1 @ s)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.floats(-10, 10), min_size=6, max_size=6))
+def test_sensor_voltage_round_trip(w):
+    w = np.array(w)
+    assert voltages_to_wrench(wrench_to_voltages(w)) == pytest.approx(w, abs=1e-9)
+
+
+def test_sensor_noise_near_resolution_and_dc_gain_one():
+    sen = SimForceSensor(1)
+    rng = np.random.default_rng(0)
+    w = np.array([[0.3], [-0.2], [-3.0], [10.0], [-5.0], [1.0]])
+    out = np.array([sen.measure(w, rng.standard_normal((6, 1)))[:, 0] for _ in range(3000)])[500:]
+    assert out.mean(0) == pytest.approx(w[:, 0], abs=2e-3)
+    # force noise of the order of the Nano17's 0.78 mN resolution
+    assert 0.2e-3 < out[:, :3].std(0).max() < 3e-3
+
+
+def test_sensor_saturation():
+    sen = SimForceSensor(3)
+    f = np.array([[0.0, 11.0, 13.0], [0.0, 0.0, 0.0], [-16.0, -5.0, -5.0]])
+    assert list(sen.saturated(f, np.array([0.0, 0.0, 1.0]))) == [False, False, True]
+    f[2, 0] = -17.5
+    assert sen.saturated(f, np.array([0.0, 0.0, 1.0]))[0]
+
+
+def test_linearised_compensator_matches_eq_2_6_at_small_angles():
+    c = Controller()
+    th = np.array([[0.002], [-0.001], [0.0015]])
+    f_in = np.array([[0.5], [-0.3], [3.0]])
+    th_in = np.array([[0.01], [0.02], [-0.005]])
+    fast = c._C @ np.concatenate([f_in + np.cross(th.T, f_in.T).T, th_in]) + c._g0 + c._gth @ th
+    exact = compensate_exact(c.model, rotation_zyx(th.T), np.zeros((1, 3)), f_in.T, th_in.T)[0]
+    assert fast[:, 0] == pytest.approx(exact, abs=2e-3 * np.abs(exact).max())
+
+
+def _still_rig(n=1, finger="index"):
+    return SimRig(finger, [ContactParams(mu_s=1.3, mu_k=1.0)] * n, [still_subject()] * n, np.zeros(n),
+                  np.random.default_rng(0))
+
+
+@pytest.mark.parametrize("finger", ["index", "thumb"])
+def test_controlled_rig_holds_a_setpoint(finger):
+    rig = _still_rig(1, finger)
+    target = np.array([[0.5], [-0.3], [-2.0]])
+    for i in range(2500):
+        fd = target * min(1.0, i / 300)
+        r = rig.step(rig.to_rig_frame(fd))
+        if i >= 2000:
+            meas = rig.to_data_frame(r.wrench_meas[:3])
+            assert meas[:, 0] == pytest.approx(target[:, 0], abs=0.02)
+            assert not r.out_of_workspace[0]
+    assert np.abs(np.rad2deg(rig.Z[3:6])).max() < 0.5
+
+
+def test_slip_makes_the_flotor_leave_the_workspace():
+    """Shear beyond friction (§2.5.1): the pad slips and the controller runs away."""
+    rig = SimRig("index", [ContactParams(mu_s=0.3, mu_k=0.2)], [still_subject()], np.zeros(1),
+                 np.random.default_rng(0))
+    target = np.array([[1.0], [0.0], [-1.0]])
+    slipped = left = False
+    for i in range(3000):
+        r = rig.step(target * min(1.0, i / 200))
+        slipped |= bool(r.slipping[0])
+        if r.out_of_workspace[0]:
+            left = True
+            break
+    assert slipped and left
