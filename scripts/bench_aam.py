@@ -87,6 +87,8 @@ def main() -> None:
     ap.add_argument("--train", type=int, default=10)
     ap.add_argument("--test", type=int, default=40)
     ap.add_argument("--seed", type=int, default=3)
+    ap.add_argument("--appearance-weight", default=AAMParams().appearance_weight,
+                    choices=("dissertation", "cootes"))
     ap.add_argument("--clicks-only", action="store_true",
                     help="skip the model trained on the true contours")
     ap.add_argument("--min-improvement", type=float, default=FitParams().min_improvement)
@@ -119,7 +121,8 @@ def evaluate(label, lms, train, test, args, params, rng, do_init, final=False) -
     """Build a model from ``lms`` and print its accuracy/speed lines."""
     annot = [landmark_rms(l.points, l.n_finger, t) for l, (_, t) in zip(lms, train)]
     t0 = time.perf_counter()
-    model = build_aam([im for im, _ in train], lms, args.channel, AAMParams())
+    model = build_aam([im for im, _ in train], lms, args.channel,
+                      AAMParams(appearance_weight=args.appearance_weight))
     build_s = time.perf_counter() - t0
     nf = model.n_finger
     print(f"{label} model: build_s={build_s:.1f} pixels={model.n_pixels} "
