@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from fingernail.acquisition.sim import (CameraParams, Perfusion, Pose, PoseParams, PoseProcess, RenderTruth,
-                                        make_subject, render)
+                                        SubjectParams, make_subject, render)
 from fingernail.acquisition.sim.camera import patch_to_aoi
 
 SCALE = 0.5
@@ -19,14 +19,19 @@ QUIET = CameraParams(frame_width=512, frame_height=384, finger_scale=SCALE, read
                      shot_dn_per_e=0.0, drift_amplitude=(0.0, 0.0))
 
 
+# these tests isolate the force response: no cardiac pulse, vasomotion or slow pooling
+# (tests/test_camera_physiology.py covers those)
+STILL = SubjectParams(cardiac_pulse=False, vasomotion=False, slow_pooling=False)
+
+
 @pytest.fixture(scope="module")
 def index():
-    return make_subject(5, "index", camera=CAM)
+    return make_subject(5, "index", params=STILL, camera=CAM)
 
 
 @pytest.fixture(scope="module")
 def thumb():
-    return make_subject(5, "thumb", camera=CAM)
+    return make_subject(5, "thumb", params=STILL, camera=CAM)
 
 
 def shot(subj, f=(0.0, 0.0, 0.0), pose=Pose(), led="white", seed=0, cam=QUIET, settled=True):

@@ -1,7 +1,9 @@
 """The synthetic finger camera: render one frame of a subject under force (issue 3).
 
 Per render the camera (i) adds the subject's colour-response maps weighted by their
-sigmoid responses to the lagged force (:mod:`.perfusion`), (ii) resamples the canonical
+sigmoid responses to the lagged force (:mod:`.perfusion`, fast lag plus slow pooling) and
+the physiological blood-volume signal at ``t_s`` (cardiac pulse and vasomotion,
+:class:`.perfusion.Physiology`, reduced where the force has blanched the tissue), (ii) resamples the canonical
 patch once with ``cv2.remap`` through the pose (similarity) composed with the force
 deformation field, (iii) composites it over the static dark background and restraint,
 (iv) applies LED colour, vignetting and slow lighting drift, and (v) adds shot + read
@@ -229,12 +231,25 @@ def _static(subject: Subject, cam: CameraParams, led: str) -> dict:
     # 4-channel (alpha change 0) so each map is one in-place cv2.scaleAdd on a patch view
     maps = [np.ascontiguousarray(np.dstack([cm.rgb * led_rgb, np.zeros(cm.rgb.shape[:2], np.float32)]))
             for cm in subject.colour_maps]
+    # physiology (pulse, vasomotion): lit rest reflectance × perfused fraction × channel weight
+    # per tissue group, and each colour map's blanching (fraction of blood it removes, −1..1)
+    pulse_maps, blanch = [], []
+    if subject.perfused is not None:
+        w_rgb = np.asarray(subject.physio.pulse_rgb, np.float32)
+        for g in range(2):
+            pm = lit * (subject.perfused[..., g:g + 1] * w_rgb)
+            pulse_maps.append(np.ascontiguousarray(np.dstack([pm, np.zeros(pm.shape[:2], np.float32)])))
+        g_full = np.float32(subject.params.blanch_green_full)
+        for cm in subject.colour_maps:
+            fr = np.clip(cm.rgb[..., 1] / g_full, -1.0, 1.0)
+            blanch.append(np.ascontiguousarray(np.repeat(fr[..., None], 4, axis=2)))
     bg_aoi = np.ascontiguousarray(bg[sl], dtype=np.float32)
     # noise level of the static background (see the module docstring on lighting drift)
     bg_sigma = np.sqrt(np.float32(cam.read_noise_dn ** 2) + np.float32(cam.shot_dn_per_e) * bg_aoi)
     st = dict(bg=bg_aoi, bg_sigma=bg_sigma, illum=np.ascontiguousarray(illum[sl]),
               restraint_rgb=np.ascontiguousarray((rgb * illum[..., None] * led_rgb)[sl]),
-              restraint_cover=np.ascontiguousarray(cover[sl]), patch=patch, maps=maps)
+              restraint_cover=np.ascontiguousarray(cover[sl]), patch=patch, maps=maps,
+              pulse_maps=pulse_maps, blanch=blanch)
     subject.cache[key] = st
     return st
 
@@ -299,7 +314,8 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Po
     camera :
         :class:`CameraParams`.
     t_s :
-        Session time, drives the slow lighting drift.
+        Session time, s: drives the slow lighting drift and the subject's cardiac pulse and
+        vasomotion (deterministic in ``t_s``; see :class:`.perfusion.Physiology`).
 
     Returns
     -------
@@ -320,12 +336,22 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Po
 
     # (i) colour: precomputed maps weighted by sigmoid responses of the lagged force
     patch = st["patch"].copy()
-    feff = perfusion.force_eff_N
-    for cm, m in zip(subject.colour_maps, st["maps"]):
-        s = cm.response(feff)
+    feff = perfusion.colour_force_N if hasattr(perfusion, "colour_force_N") else perfusion.force_eff_N
+    resp = [cm.response(feff) for cm in subject.colour_maps]
+    for cm, m, s in zip(subject.colour_maps, st["maps"], resp):
         if s != 0.0:
             view = patch[cm.rows, cm.cols]
             cv2.scaleAdd(m, float(s), view, dst=view)
+    # cardiac pulse + vasomotion: more blood darkens the perfused tissue, less so where the
+    # force-response maps have blanched it (remaining blood b = 1 − Σ s_k blanch_k)
+    v = subject.physio.blood_signal(t_s) if st["pulse_maps"] else np.zeros(2)
+    if np.any(v != 0.0):
+        pf = cv2.addWeighted(st["pulse_maps"][0], -float(v[0]), st["pulse_maps"][1], -float(v[1]), 0.0)
+        patch += pf
+        for cm, fr, s in zip(subject.colour_maps, st["blanch"], resp):
+            if s != 0.0:
+                view = patch[cm.rows, cm.cols]
+                cv2.scaleAdd(cv2.multiply(pf[cm.rows, cm.cols], fr), -float(s), view, dst=view)
 
     # (ii) geometry: deformation field and pose, one remap
     c = subject.displacement_coefficients(f).astype(np.float32)
@@ -392,5 +418,6 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Po
     both = _apply_affine(A, deform_points(np.vstack([subject.finger_contour, subject.nail_contour]), dfield))
     fc, nc = both[:m], both[m:]
     flags = {"led": led, "lighting_gain": float(gain), "glare": bool(camera.glare),
+             "blood_nail": float(v[0]), "blood_skin": float(v[1]),
              "nail_in_aoi": bool(np.all((nc >= 0) & (nc <= [w - 1, h - 1])))}
     return img, RenderTruth(force_N=f.copy(), pose=pose, finger=fc, nail=nc, flags=flags)

@@ -30,6 +30,14 @@ pressing is Fz < 0; canonical patch: x = the lateral force axis, −y = distal):
   skin, darkens the skin along the nail sides, reddens the proximal nail and skin, and
   flattens/widens the distal finger (its sides move outwards, the tip distally).
 
+Physiological nuisance (not force): each person also gets a :class:`.perfusion.Physiology`
+(heart rate with respiratory/Mayer-wave variability, PPG depth, vasomotion components) and
+a slow pooling component of the force response (``slow_tau_s``, ``slow_weight``), drawn
+from a separate stream of the person's seed so switching them (``SubjectParams.cardiac_pulse``,
+``.vasomotion``, ``.slow_pooling``) leaves the anatomy unchanged; ``perfused`` maps where
+blood is (nail bed 1, under the lunula ``lunula_perfusion_frac``, dorsal skin
+``skin_perfusion_frac``, free margin 0).
+
 In the image an index finger points up, so +Fx is image +x (right) and +Fy image −y; a
 thumb points left (canonical frame rotated by −90°), so +Fx is image −y (up) and +Fy
 image −x.
@@ -42,6 +50,8 @@ from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
+
+from fingernail.acquisition.sim.perfusion import Physiology, draw_physiology
 
 if TYPE_CHECKING:  # pragma: no cover
     from fingernail.acquisition.sim.camera import CameraParams
@@ -70,6 +80,14 @@ class SubjectParams:
     directions to every region (fig 4.5); ``response_gain_sd`` spreads amplitudes. The
     deformation magnitudes follow fig 3.11 ("a few pixels"): lateral and longitudinal nail
     shift in px per N, and the widening of each side of the distal finger at 6 N.
+
+    Physiology (one line of justification next to each field): cardiac pulsation as a
+    photoplethysmographic modulation of the perfused reflectance (``pulse_ptp_range``
+    peak-to-peak in green, ``pulse_rgb`` per channel, heart rate and its respiratory /
+    Mayer-wave variability), vasomotion (``vasomotion_rms_range`` in the
+    ``vasomotion_band_hz`` band) and slow pooling (``slow_tau_s_range``,
+    ``slow_weight_range``); each has a switch (``cardiac_pulse``, ``vasomotion``,
+    ``slow_pooling``). Relative reflectance values are fractions (0.01 = 1 %).
     """
 
     finger_width_mm_mean_sd: tuple[float, float] = (15.5, 1.1)   # index, across the nail
@@ -102,6 +120,27 @@ class SubjectParams:
     widen_px_at_6N_mean_sd: tuple[float, float] = (2.5, 0.5)     # each side, distal finger
     placement_offset_px: float = 25.0    # paper-scale spread of the reference nail centre
     placement_angle_deg: float = 4.0     # spread of the finger axis about up/left
+    # --- physiological nuisance (perfusion.Physiology; drawn per person, own seed stream) ---
+    # cardiac pulsation (photoplethysmography) of nail-bed and skin blood volume
+    cardiac_pulse: bool = True
+    heart_rate_bpm_range: tuple[float, float] = (55.0, 85.0)   # resting adult heart rate
+    rsa_frac_range: tuple[float, float] = (0.02, 0.06)   # resp. sinus arrhythmia: HR swings ±1.5–5 bpm at rest
+    respiration_hz_range: tuple[float, float] = (0.2, 0.3)  # 12–18 breaths/min at rest
+    mayer_frac_range: tuple[float, float] = (0.005, 0.02)   # 0.1 Hz (Mayer-wave) HR modulation, weaker than RSA
+    pulse_ptp_range: tuple[float, float] = (0.005, 0.015)  # green PPG AC/DC of perfused tissue ≈1 % (reflectance PPG)
+    pulse_rgb: tuple[float, float, float] = (0.35, 1.0, 0.55)  # HbO2 absorbs green most; red PPG weakest (Verkruysse 2008)
+    skin_perfusion_frac: float = 0.5     # dorsal skin pulses/pools about half as much as the dense nail-bed capillaries
+    lunula_perfusion_frac: float = 0.3   # the opaque matrix (lunula) hides most of the blood beneath it
+    blanch_green_full: float = 0.16      # green rise of a fully blanched bed (0.63 -> ≈0.79, lunula-white): b = 1 - Δg/this
+    # vasomotion / thermoregulatory baseline drift of blood volume
+    vasomotion: bool = True
+    vasomotion_band_hz: tuple[float, float] = (0.01, 0.1)    # endothelial..myogenic bands (Stefanovska 1999, laser Doppler)
+    vasomotion_rms_range: tuple[float, float] = (0.01, 0.03)  # rel. green reflectance: PPG baseline wander ≈1–3× the pulse
+    vasomotion_skin_ratio: float = 1.0   # skin / nail-bed RMS (both rich in arteriovenous anastomoses)
+    # hysteresis: a slow pooling component of the force response (perfusion.Perfusion)
+    slow_pooling: bool = True
+    slow_tau_s_range: tuple[float, float] = (5.0, 30.0)    # fingertip pulp creep / interstitial fluid shift under held load
+    slow_weight_range: tuple[float, float] = (0.08, 0.2)   # slow share of the blood displacement ("slightly" different colour)
 
 
 @dataclass
@@ -155,6 +194,10 @@ class Subject:
     tau_s: np.ndarray                # (2,) nail, skin
     restraint: dict                  # geometry of the visible restraint (frame px)
     info: dict = field(default_factory=dict)   # drawn anatomy, for reports
+    physio: Physiology = field(default_factory=Physiology)   # cardiac pulse and vasomotion (off by default)
+    perfused: np.ndarray | None = None  # (H, W, 2) perfused fraction of nail bed / skin (pulse, vasomotion)
+    slow_tau_s: np.ndarray = field(default_factory=lambda: np.full(2, 10.0))  # (2,) slow pooling lag, s
+    slow_weight: np.ndarray = field(default_factory=lambda: np.zeros(2))      # (2,) slow share κ
     cache: dict = field(default_factory=dict, repr=False)
 
     def __getstate__(self) -> dict:
@@ -293,6 +336,13 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
     tau_skin = float(np.clip(tau_nail * rp.uniform(1.0, 1.4), *P.tau_s_range))
     hue = rp.normal(0.0, 1.0, 3)                  # small individual colour cast
     gain_person = np.exp(rp.normal(0.0, P.response_gain_sd * 0.6))
+
+    # physiology from its own stream of the person's seed: anatomy draws are unchanged
+    rph = np.random.default_rng(np.random.SeedSequence(person_ss.entropy, spawn_key=tuple(person_ss.spawn_key) + (7,)))
+    physio = draw_physiology(rph, P)
+    slow_tau = rph.uniform(*P.slow_tau_s_range)
+    slow_tau = np.array([slow_tau, slow_tau * rph.uniform(0.8, 1.25)])
+    slow_w = rph.uniform(*P.slow_weight_range, 2) * float(P.slow_pooling)
 
     # --- finger-level anatomy -------------------------------------------------------
     width_mm = width_index_mm * (thumb_ratio if thumb else 1.0) * np.exp(rf.normal(0, 0.02))
@@ -510,6 +560,11 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
         base = base * (1 - flap_f[..., None]) + flap_rgb * flap_f[..., None]
 
     base = np.clip(base, 0, 1).astype(np.float32)
+    # perfused fraction for pulse and vasomotion: nail bed (less under the lunula), skin; the
+    # free margin and anything beyond the finger carry no blood
+    perf_nail = a_nail * (1 - (1 - P.lunula_perfusion_frac) * a_lun / 0.85)
+    perf_skin = P.skin_perfusion_frac * a_f * np.clip(1 - a_plate, 0, 1)
+    perfused = np.dstack([perf_nail, perf_skin]).astype(np.float32)
 
     # --- glare (optional specular highlights on the nail plate and skin) -------------
     gx, gy = rf.normal(0, 0.25 * a_n), rf.normal(-0.1 * L_n, 0.15 * L_n)
@@ -604,4 +659,5 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
         alpha=a_f.astype(np.float32), base=base, glare=glare, colour_maps=colour_maps, disp=disp,
         shift_px_per_N=shift, widen_px_at_6N=float(widen), finger_contour=finger_c, nail_contour=nail_c,
         ref_centre_xy=centre, ref_angle_rad=float(angle), tau_s=np.array([tau_nail, tau_skin]),
-        restraint=restraint, info=info)
+        restraint=restraint, info=info, physio=physio, perfused=perfused,
+        slow_tau_s=slow_tau, slow_weight=slow_w)
