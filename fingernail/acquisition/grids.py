@@ -24,7 +24,6 @@ exactly, so the counts differ; the structure (3 visits per point) is the dissert
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -149,12 +148,6 @@ def region_points(points: np.ndarray, region: int) -> np.ndarray:
     flip = np.where(level_rank % 2 == 1, -1.0, 1.0)
     order = np.lexsort((flip * ang, flip * mag, normal))
     return p[order]
-
-
-def stable_hash(text: str) -> tuple[int, ...]:
-    """Four 32-bit words of SHA-256 of ``text`` (stable across runs, unlike ``hash()``)."""
-    digest = hashlib.sha256(text.encode("utf-8")).digest()
-    return tuple(int.from_bytes(digest[i:i + 4], "little") for i in range(0, 16, 4))
 
 
 def random_region_order(rng: np.random.Generator) -> str:

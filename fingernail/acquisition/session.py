@@ -30,8 +30,7 @@ import numpy as np
 import pandas as pd
 
 import fingernail
-from fingernail.acquisition.grids import (GRID_TYPES, GridSpec, make_grid, random_region_order,
-                                          region_points, stable_hash)
+from fingernail.acquisition.grids import GRID_TYPES, GridSpec, make_grid, random_region_order, region_points
 from fingernail.acquisition.rig import RigParams, SimRig
 from fingernail.acquisition.sim.human import fatigue_at, subject_traits
 from fingernail.acquisition.trajectory import LaneResult, TrajectoryParams, run_trajectories
@@ -39,6 +38,7 @@ from fingernail.io import (EVENT_CODES, LOG_COLUMNS, TRUTH_COLUMNS, Session, Ses
                            image_name, trajectory_log_name, write_image, write_session,
                            write_trajectory_log, write_truth)
 from fingernail.io.session import REGION_ORDER_LENGTH
+from fingernail.seeds import derive_seed
 
 GRID_DENSITIES = {"full": 1.0, "coarse": 2.0}
 """``coarse`` doubles every ΔF of the grid rule (for quick runs)."""
@@ -47,18 +47,17 @@ PERFUSION_DT_S = 0.01
 
 
 def session_seed(study_seed: int, sid: SessionId | str, stream: str = "") -> np.random.SeedSequence:
-    """Seed of one session's random stream: entropy = study seed, spawn key = stable hash.
+    """Seed of one session's random stream (:func:`fingernail.seeds.derive_seed`).
 
-    ``stream`` names a sub-stream (``"grid"``, ``"rig"``, …). The hash is SHA-256 of the
-    text (stable across runs and machines, unlike ``hash()``).
+    Entropy = study seed, spawn key = SHA-256 of ``"S03/index_white"`` and ``stream``
+    (``"grid"``, ``"rig"``, …) — stable across runs and machines, unlike ``hash()``.
     """
-    key = stable_hash(f"{sid}/{stream}" if stream else str(sid))
-    return np.random.SeedSequence(int(study_seed), spawn_key=key)
+    return derive_seed(study_seed, str(sid), stream)
 
 
 def subject_seed(study_seed: int, subject: str, stream: str = "anatomy") -> np.random.SeedSequence:
     """Seed that depends on the subject only (the same person for index/thumb, white/green)."""
-    return np.random.SeedSequence(int(study_seed), spawn_key=stable_hash(f"{subject}/{stream}"))
+    return derive_seed(study_seed, subject, stream)
 
 
 def _rng(ss: np.random.SeedSequence) -> np.random.Generator:
