@@ -22,6 +22,14 @@ def _centroids_inside(points: np.ndarray, tri: np.ndarray, poly: np.ndarray) -> 
     return point_in_polygon(points[tri].mean(axis=1), poly)
 
 
+def _region(shape: np.ndarray, ring: np.ndarray) -> np.ndarray:
+    """Delaunay triangles of the points ``ring`` (indices, in polygon order) whose
+    centroids lie inside that polygon, as indices into ``shape``."""
+    pts = shape[ring]
+    tri = Delaunay(pts).simplices
+    return ring[tri[_centroids_inside(pts, tri, pts)]]
+
+
 def triangulate(shape: np.ndarray, n_finger: int,
                 finger_segments: tuple[tuple[int, int], ...] | None = None) -> np.ndarray:
     """Triangles ``(T, 3)`` (vertex indices) of a shape, with the two repairs of §3.4.4.
@@ -31,9 +39,9 @@ def triangulate(shape: np.ndarray, n_finger: int,
        finger point, in nail order.
     2. Delaunay triangles whose centroid lies outside that outline are dropped.
 
-    For the Sides model (two finger segments, §3.6.3) a triangle is kept when its centroid
-    lies inside the nail loop, or when its vertices belong to one side plus the nail only
-    and its centroid lies outside the nail (choice: the side regions bounded by the nail).
+    For the Sides model (two finger segments, §3.6.3) three regions are triangulated
+    separately: the nail loop, and each side closed by the nail arc facing it (between the
+    nail points nearest to the side's two ends); only triangles inside each region kept.
     """
     shape = np.asarray(shape, dtype=np.float64)
     n = len(shape)
@@ -41,16 +49,16 @@ def triangulate(shape: np.ndarray, n_finger: int,
     tri = Delaunay(shape).simplices
     nail_poly = shape[nail_idx]
     if finger_segments is not None and len(finger_segments) > 1:
-        in_nail = _centroids_inside(shape, tri, nail_poly)
-        keep = in_nail.copy()
+        # three regions triangulated separately (§3.6.3): the nail, and each side bounded
+        # by the nail arc facing it (between the nail points nearest to the side's ends)
+        parts = [_region(shape, nail_idx)]
         for a, b in finger_segments:
-            side = np.zeros(n, bool)
-            side[a:b] = True
-            allowed = side.copy()
-            allowed[nail_idx] = True
-            ok = allowed[tri].all(axis=1) & side[tri].any(axis=1) & ~in_nail
-            keep |= ok
-        out = tri[keep]
+            i1, i2 = (int(np.argmin(np.hypot(*(nail_poly - shape[k]).T))) for k in (a, b - 1))
+            # the arc from i1 to i2 that does not wrap through the distal point (index 0)
+            arc = np.arange(i1, i2 + 1) if i1 <= i2 else np.arange(i1, i2 - 1, -1)
+            ring = np.concatenate([np.arange(a, b), nail_idx[arc][::-1]])
+            parts.append(_region(shape, ring))
+        out = np.vstack(parts)
     else:
         finger_idx = np.arange(n_finger)
         outside = ~point_in_polygon(nail_poly, shape[finger_idx])
