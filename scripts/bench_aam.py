@@ -165,6 +165,7 @@ def evaluate(label, lms, train, test, args, params, rng, do_init, final=False) -
             init_conv.append(r3.converged)
         print(f"{label} initialise: image={test[0][0].shape[1]}x{test[0][0].shape[0]} "
               f"landmark_rms_px_median={np.median(init_err):.3f} max={np.max(init_err):.3f} "
+              f"(sequential fit on the same images: {np.median(seq_err[:5]):.3f}) "
               f"converged_pct={100 * np.mean(init_conv):.1f} "
               f"init_ms_median={np.median(init_ms):.0f}")
     print(f"{label} displaced_10px_5deg_5pct: landmark_rms_px_median={np.median(disp_err):.3f} "
