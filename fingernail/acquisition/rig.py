@@ -137,9 +137,11 @@ class SimRig:
         self.rc = np.array([0.0, 0.0, true.z_s_m])        # contact surface point, flotor frame
         self.rs = np.array([0.0, 0.0, true.z_s_m - PAD_THICKNESS_M])[:, None]   # sensor origin
         # first-order rotations: R u ≈ u + θ × u = u − S(u) θ
-        self._Mn = -skew(self.n0)
-        self._Mt = np.stack([-skew(self.t0[0]), -skew(self.t0[1])])
-        self._Mrc = -skew(self.rc)
+        frame0 = np.stack([self.n0, self.t0[0], self.t0[1]])          # (3,3): n, t1, t2
+        self._frame0 = frame0[:, :, None]
+        self._Mframe = np.concatenate([-skew(u) for u in frame0])      # (9,3): d frame / dθ
+        self._Mrc = -skew(self.rc)                                     # θ × rc = −S(rc) θ
+        self._Mw = -skew(self.rc)                                      # ω × rc = −S(rc) ω
         self._build_fused()
         self.Z = np.zeros((18, B))
         self.anchor = np.empty((3, B))
@@ -219,10 +221,12 @@ class SimRig:
         p, th, v, w = Z[0:3], Z[3:6], Z[6:9], Z[9:12]
         # --- contact (world frame, plate normal and contact point tilt with θ)
         c_rel = self.rc[:, None] + self._Mrc @ th
-        # relative velocity of plate and pad: the subject moves the anchor at subjects.v
+        frame = self._frame0 + (self._Mframe @ th).reshape(3, 3, -1)
+        # relative velocity of plate and pad (the subject moves the anchor at subjects.v);
+        # ω × c_rel ≈ ω × r_c (the tilt changes the lever by < 0.5 %)
         f_finger, self.stuck, self.slipping, _ = contact_force(
-            p + c_rel - self.anchor, v + cross_rows(w, c_rel) - self.subjects.v, self.n0[:, None] + self._Mn @ th,
-            self.t0[:, :, None] + self._Mt @ th, self.stuck, self.slipping, self.contact_prm, DT_S)
+            p + c_rel - self.anchor, v + self._Mw @ w - self.subjects.v, frame,
+            self.stuck, self.slipping, self.contact_prm, DT_S)
         # --- sensor: the finger's force on the plate, torques in N·mm about the sensor origin
         f_s = -f_finger
         true_wrench = np.concatenate([f_s, 1e3 * cross_rows(self.anchor - p - self.rs, f_s)])

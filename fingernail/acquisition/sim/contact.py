@@ -42,7 +42,7 @@ def contact_arrays(params: list[ContactParams]) -> dict[str, np.ndarray]:
     return {k: np.array([getattr(p, k) for p in params], float) for k in ContactParams.__dataclass_fields__}
 
 
-def contact_force(rel: np.ndarray, vc: np.ndarray, n: np.ndarray, t: np.ndarray,
+def contact_force(rel: np.ndarray, vc: np.ndarray, frame: np.ndarray,
                   stuck: np.ndarray, slipping: np.ndarray, prm: dict[str, np.ndarray], dt_s: float = 1e-3
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Contact force of the plate on the finger, one tick, for a batch (component-major).
@@ -53,10 +53,8 @@ def contact_force(rel: np.ndarray, vc: np.ndarray, n: np.ndarray, t: np.ndarray,
         ``(3, B)`` contact point on the plate minus the finger pad anchor.
     vc
         ``(3, B)`` velocity of the plate's contact point relative to the pad anchor.
-    n
-        ``(3, B)`` plate normal (into the finger).
-    t
-        ``(2, 3, B)`` the plate's two tangents.
+    frame
+        ``(3, 3, B)``: the plate normal (into the finger) and its two tangents, ``[n, t1, t2]``.
     stuck
         ``(2, B)`` elastic shear deflection of the pad (tangent coordinates).
     slipping
@@ -70,26 +68,28 @@ def contact_force(rel: np.ndarray, vc: np.ndarray, n: np.ndarray, t: np.ndarray,
         Force ``(3, B)`` [N], updated deflection ``(2, B)``, slip state ``(B,)`` and the
         normal force ``(B,)``.
     """
-    d = (rel * n).sum(0)
-    vn = (vc * n).sum(0)
-    vt = (t * vc).sum(1)                                    # (2, B)
+    d = (frame[0] * rel).sum(0)
+    pv = (frame * vc).sum(1)                                # (3, B): v_n, v_t1, v_t2
+    vn, vt = pv[0], pv[1:]
     touching = d > 0.0
     dpos = np.maximum(d, 0.0)
     stiff = 1.0 + dpos / prm["d_stiff_m"]
     # viscoelastic pad: damping stiffens with the tissue (Hunt–Crossley-like)
-    fn = np.maximum(prm["k_f"] * dpos * stiff + prm["b_f"] * stiff * vn, 0.0) * touching
-    # the stuck point moves with the plate: integrate the tangential velocity into δ_t
+    fn = np.maximum((prm["k_f"] * dpos + prm["b_f"] * vn) * stiff, 0.0) * touching
+    # the stuck point moves with the plate: integrate the relative tangential velocity
     stuck = (stuck + vt * dt_s) * touching
     trial = prm["k_t"] * stuck + prm["b_t"] * vt
-    mag = np.sqrt(trial[0] * trial[0] + trial[1] * trial[1])
+    mag2 = trial[0] * trial[0] + trial[1] * trial[1]
     limit_k = prm["mu_k"] * fn
-    slip = touching & ((mag > prm["mu_s"] * fn) | (slipping & (mag > limit_k)))
+    lim_s = prm["mu_s"] * fn
+    slip = touching & ((mag2 > lim_s * lim_s) | (slipping & (mag2 > limit_k * limit_k)))
     if slip.any():
+        mag = np.sqrt(mag2)
         scale = np.where(slip, limit_k / np.maximum(mag, 1e-12), 1.0)
         ft = trial * scale
         # during slip the elastic deflection is what carries the kinetic force
         stuck = np.where(slip, (ft - prm["b_t"] * vt * scale) / prm["k_t"], stuck)
     else:
         ft = trial
-    force = fn * n + ft[0] * t[0] + ft[1] * t[1]
+    force = (frame * np.concatenate([fn[None], ft])[:, None, :]).sum(0)
     return force, stuck, slip, fn

@@ -1,0 +1,55 @@
+"""Benchmark of the simulated rig: one default-study session, end to end.
+
+Runs one session of the default study's camera (paper-scale finger in a 512×384 AOI of
+the 1024×768 frame, full grid, 8-bit) into a temporary directory, rendering and PNG
+writing included, on one core, and prints
+
+    realtime_factor = simulated session time (timeline incl. rests and resets) / wall time
+    active_factor   = time the rig ran trajectories / wall time
+
+Usage: python scripts/bench_rig.py [--grid cartesian|cylindrical] [--finger index|thumb] [--seed N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
+
+from fingernail.acquisition.session import SessionConfig, default_camera, run_session  # noqa: E402
+
+
+def _du(path: Path) -> int:
+    return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--grid", default="cartesian", choices=("cartesian", "cylindrical"))
+    ap.add_argument("--finger", default="index", choices=("index", "thumb"))
+    ap.add_argument("--density", default="full", choices=("full", "coarse"))
+    ap.add_argument("--seed", type=int, default=20140801)
+    a = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        cfg = SessionConfig("S01", a.finger, "white", a.seed, grid=a.grid, grid_density=a.density,
+                            camera=default_camera())
+        s = run_session(cfg, Path(tmp) / "raw", Path(tmp) / "truth")
+        wall = time.perf_counter() - t0
+        size = _du(Path(tmp))
+    n = s.session.n_images
+    print(f"session {s.session.id} grid={s.session.grid} images={n} faults={len(s.session.faults)}")
+    print(f"simulated_s={s.simulated_s:.1f} active_s={s.active_s:.1f} wall_s={wall:.1f} "
+          f"physics_s={s.wall_physics_s:.1f} render_write_s={s.wall_render_s:.1f} "
+          f"render_ms_per_image={1e3 * s.wall_render_s / max(n, 1):.1f} disk_MB={size / 1e6:.1f}")
+    print(f"realtime_factor={s.simulated_s / wall:.1f} active_factor={s.active_s / wall:.1f} "
+          f"physics_only_factor={s.active_s / s.wall_physics_s:.1f}")
+
+
+if __name__ == "__main__":
+    main()
