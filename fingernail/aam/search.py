@@ -194,6 +194,13 @@ class _Evaluator:
         self.cache = _cache(model, self.lv)
         f = self.lv.frame
         self._map_shape = (f._rows, f._cols, 2)
+        # reused buffers: large temporary arrays cost page faults on every allocation
+        nch = img_l.shape[2] if img_l.ndim == 3 else 1
+        self._coords = np.empty(2 * f._rows * f._cols, np.float32)
+        self._maps = np.empty(self._map_shape, np.float32)
+        self._out = np.empty((f._rows, f._cols, nch) if nch > 1 else (f._rows, f._cols),
+                             np.float32)
+        self._rgb = np.empty((f._rows, f._cols, 3), np.float32) if nch == 4 else None
 
     def landmarks(self, c: np.ndarray, q: np.ndarray) -> np.ndarray:
         x = (self.cache.S0 + c @ self.cache.Sc).reshape(-1, 2)
@@ -202,14 +209,16 @@ class _Evaluator:
 
     def _sample_coords(self, s: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Warp with model-frame source coordinates ``s`` placed by pose ``q``: one
-        ``cv2.transform`` (the similarity) and one ``cv2.remap``."""
+        ``cv2.transform`` (the similarity) and one ``cv2.remap``. The result is a view
+        of a reused buffer, valid until the next call."""
         a, b, tx, ty = q * self.scale
-        maps = cv2.transform(s.reshape(self._map_shape),
-                             np.array([[a, -b, tx], [b, a, ty]], np.float32))
-        out = cv2.remap(self.img, maps, None, interpolation=cv2.INTER_LINEAR,
-                        borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-        if out.ndim == 3 and out.shape[2] == 4:
-            out = cv2.cvtColor(out, cv2.COLOR_RGBA2RGB)
+        cv2.transform(s.reshape(self._map_shape),
+                      np.array([[a, -b, tx], [b, a, ty]], np.float32), dst=self._maps)
+        out = cv2.remap(self.img, self._maps, None, dst=self._out,
+                        interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                        borderValue=0)
+        if self._rgb is not None:
+            out = cv2.cvtColor(out, cv2.COLOR_RGBA2RGB, dst=self._rgb)
         return out.reshape(-1)[: self.lv.n_internal]
 
     def sample(self, b_s: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -224,7 +233,9 @@ class _Evaluator:
         """Residual ``g_image − g_model`` (pixel-major, float32) and the model texture."""
         cc = self.cache
         c32 = c.astype(np.float32)
-        g = self._sample_coords(cc.B0 + c32 @ cc.Bc, q)
+        np.dot(c32, cc.Bc, out=self._coords)
+        self._coords += cc.B0
+        g = self._sample_coords(self._coords, q)
         gm = cc.T0 + c32 @ cc.Tc
         return _normalised_minus(g, self.lv, gm), gm
 
