@@ -343,7 +343,8 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Po
             view = patch[cm.rows, cm.cols]
             cv2.scaleAdd(m, float(s), view, dst=view)
     # cardiac pulse + vasomotion: more blood darkens the perfused tissue, less so where the
-    # force-response maps have blanched it (remaining blood b = 1 − Σ s_k blanch_k)
+    # force-response maps have blanched it (remaining blood b = 1 − Σ s_k blanch_k; pulsatile
+    # volume taken proportional to local blood volume, so pooled regions pulse up to 2× more)
     v = subject.physio.blood_signal(t_s) if st["pulse_maps"] else np.zeros(2)
     if np.any(v != 0.0):
         pf = cv2.addWeighted(st["pulse_maps"][0], -float(v[0]), st["pulse_maps"][1], -float(v[1]), 0.0)

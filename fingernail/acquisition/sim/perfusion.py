@@ -48,9 +48,11 @@ def _vm(u: np.ndarray, mu: float, kappa: float) -> np.ndarray:
 
 
 def _raw_pulse(u: np.ndarray) -> np.ndarray:
-    # systolic upstroke peaking ~15 % into the cycle, then the smaller reflected/dicrotic
-    # wave ~40 %: the textbook finger PPG volume waveform (Allen 2007, Physiol. Meas. 28 R1)
-    return _vm(u, 0.15, 14.0) + 0.4 * _vm(u, 0.42, 18.0)
+    # textbook finger PPG volume pulse (Allen 2007, Physiol. Meas. 28 R1): fast systolic
+    # upstroke peaking ~18 % into the cycle, dicrotic shoulder near 50 %, slow diastolic
+    # decay; the time warp (monotone, 0.14·2π < 1) makes the rise faster than the fall
+    w = u + 0.14 * np.sin(2 * np.pi * u)
+    return _vm(w, 0.3, 1.3) + 0.12 * _vm(w, 0.5, 14.0)
 
 
 _U = np.arange(4096) / 4096.0

@@ -135,7 +135,7 @@ class SubjectParams:
     # vasomotion / thermoregulatory baseline drift of blood volume
     vasomotion: bool = True
     vasomotion_band_hz: tuple[float, float] = (0.01, 0.1)    # endothelial..myogenic bands (Stefanovska 1999, laser Doppler)
-    vasomotion_rms_range: tuple[float, float] = (0.01, 0.03)  # rel. green reflectance: PPG baseline wander ≈1–3× the pulse
+    vasomotion_rms_range: tuple[float, float] = (0.005, 0.015)  # rel. green refl.: LF PPG baseline wander, p-p (≈3 rms) a few × the pulse
     vasomotion_skin_ratio: float = 1.0   # skin / nail-bed RMS (both rich in arteriovenous anastomoses)
     # hysteresis: a slow pooling component of the force response (perfusion.Perfusion)
     slow_pooling: bool = True
