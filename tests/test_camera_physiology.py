@@ -8,6 +8,7 @@ from dataclasses import replace
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from fingernail.acquisition.sim import CameraParams, Perfusion, Pose, SubjectParams, make_subject, render
 from fingernail.acquisition.sim.camera import patch_to_aoi
@@ -245,3 +246,18 @@ def test_same_force_from_two_histories_differs_and_decays_with_the_slow_time_con
     # without slow pooling both histories give the same colour once the fast lag settles
     still = replace(rest, slow_weight=np.zeros(2)), replace(hard, slow_weight=np.zeros(2))
     assert abs(green(still[1], 2.0) - green(still[0], 2.0)) < 0.01
+
+
+@settings(max_examples=25, deadline=None, derandomize=True)
+@given(n=st.integers(1, 400), cut=st.floats(0.0, 1.0), dt=st.floats(1e-4, 0.05), seed=st.integers(0, 10 ** 6))
+def test_perfusion_is_split_invariant_and_bounded_by_its_inputs(pooling, n, cut, dt, seed):
+    rng = np.random.default_rng(seed)
+    trace = rng.uniform(-8, 3, (n, 3))
+    p0 = Perfusion.settled(pooling, trace[0])
+    k = int(cut * n)
+    whole = p0.advance(trace, dt)
+    parts = p0.advance(trace[:k], dt).advance(trace[k:], dt)
+    np.testing.assert_allclose(whole.colour_force_N, parts.colour_force_N, rtol=1e-9, atol=1e-12)
+    # every filter output is a convex combination of its start state and the inputs
+    cf = whole.colour_force_N
+    assert np.all(cf >= trace.min(axis=0) - 1e-9) and np.all(cf <= trace.max(axis=0) + 1e-9)

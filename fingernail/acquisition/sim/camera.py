@@ -134,7 +134,12 @@ class CameraParams:
 
 @dataclass
 class RenderTruth:
-    """What was rendered: exact force, pose and dense contours in AOI image coordinates."""
+    """What was rendered: exact force, pose and dense contours in AOI image coordinates.
+
+    ``flags`` holds the LED, lighting gain, glare, whether the nail is inside the AOI and the
+    physiological blood signal ``blood_nail`` / ``blood_skin`` (relative green reflectance,
+    cardiac pulse + vasomotion) at the render's ``t_s``.
+    """
 
     force_N: np.ndarray
     pose: Pose
