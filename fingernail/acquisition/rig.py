@@ -242,7 +242,7 @@ class SimRig:
             Z[15:18] += (th - th_d) * dt
             cmd = self._Kz @ Z + self._Ke @ err - self._Kf @ fd_rig + self._k0 + self._Kth_d @ th_d
         if (np.abs(cmd) > self._lim).any():
-            cmd = np.clip(cmd, -self._lim, self._lim)
+            cmd = np.minimum(np.maximum(cmd, -self._lim), self._lim)
         # --- plant (A.3 linearised), semi-implicit Euler
         acc = self._Acmd @ cmd + self._Af @ f_s + self._Az @ Z + self._a0
         Z[6:12] += acc * dt

@@ -155,6 +155,7 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
     ending = n_t == 0                  # ramping down after the last target
     active = np.ones(B, bool)
     pending = np.zeros(B, int)         # 2: next row is "reset", 1: next row is "resume"
+    n_pending = 0
     last_slip = np.full(B, -np.inf)
     retries = np.zeros(B, int)
     results = [LaneResult({}, np.zeros((0, 3))) for _ in range(B)]
@@ -178,7 +179,7 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
     for _ in range(max_ticks):
         if not active.any():
             break
-        frac = np.clip(phase / ramp_T, 0.0, 1.0)
+        frac = np.minimum(np.maximum(phase / ramp_T, 0.0), 1.0)
         fd = f_from + (f_to - f_from) * frac
         r = rig.step(rig.to_rig_frame(fd))
         meas = rig.to_data_frame(r.wrench_meas[:3])
@@ -193,9 +194,10 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
         row[22] = active
         row[23] = 0.0
         row[24:27] = rig.to_data_frame(r.force_true)
-        if pending.any():
+        if n_pending:
             row[23] = np.where(pending == 2, ev_reset, np.where(pending == 1, ev_resume, 0))
             pending = np.maximum(pending - 1, 0)
+            n_pending = int(np.count_nonzero(pending))
         # --- capture logic
         last_slip = np.where(r.slipping, t_local, last_slip)
         smooth += alpha * (meas - smooth)
@@ -206,7 +208,7 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
         ready = active & ~ending & encodable & ((settled_for >= need) | (since_start >= p.target_timeout_s))
         done_end = active & ending & (phase >= ramp_T + p.end_hold_s)
         fault = active & (r.out_of_workspace | r.saturated)
-        if ready.any() or done_end.any() or fault.any():
+        if (ready | done_end | fault).any():
             for b in np.flatnonzero(ready & ~fault):
                 j = int(idx[b])
                 if j in forced.get(b, ()):  # injected knock: the capture does not happen
@@ -230,6 +232,7 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
                 reset_s = float(rng.uniform(*p.reset_s))
                 t_local[b] += reset_s
                 pending[b] = 2
+                n_pending = int(np.count_nonzero(pending))
                 retries[b] += 1
                 last_slip[b] = -np.inf
                 if not ending[b] and retries[b] > p.max_retries:

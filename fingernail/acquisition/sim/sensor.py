@@ -85,7 +85,8 @@ class SimForceSensor:
         self._z1 = b[1] * x - a[1] * y + self._z2
         self._z2 = b[2] * x - a[2] * y
         p = self.params
-        y = np.clip(np.round((y + noise * p.noise_v) / self._lsb) * self._lsb, -p.adc_range_v, p.adc_range_v)
+        y = np.round((y + noise * p.noise_v) / self._lsb) * self._lsb
+        y = np.minimum(np.maximum(y, -p.adc_range_v), p.adc_range_v)   # the ±10 V input range
         self.last = CALIBRATION_A1 @ y
         return self.last
 
