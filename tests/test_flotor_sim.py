@@ -132,3 +132,40 @@ def test_slip_makes_the_flotor_leave_the_workspace():
             left = True
             break
     assert slipped and left
+
+
+def test_fused_rig_tick_equals_controller_then_flotor():
+    """SimRig's fused tick = Controller.step (eq. 2.4–2.7) followed by SimFlotor.step."""
+    rig = _still_rig(1)
+    rng = np.random.default_rng(3)
+    rig.Z[:12, 0] = rng.normal(0, 1e-4, 12)
+    rig.Z[12:, 0] = rng.normal(0, 1e-3, 6)
+    rig.anchor[:, 0] = [0.0, 0.0, 1.0]                    # no contact: the finger is away
+    Z0 = rig.Z.copy()
+    fd = np.array([[0.2], [-0.1], [-1.0]])
+    r = rig.step(fd)
+    state = ControllerState(Z0[12:15].copy(), Z0[15:18].copy())
+    cmd = rig.controller.step(state, fd, r.wrench_meas[:3], Z0[6:9], Z0[3:6], Z0[9:12])
+    assert r.command[:, 0] == pytest.approx(cmd[:, 0], rel=1e-3, abs=1e-6)
+    fl = SimFlotor(1, rig.true_params, rig.flotor.actuator)
+    fl.p[:], fl.th[:], fl.v[:], fl.w[:] = Z0[0:3], Z0[3:6], Z0[6:9], Z0[9:12]
+    fl.command_wrench(r.command)
+    fl.step(np.zeros((3, 1)))
+    assert rig.Z[0:3, 0] == pytest.approx(fl.p[:, 0], abs=1e-12)
+    assert rig.Z[6:9, 0] == pytest.approx(fl.v[:, 0], abs=1e-9)
+    assert rig.Z[9:12, 0] == pytest.approx(fl.w[:, 0], abs=1e-7)
+
+
+def test_contact_normal_stiffening_separation_and_friction_limit():
+    from fingernail.acquisition.sim.contact import contact_arrays, contact_force
+    p = ContactParams(k_f=2000.0, b_f=5.0, d_stiff_m=1.5e-3, mu_s=1.0, mu_k=0.7)
+    prm = contact_arrays([p] * 3)
+    frame = np.repeat(np.eye(3)[:, :, None], 3, 2)              # n = z, t1 = x, t2 = y
+    rel = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [1e-3, -1e-3, 1e-3]])
+    vc = np.zeros((3, 3))
+    stuck = np.array([[0.0, 0.0, 3e-3], [0.0, 0.0, 0.0]])        # lane 2: 6 N of shear demanded
+    f, st, slip, fn = contact_force(rel, vc, frame, stuck, np.zeros(3, bool), prm)
+    assert fn[0] == pytest.approx(2000 * 1e-3 * (1 + 1e-3 / 1.5e-3))   # §2.4.4 k_f, stiffening
+    assert fn[1] == 0.0 and np.all(f[:, 1] == 0.0)                     # separated: no force at all
+    assert slip.tolist() == [False, False, True]
+    assert np.hypot(f[0, 2], f[1, 2]) == pytest.approx(0.7 * fn[2])    # kinetic friction once slipping

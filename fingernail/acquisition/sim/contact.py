@@ -78,7 +78,7 @@ def contact_force(rel: np.ndarray, vc: np.ndarray, frame: np.ndarray,
     fn = np.maximum((prm["k_f"] * dpos + prm["b_f"] * vn) * stiff, 0.0) * touching
     # the stuck point moves with the plate: integrate the relative tangential velocity
     stuck = (stuck + vt * dt_s) * touching
-    trial = prm["k_t"] * stuck + prm["b_t"] * vt
+    trial = (prm["k_t"] * stuck + prm["b_t"] * vt) * touching
     mag2 = trial[0] * trial[0] + trial[1] * trial[1]
     limit_k = prm["mu_k"] * fn
     lim_s = prm["mu_s"] * fn
