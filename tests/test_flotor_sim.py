@@ -160,7 +160,7 @@ def test_contact_normal_stiffening_separation_and_friction_limit():
     from fingernail.acquisition.sim.contact import contact_arrays, contact_force
     p = ContactParams(k_f=2000.0, b_f=5.0, d_stiff_m=1.5e-3, mu_s=1.0, mu_k=0.7)
     prm = contact_arrays([p] * 3)
-    frame = np.repeat(np.eye(3)[:, :, None], 3, 2)              # n = z, t1 = x, t2 = y
+    frame = np.repeat(np.array([[0.0, 0, 1], [1, 0, 0], [0, 1, 0]])[:, :, None], 3, 2)   # n = z, t1 = x, t2 = y
     rel = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [1e-3, -1e-3, 1e-3]])
     vc = np.zeros((3, 3))
     stuck = np.array([[0.0, 0.0, 3e-3], [0.0, 0.0, 0.0]])        # lane 2: 6 N of shear demanded
