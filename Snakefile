@@ -12,6 +12,7 @@ validate(config, "config/schema/config.schema.yaml")
 
 
 include: "rules/common.smk"
+include: "rules/simulate.smk"
 include: "rules/ingest.smk"
 include: "rules/register.smk"
 include: "rules/evaluate.smk"

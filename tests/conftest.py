@@ -2,14 +2,21 @@
 
 from __future__ import annotations
 
-from pathlib import Path
+import os
 
-import numpy as np
-import pytest
+# one BLAS thread per process: the suite runs on 2 cores and multithreaded BLAS in small
+# problems mostly contends (it must be set before numpy is imported)
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-from fingernail.io import (LOG_COLUMNS, Session, SessionId, encode_force, image_name, raw_dir,
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from fingernail.io import (  # noqa: E402LOG_COLUMNS, Session, SessionId, encode_force, image_name, raw_dir,
                            write_image, write_session, write_trajectory_log)
-from fingernail.io.session import REGION_ORDER_LENGTH
+from fingernail.io.session import REGION_ORDER_LENGTH  # noqa: E402
 
 ROWS_PER_TRAJECTORY = 40
 IMAGE_SIZE = (32, 24)  # (w, h)
