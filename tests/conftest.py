@@ -14,7 +14,8 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from fingernail.io import (  # noqa: E402LOG_COLUMNS, Session, SessionId, encode_force, image_name, raw_dir,
+from fingernail.io import (  # noqa: E402
+    LOG_COLUMNS, Session, SessionId, encode_force, image_name, raw_dir,
                            write_image, write_session, write_trajectory_log)
 from fingernail.io.session import REGION_ORDER_LENGTH  # noqa: E402
 
