@@ -86,11 +86,9 @@ def step_metrics(t: np.ndarray, y: np.ndarray, y0: float, y1: float, t_step: flo
     return StepMetrics(settling, overshoot, rise)
 
 
-def _rig(n: int, seed: int, preload_m: float = 0.0) -> SimRig:
+def _rig(n: int, seed: int) -> SimRig:
     contact = ContactParams(mu_s=1.3, mu_k=1.0)
-    rig = SimRig("index", [contact] * n, [still_subject()] * n, np.zeros(n), np.random.default_rng(seed), RigParams())
-    rig.reset(preload_m=preload_m)
-    return rig
+    return SimRig("index", [contact] * n, [still_subject()] * n, np.zeros(n), np.random.default_rng(seed), RigParams())
 
 
 def run_steps(seed: int = 0, t_step: float = 1.0, duration: float = 2.5) -> tuple[pd.DataFrame, pd.DataFrame]:

@@ -53,7 +53,7 @@ class RigParams:
     gains: Gains = TABLE_2_2
     sensor: SensorParams = field(default_factory=SensorParams)
     actuator_gain_error: float = 0.03
-    actuator_coupling_error: float = 0.01
+    actuator_coupling_error: float = 0.003
     inertial_error_scale: float = 1.0   # true flotor = Table 2.1 ± this × its uncertainty
 
     def as_dict(self) -> dict:
@@ -173,17 +173,21 @@ class SimRig:
         self._lim = fl._lim
 
     # ------------------------------------------------------------------ lifecycle
-    def reset(self, mask: np.ndarray | None = None, preload_m: float = 0.0) -> None:
-        """Re-levitate, restart the controller and place the finger on the plate (touching).
+    def reset(self, mask: np.ndarray | None = None, preload_N: float = 0.0) -> None:
+        """Re-levitate, restart the controller and place the finger on the plate.
 
-        ``preload_m`` pre-compresses the pad (the characterisation starts loaded).
+        The pad is placed compressed so that it presses with ``preload_N`` (the subject
+        rests the finger on the plate); 0 means just touching.
         """
         m = np.ones(self.B, bool) if mask is None else np.asarray(mask, bool)
         self.Z[:, m] = 0.0
         self.sensor.reset(m)
         self.subjects.reset(m)
-        # anchor = pad surface at rest: the plate's contact point at the centre pose
-        self.anchor[:, m] = (self.rc - preload_m * self.n0)[:, None]
+        # compression giving preload_N on the stiffening pad: k d (1 + d/d_s) = F
+        k, ds = self.contact_prm["k_f"][m], self.contact_prm["d_stiff_m"][m]
+        d = (-k + np.sqrt(k * k + 4 * k / ds * preload_N)) / (2 * k / ds)
+        # anchor = pad surface at rest, d below the plate's contact point at the centre pose
+        self.anchor[:, m] = self.rc[:, None] - d * self.n0[:, None]
         self.stuck[:, m] = 0.0
         self.slipping[m] = False
 

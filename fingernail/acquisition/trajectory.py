@@ -140,6 +140,7 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
     tg = [cap_targets(np.asarray(t, float).reshape(-1, 3), params.target_margin_N, params.contact_preload_N)
           for t in targets]
     rest = np.array([0.0, 0.0, -params.contact_preload_N])
+    rig.reset(preload_N=params.contact_preload_N)     # the finger rests on the levitated plate
     n_t = np.array([len(t) for t in tg])
     forced = {b: set(s) for b, s in (forced_faults or {}).items()}
     p = params
@@ -228,7 +229,7 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
                 row[23, b] = EVENT_CODES["fault_" + kind]
                 results[b].faults.append({"kind": kind, "t_s": round(float(t_local[b]), 3),
                                           "target": int(idx[b]), "simulated": True})
-                rig.reset(np.arange(B) == b)
+                rig.reset(np.arange(B) == b, preload_N=p.contact_preload_N)
                 reset_s = float(rng.uniform(*p.reset_s))
                 t_local[b] += reset_s
                 pending[b] = 2

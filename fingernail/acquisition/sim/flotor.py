@@ -147,7 +147,7 @@ class ActuatorModel:
 
     @classmethod
     def random(cls, rng: np.random.Generator, gain_error: float = 0.03,
-               coupling_error: float = 0.01) -> "ActuatorModel":
+               coupling_error: float = 0.003) -> "ActuatorModel":
         e = rng.standard_normal((6, 6)) * coupling_error
         e[np.diag_indices(6)] = rng.standard_normal(6) * gain_error
         return cls(error=e)
