@@ -5,17 +5,18 @@ Public API of the camera side (the rig physics modules live beside it)::
     SubjectParams, Subject, make_subject      subject model from a seed
     CameraParams, render, RenderTruth         the camera
     Pose, PoseProcess, PoseParams             finger pose over a session
-    Perfusion                                 lagged hemodynamic state
-    simulate_annotation                       sparse clicked contours from truth
+    Perfusion, Physiology                     lagged hemodynamic state; cardiac pulse and vasomotion
+    simulate_annotation, AnnotationError      sparse clicked contours from truth (curvature-aware)
 """
 
-from fingernail.acquisition.sim.annotator import simulate_annotation
+from fingernail.acquisition.sim.annotator import AnnotationError, simulate_annotation
 from fingernail.acquisition.sim.camera import LEDS, CameraParams, RenderTruth, render
-from fingernail.acquisition.sim.perfusion import Perfusion
+from fingernail.acquisition.sim.perfusion import Perfusion, Physiology
 from fingernail.acquisition.sim.pose import Pose, PoseParams, PoseProcess
 from fingernail.acquisition.sim.subject import FINGERS, Subject, SubjectParams, make_subject
 
 __all__ = [
     "SubjectParams", "Subject", "make_subject", "CameraParams", "Pose", "PoseParams", "PoseProcess",
-    "Perfusion", "render", "RenderTruth", "simulate_annotation", "LEDS", "FINGERS",
+    "Perfusion", "Physiology", "render", "RenderTruth", "simulate_annotation", "AnnotationError",
+    "LEDS", "FINGERS",
 ]
