@@ -175,6 +175,9 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
     for traj, target in cfg.forced_faults:
         if not 1 <= traj <= REGION_ORDER_LENGTH:
             raise ValueError(f"forced fault trajectory must be 1–27, got {traj}")
+        if not 0 <= target < len(targets[traj - 1]):
+            raise ValueError(f"forced fault: trajectory {traj} (region {regions[traj - 1]}) has "
+                             f"{len(targets[traj - 1])} targets, no target {target}")
         forced.setdefault(traj - 1, set()).add(int(target))
     cb, pbar = None, None
     if progress:
