@@ -10,6 +10,9 @@
   framing, the dark background and the restraint.
 - ``sim_closeups.png``: 400×400 px crops at native resolution (no resampling), subjects ×
   {index, thumb}, white LED, at rest — for judging texture and detail.
+- with ``--physiology``, also ``sim_physiology.png``: the mean green of the nail pixels over
+  20 s at 30 fps, at rest and settled (no force change), showing the cardiac pulse, heart-rate
+  variability and vasomotion (:class:`.perfusion.Physiology`) against the truth signal.
 """
 
 from __future__ import annotations
@@ -105,14 +108,72 @@ def make_gallery(out_dir: str | os.PathLike[str], seeds=(11, 12, 13), diff_range
     return paths
 
 
+def make_physiology_figure(out_dir: str | os.PathLike[str], seed: int = 11, finger: str = "index",
+                           duration_s: float = 20.0, fps: float = 30.0) -> Path:
+    """Nail-green trace of a resting subject over ``duration_s`` (heartbeat, vasomotion).
+
+    Renders a 512×384 AOI at paper finger scale every ``1/fps`` s with constant zero force
+    (perfusion settled), averages the green channel inside the true nail contour and plots
+    it with the truth ``blood_nail`` signal (more blood darkens the green: the trace is
+    inverted against it); returns the written path.
+    """
+    import cv2
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    cam = CameraParams(frame_width=512, frame_height=384, finger_scale=1.0)
+    subj = make_subject(seed, finger, camera=cam)
+    perf = Perfusion.settled(subj, np.zeros(3))
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(round(duration_s * fps))) / fps
+    green, blood, mask = np.empty(len(t)), np.empty(len(t)), None
+    for i, ti in enumerate(t):
+        img, truth = render(subj, np.zeros(3), perf, Pose(), "white", rng, cam, t_s=float(ti))
+        if mask is None:  # pose is fixed, so the nail region is too
+            mask = np.zeros(img.shape[:2], np.uint8)
+            cv2.fillPoly(mask, [np.round(truth.nail).astype(np.int32)], 1)
+            mask = mask.astype(bool)
+        green[i] = img[..., 1][mask].mean()
+        blood[i] = truth.flags["blood_nail"]
+    fig, axes = plt.subplots(2, 1, figsize=(9, 5.2), gridspec_kw=dict(hspace=0.45))
+    hr = subj.physio.heart_rate_hz * 60
+    for ax, (a, b) in zip(axes, ((0.0, duration_s), (0.0, min(5.0, duration_s)))):
+        sel = (t >= a) & (t <= b)
+        ax.plot(t[sel], green[sel], "g-", lw=0.9, label="rendered nail mean G")
+        ax.set_xlim(a, b)
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("mean G (DN)")
+        ax2 = ax.twinx()
+        ax2.plot(t[sel], 100 * blood[sel], "k-", lw=0.6, alpha=0.5, label="truth blood_nail")
+        ax2.set_ylabel("truth blood_nail (%, more blood ↑)", fontsize=8)
+    axes[0].set_title(f"S{seed} {finger}, at rest, {fps:g} fps: nail green over {duration_s:g} s "
+                      f"(HR {hr:.0f} bpm, PPG p-p {100 * subj.physio.pulse_ptp:.1f} %)", fontsize=9)
+    axes[1].set_title("first 5 s (cardiac pulse; blood absorbs green, so G dips as blood rises)", fontsize=9)
+    h1, l1 = axes[0].get_legend_handles_labels()
+    axes[0].legend(h1 + [plt.Line2D([], [], color="k", alpha=0.5)], l1 + ["truth blood_nail (right axis)"],
+                   fontsize=7, loc="upper right")
+    path = out / "sim_physiology.png"
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
+    plt.close(fig)
+    return path
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="results/figures/", help="output directory")
     ap.add_argument("--seeds", type=int, nargs="+", default=[11, 12, 13], help="subject seeds")
     ap.add_argument("--diff-range", type=float, default=20.0, help="± DN of the difference rows")
+    ap.add_argument("--physiology", action="store_true",
+                    help="also write sim_physiology.png (20 s nail-green trace)")
     a = ap.parse_args(argv)
     for p in make_gallery(a.out, tuple(a.seeds), a.diff_range):
         print(p)
+    if a.physiology:
+        print(make_physiology_figure(a.out, seed=a.seeds[0]))
 
 
 if __name__ == "__main__":
