@@ -3,11 +3,11 @@
 Behavioural model (how people click an outline, not tuned to any pipeline figure):
 
 - **Budget.** 10–25 clicks per contour, drawn per contour.
-- **Where.** People add a click when the straight line from the last click would visibly
-  leave the edge, and otherwise keep a modest pace along straight parts. So click density
-  along arc length is ``ρ(s) ∝ (1 − c)/L + c·|κ(s)|/Θ`` — a share ``c`` (default ½) of the
-  budget is spent by turning (``κ`` the edge curvature at the scale a person perceives,
-  ``Θ = ∫|κ| ds`` the total turning) and the rest by length ``L``. Clicks sit at uneven
+- **Where.** People spend clicks on bends — roughly a fixed turning angle per click where
+  the edge curves — and keep a steady, modest pace along straight parts. So click density
+  along arc length is ``ρ(s) ∝ (1 − c)/L + c·|κ(s)|/Θ``: a share ``c`` (default ½, a
+  judgement, a parameter) of the budget goes by turning (``κ`` the edge curvature at the
+  scale a person perceives, ``Θ = ∫|κ| ds`` the total turning), the rest by length ``L``. Clicks sit at uneven
   (Dirichlet, shape 4) quantiles of the cumulative density: denser at the nail's distal
   corners and the fingertip, sparser along straight sides.
 - **Precision.** 1–2 px jitter per image (one person's care that day), mostly across the
