@@ -34,3 +34,24 @@ def test_session_refuses_to_overwrite(tmp_path, capsys):
     rc = main(["session", "--subject", "S01", "--finger", "index", "--led", "white", "--seed", "1",
                "--out", str(tmp_path / "raw"), "--quiet"])
     assert rc == 2 and "--overwrite" in capsys.readouterr().err
+
+
+def test_sim_camera_and_led_box_implement_the_protocols():
+    import numpy as np
+    from fingernail.acquisition.devices import Camera, LedBox
+    from fingernail.acquisition.session import SimCamera, SimLedBox
+    from fingernail.acquisition.sim import CameraParams, Perfusion, Pose, make_subject
+
+    cam = CameraParams(frame_width=160, frame_height=120, aoi=(0, 0, 160, 120), finger_scale=0.2)
+    subject = make_subject(1, "index", camera=cam)
+    led = SimLedBox("green")
+    c = SimCamera(subject, cam, led, np.random.default_rng(0))
+    assert isinstance(c, Camera) and isinstance(led, LedBox)
+    with pytest.raises(RuntimeError, match="set_scene"):
+        c.capture(0.0)
+    c.set_scene(np.array([0.0, 0.0, -1.0]), Perfusion.initial(subject), Pose(0.0, 0.0, 0.0, 1.0))
+    img = c.capture(0.0)
+    assert img.shape == (120, 160, 3) and c.settings()["aoi"] == [0, 0, 160, 120]
+    led.set_on(False)
+    with pytest.raises(RuntimeError, match="off"):
+        c.capture(0.0)

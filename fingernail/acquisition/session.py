@@ -92,6 +92,54 @@ def default_camera():
     return CameraParams(frame_width=1024, frame_height=768, aoi=(256, 192, 512, 384), finger_scale=1.0, bits=8)
 
 
+class SimLedBox:
+    """The simulated LED box (implements :class:`~fingernail.acquisition.devices.LedBox`)."""
+
+    def __init__(self, colour: str) -> None:
+        self._colour = colour
+        self.on = True
+
+    @property
+    def colour(self) -> str:
+        return self._colour
+
+    def set_on(self, on: bool) -> None:
+        self.on = bool(on)
+
+
+class SimCamera:
+    """The synthetic camera behind :class:`~fingernail.acquisition.devices.Camera`.
+
+    The scene (the finger's exact force, hemodynamic state and pose) is set by the
+    simulation with :meth:`set_scene`; :meth:`capture` renders it under the LED box.
+    """
+
+    def __init__(self, subject, params, led: SimLedBox, rng: np.random.Generator) -> None:
+        self.subject, self.params, self.led, self.rng = subject, params, led, rng
+        self._scene = None
+        self.last_truth = None
+
+    def set_scene(self, force_N: np.ndarray, perfusion, pose) -> None:
+        self._scene = (np.asarray(force_N, float), perfusion, pose)
+
+    def capture(self, t_s: float) -> np.ndarray:
+        from fingernail.acquisition.sim import render
+        if self._scene is None:
+            raise RuntimeError("SimCamera.capture before set_scene")
+        if not self.led.on:
+            raise RuntimeError("the LED box is off")
+        force, perfusion, pose = self._scene
+        image, self.last_truth = render(self.subject, force, perfusion, pose, self.led.colour, self.rng,
+                                        self.params, t_s=t_s)
+        return image
+
+    def settings(self) -> dict:
+        x0, y0, w, h = self.params.window
+        return {"frame_width": int(self.params.frame_width), "frame_height": int(self.params.frame_height),
+                "aoi": [int(x0), int(y0), int(w), int(h)], "finger_scale": float(self.params.finger_scale),
+                "bits": int(self.params.bits), "model": "simulated FLEA (fingernail.acquisition.sim)"}
+
+
 @dataclass
 class SessionSummary:
     """What a run produced (for the CLI, the benchmark and tests)."""
@@ -138,7 +186,7 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
     progress
         Show a tqdm bar per trajectory (captures of the current trajectory).
     """
-    from fingernail.acquisition.sim import Perfusion, PoseParams, PoseProcess, make_subject, render
+    from fingernail.acquisition.sim import Perfusion, PoseParams, PoseProcess, make_subject
 
     t_wall0 = time.perf_counter()
     sid = cfg.sid
@@ -204,7 +252,7 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
     subject = make_subject(subject_seed(seed, sid.subject), sid.finger, camera=cam)
     perfusion = Perfusion.initial(subject)
     pose_proc = PoseProcess(_rng(session_seed(seed, sid, "pose")), PoseParams(px_scale=cam.finger_scale))
-    render_rng = _rng(session_seed(seed, sid, "render"))
+    camera = SimCamera(subject, cam, SimLedBox(sid.led), _rng(session_seed(seed, sid, "render")))
     bits = int(cam.bits)
     truth_rows, fingers, nails = [], [], []
     number = 0
@@ -235,7 +283,9 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
             last_row = cap.row + 1
             t_abs = start + cap.t_s
             pose, jumped = pose_proc.step(max(t_abs - (truth_rows[-1]["t_abs"] if truth_rows else 0.0), 0.0))
-            image, truth = render(subject, cap.exact_N, perfusion, pose, sid.led, render_rng, cam, t_s=t_abs)
+            camera.set_scene(cap.exact_N, perfusion, pose)
+            image = camera.capture(t_abs)
+            truth = camera.last_truth
             number += 1
             write_image(raw / "images" / image_name(number), encode_force(image, cap.measured_N, bits))
             capture_col[cap.row] = number
@@ -263,13 +313,10 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
     table = table.drop(columns="t_abs").assign(t_s=table["t_abs"])
     write_truth(tru, table[list(TRUTH_COLUMNS) + [c for c in table.columns if c not in TRUTH_COLUMNS]],
                 np.stack(fingers), np.stack(nails))
-    x0, y0, w, h = cam.window
     session = Session(
         subject=sid.subject, finger=sid.finger, led=sid.led, grid=grid, region_order=order,
         n_images=number, bits=bits,
-        camera={"frame_width": int(cam.frame_width), "frame_height": int(cam.frame_height),
-                "aoi": [int(x0), int(y0), int(w), int(h)], "finger_scale": float(cam.finger_scale),
-                "bits": bits, "model": "simulated FLEA (fingernail.acquisition.sim)"},
+        camera=camera.settings(),
         rig={**cfg.rig.as_dict(), "trajectory": cfg.trajectory.as_dict(), "grid_density": cfg.grid_density,
              "grid_points": int(len(points)), "rest_s": cfg.rest_s, "gap_s": cfg.gap_s,
              "finger_frame": ("data frame = sensor frame" if sid.finger == "index" else
