@@ -1,0 +1,83 @@
+"""The whole workflow, end to end, on the CI study (config/mini.yaml) in a temporary
+directory: simulated rig -> ingest -> registration -> validation -> study summary."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fingernail.io import discover_sessions, read_session
+from fingernail.io.atomic import read_parquet_summary
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def mini_run(tmp_path_factory):
+    work = tmp_path_factory.mktemp("mini")
+    r = subprocess.run(
+        [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(work),
+         "--configfile", str(REPO / "config" / "mini.yaml"), "-j2", "--quiet", "rules"],
+        capture_output=True, text=True, timeout=1200,
+    )
+    assert r.returncode == 0, (r.stdout + r.stderr)[-6000:]
+    return work
+
+
+@pytest.mark.slow
+def test_every_session_is_simulated_and_readable(mini_run):
+    sessions = discover_sessions(mini_run / "data" / "raw")
+    assert len(sessions) == 3 * 2 * 2
+    for sid in sessions:
+        s = read_session(mini_run / "data" / "raw" / sid.subject / sid.dataset)
+        assert s.simulated and s.n_images > 0
+        forces = pd.read_parquet(mini_run / "results" / sid.subject / sid.dataset / "forces.parquet")
+        assert len(forces) == s.n_images and not forces["mismatch"].any()
+
+
+@pytest.mark.slow
+def test_every_image_registered_none_dropped(mini_run):
+    for sid in discover_sessions(mini_run / "data" / "raw"):
+        res = mini_run / "results" / sid.subject / sid.dataset
+        forces = pd.read_parquet(res / "forces.parquet")
+        reg = pd.read_parquet(res / "registration" / "75_rgb.parquet")
+        assert reg["image"].tolist() == forces["image"].tolist()
+        assert reg["converged"].all()
+        assert set(reg["start"]) <= {"auto", "previous"} and reg["start"].iloc[0] == "auto"
+        with np.load(res / "textures" / "75_rgb.npz") as z:
+            assert z["textures"].shape[0] == len(forces)
+            assert np.isfinite(z["textures"].astype(np.float32)).all()
+
+
+@pytest.mark.slow
+def test_study_summary_has_a_row_per_dataset(mini_run):
+    summary = pd.read_parquet(mini_run / "results" / "study" / "summary.parquet")
+    assert len(summary) == 12
+    assert (summary["n_registered"] == summary["n_images"]).all()
+    for col in ("eigennail_rms_fx_N", "eigennail_rms_fy_N", "eigennail_rms_fz_N", "eigennail_rms_overall_N",
+                "baseline_rms_overall_N", "regerror_rms", "landmark_rms_median_px"):
+        assert summary[col].notna().all(), col
+    # force prediction must beat predicting the mean force (an uninformative model)
+    assert (summary["eigennail_rms_overall_N"] < 1.5).all()
+    assert (mini_run / "results" / "study" / "summary.csv").read_text().startswith("subject,finger,led")
+    png = (mini_run / "results" / "study" / "figures" / "force_rms.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.slow
+def test_rerun_is_a_no_op_and_one_subject_reruns_alone(mini_run):
+    base = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(mini_run),
+            "--configfile", str(REPO / "config" / "mini.yaml"), "-j2", "-n"]
+    r = subprocess.run(base, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and "Nothing to be done" in r.stdout + r.stderr
+    # changing one subject's raw log reruns that session and the summary, nothing else
+    log = mini_run / "data" / "raw" / "S02" / "index_white" / "logs" / "traj_01.txt"
+    log.write_text(log.read_text().replace("# visit:", "# note: edited\n# visit:", 1))
+    r = subprocess.run(base + ["--rerun-triggers", "mtime", "input"], capture_output=True, text=True, timeout=300)
+    out = r.stdout + r.stderr
+    assert r.returncode == 0, out
+    planned = [line for line in out.splitlines() if "results/" in line and "output:" in line]
+    assert planned and all("S02/index_white" in line or "results/study" in line for line in planned), planned
