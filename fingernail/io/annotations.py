@@ -7,7 +7,6 @@ along the nail edge inside the free margin (the first point is not repeated).
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from fingernail.io.atomic import write_json
-from fingernail.io.errors import DataError
+from fingernail.io.errors import DataError, read_json_object
 from fingernail.io.images import image_number
 
 MIN_POINTS = 4
@@ -70,14 +69,7 @@ def _points(raw: object, key: str, path: Path) -> np.ndarray:
 def read_annotation(path: str | os.PathLike[str]) -> Annotation:
     """Read and validate one annotation file."""
     p = Path(path)
-    if not p.is_file():
-        raise DataError(p, "annotation file is missing")
-    try:
-        raw = json.loads(p.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise DataError(p, f"not valid JSON ({exc.msg})", line=exc.lineno) from None
-    if not isinstance(raw, dict):
-        raise DataError(p, "top level must be a JSON object")
+    raw = read_json_object(p, "annotation file")
     for key in ("image", "finger", "nail", "annotator"):
         if key not in raw:
             raise DataError(p, f"missing key {key!r}")

@@ -42,3 +42,25 @@ class DataError(Exception):
 
 class CodecError(DataError):
     """A force cannot be encoded in, or decoded from, pixel (1,1)."""
+
+
+def read_json_object(path: str | PathLike[str], what: str) -> dict:
+    """Read a JSON file whose top level is an object; DataError naming the file otherwise.
+
+    ``what`` names the file in the "missing" message (e.g. "session.json").
+    """
+    import json
+    from pathlib import Path
+
+    p = Path(path)
+    if not p.is_file():
+        raise DataError(p, f"{what} is missing")
+    try:
+        raw = json.loads(p.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise DataError(p, f"not valid JSON ({exc.msg})", line=exc.lineno) from None
+    except UnicodeDecodeError:
+        raise DataError(p, "not UTF-8 text") from None
+    if not isinstance(raw, dict):
+        raise DataError(p, "top level must be a JSON object")
+    return raw

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 from fingernail.io.atomic import write_json
-from fingernail.io.errors import DataError
+from fingernail.io.errors import DataError, read_json_object
 from fingernail.io.images import image_name
 from fingernail.io.paths import FINGERS, LEDS, SessionId
 
@@ -158,14 +157,7 @@ def read_session(session_dir: str | os.PathLike[str]) -> Session:
     """
     p = Path(session_dir)
     path = p if p.name == "session.json" else p / "session.json"
-    if not path.is_file():
-        raise DataError(path, "session.json is missing")
-    try:
-        raw = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise DataError(path, f"not valid JSON ({exc.msg})", line=exc.lineno) from None
-    if not isinstance(raw, dict):
-        raise DataError(path, "top level must be a JSON object")
+    raw = read_json_object(path, "session.json")
     missing = [k for k in _REQUIRED if k not in raw]
     if missing:
         raise DataError(path, f"missing key(s): {', '.join(missing)}")
