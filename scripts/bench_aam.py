@@ -140,9 +140,9 @@ def evaluate(label, lms, train, test, args, params, rng, do_init, final=False) -
         # sequential case: true landmarks shifted by <= 5 px
         phi, rad = rng.uniform(0, 2 * np.pi), rng.uniform(0, 5.0)
         init = true_lm + rad * np.array([np.cos(phi), np.sin(phi)])
-        t0, c0 = time.perf_counter(), time.thread_time()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = fit(model, img, init, params)
-        seq_ms.append(1e3 * (time.thread_time() - c0))
+        seq_ms.append(1e3 * (time.process_time() - c0))
         seq_wall.append(1e3 * (time.perf_counter() - t0))
         seq_err.append(landmark_rms(res.landmarks, nf, truth))
         seq_conv.append(res.converged)

@@ -32,8 +32,8 @@ Model building and fitting (``fingernail.aam``)::
         # channel in CHANNELS = ("rgb", "gray", "red", "green", "blue");
         # Landmarks carry n_finger/finger_segments themselves (plain arrays need n_finger).
     FitParams(max_iter=7, steps=(1.0, 0.5, 0.25), levels=None, min_level_pixels=50,
-              residual_tol=0.0, residual_tol_ref=0.0, min_improvement=0.01,
-              min_step_px=0.1, converged_factor=3.0)
+              residual_tol=0.0, residual_tol_ref=0.0, min_improvement=0.05,
+              min_step_px=0.3, converged_factor=3.0)
     fit(model: AAM, image: np.ndarray, init: np.ndarray | Pose,
         params: FitParams = FitParams()) -> FitResult
         # init = initial landmarks (n, 2) (e.g. the previous image's result), or a Pose

@@ -69,7 +69,8 @@ class FitParams:
         this fraction (the residual "stops improving").
     min_step_px
         Stop a level when the predicted correction moves no landmark by more than this
-        (full-resolution pixels): the estimate no longer changes.
+        (full-resolution pixels): the estimate no longer changes; damped steps that would
+        move no landmark by this much are not tried either.
     converged_factor
         ``converged`` rule: final relative residual ≤ converged_factor × the model's median
         leave-one-out residual of the training images at full resolution.
@@ -81,8 +82,8 @@ class FitParams:
     min_level_pixels: int = 50
     residual_tol: float = 0.0
     residual_tol_ref: float = 0.0
-    min_improvement: float = 0.01
-    min_step_px: float = 0.1
+    min_improvement: float = 0.05
+    min_step_px: float = 0.3
     converged_factor: float = 3.0
 
 
@@ -118,20 +119,9 @@ def pyramid(model: AAM, image: np.ndarray, n_levels: int | None = None) -> list[
 
 def search_pyramid(model: AAM, image: np.ndarray, n_levels: int | None = None
                    ) -> list[np.ndarray]:
-    """Like :func:`pyramid`, RGB as a 4-channel float image (``cv2.remap`` is faster on
-    4-channel float images; the samples are cut back to RGB, the fourth channel unused)."""
-    img = np.asarray(image)
-    if model.channel == "rgb" and img.ndim == 3 and img.shape[2] == 3 \
-            and img.dtype in (np.uint8, np.uint16, np.float32):
-        img = cv2.cvtColor(img, cv2.COLOR_RGB2RGBA).astype(np.float32)
-    else:
-        img = to_channels(image, model.channel)
-    n = len(model.levels) if n_levels is None else n_levels
-    out = [img]
-    for _ in range(1, n):
-        d = cv2.pyrDown(out[-1])
-        out.append(d if d.ndim == 3 else d[:, :, None])
-    return out
+    """The pyramid the search samples (same as :func:`pyramid`; kept as the one place to
+    change the search's image representation)."""
+    return pyramid(model, image, n_levels)
 
 
 def shape_from_bs(model: AAM, b_s: np.ndarray) -> np.ndarray:
@@ -158,24 +148,37 @@ def sample_level(lv: Level, img_l: np.ndarray, landmarks_l: np.ndarray) -> np.nd
 class _LevelCache:
     """Per-level products that make every model quantity an affine function of ``c``
     (eq. 3.7 composed with 3.4 and 3.6): the model-frame shape ``S0 + c·Sc``, the warp's
-    source coordinates in the model frame ``B0 + c·Bc`` (the piecewise-affine warp is
-    linear in the landmarks) and the model texture ``T0 + c·Tc`` (internal layout).
-    Also ``Bm``: the source coordinates of the mean shape and of each shape mode."""
+    source coordinates in the model frame ``[1, c]·B`` (the piecewise-affine warp is
+    linear in the landmarks) and the model texture ``[1, c]·T`` (internal layout).
+
+    Also, stacked so that one matrix-vector product serves several quantities:
+    ``Bm`` the source coordinates of the mean shape and of each shape mode; ``A`` the
+    model texture rows and a row of ones (``[1, c, β/α]·A`` = model texture + offset);
+    ``W`` = [gbar; ones; texture modes] (α, Σg and the texture projection of a sample in
+    one pass); ``G`` the Gram matrix of the model-texture rows (|g_model|² = uᵀGu).
+    """
 
     def __init__(self, model: AAM, lv: Level) -> None:
         ks = model.shape.n_components
         modes = np.vstack([model.shape.mean, model.shape.components]) * model.size
-        self.Bm = np.stack([(lv.frame.matrix @ mo.reshape(-1, 2).astype(np.float32)).ravel()
-                            for mo in modes]).astype(np.float64)
+        Bm = np.stack([(lv.frame.matrix @ mo.reshape(-1, 2).astype(np.float32)).ravel()
+                       for mo in modes]).astype(np.float64)
         am, ac = lv.appearance.mean, lv.appearance.components
         ws, wc = am[:ks] / lv.r, ac[:, :ks] / lv.r
         self.S0 = modes[0] + ws @ modes[1:]
         self.Sc = wc @ modes[1:]
-        self.B0 = (self.Bm[0] + ws @ self.Bm[1:]).astype(np.float32)
-        self.Bc = np.ascontiguousarray((wc @ self.Bm[1:]).astype(np.float32))
-        self.T0 = lv.tex_mean32 + am[ks:].astype(np.float32) @ lv.tex_comp32
-        self.Tc = np.ascontiguousarray(ac[:, ks:].astype(np.float32) @ lv.tex_comp32)
-        self.Bm = self.Bm.astype(np.float32)
+        self.B = np.ascontiguousarray(np.vstack([Bm[0] + ws @ Bm[1:], wc @ Bm[1:]]),
+                                      dtype=np.float32)
+        self.Bm = Bm.astype(np.float32)
+        t0 = lv.tex_mean32 + am[ks:].astype(np.float32) @ lv.tex_comp32
+        tc = ac[:, ks:].astype(np.float32) @ lv.tex_comp32
+        n = lv.n_internal
+        self.A = np.ascontiguousarray(np.vstack([t0, tc, np.ones(n, np.float32)]))
+        self.W = np.ascontiguousarray(np.vstack([lv.gbar32, np.ones(n, np.float32),
+                                                 lv.tex_comp32]))
+        t = self.A[:-1].astype(np.float64)
+        self.G = t @ t.T
+        self.tex_proj_mean = lv.tex_comp32.astype(np.float64) @ lv.tex_mean32
 
 
 def _cache(model: AAM, lv: Level) -> _LevelCache:
@@ -186,7 +189,15 @@ def _cache(model: AAM, lv: Level) -> _LevelCache:
 
 
 class _Evaluator:
-    """Residual of parameters ``(c, q)`` at one level of one image."""
+    """Residual of parameters ``(c, q)`` at one level of one image.
+
+    The normalisation B.31–B.33 is affine in the sample ``g`` (α = g·gbar because gbar
+    has zero mean, β = Σg / n), so the residual ``(g − β)/α − g_model`` is one fused
+    pass ``g/α + [−1, −c, −β/α]·A`` after one product ``W·g``; |g_model|² comes from
+    the Gram matrix. Results live in two alternating reused buffers: a returned residual
+    stays valid until the second following call (the search holds one accepted residual
+    while it tries the next step).
+    """
 
     def __init__(self, model: AAM, level: int, img_l: np.ndarray) -> None:
         self.model, self.level, self.lv, self.img = model, level, model.levels[level], img_l
@@ -200,72 +211,87 @@ class _Evaluator:
         self._maps = np.empty(self._map_shape, np.float32)
         self._out = np.empty((f._rows, f._cols, nch) if nch > 1 else (f._rows, f._cols),
                              np.float32)
-        self._rgb = np.empty((f._rows, f._cols, 3), np.float32) if nch == 4 else None
+        n = self.lv.n_internal
+        self._tmp = np.empty(n, np.float32)
+        self._res = [np.empty(n, np.float32), np.empty(n, np.float32)]
+        self._slot = 0
+        self._u = np.empty(len(self.cache.A), np.float32)
 
     def landmarks(self, c: np.ndarray, q: np.ndarray) -> np.ndarray:
         x = (self.cache.S0 + c @ self.cache.Sc).reshape(-1, 2)
         a, b, tx, ty = q
         return x @ np.array([[a, b], [-b, a]]) + (tx, ty)
 
-    def _sample_coords(self, s: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """Warp with model-frame source coordinates ``s`` placed by pose ``q``: one
-        ``cv2.transform`` (the similarity) and one ``cv2.remap``. The result is a view
-        of a reused buffer, valid until the next call."""
+    def _sample_coords(self, coef: np.ndarray, basis: np.ndarray, q: np.ndarray
+                       ) -> np.ndarray:
+        """Warp with model-frame source coordinates ``coef·basis`` placed by pose ``q``:
+        one product, one ``cv2.transform`` (the similarity) and one ``cv2.remap``. The
+        result is a view of a reused buffer, valid until the next call."""
+        np.dot(coef, basis, out=self._coords)
         a, b, tx, ty = q * self.scale
-        cv2.transform(s.reshape(self._map_shape),
+        cv2.transform(self._coords.reshape(self._map_shape),
                       np.array([[a, -b, tx], [b, a, ty]], np.float32), dst=self._maps)
         out = cv2.remap(self.img, self._maps, None, dst=self._out,
                         interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
                         borderValue=0)
-        if self._rgb is not None:
-            out = cv2.cvtColor(out, cv2.COLOR_RGBA2RGB, dst=self._rgb)
         return out.reshape(-1)[: self.lv.n_internal]
 
     def sample(self, b_s: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Pixel-major texture (float32) at shape parameters and pose (no per-pixel
         gather: the source coordinates are a small product with per-mode maps)."""
-        coef = np.empty(len(b_s) + 1, np.float32)
-        coef[0] = 1.0
-        coef[1:] = b_s
-        return self._sample_coords(coef @ self.cache.Bm, q)
+        return self._sample_coords(np.concatenate([[1.0], b_s]).astype(np.float32),
+                                   self.cache.Bm, q)
 
-    def residual(self, c: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Residual ``g_image − g_model`` (pixel-major, float32) and the model texture."""
-        cc = self.cache
-        c32 = c.astype(np.float32)
-        np.dot(c32, cc.Bc, out=self._coords)
-        self._coords += cc.B0
-        g = self._sample_coords(self._coords, q)
-        gm = cc.T0 + c32 @ cc.Tc
-        return _normalised_minus(g, self.lv, gm), gm
+    def _finish(self, g: np.ndarray, c: np.ndarray, alpha: float, beta: float
+                ) -> tuple[np.ndarray, float]:
+        """``normalise(g) − g_model(c)`` in a reused buffer, and |g_model(c)|²."""
+        inv = 1.0 / alpha if alpha != 0 else 1.0
+        u = self._u
+        u[0] = -1.0
+        u[1:-1] = -c
+        u[-1] = -beta * inv
+        np.dot(u, self.cache.A, out=self._tmp)
+        r = self._res[self._slot]
+        self._slot ^= 1
+        cv2.scaleAdd(g, inv, self._tmp, dst=r)
+        uc = np.concatenate([[1.0], c])
+        return r, float(uc @ self.cache.G @ uc)
+
+    def residual(self, c: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, float]:
+        """Residual ``g_image − g_model`` (pixel-major, float32; see the class note on
+        its lifetime) and |g_model|²."""
+        u = np.empty(len(c) + 1, np.float32)
+        u[0] = 1.0
+        u[1:] = c
+        g = self._sample_coords(u, self.cache.B, q)
+        alpha, total = self.cache.W[:2] @ g
+        return self._finish(g, c, float(alpha), float(total) / self.lv.n_real)
 
     def start(self, b_s: np.ndarray, q: np.ndarray
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+              ) -> tuple[np.ndarray, np.ndarray, float]:
         """Appearance parameters at this level from shape parameters and the texture
-        sampled there (its projection on the texture model), with their residual."""
+        sampled there (its projection on the texture model), with their residual and
+        |g_model|²."""
         lv = self.lv
-        gn = _normalised_minus(self.sample(b_s, q), lv, None)
-        b_g = lv.tex_comp32 @ (gn - lv.tex_mean32)
-        c = c_from(lv, b_s, b_g.astype(np.float64))
-        gm = self.cache.T0 + c.astype(np.float32) @ self.cache.Tc
-        return c, gn - gm, gm
+        g = self.sample(b_s, q)
+        w = (self.cache.W @ g).astype(np.float64)
+        alpha, beta = w[0], w[1] / lv.n_real
+        inv = 1.0 / alpha if alpha != 0 else 1.0
+        # b_g = P·(g − β)/α − P·mean, P·1 = the texture modes' sums (W rows 2:)
+        b_g = (w[2:] - beta * self._mode_sums()) * inv - self.cache.tex_proj_mean
+        c = c_from(lv, b_s, b_g)
+        r, gm2 = self._finish(g, c, alpha, beta)
+        return c, r, gm2
+
+    def _mode_sums(self) -> np.ndarray:
+        s = getattr(self.cache, "mode_sums", None)
+        if s is None:
+            s = self.cache.mode_sums = self.lv.tex_comp32.astype(np.float64).sum(axis=1)
+        return s
 
 
-def _normalised_minus(g: np.ndarray, lv: Level, gm: np.ndarray | None) -> np.ndarray:
-    """``normalise(g) − gm`` (B.31–B.33) in the internal layout, in few passes: gbar has
-    zero mean, so α = g·gbar."""
-    alpha = float(g @ lv.gbar32)
-    inv = 1.0 / alpha if alpha != 0 else 1.0
-    beta = float(g.sum()) / lv.n_real
-    r = g * np.float32(inv)
-    if gm is not None:
-        r -= gm
-    r -= np.float32(beta * inv)
-    return r
-
-
-def _rel(r: np.ndarray, gm: np.ndarray) -> float:
-    return float(np.sqrt(np.dot(r, r) / max(np.dot(gm, gm), 1e-300)))
+def _rel(r: np.ndarray, gm2: float) -> float:
+    return float(np.sqrt(np.dot(r, r) / max(gm2, 1e-300)))
 
 
 def params_from_landmarks(model: AAM, landmarks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -283,34 +309,38 @@ def search_level(ev: _Evaluator, c: np.ndarray, q: np.ndarray, params: FitParams
     """Regression search at one level; returns ``(c, q, relative residual, iterations)``.
     ``start`` = the residual and model texture at ``(c, q)`` if already known."""
     kc = len(c)
-    r, gm = ev.residual(c, q) if start is None else start
+    r, gm2 = ev.residual(c, q) if start is None else start
     e = float(np.dot(r, r))
-    rel = _rel(r, gm)
+    rel = _rel(r, gm2)
     its = 0
     tol = max(params.residual_tol, params.residual_tol_ref * ev.lv.residual_ref)
     for _ in range(params.max_iter):
         if rel <= tol:
             break
         dp = (ev.lv.reg32 @ r).astype(np.float64)
+        move = np.inf
         if params.min_step_px > 0:
             lm0 = ev.landmarks(c, q)
             lm1 = ev.landmarks(c - dp[:kc], compose(q, invert(np.array(
                 [1.0 + dp[kc], dp[kc + 1], dp[kc + 2], dp[kc + 3]]))))
-            if np.max(np.abs(lm1 - lm0)) < params.min_step_px:
+            move = float(np.max(np.abs(lm1 - lm0)))
+            if move < params.min_step_px:
                 break
         accepted = False
         for k in params.steps:
+            if k * move < params.min_step_px:  # a damped step this small changes nothing
+                break
             d = k * dp
             c_new = c - d[:kc]
             dq = np.array([1.0 + d[kc], d[kc + 1], d[kc + 2], d[kc + 3]])
             q_new = compose(q, invert(dq))
-            r_new, gm_new = ev.residual(c_new, q_new)
+            r_new, gm2_new = ev.residual(c_new, q_new)
             e_new = float(np.dot(r_new, r_new))
             if e_new < e:
                 accepted = True
                 gain = (e - e_new) / e if e > 0 else 0.0
-                c, q, r, gm, e = c_new, q_new, r_new, gm_new, e_new
-                rel = _rel(r, gm)
+                c, q, r, gm2, e = c_new, q_new, r_new, gm2_new, e_new
+                rel = _rel(r, gm2)
                 break
         if not accepted:
             break
