@@ -5,6 +5,7 @@ the 1024×768 frame, full grid, 8-bit) into a temporary directory, rendering and
 writing included, on one core, and prints
 
     realtime_factor = simulated session time (timeline incl. rests and resets) / wall time
+    cpu_realtime_factor = the same over the process's CPU time (less sensitive to a loaded machine)
     active_factor   = time the rig ran trajectories / wall time
 
 Usage: python scripts/bench_rig.py [--grid cartesian|cylindrical] [--finger index|thumb] [--seed N]
@@ -21,7 +22,11 @@ from pathlib import Path
 for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_v, "1")
 
+import cv2  # noqa: E402
+
 from fingernail.acquisition.session import SessionConfig, default_camera, run_session  # noqa: E402
+
+cv2.setNumThreads(1)
 
 
 def _du(path: Path) -> int:
@@ -36,19 +41,21 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=20140801)
     a = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         cfg = SessionConfig("S01", a.finger, "white", a.seed, grid=a.grid, grid_density=a.density,
                             camera=default_camera())
         s = run_session(cfg, Path(tmp) / "raw", Path(tmp) / "truth")
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         size = _du(Path(tmp))
     n = s.session.n_images
     print(f"session {s.session.id} grid={s.session.grid} images={n} faults={len(s.session.faults)}")
-    print(f"simulated_s={s.simulated_s:.1f} active_s={s.active_s:.1f} wall_s={wall:.1f} "
-          f"physics_s={s.wall_physics_s:.1f} render_write_s={s.wall_render_s:.1f} "
-          f"render_ms_per_image={1e3 * s.wall_render_s / max(n, 1):.1f} disk_MB={size / 1e6:.1f}")
-    print(f"realtime_factor={s.simulated_s / wall:.1f} active_factor={s.active_s / wall:.1f} "
-          f"physics_only_factor={s.active_s / s.wall_physics_s:.1f}")
+    render = s.wall_render_s - s.wall_write_s
+    print(f"simulated_s={s.simulated_s:.1f} active_s={s.active_s:.1f} wall_s={wall:.1f} cpu_s={cpu:.1f} "
+          f"physics_s={s.wall_physics_s:.1f} render_s={render:.1f} write_s={s.wall_write_s:.1f} "
+          f"render_ms_per_image={1e3 * render / max(n, 1):.1f} write_ms_per_image={1e3 * s.wall_write_s / max(n, 1):.1f} "
+          f"disk_MB={size / 1e6:.1f} load_avg_1min={os.getloadavg()[0]:.1f}")
+    print(f"realtime_factor={s.simulated_s / wall:.1f} cpu_realtime_factor={s.simulated_s / cpu:.1f} "
+          f"active_factor={s.active_s / wall:.1f} physics_only_factor={s.active_s / s.wall_physics_s:.1f}")
 
 
 if __name__ == "__main__":

@@ -400,3 +400,23 @@ def test_truth_follows_the_image_for_any_force_and_pose(index, fx, fy, fz, tx, t
     for pts, closed in ((t.nail, True), (t.finger, False)):
         off = np.abs(edge_offsets(img, pts, closed))
         assert np.median(off) <= 0.5 and np.percentile(off, 90) <= 1.0
+
+
+def test_bilinear_sampling_equals_the_per_corner_definition():
+    """Truth contours use _bilinear: each corner inside the field adds weight × value, outside
+    corners add nothing (bit-for-bit the per-corner form)."""
+    from fingernail.acquisition.sim.camera import _bilinear
+    rng = np.random.default_rng(0)
+    field2 = rng.standard_normal((30, 20, 2)).astype(np.float32)
+    pts = np.vstack([rng.uniform(-2.5, 32.5, (3000, 2)), [[0.0, 0.0], [19.0, 29.0], [19.5, 3.0], [-1.0, -1.0]]])
+    x0, y0 = np.floor(pts[:, 0]).astype(int), np.floor(pts[:, 1]).astype(int)
+    fx, fy = (pts[:, 0] - x0)[:, None], (pts[:, 1] - y0)[:, None]
+    expected = np.zeros((len(pts), 2))
+    for dy, dx, w in ((0, 0, (1 - fx) * (1 - fy)), (0, 1, fx * (1 - fy)), (1, 0, (1 - fx) * fy), (1, 1, fx * fy)):
+        xi, yi = x0 + dx, y0 + dy
+        ok = (xi >= 0) & (xi < 20) & (yi >= 0) & (yi < 30)
+        expected[ok] += w[ok] * field2[yi[ok], xi[ok]]
+    got = _bilinear(field2, pts)
+    np.testing.assert_array_equal(got, expected)
+    assert np.all(got[-1] == 0.0) and np.any(expected[:-1] != 0.0)
+    np.testing.assert_allclose(_bilinear(field2, np.array([[3.0, 4.0]]))[0], field2[4, 3])

@@ -169,3 +169,36 @@ def test_contact_normal_stiffening_separation_and_friction_limit():
     assert fn[1] == 0.0 and np.all(f[:, 1] == 0.0)                     # separated: no force at all
     assert slip.tolist() == [False, False, True]
     assert np.hypot(f[0, 2], f[1, 2]) == pytest.approx(0.7 * fn[2])    # kinetic friction once slipping
+
+
+@pytest.mark.parametrize("finger", ["index", "thumb"])
+def test_fast_tick_equals_the_reference_tick(finger):
+    """SimRig.step (fused matrices) = SimRig.step_reference (module by module) to rounding,
+    with moving subjects, a lane that slips and runs away, resets and desired angles."""
+    from fingernail.acquisition.sim.human import subject_traits
+    contact, human = subject_traits(np.random.default_rng(5), finger)
+    contacts = [contact] * 5 + [ContactParams(mu_s=0.3, mu_k=0.2)]
+    rigs = [SimRig(finger, contacts, [human] * 6, np.linspace(0, 1, 6), np.random.default_rng(7)) for _ in range(2)]
+    for r in rigs:
+        r.reset(preload_N=0.1)
+    target = np.array([[0.5, -1.0, 0.0, 2.0, -0.3, 1.0], [0.2, 0.8, -1.5, 0.0, 0.3, 0.0],
+                       [-1.0, -3.0, -2.0, -5.0, -0.5, -1.0]])
+    th_d = np.zeros((3, 6))
+    th_d[0, 2] = 2e-3
+    slipped = left = False
+    for i in range(2500):
+        fd = rigs[0].to_rig_frame(target * min(1.0, i / 300))
+        a = rigs[0].step_reference(fd, th_d if i % 2 else None)
+        b = rigs[1].step(fd, th_d if i % 2 else None)
+        for x, y in ((a.wrench_meas, b.wrench_meas), (a.command, b.command), (a.force_true, b.force_true)):
+            np.testing.assert_allclose(y, x, rtol=1e-9, atol=1e-12)
+        assert (a.slipping == b.slipping).all() and (a.out_of_workspace == b.out_of_workspace).all()
+        assert (a.saturated == b.saturated).all()
+        slipped |= bool(a.slipping.any())
+        if a.out_of_workspace.any():
+            left = True
+            for r in rigs:
+                r.reset(a.out_of_workspace, preload_N=0.1)
+    np.testing.assert_allclose(rigs[1].Z, rigs[0].Z, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(rigs[1].anchor, rigs[0].anchor, rtol=1e-12, atol=1e-15)
+    assert slipped and left   # the nonlinear paths were exercised

@@ -26,7 +26,7 @@ from fingernail.acquisition.control import Controller, ControllerState, Gains, T
 from fingernail.acquisition.sim.contact import ContactParams, contact_arrays, contact_force
 from fingernail.acquisition.sim.flotor import ActuatorModel, FlotorParams, SimFlotor, perturbed_params, skew
 from fingernail.acquisition.sim.human import HumanParams, SimSubjects
-from fingernail.acquisition.sim.sensor import SensorParams, SimForceSensor
+from fingernail.acquisition.sim.sensor import CALIBRATION_A1, SensorParams, SimForceSensor
 
 DT_S = 1e-3
 PAD_THICKNESS_M = 5e-3
@@ -94,11 +94,14 @@ class SimRig:
 
     The devices (:class:`SimFlotor`, :class:`SimForceSensor`, the contact and the subjects)
     and the :class:`Controller` are the modules' own; for speed the linear parts of one tick
-    — controller (eqs 2.4–2.7) and rigid body (A.3, linearised) — are fused into a few
-    matrix products on the stacked state ``Z = [p; θ; v; ω; ∫ΔF; ∫θ]`` (18, B). The fused
-    tick equals ``Controller.step`` followed by ``SimFlotor.step`` except that eq. 2.7's
-    ``⁰R_f`` and the sensor frame's tilt are taken at θ = 0 (they rotate forces by the
-    flotor's tilt, < 0.5° in operation); the plate normal and contact point do tilt.
+    — contact geometry, gauge voltages, controller (eqs 2.4–2.7) with its integrators, and
+    rigid body (A.3, linearised) with the semi-implicit Euler update — are precomputed
+    matrices acting on one working buffer that stacks the state ``Z = [p; θ; v; ω; ∫ΔF; ∫θ]``
+    (18, B) with the tick's inputs (:meth:`step`); :meth:`step_reference` is the same tick
+    written module by module, and the tests hold the two equal to rounding. The tick equals
+    ``Controller.step`` followed by ``SimFlotor.step`` except that eq. 2.7's ``⁰R_f`` and
+    the sensor frame's tilt are taken at θ = 0 (they rotate forces by the flotor's tilt,
+    < 0.5° in operation); the plate normal and contact point do tilt.
 
     Parameters
     ----------
@@ -132,6 +135,7 @@ class SimRig:
         R_ff = finger_rotation(finger)
         self.finger = finger
         self.R_ff = R_ff                                   # data frame → flotor frame
+        self._R_ff_T = np.ascontiguousarray(R_ff.T)
         self.n0 = R_ff[:, 2]                               # plate normal, flotor frame
         self.t0 = np.stack([R_ff[:, 0], R_ff[:, 1]])       # plate tangents (2,3)
         self.rc = np.array([0.0, 0.0, true.z_s_m])        # contact surface point, flotor frame
@@ -142,9 +146,13 @@ class SimRig:
         self._Mframe = np.concatenate([-skew(u) for u in frame0])      # (9,3): d frame / dθ
         self._Mrc = -skew(self.rc)                                     # θ × rc = −S(rc) θ
         self._Mw = -skew(self.rc)                                      # ω × rc = −S(rc) ω
+        self._W = np.zeros((self._NW, B))
+        self._W[self._I1] = 1.0
+        self.Z = self._W[self._IZ]                         # views: callers may edit them
+        self.anchor = self._W[self._IA]
+        self._fnt = np.zeros((3, B))
+        self._false = np.zeros(B, bool)
         self._build_fused()
-        self.Z = np.zeros((18, B))
-        self.anchor = np.empty((3, B))
         self.stuck = np.zeros((2, B))
         self.slipping = np.zeros(B, bool)
         self.t_s = np.zeros(B)
@@ -153,6 +161,7 @@ class SimRig:
         self.reset()
 
     def _build_fused(self) -> None:
+        """The linear stages of a tick as matrices on the rows of ``_W`` (see :meth:`step`)."""
         c = self.controller
         C = c._C
         kp, ki, kv = c._kp[:, 0], c._ki[:, 0], c._kv[:, 0]
@@ -171,6 +180,69 @@ class SimRig:
         Az[:, 3:6] = fl._A_th
         self._Az = Az
         self._lim = fl._lim
+        dt, I3 = DT_S, np.eye(3)
+        # controller on [Z; meas; fd; 1] with the integrators' update (∫ΔF += ΔF dt,
+        # ∫θ += θ dt, done before the command as Controller.step does) folded in
+        Kc = np.zeros((6, 25))
+        Kc[:, 0:18] = Kz
+        Kc[:, 3:6] += dt * Kz[:, 15:18]
+        Kc[:, 18:21] = self._Ke + dt * Kz[:, 12:15]
+        Kc[:, 21:24] = -self._Ke - self._Kf - dt * Kz[:, 12:15]
+        Kc[:, 24] = self._k0[:, 0]
+        self._Kc = Kc
+        self._Kthd = self._Kth_d - dt * Kz[:, 15:18]        # extra term for θ_d ≠ 0
+        # plant: acc = A_cmd cmd + A_f f_s + A_θ θ + a0; v' = v + acc dt; p' = p + v' dt
+        acc = np.zeros((6, 39))
+        acc[:, 0:18] = Az
+        acc[:, self._I1] = self._a0[:, 0]
+        acc[:, self._IF] = self._Af
+        acc[:, self._IC] = self._Acmd
+        M = np.zeros((18, 39))
+        M[0:6, 0:6] = np.eye(6)
+        M[0:6, 6:12] = dt * np.eye(6)
+        M[0:6] += dt * dt * acc
+        M[6:12, 6:12] = np.eye(6)
+        M[6:12] += dt * acc
+        M[12:18, 12:18] = np.eye(6)
+        M[12:15, self._IM] = dt * I3
+        M[12:15, self._IFD] = -dt * I3
+        M[15:18, 3:6] = dt * I3
+        self._M = M
+        # contact geometry (first-order rotations, as step_reference)
+        G = np.zeros((20, self._NW))
+        G[0:3, 0:3] = I3                                     # rel = p + r_c + θ×r_c − anchor
+        G[0:3, 3:6] = self._Mrc
+        G[0:3, self._I1] = self.rc
+        G[0:3, self._IA] = -I3
+        G[3:12, 3:6] = self._Mframe                          # frame = frame0 + dframe/dθ θ
+        G[3:12, self._I1] = self._frame0[:, :, 0].ravel()
+        G[12:15, 6:9] = I3                                   # v + ω×r_c − v_subject
+        G[12:15, 9:12] = self._Mw
+        G[12:15, self._IV] = -I3
+        G[15:18, self._IA] = I3                              # lever anchor − p − r_s
+        G[15:18, 0:3] = -I3
+        G[15:18, self._I1] = -self.rs[:, 0]
+        G[18:20] = G[15:17]
+        self._G = G
+        # sensor: voltages from [f_s; f_s wrap; lever × f_s] (torques in N·mm), LSB units
+        sen = self.sensor
+        inv = sen._inv
+        Vx = np.zeros((6, 8))
+        Vx[:, 0:3] = inv[:, :3]
+        Vx[:, 5:8] = 1e3 * inv[:, 3:]
+        self._Vx = Vx
+        lsb = sen._lsb
+        self._inv_lsb = 1.0 / lsb
+        self._noise_lsb = sen.params.noise_v / lsb
+        self._adc_lsb = sen.params.adc_range_v / lsb
+        self._Cq = CALIBRATION_A1 * lsb
+        self._first_order = bool(sen._b[2] == 0.0 and sen._a[2] == 0.0)
+        self._mu_slip = np.minimum(self.contact_prm["mu_s"], self.contact_prm["mu_k"])
+        # fault tests are exact; below these bounds no lane can be at a limit
+        fp, sp = fl.params, sen.params
+        self._p_safe = 0.999 * fp.workspace_radius_m / np.sqrt(3.0)
+        self._th_safe = 0.999 * fp.workspace_angle_rad
+        self._f_safe = 0.999 * min(sp.max_normal_N, sp.max_shear_N) / np.sqrt(3.0)
 
     # ------------------------------------------------------------------ lifecycle
     def reset(self, mask: np.ndarray | None = None, preload_N: float = 0.0) -> None:
@@ -190,6 +262,7 @@ class SimRig:
         self.anchor[:, m] = self.rc[:, None] - d * self.n0[:, None]
         self.stuck[:, m] = 0.0
         self.slipping[m] = False
+        self._W[self._IV, m] = 0.0                         # the subject's velocity (reset above)
 
     @property
     def pose(self) -> np.ndarray:
@@ -200,18 +273,139 @@ class SimRig:
         """Scale the lanes' friction (fault injection); ``scale=1`` restores it."""
         self.contact_prm["mu_s"][mask] = self._base_mu[0][mask] * scale
         self.contact_prm["mu_k"][mask] = self._base_mu[1][mask] * scale
+        self._mu_slip = np.minimum(self.contact_prm["mu_s"], self.contact_prm["mu_k"])
 
     def to_data_frame(self, x: np.ndarray) -> np.ndarray:
         """Rotate rig-frame vectors ``(3, …)`` into the data frame."""
-        return x if self.finger == "index" else np.tensordot(self.R_ff.T, x, axes=1)
+        return x if self.finger == "index" else self._R_ff_T @ x
 
     def to_rig_frame(self, x: np.ndarray) -> np.ndarray:
         """Rotate data-frame vectors ``(3, …)`` into the rig frame."""
-        return x if self.finger == "index" else np.tensordot(self.R_ff, x, axes=1)
+        return x if self.finger == "index" else self.R_ff @ x
 
     # ------------------------------------------------------------------ one tick
+    # Rows of the working buffer ``_W`` (k, B): the state and every linear input of a tick,
+    # so each linear stage is one matrix product (see _build_fused).
+    _IZ = slice(0, 18)        # Z = [p; θ; v; ω; ∫ΔF; ∫θ]
+    _IM = slice(18, 21)       # measured sensor force
+    _IFD = slice(21, 24)      # desired sensor force
+    _I1 = 24                  # constant 1
+    _IF = slice(25, 28)       # true force on the plate (sensor frame) f_s
+    _IFW = slice(28, 30)      # f_s[0:2] again (wrap-around rows for the cross product)
+    _IT = slice(30, 33)       # lever × f_s [N·m], before the 1e3 of N·mm
+    _IC = slice(33, 39)       # limited coil wrench
+    _IA = slice(39, 42)       # pad anchor
+    _IV = slice(42, 45)       # subject's anchor velocity
+    _NW = 45
+
     def step(self, fd_rig: np.ndarray, th_d: np.ndarray | None = None) -> StepResult:
         """Advance all lanes by one 1 kHz tick towards desired sensor forces ``fd_rig`` ``(3, B)``.
+
+        ``fd_rig`` is in the rig (sensor) frame — :meth:`to_rig_frame` of the data-frame
+        target. ``th_d`` ``(3, B)`` [rad] overrides the zero desired angles (angle sweeps).
+
+        The same tick as :meth:`step_reference` with the linear stages fused into four
+        matrix products on ``_W`` (contact geometry; gauge voltages; controller; plant with
+        integrators and semi-implicit Euler) and the nonlinear parts (contact with
+        stiffening and stick/slip, quantisation, ADC range, wrench limits, faults)
+        elementwise; it agrees with it to rounding (tests).
+        """
+        if self._noise_pos >= 1000:
+            self._noise = self.noise_rng.standard_normal((1000, 6, self.B)) * self._noise_lsb
+            self._noise_pos = 0
+        noise = self._noise[self._noise_pos]
+        self._noise_pos += 1
+        W = self._W
+        mx, mn, mul, add, red = np.maximum, np.minimum, np.multiply, np.add, np.add.reduce
+        # --- contact geometry in one product: rel (0:3), frame [n, t1, t2] (3:12), plate
+        # velocity relative to the pad (12:15), sensor lever anchor − p − r_s (15:20, wrapped)
+        geo = self._G @ W
+        rel, vc, lev = geo[0:3], geo[12:15], geo[15:20]
+        frame = geo[3:12].reshape(3, 3, -1)
+        prm = self.contact_prm
+        # --- contact (as contact.contact_force)
+        d = red(frame[0] * rel, 0)
+        pv = red(frame * vc, 1)
+        vn, vt = pv[0], pv[1:]
+        touching = d > 0.0
+        dpos = mx(d, 0.0)
+        stiff = 1.0 + dpos / prm["d_stiff_m"]
+        fnt = self._fnt                                       # [F_n; F_t1; F_t2]
+        fn = fnt[0]
+        mul(mx((prm["k_f"] * dpos + prm["b_f"] * vn) * stiff, 0.0), touching, out=fn)
+        stuck = (self.stuck + vt * DT_S) * touching
+        trial = fnt[1:3]
+        mul(prm["k_t"] * stuck + prm["b_t"] * vt, touching, out=trial)
+        mag2 = red(trial * trial, 0)
+        # slip beyond μ_s F_n, or beyond μ_k F_n while already slipping (μ_slip = min(μ_s, μ_k))
+        lim = np.where(self.slipping, self._mu_slip, prm["mu_s"]) * fn
+        slip = touching & (mag2 > lim * lim)
+        if slip.any():
+            limit_k = prm["mu_k"] * fn
+            scale = np.where(slip, limit_k / mx(np.sqrt(mag2), 1e-12), 1.0)
+            trial *= scale
+            stuck = np.where(slip, (trial - prm["b_t"] * vt * scale) / prm["k_t"], stuck)
+        self.stuck, self.slipping = stuck, slip
+        f_s = W[self._IF]
+        red(frame * fnt[:, None, :], 0, out=f_s)
+        np.negative(f_s, out=f_s)                             # finger on plate
+        W[self._IFW] = f_s[0:2]
+        # sensor torque lever × f_s, cross product on wrapped rows
+        tau = W[self._IT]
+        ff = W[25:30]
+        mul(lev[1:4], ff[2:5], out=tau)
+        tau -= lev[2:5] * ff[1:4]
+        # --- sensor (as SimForceSensor.measure): voltages, filter, noise, quantisation, range
+        sen = self.sensor
+        x = self._Vx @ W[25:33]
+        b, a = sen._b, sen._a
+        y = b[0] * x + sen._z1
+        if self._first_order:
+            sen._z1 = b[1] * x - a[1] * y
+        else:
+            sen._z1 = b[1] * x - a[1] * y + sen._z2
+            sen._z2 = b[2] * x - a[2] * y
+        q = np.rint(add(mul(y, self._inv_lsb), noise))      # = np.round (half to even)
+        mn(mx(q, -self._adc_lsb, out=q), self._adc_lsb, out=q)
+        meas = self._Cq @ q
+        sen.last = meas
+        W[self._IM] = meas[:3]
+        W[self._IFD] = fd_rig
+        # --- controller (eqs 2.4–2.7 with the integrators' update folded in)
+        cmd = self._Kc @ W[0:25]
+        if th_d is not None:
+            cmd += self._Kthd @ th_d
+        mn(mx(cmd, -self._lim, out=cmd), self._lim, out=cmd)
+        W[self._IC] = cmd
+        # --- plant (A.3 linearised, semi-implicit Euler) and integrators in one product
+        Zn = self._M @ W[0:39]
+        if th_d is not None:
+            Zn[15:18] -= th_d * DT_S
+        W[self._IZ] = Zn
+        # --- the subject moves the finger
+        v = self.subjects.velocity(self.tick, W[0:3], self.t_s)
+        W[self._IA] += v * DT_S
+        W[self._IV] = v
+        self.t_s += DT_S
+        self.tick += 1
+        # --- faults; exact tests only when a lane comes near a limit
+        pm = np.abs(Zn[0:6]).max(1).tolist()
+        if max(pm[0:3]) > self._p_safe or max(pm[3:6]) > self._th_safe:
+            p, th = Zn[0:3], Zn[3:6]
+            out = ((p * p).sum(0) > self.flotor._r2) | (np.abs(th).max(0) > self.flotor.params.workspace_angle_rad)
+        else:
+            out = self._false
+        if np.abs(f_s).max() > self._f_safe:
+            sat = self.sensor.saturated(f_s, self.n0)
+        else:
+            sat = self._false
+        return StepResult(f_s.copy(), meas, cmd, slip, out.copy(), sat.copy())
+
+    def step_reference(self, fd_rig: np.ndarray, th_d: np.ndarray | None = None) -> StepResult:
+        """The tick written out module by module (the specification :meth:`step` is tested against).
+
+        Same state and arguments as :meth:`step`; do not interleave the two on one rig
+        (the fast tick keeps the subject velocity it applies in its own buffer).
 
         ``fd_rig`` is in the rig (sensor) frame — :meth:`to_rig_frame` of the data-frame
         target. ``th_d`` ``(3, B)`` [rad] overrides the zero desired angles (angle sweeps).
@@ -252,7 +446,9 @@ class SimRig:
         Z[6:12] += acc * dt
         Z[0:6] += Z[6:12] * dt
         # --- the subject moves the finger
-        self.anchor += dt * self.subjects.velocity(self.tick, p, self.t_s)
+        v_subj = self.subjects.velocity(self.tick, p, self.t_s)
+        self.anchor += dt * v_subj
+        self._W[self._IV] = v_subj
         self.t_s += dt
         self.tick += 1
         out = ((p * p).sum(0) > self.flotor._r2) | (np.abs(th).max(0) > self.flotor.params.workspace_angle_rad)

@@ -151,7 +151,8 @@ class SessionSummary:
     active_s: float               # time the rig was running trajectories
     wall_s: float
     wall_physics_s: float
-    wall_render_s: float
+    wall_render_s: float          # the render pass: rendering, PNG writing, logs
+    wall_write_s: float = 0.0     # of which encoding + writing the images
 
 
 def start_time(study_seed: int, sid: SessionId) -> str:
@@ -256,6 +257,7 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
     bits = int(cam.bits)
     truth_rows, fingers, nails = [], [], []
     number = 0
+    wall_write = 0.0
     t_prev = 0.0
     faults = []
     bar = None
@@ -287,7 +289,9 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
             image = camera.capture(t_abs)
             truth = camera.last_truth
             number += 1
+            t_w = time.perf_counter()
             write_image(raw / "images" / image_name(number), encode_force(image, cap.measured_N, bits))
+            wall_write += time.perf_counter() - t_w
             capture_col[cap.row] = number
             truth_rows.append({"image": number, "fx_N": cap.exact_N[0], "fy_N": cap.exact_N[1],
                                "fz_N": cap.exact_N[2], "tx_px": pose.tx_px, "ty_px": pose.ty_px,
@@ -327,7 +331,7 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
         faults=faults, simulated=True)
     write_session(raw, session)
     return SessionSummary(session, raw, tru, simulated_s, active_s, time.perf_counter() - t_wall0,
-                          t_phys - t_wall0, t_render - t_phys)
+                          t_phys - t_wall0, t_render - t_phys, wall_write)
 
 
 def _write_log(raw: Path, sid: SessionId, k: int, region: int, visit: int, grid: str, start: float,

@@ -270,17 +270,28 @@ def patch_to_aoi(subject: Subject, pose: Pose, cam: CameraParams) -> np.ndarray:
     return (T @ Mp @ M0)[:2]
 
 
+_CORNER_DX = np.array([0, 1, 0, 1])[:, None]
+_CORNER_DY = np.array([0, 0, 1, 1])[:, None]
+
+
 def _bilinear(field2: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    """Bilinear samples of a (H, W, 2) field at (n, 2) patch points (zero outside the patch)."""
+    """Bilinear samples of a (H, W, 2) field at (n, 2) patch points (zero outside the patch).
+
+    The four corners are gathered at once; a corner outside the patch contributes zero.
+    """
     H, W = field2.shape[:2]
     x, y = pts[:, 0], pts[:, 1]
     x0 = np.floor(x).astype(np.int64); y0 = np.floor(y).astype(np.int64)
-    fx = (x - x0)[:, None]; fy = (y - y0)[:, None]
+    fx = x - x0; fy = y - y0
+    gx, gy = 1 - fx, 1 - fy
+    wgt = np.stack([gx * gy, fx * gy, gx * fy, fx * fy])           # corners (0,0) (0,1) (1,0) (1,1)
+    xi, yi = x0 + _CORNER_DX, y0 + _CORNER_DY                       # (4, n)
+    ok = (xi >= 0) & (xi < W) & (yi >= 0) & (yi < H)
+    vals = field2.reshape(-1, 2)[np.where(ok, yi * W + xi, 0)]      # (4, n, 2)
+    terms = (wgt * ok)[..., None] * vals
     out = np.zeros((len(pts), 2))
-    for dy, dx, wgt in ((0, 0, (1 - fx) * (1 - fy)), (0, 1, fx * (1 - fy)), (1, 0, (1 - fx) * fy), (1, 1, fx * fy)):
-        xi, yi = x0 + dx, y0 + dy
-        ok = (xi >= 0) & (xi < W) & (yi >= 0) & (yi < H)
-        out[ok] += wgt[ok] * field2[yi[ok], xi[ok]]
+    for t in terms:          # summed in corner order, as the per-corner form
+        out += t
     return out
 
 
