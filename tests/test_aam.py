@@ -204,3 +204,31 @@ def test_initialise_finds_the_finger_in_a_larger_image(model):
         res = initialise(model, img)
         assert landmark_rms(res.landmarks, 30, f, nc) < 0.5
         assert res.converged
+
+
+@pytest.mark.parametrize("level", [0, 1])
+def test_fused_search_residual_equals_the_plain_formula(model, data, level):
+    """The search's fused residual (one pass, reused buffers) is normalise(sample) minus
+    the model texture of c (eq. 3.7, B.31–B.33), and |g_model|² is right; a residual the
+    caller keeps is not overwritten by the next evaluations."""
+    from fingernail.aam.search import (_Evaluator, params_from_landmarks, search_pyramid,
+                                       shape_from_bs, split_c)
+    from fingernail.aam.shape import apply_similarity
+    imgs, lms, _ = data
+    lv = model.levels[level]
+    rng = np.random.default_rng(4)
+    ev = _Evaluator(model, level, search_pyramid(model, imgs[1], level + 1)[level])
+    q, b_s = params_from_landmarks(model, lms[1].points)
+    c0, r_start, _ = ev.start(b_s, q)
+    kept = r_start.copy()
+    for _ in range(3):
+        c = c0 + rng.normal(0, 0.3, len(c0)) * np.sqrt(lv.appearance.variances)
+        r, gm2 = ev.residual(c, q, keep=r_start)
+        bs, bg = split_c(model, lv, c)
+        lm = apply_similarity(q, shape_from_bs(model, bs))
+        g = sample_texture(model, imgs[1], lm, normalise=True, level=level)
+        gm = lv.texture.mean + bg @ lv.texture.components
+        want = (g - gm)[np.argsort(lv.int_index)]  # channel-major -> pixel-major
+        np.testing.assert_allclose(r, want, atol=2e-4 * np.abs(want).max())
+        assert gm2 == pytest.approx(gm @ gm, rel=1e-4)
+        assert np.array_equal(r_start, kept)

@@ -119,9 +119,20 @@ def pyramid(model: AAM, image: np.ndarray, n_levels: int | None = None) -> list[
 
 def search_pyramid(model: AAM, image: np.ndarray, n_levels: int | None = None
                    ) -> list[np.ndarray]:
-    """The pyramid the search samples (same as :func:`pyramid`; kept as the one place to
-    change the search's image representation)."""
-    return pyramid(model, image, n_levels)
+    """Like :func:`pyramid`, RGB as a 4-channel float image (``cv2.remap`` is faster on
+    4-channel float images; the samples are cut back to RGB, the fourth channel unused)."""
+    img = np.asarray(image)
+    if model.channel == "rgb" and img.ndim == 3 and img.shape[2] == 3 \
+            and img.dtype in (np.uint8, np.uint16, np.float32):
+        img = cv2.cvtColor(img, cv2.COLOR_RGB2RGBA).astype(np.float32)
+    else:
+        img = to_channels(image, model.channel)
+    n = len(model.levels) if n_levels is None else n_levels
+    out = [img]
+    for _ in range(1, n):
+        d = cv2.pyrDown(out[-1])
+        out.append(d if d.ndim == 3 else d[:, :, None])
+    return out
 
 
 def shape_from_bs(model: AAM, b_s: np.ndarray) -> np.ndarray:
@@ -194,9 +205,7 @@ class _Evaluator:
     The normalisation B.31–B.33 is affine in the sample ``g`` (α = g·gbar because gbar
     has zero mean, β = Σg / n), so the residual ``(g − β)/α − g_model`` is one fused
     pass ``g/α + [−1, −c, −β/α]·A`` after one product ``W·g``; |g_model|² comes from
-    the Gram matrix. Results live in two alternating reused buffers: a returned residual
-    stays valid until the second following call (the search holds one accepted residual
-    while it tries the next step).
+    the Gram matrix. Residuals live in two reused buffers (see :meth:`residual`).
     """
 
     def __init__(self, model: AAM, level: int, img_l: np.ndarray) -> None:
@@ -211,6 +220,7 @@ class _Evaluator:
         self._maps = np.empty(self._map_shape, np.float32)
         self._out = np.empty((f._rows, f._cols, nch) if nch > 1 else (f._rows, f._cols),
                              np.float32)
+        self._rgb = np.empty((f._rows, f._cols, 3), np.float32) if nch == 4 else None
         n = self.lv.n_internal
         self._tmp = np.empty(n, np.float32)
         self._res = [np.empty(n, np.float32), np.empty(n, np.float32)]
@@ -234,6 +244,8 @@ class _Evaluator:
         out = cv2.remap(self.img, self._maps, None, dst=self._out,
                         interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
                         borderValue=0)
+        if self._rgb is not None:
+            out = cv2.cvtColor(out, cv2.COLOR_RGBA2RGB, dst=self._rgb)
         return out.reshape(-1)[: self.lv.n_internal]
 
     def sample(self, b_s: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -242,30 +254,36 @@ class _Evaluator:
         return self._sample_coords(np.concatenate([[1.0], b_s]).astype(np.float32),
                                    self.cache.Bm, q)
 
-    def _finish(self, g: np.ndarray, c: np.ndarray, alpha: float, beta: float
-                ) -> tuple[np.ndarray, float]:
-        """``normalise(g) − g_model(c)`` in a reused buffer, and |g_model(c)|²."""
+    def _finish(self, g: np.ndarray, c: np.ndarray, alpha: float, beta: float,
+                keep: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+        """``normalise(g) − g_model(c)`` in a reused buffer (not ``keep``), and
+        |g_model(c)|²."""
         inv = 1.0 / alpha if alpha != 0 else 1.0
         u = self._u
         u[0] = -1.0
         u[1:-1] = -c
         u[-1] = -beta * inv
         np.dot(u, self.cache.A, out=self._tmp)
+        if keep is None:
+            self._slot ^= 1
+        else:
+            self._slot = 1 if keep is self._res[0] else 0
         r = self._res[self._slot]
-        self._slot ^= 1
         cv2.scaleAdd(g, inv, self._tmp, dst=r)
         uc = np.concatenate([[1.0], c])
         return r, float(uc @ self.cache.G @ uc)
 
-    def residual(self, c: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, float]:
-        """Residual ``g_image − g_model`` (pixel-major, float32; see the class note on
-        its lifetime) and |g_model|²."""
+    def residual(self, c: np.ndarray, q: np.ndarray, keep: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, float]:
+        """Residual ``g_image − g_model`` (pixel-major, float32) and |g_model|². The
+        residual is one of two reused buffers: not ``keep`` (a residual returned before
+        that the caller still needs), else the one not returned last."""
         u = np.empty(len(c) + 1, np.float32)
         u[0] = 1.0
         u[1:] = c
         g = self._sample_coords(u, self.cache.B, q)
         alpha, total = self.cache.W[:2] @ g
-        return self._finish(g, c, float(alpha), float(total) / self.lv.n_real)
+        return self._finish(g, c, float(alpha), float(total) / self.lv.n_real, keep)
 
     def start(self, b_s: np.ndarray, q: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray, float]:
@@ -313,14 +331,14 @@ def search_level(ev: _Evaluator, c: np.ndarray, q: np.ndarray, params: FitParams
     e = float(np.dot(r, r))
     rel = _rel(r, gm2)
     its = 0
+    lm0 = ev.landmarks(c, q) if params.min_step_px > 0 else None
     tol = max(params.residual_tol, params.residual_tol_ref * ev.lv.residual_ref)
     for _ in range(params.max_iter):
         if rel <= tol:
             break
         dp = (ev.lv.reg32 @ r).astype(np.float64)
         move = np.inf
-        if params.min_step_px > 0:
-            lm0 = ev.landmarks(c, q)
+        if lm0 is not None:
             lm1 = ev.landmarks(c - dp[:kc], compose(q, invert(np.array(
                 [1.0 + dp[kc], dp[kc + 1], dp[kc + 2], dp[kc + 3]]))))
             move = float(np.max(np.abs(lm1 - lm0)))
@@ -334,13 +352,15 @@ def search_level(ev: _Evaluator, c: np.ndarray, q: np.ndarray, params: FitParams
             c_new = c - d[:kc]
             dq = np.array([1.0 + d[kc], d[kc + 1], d[kc + 2], d[kc + 3]])
             q_new = compose(q, invert(dq))
-            r_new, gm2_new = ev.residual(c_new, q_new)
+            r_new, gm2_new = ev.residual(c_new, q_new, keep=r)
             e_new = float(np.dot(r_new, r_new))
             if e_new < e:
                 accepted = True
                 gain = (e - e_new) / e if e > 0 else 0.0
                 c, q, r, gm2, e = c_new, q_new, r_new, gm2_new, e_new
                 rel = _rel(r, gm2)
+                if lm0 is not None:  # landmarks of the new estimate (known for k = 1)
+                    lm0 = lm1 if k == 1.0 else ev.landmarks(c, q)
                 break
         if not accepted:
             break
