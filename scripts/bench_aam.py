@@ -15,8 +15,9 @@ Landmark error = distance from each fitted landmark to the dense true contour (f
 landmarks to the finger contour, nail landmarks to the nail loop), RMS per image.
 Last line (click-trained model, sequential case):
 ``fit_ms_median=… landmark_rms_px_median=… converged_pct=… pixels=…``;
-``fit_ms`` is the CPU time of the (single-threaded) fit, which other processes on a
-shared machine do not inflate; the wall-clock median is printed on the line before.
+``fit_ms`` is the process CPU time of the (single-threaded) fit, which other processes
+on a shared machine inflate much less than wall time (they still share caches and memory
+bandwidth: the load average is printed); the wall-clock median is on the line before.
 ``--quick`` uses small frames and few images (well under a minute).
 """
 
@@ -174,7 +175,8 @@ def evaluate(label, lms, train, test, args, params, rng, do_init, final=False) -
     print(f"{label} sequential_5px: landmark_rms_px_median={np.median(seq_err):.3f} "
           f"p90={np.percentile(seq_err, 90):.3f} fit_ms_median={np.median(seq_ms):.2f} "
           f"fit_ms_p90={np.percentile(seq_ms, 90):.2f} fit_wall_ms_median={np.median(seq_wall):.2f} "
-          f"converged_pct={100 * np.mean(seq_conv):.1f} images={len(test)} threads=1")
+          f"converged_pct={100 * np.mean(seq_conv):.1f} images={len(test)} threads=1 "
+          f"load_avg_1min={os.getloadavg()[0]:.2f} cores={os.cpu_count()}")
     if final:
         print(f"fit_ms_median={np.median(seq_ms):.2f} "
               f"landmark_rms_px_median={np.median(seq_err):.3f} "

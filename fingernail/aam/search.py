@@ -5,6 +5,12 @@ At each pyramid level, coarsest first: sample the image at the current estimate,
 residual with the learnt linear regression, and try damped steps (1, 0.5, 0.25); accept the
 first that lowers the residual; at most 7 iterations per level; stop early when no step
 improves or the residual is under a threshold.
+
+The optional final Gauss-Newton refinement of issue 5 is not offered: a full-resolution
+Gauss-Newton minimisation of the same residual over (c, pose) lowered the residual but
+raised the landmark error against truth (simulated session, 15 held-out images: truth-
+trained 0.18 -> 0.20 px, click-trained 1.43 -> 1.54 px; pose-only: unchanged), i.e. a
+tighter texture fit follows the training annotation more closely, not the true contour.
 """
 
 from __future__ import annotations
