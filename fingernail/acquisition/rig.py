@@ -87,6 +87,7 @@ class StepResult:
     slipping: np.ndarray        # (B,)
     out_of_workspace: np.ndarray
     saturated: np.ndarray
+    near_limit: bool = True     # False: no lane is near a workspace/sensor limit (both all False)
 
 
 class SimRig:
@@ -155,7 +156,7 @@ class SimRig:
         self._build_fused()
         self.stuck = np.zeros((2, B))
         self.slipping = np.zeros(B, bool)
-        self.t_s = np.zeros(B)
+        self._t = 0.0                                      # time since construction [s]
         self.tick = 0
         self._noise_pos = 1000
         self.reset()
@@ -192,12 +193,14 @@ class SimRig:
         self._Kc = Kc
         self._Kthd = self._Kth_d - dt * Kz[:, 15:18]        # extra term for θ_d ≠ 0
         # plant: acc = A_cmd cmd + A_f f_s + A_θ θ + a0; v' = v + acc dt; p' = p + v' dt
-        acc = np.zeros((6, 39))
+        acc = np.zeros((6, self._NW))
         acc[:, 0:18] = Az
         acc[:, self._I1] = self._a0[:, 0]
         acc[:, self._IF] = self._Af
         acc[:, self._IC] = self._Acmd
-        M = np.zeros((18, 39))
+        M = np.zeros((21, self._NW))                         # rows 18:21: anchor + v_subject dt
+        M[18:21, self._IA] = I3
+        M[18:21, self._IV] = dt * I3
         M[0:6, 0:6] = np.eye(6)
         M[0:6, 6:12] = dt * np.eye(6)
         M[0:6] += dt * dt * acc
@@ -209,16 +212,18 @@ class SimRig:
         M[15:18, 3:6] = dt * I3
         self._M = M
         # contact geometry (first-order rotations, as step_reference)
+        # rows: −rel (0:3), −v_rel (3:6), −frame (6:15), lever (15:20); the signs make the
+        # force on the plate (−Σ frame_i F_i) a plain sum and leave the dot products unchanged
         G = np.zeros((20, self._NW))
-        G[0:3, 0:3] = I3                                     # rel = p + r_c + θ×r_c − anchor
-        G[0:3, 3:6] = self._Mrc
-        G[0:3, self._I1] = self.rc
-        G[0:3, self._IA] = -I3
-        G[3:12, 3:6] = self._Mframe                          # frame = frame0 + dframe/dθ θ
-        G[3:12, self._I1] = self._frame0[:, :, 0].ravel()
-        G[12:15, 6:9] = I3                                   # v + ω×r_c − v_subject
-        G[12:15, 9:12] = self._Mw
-        G[12:15, self._IV] = -I3
+        G[0:3, 0:3] = -I3                                    # rel = p + r_c + θ×r_c − anchor
+        G[0:3, 3:6] = -self._Mrc
+        G[0:3, self._I1] = -self.rc
+        G[0:3, self._IA] = I3
+        G[3:6, 6:9] = -I3                                    # v + ω×r_c − v_subject
+        G[3:6, 9:12] = -self._Mw
+        G[3:6, self._IV] = I3
+        G[6:15, 3:6] = -self._Mframe                         # frame = frame0 + dframe/dθ θ
+        G[6:15, self._I1] = -self._frame0[:, :, 0].ravel()
         G[15:18, self._IA] = I3                              # lever anchor − p − r_s
         G[15:18, 0:3] = -I3
         G[15:18, self._I1] = -self.rs[:, 0]
@@ -227,16 +232,17 @@ class SimRig:
         # sensor: voltages from [f_s; f_s wrap; lever × f_s] (torques in N·mm), LSB units
         sen = self.sensor
         inv = sen._inv
-        Vx = np.zeros((6, 8))
+        lsb = sen._lsb
+        b, a = sen._b, sen._a
+        Vx = np.zeros((6, 8))                                # u = b0 · voltages / LSB
         Vx[:, 0:3] = inv[:, :3]
         Vx[:, 5:8] = 1e3 * inv[:, 3:]
-        self._Vx = Vx
-        lsb = sen._lsb
-        self._inv_lsb = 1.0 / lsb
+        self._Vx = Vx * (b[0] / lsb)
+        self._filt = (b[1] / b[0], a[1], b[2] / b[0], a[2])  # filter on u, state in LSB
         self._noise_lsb = sen.params.noise_v / lsb
         self._adc_lsb = sen.params.adc_range_v / lsb
         self._Cq = CALIBRATION_A1 * lsb
-        self._first_order = bool(sen._b[2] == 0.0 and sen._a[2] == 0.0)
+        self._first_order = bool(b[2] == 0.0 and a[2] == 0.0)
         self._mu_slip = np.minimum(self.contact_prm["mu_s"], self.contact_prm["mu_k"])
         # fault tests are exact; below these bounds no lane can be at a limit
         fp, sp = fl.params, sen.params
@@ -263,6 +269,11 @@ class SimRig:
         self.stuck[:, m] = 0.0
         self.slipping[m] = False
         self._W[self._IV, m] = 0.0                         # the subject's velocity (reset above)
+
+    @property
+    def t_s(self) -> np.ndarray:
+        """``(B,)`` simulated time since the rig was built [s] (drives the subjects' tremor)."""
+        return np.full(self.B, self._t)
 
     @property
     def pose(self) -> np.ndarray:
@@ -317,15 +328,15 @@ class SimRig:
         self._noise_pos += 1
         W = self._W
         mx, mn, mul, add, red = np.maximum, np.minimum, np.multiply, np.add, np.add.reduce
-        # --- contact geometry in one product: rel (0:3), frame [n, t1, t2] (3:12), plate
-        # velocity relative to the pad (12:15), sensor lever anchor − p − r_s (15:20, wrapped)
+        # --- contact geometry in one product (rows: see _build_fused)
         geo = self._G @ W
-        rel, vc, lev = geo[0:3], geo[12:15], geo[15:20]
-        frame = geo[3:12].reshape(3, 3, -1)
+        B = self.B
+        nframe = geo[6:15].reshape(3, 3, B)                   # −[n, t1, t2]
+        lev = geo[15:20]
         prm = self.contact_prm
-        # --- contact (as contact.contact_force)
-        d = red(frame[0] * rel, 0)
-        pv = red(frame * vc, 1)
+        # --- contact (as contact.contact_force): [n·rel, ·; frame·v_rel] in one product
+        dots = red(nframe[None] * geo[0:6].reshape(2, 1, 3, B), 2)
+        d, pv = dots[0, 0], dots[1]
         vn, vt = pv[0], pv[1:]
         touching = d > 0.0
         dpos = mx(d, 0.0)
@@ -346,26 +357,26 @@ class SimRig:
             trial *= scale
             stuck = np.where(slip, (trial - prm["b_t"] * vt * scale) / prm["k_t"], stuck)
         self.stuck, self.slipping = stuck, slip
-        f_s = W[self._IF]
-        red(frame * fnt[:, None, :], 0, out=f_s)
-        np.negative(f_s, out=f_s)                             # finger on plate
+        f_s = W[self._IF]                                     # finger on plate = −Σ frame_i F_i
+        red(nframe * fnt[:, None, :], 0, out=f_s)
         W[self._IFW] = f_s[0:2]
         # sensor torque lever × f_s, cross product on wrapped rows
         tau = W[self._IT]
         ff = W[25:30]
         mul(lev[1:4], ff[2:5], out=tau)
         tau -= lev[2:5] * ff[1:4]
-        # --- sensor (as SimForceSensor.measure): voltages, filter, noise, quantisation, range
+        # --- sensor (as SimForceSensor.measure) in LSB units: voltages, filter, noise,
+        # quantisation, ±10 V range
         sen = self.sensor
-        x = self._Vx @ W[25:33]
-        b, a = sen._b, sen._a
-        y = b[0] * x + sen._z1
+        u = self._Vx @ W[25:33]
+        y = u + sen._z1
+        c1, a1, c2, a2 = self._filt
         if self._first_order:
-            sen._z1 = b[1] * x - a[1] * y
+            sen._z1 = (u if c1 == 1.0 else c1 * u) - a1 * y
         else:
-            sen._z1 = b[1] * x - a[1] * y + sen._z2
-            sen._z2 = b[2] * x - a[2] * y
-        q = np.rint(add(mul(y, self._inv_lsb), noise))      # = np.round (half to even)
+            sen._z1 = c1 * u - a1 * y + sen._z2
+            sen._z2 = c2 * u - a2 * y
+        q = np.rint(add(y, noise, out=y))                     # = np.round (half to even)
         mn(mx(q, -self._adc_lsb, out=q), self._adc_lsb, out=q)
         meas = self._Cq @ q
         sen.last = meas
@@ -377,29 +388,36 @@ class SimRig:
             cmd += self._Kthd @ th_d
         mn(mx(cmd, -self._lim, out=cmd), self._lim, out=cmd)
         W[self._IC] = cmd
-        # --- plant (A.3 linearised, semi-implicit Euler) and integrators in one product
-        Zn = self._M @ W[0:39]
+        # --- plant (A.3 linearised, semi-implicit Euler), integrators and the anchor moved by
+        # the subject's held velocity, in one product
+        Zn = self._M @ W
         if th_d is not None:
             Zn[15:18] -= th_d * DT_S
-        W[self._IZ] = Zn
-        # --- the subject moves the finger
-        v = self.subjects.velocity(self.tick, W[0:3], self.t_s)
-        W[self._IA] += v * DT_S
-        W[self._IV] = v
-        self.t_s += DT_S
+        W[self._IZ] = Zn[0:18]
+        # --- the subject moves the finger (a new velocity every `every` ticks, from the new pose)
+        if self.tick % self.subjects.every:
+            W[self._IA] = Zn[18:21]
+        else:
+            v = self.subjects.velocity(self.tick, W[0:3], self._t)
+            W[self._IA] += v * DT_S
+            W[self._IV] = v
+        self._t += DT_S
         self.tick += 1
         # --- faults; exact tests only when a lane comes near a limit
-        pm = np.abs(Zn[0:6]).max(1).tolist()
+        pm = np.abs(W[0:28]).max(1).tolist()
+        near = False
         if max(pm[0:3]) > self._p_safe or max(pm[3:6]) > self._th_safe:
-            p, th = Zn[0:3], Zn[3:6]
+            p, th = W[0:3], W[3:6]
             out = ((p * p).sum(0) > self.flotor._r2) | (np.abs(th).max(0) > self.flotor.params.workspace_angle_rad)
+            near = True
         else:
             out = self._false
-        if np.abs(f_s).max() > self._f_safe:
+        if max(pm[25:28]) > self._f_safe:
             sat = self.sensor.saturated(f_s, self.n0)
+            near = True
         else:
             sat = self._false
-        return StepResult(f_s.copy(), meas, cmd, slip, out.copy(), sat.copy())
+        return StepResult(f_s.copy(), meas, cmd, slip, out.copy(), sat.copy(), near)
 
     def step_reference(self, fd_rig: np.ndarray, th_d: np.ndarray | None = None) -> StepResult:
         """The tick written out module by module (the specification :meth:`step` is tested against).
@@ -446,10 +464,10 @@ class SimRig:
         Z[6:12] += acc * dt
         Z[0:6] += Z[6:12] * dt
         # --- the subject moves the finger
-        v_subj = self.subjects.velocity(self.tick, p, self.t_s)
+        v_subj = self.subjects.velocity(self.tick, p, self._t)
         self.anchor += dt * v_subj
         self._W[self._IV] = v_subj
-        self.t_s += dt
+        self._t += dt
         self.tick += 1
         out = ((p * p).sum(0) > self.flotor._r2) | (np.abs(th).max(0) > self.flotor.params.workspace_angle_rad)
         return StepResult(f_s, meas, cmd, self.slipping, out, self.sensor.saturated(f_s, self.n0))

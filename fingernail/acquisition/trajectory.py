@@ -148,11 +148,11 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
     f_from = np.repeat(rest[:, None], B, 1)
     f_to = np.array([t[0] if len(t) else rest for t in tg]).T.copy()
     ramp_T = np.maximum(p.ramp_s, np.abs(f_to).max(0) / p.max_ramp_N_per_s)
-    phase = np.full(B, -p.lead_in_s)
+    clocks = np.zeros((3, B))          # advanced together each tick
+    phase, since_start, t_local = clocks   # views: time in the ramp, on the current target, lane time
+    phase[:] = -p.lead_in_s
     tol = np.maximum(p.settle_abs_N, p.settle_rel * np.abs(f_to).max(0))
     settled_for = np.zeros(B)
-    since_start = np.zeros(B)          # time spent on the current target
-    t_local = np.zeros(B)
     ending = n_t == 0                  # ramping down after the last target
     active = np.ones(B, bool)
     pending = np.zeros(B, int)         # 2: next row is "reset", 1: next row is "resume"
@@ -177,6 +177,9 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
             if a.any():
                 rows[b].append(buf[:nk, :, b][a].copy())
 
+    live = active & ~ending            # lanes working on a target / ramping down (updated on events)
+    closing = active & ending
+    end_T = ramp_T + p.end_hold_s
     for _ in range(max_ticks):
         if not active.any():
             break
@@ -206,10 +209,15 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
         within = (phase >= ramp_T) & (err <= tol)
         settled_for = np.where(within, settled_for + DT_S, 0.0)
         encodable = np.abs(meas).max(0) <= lim
-        ready = active & ~ending & encodable & ((settled_for >= need) | (since_start >= p.target_timeout_s))
-        done_end = active & ending & (phase >= ramp_T + p.end_hold_s)
-        fault = active & (r.out_of_workspace | r.saturated)
-        if (ready | done_end | fault).any():
+        ready = live & encodable & ((settled_for >= need) | (since_start >= p.target_timeout_s))
+        done_end = closing & (phase >= end_T)
+        event = ready | done_end
+        if r.near_limit:
+            fault = active & (r.out_of_workspace | r.saturated)
+            event |= fault
+        else:
+            fault = r.out_of_workspace             # all False
+        if event.any():
             for b in np.flatnonzero(ready & ~fault):
                 j = int(idx[b])
                 if j in forced.get(b, ()):  # injected knock: the capture does not happen
@@ -252,9 +260,10 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
                 active[b] = False
             if progress is not None and ready.any():
                 progress(total_captures)
-        phase += DT_S
-        since_start += DT_S
-        t_local += DT_S
+            live = active & ~ending
+            closing = active & ending
+            end_T = ramp_T + p.end_hold_s
+        clocks += DT_S
         k += 1
         if k == CH:
             flush(k)
