@@ -203,13 +203,16 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
             pending = np.maximum(pending - 1, 0)
             n_pending = int(np.count_nonzero(pending))
         # --- capture logic
-        last_slip = np.where(r.slipping, t_local, last_slip)
+        if r.slipping.any():
+            last_slip = np.where(r.slipping, t_local, last_slip)
         smooth += alpha * (meas - smooth)
         err = np.abs(smooth - f_to).max(0)
         within = (phase >= ramp_T) & (err <= tol)
-        settled_for = np.where(within, settled_for + DT_S, 0.0)
-        encodable = np.abs(meas).max(0) <= lim
-        ready = live & encodable & ((settled_for >= need) | (since_start >= p.target_timeout_s))
+        settled_for += DT_S
+        settled_for *= within                     # reset to 0 where not within tolerance
+        ready = live & ((settled_for >= need) | (since_start >= p.target_timeout_s))
+        if ready.any():
+            ready &= np.abs(meas).max(0) <= lim   # the measured force must be encodable
         done_end = closing & (phase >= end_T)
         event = ready | done_end
         if r.near_limit:
