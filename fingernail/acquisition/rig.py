@@ -181,6 +181,8 @@ class SimRig:
         Az[:, 3:6] = fl._A_th
         self._Az = Az
         self._lim = fl._lim
+        self._limB = np.repeat(fl._lim, self.B, 1)         # full size: no broadcasting per tick
+        self._nlimB = -self._limB
         dt, I3 = DT_S, np.eye(3)
         # controller on [Z; meas; fd; 1] with the integrators' update (∫ΔF += ΔF dt,
         # ∫θ += θ dt, done before the command as Controller.step does) folded in
@@ -386,7 +388,7 @@ class SimRig:
         cmd = self._Kc @ W[0:25]
         if th_d is not None:
             cmd += self._Kthd @ th_d
-        mn(mx(cmd, -self._lim, out=cmd), self._lim, out=cmd)
+        mn(mx(cmd, self._nlimB, out=cmd), self._limB, out=cmd)   # ±20 N, ±4 N·m
         W[self._IC] = cmd
         # --- plant (A.3 linearised, semi-implicit Euler), integrators and the anchor moved by
         # the subject's held velocity, in one product
