@@ -14,6 +14,13 @@ contour a closed loop along the nail edge. Smoothing (§3.4.2):
 5. finger contour cut by the line perpendicular to the finger axis 1.5·L_n proximal of its
    most distal point (eq. 3.2), the proximal part dropped;
 6. final resampling (30 finger + 45 nail points for the standard 75).
+
+Interpolation (``interpolation=``): ``"linear"`` is the dissertation's (B.1–B.5) and the
+default. ``"spline"`` is our option: a cubic spline parametrised by arc length (periodic for
+the nail loop), used at step 1 (a smoothing spline through the clicks, s = m·σ²) and at
+step 6 (an interpolating spline through the already smooth points); everything else is
+identical. Why: straight segments between 10–25 sparse clicks cut the corners of the curved
+nail and fingertip, a systematic inward bias of the landmarks that jitter does not average out.
 """
 
 from __future__ import annotations
@@ -21,10 +28,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import splev, splprep
 
 POINT_VARIANTS = ("75", "50", "25", "15", "6", "sides")
 N_INITIAL = 51  # §3.4.2: both contours first interpolated to 51 points
 SIDE_POINTS = 5  # §3.6.3: 5 points along each side of the finger
+INTERPOLATIONS = ("linear", "spline")
+# spline option: expected click scatter across the edge (the simulated annotator's 1–2 px,
+# fingernail/acquisition/sim/annotator.py); along-edge scatter only slides along the curve
+CLICK_SIGMA_PX = 1.5
+SPLINE_OVERSAMPLE = 16  # dense evaluation per output point, for even arc-length spacing
 
 
 class ContourError(ValueError):
@@ -98,6 +111,73 @@ def interp_closed(pts: np.ndarray, n: int) -> np.ndarray:
     (B.2.1: the first point repeated at the end, ``n + 1`` points, the repeat dropped)."""
     pts = np.asarray(pts, dtype=np.float64)
     return interp_open(np.vstack([pts, pts[:1]]), n + 1)[:-1]
+
+
+def _distinct(pts: np.ndarray, closed: bool) -> np.ndarray:
+    """Drop points repeating their predecessor (and, when closed, a last point repeating
+    the first): they carry no arc length and the spline parameter must increase."""
+    d = np.hypot(*np.diff(pts, axis=0).T)
+    pts = pts[np.concatenate([[True], d > 0])]
+    if closed and len(pts) > 1 and np.array_equal(pts[-1], pts[0]):
+        pts = pts[:-1]
+    return pts
+
+
+def spline_resample(pts: np.ndarray, n: int, closed: bool, smoothing: float = 0.0) -> np.ndarray:
+    """``n`` points evenly spaced in arc length along a cubic spline through ``pts``.
+
+    The spline (scipy ``splprep``) is parametrised by cumulative chord length, periodic
+    (``per=1``) when ``closed``; ``smoothing`` is FITPACK's ``s`` (sum of squared residuals
+    allowed; 0 interpolates). Even spacing is along the spline itself: it is evaluated at
+    ``SPLINE_OVERSAMPLE·n`` parameters and that dense polyline resampled linearly. The
+    first output point is the spline at the first input point; an open spline ends at the
+    spline at the last. Cubic where the points allow it (at least 4 distinct), lower
+    degree otherwise.
+    """
+    pts = _distinct(np.asarray(pts, dtype=np.float64), closed)
+    if len(pts) < 2:
+        raise ContourError("contour has no length (all points coincide)")
+    ring = np.vstack([pts, pts[:1]]) if closed else pts
+    u = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(ring, axis=0).T))])
+    k = min(3, len(pts) - 1)
+    tck, _ = splprep(ring.T, u=u, k=k, s=smoothing, per=int(closed), quiet=1)
+    dense = np.column_stack(splev(np.linspace(0.0, u[-1], SPLINE_OVERSAMPLE * n + 1), tck))
+    if closed:
+        dense[-1] = dense[0]  # the periodic spline returns to its start: no seam
+        return interp_closed(dense[:-1], n)
+    return interp_open(dense, n)
+
+
+def _drop_near_ends(pts: np.ndarray, closed: bool, frac: float = 0.5) -> np.ndarray:
+    """Drop a vertex lying closer than ``frac`` of the median spacing to an end point.
+
+    The crossing points prepended/appended at steps 3 and 5 sit on a chord next to a
+    vertex of the 51-point contour; an interpolating spline through such a near pair
+    would kink. Only for the spline option (the linear one keeps every vertex).
+    """
+    if len(pts) < 6:
+        return pts
+    d = np.hypot(*np.diff(pts, axis=0).T)
+    gap = frac * np.median(d)
+    keep = np.ones(len(pts), dtype=bool)
+    keep[1] = d[0] >= gap
+    if closed:
+        keep[-1] = np.hypot(*(pts[-1] - pts[0])) >= gap
+    else:
+        keep[-2] = d[-1] >= gap
+    return pts[keep]
+
+
+def resample(pts: np.ndarray, n: int, closed: bool, interpolation: str = "linear",
+             smoothing: float = 0.0) -> np.ndarray:
+    """``n`` points evenly spaced in arc length: :func:`interp_open`/:func:`interp_closed`
+    for ``"linear"`` (``smoothing`` unused), :func:`spline_resample` for ``"spline"``."""
+    if interpolation == "linear":
+        return interp_closed(pts, n) if closed else interp_open(pts, n)
+    if interpolation == "spline":
+        return spline_resample(pts, n, closed, smoothing)
+    raise ContourError(f"unknown interpolation {interpolation!r}; expected one of "
+                       f"{INTERPOLATIONS}")
 
 
 # ----------------------------------------------------------------------------- angles
@@ -235,7 +315,8 @@ def _check_clicks(pts: np.ndarray, name: str) -> np.ndarray:
 
 
 def smooth_landmarks(finger_clicks: np.ndarray, nail_clicks: np.ndarray,
-                     points: str = "75") -> Landmarks:
+                     points: str = "75", interpolation: str = "linear",
+                     click_sigma_px: float = CLICK_SIGMA_PX) -> Landmarks:
     """Smoothed landmarks from the clicked contours of one image (§3.4.2).
 
     Parameters
@@ -248,6 +329,12 @@ def smooth_landmarks(finger_clicks: np.ndarray, nail_clicks: np.ndarray,
     points
         Variant: ``"75"`` (30 finger + 45 nail, the standard), ``"50"``, ``"25"``,
         ``"15"``, ``"6"`` (B.7.1) or ``"sides"`` (§3.6.3).
+    interpolation
+        ``"linear"`` (the dissertation's, B.1–B.5) or ``"spline"`` (cubic spline in arc
+        length at steps 1 and 6; see the module docstring).
+    click_sigma_px
+        ``"spline"`` only: expected scatter of the clicks across the edge; the smoothing
+        spline through ``m`` clicks may leave residuals summing to ``s = m·click_sigma_px²``.
 
     Returns
     -------
@@ -261,16 +348,23 @@ def smooth_landmarks(finger_clicks: np.ndarray, nail_clicks: np.ndarray,
     ------
     ContourError
         Fewer than 4 points on a contour, a self-intersecting nail loop, a nail outside
-        the finger, no zero crossing, or a finger contour too short to cut at 1.5·L_n.
+        the finger, no zero crossing, a finger contour too short to cut at 1.5·L_n, or an
+        unknown variant or interpolation.
     """
+    if interpolation not in INTERPOLATIONS:
+        raise ContourError(f"unknown interpolation {interpolation!r}; expected one of "
+                           f"{INTERPOLATIONS}")
     finger_clicks = _check_clicks(finger_clicks, "finger")
     nail_clicks = _check_clicks(nail_clicks, "nail")
     if _segments_intersect(nail_clicks):
         raise ContourError("nail contour intersects itself")
     nf, nn = variant_counts(points)
 
-    finger = interp_open(finger_clicks, N_INITIAL)  # step 1
-    nail = interp_closed(nail_clicks, N_INITIAL)
+    spline = interpolation == "spline"
+    finger = resample(finger_clicks, N_INITIAL, False, interpolation,  # step 1
+                      len(finger_clicks) * click_sigma_px ** 2)
+    nail = resample(nail_clicks, N_INITIAL, True, interpolation,
+                    len(nail_clicks) * click_sigma_px ** 2)
     finger_poly = finger  # closed by the segment between its end points
     centroid = nail.mean(axis=0)
     if not point_in_polygon(centroid, finger_poly)[0]:
@@ -314,8 +408,12 @@ def smooth_landmarks(finger_clicks: np.ndarray, nail_clicks: np.ndarray,
         (lp_i, _, lp), (lc_i, _, lc) = lefts
         right = np.vstack([rp, finger[rp_i + 1: rc_i + 1], rc])
         left = np.vstack([lc, finger[lc_i + 1: lp_i + 1], lp])
-        segs = [interp_open(right, SIDE_POINTS), interp_open(left, SIDE_POINTS)]
-        pts = np.vstack(segs + [interp_closed(nail_loop, nn)])
+        if spline:
+            right, left = _drop_near_ends(right, False), _drop_near_ends(left, False)
+            nail_loop = _drop_near_ends(nail_loop, True)
+        segs = [resample(right, SIDE_POINTS, False, interpolation),
+                resample(left, SIDE_POINTS, False, interpolation)]
+        pts = np.vstack(segs + [resample(nail_loop, nn, True, interpolation)])
         return Landmarks(pts, nf, nn, points, ((0, SIDE_POINTS), (SIDE_POINTS, 2 * SIDE_POINTS)))
 
     p_e = p0 - 1.5 * length_n * v_f  # step 5, eq. 3.2
@@ -326,5 +424,8 @@ def smooth_landmarks(finger_clicks: np.ndarray, nail_clicks: np.ndarray,
     a_i, _, pa = min(ecross, key=lambda c: c[0])
     b_i, _, pb = max(ecross, key=lambda c: c[0])
     cut = np.vstack([pa, finger[a_i + 1: b_i + 1], pb])
-    pts = np.vstack([interp_open(cut, nf), interp_closed(nail_loop, nn)])  # step 6
+    if spline:
+        cut, nail_loop = _drop_near_ends(cut, False), _drop_near_ends(nail_loop, True)
+    pts = np.vstack([resample(cut, nf, False, interpolation),  # step 6
+                     resample(nail_loop, nn, True, interpolation)])
     return Landmarks(pts, nf, nn, points, ((0, nf),))

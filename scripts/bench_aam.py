@@ -19,6 +19,9 @@ Last line (click-trained model, sequential case):
 on a shared machine inflate much less than wall time (they still share caches and memory
 bandwidth: the load average is printed); the wall-clock median is on the line before.
 ``--quick`` uses small frames and few images (well under a minute).
+``--interpolation`` (``linear``, the dissertation's, or ``spline``) is the contour
+interpolation of the click-derived landmarks; landmarks from the dense true contours
+(~1 px samples, where linear interpolation is exact) always use ``linear``.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ import numpy as np  # noqa: E402
 from fingernail.aam import (AAMParams, FitParams, Pose, build_aam, fit,  # noqa: E402
                             initialise, smooth_landmarks)
 from fingernail.aam.shape import similarity_fit  # noqa: E402
+from fingernail.contours import CLICK_SIGMA_PX, INTERPOLATIONS  # noqa: E402
 from fingernail.acquisition.sim import (CameraParams, Perfusion, make_subject,  # noqa: E402
                                         render, simulate_annotation)
 from fingernail.acquisition.sim import Pose as CamPose  # noqa: E402
@@ -90,6 +94,10 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--appearance-weight", default=AAMParams().appearance_weight,
                     choices=("dissertation", "cootes"))
+    ap.add_argument("--interpolation", default="linear", choices=INTERPOLATIONS,
+                    help="contour interpolation of the click-derived landmarks")
+    ap.add_argument("--click-sigma-px", type=float, default=CLICK_SIGMA_PX,
+                    help="spline only: expected click scatter (smoothing s = m·σ²)")
     ap.add_argument("--clicks-only", action="store_true",
                     help="skip the model trained on the true contours")
     ap.add_argument("--min-improvement", type=float, default=FitParams().min_improvement)
@@ -114,7 +122,8 @@ def main() -> None:
         # the search alone: trained on landmarks smoothed from the true dense contours
         exact = [smooth_landmarks(t.finger, t.nail, args.points) for _, t in train]
         evaluate("truth_trained", exact, train, test, args, params, rng, do_init=False)
-    lms = [smooth_landmarks(a.finger, a.nail, args.points) for a in clicks]
+    lms = [smooth_landmarks(a.finger, a.nail, args.points, interpolation=args.interpolation,
+                            click_sigma_px=args.click_sigma_px) for a in clicks]
     evaluate("click_trained", lms, train, test, args, params, rng, do_init=True, final=True)
 
 
@@ -180,7 +189,8 @@ def evaluate(label, lms, train, test, args, params, rng, do_init, final=False) -
     if final:
         print(f"fit_ms_median={np.median(seq_ms):.2f} "
               f"landmark_rms_px_median={np.median(seq_err):.3f} "
-              f"converged_pct={100 * np.mean(seq_conv):.1f} pixels={model.n_pixels}")
+              f"converged_pct={100 * np.mean(seq_conv):.1f} pixels={model.n_pixels} "
+              f"interpolation={args.interpolation} click_sigma_px={args.click_sigma_px}")
 
 
 def _true_pose(model, truth, points):

@@ -8,7 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fingernail.contours import (POINT_VARIANTS, ContourError, finger_angle, interp_closed,
-                                 interp_open, smooth_landmarks, tls_angle, variant_counts)
+                                 interp_open, resample, smooth_landmarks, spline_resample,
+                                 tls_angle, variant_counts)
 
 
 def finger_clicks(cx=200.0, cy=150.0, r=60.0, ls=250.0):
@@ -158,3 +159,136 @@ def test_bad_clicks_raise_clear_errors():
         smooth_landmarks(short, n)
     with pytest.raises(ContourError, match="unknown point variant"):
         smooth_landmarks(f, n, "80")
+
+
+# ----------------------------------------------------------------------------- spline option
+
+def _dist_to_poly(p, poly, closed):
+    a = poly if closed else poly[:-1]
+    b = np.roll(poly, -1, axis=0) if closed else poly[1:]
+    ab, ap = b - a, p[:, None] - a[None]
+    t = np.clip((ap * ab).sum(-1) / (ab ** 2).sum(-1), 0, 1)
+    return np.hypot(*(ap - t[..., None] * ab).transpose(2, 0, 1)).min(axis=1)
+
+
+def _ellipse(n, cx=200.0, cy=162.0, ax=36.0, ay=54.0, phase=0.3):
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False) + phase
+    return np.column_stack([cx + ax * np.cos(a), cy + ay * np.sin(a)])
+
+
+def test_linear_is_the_default_and_unchanged():
+    f, n = finger_clicks(), nail_clicks()
+    for v in POINT_VARIANTS:
+        a = smooth_landmarks(f, n, v).points
+        assert np.array_equal(a, smooth_landmarks(f, n, v, interpolation="linear").points)
+    assert np.array_equal(resample(n, 51, True), interp_closed(n, 51))
+    assert np.array_equal(resample(f, 51, False), interp_open(f, 51))
+
+
+def test_spline_follows_a_jittered_ellipse_much_closer_than_linear():
+    rng = np.random.default_rng(7)
+    truth = _ellipse(2000)
+    errs = {"linear": [], "spline": []}
+    for _ in range(10):
+        clicks = _ellipse(12, phase=rng.uniform(0, 1)) + rng.normal(0, 0.3, (12, 2))
+        for m in errs:
+            lm = smooth_landmarks(finger_clicks(), clicks, interpolation=m, click_sigma_px=0.3)
+            errs[m].append(np.sqrt(np.mean(_dist_to_poly(lm.nail, truth, True) ** 2)))
+    lin, spl = np.median(errs["linear"]), np.median(errs["spline"])
+    assert lin > 1.0  # 12 chords cut the ends of the ellipse by up to ~3 px
+    assert spl < 0.35 * lin
+
+
+def test_spline_follows_a_sparsely_clicked_fingertip():
+    # a finger whose curvature varies smoothly (half of a long ellipse), clicked at 11
+    # points evenly spaced in the ellipse parameter: sparse on the sides, dense at the tip
+    def u_curve(t):
+        return np.column_stack([200 + 60 * np.cos(t), 400 - 310 * np.sin(t)])
+    truth = u_curve(np.linspace(0, np.pi, 4000))
+    clicks = u_curve(np.linspace(0, np.pi, 11))
+    err = {m: np.sqrt(np.mean(_dist_to_poly(smooth_landmarks(
+        clicks, nail_clicks(), interpolation=m, click_sigma_px=0.0).finger, truth, False) ** 2))
+        for m in ("linear", "spline")}
+    assert err["linear"] > 1.0
+    assert err["spline"] < 0.4 * err["linear"]
+
+
+def test_closed_spline_has_no_seam():
+    rng = np.random.default_rng(3)
+    clicks = _ellipse(12) + rng.normal(0, 1.0, (12, 2))
+    loop = spline_resample(clicks, 60, closed=True)
+    ring = np.vstack([loop, loop[:2]])
+    step = np.hypot(*np.diff(ring, axis=0).T)
+    assert np.allclose(step, step.mean(), rtol=0.01)  # even, across the seam too
+    turn = np.diff(np.unwrap(np.arctan2(*np.diff(ring, axis=0).T[::-1])))
+    seam = turn[-1]  # the turn at the first point, between the last and first segments
+    assert turn[:-1].min() - 1e-3 < seam < turn[:-1].max() + 1e-3
+    # the same loop clicked from another point is the same curve (periodic, no start bias)
+    other = spline_resample(np.roll(clicks, 5, axis=0), 600, closed=True)
+    assert _dist_to_poly(loop, other, True).max() < 1e-3
+
+
+@settings(max_examples=25, deadline=None)
+@given(ang=st.floats(-np.pi, np.pi), tx=st.floats(-100, 100), ty=st.floats(-100, 100),
+       closed=st.booleans(), sigma=st.sampled_from([0.0, 1.0, 2.0]))
+def test_spline_resampling_equivariant(ang, tx, ty, closed, sigma):
+    rng = np.random.default_rng(11)
+    pts = _ellipse(12) + rng.normal(0, 1.0, (12, 2))
+    if not closed:
+        pts = pts[:9]
+    base = spline_resample(pts, 51, closed, len(pts) * sigma ** 2)
+    moved = spline_resample(rotate(pts, ang, (tx, ty)), 51, closed, len(pts) * sigma ** 2)
+    assert np.allclose(moved, rotate(base, ang, (tx, ty)), atol=1e-6)
+
+
+@settings(max_examples=25, deadline=None)
+@given(ang=st.floats(-np.pi, np.pi), tx=st.floats(-100, 100), ty=st.floats(-100, 100),
+       variant=st.sampled_from(POINT_VARIANTS))
+def test_spline_landmarks_equivariant_under_rotation_and_translation(ang, tx, ty, variant):
+    # straight finger sides (the σ-scaled TLS of B.2.3 is itself rotation-equivariant only
+    # for straight sides; smoothing bends them slightly, so the finger is interpolated)
+    rng = np.random.default_rng(11)
+    f = finger_clicks()
+    n = nail_clicks(n=12) + rng.normal(0, 1.0, (12, 2))
+    kw = {"interpolation": "spline", "click_sigma_px": 0.0}
+    base = smooth_landmarks(f, n, variant, **kw).points
+    moved = smooth_landmarks(rotate(f, ang, (tx, ty)), rotate(n, ang, (tx, ty)), variant,
+                             **kw).points
+    assert np.allclose(moved, rotate(base, ang, (tx, ty)), atol=1e-5)
+
+
+@pytest.mark.parametrize("variant", POINT_VARIANTS)
+def test_spline_point_counts_and_anchors(variant):
+    lm = smooth_landmarks(finger_clicks(), nail_clicks(), variant, interpolation="spline",
+                          click_sigma_px=0.0)
+    lin = smooth_landmarks(finger_clicks(), nail_clicks(), variant)
+    assert lm.points.shape == lin.points.shape
+    assert (lm.n_finger, lm.n_nail, lm.finger_segments) == (
+        lin.n_finger, lin.n_nail, lin.finger_segments)
+    # the same anchors: finger ends on the straight sides, level with each other (cut
+    # perpendicular to the axis), the nail loop starting at its most distal point
+    if variant != "sides":
+        assert lm.finger[0, 0] == pytest.approx(260.0, abs=0.05)
+        assert lm.finger[-1, 0] == pytest.approx(140.0, abs=0.05)
+        assert lm.finger[0, 1] == pytest.approx(lm.finger[-1, 1], abs=1e-3)
+    assert lm.nail[0, 1] == pytest.approx(lm.nail[:, 1].min(), abs=0.3)
+
+
+def test_spline_bad_clicks_raise_clear_errors():
+    f, n = finger_clicks(), nail_clicks()
+    kw = {"interpolation": "spline"}
+    with pytest.raises(ContourError, match="at least 4"):
+        smooth_landmarks(f[:3], n, **kw)
+    with pytest.raises(ContourError, match="at least 4"):
+        smooth_landmarks(f, n[:3], **kw)
+    bow = np.array([[180, 120], [220, 180], [220, 120], [180, 180.0]])
+    with pytest.raises(ContourError, match="intersects itself"):
+        smooth_landmarks(f, bow, **kw)
+    with pytest.raises(ContourError, match="outside the finger"):
+        smooth_landmarks(f, n + [400.0, 0.0], **kw)
+    with pytest.raises(ContourError, match="1.5"):
+        smooth_landmarks(f[(f[:, 1] < 200)], n, **kw)
+    with pytest.raises(ContourError, match="no length"):
+        smooth_landmarks(f, np.repeat(n[:1], 5, axis=0), **kw)
+    with pytest.raises(ContourError, match="unknown interpolation 'cubic'"):
+        smooth_landmarks(f, n, interpolation="cubic")
