@@ -21,6 +21,12 @@ the nail loop), used at step 1 (a smoothing spline through the clicks, s = m·σ
 step 6 (an interpolating spline through the already smooth points); everything else is
 identical. Why: straight segments between 10–25 sparse clicks cut the corners of the curved
 nail and fingertip, a systematic inward bias of the landmarks that jitter does not average out.
+``"smoothing_spline"`` differs from ``"spline"`` only at step 1: a curvature-penalised cubic
+smoothing spline per coordinate against arc length (Reinsch; λ by generalised
+cross-validation, scipy ``make_smoothing_spline``; the nail loop wrapped over three periods).
+Why: FITPACK's residual budget ``s`` can be spent between sparse clicks on the straight finger
+sides (bulges of several px, measured with scripts/bench_aam.py); a curvature penalty keeps
+those spans straight and needs no click-scatter parameter.
 """
 
 from __future__ import annotations
@@ -28,12 +34,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import splev, splprep
+from scipy.interpolate import make_smoothing_spline, splev, splprep
 
 POINT_VARIANTS = ("75", "50", "25", "15", "6", "sides")
 N_INITIAL = 51  # §3.4.2: both contours first interpolated to 51 points
 SIDE_POINTS = 5  # §3.6.3: 5 points along each side of the finger
-INTERPOLATIONS = ("linear", "spline")
+INTERPOLATIONS = ("linear", "spline", "smoothing_spline")
 # spline option: expected click scatter across the edge (the simulated annotator's 1–2 px,
 # fingernail/acquisition/sim/annotator.py); along-edge scatter only slides along the curve
 CLICK_SIGMA_PX = 1.5
@@ -148,6 +154,38 @@ def spline_resample(pts: np.ndarray, n: int, closed: bool, smoothing: float = 0.
     return interp_open(dense, n)
 
 
+def penalised_resample(pts: np.ndarray, n: int, closed: bool) -> np.ndarray:
+    """``n`` points evenly spaced in arc length along a curvature-penalised cubic smoothing
+    spline through ``pts`` (x and y each against cumulative chord length; λ chosen by GCV).
+
+    A closed loop is wrapped over three periods and the middle one kept (the smoothing
+    spline has no periodic form in scipy; the wrap makes the seam a regular interior point).
+    The coordinates are those along the principal axes of the points (rotation equivariance
+    of the per-coordinate λ; ambiguous only for isotropic point sets).
+    Fewer than 5 distinct points: the interpolating spline of :func:`spline_resample`.
+    """
+    pts = _distinct(np.asarray(pts, dtype=np.float64), closed)
+    if len(pts) < 5:  # make_smoothing_spline needs 5
+        return spline_resample(pts, n, closed, 0.0)
+    ring = np.vstack([pts, pts[:1]]) if closed else pts
+    u = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(ring, axis=0).T))])
+    length = u[-1]
+    if closed:
+        u = np.concatenate([u[:-1] - length, u[:-1], u[:-1] + length])
+        pts = np.vstack([pts, pts, pts])
+    # smoothed in the principal-axis frame of the points, so that the per-coordinate GCV
+    # choice of λ (and hence the result) does not depend on the image orientation
+    centre = pts.mean(axis=0)
+    axes = np.linalg.eigh(np.cov((pts - centre).T))[1]
+    local = (pts - centre) @ axes
+    t = np.linspace(0.0, length, SPLINE_OVERSAMPLE * n + 1)
+    dense = np.column_stack([make_smoothing_spline(u, local[:, d])(t) for d in (0, 1)])
+    dense = dense @ axes.T + centre
+    if closed:
+        return interp_closed(dense[:-1], n)
+    return interp_open(dense, n)
+
+
 def _drop_near_ends(pts: np.ndarray, closed: bool, frac: float = 0.5) -> np.ndarray:
     """Drop a vertex lying closer than ``frac`` of the median spacing to an end point.
 
@@ -171,11 +209,14 @@ def _drop_near_ends(pts: np.ndarray, closed: bool, frac: float = 0.5) -> np.ndar
 def resample(pts: np.ndarray, n: int, closed: bool, interpolation: str = "linear",
              smoothing: float = 0.0) -> np.ndarray:
     """``n`` points evenly spaced in arc length: :func:`interp_open`/:func:`interp_closed`
-    for ``"linear"`` (``smoothing`` unused), :func:`spline_resample` for ``"spline"``."""
+    for ``"linear"``, :func:`spline_resample` for ``"spline"`` (``smoothing`` = FITPACK's
+    ``s``), :func:`penalised_resample` for ``"smoothing_spline"`` (``smoothing`` unused)."""
     if interpolation == "linear":
         return interp_closed(pts, n) if closed else interp_open(pts, n)
     if interpolation == "spline":
         return spline_resample(pts, n, closed, smoothing)
+    if interpolation == "smoothing_spline":
+        return penalised_resample(pts, n, closed)
     raise ContourError(f"unknown interpolation {interpolation!r}; expected one of "
                        f"{INTERPOLATIONS}")
 
@@ -330,8 +371,9 @@ def smooth_landmarks(finger_clicks: np.ndarray, nail_clicks: np.ndarray,
         Variant: ``"75"`` (30 finger + 45 nail, the standard), ``"50"``, ``"25"``,
         ``"15"``, ``"6"`` (B.7.1) or ``"sides"`` (§3.6.3).
     interpolation
-        ``"linear"`` (the dissertation's, B.1–B.5) or ``"spline"`` (cubic spline in arc
-        length at steps 1 and 6; see the module docstring).
+        ``"linear"`` (the dissertation's, B.1–B.5), ``"spline"`` (cubic spline in arc
+        length at steps 1 and 6) or ``"smoothing_spline"`` (curvature-penalised at step 1,
+        as ``"spline"`` at step 6); see the module docstring.
     click_sigma_px
         ``"spline"`` only: expected scatter of the clicks across the edge; the smoothing
         spline through ``m`` clicks may leave residuals summing to ``s = m·click_sigma_px²``.
@@ -360,7 +402,8 @@ def smooth_landmarks(finger_clicks: np.ndarray, nail_clicks: np.ndarray,
         raise ContourError("nail contour intersects itself")
     nf, nn = variant_counts(points)
 
-    spline = interpolation == "spline"
+    spline = interpolation != "linear"
+    final = "spline" if spline else "linear"  # step 6 interpolates the smooth 51-point contours
     finger = resample(finger_clicks, N_INITIAL, False, interpolation,  # step 1
                       len(finger_clicks) * click_sigma_px ** 2)
     nail = resample(nail_clicks, N_INITIAL, True, interpolation,
@@ -411,9 +454,9 @@ def smooth_landmarks(finger_clicks: np.ndarray, nail_clicks: np.ndarray,
         if spline:
             right, left = _drop_near_ends(right, False), _drop_near_ends(left, False)
             nail_loop = _drop_near_ends(nail_loop, True)
-        segs = [resample(right, SIDE_POINTS, False, interpolation),
-                resample(left, SIDE_POINTS, False, interpolation)]
-        pts = np.vstack(segs + [resample(nail_loop, nn, True, interpolation)])
+        segs = [resample(right, SIDE_POINTS, False, final),
+                resample(left, SIDE_POINTS, False, final)]
+        pts = np.vstack(segs + [resample(nail_loop, nn, True, final)])
         return Landmarks(pts, nf, nn, points, ((0, SIDE_POINTS), (SIDE_POINTS, 2 * SIDE_POINTS)))
 
     p_e = p0 - 1.5 * length_n * v_f  # step 5, eq. 3.2
@@ -426,6 +469,6 @@ def smooth_landmarks(finger_clicks: np.ndarray, nail_clicks: np.ndarray,
     cut = np.vstack([pa, finger[a_i + 1: b_i + 1], pb])
     if spline:
         cut, nail_loop = _drop_near_ends(cut, False), _drop_near_ends(nail_loop, True)
-    pts = np.vstack([resample(cut, nf, False, interpolation),  # step 6
-                     resample(nail_loop, nn, True, interpolation)])
+    pts = np.vstack([resample(cut, nf, False, final),  # step 6
+                     resample(nail_loop, nn, True, final)])
     return Landmarks(pts, nf, nn, points, ((0, nf),))

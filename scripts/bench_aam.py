@@ -19,8 +19,8 @@ Last line (click-trained model, sequential case):
 on a shared machine inflate much less than wall time (they still share caches and memory
 bandwidth: the load average is printed); the wall-clock median is on the line before.
 ``--quick`` uses small frames and few images (well under a minute).
-``--interpolation`` (``linear``, the dissertation's, or ``spline``) is the contour
-interpolation of the click-derived landmarks; landmarks from the dense true contours
+``--interpolation`` (``linear``, the dissertation's, ``spline`` or ``smoothing_spline``) is
+the contour interpolation of the click-derived landmarks; landmarks from the dense true contours
 (~1 px samples, where linear interpolation is exact) always use ``linear``.
 """
 

@@ -8,7 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fingernail.contours import (POINT_VARIANTS, ContourError, finger_angle, interp_closed,
-                                 interp_open, resample, smooth_landmarks, spline_resample,
+                                 interp_open, penalised_resample, resample, smooth_landmarks,
+                                 spline_resample,
                                  tls_angle, variant_counts)
 
 
@@ -292,3 +293,80 @@ def test_spline_bad_clicks_raise_clear_errors():
         smooth_landmarks(f, np.repeat(n[:1], 5, axis=0), **kw)
     with pytest.raises(ContourError, match="unknown interpolation 'cubic'"):
         smooth_landmarks(f, n, interpolation="cubic")
+
+
+# ----------------------------------------------------------------------------- smoothing_spline
+
+def test_smoothing_spline_follows_jittered_ellipse_and_fingertip():
+    rng = np.random.default_rng(7)
+    truth = _ellipse(2000)
+    errs = {"linear": [], "smoothing_spline": []}
+    for _ in range(10):
+        clicks = _ellipse(12, phase=rng.uniform(0, 1)) + rng.normal(0, 0.3, (12, 2))
+        for m in errs:
+            lm = smooth_landmarks(finger_clicks(), clicks, interpolation=m)
+            errs[m].append(np.sqrt(np.mean(_dist_to_poly(lm.nail, truth, True) ** 2)))
+    assert np.median(errs["smoothing_spline"]) < 0.4 * np.median(errs["linear"])
+
+    def u_curve(t):
+        return np.column_stack([200 + 60 * np.cos(t), 400 - 310 * np.sin(t)])
+    truth = u_curve(np.linspace(0, np.pi, 4000))
+    clicks = u_curve(np.linspace(0, np.pi, 11))
+    err = {m: np.sqrt(np.mean(_dist_to_poly(smooth_landmarks(
+        clicks, nail_clicks(), interpolation=m).finger, truth, False) ** 2))
+        for m in ("linear", "smoothing_spline")}
+    assert err["smoothing_spline"] < 0.5 * err["linear"]
+
+
+def test_smoothing_spline_keeps_sparse_straight_spans_straight():
+    # 2 clicks on a long straight side next to a tight corner: the curvature penalty keeps
+    # the span straight (FITPACK's residual budget may bend it, the "spline" option's weakness)
+    side = np.column_stack([np.full(3, 260.0), [400.0, 250.0, 160.0]])
+    a = np.linspace(0, np.pi, 9)[1:-1]
+    tip = np.column_stack([200 + 60 * np.cos(a), 150 - 60 * np.sin(a)])
+    f = np.vstack([side, [[260.0, 150.0]], tip, [[140.0, 150.0]], side[::-1] * [0, 1] + [140, 0]])
+    lm = smooth_landmarks(f, nail_clicks(), interpolation="smoothing_spline")
+    on_side = lm.finger[lm.finger[:, 1] > 200]
+    assert len(on_side) >= 4
+    assert np.abs(np.abs(on_side[:, 0] - 200) - 60).max() < 0.5
+
+
+def test_smoothing_spline_closed_loop_has_no_seam():
+    rng = np.random.default_rng(3)
+    clicks = _ellipse(12) + rng.normal(0, 1.0, (12, 2))
+    loop = penalised_resample(clicks, 60, closed=True)
+    ring = np.vstack([loop, loop[:2]])
+    step = np.hypot(*np.diff(ring, axis=0).T)
+    assert np.allclose(step, step.mean(), rtol=0.01)
+    turn = np.diff(np.unwrap(np.arctan2(*np.diff(ring, axis=0).T[::-1])))
+    assert turn[:-1].min() - 1e-3 < turn[-1] < turn[:-1].max() + 1e-3
+
+
+@settings(max_examples=25, deadline=None)
+@given(ang=st.floats(-np.pi, np.pi), tx=st.floats(-100, 100), ty=st.floats(-100, 100),
+       variant=st.sampled_from(POINT_VARIANTS))
+def test_smoothing_spline_equivariant(ang, tx, ty, variant):
+    rng = np.random.default_rng(11)
+    f = finger_clicks()
+    n = nail_clicks(n=12) + rng.normal(0, 1.0, (12, 2))
+    kw = {"interpolation": "smoothing_spline"}
+    base = smooth_landmarks(f, n, variant, **kw).points
+    moved = smooth_landmarks(rotate(f, ang, (tx, ty)), rotate(n, ang, (tx, ty)), variant,
+                             **kw).points
+    assert np.allclose(moved, rotate(base, ang, (tx, ty)), atol=1e-4)
+
+
+@pytest.mark.parametrize("variant", POINT_VARIANTS)
+def test_smoothing_spline_counts_and_errors(variant):
+    f, n = finger_clicks(), nail_clicks()
+    kw = {"interpolation": "smoothing_spline"}
+    lm = smooth_landmarks(f, n, variant, **kw)
+    lin = smooth_landmarks(f, n, variant)
+    assert lm.points.shape == lin.points.shape and lm.finger_segments == lin.finger_segments
+    with pytest.raises(ContourError, match="at least 4"):
+        smooth_landmarks(f, n[:3], variant, **kw)
+    with pytest.raises(ContourError, match="intersects itself"):
+        smooth_landmarks(f, np.array([[180, 120], [220, 180], [220, 120], [180, 180.0]]),
+                         variant, **kw)
+    with pytest.raises(ContourError, match="outside the finger"):
+        smooth_landmarks(f, n + [400.0, 0.0], variant, **kw)
