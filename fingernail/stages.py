@@ -122,14 +122,19 @@ def read_used_annotations(directory: str | os.PathLike[str]) -> dict[int, Any]:
     return {int(Path(name).stem): read_annotation(d / (Path(name).stem + ".json")) for name in sources}
 
 
-def smooth_landmarks_table(annotations: dict[int, Any], points: str) -> pd.DataFrame:
-    """Landmarks of annotated images as a table (one row per image)."""
+def smooth_landmarks_table(annotations: dict[int, Any], points: str,
+                           interpolation: str = "linear") -> pd.DataFrame:
+    """Landmarks of annotated images as a table (one row per image).
+
+    ``interpolation`` is passed to :func:`fingernail.contours.smooth_landmarks`
+    (``linear`` = the dissertation's B.1–B.5).
+    """
     from fingernail.contours import ContourError, smooth_landmarks
 
     rows = []
     for number, a in sorted(annotations.items()):
         try:
-            lm = smooth_landmarks(a.finger, a.nail, points)
+            lm = smooth_landmarks(a.finger, a.nail, points, interpolation=interpolation)
         except ContourError as exc:
             raise DataError(a.image, f"clicked contours cannot be smoothed: {exc}") from None
         rows.append({"image": int(number), "points": lm.points.ravel().tolist(), "n_finger": lm.n_finger,
@@ -138,10 +143,11 @@ def smooth_landmarks_table(annotations: dict[int, Any], points: str) -> pd.DataF
     return pd.DataFrame(rows)
 
 
-def smooth_contours_stage(annotations_dir: str, variant: str, out_path: str) -> pd.DataFrame:
+def smooth_contours_stage(annotations_dir: str, variant: str, out_path: str,
+                          interpolation: str = "linear") -> pd.DataFrame:
     """Rule smooth_contours: clicked contours -> smoothed landmarks of ``variant``."""
     v = Variant.parse(variant)
-    table = smooth_landmarks_table(read_used_annotations(annotations_dir), v.points)
+    table = smooth_landmarks_table(read_used_annotations(annotations_dir), v.points, interpolation)
     write_parquet(out_path, table)
     return table
 
@@ -167,7 +173,8 @@ def build_aam_stage(session_dir: str, landmarks_path: str, variant: str, out_pat
 def register_stage(session_dir: str, forces_path: str, landmarks_path: str, aam_path: str,
                    truth_dir: str | None, out_path: str, variant: str, study_seed: int,
                    allow_simulated: bool, max_passes: int = 3, jump_factor: float = 1.5,
-                   group_method: str = "all", progress: bool = True) -> pd.DataFrame:
+                   group_method: str = "all", interpolation: str = "linear",
+                   progress: bool = True) -> pd.DataFrame:
     """Rule register: every image in capture order, with the refinement loop of §3.4.6."""
     from fingernail.aam import AAM
     from fingernail.registration import RegistrationParams, register_dataset
@@ -187,7 +194,7 @@ def register_stage(session_dir: str, forces_path: str, landmarks_path: str, aam_
     def annotate(index: int) -> None:
         a, source = src.get(numbers[index])
         log.info("refinement: image %s annotated (%s) and added to the training set", a.image, source)
-        extra.append(smooth_landmarks_table({numbers[index]: a}, v.points))
+        extra.append(smooth_landmarks_table({numbers[index]: a}, v.points, interpolation))
 
     def build(train: list[int]):
         if not extra:

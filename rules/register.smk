@@ -38,6 +38,8 @@ rule smooth_contours:
         annotations=RES + "/annotations",
     output:
         landmarks=RES + "/landmarks/{variant}.parquet",
+    params:
+        interpolation=config["analysis"]["smoothing"]["interpolation"],
     log:
         "logs/smooth_contours/" + SID + "_{variant}.log",
     script:
@@ -73,6 +75,7 @@ rule register:
         allow_simulated=config["analysis"]["simulated_annotator"],
         seed=config["study"]["seed"],
         registration=config["analysis"]["registration"],
+        interpolation=config["analysis"]["smoothing"]["interpolation"],
     log:
         "logs/register/" + SID + "_{variant}.log",
     benchmark:

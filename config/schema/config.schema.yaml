@@ -101,6 +101,14 @@ properties:
       simulated_annotator:
         type: boolean
         default: true
+      smoothing:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          interpolation:
+            enum: [linear, spline, smoothing_spline]
+            default: linear
       training:
         type: object
         additionalProperties: false

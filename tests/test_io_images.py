@@ -1,0 +1,28 @@
+import numpy as np
+import pytest
+
+from fingernail.io import DataError, image_name, image_number, read_image, write_image
+
+
+@pytest.mark.parametrize("dtype, top", [(np.uint8, 256), (np.uint16, 65536)])
+def test_png_round_trip_is_lossless_and_keeps_rgb_order(tmp_path, dtype, top):
+    img = np.random.default_rng(0).integers(0, top, (37, 53, 3)).astype(dtype)
+    img[0, 0] = [top - 1, 0, 0]  # pure red stays in the R channel
+    write_image(tmp_path / "000001.png", img)
+    back = read_image(tmp_path / "000001.png")
+    assert back.dtype == dtype and np.array_equal(back, img)
+    assert back[0, 0].tolist() == [top - 1, 0, 0]
+
+
+def test_image_names():
+    assert image_name(123) == "000123.png" and image_number("000123.png") == 123
+    with pytest.raises(DataError, match="not an image name"):
+        image_number("frame7.png")
+
+
+def test_gray_image_is_rejected(tmp_path):
+    import cv2
+
+    cv2.imwrite(str(tmp_path / "000002.png"), np.zeros((4, 4), np.uint8))
+    with pytest.raises(DataError, match="000002.png: expected a 3-channel RGB image"):
+        read_image(tmp_path / "000002.png")
