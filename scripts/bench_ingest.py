@@ -10,12 +10,14 @@ format needs to parse at all), and prints as its last line
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 
 from fingernail.io.logs import LOG_COLUMNS, ingest_logs, write_trajectory_log
 
@@ -61,6 +63,8 @@ def main() -> None:
     ap.add_argument("--mb", type=float, default=60.0, help="total size of the logs to write (default 60)")
     ap.add_argument("--repeats", type=int, default=3, help="timed repetitions; the best is reported")
     args = ap.parse_args()
+    # Arrow sizes its thread pool from OMP_NUM_THREADS when set; use every core here
+    pa.set_cpu_count(os.cpu_count() or 1)
     with tempfile.TemporaryDirectory() as tmp:
         paths = write_logs(Path(tmp), args.mb)
         total_mb = sum(p.stat().st_size for p in paths) / 1e6
