@@ -45,25 +45,12 @@ from fingernail.contours import CLICK_SIGMA_PX, INTERPOLATIONS  # noqa: E402
 from fingernail.acquisition.sim import (CameraParams, Perfusion, make_subject,  # noqa: E402
                                         render, simulate_annotation)
 from fingernail.acquisition.sim import Pose as CamPose  # noqa: E402
-
-
-def seg_distance(points: np.ndarray, poly: np.ndarray, closed: bool) -> np.ndarray:
-    """Distance of each point to a dense polyline."""
-    a = poly
-    b = np.roll(poly, -1, axis=0)
-    if not closed:
-        a, b = a[:-1], b[:-1]
-    ab = b - a
-    ap = points[:, None, :] - a[None]
-    t = np.clip((ap * ab[None]).sum(-1) / np.maximum((ab ** 2).sum(-1), 1e-12), 0, 1)
-    d = points[:, None, :] - (a[None] + t[..., None] * ab[None])
-    return np.sqrt((d ** 2).sum(-1)).min(axis=1)
+from fingernail.regerror import landmark_error_vs_truth  # noqa: E402
 
 
 def landmark_rms(lm: np.ndarray, n_finger: int, truth) -> float:
-    d = np.concatenate([seg_distance(lm[:n_finger], truth.finger, False),
-                        seg_distance(lm[n_finger:], truth.nail, True)])
-    return float(np.sqrt(np.mean(d ** 2)))
+    """RMS distance of fitted landmarks to the true contours (finger open, nail closed)."""
+    return float(landmark_error_vs_truth(lm[None], n_finger, [truth.finger], [truth.nail])[0])
 
 
 def simulate(n: int, camera: CameraParams, seed: int, finger: str):

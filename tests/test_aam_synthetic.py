@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from fingernail.contours import smooth_landmarks
+from fingernail.regerror import landmark_error_vs_truth
 
 
 def local_to_image(u, v, pose):
@@ -70,24 +71,9 @@ def clicks_from(finger, nail, rng=None, n_f=24, n_n=16, sd=0.0):
     return f, n
 
 
-def seg_distance(points, poly, closed):
-    """Distance of each point to a dense polyline."""
-    a = poly
-    b = np.roll(poly, -1, axis=0)
-    if not closed:
-        a, b = a[:-1], b[:-1]
-    ab = b - a
-    ap = points[:, None, :] - a[None]
-    t = np.clip((ap * ab[None]).sum(-1) / np.maximum((ab ** 2).sum(-1), 1e-12), 0, 1)
-    proj = a[None] + t[..., None] * ab[None]
-    return np.sqrt(((points[:, None, :] - proj) ** 2).sum(-1)).min(axis=1)
-
-
 def landmark_rms(landmarks, n_finger, finger, nail):
     """RMS distance: finger landmarks to the finger contour, nail landmarks to the nail."""
-    d = np.concatenate([seg_distance(landmarks[:n_finger], finger, False),
-                        seg_distance(landmarks[n_finger:], nail, True)])
-    return float(np.sqrt(np.mean(d ** 2)))
+    return float(landmark_error_vs_truth(np.asarray(landmarks)[None], n_finger, [finger], [nail])[0])
 
 
 def training_set(n=8, h=150, w=130, seed=0, R=22.0):
