@@ -9,7 +9,8 @@ Public API
 ----------
 Landmarks (``fingernail.contours``)::
 
-    smooth_landmarks(finger_clicks: (m, 2), nail_clicks: (k, 2), points: str = "75")
+    smooth_landmarks(finger_clicks: (m, 2), nail_clicks: (k, 2), points: str = "75",
+                     interpolation: str = "linear", click_sigma_px: float = 1.5)
         -> Landmarks
     Landmarks(points: (n, 2), n_finger: int, n_nail: int, variant: str,
               finger_segments: tuple[tuple[int, int], ...])
