@@ -114,7 +114,10 @@ class FitResult:
 
 def pyramid(model: AAM, image: np.ndarray, n_levels: int | None = None) -> list[np.ndarray]:
     """Gaussian pyramid of the image in the model's channels, ``(H, W, C)`` float32."""
-    img = to_channels(image, model.channel)
+    return _pyramid_from(to_channels(image, model.channel), model, n_levels)
+
+
+def _pyramid_from(img: np.ndarray, model: AAM, n_levels: int | None) -> list[np.ndarray]:
     n = len(model.levels) if n_levels is None else n_levels
     out = [img]
     for _ in range(1, n):
@@ -133,12 +136,7 @@ def search_pyramid(model: AAM, image: np.ndarray, n_levels: int | None = None
         img = cv2.cvtColor(img, cv2.COLOR_RGB2RGBA).astype(np.float32)
     else:
         img = to_channels(image, model.channel)
-    n = len(model.levels) if n_levels is None else n_levels
-    out = [img]
-    for _ in range(1, n):
-        d = cv2.pyrDown(out[-1])
-        out.append(d if d.ndim == 3 else d[:, :, None])
-    return out
+    return _pyramid_from(img, model, n_levels)
 
 
 def shape_from_bs(model: AAM, b_s: np.ndarray) -> np.ndarray:
