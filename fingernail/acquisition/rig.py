@@ -151,6 +151,7 @@ class SimRig:
         self._W[self._I1] = 1.0
         self.Z = self._W[self._IZ]                         # views: callers may edit them
         self.anchor = self._W[self._IA]
+        self.rest_anchor = np.zeros((3, B))                # where reset() placed each finger
         self._fnt = np.zeros((3, B))
         self._false = np.zeros(B, bool)
         self._build_fused()
@@ -268,6 +269,7 @@ class SimRig:
         d = (-k + np.sqrt(k * k + 4 * k / ds * preload_N)) / (2 * k / ds)
         # anchor = pad surface at rest, d below the plate's contact point at the centre pose
         self.anchor[:, m] = self.rc[:, None] - d * self.n0[:, None]
+        self.rest_anchor[:, m] = self.anchor[:, m]
         self.stuck[:, m] = 0.0
         self.slipping[m] = False
         self._W[self._IV, m] = 0.0                         # the subject's velocity (reset above)
@@ -287,6 +289,14 @@ class SimRig:
         self.contact_prm["mu_s"][mask] = self._base_mu[0][mask] * scale
         self.contact_prm["mu_k"][mask] = self._base_mu[1][mask] * scale
         self._mu_slip = np.minimum(self.contact_prm["mu_s"], self.contact_prm["mu_k"])
+
+    def finger_displacement(self, lane: int) -> np.ndarray:
+        """``(3,)`` the finger's (pad anchor's) displacement from where it was placed, data frame [m].
+
+        The camera is fixed to the frame (§2.2), so this is how far the subject has moved
+        the finger in the image: x lateral, y distal, z towards the camera.
+        """
+        return self.to_data_frame(self.anchor[:, lane] - self.rest_anchor[:, lane])
 
     def to_data_frame(self, x: np.ndarray) -> np.ndarray:
         """Rotate rig-frame vectors ``(3, …)`` into the data frame."""

@@ -87,6 +87,7 @@ class Capture:
     measured_N: np.ndarray    # sensor force at capture, data frame (encoded in the image)
     exact_N: np.ndarray       # true contact force at capture, data frame
     settled: bool
+    finger_m: np.ndarray = field(default_factory=lambda: np.zeros(3))  # finger displacement, data frame
 
 
 @dataclass
@@ -230,7 +231,8 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
                     continue
                 results[b].captures.append(Capture(_row_index(rows[b], k, b, buf),
                                                    j, float(t_local[b]), meas[:, b].copy(),
-                                                   row[24:27, b].copy(), bool(settled_for[b] >= need)))
+                                                   row[24:27, b].copy(), bool(settled_for[b] >= need),
+                                                   rig.finger_displacement(b)))
                 total_captures += 1
                 retries[b] = 0
                 _advance(b, tg, idx, f_from, f_to, ramp_T, phase, tol, settled_for, since_start, ending, p)
