@@ -361,6 +361,33 @@ def test_pose_process_drifts_within_limits_and_jumps():
     assert [a.step(1.0) for _ in range(5)] == [b.step(1.0) for _ in range(5)]
 
 
+def test_compose_equals_applying_both_poses(index):
+    from fingernail.acquisition.sim.pose import compose, pose_matrix
+    a, b = Pose(3.0, -2.0, 0.03, 1.01), Pose(-1.5, 4.0, -0.01, 0.99)
+    c = tuple(index.ref_centre_xy)
+    pts = np.array([[10.0, 20.0], [300.0, -40.0], [c[0], c[1]]])
+    apply = lambda m, p: p @ m[:, :2].T + m[:, 2]  # noqa: E731
+    np.testing.assert_allclose(apply(pose_matrix(compose(a, b), c), pts),
+                               apply(pose_matrix(a, c), apply(pose_matrix(b, c), pts)), atol=1e-9)
+
+
+def test_finger_motion_moves_the_nail_with_the_finger(index, thumb):
+    assert abs(thumb.ref_angle_rad + np.pi / 2) < 0.1 and abs(index.ref_angle_rad) < 0.1
+    from fingernail.acquisition.sim.pose import FingerMotionParams, finger_motion_pose
+    ppm = index.px_per_mm
+    # index points up: lateral → image +x, distal → image −y, towards the camera → larger
+    p = finger_motion_pose(np.array([1e-3, 0, 0]), ppm, 0.0)
+    assert p.tx_px == pytest.approx(ppm, rel=1e-6) and abs(p.ty_px) < 1e-6
+    assert p.theta_rad == pytest.approx(np.arctan(1 / 80))        # about the MCP, 8 cm proximal
+    p = finger_motion_pose(np.array([0, 2e-3, 1.5e-3]), ppm, 0.0)
+    assert p.ty_px == pytest.approx(-2 * ppm, rel=1e-6) and p.theta_rad == 0
+    assert p.scale == pytest.approx(150 / 148.5)
+    # the thumb points left in the image: distal → image −x
+    q = finger_motion_pose(np.array([0, 1e-3, 0]), thumb.px_per_mm, -np.pi / 2)
+    assert q.tx_px == pytest.approx(-thumb.px_per_mm, rel=1e-6) and abs(q.ty_px) < 1e-6
+    assert finger_motion_pose(np.array([1e-3, 1e-3, 1e-3]), ppm, 0.0, FingerMotionParams(enabled=False)) == Pose()
+
+
 # ----------------------------------------------------------------------------- optics options
 
 def test_glare_is_off_by_default_and_adds_highlights(index):

@@ -118,3 +118,17 @@ def test_existing_session_is_not_overwritten_silently(mini):
     root, s = mini
     with pytest.raises(FileExistsError, match="session.json"):
         run_session(_cfg(), root / "raw", root / "truth")
+
+
+def test_the_finger_moves_in_the_image_as_the_subject_moves_it(mini):
+    """The camera is static (§2.2): the truth pose follows the finger's displacement at the rig."""
+    root, s = mini
+    table, _ = read_truth(root / "truth" / "S02" / "thumb_green")
+    assert {"finger_x_mm", "finger_y_mm", "finger_z_mm"} <= set(table.columns)
+    assert table[["finger_x_mm", "finger_y_mm"]].abs().max().max() > 0.1   # the subject moves
+    # thumb points left: distal (y) motion shows as −x in the image, lateral (x) as −y
+    ppm = 13.6 * CAM.finger_scale
+    r = np.corrcoef(table["finger_y_mm"], -table["tx_px"])[0, 1]
+    assert r > 0.9
+    resid = table["tx_px"] + ppm * table["finger_y_mm"]
+    assert resid.std() < 0.5 * (ppm * table["finger_y_mm"]).std()

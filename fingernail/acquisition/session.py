@@ -33,6 +33,7 @@ import fingernail
 from fingernail.acquisition.grids import GRID_TYPES, GridSpec, make_grid, random_region_order, region_points
 from fingernail.acquisition.rig import RigParams, SimRig
 from fingernail.acquisition.sim.human import fatigue_at, subject_traits
+from fingernail.acquisition.sim.pose import FingerMotionParams, compose, finger_motion_pose
 from fingernail.acquisition.trajectory import LaneResult, TrajectoryParams, run_trajectories
 from fingernail.io import (EVENT_CODES, LOG_COLUMNS, TRUTH_COLUMNS, Session, SessionId, encode_force,
                            image_name, trajectory_log_name, write_image, write_session,
@@ -80,6 +81,7 @@ class SessionConfig:
     rest_s: float = 120.0                  # after every 9 trajectories (§4.3.3)
     gap_s: float = 5.0                     # between trajectories
     forced_faults: tuple[tuple[int, int], ...] = ()   # (trajectory 1–27, target index)
+    finger_motion: FingerMotionParams = field(default_factory=FingerMotionParams)
 
     @property
     def sid(self) -> SessionId:
@@ -284,7 +286,9 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
                 t_prev = start + part_t[-1] + 1e-3
             last_row = cap.row + 1
             t_abs = start + cap.t_s
-            pose, jumped = pose_proc.step(max(t_abs - (truth_rows[-1]["t_abs"] if truth_rows else 0.0), 0.0))
+            drift, jumped = pose_proc.step(max(t_abs - (truth_rows[-1]["t_abs"] if truth_rows else 0.0), 0.0))
+            moved = finger_motion_pose(cap.finger_m, subject.px_per_mm, subject.ref_angle_rad, cfg.finger_motion)
+            pose = compose(moved, drift)
             camera.set_scene(cap.exact_N, perfusion, pose)
             image = camera.capture(t_abs)
             truth = camera.last_truth
@@ -296,6 +300,8 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
             truth_rows.append({"image": number, "fx_N": cap.exact_N[0], "fy_N": cap.exact_N[1],
                                "fz_N": cap.exact_N[2], "tx_px": pose.tx_px, "ty_px": pose.ty_px,
                                "theta_rad": pose.theta_rad, "scale": pose.scale, "jump": jumped,
+                               "finger_x_mm": 1e3 * cap.finger_m[0], "finger_y_mm": 1e3 * cap.finger_m[1],
+                               "finger_z_mm": 1e3 * cap.finger_m[2],
                                "settled": cap.settled, "trajectory": k, "region": region,
                                "target_fx_N": targets[k - 1][cap.target][0],
                                "target_fy_N": targets[k - 1][cap.target][1],

@@ -10,6 +10,14 @@ then translate by ``(tx_px, ty_px)`` image pixels. Out-of-plane rotation is negl
 any ``dt_s`` gives the same statistics) and, as a Poisson process, jumps to a freshly
 drawn offset when the subject repositions the finger. Magnitudes follow the issue: a few
 px, under 2 degrees, under 2 % scale.
+
+:func:`finger_motion_pose` adds the motion the subject makes with the whole finger. The
+camera stands on a static frame (§2.2) while the restraint only guides the proximal
+phalanx and the subject moves the finger to keep the flotor in the workspace (§2.3.2), so
+the finger's displacement at the rig (simulated by :mod:`fingernail.acquisition.rig`)
+moves the nail in the image: lateral/distal displacement translates it, the lateral part
+also turns the finger about the MCP joint 8 cm proximal (§2.3.2), and motion towards the
+camera magnifies it. :func:`compose` stacks that on the restraint drift above.
 """
 
 from __future__ import annotations
@@ -71,6 +79,68 @@ class PoseParams:
     max_rad: float = np.deg2rad(1.9)
     max_scale: float = 0.019
     px_scale: float = 1.0
+
+
+def compose(outer: Pose, inner: Pose) -> Pose:
+    """The pose of applying ``inner`` and then ``outer`` (both about the same centre), exactly."""
+    c, s = np.cos(outer.theta_rad), np.sin(outer.theta_rad)
+    t = outer.scale * np.array([[c, -s], [s, c]]) @ np.array([inner.tx_px, inner.ty_px])
+    return Pose(float(outer.tx_px + t[0]), float(outer.ty_px + t[1]),
+                float(outer.theta_rad + inner.theta_rad), float(outer.scale * inner.scale))
+
+
+@dataclass(frozen=True)
+class FingerMotionParams:
+    """How the finger's displacement at the rig shows in the static camera.
+
+    Attributes
+    ----------
+    enabled :
+        ``False`` keeps the finger still in the image (the restraint drift only).
+    mcp_lever_mm :
+        Distance from the MCP joint to the fingertip, the pivot of lateral motion
+        (8 cm, §2.3.2).
+    camera_distance_mm :
+        Working distance from the lens to the nail; motion towards the camera magnifies the
+        finger by ``D / (D − dz)``. The dissertation does not state it; 150 mm is the
+        distance at which a C-mount lens of 25 mm focal length frames the ≈75 mm field of
+        its 1024 px image (13.6 px/mm).
+    """
+
+    enabled: bool = True
+    mcp_lever_mm: float = 80.0
+    camera_distance_mm: float = 150.0
+
+
+def finger_motion_pose(displacement_m: np.ndarray, px_per_mm: float, ref_angle_rad: float,
+                       params: FingerMotionParams | None = None) -> Pose:
+    """Image pose of a finger displaced by ``displacement_m`` from where it was placed.
+
+    Parameters
+    ----------
+    displacement_m :
+        ``(3,)`` displacement in the data frame [m]: x lateral, y distal, z towards the
+        camera (:meth:`fingernail.acquisition.rig.SimRig.finger_displacement`).
+    px_per_mm :
+        Image scale at the nail (``Subject.px_per_mm``).
+    ref_angle_rad :
+        Rotation of the canonical patch (finger pointing up, x lateral) into the frame
+        (``Subject.ref_angle_rad``: index up, thumb left).
+    params :
+        :class:`FingerMotionParams`; defaults if ``None``.
+    """
+    p = params or FingerMotionParams()
+    d_mm = 1e3 * np.asarray(displacement_m, float)
+    if not p.enabled or not np.all(np.isfinite(d_mm)):
+        return Pose()
+    # canonical patch: +x lateral, −y distal; then the patch's rotation into the frame
+    c, s = np.cos(ref_angle_rad), np.sin(ref_angle_rad)
+    t = np.array([[c, -s], [s, c]]) @ np.array([d_mm[0], -d_mm[1]]) * px_per_mm
+    # a lateral tip displacement about a pivot proximal to the nail turns the finger's
+    # distal end towards +x: positive (clockwise, y down) in-plane rotation
+    theta = float(np.arctan2(d_mm[0], p.mcp_lever_mm))
+    scale = float(p.camera_distance_mm / (p.camera_distance_mm - d_mm[2]))
+    return Pose(float(t[0]), float(t[1]), theta, scale)
 
 
 class PoseProcess:
