@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fingernail.acquisition import kernels
 from fingernail.acquisition.control import Controller, ControllerState, Gains, TABLE_2_2, cross_rows
 from fingernail.acquisition.sim.contact import ContactParams, contact_arrays, contact_force
 from fingernail.acquisition.sim.flotor import ActuatorModel, FlotorParams, SimFlotor, perturbed_params, skew
@@ -87,7 +88,7 @@ class StepResult:
     slipping: np.ndarray        # (B,)
     out_of_workspace: np.ndarray
     saturated: np.ndarray
-    near_limit: bool = True     # False: no lane is near a workspace/sensor limit (both all False)
+    near_limit: bool = True     # False: no lane is out of the workspace or saturated
 
 
 class SimRig:
@@ -98,7 +99,7 @@ class SimRig:
     — contact geometry, gauge voltages, controller (eqs 2.4–2.7) with its integrators, and
     rigid body (A.3, linearised) with the semi-implicit Euler update — are precomputed
     matrices acting on one working buffer that stacks the state ``Z = [p; θ; v; ω; ∫ΔF; ∫θ]``
-    (18, B) with the tick's inputs (:meth:`step`); :meth:`step_reference` is the same tick
+    (18, B) with the tick's inputs (:meth:`step`, compiled in :mod:`.kernels`); :meth:`step_reference` is the same tick
     written module by module, and the tests hold the two equal to rounding. The tick equals
     ``Controller.step`` followed by ``SimFlotor.step`` except that eq. 2.7's ``⁰R_f`` and
     the sensor frame's tilt are taken at θ = 0 (they rotate forces by the flotor's tilt,
@@ -152,14 +153,11 @@ class SimRig:
         self.Z = self._W[self._IZ]                         # views: callers may edit them
         self.anchor = self._W[self._IA]
         self.rest_anchor = np.zeros((3, B))                # where reset() placed each finger
-        self._fnt = np.zeros((3, B))
-        self._false = np.zeros(B, bool)
+        self._cnt = np.array([0, 1000, 0], np.int64)      # tick, noise position, (trajectory chunk row)
+        self._clock = np.zeros(1)                          # time since construction [s]
         self._build_fused()
         self.stuck = np.zeros((2, B))
         self.slipping = np.zeros(B, bool)
-        self._t = 0.0                                      # time since construction [s]
-        self.tick = 0
-        self._noise_pos = 1000
         self.reset()
 
     def _build_fused(self) -> None:
@@ -182,8 +180,6 @@ class SimRig:
         Az[:, 3:6] = fl._A_th
         self._Az = Az
         self._lim = fl._lim
-        self._limB = np.repeat(fl._lim, self.B, 1)         # full size: no broadcasting per tick
-        self._nlimB = -self._limB
         dt, I3 = DT_S, np.eye(3)
         # controller on [Z; meas; fd; 1] with the integrators' update (∫ΔF += ΔF dt,
         # ∫θ += θ dt, done before the command as Controller.step does) folded in
@@ -247,11 +243,23 @@ class SimRig:
         self._Cq = CALIBRATION_A1 * lsb
         self._first_order = bool(b[2] == 0.0 and a[2] == 0.0)
         self._mu_slip = np.minimum(self.contact_prm["mu_s"], self.contact_prm["mu_k"])
-        # fault tests are exact; below these bounds no lane can be at a limit
+        # the compiled tick's inputs: the matrices' non-zeros, per-lane contact parameters, scalars
+        self._mats = (*kernels.csr(self._G), *kernels.csr(self._Vx), *kernels.csr(self._Cq), *kernels.csr(self._Kc),
+                      *kernels.csr(self._M), *kernels.csr(self._Kthd), np.ascontiguousarray(self._lim[:, 0]))
+        self._set_prm()
         fp, sp = fl.params, sen.params
-        self._p_safe = 0.999 * fp.workspace_radius_m / np.sqrt(3.0)
-        self._th_safe = 0.999 * fp.workspace_angle_rad
-        self._f_safe = 0.999 * min(sp.max_normal_N, sp.max_shear_N) / np.sqrt(3.0)
+        c1, a1, c2, a2 = (float(x) for x in self._filt)
+        self._sens = (dt, c1, a1, c2, a2, self._first_order, float(self._adc_lsb), float(fl._r2),
+                      float(fp.workspace_angle_rad), float(sp.max_normal_N), float(sp.max_shear_N) ** 2,
+                      *(float(x) for x in self.n0))
+        self._geo, self._zn, self._vals = np.zeros(20), np.zeros(21), np.zeros(6)
+        self._out, self._sat = np.zeros(self.B, bool), np.zeros(self.B, bool)
+        self._zero3 = np.zeros((3, self.B))
+
+    def _set_prm(self) -> None:
+        c = self.contact_prm
+        self._prm = np.stack([c["k_f"], c["b_f"], c["k_t"], c["b_t"], c["mu_s"], c["mu_k"], self._mu_slip,
+                              c["d_stiff_m"]])
 
     # ------------------------------------------------------------------ lifecycle
     def reset(self, mask: np.ndarray | None = None, preload_N: float = 0.0) -> None:
@@ -289,6 +297,7 @@ class SimRig:
         self.contact_prm["mu_s"][mask] = self._base_mu[0][mask] * scale
         self.contact_prm["mu_k"][mask] = self._base_mu[1][mask] * scale
         self._mu_slip = np.minimum(self.contact_prm["mu_s"], self.contact_prm["mu_k"])
+        self._set_prm()
 
     def finger_displacement(self, lane: int) -> np.ndarray:
         """``(3,)`` the finger's (pad anchor's) displacement from where it was placed, data frame [m].
@@ -331,105 +340,50 @@ class SimRig:
         matrix products on ``_W`` (contact geometry; gauge voltages; controller; plant with
         integrators and semi-implicit Euler) and the nonlinear parts (contact with
         stiffening and stick/slip, quantisation, ADC range, wrench limits, faults)
-        elementwise; it agrees with it to rounding (tests).
+        elementwise, compiled (:func:`~fingernail.acquisition.kernels.rig_tick`); it agrees
+        with it to rounding (tests).
         """
         if self._noise_pos >= 1000:
-            self._noise = self.noise_rng.standard_normal((1000, 6, self.B)) * self._noise_lsb
-            self._noise_pos = 0
+            self._refill_noise()
         noise = self._noise[self._noise_pos]
-        self._noise_pos += 1
-        W = self._W
-        mx, mn, mul, add, red = np.maximum, np.minimum, np.multiply, np.add, np.add.reduce
-        # --- contact geometry in one product (rows: see _build_fused)
-        geo = self._G @ W
-        B = self.B
-        nframe = geo[6:15].reshape(3, 3, B)                   # −[n, t1, t2]
-        lev = geo[15:20]
-        prm = self.contact_prm
-        # --- contact (as contact.contact_force): [n·rel, ·; frame·v_rel] in one product
-        dots = red(nframe[None] * geo[0:6].reshape(2, 1, 3, B), 2)
-        d, pv = dots[0, 0], dots[1]
-        vn, vt = pv[0], pv[1:]
-        touching = d > 0.0
-        dpos = mx(d, 0.0)
-        stiff = 1.0 + dpos / prm["d_stiff_m"]
-        fnt = self._fnt                                       # [F_n; F_t1; F_t2]
-        fn = fnt[0]
-        mul(mx((prm["k_f"] * dpos + prm["b_f"] * vn) * stiff, 0.0), touching, out=fn)
-        stuck = (self.stuck + vt * DT_S) * touching
-        trial = fnt[1:3]
-        mul(prm["k_t"] * stuck + prm["b_t"] * vt, touching, out=trial)
-        mag2 = red(trial * trial, 0)
-        # slip beyond μ_s F_n, or beyond μ_k F_n while already slipping (μ_slip = min(μ_s, μ_k))
-        lim = np.where(self.slipping, self._mu_slip, prm["mu_s"]) * fn
-        slip = touching & (mag2 > lim * lim)
-        if slip.any():
-            limit_k = prm["mu_k"] * fn
-            scale = np.where(slip, limit_k / mx(np.sqrt(mag2), 1e-12), 1.0)
-            trial *= scale
-            stuck = np.where(slip, (trial - prm["b_t"] * vt * scale) / prm["k_t"], stuck)
-        self.stuck, self.slipping = stuck, slip
-        f_s = W[self._IF]                                     # finger on plate = −Σ frame_i F_i
-        red(nframe * fnt[:, None, :], 0, out=f_s)
-        W[self._IFW] = f_s[0:2]
-        # sensor torque lever × f_s, cross product on wrapped rows
-        tau = W[self._IT]
-        ff = W[25:30]
-        mul(lev[1:4], ff[2:5], out=tau)
-        tau -= lev[2:5] * ff[1:4]
-        # --- sensor (as SimForceSensor.measure) in LSB units: voltages, filter, noise,
-        # quantisation, ±10 V range
-        sen = self.sensor
-        u = self._Vx @ W[25:33]
-        y = u + sen._z1
-        c1, a1, c2, a2 = self._filt
-        if self._first_order:
-            sen._z1 = (u if c1 == 1.0 else c1 * u) - a1 * y
-        else:
-            sen._z1 = c1 * u - a1 * y + sen._z2
-            sen._z2 = c2 * u - a2 * y
-        q = np.rint(add(y, noise, out=y))                     # = np.round (half to even)
-        mn(mx(q, -self._adc_lsb, out=q), self._adc_lsb, out=q)
-        meas = self._Cq @ q
-        sen.last = meas
-        W[self._IM] = meas[:3]
-        W[self._IFD] = fd_rig
-        # --- controller (eqs 2.4–2.7 with the integrators' update folded in)
-        cmd = self._Kc @ W[0:25]
-        if th_d is not None:
-            cmd += self._Kthd @ th_d
-        mn(mx(cmd, self._nlimB, out=cmd), self._limB, out=cmd)   # ±20 N, ±4 N·m
-        W[self._IC] = cmd
-        # --- plant (A.3 linearised, semi-implicit Euler), integrators and the anchor moved by
-        # the subject's held velocity, in one product
-        Zn = self._M @ W
-        if th_d is not None:
-            Zn[15:18] -= th_d * DT_S
-        W[self._IZ] = Zn[0:18]
-        # --- the subject moves the finger (a new velocity every `every` ticks, from the new pose)
-        if self.tick % self.subjects.every:
-            W[self._IA] = Zn[18:21]
-        else:
-            v = self.subjects.velocity(self.tick, W[0:3], self._t)
-            W[self._IA] += v * DT_S
-            W[self._IV] = v
+        self._cnt[1] += 1
+        fd = np.ascontiguousarray(fd_rig, float).reshape(3, self.B)
+        use_thd = th_d is not None
+        thd = np.ascontiguousarray(th_d, float).reshape(3, self.B) if use_thd else self._zero3
+        meas = np.empty((6, self.B))
+        subj = self.tick % self.subjects.every == 0
+        kernels.rig_tick(*self._kernel_args(), noise, fd, thd, use_thd, not subj, meas, self._out, self._sat)
+        self.sensor.last = meas
+        if subj:
+            self._subject_update()
         self._t += DT_S
         self.tick += 1
-        # --- faults; exact tests only when a lane comes near a limit
-        pm = np.abs(W[0:28]).max(1).tolist()
-        near = False
-        if max(pm[0:3]) > self._p_safe or max(pm[3:6]) > self._th_safe:
-            p, th = W[0:3], W[3:6]
-            out = ((p * p).sum(0) > self.flotor._r2) | (np.abs(th).max(0) > self.flotor.params.workspace_angle_rad)
-            near = True
-        else:
-            out = self._false
-        if max(pm[25:28]) > self._f_safe:
-            sat = self.sensor.saturated(f_s, self.n0)
-            near = True
-        else:
-            sat = self._false
-        return StepResult(f_s.copy(), meas, cmd, slip, out.copy(), sat.copy(), near)
+        out, sat = self._out.copy(), self._sat.copy()
+        return StepResult(self._W[self._IF].copy(), meas, self._W[self._IC].copy(), self.slipping.copy(),
+                          out, sat, bool(out.any() or sat.any()))
+
+    def _kernel_args(self) -> tuple:
+        """The rig's arrays as :func:`~fingernail.acquisition.kernels.lane_tick` takes them
+        (rebuilt per call: the reference tick rebinds some state arrays)."""
+        sen = self.sensor
+        return (self._W, self._mats, self._geo, self._zn, self._vals, self._prm, self._sens,
+                (self.stuck, self.slipping, sen._z1, sen._z2))
+
+    def _subject_update(self) -> None:
+        """The subjects choose a new anchor velocity from the pose just reached (every ``every`` ticks)."""
+        W = self._W
+        v = self.subjects.velocity(self.tick, W[0:3], self._t)
+        W[self._IA] += v * DT_S
+        W[self._IV] = v
+
+    def _refill_noise(self) -> None:
+        self._noise = self.noise_rng.standard_normal((1000, 6, self.B)) * self._noise_lsb
+        self._noise_pos = 0
+
+    # counters kept in arrays the compiled loop advances in place
+    tick = property(lambda self: int(self._cnt[0]), lambda self, v: self._cnt.__setitem__(0, v))
+    _noise_pos = property(lambda self: int(self._cnt[1]), lambda self, v: self._cnt.__setitem__(1, v))
+    _t = property(lambda self: float(self._clock[0]), lambda self, v: self._clock.__setitem__(0, v))
 
     def step_reference(self, fd_rig: np.ndarray, th_d: np.ndarray | None = None) -> StepResult:
         """The tick written out module by module (the specification :meth:`step` is tested against).

@@ -29,7 +29,8 @@ failed target is captured once when it succeeds. After ``max_retries`` faults on
 target it is skipped and that is recorded.
 
 All lanes of a :class:`~fingernail.acquisition.rig.SimRig` run at once; the per-tick work
-is vectorised over lanes and Python only handles the rare per-lane events.
+(rig tick, log row, capture logic) runs compiled (:func:`.kernels.run_ticks`) and Python only
+draws the random numbers (subjects, sensor noise, resets) and handles the rare per-lane events.
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fingernail.acquisition import kernels
 from fingernail.acquisition.rig import DT_S, SimRig
 from fingernail.io import EVENT_CODES
 from fingernail.io.codec import FORCE_SPAN_N
@@ -148,17 +150,17 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
     idx = np.zeros(B, int)
     f_from = np.repeat(rest[:, None], B, 1)
     f_to = np.array([t[0] if len(t) else rest for t in tg]).T.copy()
-    ramp_T = np.maximum(p.ramp_s, np.abs(f_to).max(0) / p.max_ramp_N_per_s)
-    clocks = np.zeros((3, B))          # advanced together each tick
-    phase, since_start, t_local = clocks   # views: time in the ramp, on the current target, lane time
+    # per-lane timing state, advanced in place by the compiled loop: the clocks (time in the
+    # ramp, on the current target, lane time), then ramp time, tolerance, settled time, last slip
+    traj = np.zeros((7, B))
+    phase, since_start, t_local, ramp_T, tol, settled_for, last_slip = traj
     phase[:] = -p.lead_in_s
-    tol = np.maximum(p.settle_abs_N, p.settle_rel * np.abs(f_to).max(0))
-    settled_for = np.zeros(B)
+    ramp_T[:] = np.maximum(p.ramp_s, np.abs(f_to).max(0) / p.max_ramp_N_per_s)
+    tol[:] = np.maximum(p.settle_abs_N, p.settle_rel * np.abs(f_to).max(0))
+    last_slip[:] = -np.inf
     ending = n_t == 0                  # ramping down after the last target
     active = np.ones(B, bool)
-    pending = np.zeros(B, int)         # 2: next row is "reset", 1: next row is "resume"
-    n_pending = 0
-    last_slip = np.full(B, -np.inf)
+    pending = np.zeros(B, np.int64)    # 2: next row is "reset", 1: next row is "resume"
     retries = np.zeros(B, int)
     results = [LaneResult({}, np.zeros((0, 3))) for _ in range(B)]
     rows: list[list[np.ndarray]] = [[] for _ in range(B)]
@@ -178,50 +180,36 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
             if a.any():
                 rows[b].append(buf[:nk, :, b][a].copy())
 
-    live = active & ~ending            # lanes working on a target / ramping down (updated on events)
-    closing = active & ending
-    end_T = ramp_T + p.end_hold_s
-    for _ in range(max_ticks):
-        if not active.any():
+    # the per-tick work runs compiled (kernels.run_ticks); Python draws the random numbers
+    # (subjects, sensor noise, resets) and handles the events
+    flags = np.zeros((3, B), bool)
+    meas = np.zeros((3, B))
+    meas6, fd_rig = np.zeros((6, B)), np.zeros((3, B))
+    tp = np.array([alpha, need, p.target_timeout_s, lim, p.end_hold_s, DT_S, ev_reset, ev_resume], float)
+    R = np.ascontiguousarray(rig.R_ff, float)
+    cnt = rig._cnt
+    cnt[2] = 0
+    every = rig.subjects.every
+    resume = False
+    ticks = 0
+    while True:
+        if rig._noise_pos >= 1000:
+            rig._refill_noise()
+        status, n = kernels.run_ticks(*rig._kernel_args(), rig._noise, meas6, rig._out, rig._sat, fd_rig,
+                                      rig._zero3, R, cnt, rig._clock, every, resume, buf, traj, tp,
+                                      f_from, f_to, smooth, active, ending, pending, flags, meas,
+                                      max_ticks - ticks)
+        ticks += n
+        resume = status == kernels.SUBJECT
+        if resume:
+            rig._subject_update()
+            continue
+        if status == kernels.DONE:
             break
-        frac = np.minimum(np.maximum(phase / ramp_T, 0.0), 1.0)
-        fd = f_from + (f_to - f_from) * frac
-        r = rig.step(rig.to_rig_frame(fd))
-        meas = rig.to_data_frame(r.wrench_meas[:3])
-        # --- record the row
-        row = buf[k]
-        row[0] = t_local
-        row[1:7] = rig.Z[0:6]
-        row[7:13] = r.command
-        row[13:16] = meas
-        row[16:19] = rig.to_data_frame(r.wrench_meas[3:])
-        row[19:22] = fd
-        row[22] = active
-        row[23] = 0.0
-        row[24:27] = rig.to_data_frame(r.force_true)
-        if n_pending:
-            row[23] = np.where(pending == 2, ev_reset, np.where(pending == 1, ev_resume, 0))
-            pending = np.maximum(pending - 1, 0)
-            n_pending = int(np.count_nonzero(pending))
-        # --- capture logic
-        if r.slipping.any():
-            last_slip = np.where(r.slipping, t_local, last_slip)
-        smooth += alpha * (meas - smooth)
-        err = np.abs(smooth - f_to).max(0)
-        within = (phase >= ramp_T) & (err <= tol)
-        settled_for += DT_S
-        settled_for *= within                     # reset to 0 where not within tolerance
-        ready = live & ((settled_for >= need) | (since_start >= p.target_timeout_s))
-        if ready.any():
-            ready &= np.abs(meas).max(0) <= lim   # the measured force must be encodable
-        done_end = closing & (phase >= end_T)
-        event = ready | done_end
-        if r.near_limit:
-            fault = active & (r.out_of_workspace | r.saturated)
-            event |= fault
-        else:
-            fault = r.out_of_workspace             # all False
-        if event.any():
+        k = int(cnt[2])
+        if status == kernels.EVENT:
+            ready, done_end, fault = flags
+            row = buf[k]
             for b in np.flatnonzero(ready & ~fault):
                 j = int(idx[b])
                 if j in forced.get(b, ()):  # injected knock: the capture does not happen
@@ -237,7 +225,7 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
                 retries[b] = 0
                 _advance(b, tg, idx, f_from, f_to, ramp_T, phase, tol, settled_for, since_start, ending, p)
             for b in np.flatnonzero(fault):
-                kind = ("sensor_saturation" if r.saturated[b] else
+                kind = ("sensor_saturation" if rig._sat[b] else
                         "slip" if t_local[b] - last_slip[b] <= p.slip_memory_s else "workspace")
                 row[23, b] = EVENT_CODES["fault_" + kind]
                 results[b].faults.append({"kind": kind, "t_s": round(float(t_local[b]), 3),
@@ -246,7 +234,6 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
                 reset_s = float(rng.uniform(*p.reset_s))
                 t_local[b] += reset_s
                 pending[b] = 2
-                n_pending = int(np.count_nonzero(pending))
                 retries[b] += 1
                 last_slip[b] = -np.inf
                 if not ending[b] and retries[b] > p.max_retries:
@@ -265,16 +252,16 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
                 active[b] = False
             if progress is not None and ready.any():
                 progress(total_captures)
-            live = active & ~ending
-            closing = active & ending
-            end_T = ramp_T + p.end_hold_s
-        clocks += DT_S
-        k += 1
+            traj[0:3] += DT_S
+            k += 1
+            cnt[2] = k
         if k == CH:
             flush(k)
             k = 0
-    else:
-        raise RuntimeError(f"trajectories did not finish within {max_ticks} ticks")
+            cnt[2] = 0
+        if ticks >= max_ticks:
+            raise RuntimeError(f"trajectories did not finish within {max_ticks} ticks")
+    rig.sensor.last = meas6.copy()
     flush(k)
     for b in range(B):
         data = np.concatenate(rows[b]) if rows[b] else np.zeros((0, _NCOL))

@@ -1,0 +1,260 @@
+"""The 1 kHz tick compiled with numba: the rig's fused tick and the trajectories' per-tick bookkeeping.
+
+Why compiled: a tick for 27 lanes is ~150 tiny NumPy calls (≈ 250 µs, most of it call
+overhead), which made the physics alone a third of a session's wall time. Here the same
+tick — the matrices :meth:`SimRig._build_fused` builds, evaluated row by row over their
+non-zero entries, and the same elementwise contact / quantisation / limit / fault code — runs
+as one loop over lanes (≈ 0.3 µs a lane). Results equal the NumPy forms to rounding
+(summation order); ``SimRig.step_reference`` stays the written-out specification and the
+tests hold the two equal.
+
+Python keeps everything that draws random numbers (sensor noise blocks, the subjects'
+100 Hz velocity updates, reset durations) and the rare per-lane events, so the random
+streams are exactly those of the NumPy implementation.
+
+All kernels live in this one file so that numba's on-disk cache (``cache=True``,
+``__pycache__`` or numba's user cache dir) is invalidated whenever any of them changes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# run_ticks status codes
+BUDGET = 0     # tick budget used, chunk buffer full, or the sensor noise block is used up
+SUBJECT = 1    # the tick's physics is done and the subjects must choose a new velocity
+EVENT = 2      # a lane captures, faults or ends: Python handles it, then advances the clocks
+DONE = 3       # no lane is active
+
+
+def csr(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Row pointers, column indices and values of the non-zero entries of ``A``."""
+    A = np.asarray(A, float)
+    rows, cols = np.nonzero(A)
+    ptr = np.searchsorted(rows, np.arange(A.shape[0] + 1)).astype(np.int64)
+    return ptr, cols.astype(np.int64), A[rows, cols].copy()
+
+
+@njit(cache=True)
+def _row(ptr, idx, val, r, W, b, off):
+    s = 0.0
+    for k in range(ptr[r], ptr[r + 1]):
+        s += val[k] * W[off + idx[k], b]
+    return s
+
+
+@njit(cache=True)
+def _row_vec(ptr, idx, val, r, x):
+    s = 0.0
+    for k in range(ptr[r], ptr[r + 1]):
+        s += val[k] * x[idx[k]]
+    return s
+
+
+@njit(cache=True)
+def lane_tick(b, W, mats, geo, zn, vals, prm, sens, state, noise, fd_rig, th_d, use_thd, move_anchor, meas_out,
+              out_ws, sat):
+    """One tick of lane ``b`` (see ``SimRig.step``); writes ``W[:, b]``, the state and ``meas_out[:, b]``.
+
+    ``mats``: CSR triples of G, Vx, Cq, Kc, M, Kthd, then the wrench limits (6,). ``prm`` (8, B):
+    k_f, b_f, k_t, b_t, μ_s, μ_k, μ_slip, d_stiff. ``sens``: dt, filter (c1, a1, c2, a2,
+    first_order), ADC range [LSB], workspace r², angle limit, sensor normal limit, shear limit²,
+    the plate normal. ``state``: stuck (2, B), slipping (B,), z1, z2 (6, B). ``geo`` (20,),
+    ``zn`` (21,), ``vals`` (12,) are scratch.
+    """
+    (Gp, Gi, Gv, Vp, Vi, Vv, Cp, Ci, Cv, Kp, Ki, Kv, Mp, Mi, Mv, Tp, Ti, Tv, wlim) = mats
+    stuck, slipping, z1, z2 = state
+    (dt, c1, a1, c2, a2, first_order, adc, r2, ang, max_n, max_s2, n0x, n0y, n0z) = sens
+    # --- contact geometry (rows of G: −rel, −v_rel, −frame, lever)
+    for r in range(20):
+        geo[r] = _row(Gp, Gi, Gv, r, W, b, 0)
+    d = geo[6] * geo[0] + geo[7] * geo[1] + geo[8] * geo[2]
+    vn = geo[6] * geo[3] + geo[7] * geo[4] + geo[8] * geo[5]
+    vt1 = geo[9] * geo[3] + geo[10] * geo[4] + geo[11] * geo[5]
+    vt2 = geo[12] * geo[3] + geo[13] * geo[4] + geo[14] * geo[5]
+    kf, bf, kt, bt, mus, muk, muslip, dst = (prm[0, b], prm[1, b], prm[2, b], prm[3, b], prm[4, b],
+                                             prm[5, b], prm[6, b], prm[7, b])
+    # --- contact (as contact.contact_force)
+    touching = d > 0.0
+    dpos = max(d, 0.0)
+    stiff = 1.0 + dpos / dst
+    fn = max((kf * dpos + bf * vn) * stiff, 0.0) if touching else 0.0
+    if touching:
+        s1 = stuck[0, b] + vt1 * dt
+        s2 = stuck[1, b] + vt2 * dt
+        tr1 = kt * s1 + bt * vt1
+        tr2 = kt * s2 + bt * vt2
+    else:
+        s1 = s2 = tr1 = tr2 = 0.0
+    mag2 = tr1 * tr1 + tr2 * tr2
+    lim = (muslip if slipping[b] else mus) * fn
+    slip = touching and mag2 > lim * lim
+    if slip:
+        scale = muk * fn / max(np.sqrt(mag2), 1e-12)
+        tr1 *= scale
+        tr2 *= scale
+        s1 = (tr1 - bt * vt1 * scale) / kt
+        s2 = (tr2 - bt * vt2 * scale) / kt
+    stuck[0, b] = s1
+    stuck[1, b] = s2
+    slipping[b] = slip
+    # finger on plate = −Σ frame_i F_i (the frame rows carry the minus sign)
+    for j in range(3):
+        W[25 + j, b] = geo[6 + j] * fn + geo[9 + j] * tr1 + geo[12 + j] * tr2
+    f0, f1, f2 = W[25, b], W[26, b], W[27, b]
+    W[28, b] = f0
+    W[29, b] = f1
+    # lever × f_s
+    W[30, b] = geo[16] * f2 - geo[17] * f1
+    W[31, b] = geo[17] * f0 - geo[18] * f2
+    W[32, b] = geo[18] * f1 - geo[19] * f0
+    # --- sensor in LSB units: voltages, filter, noise, quantisation, ±10 V range
+    for r in range(6):
+        u = _row(Vp, Vi, Vv, r, W, b, 25)
+        y = u + z1[r, b]
+        if first_order:
+            z1[r, b] = (u if c1 == 1.0 else c1 * u) - a1 * y
+        else:
+            z1[r, b] = c1 * u - a1 * y + z2[r, b]
+            z2[r, b] = c2 * u - a2 * y
+        q = np.rint(y + noise[r, b])
+        vals[r] = min(max(q, -adc), adc)
+    for r in range(6):
+        meas_out[r, b] = _row_vec(Cp, Ci, Cv, r, vals)
+    for r in range(3):
+        W[18 + r, b] = meas_out[r, b]
+        W[21 + r, b] = fd_rig[r, b]
+    # --- controller (eqs 2.4–2.7, integrators folded in), ±20 N / ±4 N·m
+    for r in range(6):
+        c = _row(Kp, Ki, Kv, r, W, b, 0)
+        if use_thd:
+            for k in range(Tp[r], Tp[r + 1]):
+                c += Tv[k] * th_d[Ti[k], b]
+        W[33 + r, b] = min(max(c, -wlim[r]), wlim[r])
+    # --- plant, integrators and anchor (held subject velocity)
+    for r in range(21):
+        zn[r] = _row(Mp, Mi, Mv, r, W, b, 0)
+    if use_thd:
+        for r in range(3):
+            zn[15 + r] -= th_d[r, b] * dt
+    for r in range(18):
+        W[r, b] = zn[r]
+    if move_anchor:
+        for r in range(3):
+            W[39 + r, b] = zn[18 + r]
+    # --- faults (exact)
+    p0, p1, p2 = W[0, b], W[1, b], W[2, b]
+    out_ws[b] = (p0 * p0 + p1 * p1 + p2 * p2 > r2) or max(abs(W[3, b]), abs(W[4, b]), abs(W[5, b])) > ang
+    fnn = n0x * f0 + n0y * f1 + n0z * f2
+    sq = f0 * f0 + f1 * f1 + f2 * f2
+    sat[b] = abs(fnn) > max_n or sq - fnn * fnn > max_s2
+
+
+@njit(cache=True)
+def rig_tick(W, mats, geo, zn, vals, prm, sens, state, noise, fd_rig, th_d, use_thd, move_anchor, meas_out,
+             out_ws, sat):
+    """One tick of every lane (``SimRig.step``)."""
+    for b in range(W.shape[1]):
+        lane_tick(b, W, mats, geo, zn, vals, prm, sens, state, noise, fd_rig, th_d, use_thd, move_anchor,
+                  meas_out, out_ws, sat)
+
+
+@njit(cache=True)
+def run_ticks(W, mats, geo, zn, vals, prm, sens, state, noise_block, meas6, out_ws, sat, fd_rig, th_d,
+              R, cnt, clock, every, resume,
+              buf, traj, tp, f_from, f_to, smooth, active, ending, pending, flags, meas_d, max_n):
+    """Run whole ticks of ``trajectory.run_trajectories`` until something needs Python.
+
+    ``cnt`` = [rig tick, noise position, chunk row k]; ``clock`` = [rig time]. ``traj`` rows:
+    phase, since_start, t_local (the clocks), ramp_T, tol, settled_for, last_slip. ``tp``:
+    alpha, need, timeout, encodable limit, end hold, dt, reset code, resume code.
+    ``flags`` rows (out): ready, done_end, fault. ``resume``: the subjects have just set
+    their velocity for the tick whose physics ran last (status SUBJECT); finish that tick first.
+    Returns (status, ticks advanced).
+    """
+    B = W.shape[1]
+    alpha, need, timeout, enc_lim, end_hold, dt, ev_reset, ev_resume = (tp[0], tp[1], tp[2], tp[3], tp[4], tp[5],
+                                                                        tp[6], tp[7])
+    phase, since, tloc, ramp_T, tol, settled, last_slip = (traj[0], traj[1], traj[2], traj[3], traj[4], traj[5],
+                                                           traj[6])
+    slipping = state[1]
+    n = 0
+    while True:
+        if not resume:
+            any_active = False
+            for b in range(B):
+                if active[b]:
+                    any_active = True
+            if not any_active:
+                return DONE, n
+            if n >= max_n or cnt[1] >= noise_block.shape[0] or cnt[2] >= buf.shape[0]:
+                return BUDGET, n
+            noise = noise_block[cnt[1]]
+            cnt[1] += 1
+            subj = cnt[0] % every == 0
+            for b in range(B):
+                frac = min(max(phase[b] / ramp_T[b], 0.0), 1.0)
+                for j in range(3):
+                    fd = f_from[j, b] + (f_to[j, b] - f_from[j, b]) * frac
+                    buf[cnt[2], 19 + j, b] = fd
+                for j in range(3):
+                    fd_rig[j, b] = (R[j, 0] * buf[cnt[2], 19, b] + R[j, 1] * buf[cnt[2], 20, b]
+                                    + R[j, 2] * buf[cnt[2], 21, b])
+                lane_tick(b, W, mats, geo, zn, vals, prm, sens, state, noise, fd_rig, th_d, False, not subj,
+                          meas6, out_ws, sat)
+            if subj:
+                return SUBJECT, n
+        resume = False
+        cnt[0] += 1
+        clock[0] += dt
+        # --- record the row and the capture logic (as trajectory.run_trajectories)
+        k = cnt[2]
+        event = False
+        for b in range(B):
+            row = buf[k]
+            row[0, b] = tloc[b]
+            for j in range(6):
+                row[1 + j, b] = W[j, b]
+                row[7 + j, b] = W[33 + j, b]
+            for j in range(3):
+                m = R[0, j] * meas6[0, b] + R[1, j] * meas6[1, b] + R[2, j] * meas6[2, b]
+                meas_d[j, b] = m
+                row[13 + j, b] = m
+                row[16 + j, b] = R[0, j] * meas6[3, b] + R[1, j] * meas6[4, b] + R[2, j] * meas6[5, b]
+                row[24 + j, b] = R[0, j] * W[25, b] + R[1, j] * W[26, b] + R[2, j] * W[27, b]
+            row[22, b] = 1.0 if active[b] else 0.0
+            code = 0.0
+            if pending[b] == 2:
+                code = ev_reset
+            elif pending[b] == 1:
+                code = ev_resume
+            row[23, b] = code
+            if pending[b] > 0:
+                pending[b] -= 1
+            if slipping[b]:
+                last_slip[b] = tloc[b]
+            err = 0.0
+            amax = 0.0
+            for j in range(3):
+                smooth[j, b] += alpha * (meas_d[j, b] - smooth[j, b])
+                err = max(err, abs(smooth[j, b] - f_to[j, b]))
+                amax = max(amax, abs(meas_d[j, b]))
+            within = phase[b] >= ramp_T[b] and err <= tol[b]
+            settled[b] = (settled[b] + dt) if within else 0.0
+            live = active[b] and not ending[b]
+            ready = live and (settled[b] >= need or since[b] >= timeout) and amax <= enc_lim
+            done_end = active[b] and ending[b] and phase[b] >= ramp_T[b] + end_hold
+            fault = active[b] and (out_ws[b] or sat[b])
+            flags[0, b] = ready
+            flags[1, b] = done_end
+            flags[2, b] = fault
+            event = event or ready or done_end or fault
+        n += 1
+        if event:
+            return EVENT, n
+        for b in range(B):
+            phase[b] += dt
+            since[b] += dt
+            tloc[b] += dt
+        cnt[2] += 1
