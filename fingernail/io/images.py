@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import os
+import struct
+import zlib
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from fingernail.io.atomic import atomic_path
+from fingernail.io.atomic import write_bytes
 from fingernail.io.errors import DataError
 
 IMAGE_NAME_DIGITS = 6
@@ -42,17 +44,33 @@ def read_image(path: str | os.PathLike[str]) -> np.ndarray:
     return np.ascontiguousarray(bgr[:, :, ::-1])
 
 
-# zlib level 1 with the "up" row filter and Huffman-only coding: measured on 512×384 camera
-# frames, 10 ms and 250 kB per image, against 17 ms and 290 kB for level 1 with OpenCV's
-# default of trying every filter on every row. Lossless either way.
-PNG_PARAMS = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_UP,
-              cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY]
+def png_bytes(rgb: np.ndarray) -> bytes:
+    """A lossless PNG of an RGB ``uint8``/``uint16`` image: "up" row filter, Huffman-only deflate.
+
+    Measured on 512×384 camera frames: 3 ms and 255 kB per image, against 10 ms (same size)
+    for OpenCV/zlib with the same filter and strategy — camera frames are pixel noise, so
+    zlib's string matching buys little (level 1 with every filter tried: 17 ms, 290 kB).
+    The deflate coder is :mod:`fingernail.io._deflate` (compiled).
+    """
+    from fingernail.io._deflate import zlib_compress
+
+    h, w, _ = rgb.shape
+    rows = np.ascontiguousarray(rgb, ">u2" if rgb.dtype == np.uint16 else np.uint8).view(np.uint8).reshape(h, -1)
+    raw = np.empty((h, rows.shape[1] + 1), np.uint8)
+    raw[:, 0] = 2                                     # filter type 2: up
+    raw[0, 1:] = rows[0]
+    np.subtract(rows[1:], rows[:-1], out=raw[1:, 1:])  # modulo 256
+    ihdr = struct.pack(">IIBBBBB", w, h, 8 * rgb.dtype.itemsize, 2, 0, 0, 0)  # RGB, no interlace
+    return b"".join([b"\x89PNG\r\n\x1a\n", _chunk(b"IHDR", ihdr), _chunk(b"IDAT", zlib_compress(raw)),
+                     _chunk(b"IEND", b"")])
+
+
+def _chunk(kind: bytes, data: bytes) -> bytes:
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(data, zlib.crc32(kind)))
 
 
 def write_image(path: str | os.PathLike[str], rgb: np.ndarray) -> None:
-    """Write an RGB ``uint8``/``uint16`` image as a lossless PNG atomically (see PNG_PARAMS)."""
+    """Write an RGB ``uint8``/``uint16`` image as a lossless PNG atomically (see :func:`png_bytes`)."""
     if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype not in (np.uint8, np.uint16):
         raise ValueError(f"expected an (h, w, 3) uint8/uint16 image, got {rgb.shape} {rgb.dtype}")
-    with atomic_path(path, suffix=".png") as tmp:
-        if not cv2.imwrite(str(tmp), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), PNG_PARAMS):
-            raise DataError(path, "OpenCV could not write the image")
+    write_bytes(path, png_bytes(rgb))
