@@ -7,7 +7,8 @@ the physiological blood-volume signal at ``t_s`` (cardiac pulse and vasomotion,
 patch once with ``cv2.remap`` through the pose (similarity) composed with the force
 deformation field, (iii) composites it over the static dark background and restraint,
 (iv) applies LED colour, vignetting and slow lighting drift, and (v) adds shot + read
-noise and quantises.
+noise and quantises. Steps (iii) and (v) and the truth contours' bilinear sampling are small
+numba kernels (one pass over the pixels instead of a dozen full-frame NumPy temporaries).
 
 Image model (§3.3): Point Grey FLEA, 1024×768 RGB, fixed gain/exposure; LED box above and
 behind the finger with a shield against ambient light. Under the green LED the red and
@@ -45,6 +46,7 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
+from numba import njit
 
 from fingernail.acquisition.sim.perfusion import Perfusion
 from fingernail.acquisition.sim.pose import Pose, pose_matrix
@@ -270,29 +272,33 @@ def patch_to_aoi(subject: Subject, pose: Pose, cam: CameraParams) -> np.ndarray:
     return (T @ Mp @ M0)[:2]
 
 
-_CORNER_DX = np.array([0, 1, 0, 1])[:, None]
-_CORNER_DY = np.array([0, 0, 1, 1])[:, None]
-
-
 def _bilinear(field2: np.ndarray, pts: np.ndarray) -> np.ndarray:
     """Bilinear samples of a (H, W, 2) field at (n, 2) patch points (zero outside the patch).
 
-    The four corners are gathered at once; a corner outside the patch contributes zero.
+    A corner outside the patch contributes zero; the corners are summed in the order
+    (0,0) (0,1) (1,0) (1,1) (compiled, :func:`_bilinear_kernel`).
     """
-    H, W = field2.shape[:2]
-    x, y = pts[:, 0], pts[:, 1]
-    x0 = np.floor(x).astype(np.int64); y0 = np.floor(y).astype(np.int64)
-    fx = x - x0; fy = y - y0
-    gx, gy = 1 - fx, 1 - fy
-    wgt = np.stack([gx * gy, fx * gy, gx * fy, fx * fy])           # corners (0,0) (0,1) (1,0) (1,1)
-    xi, yi = x0 + _CORNER_DX, y0 + _CORNER_DY                       # (4, n)
-    ok = (xi >= 0) & (xi < W) & (yi >= 0) & (yi < H)
-    vals = field2.reshape(-1, 2)[np.where(ok, yi * W + xi, 0)]      # (4, n, 2)
-    terms = (wgt * ok)[..., None] * vals
     out = np.zeros((len(pts), 2))
-    for t in terms:          # summed in corner order, as the per-corner form
-        out += t
+    _bilinear_kernel(np.ascontiguousarray(field2), np.ascontiguousarray(pts, float), out)
     return out
+
+
+@njit(cache=True)
+def _bilinear_kernel(field2, pts, out):
+    H, W = field2.shape[0], field2.shape[1]
+    for i in range(pts.shape[0]):
+        x, y = pts[i, 0], pts[i, 1]
+        x0, y0 = np.floor(x), np.floor(y)
+        fx, fy = x - x0, y - y0
+        gx, gy = 1 - fx, 1 - fy
+        xi0, yi0 = int(x0), int(y0)
+        for c in range(4):
+            dx, dy = c & 1, c >> 1
+            xi, yi = xi0 + dx, yi0 + dy
+            if xi >= 0 and xi < W and yi >= 0 and yi < H:
+                wgt = (fx if dx else gx) * (fy if dy else gy)
+                out[i, 0] += wgt * field2[yi, xi, 0]
+                out[i, 1] += wgt * field2[yi, xi, 1]
 
 
 def deform_points(pts: np.ndarray, dfield: np.ndarray, iterations: int = 6) -> np.ndarray:
@@ -308,6 +314,44 @@ def _apply_affine(M: np.ndarray, pts: np.ndarray) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------- render
+
+@njit(cache=True)
+def _composite(region, fg, bg, illum, cover, rgb, ry0, rx0):
+    """Finger ``fg`` (RGBA, the box) over the background, then the restraint on top (float32)."""
+    for y in range(region.shape[0]):
+        for x in range(region.shape[1]):
+            Y, X = ry0 + y, rx0 + x
+            a, il, cv = fg[y, x, 3], illum[Y, X], cover[Y, X]
+            for c in range(3):
+                b = bg[Y, X, c]
+                r = b + a * (fg[y, x, c] * il - b)
+                region[y, x, c] = r + cv * (rgb[Y, X, c] - r)
+
+
+@njit(cache=True)
+def _expose(img, bg, bg_sigma, noise, region, ry0, rx0, gs, ss, kg, read2, top):
+    """Gain, noise, rounding (half to even) and saturation of the AOI into ``img`` (all (h, w·3)).
+
+    Outside the finger's box (``region``, (rh, rw·3) at ``ry0, rx0``) the signal is the static
+    background with its precomputed noise level; inside, the exact ``sqrt(read² + K·gain·signal)``.
+    ``ss`` = ±scale (0: no noise).
+    """
+    H, W3 = img.shape
+    rh, rw3 = region.shape
+    zero = np.float32(0.0)
+    for y in range(H):
+        inside = ry0 <= y < ry0 + rh
+        a0 = 3 * rx0 if inside else W3
+        a1 = a0 + rw3 if inside else W3
+        for i in range(a0):
+            img[y, i] = min(max(np.rint(bg[y, i] * gs + bg_sigma[y, i] * noise[y, i] * ss), zero), top)
+        for i in range(a0, a1):
+            r = region[y - ry0, i - a0]
+            sig = np.sqrt(max(r * kg + read2, zero))       # r ≥ 0 up to map overshoot ≪ read²/K
+            img[y, i] = min(max(np.rint(r * gs + sig * noise[y, i] * ss), zero), top)
+        for i in range(a1, W3):
+            img[y, i] = min(max(np.rint(bg[y, i] * gs + bg_sigma[y, i] * noise[y, i] * ss), zero), top)
+
 
 def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Pose, led: str,
            rng: np.random.Generator, camera: CameraParams, t_s: float = 0.0) -> tuple[np.ndarray, RenderTruth]:
@@ -396,39 +440,28 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Po
         my = (np.float32(Mroi[1, 0]) * gx + np.float32(Mroi[1, 1]) * gy + np.float32(Mroi[1, 2])) - dw[..., 1]
         fg = cv2.remap(patch, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
         # (iii) composite over background, then the static restraint on top
-        roi = (slice(ry0, ry1), slice(rx0, rx1))
-        region = st["bg"][roi].copy()
-        a = fg[..., 3:4]
-        lit = fg[..., :3] * st["illum"][roi][..., None]
-        region += a * (lit - region)
-        cov = st["restraint_cover"][roi][..., None]
-        region += cov * (st["restraint_rgb"][roi] - region)
+        region = np.empty((ry1 - ry0, rx1 - rx0, 3), np.float32)
+        _composite(region, fg, st["bg"], st["illum"], st["restraint_cover"], st["restraint_rgb"], ry0, rx0)
         if camera.blur_sigma_px > 0:
             region = cv2.GaussianBlur(region, (0, 0), camera.blur_sigma_px, borderType=cv2.BORDER_REPLICATE)
 
     # (v) noise: signal-dependent Gaussian from the bank; gain, rounding and saturation in one
-    # cast. The static background uses its precomputed noise level; the finger's box is exact.
+    # pass. The static background uses its precomputed noise level; the finger's box is exact.
     n = h * w * 3
     bank = _noise_bank(n)
     off = int(rng.integers(0, NOISE_BANK_PAD))
     sign = 1.0 if rng.random() < 0.5 else -1.0
     scale = 257.0 if camera.bits == 16 else 1.0
-    depth = cv2.CV_16U if camera.bits == 16 else cv2.CV_8U
     noise = bank[off:off + n].reshape(h, w, 3)
     noisy = camera.read_noise_dn > 0 or camera.shot_dn_per_e > 0
-    if noisy:
-        img = cv2.addWeighted(st["bg"], float(gain) * scale, st["bg_sigma"] * noise, sign * scale, 0.0, dtype=depth)
-    else:
-        img = cv2.addWeighted(st["bg"], float(gain) * scale, st["bg"], 0.0, 0.0, dtype=depth)
-    if region is not None:
-        if noisy:
-            sig = np.multiply(region, np.float32(camera.shot_dn_per_e * gain))
-            sig += np.float32(camera.read_noise_dn ** 2)
-            np.sqrt(sig, out=sig)   # region >= 0 up to map overshoot far smaller than read²/K
-            sig *= noise[roi]
-            img[roi] = cv2.addWeighted(region, float(gain) * scale, sig, sign * scale, 0.0, dtype=depth)
-        else:
-            img[roi] = cv2.addWeighted(region, float(gain) * scale, region, 0.0, 0.0, dtype=depth)
+    img = np.empty((h, w, 3), np.uint16 if camera.bits == 16 else np.uint8)
+    if region is None:
+        region, ry0, rx0 = np.zeros((0, 0, 3), np.float32), 0, 0
+    flat = lambda x: x.reshape(x.shape[0], -1)  # noqa: E731  (rows of interleaved RGB)
+    _expose(flat(img), flat(st["bg"]), flat(st["bg_sigma"]), flat(noise), flat(region), ry0, rx0,
+            np.float32(float(gain) * scale), np.float32(sign * scale if noisy else 0.0),
+            np.float32(camera.shot_dn_per_e * gain), np.float32(camera.read_noise_dn ** 2),
+            np.float32(np.iinfo(img.dtype).max))
 
     # truth: contours through the same deformation and pose
     m = len(subject.finger_contour)
