@@ -248,8 +248,7 @@ def _static(subject: Subject, cam: CameraParams, led: str) -> dict:
             pulse_maps.append(np.ascontiguousarray(np.dstack([pm, np.zeros(pm.shape[:2], np.float32)])))
         g_full = np.float32(subject.params.blanch_green_full)
         for cm in subject.colour_maps:
-            fr = np.clip(cm.rgb[..., 1] / g_full, -1.0, 1.0)
-            blanch.append(np.ascontiguousarray(np.repeat(fr[..., None], 4, axis=2)))
+            blanch.append(np.ascontiguousarray(np.clip(cm.rgb[..., 1] / g_full, -1.0, 1.0), np.float32))
     bg_aoi = np.ascontiguousarray(bg[sl], dtype=np.float32)
     # noise level of the static background (see the module docstring on lighting drift)
     bg_sigma = np.sqrt(np.float32(cam.read_noise_dn ** 2) + np.float32(cam.shot_dn_per_e) * bg_aoi)
@@ -314,6 +313,16 @@ def _apply_affine(M: np.ndarray, pts: np.ndarray) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------- render
+
+@njit(cache=True)
+def _add_pulse(patch, pm0, pm1, a0, a1, remain):
+    """``patch += (a0·pm0 + a1·pm1) · remain``: the pulse where blood remains ((Hp, Wp, 4), remain (Hp, Wp))."""
+    for y in range(patch.shape[0]):
+        for x in range(patch.shape[1]):
+            r = remain[y, x]
+            for c in range(4):
+                patch[y, x, c] += (pm0[y, x, c] * a0 + pm1[y, x, c] * a1) * r
+
 
 @njit(cache=True)
 def _composite(region, fg, bg, illum, cover, rgb, ry0, rx0):
@@ -407,12 +416,12 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Po
     # volume taken proportional to local blood volume, so pooled regions pulse up to 2× more)
     v = subject.physio.blood_signal(t_s) if st["pulse_maps"] else np.zeros(2)
     if np.any(v != 0.0):
-        pf = cv2.addWeighted(st["pulse_maps"][0], -float(v[0]), st["pulse_maps"][1], -float(v[1]), 0.0)
-        patch += pf
+        remain = np.ones(subject.patch_shape, np.float32)     # 1 − Σ s_k blanch_k
         for cm, fr, s in zip(subject.colour_maps, st["blanch"], resp):
             if s != 0.0:
-                view = patch[cm.rows, cm.cols]
-                cv2.scaleAdd(cv2.multiply(pf[cm.rows, cm.cols], fr), -float(s), view, dst=view)
+                view = remain[cm.rows, cm.cols]
+                cv2.scaleAdd(fr, -float(s), view, dst=view)
+        _add_pulse(patch, st["pulse_maps"][0], st["pulse_maps"][1], np.float32(-v[0]), np.float32(-v[1]), remain)
 
     # (ii) geometry: deformation field and pose, one remap
     c = subject.displacement_coefficients(f).astype(np.float32)
