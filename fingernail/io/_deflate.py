@@ -23,21 +23,49 @@ _CL_ORDER = np.array([16, 17, 18, 0, 8, 7, 9, 6, 10, 5, 11, 4, 12, 3, 13, 2, 14,
 
 
 @njit(cache=True)
+def _sort_by(keys, items):
+    """Sort ``items`` in place by ``keys[items]`` (shell sort: a few hundred symbols; compiles fast,
+    unlike ``np.argsort``)."""
+    n = items.shape[0]
+    gap = 1
+    while gap < n // 3:
+        gap = 3 * gap + 1
+    while gap > 0:
+        for i in range(gap, n):
+            it = items[i]
+            k = keys[it]
+            j = i
+            while j >= gap and keys[items[j - gap]] > k:
+                items[j] = items[j - gap]
+                j -= gap
+            items[j] = it
+        gap //= 3
+
+
+@njit(cache=True)
 def _code_lengths(freq, max_len):
     """Huffman code lengths (≤ ``max_len``) for ``freq``; at least two symbols get a code."""
     n = freq.shape[0]
     f = freq.copy()
-    if np.count_nonzero(f) < 2:          # a code needs two symbols (zlib forces this too)
-        for s in range(n):
-            if f[s] == 0:
-                f[s] = 1
-                if np.count_nonzero(f) >= 2:
-                    break
+    m = 0
+    for s in range(n):
+        if f[s] > 0:
+            m += 1
+    for s in range(n):                   # a code needs two symbols (zlib forces this too)
+        if m >= 2:
+            break
+        if f[s] == 0:
+            f[s] = 1
+            m += 1
     lengths = np.zeros(n, np.int64)
     while True:
-        syms = np.argsort(f)
-        syms = syms[n - np.count_nonzero(f):]    # used symbols, ascending frequency
-        m = syms.shape[0]
+        syms = np.empty(m, np.int64)             # used symbols, by ascending frequency
+        j = 0
+        for s in range(n):
+            if f[s] > 0:
+                syms[j] = s
+                j += 1
+        _sort_by(f, syms)
         w = np.empty(2 * m - 1, np.int64)
         parent = np.empty(2 * m - 1, np.int64)
         for i in range(m):
@@ -135,11 +163,17 @@ def _deflate(data, block, out):
             i += 4
         for j in range(i, stop):
             h4[0, data[j]] += 1
-        freq = h4[0] + h4[1] + h4[2] + h4[3]
+        freq = np.empty(257, np.int64)
+        for s in range(256):
+            freq[s] = h4[0, s] + h4[1, s] + h4[2, s] + h4[3, s]
         freq[256] = 1
         ll = _code_lengths(freq, 15)
-        llc = _canonical(ll).astype(np.uint64)
-        llu = ll.astype(np.uint64)
+        rev = _canonical(ll)
+        llc = np.empty(257, np.uint64)
+        llu = np.empty(257, np.uint64)
+        for s in range(257):
+            llc[s] = rev[s]
+            llu[s] = ll[s]
         lens = np.zeros(259, np.int64)
         lens[:257] = ll
         lens[257] = 1
