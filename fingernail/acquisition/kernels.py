@@ -2,9 +2,9 @@
 
 Why compiled: a tick for 27 lanes is ~150 tiny NumPy calls (≈ 250 µs, most of it call
 overhead), which made the physics alone a third of a session's wall time. Here the same
-tick — the matrices :meth:`SimRig._build_fused` builds, evaluated row by row over their
-non-zero entries, and the same elementwise contact / quantisation / limit / fault code — runs
-as one loop over lanes (≈ 0.3 µs a lane). Results equal the NumPy forms to rounding
+tick — the matrices :meth:`SimRig._build_fused` builds, evaluated entry by non-zero entry
+with the lanes innermost (SIMD), and the same elementwise contact / quantisation / limit /
+fault code — runs compiled in a few µs. Results equal the NumPy forms to rounding
 (summation order); ``SimRig.step_reference`` stays the written-out specification and the
 tests hold the two equal.
 
@@ -37,131 +37,132 @@ def csr(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 @njit(cache=True)
-def _row(ptr, idx, val, r, W, b, off):
-    s = 0.0
-    for k in range(ptr[r], ptr[r + 1]):
-        s += val[k] * W[off + idx[k], b]
-    return s
+def _rows(ptr, idx, val, W, off, out):
+    """``out[r] = Σ_k val[k] · W[off + idx[k]]`` for each row ``r`` (vectorised over the lanes)."""
+    B = W.shape[1]
+    for r in range(out.shape[0]):
+        o = out[r]
+        for b in range(B):
+            o[b] = 0.0
+        for k in range(ptr[r], ptr[r + 1]):
+            v = val[k]
+            src = W[off + idx[k]]
+            for b in range(B):
+                o[b] += v * src[b]
 
 
 @njit(cache=True)
-def _row_vec(ptr, idx, val, r, x):
-    s = 0.0
-    for k in range(ptr[r], ptr[r + 1]):
-        s += val[k] * x[idx[k]]
-    return s
-
-
-@njit(cache=True)
-def lane_tick(b, W, mats, geo, zn, vals, prm, sens, state, noise, fd_rig, th_d, use_thd, move_anchor, meas_out,
-              out_ws, sat):
-    """One tick of lane ``b`` (see ``SimRig.step``); writes ``W[:, b]``, the state and ``meas_out[:, b]``.
+def rig_tick(W, mats, geo, zn, q, prm, sens, state, noise, fd_rig, th_d, use_thd, move_anchor, meas_out,
+             out_ws, sat):
+    """One tick of every lane (``SimRig.step``); writes ``W``, the state and ``meas_out`` (6, B).
 
     ``mats``: CSR triples of G, Vx, Cq, Kc, M, Kthd, then the wrench limits (6,). ``prm`` (8, B):
     k_f, b_f, k_t, b_t, μ_s, μ_k, μ_slip, d_stiff. ``sens``: dt, filter (c1, a1, c2, a2,
     first_order), ADC range [LSB], workspace r², angle limit, sensor normal limit, shear limit²,
-    the plate normal. ``state``: stuck (2, B), slipping (B,), z1, z2 (6, B). ``geo`` (20,),
-    ``zn`` (21,), ``vals`` (12,) are scratch.
+    the plate normal. ``state``: stuck (2, B), slipping (B,), z1, z2 (6, B). ``geo`` (20, B),
+    ``zn`` (21, B), ``q`` (6, B) are scratch. The matrix stages loop over non-zeros with the
+    lanes innermost (SIMD); each entry sums its terms in the order of the matrix row.
     """
     (Gp, Gi, Gv, Vp, Vi, Vv, Cp, Ci, Cv, Kp, Ki, Kv, Mp, Mi, Mv, Tp, Ti, Tv, wlim) = mats
     stuck, slipping, z1, z2 = state
     (dt, c1, a1, c2, a2, first_order, adc, r2, ang, max_n, max_s2, n0x, n0y, n0z) = sens
+    B = W.shape[1]
     # --- contact geometry (rows of G: −rel, −v_rel, −frame, lever)
-    for r in range(20):
-        geo[r] = _row(Gp, Gi, Gv, r, W, b, 0)
-    d = geo[6] * geo[0] + geo[7] * geo[1] + geo[8] * geo[2]
-    vn = geo[6] * geo[3] + geo[7] * geo[4] + geo[8] * geo[5]
-    vt1 = geo[9] * geo[3] + geo[10] * geo[4] + geo[11] * geo[5]
-    vt2 = geo[12] * geo[3] + geo[13] * geo[4] + geo[14] * geo[5]
-    kf, bf, kt, bt, mus, muk, muslip, dst = (prm[0, b], prm[1, b], prm[2, b], prm[3, b], prm[4, b],
-                                             prm[5, b], prm[6, b], prm[7, b])
-    # --- contact (as contact.contact_force)
-    touching = d > 0.0
-    dpos = max(d, 0.0)
-    stiff = 1.0 + dpos / dst
-    fn = max((kf * dpos + bf * vn) * stiff, 0.0) if touching else 0.0
-    if touching:
-        s1 = stuck[0, b] + vt1 * dt
-        s2 = stuck[1, b] + vt2 * dt
-        tr1 = kt * s1 + bt * vt1
-        tr2 = kt * s2 + bt * vt2
-    else:
-        s1 = s2 = tr1 = tr2 = 0.0
-    mag2 = tr1 * tr1 + tr2 * tr2
-    lim = (muslip if slipping[b] else mus) * fn
-    slip = touching and mag2 > lim * lim
-    if slip:
-        scale = muk * fn / max(np.sqrt(mag2), 1e-12)
-        tr1 *= scale
-        tr2 *= scale
-        s1 = (tr1 - bt * vt1 * scale) / kt
-        s2 = (tr2 - bt * vt2 * scale) / kt
-    stuck[0, b] = s1
-    stuck[1, b] = s2
-    slipping[b] = slip
-    # finger on plate = −Σ frame_i F_i (the frame rows carry the minus sign)
-    for j in range(3):
-        W[25 + j, b] = geo[6 + j] * fn + geo[9 + j] * tr1 + geo[12 + j] * tr2
-    f0, f1, f2 = W[25, b], W[26, b], W[27, b]
-    W[28, b] = f0
-    W[29, b] = f1
-    # lever × f_s
-    W[30, b] = geo[16] * f2 - geo[17] * f1
-    W[31, b] = geo[17] * f0 - geo[18] * f2
-    W[32, b] = geo[18] * f1 - geo[19] * f0
-    # --- sensor in LSB units: voltages, filter, noise, quantisation, ±10 V range
-    for r in range(6):
-        u = _row(Vp, Vi, Vv, r, W, b, 25)
-        y = u + z1[r, b]
-        if first_order:
-            z1[r, b] = (u if c1 == 1.0 else c1 * u) - a1 * y
+    _rows(Gp, Gi, Gv, W, 0, geo)
+    for b in range(B):
+        d = geo[6, b] * geo[0, b] + geo[7, b] * geo[1, b] + geo[8, b] * geo[2, b]
+        vn = geo[6, b] * geo[3, b] + geo[7, b] * geo[4, b] + geo[8, b] * geo[5, b]
+        vt1 = geo[9, b] * geo[3, b] + geo[10, b] * geo[4, b] + geo[11, b] * geo[5, b]
+        vt2 = geo[12, b] * geo[3, b] + geo[13, b] * geo[4, b] + geo[14, b] * geo[5, b]
+        kf, bf, kt, bt, mus, muk, muslip, dst = (prm[0, b], prm[1, b], prm[2, b], prm[3, b], prm[4, b],
+                                                 prm[5, b], prm[6, b], prm[7, b])
+        # --- contact (as contact.contact_force)
+        touching = d > 0.0
+        dpos = max(d, 0.0)
+        stiff = 1.0 + dpos / dst
+        fn = max((kf * dpos + bf * vn) * stiff, 0.0) if touching else 0.0
+        if touching:
+            s1 = stuck[0, b] + vt1 * dt
+            s2 = stuck[1, b] + vt2 * dt
+            tr1 = kt * s1 + bt * vt1
+            tr2 = kt * s2 + bt * vt2
         else:
-            z1[r, b] = c1 * u - a1 * y + z2[r, b]
-            z2[r, b] = c2 * u - a2 * y
-        q = np.rint(y + noise[r, b])
-        vals[r] = min(max(q, -adc), adc)
+            s1 = s2 = tr1 = tr2 = 0.0
+        mag2 = tr1 * tr1 + tr2 * tr2
+        lim = (muslip if slipping[b] else mus) * fn
+        slip = touching and mag2 > lim * lim
+        if slip:
+            scale = muk * fn / max(np.sqrt(mag2), 1e-12)
+            tr1 *= scale
+            tr2 *= scale
+            s1 = (tr1 - bt * vt1 * scale) / kt
+            s2 = (tr2 - bt * vt2 * scale) / kt
+        stuck[0, b] = s1
+        stuck[1, b] = s2
+        slipping[b] = slip
+        # finger on plate = −Σ frame_i F_i (the frame rows carry the minus sign)
+        for j in range(3):
+            W[25 + j, b] = geo[6 + j, b] * fn + geo[9 + j, b] * tr1 + geo[12 + j, b] * tr2
+        f0, f1, f2 = W[25, b], W[26, b], W[27, b]
+        W[28, b] = f0
+        W[29, b] = f1
+        # lever × f_s
+        W[30, b] = geo[16, b] * f2 - geo[17, b] * f1
+        W[31, b] = geo[17, b] * f0 - geo[18, b] * f2
+        W[32, b] = geo[18, b] * f1 - geo[19, b] * f0
+    # --- sensor in LSB units: voltages, filter, noise, quantisation, ±10 V range
+    _rows(Vp, Vi, Vv, W, 25, q)
     for r in range(6):
-        meas_out[r, b] = _row_vec(Cp, Ci, Cv, r, vals)
+        for b in range(B):
+            u = q[r, b]
+            y = u + z1[r, b]
+            if first_order:
+                z1[r, b] = (u if c1 == 1.0 else c1 * u) - a1 * y
+            else:
+                z1[r, b] = c1 * u - a1 * y + z2[r, b]
+                z2[r, b] = c2 * u - a2 * y
+            q[r, b] = min(max(np.rint(y + noise[r, b]), -adc), adc)
+    _rows(Cp, Ci, Cv, q, 0, meas_out)
     for r in range(3):
-        W[18 + r, b] = meas_out[r, b]
-        W[21 + r, b] = fd_rig[r, b]
+        for b in range(B):
+            W[18 + r, b] = meas_out[r, b]
+            W[21 + r, b] = fd_rig[r, b]
     # --- controller (eqs 2.4–2.7, integrators folded in), ±20 N / ±4 N·m
-    for r in range(6):
-        c = _row(Kp, Ki, Kv, r, W, b, 0)
-        if use_thd:
+    cmd = zn[0:6]
+    _rows(Kp, Ki, Kv, W, 0, cmd)
+    if use_thd:
+        for r in range(6):
             for k in range(Tp[r], Tp[r + 1]):
-                c += Tv[k] * th_d[Ti[k], b]
-        W[33 + r, b] = min(max(c, -wlim[r]), wlim[r])
+                for b in range(B):
+                    cmd[r, b] += Tv[k] * th_d[Ti[k], b]
+    for r in range(6):
+        for b in range(B):
+            W[33 + r, b] = min(max(cmd[r, b], -wlim[r]), wlim[r])
     # --- plant, integrators and anchor (held subject velocity)
-    for r in range(21):
-        zn[r] = _row(Mp, Mi, Mv, r, W, b, 0)
+    _rows(Mp, Mi, Mv, W, 0, zn)
     if use_thd:
         for r in range(3):
-            zn[15 + r] -= th_d[r, b] * dt
+            for b in range(B):
+                zn[15 + r, b] -= th_d[r, b] * dt
     for r in range(18):
-        W[r, b] = zn[r]
+        for b in range(B):
+            W[r, b] = zn[r, b]
     if move_anchor:
         for r in range(3):
-            W[39 + r, b] = zn[18 + r]
+            for b in range(B):
+                W[39 + r, b] = zn[18 + r, b]
     # --- faults (exact)
-    p0, p1, p2 = W[0, b], W[1, b], W[2, b]
-    out_ws[b] = (p0 * p0 + p1 * p1 + p2 * p2 > r2) or max(abs(W[3, b]), abs(W[4, b]), abs(W[5, b])) > ang
-    fnn = n0x * f0 + n0y * f1 + n0z * f2
-    sq = f0 * f0 + f1 * f1 + f2 * f2
-    sat[b] = abs(fnn) > max_n or sq - fnn * fnn > max_s2
+    for b in range(B):
+        p0, p1, p2 = W[0, b], W[1, b], W[2, b]
+        out_ws[b] = (p0 * p0 + p1 * p1 + p2 * p2 > r2) or max(abs(W[3, b]), abs(W[4, b]), abs(W[5, b])) > ang
+        f0, f1, f2 = W[25, b], W[26, b], W[27, b]
+        fnn = n0x * f0 + n0y * f1 + n0z * f2
+        sq = f0 * f0 + f1 * f1 + f2 * f2
+        sat[b] = abs(fnn) > max_n or sq - fnn * fnn > max_s2
 
 
 @njit(cache=True)
-def rig_tick(W, mats, geo, zn, vals, prm, sens, state, noise, fd_rig, th_d, use_thd, move_anchor, meas_out,
-             out_ws, sat):
-    """One tick of every lane (``SimRig.step``)."""
-    for b in range(W.shape[1]):
-        lane_tick(b, W, mats, geo, zn, vals, prm, sens, state, noise, fd_rig, th_d, use_thd, move_anchor,
-                  meas_out, out_ws, sat)
-
-
-@njit(cache=True)
-def run_ticks(W, mats, geo, zn, vals, prm, sens, state, noise_block, meas6, out_ws, sat, fd_rig, th_d,
+def run_ticks(W, mats, geo, zn, q, prm, sens, state, noise_block, meas6, out_ws, sat, fd_rig, th_d,
               R, cnt, clock, every, resume,
               buf, traj, tp, f_from, f_to, smooth, active, ending, pending, flags, meas_d, max_n):
     """Run whole ticks of ``trajectory.run_trajectories`` until something needs Python.
@@ -201,8 +202,7 @@ def run_ticks(W, mats, geo, zn, vals, prm, sens, state, noise_block, meas6, out_
                 for j in range(3):
                     fd_rig[j, b] = (R[j, 0] * buf[cnt[2], 19, b] + R[j, 1] * buf[cnt[2], 20, b]
                                     + R[j, 2] * buf[cnt[2], 21, b])
-                lane_tick(b, W, mats, geo, zn, vals, prm, sens, state, noise, fd_rig, th_d, False, not subj,
-                          meas6, out_ws, sat)
+            rig_tick(W, mats, geo, zn, q, prm, sens, state, noise, fd_rig, th_d, False, not subj, meas6, out_ws, sat)
             if subj:
                 return SUBJECT, n
         resume = False

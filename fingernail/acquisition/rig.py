@@ -252,7 +252,7 @@ class SimRig:
         self._sens = (dt, c1, a1, c2, a2, self._first_order, float(self._adc_lsb), float(fl._r2),
                       float(fp.workspace_angle_rad), float(sp.max_normal_N), float(sp.max_shear_N) ** 2,
                       *(float(x) for x in self.n0))
-        self._geo, self._zn, self._vals = np.zeros(20), np.zeros(21), np.zeros(6)
+        self._geo, self._zn, self._q = np.zeros((20, self.B)), np.zeros((21, self.B)), np.zeros((6, self.B))
         self._out, self._sat = np.zeros(self.B, bool), np.zeros(self.B, bool)
         self._zero3 = np.zeros((3, self.B))
 
@@ -363,10 +363,10 @@ class SimRig:
                           out, sat, bool(out.any() or sat.any()))
 
     def _kernel_args(self) -> tuple:
-        """The rig's arrays as :func:`~fingernail.acquisition.kernels.lane_tick` takes them
+        """The rig's arrays as :func:`~fingernail.acquisition.kernels.rig_tick` takes them
         (rebuilt per call: the reference tick rebinds some state arrays)."""
         sen = self.sensor
-        return (self._W, self._mats, self._geo, self._zn, self._vals, self._prm, self._sens,
+        return (self._W, self._mats, self._geo, self._zn, self._q, self._prm, self._sens,
                 (self.stuck, self.slipping, sen._z1, sen._z2))
 
     def _subject_update(self) -> None:
