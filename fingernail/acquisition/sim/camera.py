@@ -315,13 +315,14 @@ def _apply_affine(M: np.ndarray, pts: np.ndarray) -> np.ndarray:
 # ----------------------------------------------------------------------------- render
 
 @njit(cache=True)
-def _add_pulse(patch, pm0, pm1, a0, a1, remain):
-    """``patch += (a0·pm0 + a1·pm1) · remain``: the pulse where blood remains ((Hp, Wp, 4), remain (Hp, Wp))."""
+def _add_pulse(out, patch, pm0, pm1, a0, a1, remain):
+    """``out = patch + (a0·pm0 + a1·pm1) · remain``: the pulse where blood remains
+    ((Hp, Wp, 4); remain (Hp, Wp)). One pass: these arrays do not fit in the cache."""
     for y in range(patch.shape[0]):
         for x in range(patch.shape[1]):
             r = remain[y, x]
             for c in range(4):
-                patch[y, x, c] += (pm0[y, x, c] * a0 + pm1[y, x, c] * a1) * r
+                out[y, x, c] = patch[y, x, c] + (pm0[y, x, c] * a0 + pm1[y, x, c] * a1) * r
 
 
 @njit(cache=True)
@@ -403,17 +404,12 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Po
     st = _static(subject, camera, led)
     x0, y0, w, h = camera.window
 
-    # (i) colour: precomputed maps weighted by sigmoid responses of the lagged force
-    patch = st["patch"].copy()
-    feff = perfusion.colour_force_N if hasattr(perfusion, "colour_force_N") else perfusion.force_eff_N
-    resp = [cm.response(feff) for cm in subject.colour_maps]
-    for cm, m, s in zip(subject.colour_maps, st["maps"], resp):
-        if s != 0.0:
-            view = patch[cm.rows, cm.cols]
-            cv2.scaleAdd(m, float(s), view, dst=view)
+    # (i) colour: precomputed maps weighted by sigmoid responses of the lagged force, and the
     # cardiac pulse + vasomotion: more blood darkens the perfused tissue, less so where the
     # force-response maps have blanched it (remaining blood b = 1 − Σ s_k blanch_k; pulsatile
     # volume taken proportional to local blood volume, so pooled regions pulse up to 2× more)
+    feff = perfusion.colour_force_N if hasattr(perfusion, "colour_force_N") else perfusion.force_eff_N
+    resp = [cm.response(feff) for cm in subject.colour_maps]
     v = subject.physio.blood_signal(t_s) if st["pulse_maps"] else np.zeros(2)
     if np.any(v != 0.0):
         remain = np.ones(subject.patch_shape, np.float32)     # 1 − Σ s_k blanch_k
@@ -421,7 +417,15 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Po
             if s != 0.0:
                 view = remain[cm.rows, cm.cols]
                 cv2.scaleAdd(fr, -float(s), view, dst=view)
-        _add_pulse(patch, st["pulse_maps"][0], st["pulse_maps"][1], np.float32(-v[0]), np.float32(-v[1]), remain)
+        patch = np.empty_like(st["patch"])
+        _add_pulse(patch, st["patch"], st["pulse_maps"][0], st["pulse_maps"][1], np.float32(-v[0]),
+                   np.float32(-v[1]), remain)
+    else:
+        patch = st["patch"].copy()
+    for cm, m, s in zip(subject.colour_maps, st["maps"], resp):
+        if s != 0.0:
+            view = patch[cm.rows, cm.cols]
+            cv2.scaleAdd(m, float(s), view, dst=view)
 
     # (ii) geometry: deformation field and pose, one remap
     c = subject.displacement_coefficients(f).astype(np.float32)
