@@ -22,3 +22,8 @@ simulation:
 analysis:
   variants: [75_rgb]
   simulated_annotator: true
+  # beyond the dissertation (faithful: interpolation linear, snap_radius_px 0): follow
+  # curves between sparse clicks and snap each landmark onto the clicked edge
+  smoothing:
+    interpolation: smoothing_spline
+    snap_radius_px: 6

@@ -123,31 +123,53 @@ def read_used_annotations(directory: str | os.PathLike[str]) -> dict[int, Any]:
 
 
 def smooth_landmarks_table(annotations: dict[int, Any], points: str,
-                           interpolation: str = "linear") -> pd.DataFrame:
+                           interpolation: str = "linear", images: dict[int, np.ndarray] | None = None,
+                           snap_radius_px: float = 0.0) -> pd.DataFrame:
     """Landmarks of annotated images as a table (one row per image).
 
     ``interpolation`` is passed to :func:`fingernail.contours.smooth_landmarks`
-    (``linear`` = the dissertation's B.1–B.5).
+    (``linear`` = the dissertation's B.1–B.5). With ``snap_radius_px > 0`` each landmark is
+    then snapped onto the image edge (:mod:`fingernail.edge_snap`; ``images`` by number are
+    required) and the row records ``snap_rms_px``, the RMS distance moved.
     """
     from fingernail.contours import ContourError, smooth_landmarks
+    from fingernail.edge_snap import SnapParams, snap_landmarks
 
+    snap = SnapParams(radius_px=float(snap_radius_px))
+    if snap.enabled and images is None:
+        raise ValueError("snapping landmarks to edges needs the annotated images")
     rows = []
     for number, a in sorted(annotations.items()):
         try:
             lm = smooth_landmarks(a.finger, a.nail, points, interpolation=interpolation)
         except ContourError as exc:
             raise DataError(a.image, f"clicked contours cannot be smoothed: {exc}") from None
-        rows.append({"image": int(number), "points": lm.points.ravel().tolist(), "n_finger": lm.n_finger,
+        pts, moved = lm.points, np.zeros(len(lm.points))
+        if snap.enabled:
+            pts, moved = snap_landmarks(images[int(number)], lm.points, lm.n_finger, snap, lm.finger_segments)
+        rows.append({"image": int(number), "points": pts.ravel().tolist(), "n_finger": lm.n_finger,
                      "n_nail": lm.n_nail, "variant": lm.variant,
-                     "finger_segments": [list(s) for s in lm.finger_segments]})
+                     "finger_segments": [list(s) for s in lm.finger_segments],
+                     "snap_rms_px": float(np.sqrt(np.mean(moved ** 2)))})
     return pd.DataFrame(rows)
 
 
 def smooth_contours_stage(annotations_dir: str, variant: str, out_path: str,
-                          interpolation: str = "linear") -> pd.DataFrame:
-    """Rule smooth_contours: clicked contours -> smoothed landmarks of ``variant``."""
+                          interpolation: str = "linear", snap_radius_px: float = 0.0,
+                          session_dir: str | None = None) -> pd.DataFrame:
+    """Rule smooth_contours: clicked contours -> smoothed landmarks of ``variant``.
+
+    Snapping to edges (``snap_radius_px > 0``) reads the annotated images from ``session_dir``.
+    """
     v = Variant.parse(variant)
-    table = smooth_landmarks_table(read_used_annotations(annotations_dir), v.points, interpolation)
+    annotations = read_used_annotations(annotations_dir)
+    images = None
+    if snap_radius_px > 0:
+        if session_dir is None:
+            raise ValueError("snap_radius_px > 0 needs session_dir to read the annotated images")
+        numbers = sorted(int(k) for k in annotations)
+        images = dict(zip(numbers, load_images(read_session(session_dir), numbers)))
+    table = smooth_landmarks_table(annotations, v.points, interpolation, images, snap_radius_px)
     write_parquet(out_path, table)
     return table
 
@@ -174,7 +196,7 @@ def register_stage(session_dir: str, forces_path: str, landmarks_path: str, aam_
                    truth_dir: str | None, out_path: str, variant: str, study_seed: int,
                    allow_simulated: bool, max_passes: int = 3, jump_factor: float = 1.5,
                    group_method: str = "all", interpolation: str = "linear",
-                   progress: bool = True) -> pd.DataFrame:
+                   snap_radius_px: float = 0.0, progress: bool = True) -> pd.DataFrame:
     """Rule register: every image in capture order, with the refinement loop of §3.4.6."""
     from fingernail.aam import AAM
     from fingernail.registration import RegistrationParams, register_dataset
@@ -194,7 +216,8 @@ def register_stage(session_dir: str, forces_path: str, landmarks_path: str, aam_
     def annotate(index: int) -> None:
         a, source = src.get(numbers[index])
         log.info("refinement: image %s annotated (%s) and added to the training set", a.image, source)
-        extra.append(smooth_landmarks_table({numbers[index]: a}, v.points, interpolation))
+        extra.append(smooth_landmarks_table({numbers[index]: a}, v.points, interpolation,
+                                            {numbers[index]: images[index]}, snap_radius_px))
 
     def build(train: list[int]):
         if not extra:

@@ -35,11 +35,14 @@ rule annotate_training:
 
 rule smooth_contours:
     input:
+        session=get_session_json,
+        images=get_session_images,
         annotations=RES + "/annotations",
     output:
         landmarks=RES + "/landmarks/{variant}.parquet",
     params:
         interpolation=config["analysis"]["smoothing"]["interpolation"],
+        snap_radius_px=config["analysis"]["smoothing"]["snap_radius_px"],
     log:
         "logs/smooth_contours/" + SID + "_{variant}.log",
     script:
@@ -76,6 +79,7 @@ rule register:
         seed=config["study"]["seed"],
         registration=config["analysis"]["registration"],
         interpolation=config["analysis"]["smoothing"]["interpolation"],
+        snap_radius_px=config["analysis"]["smoothing"]["snap_radius_px"],
     log:
         "logs/register/" + SID + "_{variant}.log",
     benchmark:

@@ -10,4 +10,5 @@ with rule_logging(snakemake.log[0]) as log:  # noqa: F821 (injected by Snakemake
                    sm.params.truth_dir or None, sm.output.registration, sm.wildcards.variant,
                    sm.params.seed, sm.params.allow_simulated, max_passes=reg["max_passes"],
                    jump_factor=reg["jump_factor"], group_method=reg["group_method"],
-                   interpolation=sm.params.interpolation)
+                   interpolation=sm.params.interpolation,
+                   snap_radius_px=sm.params.snap_radius_px)

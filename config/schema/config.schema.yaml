@@ -109,6 +109,10 @@ properties:
           interpolation:
             enum: [linear, spline, smoothing_spline]
             default: linear
+          snap_radius_px:
+            type: number
+            minimum: 0
+            default: 0
       training:
         type: object
         additionalProperties: false
