@@ -8,6 +8,9 @@ writing included, on one core, and prints
     cpu_realtime_factor = the same over the process's CPU time (less sensitive to a loaded machine)
     active_factor   = time the rig ran trajectories / wall time
 
+The compiled kernels (numba) are cached on disk; the first run after a fresh checkout or a
+change to one of them compiles it as well (≈ 20 s in all), so measure the second run.
+
 Usage: python scripts/bench_rig.py [--grid cartesian|cylindrical] [--finger index|thumb] [--seed N]
 """
 
