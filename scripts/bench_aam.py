@@ -22,6 +22,8 @@ bandwidth: the load average is printed); the wall-clock median is on the line be
 ``--interpolation`` (``linear``, the dissertation's, ``spline`` or ``smoothing_spline``) is
 the contour interpolation of the click-derived landmarks; landmarks from the dense true contours
 (~1 px samples, where linear interpolation is exact) always use ``linear``.
+``--snap-radius-px`` (0: off, the dissertation) snaps the click-derived landmarks onto the
+image edge (:mod:`fingernail.edge_snap`), as ``analysis.smoothing.snap_radius_px`` does.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
+from dataclasses import replace  # noqa: E402
 import time  # noqa: E402
 
 import cv2  # noqa: E402
@@ -45,6 +48,7 @@ from fingernail.contours import CLICK_SIGMA_PX, INTERPOLATIONS  # noqa: E402
 from fingernail.acquisition.sim import (CameraParams, Perfusion, make_subject,  # noqa: E402
                                         render, simulate_annotation)
 from fingernail.acquisition.sim import Pose as CamPose  # noqa: E402
+from fingernail.edge_snap import SnapParams, snap_landmarks  # noqa: E402
 from fingernail.regerror import landmark_error_vs_truth  # noqa: E402
 
 
@@ -83,6 +87,8 @@ def main() -> None:
                     choices=("dissertation", "cootes"))
     ap.add_argument("--interpolation", default="linear", choices=INTERPOLATIONS,
                     help="contour interpolation of the click-derived landmarks")
+    ap.add_argument("--snap-radius-px", type=float, default=0.0,
+                    help="snap the click-derived landmarks onto the image edge within this radius (0: off)")
     ap.add_argument("--click-sigma-px", type=float, default=CLICK_SIGMA_PX,
                     help="spline only: expected click scatter (smoothing s = m·σ²)")
     ap.add_argument("--clicks-only", action="store_true",
@@ -111,6 +117,10 @@ def main() -> None:
         evaluate("truth_trained", exact, train, test, args, params, rng, do_init=False)
     lms = [smooth_landmarks(a.finger, a.nail, args.points, interpolation=args.interpolation,
                             click_sigma_px=args.click_sigma_px) for a in clicks]
+    if args.snap_radius_px > 0:
+        snap = SnapParams(radius_px=args.snap_radius_px)
+        lms = [replace(lm, points=snap_landmarks(img, lm.points, lm.n_finger, snap, lm.finger_segments)[0])
+               for lm, (img, _) in zip(lms, train)]
     evaluate("click_trained", lms, train, test, args, params, rng, do_init=True, final=True)
 
 
