@@ -19,7 +19,12 @@ for each landmark, along the contour normal:
    not the one that was clicked; sub-pixel position by the centroid of the peak's upper half;
 5. no qualifying edge → the landmark stays where the clicks put it.
 
-``radius_px = 0`` (the configuration default of the paper config) is the faithful path.
+
+Each landmark snaps on its own: overruling moves that differ from the neighbours' median
+(landmarks are ~20 px apart and the corner cut varies between them) made the landmarks of
+the default study's training images worse, 0.59 → 0.96 px median against truth.
+
+``radius_px = 0`` (the schema default) is the faithful path; the shipped configs use 6 px.
 """
 
 from __future__ import annotations
@@ -120,8 +125,6 @@ def snap_contour(image: np.ndarray, points: np.ndarray, closed: bool,
                      cv2.INTER_CUBIC, borderMode=cv2.BORDER_REPLICATE)
     prof = prof.reshape(len(pts), len(off), -1).astype(np.float64)
     g = np.sqrt((np.gradient(prof, params.step_px, axis=1) ** 2).sum(-1))  # (n, K)
-    peak = g.max(1, keepdims=True)
-    typical = float(np.median(peak))
     # pixel-period ripples of a quantised image are not edges: smooth the profile (σ 0.5 px)
     g = gaussian_filter1d(g, 0.5 / params.step_px, axis=1, mode="nearest")
     peak = g.max(1, keepdims=True)
@@ -133,7 +136,8 @@ def snap_contour(image: np.ndarray, points: np.ndarray, closed: bool,
                     & (g[:, 1:-1] >= params.min_relative * peak[:, :1])
                     & (g[:, 1:-1] >= params.min_contour * typical) & (g[:, 1:-1] > floor))
     found = loc.any(1)
-    k = np.argmin(np.where(loc, np.abs(off)[None, :], np.inf), axis=1)
+    # nearest wins; an exact tie goes to the outer side (+normal) by a hair
+    k = np.argmin(np.where(loc, np.abs(off)[None, :] - 1e-9 * off[None, :], np.inf), axis=1)
     # sub-pixel: centroid of the peak's upper half within ±1 px (robust to flat tops)
     win = np.clip(k[:, None] + np.arange(-half, half + 1)[None, :], 0, len(off) - 1)
     rows = np.arange(len(pts))[:, None]

@@ -2,6 +2,7 @@
 
 from fingernail.acquisition.session import SessionConfig, run_session
 from fingernail.acquisition.sim import CameraParams
+from fingernail.acquisition.sim.pose import FingerMotionParams
 from fingernail.workflow import rule_logging
 
 sm = snakemake  # noqa: F821 (injected by Snakemake)
@@ -14,7 +15,8 @@ with rule_logging(sm.log[0]) as log:
     grid = sim.get("grid", "random")
     cfg = SessionConfig(subject=sm.wildcards.subject, finger=sm.wildcards.finger, led=sm.wildcards.led,
                         study_seed=int(sm.params.seed), grid=None if grid == "random" else grid,
-                        grid_density=sim.get("grid_density", "full"), camera=camera)
+                        grid_density=sim.get("grid_density", "full"), camera=camera,
+                        finger_motion=FingerMotionParams(enabled=bool(sim.get("finger_motion", True))))
     s = run_session(cfg, sm.params.raw_root, sm.params.truth_root, overwrite=True)
     log.info("%s: %d images, grid %s, region order %s, %d fault(s); simulated %.0f s (active %.0f s) "
              "in %.1f s wall (physics %.1f s, render+write %.1f s)", s.session.id, s.session.n_images,

@@ -377,8 +377,8 @@ def test_finger_motion_moves_the_nail_with_the_finger(index, thumb):
     ppm = index.px_per_mm
     # index points up: lateral → image +x, distal → image −y, towards the camera → larger
     p = finger_motion_pose(np.array([1e-3, 0, 0]), ppm, 0.0)
-    assert p.tx_px == pytest.approx(ppm, rel=1e-6) and abs(p.ty_px) < 1e-6
-    assert p.theta_rad == pytest.approx(np.arctan(1 / 80))        # about the MCP, 8 cm proximal
+    assert p.tx_px == pytest.approx(ppm * 72 / 80, rel=1e-6) and abs(p.ty_px) < 1e-6  # nail 8 mm from the tip
+    assert p.theta_rad == pytest.approx(np.arcsin(1 / 80))        # about the MCP, 8 cm proximal
     p = finger_motion_pose(np.array([0, 2e-3, 1.5e-3]), ppm, 0.0)
     assert p.ty_px == pytest.approx(-2 * ppm, rel=1e-6) and p.theta_rad == 0
     assert p.scale == pytest.approx(150 / 148.5)

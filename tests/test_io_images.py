@@ -26,3 +26,17 @@ def test_gray_image_is_rejected(tmp_path):
     cv2.imwrite(str(tmp_path / "000002.png"), np.zeros((4, 4), np.uint8))
     with pytest.raises(DataError, match="000002.png: expected a 3-channel RGB image"):
         read_image(tmp_path / "000002.png")
+
+
+def test_png_bytes_rejects_what_png_cannot_hold_and_accepts_either_byte_order():
+    import cv2
+
+    from fingernail.io.images import png_bytes
+
+    for bad in (np.zeros((4, 5, 3), np.float32), np.zeros((4, 5), np.uint8), np.zeros((4, 5, 3), np.int16)):
+        with pytest.raises(ValueError, match="uint8/uint16"):
+            png_bytes(bad)
+    img = np.arange(4 * 5 * 3, dtype=np.uint16).reshape(4, 5, 3) * 1000
+    for arr in (img, img.astype(">u2")):
+        back = cv2.imdecode(np.frombuffer(png_bytes(arr), np.uint8), cv2.IMREAD_UNCHANGED)[:, :, ::-1]
+        np.testing.assert_array_equal(back, img)

@@ -56,6 +56,9 @@ properties:
       grid_density:
         enum: [full, coarse]
         default: full
+      finger_motion:
+        type: boolean
+        default: true
       camera:
         type: object
         additionalProperties: false

@@ -54,8 +54,9 @@ def png_bytes(rgb: np.ndarray) -> bytes:
     """
     from fingernail.io._deflate import zlib_compress
 
+    _check_rgb(rgb)
     h, w, _ = rgb.shape
-    rows = np.ascontiguousarray(rgb, ">u2" if rgb.dtype == np.uint16 else np.uint8).view(np.uint8).reshape(h, -1)
+    rows = np.ascontiguousarray(rgb, ">u2" if rgb.dtype.itemsize == 2 else np.uint8).view(np.uint8).reshape(h, -1)
     raw = np.empty((h, rows.shape[1] + 1), np.uint8)
     raw[:, 0] = 2                                     # filter type 2: up
     raw[0, 1:] = rows[0]
@@ -69,8 +70,12 @@ def _chunk(kind: bytes, data: bytes) -> bytes:
     return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(data, zlib.crc32(kind)))
 
 
+def _check_rgb(rgb: np.ndarray) -> None:
+    # any byte order of 16-bit samples is fine (PNG stores them big-endian)
+    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype.kind != "u" or rgb.dtype.itemsize not in (1, 2):
+        raise ValueError(f"expected an (h, w, 3) uint8/uint16 image, got {rgb.shape} {rgb.dtype}")
+
+
 def write_image(path: str | os.PathLike[str], rgb: np.ndarray) -> None:
     """Write an RGB ``uint8``/``uint16`` image as a lossless PNG atomically (see :func:`png_bytes`)."""
-    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype not in (np.uint8, np.uint16):
-        raise ValueError(f"expected an (h, w, 3) uint8/uint16 image, got {rgb.shape} {rgb.dtype}")
     write_bytes(path, png_bytes(rgb))

@@ -17,7 +17,10 @@ phalanx and the subject moves the finger to keep the flotor in the workspace (§
 the finger's displacement at the rig (simulated by :mod:`fingernail.acquisition.rig`)
 moves the nail in the image: lateral/distal displacement translates it, the lateral part
 also turns the finger about the MCP joint 8 cm proximal (§2.3.2), and motion towards the
-camera magnifies it. :func:`compose` stacks that on the restraint drift above.
+camera magnifies it. :func:`compose` stacks that on the restraint drift above; the truth
+pose of an image is that composition. The subject places the finger afresh at the start of
+each trajectory and after a fault, so its displacement then returns to zero: a step of up
+to tens of px that the truth's ``jump`` flag (the restraint process only) does not mark.
 """
 
 from __future__ import annotations
@@ -99,7 +102,11 @@ class FingerMotionParams:
         ``False`` keeps the finger still in the image (the restraint drift only).
     mcp_lever_mm :
         Distance from the MCP joint to the fingertip, the pivot of lateral motion
-        (8 cm, §2.3.2).
+        (8 cm, §2.3.2; used for the thumb too, for want of a figure).
+    nail_to_tip_mm :
+        Distance from the nail centre back from the fingertip (the pad's contact point):
+        turning about the MCP, the nail centre moves ``(L − a)/L`` of the tip's lateral
+        displacement.
     camera_distance_mm :
         Working distance from the lens to the nail; motion towards the camera magnifies the
         finger by ``D / (D − dz)``. The dissertation does not state it; 150 mm is the
@@ -109,6 +116,7 @@ class FingerMotionParams:
 
     enabled: bool = True
     mcp_lever_mm: float = 80.0
+    nail_to_tip_mm: float = 8.0
     camera_distance_mm: float = 150.0
 
 
@@ -133,12 +141,15 @@ def finger_motion_pose(displacement_m: np.ndarray, px_per_mm: float, ref_angle_r
     d_mm = 1e3 * np.asarray(displacement_m, float)
     if not p.enabled or not np.all(np.isfinite(d_mm)):
         return Pose()
-    # canonical patch: +x lateral, −y distal; then the patch's rotation into the frame
-    c, s = np.cos(ref_angle_rad), np.sin(ref_angle_rad)
-    t = np.array([[c, -s], [s, c]]) @ np.array([d_mm[0], -d_mm[1]]) * px_per_mm
     # a lateral tip displacement about a pivot proximal to the nail turns the finger's
-    # distal end towards +x: positive (clockwise, y down) in-plane rotation
-    theta = float(np.arctan2(d_mm[0], p.mcp_lever_mm))
+    # distal end towards +x: positive (clockwise, y down) in-plane rotation; the nail
+    # centre, nearer the pivot, moves (L − a)/L as far laterally
+    theta = float(np.arcsin(np.clip(d_mm[0] / p.mcp_lever_mm, -1.0, 1.0)))
+    lateral = d_mm[0] * (p.mcp_lever_mm - p.nail_to_tip_mm) / p.mcp_lever_mm
+    # canonical patch: +x lateral, −y distal; then the patch's rotation into the frame.
+    # Magnification is taken about the nail centre (the finger fills the middle of the view)
+    c, s = np.cos(ref_angle_rad), np.sin(ref_angle_rad)
+    t = np.array([[c, -s], [s, c]]) @ np.array([lateral, -d_mm[1]]) * px_per_mm
     scale = float(p.camera_distance_mm / (p.camera_distance_mm - d_mm[2]))
     return Pose(float(t[0]), float(t[1]), theta, scale)
 
