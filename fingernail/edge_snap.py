@@ -12,13 +12,13 @@ for each landmark, along the contour normal:
    ``step_px`` over ``±radius_px`` (``cv2.remap``, all landmarks at once);
 3. the colour gradient magnitude along that profile (norm over channels of the
    derivative), so the edge may change polarity and colour around the contour;
-4. the *nearest* local maximum (of the profile smoothed by σ = 0.5 px) that is at least ``min_relative`` of the profile's
-   strongest and at least ``min_contour`` of the contour's typical edge strength (the
-   median over its landmarks of their strongest), above a noise floor — nearest, because a second, stronger
-   edge close by (the free margin beyond the nail bed, the restraint beside the finger) is
-   not the one that was clicked; sub-pixel position by the centroid of the peak's upper half;
+4. the *nearest* local maximum of that profile (smoothed by σ = 0.5 px) that is at least
+   ``min_relative`` of the profile's strongest, at least ``min_contour`` of the contour's
+   typical edge strength (the median over its landmarks of their strongest) and above a
+   noise floor — nearest, because a second, stronger edge close by (the free margin beyond
+   the nail bed, the restraint beside the finger) is not the one that was clicked;
+   sub-pixel position by the centroid of the peak's upper half;
 5. no qualifying edge → the landmark stays where the clicks put it.
-
 
 Each landmark snaps on its own: overruling moves that differ from the neighbours' median
 (landmarks are ~20 px apart and the corner cut varies between them) made the landmarks of
@@ -97,9 +97,8 @@ def snap_contour(image: np.ndarray, points: np.ndarray, closed: bool,
     Parameters
     ----------
     image :
-        ``(H, W)`` or ``(H, W, C)`` image the contour was clicked on (any dtype); pass it
-        through :func:`_prepare` once when snapping several contours (see
-        :func:`snap_landmarks`).
+        ``(H, W)`` or ``(H, W, C)`` float32 image the contour was clicked on, already
+        blurred as wanted (:func:`snap_landmarks` blurs once for all contours of an image).
     points :
         ``(n, 2)`` ``(x, y)`` landmarks of one contour, in order.
     closed :

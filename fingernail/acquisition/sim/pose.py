@@ -40,10 +40,15 @@ class Pose:
     scale: float = 1.0
 
 
+def rotation(theta_rad: float) -> np.ndarray:
+    """2×2 rotation by ``theta_rad`` (clockwise on screen in the y-down image frame)."""
+    c, s = np.cos(theta_rad), np.sin(theta_rad)
+    return np.array([[c, -s], [s, c]])
+
+
 def pose_matrix(pose: Pose, centre_xy: tuple[float, float]) -> np.ndarray:
     """2×3 affine matrix ``p' = c + s R(theta) (p - c) + t`` of ``pose`` about ``centre_xy``."""
-    c, s = np.cos(pose.theta_rad), np.sin(pose.theta_rad)
-    r = pose.scale * np.array([[c, -s], [s, c]])
+    r = pose.scale * rotation(pose.theta_rad)
     cx = np.asarray(centre_xy, float)
     t = cx - r @ cx + np.array([pose.tx_px, pose.ty_px])
     return np.hstack([r, t[:, None]])
@@ -86,8 +91,7 @@ class PoseParams:
 
 def compose(outer: Pose, inner: Pose) -> Pose:
     """The pose of applying ``inner`` and then ``outer`` (both about the same centre), exactly."""
-    c, s = np.cos(outer.theta_rad), np.sin(outer.theta_rad)
-    t = outer.scale * np.array([[c, -s], [s, c]]) @ np.array([inner.tx_px, inner.ty_px])
+    t = outer.scale * rotation(outer.theta_rad) @ np.array([inner.tx_px, inner.ty_px])
     return Pose(float(outer.tx_px + t[0]), float(outer.ty_px + t[1]),
                 float(outer.theta_rad + inner.theta_rad), float(outer.scale * inner.scale))
 
@@ -148,8 +152,7 @@ def finger_motion_pose(displacement_m: np.ndarray, px_per_mm: float, ref_angle_r
     lateral = d_mm[0] * (p.mcp_lever_mm - p.nail_to_tip_mm) / p.mcp_lever_mm
     # canonical patch: +x lateral, −y distal; then the patch's rotation into the frame.
     # Magnification is taken about the nail centre (the finger fills the middle of the view)
-    c, s = np.cos(ref_angle_rad), np.sin(ref_angle_rad)
-    t = np.array([[c, -s], [s, c]]) @ np.array([lateral, -d_mm[1]]) * px_per_mm
+    t = rotation(ref_angle_rad) @ np.array([lateral, -d_mm[1]]) * px_per_mm
     scale = float(p.camera_distance_mm / (p.camera_distance_mm - d_mm[2]))
     return Pose(float(t[0]), float(t[1]), theta, scale)
 
