@@ -21,6 +21,8 @@ simulation:
     bits: 8
 analysis:
   variants: [75_rgb]
+  # force models validated on each variant (fingernail.models.MODELS)
+  models: [eigennail, fixed_crop]
   simulated_annotator: true
   # beyond the dissertation (faithful: interpolation linear, snap_radius_px 0): follow
   # curves between sparse clicks and snap each landmark onto the clicked edge

@@ -1,5 +1,5 @@
 # Helpers shared by every rule file: the study's sessions, path patterns, wildcard
-# constraints and the get_* input functions.
+# constraints and the get_* input functions. Paths follow docs/architecture.md.
 import os
 
 # One BLAS/OpenMP thread per job: `snakemake -j2` runs two jobs on the two cores, and
@@ -7,8 +7,10 @@ import os
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
+from fingernail import vocab
+from fingernail.io.logs import trajectory_log_name
 from fingernail.io.paths import SessionId
-from fingernail.io.session import REGION_ORDER_LENGTH
+from fingernail.models import MODELS, get_model
 
 DATA = config["data_dir"]
 RESULTS = config["results_dir"]
@@ -20,73 +22,114 @@ SESSIONS = [
     for finger in config["study"]["fingers"]
     for led in config["study"]["leds"]
 ]
-
-# {subject}/{finger}_{led} patterns of ARCHITECTURE.md
-RAW = DATA + "/raw/{subject}/{finger}_{led}"
-TRUTH = DATA + "/truth/{subject}/{finger}_{led}"
-RES = RESULTS + "/{subject}/{finger}_{led}"
 SID = "{subject}/{finger}_{led}"
-TRAJECTORIES = [f"{k:02d}" for k in range(1, REGION_ORDER_LENGTH + 1)]
-
-
 VARIANTS = config["analysis"]["variants"]
+MODEL_NAMES = config["analysis"]["models"]
 # the study summary is made for the standard model when it is configured, else the first
-STANDARD = "75_rgb" if "75_rgb" in VARIANTS else VARIANTS[0]
+STANDARD = str(vocab.STANDARD_VARIANT) if str(vocab.STANDARD_VARIANT) in VARIANTS else VARIANTS[0]
 
 
 wildcard_constraints:
-    subject=r"S\d{2,3}",
-    finger="index|thumb",
-    led="white|green",
-    variant=r"(75|50|25|15|6|sides)_(rgb|gray|red|green|blue)",
+    subject=vocab.SUBJECT_PATTERN,
+    finger="|".join(vocab.FINGERS),
+    led="|".join(vocab.LEDS),
+    variant=vocab.variant_pattern(),
+    model="|".join(MODELS),
 
 
-def session_targets(pattern, subject=None):
-    """Expand a {subject}/{finger}_{led} pattern over the study's sessions (or one subject's)."""
+def raw(name=""):
+    """A file of the session's raw data: data/raw/{subject}/{finger}_{led}/<name>."""
+    return f"{DATA}/raw/{SID}/{name}".rstrip("/")
+
+
+def truth(name):
+    """A file of the session's ground truth (simulated sessions only)."""
+    return f"{DATA}/truth/{SID}/{name}"
+
+
+def res(name):
+    """An artefact of the session: results/{subject}/{finger}_{led}/<name>."""
+    return f"{RESULTS}/{SID}/{name}"
+
+
+def study(name):
+    """An artefact of the whole study: results/study/<name>."""
+    return f"{RESULTS}/study/{name}"
+
+
+def log_file(rule_name, suffix=""):
+    """logs/<rule>/{subject}/{finger}_{led}<suffix>.log"""
+    return f"logs/{rule_name}/{SID}{suffix}.log"
+
+
+def benchmark_file(rule_name, suffix=""):
+    """benchmarks/<rule>/{subject}/{finger}_{led}<suffix>.tsv"""
+    return f"benchmarks/{rule_name}/{SID}{suffix}.tsv"
+
+
+def session_targets(pattern, subject=None, **fixed):
+    """Expand a {subject}/{finger}_{led} pattern over the study's sessions (or one subject's);
+    ``fixed`` fills further wildcards (e.g. variant="75_rgb")."""
     return [
-        pattern.format(subject=s.subject, finger=s.finger, led=s.led)
+        pattern.format(subject=s.subject, finger=s.finger, led=s.led, **fixed)
         for s in SESSIONS
         if subject is None or s.subject == subject
     ]
 
 
 def get_session_json(wildcards):
-    return RAW.format(**wildcards) + "/session.json"
+    return raw("session.json").format(**wildcards)
 
 
 def get_session_logs(wildcards):
-    return [RAW.format(**wildcards) + f"/logs/traj_{k}.txt" for k in TRAJECTORIES]
+    return [raw(f"logs/{trajectory_log_name(k)}").format(**wildcards) for k in range(1, vocab.REGION_ORDER_LENGTH + 1)]
 
 
 def get_session_images(wildcards):
     # the directory, not each PNG: their number is known only once the session exists
-    return RAW.format(**wildcards) + "/images"
+    return raw("images").format(**wildcards)
 
 
 def get_truth_dir(wildcards):
     """The session's truth directory when it has (or will have) one, else ''."""
-    d = TRUTH.format(**wildcards)
+    d = truth("").rstrip("/").format(**wildcards)
     return d if SIMULATE or os.path.isdir(d) else ""
 
 
 def get_truth_files(wildcards):
     d = get_truth_dir(wildcards)
-    return [d + "/truth.parquet", d + "/contours.npz"] if d else []
+    return [f"{d}/truth.parquet", f"{d}/contours.npz"] if d else []
 
 
-PER_VARIANT = (
-    RES + "/regerror/{variant}.parquet",
-    RES + "/validation/eigennail/{variant}.parquet",
-    RES + "/validation/eigennail_fixedcrop/{variant}.parquet",
-)
+def get_validation_inputs(wildcards):
+    """What the model's features need: the variant's textures always (forces, image numbers,
+    pixel count); for unregistered crops also the images, forces and training landmarks."""
+    files = {"textures": res("textures/{variant}.npz").format(**wildcards)}
+    if get_model(wildcards.model).features == "fixed_crop":
+        files.update(session=get_session_json(wildcards), images=get_session_images(wildcards),
+                     forces=res("forces.parquet").format(**wildcards),
+                     landmarks=res("landmarks/{variant}.parquet").format(**wildcards))
+    return files
+
+
+def get_summary_inputs(wildcards):
+    """Per data set, the standard variant's registration, its registration error and each
+    configured model's validation (named validation_<model>)."""
+    files = {"registration": session_targets(res("registration/{variant}.parquet"), variant=STANDARD),
+             "regerror": session_targets(res("regerror/{variant}.parquet"), variant=STANDARD)}
+    for m in MODEL_NAMES:
+        files[f"validation_{m}"] = session_targets(res("validation/{model}/{variant}.parquet"), model=m,
+                                                   variant=STANDARD)
+    return files
 
 
 def get_all_targets(subject=None):
     """Every final artefact of the study, or of one subject (without the study summary)."""
-    files = [f for f in session_targets(RES + "/log.parquet", subject)]
+    files = session_targets(res("log.parquet"), subject)
     for variant in VARIANTS:
-        for pattern in PER_VARIANT:
-            files += session_targets(pattern.replace("{variant}", variant), subject)
+        files += session_targets(res("regerror/{variant}.parquet"), subject, variant=variant)
+        for m in MODEL_NAMES:
+            files += session_targets(res("validation/{model}/{variant}.parquet"), subject, model=m, variant=variant)
     if subject is None:
-        files += [RESULTS + "/study/summary.parquet", RESULTS + "/study/figures/force_rms.png"]
+        files += [study("summary.parquet"), study("figures/force_rms.png")]
     return files

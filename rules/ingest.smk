@@ -6,11 +6,11 @@ rule ingest_logs:
         session=get_session_json,
         logs=get_session_logs,
     output:
-        log=RES + "/log.parquet",
+        log=res("log.parquet"),
     log:
-        "logs/ingest_logs/" + SID + ".log",
+        log_file("ingest_logs"),
     benchmark:
-        "benchmarks/ingest_logs/" + SID + ".tsv"
+        benchmark_file("ingest_logs")
     script:
         "../scripts/ingest_logs.py"
 
@@ -19,13 +19,13 @@ rule decode_forces:
     input:
         session=get_session_json,
         images=get_session_images,
-        log=RES + "/log.parquet",
+        log=res("log.parquet"),
     output:
-        forces=RES + "/forces.parquet",
+        forces=res("forces.parquet"),
     log:
-        "logs/decode_forces/" + SID + ".log",
+        log_file("decode_forces"),
     benchmark:
-        "benchmarks/decode_forces/" + SID + ".tsv"
+        benchmark_file("decode_forces")
     threads: 2
     script:
         "../scripts/decode_forces.py"

@@ -3,15 +3,15 @@
 
 rule select_training:
     input:
-        forces=RES + "/forces.parquet",
+        forces=res("forces.parquet"),
     output:
-        training=RES + "/training.parquet",
+        training=res("training.parquet"),
     params:
         seed=config["study"]["seed"],
         session=SID,
         core_shear_N=config["analysis"]["training"]["core_shear_N"],
     log:
-        "logs/select_training/" + SID + ".log",
+        log_file("select_training"),
     script:
         "../scripts/select_training.py"
 
@@ -19,16 +19,16 @@ rule select_training:
 rule annotate_training:
     input:
         session=get_session_json,
-        training=RES + "/training.parquet",
+        training=res("training.parquet"),
         truth=get_truth_files,
     output:
-        annotations=directory(RES + "/annotations"),
+        annotations=directory(res("annotations")),
     params:
         truth_dir=get_truth_dir,
         allow_simulated=config["analysis"]["simulated_annotator"],
         seed=config["study"]["seed"],
     log:
-        "logs/annotate_training/" + SID + ".log",
+        log_file("annotate_training"),
     script:
         "../scripts/annotate_training.py"
 
@@ -37,14 +37,13 @@ rule smooth_contours:
     input:
         session=get_session_json,
         images=get_session_images,
-        annotations=RES + "/annotations",
+        annotations=res("annotations"),
     output:
-        landmarks=RES + "/landmarks/{variant}.parquet",
+        landmarks=res("landmarks/{variant}.parquet"),
     params:
-        interpolation=config["analysis"]["smoothing"]["interpolation"],
-        snap_radius_px=config["analysis"]["smoothing"]["snap_radius_px"],
+        smoothing=config["analysis"]["smoothing"],
     log:
-        "logs/smooth_contours/" + SID + "_{variant}.log",
+        log_file("smooth_contours", "_{variant}"),
     script:
         "../scripts/smooth_contours.py"
 
@@ -52,54 +51,53 @@ rule smooth_contours:
 rule build_aam:
     input:
         session=get_session_json,
-        landmarks=RES + "/landmarks/{variant}.parquet",
+        landmarks=res("landmarks/{variant}.parquet"),
     output:
-        aam=RES + "/aam/{variant}.npz",
+        aam=res("aam/{variant}.npz"),
     log:
-        "logs/build_aam/" + SID + "_{variant}.log",
+        log_file("build_aam", "_{variant}"),
     benchmark:
-        "benchmarks/build_aam/" + SID + "_{variant}.tsv"
+        benchmark_file("build_aam", "_{variant}")
     script:
         "../scripts/build_aam.py"
 
 
-rule register:
+rule register_images:
     input:
         session=get_session_json,
         images=get_session_images,
-        forces=RES + "/forces.parquet",
-        landmarks=RES + "/landmarks/{variant}.parquet",
-        aam=RES + "/aam/{variant}.npz",
+        forces=res("forces.parquet"),
+        landmarks=res("landmarks/{variant}.parquet"),
+        aam=res("aam/{variant}.npz"),
         truth=get_truth_files,
     output:
-        registration=RES + "/registration/{variant}.parquet",
+        registration=res("registration/{variant}.parquet"),
     params:
         truth_dir=get_truth_dir,
         allow_simulated=config["analysis"]["simulated_annotator"],
         seed=config["study"]["seed"],
         registration=config["analysis"]["registration"],
-        interpolation=config["analysis"]["smoothing"]["interpolation"],
-        snap_radius_px=config["analysis"]["smoothing"]["snap_radius_px"],
+        smoothing=config["analysis"]["smoothing"],
     log:
-        "logs/register/" + SID + "_{variant}.log",
+        log_file("register_images", "_{variant}"),
     benchmark:
-        "benchmarks/register/" + SID + "_{variant}.tsv"
+        benchmark_file("register_images", "_{variant}")
     script:
-        "../scripts/register.py"
+        "../scripts/register_images.py"
 
 
 rule extract_textures:
     input:
         session=get_session_json,
         images=get_session_images,
-        registration=RES + "/registration/{variant}.parquet",
-        aam=RES + "/aam/{variant}.npz",
-        forces=RES + "/forces.parquet",
+        registration=res("registration/{variant}.parquet"),
+        aam=res("aam/{variant}.npz"),
+        forces=res("forces.parquet"),
     output:
-        textures=RES + "/textures/{variant}.npz",
+        textures=res("textures/{variant}.npz"),
     log:
-        "logs/extract_textures/" + SID + "_{variant}.log",
+        log_file("extract_textures", "_{variant}"),
     benchmark:
-        "benchmarks/extract_textures/" + SID + "_{variant}.tsv"
+        benchmark_file("extract_textures", "_{variant}")
     script:
         "../scripts/extract_textures.py"

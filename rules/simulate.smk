@@ -7,19 +7,17 @@ if SIMULATE:
 
     rule simulate_session:
         output:
-            session=RAW + "/session.json",
-            logs=[RAW + f"/logs/traj_{k}.txt" for k in TRAJECTORIES],
-            images=directory(RAW + "/images"),
-            truth=TRUTH + "/truth.parquet",
-            contours=TRUTH + "/contours.npz",
+            session=raw("session.json"),
+            logs=[raw(f"logs/{trajectory_log_name(k)}") for k in range(1, vocab.REGION_ORDER_LENGTH + 1)],
+            images=directory(raw("images")),
+            truth=truth("truth.parquet"),
+            contours=truth("contours.npz"),
         params:
             seed=config["study"]["seed"],
             simulation=config.get("simulation", {}),
-            raw_root=DATA + "/raw",
-            truth_root=DATA + "/truth",
         log:
-            "logs/simulate_session/" + SID + ".log",
+            log_file("simulate_session"),
         benchmark:
-            "benchmarks/simulate_session/" + SID + ".tsv"
+            benchmark_file("simulate_session")
         script:
             "../scripts/simulate_session.py"

@@ -1,19 +1,17 @@
 # The study across data sets.
 
 
-rule summarize:
+rule summarize_study:
     input:
-        registration=session_targets(RES + "/registration/" + STANDARD + ".parquet"),
-        regerror=session_targets(RES + "/regerror/" + STANDARD + ".parquet"),
-        eigennail=session_targets(RES + "/validation/eigennail/" + STANDARD + ".parquet"),
-        baseline=session_targets(RES + "/validation/eigennail_fixedcrop/" + STANDARD + ".parquet"),
+        unpack(get_summary_inputs),
     output:
-        summary=RESULTS + "/study/summary.parquet",
-        csv=RESULTS + "/study/summary.csv",
-        figure=RESULTS + "/study/figures/force_rms.png",
+        summary=study("summary.parquet"),
+        csv=study("summary.csv"),
+        figure=study("figures/force_rms.png"),
     params:
         sessions=[str(s) for s in SESSIONS],
+        models=MODEL_NAMES,
     log:
-        "logs/summarize/study.log",
+        "logs/summarize_study/study.log",
     script:
-        "../scripts/summarize.py"
+        "../scripts/summarize_study.py"

@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from fingernail.contours import smooth_landmarks
-from fingernail.regerror import landmark_error_vs_truth
+from fingernail.landmarks.contours import smooth_landmarks
+from fingernail.registration.error import landmark_error_vs_truth
 
 
 def local_to_image(u, v, pose):

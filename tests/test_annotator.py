@@ -12,7 +12,7 @@ from hypothesis import given, settings, strategies as st
 from fingernail.acquisition.sim import (AnnotationError, CameraParams, Perfusion, Pose, make_subject, render,
                                         simulate_annotation)
 from fingernail.acquisition.sim.annotator import annotation_problem, click_density
-from fingernail.contours import smooth_landmarks
+from fingernail.landmarks.contours import smooth_landmarks
 from fingernail.io import read_annotation, write_annotation
 
 CAM = CameraParams(frame_width=256, frame_height=192, finger_scale=0.25)

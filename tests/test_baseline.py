@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, strategies as st
 
-from fingernail.baseline import CropBox, crop_pixels, fixed_crop_box
+from fingernail.models.fixed_crop import CropBox, crop_pixels, fixed_crop_box
 
 
 def test_box_from_mean_landmarks():

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fingernail.contours import (POINT_VARIANTS, ContourError, finger_angle, interp_closed,
+from fingernail.landmarks.contours import (POINT_VARIANTS, ContourError, finger_angle, interp_closed,
                                  interp_open, penalised_resample, resample, smooth_landmarks,
                                  spline_resample,
                                  tls_angle, variant_counts)

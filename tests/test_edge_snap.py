@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fingernail.edge_snap import SnapParams, contour_normals, snap_contour, snap_landmarks
+from fingernail.landmarks.snap import SnapParams, contour_normals, snap_contour, snap_landmarks
 
 CENTRE = np.array([100.0, 90.0])
 R = 50.0
@@ -94,7 +94,7 @@ def test_bad_parameters_are_rejected():
 
 def test_landmark_table_snaps_and_records_the_move(tmp_path):
     from fingernail.io.annotations import Annotation
-    from fingernail.stages import smooth_landmarks_table
+    from fingernail.landmarks.table import smooth_landmarks_table
 
     img = disk_image()
     # a "finger" open arc over the top of the disk and a "nail" loop inside it — clicked 2 px off

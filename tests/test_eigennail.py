@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from fingernail.models import EigenNailFactory, EigenNailModel, fit_eigennail
+from fingernail.models import EigenNail
 from fingernail.pca import fit_pca
 
 
@@ -19,7 +19,7 @@ def _planted(n=200, d=300, noise=0.5, seed=0):
 
 def test_recovers_planted_linear_relation():
     x, f = _planted()
-    m = EigenNailModel.fit(x[:150], f[:150])
+    m = EigenNail().fit(x[:150], f[:150])
     err = m.predict(x[150:]) - f[150:]
     assert np.sqrt(np.mean(err ** 2)) < 0.05 * f.std()
     assert m.coef.shape == (m.n_components, 3) and m.offset.shape == (3,)
@@ -30,7 +30,7 @@ def test_fails_on_noise():
     rng = np.random.default_rng(1)
     x = rng.normal(size=(120, 400))
     f = rng.normal(size=(120, 3))
-    m = fit_eigennail(x[:90], f[:90])
+    m = EigenNail().fit(x[:90], f[:90])
     err = m.predict(x[90:]) - f[90:]
     # no information in X: validation error is at least that of predicting the mean
     assert np.sqrt(np.mean(err ** 2)) > 0.9 * f.std()
@@ -38,7 +38,7 @@ def test_fails_on_noise():
 
 def test_is_pca_then_least_squares_with_offset():
     x, f = _planted(n=60, d=80, noise=2.0, seed=4)
-    m = EigenNailModel.fit(x, f)
+    m = EigenNail().fit(x, f)
     pca = fit_pca(x, 0.99)
     w = pca.project(x)
     a = np.hstack([w, np.ones((60, 1))])
@@ -57,19 +57,19 @@ def test_gram_shortcut_equals_plain_fit(n, d, keep, seed):
     f = rng.normal(size=(n, 3))
     test = np.sort(rng.choice(n, size=max(1, n // 4), replace=False))
     train = np.setdiff1d(np.arange(n), test)
-    fac = EigenNailFactory(variance_kept=keep)
+    fac = EigenNail(variance_kept=keep)
     fast = fac.fit_predict(fac.prepare(x), train, test, f[train])
-    plain = fac(x[train], f[train]).predict(x[test])
+    plain = fac.fit(x[train], f[train]).predict(x[test])
     np.testing.assert_allclose(fast, plain, rtol=1e-6, atol=1e-6 * (1 + np.abs(plain).max()))
 
 
 def test_errors():
     with pytest.raises(ValueError, match=r"F must be \(5, 3\)"):
-        EigenNailModel.fit(np.zeros((5, 4)), np.zeros((5, 2)))
+        EigenNail().fit(np.zeros((5, 4)), np.zeros((5, 2)))
     with pytest.raises(ValueError, match="X must be"):
-        EigenNailModel.fit(np.zeros(5), np.zeros((5, 3)))
+        EigenNail().fit(np.zeros(5), np.zeros((5, 3)))
     x, f = _planted(n=20, d=30)
-    m = EigenNailModel.fit(x, f)
+    m = EigenNail().fit(x, f)
     with pytest.raises(ValueError, match="fitted on 30"):
         m.predict(np.zeros((2, 31)))
 
@@ -80,7 +80,21 @@ def test_gram_shortcut_rank_deficient_keep_all():
     x = rng.normal(size=(50, 6)) + 100
     f = x[:, :3] * 2 + rng.normal(scale=0.01, size=(50, 3))
     train, test = np.arange(40), np.arange(40, 50)
-    fac = EigenNailFactory(variance_kept=1.0)
+    fac = EigenNail(variance_kept=1.0)
     fast = fac.fit_predict(fac.prepare(x), train, test, f[train])
-    plain = fac(x[train], f[train]).predict(x[test])
+    plain = fac.fit(x[train], f[train]).predict(x[test])
     np.testing.assert_allclose(fast, plain, atol=1e-8)
+
+
+def test_unfitted_model_says_so():
+    with pytest.raises(ValueError, match="not fitted"):
+        EigenNail().predict(np.zeros((2, 3)))
+
+
+def test_save_load_round_trip(tmp_path):
+    x, f = _planted(n=40, d=50)
+    m = EigenNail(variance_kept=0.95).fit(x, f)
+    m.save(tmp_path / "m.npz")
+    back = EigenNail.load(tmp_path / "m.npz")
+    assert back.variance_kept == 0.95 and back.n_components == m.n_components
+    np.testing.assert_array_equal(back.predict(x), m.predict(x))

@@ -5,8 +5,8 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from fingernail.acquisition.control import Controller, ControllerState, compensate_exact
-from fingernail.acquisition.devices import Flotor, ForceSensor
-from fingernail.acquisition.rig import SimRig
+from fingernail.acquisition.devices import FaultInjection, Flotor, ForceRig, ForceSensor
+from fingernail.acquisition.sim.rig import SimRig
 from fingernail.acquisition.sim.contact import ContactParams
 from fingernail.acquisition.sim.flotor import (FlotorParams, G_WORLD, SimFlotor, dynamics_terms,
                                                rotation_zyx)
@@ -16,8 +16,19 @@ from fingernail.acquisition.sim.sensor import (CALIBRATION_A1, SimForceSensor, v
 
 
 def test_sim_devices_implement_the_protocols():
-    assert isinstance(SimFlotor(1, FlotorParams()), Flotor)
-    assert isinstance(SimForceSensor(1), ForceSensor)
+    fl = SimFlotor(3, FlotorParams())
+    assert isinstance(fl, Flotor) and isinstance(SimForceSensor(1), ForceSensor)
+    assert fl.read_pose().shape == fl.read_velocity().shape == (6, 3)     # component-major, like every array
+    assert fl.command_wrench(np.full((6, 3), 100.0)).max() == 20.0          # the ±20 N limit
+    rig = _still_rig(2)
+    assert isinstance(rig, ForceRig) and isinstance(rig, FaultInjection) and rig.n_lanes == 2
+
+
+def _tick(rig, fd_data, th_d=None):
+    """One tick of ``rig.run`` (data-frame forces (3, B)); the block's only row."""
+    block = rig.run(fd_data[None], np.zeros(rig.n_lanes, bool), None if th_d is None else th_d[None])
+    assert block.n_ticks == 1
+    return block
 
 
 def test_free_flotor_falls_at_g_without_control():
@@ -109,14 +120,12 @@ def _still_rig(n=1, finger="index"):
 def test_controlled_rig_holds_a_setpoint(finger):
     rig = _still_rig(1, finger)
     target = np.array([[0.5], [-0.3], [-2.0]])
-    for i in range(2500):
-        fd = target * min(1.0, i / 300)
-        r = rig.step(rig.to_rig_frame(fd))
-        if i >= 2000:
-            meas = rig.to_data_frame(r.wrench_meas[:3])
-            assert meas[:, 0] == pytest.approx(target[:, 0], abs=0.02)
-            assert not r.out_of_workspace[0]
-    assert np.abs(np.rad2deg(rig.Z[3:6])).max() < 0.5
+    desired = np.stack([target * min(1.0, i / 300) for i in range(2500)])
+    block = rig.run(desired, np.ones(1, bool))
+    assert block.n_ticks == 2500 and not block.out_of_workspace.any()
+    np.testing.assert_allclose(block.wrench[2000:, :3, 0], np.broadcast_to(target[:, 0], (500, 3)), atol=0.02)
+    np.testing.assert_allclose(block.contact_force[2000:, :, 0], np.broadcast_to(target[:, 0], (500, 3)), atol=0.02)
+    assert np.abs(np.rad2deg(block.pose[:, 3:6])).max() < 0.5
 
 
 def test_slip_makes_the_flotor_leave_the_workspace():
@@ -124,14 +133,10 @@ def test_slip_makes_the_flotor_leave_the_workspace():
     rig = SimRig("index", [ContactParams(mu_s=0.3, mu_k=0.2)], [still_subject()], np.zeros(1),
                  np.random.default_rng(0))
     target = np.array([[1.0], [0.0], [-1.0]])
-    slipped = left = False
-    for i in range(3000):
-        r = rig.step(target * min(1.0, i / 200))
-        slipped |= bool(r.slipping[0])
-        if r.out_of_workspace[0]:
-            left = True
-            break
-    assert slipped and left
+    block = rig.run(np.stack([target * min(1.0, i / 200) for i in range(3000)]), np.ones(1, bool))
+    # the run stops on the tick the driven lane leaves the workspace
+    assert block.n_ticks < 3000 and block.out_of_workspace[-1, 0] and not block.out_of_workspace[:-1].any()
+    assert block.slipping.any()
 
 
 def test_fused_rig_tick_equals_controller_then_flotor():
@@ -143,13 +148,13 @@ def test_fused_rig_tick_equals_controller_then_flotor():
     rig.anchor[:, 0] = [0.0, 0.0, 1.0]                    # no contact: the finger is away
     Z0 = rig.Z.copy()
     fd = np.array([[0.2], [-0.1], [-1.0]])
-    r = rig.step(fd)
+    r = _tick(rig, fd)
     state = ControllerState(Z0[12:15].copy(), Z0[15:18].copy())
-    cmd = rig.controller.step(state, fd, r.wrench_meas[:3], Z0[6:9], Z0[3:6], Z0[9:12])
-    assert r.command[:, 0] == pytest.approx(cmd[:, 0], rel=1e-3, abs=1e-6)
+    cmd = rig.controller.step(state, fd, r.wrench[0, :3], Z0[6:9], Z0[3:6], Z0[9:12])
+    assert r.command[0, :, 0] == pytest.approx(cmd[:, 0], rel=1e-3, abs=1e-6)
     fl = SimFlotor(1, rig.true_params, rig.flotor.actuator)
     fl.p[:], fl.th[:], fl.v[:], fl.w[:] = Z0[0:3], Z0[3:6], Z0[6:9], Z0[9:12]
-    fl.command_wrench(r.command)
+    fl.command_wrench(r.command[0])
     fl.step(np.zeros((3, 1)))
     assert rig.Z[0:3, 0] == pytest.approx(fl.p[:, 0], abs=1e-12)
     assert rig.Z[6:9, 0] == pytest.approx(fl.v[:, 0], abs=1e-9)
@@ -173,32 +178,35 @@ def test_contact_normal_stiffening_separation_and_friction_limit():
 
 @pytest.mark.parametrize("finger", ["index", "thumb"])
 def test_fast_tick_equals_the_reference_tick(finger):
-    """SimRig.step (fused matrices) = SimRig.step_reference (module by module) to rounding,
-    with moving subjects, a lane that slips and runs away, resets and desired angles."""
+    """SimRig.run (fused matrices, compiled) = SimRig.step_reference (module by module) to
+    rounding, with moving subjects, a lane that slips and runs away, resets and desired angles."""
     from fingernail.acquisition.sim.human import subject_traits
     contact, human = subject_traits(np.random.default_rng(5), finger)
     contacts = [contact] * 5 + [ContactParams(mu_s=0.3, mu_k=0.2)]
     rigs = [SimRig(finger, contacts, [human] * 6, np.linspace(0, 1, 6), np.random.default_rng(7)) for _ in range(2)]
     for r in rigs:
-        r.reset(preload_N=0.1)
+        r.place_finger(preload_N=0.1)
     target = np.array([[0.5, -1.0, 0.0, 2.0, -0.3, 1.0], [0.2, 0.8, -1.5, 0.0, 0.3, 0.0],
                        [-1.0, -3.0, -2.0, -5.0, -0.5, -1.0]])
     th_d = np.zeros((3, 6))
     th_d[0, 2] = 2e-3
     slipped = left = False
     for i in range(2500):
-        fd = rigs[0].to_rig_frame(target * min(1.0, i / 300))
-        a = rigs[0].step_reference(fd, th_d if i % 2 else None)
-        b = rigs[1].step(fd, th_d if i % 2 else None)
-        for x, y in ((a.wrench_meas, b.wrench_meas), (a.command, b.command), (a.force_true, b.force_true)):
+        fd = target * min(1.0, i / 300)
+        a = rigs[0].step_reference(rigs[0].to_rig_frame(fd), th_d if i % 2 else None)
+        b = _tick(rigs[1], fd, th_d if i % 2 else None)
+        to_data = rigs[0].to_data_frame
+        for x, y in ((to_data(a.wrench_meas[:3]), b.wrench[0, :3]), (to_data(a.wrench_meas[3:]), b.wrench[0, 3:]),
+                     (a.command, b.command[0]), (to_data(a.force_true), b.contact_force[0])):
             np.testing.assert_allclose(y, x, rtol=1e-9, atol=1e-12)
-        assert (a.slipping == b.slipping).all() and (a.out_of_workspace == b.out_of_workspace).all()
-        assert (a.saturated == b.saturated).all()
+        assert (a.slipping == b.slipping[0]).all() and (a.out_of_workspace == b.out_of_workspace[0]).all()
+        assert (a.saturated == b.saturated[0]).all()
+        np.testing.assert_allclose(b.pose[0], rigs[1].Z[0:6])
         slipped |= bool(a.slipping.any())
         if a.out_of_workspace.any():
             left = True
             for r in rigs:
-                r.reset(a.out_of_workspace, preload_N=0.1)
+                r.place_finger(a.out_of_workspace, preload_N=0.1)
     np.testing.assert_allclose(rigs[1].Z, rigs[0].Z, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(rigs[1].anchor, rigs[0].anchor, rtol=1e-12, atol=1e-15)
     assert slipped and left   # the nonlinear paths were exercised

@@ -2,7 +2,12 @@ import numpy as np
 import pyarrow as pa
 import pytest
 
-from fingernail.ingest import decode_session_forces, ingest_session_logs
+from fingernail.io.forces import decode_session_forces
+from fingernail.io.logs import ingest_logs
+
+
+def ingest_session_logs(session):
+    return ingest_logs(session.log_paths())
 from fingernail.io import DataError, codec_step, encode_force, read_image, write_image
 
 

@@ -8,9 +8,8 @@ import scipy.spatial
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fingernail.aam.shape import (apply_similarity, compose, fit_shape_model,
-                                  generalised_procrustes, invert, rotation_onto, procrustes_disparity,
-                                  similarity_fit)
+from fingernail.aam.shape import (align_to, apply_similarity, centre_scale, compose, fit_shape_model,
+                                  generalised_procrustes, invert, rotation_onto, similarity_fit)
 
 
 def base_shape(n=20, seed=0):
@@ -28,12 +27,16 @@ def similarity(x, ang, s, t):
 @settings(max_examples=50, deadline=None)
 @given(seed=st.integers(0, 10_000), ang=st.floats(-3.1, 3.1), s=st.floats(0.2, 5.0),
        noise=st.floats(0.0, 3.0))
-def test_disparity_equals_scipy(seed, ang, s, noise):
+def test_alignment_equals_scipy(seed, ang, s, noise):
+    # align_to (centre, unit norm, best rotation) leaves the Procrustes disparity scipy computes
     rng = np.random.default_rng(seed)
     a = base_shape(seed=seed)
     b = similarity(a, ang, s, rng.normal(0, 50, 2)) + rng.normal(0, noise, a.shape)
     _, _, d_scipy = scipy.spatial.procrustes(a, b)
-    assert procrustes_disparity(a, b) == pytest.approx(d_scipy, abs=1e-9)
+    _, a1, _ = centre_scale(a)
+    b1 = align_to(b, a1)
+    assert np.linalg.norm(b1) == pytest.approx(1.0) and np.allclose(b1.mean(axis=0), 0.0)
+    assert 1.0 - np.sum(b1 * a1) ** 2 == pytest.approx(d_scipy, abs=1e-9)
 
 
 def test_generalised_procrustes_aligns_similar_copies_exactly():

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from fingernail.regerror import kernel_weights, landmark_error_vs_truth, registration_error
+from fingernail.registration.error import kernel_weights, landmark_error_vs_truth, registration_error
 
 
 def _dense_reference(g, f, K=0.25, dc=0.5):

@@ -39,7 +39,7 @@ def test_session_refuses_to_overwrite(tmp_path, capsys):
 def test_sim_camera_and_led_box_implement_the_protocols():
     import numpy as np
     from fingernail.acquisition.devices import Camera, LedBox
-    from fingernail.acquisition.session import SimCamera, SimLedBox
+    from fingernail.acquisition.sim.devices import SimCamera, SimLedBox
     from fingernail.acquisition.sim import CameraParams, Perfusion, Pose, make_subject
 
     cam = CameraParams(frame_width=160, frame_height=120, aoi=(0, 0, 160, 120), finger_scale=0.2)

@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from fingernail.acquisition.grids import GridSpec, make_grid, region_points
-from fingernail.acquisition.session import SessionConfig, run_session
+from fingernail.acquisition.sim.session import SessionConfig, run_session
 from fingernail.acquisition.sim import CameraParams
 from fingernail.io import EVENT_CODES, codec_step, decode_force, read_image, read_session, read_truth
 

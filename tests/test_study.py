@@ -5,37 +5,41 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from fingernail.figures import figure_force_rms
-from fingernail.regerror import registration_error
-from fingernail.study import SUMMARY_COLUMNS, dataset_row, force_rms_ci, mean_ci, summarize
-from fingernail.validation import ValidationResult
+from fingernail.study.figures import figure_force_rms
+from fingernail.study.summary import dataset_row, force_rms_ci, mean_ci, summarize, summary_columns
 
 
-def _vr(rms, overall=None):
+def _validation(model, rms, never=0):
     rms = np.asarray(rms, float)
-    return ValidationResult(mean_error=np.zeros((4, 3)), held_out_count=np.array([3, 2, 0, 1]),
-                            split_rms=np.zeros((2, 3)), rms=rms,
-                            overall=float(np.sqrt(np.mean(rms ** 2))) if overall is None else overall,
-                            rms_magnitude=0.0)
+    d = {f"{model}_rms_{k}_N": float(v) for k, v in zip(("fx", "fy", "fz"), rms)}
+    return d | {f"{model}_rms_overall_N": float(np.sqrt(np.mean(rms ** 2))), f"{model}_rms_mag_N": 0.0,
+                f"{model}_n_never_held_out": never}
+
+
+def _registration(n, training=9, passes=1):
+    return pd.DataFrame({"converged": np.ones(n, bool), "training": np.arange(n) < training,
+                         "registration_pass": np.full(n, passes)})
 
 
 def test_dataset_row_and_summarize():
-    rng = np.random.default_rng(0)
-    re = registration_error(rng.uniform(0, 255, (10, 20)), rng.uniform(0, 0.3, (10, 3)))
-    r1 = dataset_row("S02", "thumb", "white", n_images=10, n_registered=10, passes=1, regerror=re,
-                     landmark_rms_px=np.array([0.5, 1.0, 2.0]), eigennail=_vr([0.5, 0.6, 0.7]),
-                     baseline=_vr([1.0, 1.1, 1.2]), grid="cartesian")
-    r0 = dataset_row("S01", "index", "green", n_images=8, eigennail=_vr([0.4, 0.4, 0.4]))
-    df = summarize([r1, r0])
-    assert list(df.columns[:len(SUMMARY_COLUMNS)]) == list(SUMMARY_COLUMNS)
-    assert df.columns[-1] == "grid"
+    regerror = {"regerror_rms": 2.0, "regerror_mean_rms": 1.9, "regerror_n_isolated": 0,
+                "landmark_rms_median_px": 1.0, "landmark_rms_max_px": 2.0}
+    r1 = dataset_row("S02/thumb_white", _registration(10, passes=2), regerror, _validation("eigennail", [.5, .6, .7], 1),
+                     _validation("fixed_crop", [1.0, 1.1, 1.2]), {"grid": "cartesian"})
+    r0 = dataset_row("S01/index_green", _registration(8), _validation("eigennail", [.4, .4, .4]))
+    df = summarize([r1, r0], ["eigennail", "fixed_crop"])
+    known = summary_columns(["eigennail", "fixed_crop"])
+    assert tuple(df.columns[:len(known)]) == known and df.columns[-1] == "grid"
     assert df.subject.tolist() == ["S01", "S02"]  # sorted
     s2 = df.iloc[1]
-    assert s2.landmark_rms_median_px == 1.0 and s2.landmark_rms_max_px == 2.0
-    assert s2.regerror_rms == pytest.approx(re.dataset_rms)
+    assert (s2.n_images, s2.n_registered, s2.n_training, s2.passes) == (10, 10, 9, 2)
+    assert s2.landmark_rms_median_px == 1.0 and s2.regerror_rms == 2.0
     assert s2.eigennail_n_never_held_out == 1
-    assert s2.baseline_minus_registered_N == pytest.approx(_vr([1, 1.1, 1.2]).overall - _vr([.5, .6, .7]).overall)
-    assert np.isnan(df.iloc[0].baseline_rms_fx_N) and np.isnan(df.iloc[0].regerror_rms)
+    assert s2.fixed_crop_minus_eigennail_N == pytest.approx(
+        _validation("fixed_crop", [1, 1.1, 1.2])["fixed_crop_rms_overall_N"]
+        - _validation("eigennail", [.5, .6, .7])["eigennail_rms_overall_N"])
+    assert np.isnan(df.iloc[0].fixed_crop_rms_fx_N) and np.isnan(df.iloc[0].regerror_rms)
+    assert "fixed_crop_minus_eigennail_N" not in summary_columns(["eigennail"])
 
 
 def test_summarize_errors():
@@ -62,9 +66,10 @@ def _study(n_subj=5, seed=0):
         for finger in ("index", "thumb"):
             for led in ("white", "green"):
                 reg = rng.normal(0.55, 0.03, 3).clip(0.3)
-                bl = rng.normal(1.1, 0.1, 3).clip(0.5)
-                rows.append(dataset_row(f"S{s + 1:02d}", finger, led, eigennail=_vr(reg), baseline=_vr(bl)))
-    return summarize(rows)
+                crop = rng.normal(1.1, 0.1, 3).clip(0.5)
+                rows.append(dataset_row(f"S{s + 1:02d}/{finger}_{led}", _registration(20),
+                                        _validation("eigennail", reg), _validation("fixed_crop", crop)))
+    return summarize(rows, ["eigennail", "fixed_crop"])
 
 
 def test_force_rms_ci_is_across_subjects():
@@ -85,12 +90,13 @@ def test_force_rms_ci_is_across_subjects():
 def test_figure_written(tmp_path):
     df = _study()
     p = tmp_path / "fig" / "force_rms.png"
-    figure_force_rms(df, p)
+    figure_force_rms(df, p, models=[("eigennail", "registered"), ("fixed_crop", "fixed crop")])
     assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    p2 = tmp_path / "noblines.png"
-    figure_force_rms(df.drop(columns=[c for c in df.columns if c.startswith("baseline")]), p2, by=())
+    p2 = tmp_path / "one_panel.png"
+    figure_force_rms(df.drop(columns=[c for c in df.columns if c.startswith("fixed_crop")]), p2, by=())
     assert p2.stat().st_size > 1000
-    with pytest.raises(ValueError, match="baseline"):
-        figure_force_rms(df.assign(baseline_rms_fx_N=np.nan, baseline_rms_fy_N=np.nan,
-                                   baseline_rms_fz_N=np.nan, baseline_rms_overall_N=np.nan),
-                         tmp_path / "x.png", show_baseline=True)
+    assert not list(tmp_path.glob(".*"))  # written atomically: no temporary file left
+    with pytest.raises(ValueError, match="fixed_crop"):
+        figure_force_rms(df.assign(fixed_crop_rms_fx_N=np.nan, fixed_crop_rms_fy_N=np.nan,
+                                   fixed_crop_rms_fz_N=np.nan, fixed_crop_rms_overall_N=np.nan),
+                         tmp_path / "x.png", models=[("eigennail", "a"), ("fixed_crop", "b")])

@@ -5,7 +5,8 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from hypothesis.extra.numpy import arrays
 
-from fingernail.training import force_region, group_images, pick_representatives, select_training
+from fingernail.registration.training import group_images, pick_representatives, select_training
+from fingernail.vocab import region_of
 
 
 def _at(shear, angle_deg, fz=-2.0):
@@ -20,7 +21,7 @@ def test_regions_match_appendix_c1():
         _at(1.0, -112.5),  # region 3 starts
         _at(1.0, 0.0), _at(1.0, 157.4), _at(1.0, 157.5), _at(1.0, 180), _at(1.0, -170),
     ])
-    assert force_region(f).tolist() == [1, 1, 2, 2, 2, 3, 5, 8, 9, 9, 9]
+    assert region_of(f).tolist() == [1, 1, 2, 2, 2, 3, 5, 8, 9, 9, 9]
 
 
 def test_select_training_one_per_group_and_reproducible():
@@ -32,7 +33,7 @@ def test_select_training_one_per_group_and_reproducible():
     chosen = t1[t1.chosen]
     assert sorted(chosen.group) == list(range(1, 10))
     assert len(chosen) == 9
-    assert (t1.group.to_numpy() == force_region(f)).all()
+    assert (t1.group.to_numpy() == region_of(f)).all()
     t3 = select_training(f, np.random.default_rng(8))
     assert not t3.chosen.equals(t1.chosen)  # another seed, another choice
 
@@ -95,11 +96,3 @@ def test_errors():
     with pytest.raises(ValueError, match="indices"):
         group_images(np.zeros((3, 3)), [5])
 
-
-def test_groups_agree_with_the_rig_regions():
-    # the training groups are the rig's calibration regions (appendix C.1)
-    from fingernail.acquisition.grids import region_of
-
-    rng = np.random.default_rng(11)
-    f = np.column_stack([rng.uniform(-4, 4, 5000), rng.uniform(-4, 4, 5000), rng.uniform(-6, 0, 5000)])
-    assert np.array_equal(force_region(f), region_of(f))

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from fingernail.models import EigenNailFactory
-from fingernail.validation import repeated_random_splits, validate
+from fingernail.models import EigenNail
+from fingernail.evaluation.validation import repeated_random_splits, validate
 
 
 def test_splits_reproducible_and_balanced():
@@ -37,19 +37,26 @@ def test_split_errors():
 
 
 class MeanModel:
-    """Predicts the training mean: the validation error is known in closed form."""
+    """A ForceModel predicting the training mean: the validation error is known in closed form."""
 
-    def __init__(self, x, f):
-        self.m = f.mean(axis=0)
+    name = "mean"
+
+    def fit(self, x, f, **aux):
+        fitted = MeanModel()
+        fitted.m = f.mean(axis=0)
+        return fitted
 
     def predict(self, x):
         return np.tile(self.m, (len(x), 1))
+
+    def save(self, path):
+        np.save(path, self.m)
 
 
 def test_per_image_mean_error_known_values():
     f = np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0]], float)
     splits = np.array([[1, 0, 0, 0], [1, 0, 0, 0], [0, 1, 0, 0]], bool)
-    r = validate(MeanModel, np.zeros((4, 2)), f, splits, progress=False)
+    r = validate(MeanModel(), np.zeros((4, 2)), f, splits, progress=False)
     # image 0 held out twice: prediction mean of images 1–3 = 2 → error +2
     # image 1 held out once: prediction mean of 0, 2, 3 = 5/3 → error 2/3
     np.testing.assert_allclose(r.mean_error[0], [2, 0, 0])
@@ -75,8 +82,8 @@ def _data(n, d, seed):
 def test_shortcut_equals_plain_path():
     x, f = _data(80, 200, 1)
     splits = repeated_random_splits(80, 10, 0.25, np.random.default_rng(2))
-    fast = validate(EigenNailFactory(), x, f, splits, progress=False)
-    plain = validate(EigenNailFactory(), x, f, splits, progress=False, use_shortcut=False)
+    fast = validate(EigenNail(), x, f, splits, progress=False)
+    plain = validate(EigenNail(), x, f, splits, progress=False, use_shortcut=False)
     np.testing.assert_allclose(fast.mean_error, plain.mean_error, atol=1e-6)
     np.testing.assert_allclose(fast.rms, plain.rms, rtol=1e-6)
 
@@ -84,13 +91,13 @@ def test_shortcut_equals_plain_path():
 def test_eigennail_validation_signal_vs_noise_and_seeded():
     x, f = _data(200, 400, 3)
     splits = repeated_random_splits(200, 30, 0.25, np.random.default_rng(4))
-    good = validate(EigenNailFactory(), x, f, splits, progress=False)
+    good = validate(EigenNail(), x, f, splits, progress=False)
     assert good.overall < 0.1
-    again = validate(EigenNailFactory(), x, f, repeated_random_splits(200, 30, 0.25, np.random.default_rng(4)),
+    again = validate(EigenNail(), x, f, repeated_random_splits(200, 30, 0.25, np.random.default_rng(4)),
                      progress=False)
     assert np.array_equal(good.mean_error, again.mean_error, equal_nan=True)
     noise = np.random.default_rng(9).normal(size=x.shape).astype(np.float32)
-    bad = validate(EigenNailFactory(), noise, f, splits, progress=False)
+    bad = validate(EigenNail(), noise, f, splits, progress=False)
     # the per-image mean over splits cannot beat predicting the mean when X is pure noise
     assert bad.overall > 0.8 * f.std()
 
@@ -98,8 +105,8 @@ def test_eigennail_validation_signal_vs_noise_and_seeded():
 def test_validate_errors():
     x, f = np.zeros((10, 3)), np.zeros((10, 3))
     with pytest.raises(ValueError, match=r"F must be \(10, 3\)"):
-        validate(MeanModel, x, f[:9], np.zeros((2, 10), bool), progress=False)
+        validate(MeanModel(), x, f[:9], np.zeros((2, 10), bool), progress=False)
     with pytest.raises(ValueError, match="boolean"):
-        validate(MeanModel, x, f, np.zeros((2, 10), int), progress=False)
+        validate(MeanModel(), x, f, np.zeros((2, 10), int), progress=False)
     with pytest.raises(ValueError, match="boolean"):
-        validate(MeanModel, x, f, np.zeros((2, 9), bool), progress=False)
+        validate(MeanModel(), x, f, np.zeros((2, 9), bool), progress=False)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fingernail.aam.warp import make_frame, signed_areas, triangulate
-from fingernail.contours import point_in_polygon, smooth_landmarks
+from fingernail.landmarks.contours import point_in_polygon, smooth_landmarks
 from test_contours import finger_clicks, nail_clicks
 
 

@@ -32,6 +32,32 @@ def test_mini_has_groups_for_statistics():
     assert set(study["fingers"]) == {"index", "thumb"} and set(study["leds"]) == {"white", "green"}
 
 
+def test_schema_and_wildcards_speak_the_one_vocabulary():
+    import re
+
+    from fingernail import vocab
+    from fingernail.acquisition.grids import GRID_DENSITIES
+    from fingernail.models import MODELS
+
+    schema = yaml.safe_load(Path(SCHEMA).read_text())["properties"]
+    study, sim, analysis = (schema[k]["properties"] for k in ("study", "simulation", "analysis"))
+    assert study["fingers"]["items"]["enum"] == list(vocab.FINGERS)
+    assert study["leds"]["items"]["enum"] == list(vocab.LEDS)
+    assert study["subjects"]["items"]["pattern"].strip("^$").replace("[0-9]", r"\d") == vocab.SUBJECT_PATTERN
+    assert sim["grid"]["enum"] == ["random", *vocab.GRID_TYPES]
+    assert sim["grid_density"]["enum"] == list(GRID_DENSITIES)
+    assert analysis["models"]["items"]["enum"] == list(MODELS)
+    variant = analysis["variants"]["items"]["pattern"]
+    assert variant == f"^{vocab.variant_pattern()}$"
+    names = [f"{p}_{c}" for p in vocab.POINT_VARIANTS for c in vocab.CHANNELS]
+    assert all(re.fullmatch(variant, n) for n in names) and not re.fullmatch(variant, "75_infrared")
+    # the workflow's wildcard constraints are built from the same module
+    common = (REPO / "rules" / "common.smk").read_text()
+    for line in ("subject=vocab.SUBJECT_PATTERN", 'finger="|".join(vocab.FINGERS)', 'led="|".join(vocab.LEDS)',
+                 "variant=vocab.variant_pattern()", 'model="|".join(MODELS)'):
+        assert line in common
+
+
 def test_unknown_key_is_rejected_readably():
     cfg = _load("config.yaml")
     cfg["study"]["subjetcs"] = ["S01"]

@@ -58,7 +58,7 @@ def test_study_summary_has_a_row_per_dataset(mini_run):
     assert len(summary) == 12
     assert (summary["n_registered"] == summary["n_images"]).all()
     for col in ("eigennail_rms_fx_N", "eigennail_rms_fy_N", "eigennail_rms_fz_N", "eigennail_rms_overall_N",
-                "baseline_rms_overall_N", "regerror_rms", "landmark_rms_median_px"):
+                "fixed_crop_rms_overall_N", "fixed_crop_minus_eigennail_N", "regerror_rms", "landmark_rms_median_px"):
         assert summary[col].notna().all(), col
     # force prediction must beat predicting the mean force (an uninformative model)
     assert (summary["eigennail_rms_overall_N"] < 1.5).all()

@@ -101,6 +101,13 @@ properties:
           type: string
           pattern: "^(75|50|25|15|6|sides)_(rgb|gray|red|green|blue)$"
         default: [75_rgb]
+      models:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items:
+          enum: [eigennail, fixed_crop]
+        default: [eigennail, fixed_crop]
       simulated_annotator:
         type: boolean
         default: true

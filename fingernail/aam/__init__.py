@@ -7,7 +7,7 @@ The library knows nothing of Snakemake or the file layout. Images are ``(H, W, 3
 
 Public API
 ----------
-Landmarks (``fingernail.contours``)::
+Landmarks (``fingernail.landmarks.contours``)::
 
     smooth_landmarks(finger_clicks: (m, 2), nail_clicks: (k, 2), points: str = "75",
                      interpolation: str = "linear", click_sigma_px: float = 1.5)
@@ -75,11 +75,11 @@ Model building and fitting (``fingernail.aam``)::
 """
 
 from fingernail.aam.build import build_aam
-from fingernail.aam.init import InitParams, initialise
+from fingernail.aam.initialisation import InitParams, initialise
 from fingernail.aam.model import AAM, AAMParams, FORMAT_VERSION
 from fingernail.aam.search import FitParams, FitResult, Pose, fit, sample_texture
 from fingernail.aam.texture import CHANNELS
-from fingernail.contours import (POINT_VARIANTS, ContourError, Landmarks,
+from fingernail.landmarks.contours import (POINT_VARIANTS, ContourError, Landmarks,
                                  smooth_landmarks)
 
 __all__ = ["AAM", "AAMParams", "CHANNELS", "FORMAT_VERSION", "FitParams", "FitResult", "InitParams", "initialise",

@@ -12,7 +12,7 @@ from fingernail.aam.search import _Evaluator, pyramid, search_pyramid, shape_fro
 from fingernail.aam.shape import compose, fit_shape_model, similarity_fit
 from fingernail.aam.texture import CHANNELS, normalise_set
 from fingernail.aam.warp import Frame, make_frame, signed_areas, triangulate
-from fingernail.contours import Landmarks
+from fingernail.landmarks.contours import Landmarks
 from fingernail.pca import fit_pca
 
 
@@ -41,7 +41,7 @@ def build_aam(images: Sequence[np.ndarray], landmarks: Sequence[np.ndarray | Lan
     images
         Training images, ``(H, W, 3)`` RGB.
     landmarks
-        Their smoothed landmarks: :class:`~fingernail.contours.Landmarks` or ``(n, 2)``
+        Their smoothed landmarks: :class:`~fingernail.landmarks.contours.Landmarks` or ``(n, 2)``
         arrays (then ``n_finger`` is required; finger landmarks first).
     channel
         ``rgb`` (standard), ``gray``, ``red``, ``green`` or ``blue``.

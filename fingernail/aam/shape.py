@@ -30,17 +30,6 @@ def rotation_onto(x: np.ndarray, ref: np.ndarray) -> np.ndarray:
     return u @ np.diag([1.0, d]) @ vt
 
 
-def procrustes_disparity(a: np.ndarray, b: np.ndarray) -> float:
-    """Procrustes disparity of two shapes: both centred and scaled to unit Frobenius norm,
-    ``b`` rotated and scaled onto ``a``; the sum of squared differences (the quantity
-    ``scipy.spatial.procrustes`` returns, without reflections)."""
-    _, a1, _ = centre_scale(a)
-    _, b1, _ = centre_scale(b)
-    r = rotation_onto(b1, a1)
-    sv = float(np.sum((b1 @ r) * a1))  # sum of singular values of b1^T a1
-    return float(max(0.0, 1.0 - sv ** 2))
-
-
 def align_to(x: np.ndarray, ref: np.ndarray) -> np.ndarray:
     """``x`` centred, scaled to unit norm and rotated onto the centred ``ref`` (B.17–B.20)."""
     _, x1, _ = centre_scale(x)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-CHANNELS = ("rgb", "gray", "red", "green", "blue")
+from fingernail.vocab import CHANNELS, RGB
 
 
 def to_channels(image: np.ndarray, channel: str) -> np.ndarray:
@@ -27,7 +27,7 @@ def to_channels(image: np.ndarray, channel: str) -> np.ndarray:
         return np.ascontiguousarray(img)
     if channel == "gray":
         return img.mean(axis=2, keepdims=True)
-    k = {"red": 0, "green": 1, "blue": 2}[channel]
+    k = RGB.index(channel)
     return np.ascontiguousarray(img[:, :, k:k + 1])
 
 

@@ -15,7 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import Delaunay
 
-from fingernail.contours import point_in_polygon
+from fingernail.landmarks.contours import point_in_polygon
 
 
 def _centroids_inside(points: np.ndarray, tri: np.ndarray, poly: np.ndarray) -> np.ndarray:

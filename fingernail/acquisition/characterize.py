@@ -25,10 +25,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from fingernail.acquisition.rig import DT_S, RigParams, SimRig
+from fingernail.acquisition.sim.rig import DT_S, RigParams, SimRig
 from fingernail.acquisition.sim.contact import ContactParams
 from fingernail.acquisition.sim.human import still_subject
-from fingernail.io.atomic import atomic_path, write_parquet
+from fingernail.io.atomic import write_figure, write_parquet
 
 BASE_N = np.array([0.0, 0.0, -3.0])
 STEPS = {
@@ -86,9 +86,22 @@ def step_metrics(t: np.ndarray, y: np.ndarray, y0: float, y1: float, t_step: flo
     return StepMetrics(settling, overshoot, rise)
 
 
+CHUNK_TICKS = 2000
+"""Ticks per call of the rig (bounds the memory of a long sweep)."""
+
+
 def _rig(n: int, seed: int) -> SimRig:
     contact = ContactParams(mu_s=1.3, mu_k=1.0)
     return SimRig("index", [contact] * n, [still_subject()] * n, np.zeros(n), np.random.default_rng(seed), RigParams())
+
+
+def _run(rig: SimRig, desired: np.ndarray, angles: np.ndarray | None = None):
+    """The rig's readings for ``desired`` ``(n, 3, B)`` (and desired angles), in chunks; no lane stops it."""
+    blocks = []
+    for s in range(0, len(desired), CHUNK_TICKS):
+        blocks.append(rig.run(desired[s:s + CHUNK_TICKS], np.zeros(rig.n_lanes, bool),
+                              None if angles is None else angles[s:s + CHUNK_TICKS]))
+    return blocks
 
 
 def run_steps(seed: int = 0, t_step: float = 1.0, duration: float = 2.5) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -100,16 +113,16 @@ def run_steps(seed: int = 0, t_step: float = 1.0, duration: float = 2.5) -> tupl
     fd = np.repeat(BASE_N[:, None], B, 1)
     final = np.stack([BASE_N + STEPS[k] for k in names], 1)
     ramp_in = int(0.3 / DT_S)
-    out = np.empty((n, 3, B))
+    desired = np.empty((n, 3, B))
     for i in range(n):
         t = i * DT_S
         if t < 0.3:  # ease into the 3 N operating point
-            fd = np.repeat((BASE_N * (i / ramp_in))[:, None], B, 1)
+            desired[i] = np.repeat((BASE_N * (i / ramp_in))[:, None], B, 1)
         elif t >= t_step:
-            fd = final
+            desired[i] = final
         else:
-            fd = np.repeat(BASE_N[:, None], B, 1)
-        out[i] = rig.step(fd).wrench_meas[:3]
+            desired[i] = np.repeat(BASE_N[:, None], B, 1)
+    out = np.concatenate([b.wrench[:, :3] for b in _run(rig, desired)])
     tt = np.arange(n) * DT_S
     series, metrics = [], []
     for b, name in enumerate(names):
@@ -148,9 +161,7 @@ def run_rotating_shear(seed: int = 1, magnitude_N: float = 1.0, omega_rad_s: flo
     mag = magnitude_N * np.clip((tt - 0.5) / 0.5, 0.0, 1.0)   # build the shear up in 0.5 s
     fz = BASE_N[2] * np.clip(tt / 0.3, 0.0, 1.0)
     fd = np.stack([mag * np.cos(phi), mag * np.sin(phi), fz])
-    meas = np.empty((n, 3))
-    for i in range(n):
-        meas[i] = rig.step(fd[:, i:i + 1]).wrench_meas[:3, 0]
+    meas = np.concatenate([b.wrench[:, :3, 0] for b in _run(rig, fd.T[:, :, None])])
     df = pd.DataFrame({"t_s": tt, "fd_x_N": fd[0], "fd_y_N": fd[1], "fd_z_N": fd[2],
                        "fs_x_N": meas[:, 0], "fs_y_N": meas[:, 1], "fs_z_N": meas[:, 2]})
     w = tt >= t_in
@@ -175,24 +186,26 @@ def run_sweeps(freqs_hz: np.ndarray | None = None, seed: int = 2) -> pd.DataFram
     fvec = np.array([fi for _, fi in lanes])
     dir_idx = np.array([DIRECTIONS.index(d) for d, _ in lanes])
     amp = np.where(dir_idx < 3, 1.0, np.deg2rad(1.0))
-    resp = np.empty((n, B), np.float64)
     cmd = np.empty((n, B), np.float64)
     base = np.repeat(BASE_N[:, None], B, 1)
     lane = np.arange(B)
     force_lane, angle_lane = dir_idx < 3, dir_idx >= 3
-    for i in range(n):
-        t = i * DT_S
-        ramp = min(1.0, t / 0.3)
-        u = amp * np.sin(2 * np.pi * fvec * max(t - 0.5, 0.0)) * (t >= 0.5)
-        fd = base * ramp
-        fd[dir_idx[force_lane], lane[force_lane]] += u[force_lane]
-        th_d = np.zeros((3, B))
-        th_d[dir_idx[angle_lane] - 3, lane[angle_lane]] = u[angle_lane]
-        r = rig.step(fd, th_d)
-        y = np.where(force_lane, r.wrench_meas[np.minimum(dir_idx, 2), lane],
-                     rig.Z[3 + np.maximum(dir_idx - 3, 0), lane])
-        resp[i] = y
-        cmd[i] = u
+    resp = []
+    for s in range(0, n, CHUNK_TICKS):  # the reference of a chunk, then the rig runs it
+        m = min(CHUNK_TICKS, n - s)
+        fd, th_d = np.empty((m, 3, B)), np.zeros((m, 3, B))
+        for i in range(s, s + m):
+            t = i * DT_S
+            ramp = min(1.0, t / 0.3)
+            u = amp * np.sin(2 * np.pi * fvec * max(t - 0.5, 0.0)) * (t >= 0.5)
+            fd[i - s] = base * ramp
+            fd[i - s, dir_idx[force_lane], lane[force_lane]] += u[force_lane]
+            th_d[i - s, dir_idx[angle_lane] - 3, lane[angle_lane]] = u[angle_lane]
+            cmd[i] = u
+        r = rig.run(fd, np.zeros(B, bool), th_d)
+        resp.append(np.where(force_lane, r.wrench[:, np.minimum(dir_idx, 2), lane],
+                             r.pose[:, 3 + np.maximum(dir_idx - 3, 0), lane]))
+    resp = np.concatenate(resp)
     tt = np.arange(n) * DT_S
     rows = []
     for b, (d, fi) in enumerate(lanes):
@@ -243,13 +256,6 @@ def margins(sweep: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _save_fig(fig, path: Path) -> None:
-    import matplotlib.pyplot as plt
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
-    plt.close(fig)
-
-
 def plot_steps(series: pd.DataFrame, path: Path) -> None:
     import matplotlib
     matplotlib.use("Agg")
@@ -270,7 +276,7 @@ def plot_steps(series: pd.DataFrame, path: Path) -> None:
     for a in axs[-1]:
         a.set_xlabel("time after step [s]")
     fig.suptitle("Step responses, Table 2.2 gains (simulated rig, index finger)")
-    _save_fig(fig, path)
+    write_figure(path, fig)
 
 
 def plot_rotating(df: pd.DataFrame, summary: dict, path: Path) -> None:
@@ -286,7 +292,7 @@ def plot_rotating(df: pd.DataFrame, summary: dict, path: Path) -> None:
     axs[-1].set_xlabel("time [s]")
     fig.suptitle(f"Rotating shear (1 N, 1 rad/s) at Fz = −3 N: RMS error x {summary['rms_x_N']:.3f}, "
                  f"y {summary['rms_y_N']:.3f}, z {summary['rms_z_N']:.3f} N; angle {summary['rms_angle_rad']:.3f} rad")
-    _save_fig(fig, path)
+    write_figure(path, fig)
 
 
 def plot_bode(sweep: pd.DataFrame, marg: pd.DataFrame, directions: tuple[str, ...], path: Path) -> None:
@@ -306,7 +312,7 @@ def plot_bode(sweep: pd.DataFrame, marg: pd.DataFrame, directions: tuple[str, ..
         axs[1, j].set_xlabel("frequency [Hz]")
     axs[0, 0].set_ylabel("closed-loop gain [dB]")
     axs[1, 0].set_ylabel("phase [deg]")
-    _save_fig(fig, path)
+    write_figure(path, fig)
 
 
 def characterize(out_dir: str | Path, seed: int = 0, freqs_hz: np.ndarray | None = None) -> dict:

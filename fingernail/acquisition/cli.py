@@ -13,12 +13,13 @@ import argparse
 import sys
 from pathlib import Path
 
-from fingernail.io import FINGERS, LEDS
+from fingernail.acquisition.grids import GRID_DENSITIES
+from fingernail.vocab import FINGERS, GRID_TYPES, LEDS
 
 
 def _grid(args: argparse.Namespace) -> int:
-    from fingernail.acquisition.grids import GridSpec, grid_summary, make_grid, region_of
-    from fingernail.acquisition.session import GRID_DENSITIES
+    from fingernail.acquisition.grids import GridSpec, grid_summary, make_grid
+    from fingernail.vocab import region_of
 
     pts = make_grid(GridSpec(kind=args.type, coarsen=GRID_DENSITIES[args.density]))
     reg = region_of(pts)
@@ -30,22 +31,19 @@ def _grid(args: argparse.Namespace) -> int:
     return 0
 
 
-def _camera(args: argparse.Namespace):
-    from fingernail.acquisition.sim import CameraParams
-    aoi = tuple(args.aoi) if args.aoi else None
-    return CameraParams(frame_width=args.frame_width, frame_height=args.frame_height, aoi=aoi,
-                        finger_scale=args.finger_scale, bits=args.bits)
-
-
 def _session(args: argparse.Namespace) -> int:
-    from fingernail.acquisition.session import SessionConfig, run_session
+    from fingernail.acquisition.sim import CameraParams
+    from fingernail.acquisition.sim.session import SessionConfig, run_session
 
     out = Path(args.out)
     truth = Path(args.truth) if args.truth else out.parent / "truth"
     faults = tuple(tuple(int(v) for v in f.split(":")) for f in args.force_fault)
     cfg = SessionConfig(subject=args.subject, finger=args.finger, led=args.led, study_seed=args.seed,
                         grid=None if args.grid == "random" else args.grid, grid_density=args.density,
-                        camera=_camera(args), forced_faults=faults)
+                        camera=CameraParams.from_config({"frame_width": args.frame_width,
+                                                         "frame_height": args.frame_height, "aoi": args.aoi,
+                                                         "finger_scale": args.finger_scale, "bits": args.bits}),
+                        forced_faults=faults)
     s = run_session(cfg, out, truth, overwrite=args.overwrite, progress=not args.quiet)
     ses = s.session
     print(f"{ses.id}: {ses.n_images} images, grid {ses.grid}, region order {ses.region_order}, "
@@ -77,14 +75,14 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="fingernail-rig",
         description="Simulated fingernail-imaging calibration rig (maglev flotor, Nano17, PIVF force "
-                    "control, synthetic camera). Writes sessions in the data contract of ARCHITECTURE.md.")
+                    "control, synthetic camera). Writes sessions in the data contract of docs/architecture.md.")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     g = sub.add_parser("grid", help="print the points of a calibration grid and their count",
                        description="Print a calibration grid (§4.3.2): one line per point (Fx, Fy, Fz in N, "
                                    "pressing is Fz < 0, and its region 1–9), then the count.")
-    g.add_argument("--type", choices=("cartesian", "cylindrical"), default="cartesian", help="grid type")
-    g.add_argument("--density", choices=("full", "coarse"), default="full",
+    g.add_argument("--type", choices=GRID_TYPES, default="cartesian", help="grid type")
+    g.add_argument("--density", choices=tuple(GRID_DENSITIES), default="full",
                    help="full: the dissertation's ΔF steps; coarse: every ΔF doubled")
     g.set_defaults(func=_grid)
 
@@ -94,9 +92,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--subject", required=True, help="subject id, e.g. S03")
     s.add_argument("--finger", required=True, choices=FINGERS)
     s.add_argument("--led", required=True, choices=LEDS)
-    s.add_argument("--grid", choices=("random", "cartesian", "cylindrical"), default="random",
+    s.add_argument("--grid", choices=("random", *GRID_TYPES), default="random",
                    help="calibration grid; random draws it from the session seed (default)")
-    s.add_argument("--density", choices=("full", "coarse"), default="full", help="grid density")
+    s.add_argument("--density", choices=tuple(GRID_DENSITIES), default="full", help="grid density")
     s.add_argument("--seed", type=int, required=True, help="study seed (every session seed derives from it)")
     s.add_argument("--out", required=True, help="the data/raw directory")
     s.add_argument("--truth", help="the data/truth directory (default: beside --out)")

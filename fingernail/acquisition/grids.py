@@ -1,6 +1,6 @@
 """Calibration grids, friction cone, regions and region orders (§4.3.2, §4.3.3, C.1).
 
-Forces are in the data frame (sensor convention, see :mod:`fingernail.acquisition.rig`):
+Forces are in the data frame (sensor convention, see :mod:`fingernail.acquisition.sim.rig`):
 ``(Fx, Fy, Fz)`` with pressing giving ``Fz < 0``; the *normal force* is ``-Fz`` and the
 *shear* is ``(Fx, Fy)``.
 
@@ -28,13 +28,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-GRID_TYPES = ("cartesian", "cylindrical")
+from fingernail.vocab import GRID_TYPES, N_REGIONS, VISITS_PER_REGION, region_of
+
+GRID_DENSITIES = {"full": 1.0, "coarse": 2.0}
+"""Grid densities: the factor every ΔF is multiplied by (``coarse`` for quick runs)."""
 MU_GRID = 2.0 / 3.0
 """Friction coefficient bounding the grid (§2.5.1)."""
-CORE_SHEAR_N = 0.5
-"""Region 1: |shear| ≤ 0.5 N (C.1)."""
-N_REGIONS = 9
-VISITS_PER_REGION = 3
 _EPS = 1e-9
 
 
@@ -113,21 +112,6 @@ def make_grid(spec: GridSpec | str = "cartesian") -> np.ndarray:
     out = np.vstack(pts)
     out[np.abs(out) < 1e-12] = 0.0  # no −0.0 / 1e-17 from cos/sin
     return out
-
-
-def region_of(forces: np.ndarray) -> np.ndarray:
-    """Region 1–9 of each force (C.1).
-
-    Region 1: ``|shear| ≤ 0.5 N``. Regions 2–9: 45° wedges of the shear angle
-    θ = atan2(Fy, Fx), region 2 = [−157.5°, −112.5°), region 3 = [−112.5°, −67.5°), …,
-    region 9 = [157.5°, 202.5°) (i.e. θ ≥ 157.5° or θ < −157.5°).
-    """
-    f = np.atleast_2d(np.asarray(forces, float))
-    mag = np.hypot(f[:, 0], f[:, 1])
-    theta = np.degrees(np.arctan2(f[:, 1], f[:, 0]))
-    wedge = np.floor(np.mod(theta + 157.5, 360.0) / 45.0 + 1e-12).astype(int)
-    wedge = np.minimum(wedge, 7)
-    return np.where(mag <= CORE_SHEAR_N + _EPS, 1, 2 + wedge)
 
 
 def region_points(points: np.ndarray, region: int) -> np.ndarray:

@@ -28,19 +28,21 @@ by ramping from zero to the target where it failed; captures already made are ke
 failed target is captured once when it succeeds. After ``max_retries`` faults on one
 target it is skipped and that is recorded.
 
-All lanes of a :class:`~fingernail.acquisition.rig.SimRig` run at once; the per-tick work
-(rig tick, log row, capture logic) runs compiled (:func:`.kernels.run_ticks`) and Python only
-draws the random numbers (subjects, sensor noise, resets) and handles the rare per-lane events.
+The runner drives any :class:`~fingernail.acquisition.devices.ForceRig`, all its lanes at once
+(the simulated rig runs a session's 27 trajectories side by side; a real rig has one lane).
+It hands the rig blocks of the reference and does the logging and capture logic on what the
+rig reports, compiled (:func:`_record`); Python handles the rare per-lane events.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
-from fingernail.acquisition import kernels
-from fingernail.acquisition.rig import DT_S, SimRig
+from fingernail.acquisition.devices import FaultInjection, ForceRig
 from fingernail.io import EVENT_CODES
 from fingernail.io.codec import FORCE_SPAN_N
 
@@ -97,23 +99,31 @@ class LaneResult:
     """Everything one trajectory produced."""
 
     log: dict[str, np.ndarray]          # LOG_COLUMNS except "capture" (filled by the session)
-    exact_force: np.ndarray             # (n_rows, 3) true contact force per log row
+    exact_force: np.ndarray | None      # (n_rows, 3) true contact force per log row (simulated rigs)
     captures: list[Capture] = field(default_factory=list)
     faults: list[dict] = field(default_factory=list)
     skipped: list[int] = field(default_factory=list)
+    dt_s: float = 1e-3                  # the rig's tick
 
     @property
     def duration_s(self) -> float:
-        return float(self.log["t_s"][-1]) + DT_S if len(self.log["t_s"]) else 0.0
+        return float(self.log["t_s"][-1]) + self.dt_s if len(self.log["t_s"]) else 0.0
 
 
-_NCOL = 28  # t, pose 6, cmd 6, meas 6, fd 3, event, active, exact 3, pad
+_NCOL = 28  # t, pose 6, cmd 6, meas 6, fd 3, active, event, exact 3, pad
+CHUNK_ROWS = 1000  # log rows buffered per lane before they are moved to the lanes' lists
 
 
-def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryParams,
+def run_trajectories(rig: ForceRig, targets: list[np.ndarray], params: TrajectoryParams,
                      rng: np.random.Generator, forced_faults: dict[int, set[int]] | None = None,
-                     max_ticks: int = 10_000_000, progress=None) -> list[LaneResult]:
+                     max_ticks: int = 10_000_000, progress: Callable[[int], None] | None = None,
+                     on_capture: Callable[[int, Capture], None] | None = None) -> list[LaneResult]:
     """Run one trajectory per lane of ``rig`` through ``targets[b]`` (data frame, N).
+
+    The rig is driven only through :class:`~fingernail.acquisition.devices.ForceRig`: the
+    runner hands it blocks of the ramp-and-hold reference, each as long as no lane can
+    capture, time out or finish before its last tick (a fault ends a block early), and
+    does the logging and capture logic on what the rig reports.
 
     Parameters
     ----------
@@ -126,32 +136,39 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
     rng
         Draws the reset durations.
     forced_faults
-        ``{lane: {target index, …}}``: knock the flotor out of the workspace (an injected
-        1.5 m/s kick along the plate) when that target is about to be captured, once each.
+        ``{lane: {target index, …}}``: knock the flotor out of the workspace when that
+        target is about to be captured, once each (the rig must implement
+        :class:`~fingernail.acquisition.devices.FaultInjection`).
     max_ticks
         Safety limit.
     progress
         Optional callable ``progress(n_captured_total)`` called when images are taken.
+    on_capture
+        Optional callable ``on_capture(lane, capture)`` called at the tick of each capture
+        (a live camera takes the image then).
 
     Returns
     -------
     list of LaneResult
     """
-    B = rig.B
+    B = rig.n_lanes
     if len(targets) != B:
         raise ValueError(f"{len(targets)} target lists for {B} lanes")
+    if forced_faults and not isinstance(rig, FaultInjection):
+        raise ValueError(f"forced faults need a rig that can inject them; {type(rig).__name__} cannot")
+    dt = rig.dt_s
     tg = [cap_targets(np.asarray(t, float).reshape(-1, 3), params.target_margin_N, params.contact_preload_N)
           for t in targets]
     rest = np.array([0.0, 0.0, -params.contact_preload_N])
-    rig.reset(preload_N=params.contact_preload_N)     # the finger rests on the levitated plate
+    rig.place_finger(np.ones(B, bool), params.contact_preload_N)  # the finger rests on the levitated plate
     n_t = np.array([len(t) for t in tg])
     forced = {b: set(s) for b, s in (forced_faults or {}).items()}
     p = params
     idx = np.zeros(B, int)
     f_from = np.repeat(rest[:, None], B, 1)
     f_to = np.array([t[0] if len(t) else rest for t in tg]).T.copy()
-    # per-lane timing state, advanced in place by the compiled loop: the clocks (time in the
-    # ramp, on the current target, lane time), then ramp time, tolerance, settled time, last slip
+    # per-lane timing state, advanced in place by the compiled bookkeeping: the clocks (time in
+    # the ramp, on the current target, lane time), then ramp time, tolerance, settled time, last slip
     traj = np.zeros((7, B))
     phase, since_start, t_local, ramp_T, tol, settled_for, last_slip = traj
     phase[:] = -p.lead_in_s
@@ -162,17 +179,20 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
     active = np.ones(B, bool)
     pending = np.zeros(B, np.int64)    # 2: next row is "reset", 1: next row is "resume"
     retries = np.zeros(B, int)
-    results = [LaneResult({}, np.zeros((0, 3))) for _ in range(B)]
+    results = [LaneResult({}, None, dt_s=dt) for _ in range(B)]
     rows: list[list[np.ndarray]] = [[] for _ in range(B)]
-    CH = 1000
-    buf = np.zeros((CH, _NCOL, B))
+    buf = np.zeros((CHUNK_ROWS, _NCOL, B))
     k = 0
     need = p.force_window_s + p.coloration_wait_s
-    alpha = DT_S / max(p.settle_filter_s, DT_S)
+    alpha = dt / max(p.settle_filter_s, dt)
     smooth = np.repeat(rest[:, None], B, 1)
+    flags = np.zeros((3, B), bool)
+    meas = np.zeros((3, B))
+    tp = np.array([alpha, need, p.target_timeout_s, FORCE_SPAN_N, p.end_hold_s, dt, EVENT_CODES["reset"],
+                   EVENT_CODES["resume"]], float)
     total_captures = 0
-    ev_reset, ev_resume = EVENT_CODES["reset"], EVENT_CODES["resume"]
-    lim = FORCE_SPAN_N
+    exact_known = True
+    ticks = 0
 
     def flush(nk: int) -> None:
         for b in range(B):
@@ -180,57 +200,48 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
             if a.any():
                 rows[b].append(buf[:nk, :, b][a].copy())
 
-    # the per-tick work runs compiled (kernels.run_ticks); Python draws the random numbers
-    # (subjects, sensor noise, resets) and handles the events
-    flags = np.zeros((3, B), bool)
-    meas = np.zeros((3, B))
-    meas6, fd_rig = np.zeros((6, B)), np.zeros((3, B))
-    tp = np.array([alpha, need, p.target_timeout_s, lim, p.end_hold_s, DT_S, ev_reset, ev_resume], float)
-    R = np.ascontiguousarray(rig.R_ff, float)
-    cnt = rig._cnt
-    cnt[2] = 0
-    every = rig.subjects.every
-    resume = False
-    ticks = 0
-    while True:
-        if rig._noise_pos >= 1000:
-            rig._refill_noise()
-        status, n = kernels.run_ticks(*rig._kernel_args(), rig._noise, meas6, rig._out, rig._sat, fd_rig,
-                                      rig._zero3, R, cnt, rig._clock, every, resume, buf, traj, tp,
-                                      f_from, f_to, smooth, active, ending, pending, flags, meas,
-                                      max_ticks - ticks)
-        ticks += n
-        resume = status == kernels.SUBJECT
-        if resume:
-            rig._subject_update()
-            continue
-        if status == kernels.DONE:
-            break
-        k = int(cnt[2])
-        if status == kernels.EVENT:
+    while active.any():
+        if ticks >= max_ticks:
+            raise RuntimeError(f"trajectories did not finish within {max_ticks} ticks")
+        n = _horizon(traj, tp, active, ending, min(CHUNK_ROWS - k, max_ticks - ticks))
+        desired = np.empty((n, 3, B))
+        _reference(desired, phase, ramp_T, f_from, f_to, dt)
+        block = rig.run(desired, active)
+        m = block.n_ticks
+        exact_known = exact_known and block.contact_force is not None
+        event = _record(block.pose, block.command, block.wrench,
+                        block.contact_force if block.contact_force is not None else np.zeros((m, 3, B)),
+                        block.slipping if block.slipping is not None else np.zeros((m, B), bool),
+                        desired, m, buf, k, traj, tp, smooth, f_to, active, ending, pending, flags, meas,
+                        block.out_of_workspace, block.saturated)
+        ticks += m
+        k += m
+        if event:
             ready, done_end, fault = flags
-            row = buf[k]
+            row = buf[k - 1]
             for b in np.flatnonzero(ready & ~fault):
                 j = int(idx[b])
                 if j in forced.get(b, ()):  # injected knock: the capture does not happen
                     forced[b].discard(j)
-                    rig.Z[6:9, b] = 1.5 * rig.t0[0]
+                    rig.knock(int(b))
                     settled_for[b] = 0.0
                     continue
-                results[b].captures.append(Capture(_row_index(rows[b], k, b, buf),
-                                                   j, float(t_local[b]), meas[:, b].copy(),
-                                                   row[24:27, b].copy(), bool(settled_for[b] >= need),
-                                                   rig.finger_displacement(b)))
+                moved = block.finger_displacement[:, b].copy() if block.finger_displacement is not None else np.zeros(3)
+                cap = Capture(_row_index(rows[b], k - 1, b, buf), j, float(t_local[b]), meas[:, b].copy(),
+                              row[24:27, b].copy(), bool(settled_for[b] >= need), moved)
+                results[b].captures.append(cap)
+                if on_capture is not None:
+                    on_capture(int(b), cap)
                 total_captures += 1
                 retries[b] = 0
                 _advance(b, tg, idx, f_from, f_to, ramp_T, phase, tol, settled_for, since_start, ending, p)
             for b in np.flatnonzero(fault):
-                kind = ("sensor_saturation" if rig._sat[b] else
+                kind = ("sensor_saturation" if block.saturated[-1, b] else
                         "slip" if t_local[b] - last_slip[b] <= p.slip_memory_s else "workspace")
                 row[23, b] = EVENT_CODES["fault_" + kind]
                 results[b].faults.append({"kind": kind, "t_s": round(float(t_local[b]), 3),
-                                          "target": int(idx[b]), "simulated": True})
-                rig.reset(np.arange(B) == b, preload_N=p.contact_preload_N)
+                                          "target": int(idx[b]), "simulated": exact_known})
+                rig.place_finger(np.arange(B) == b, p.contact_preload_N)
                 reset_s = float(rng.uniform(*p.reset_s))
                 t_local[b] += reset_s
                 pending[b] = 2
@@ -239,7 +250,7 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
                 if not ending[b] and retries[b] > p.max_retries:
                     results[b].skipped.append(int(idx[b]))
                     results[b].faults.append({"kind": "target_skipped", "t_s": round(float(t_local[b]), 3),
-                                              "target": int(idx[b]), "simulated": True})
+                                              "target": int(idx[b]), "simulated": exact_known})
                     retries[b] = 0
                     _advance(b, tg, idx, f_from, f_to, ramp_T, phase, tol, settled_for, since_start, ending, p)
                 # resume: ramp from the preload (the flotor was just re-levitated) to the target
@@ -252,22 +263,120 @@ def run_trajectories(rig: SimRig, targets: list[np.ndarray], params: TrajectoryP
                 active[b] = False
             if progress is not None and ready.any():
                 progress(total_captures)
-            traj[0:3] += DT_S
-            k += 1
-            cnt[2] = k
-        if k == CH:
+            traj[0:3] += dt
+        if k == CHUNK_ROWS:
             flush(k)
             k = 0
-            cnt[2] = 0
-        if ticks >= max_ticks:
-            raise RuntimeError(f"trajectories did not finish within {max_ticks} ticks")
-    rig.sensor.last = meas6.copy()
     flush(k)
     for b in range(B):
         data = np.concatenate(rows[b]) if rows[b] else np.zeros((0, _NCOL))
         results[b].log = _log_columns(data)
-        results[b].exact_force = data[:, 24:27]
+        results[b].exact_force = data[:, 24:27] if exact_known else None
     return results
+
+
+@njit(cache=True)
+def _horizon(traj, tp, active, ending, limit):
+    """Ticks the next block may run: up to and including the first tick on which some active
+    lane could capture (settled for long enough, or timed out) or finish its ramp-down; at
+    least 1, at most ``limit``. Lanes only ever reach these later, never earlier, so events
+    fall on a block's last tick (or a fault ends the block there)."""
+    phase, since, ramp_T, settled = traj[0], traj[1], traj[3], traj[5]
+    need, timeout, end_hold, dt = tp[1], tp[2], tp[4], tp[5]
+    h = limit
+    for b in range(phase.shape[0]):
+        if not active[b]:
+            continue
+        if ending[b]:
+            first = (ramp_T[b] + end_hold - phase[b]) / dt
+        else:
+            # settled time after tick i is at most settled + (i + 1) dt; the timeout counts from tick 0
+            first = min((need - settled[b]) / dt - 1.0, (timeout - since[b]) / dt)
+        # 1e-6 tick of slack for the rounding of the clocks' running sums
+        h = min(h, max(int(np.ceil(first - 1e-6)), 0) + 1)
+    return max(h, 1)
+
+
+@njit(cache=True)
+def _reference(desired, phase, ramp_T, f_from, f_to, dt):
+    """The ramp-and-hold reference of each tick of a block (§2.4.4): from ``f_from`` to ``f_to``
+    over ``ramp_T``, then held; ``phase`` (time into the ramp) advances by ``dt`` per tick."""
+    for b in range(phase.shape[0]):
+        ph = phase[b]
+        for i in range(desired.shape[0]):
+            frac = min(max(ph / ramp_T[b], 0.0), 1.0)
+            for j in range(3):
+                desired[i, j, b] = f_from[j, b] + (f_to[j, b] - f_from[j, b]) * frac
+            ph += dt
+
+
+@njit(cache=True)
+def _record(pose, cmd, wrench, force, slip, desired, n, buf, k, traj, tp, smooth, f_to, active, ending, pending,
+            flags, meas, out_ws, sat):
+    """Log rows ``k … k+n−1`` of ``buf`` and the capture logic for the ``n`` ticks a rig ran.
+
+    Per tick and lane: the row (lane time, pose, command, measured wrench, desired force,
+    active flag, event code, exact force), the slip memory, the settle filter (a first-order
+    average of the measured force over ``settle_filter_s``), and the flags ``ready`` /
+    ``done_end`` / ``fault`` (rows of ``flags``); ``meas`` keeps the measured force. The
+    clocks advance after every tick without an event. Returns whether the last tick has an
+    event (the caller handles it, then advances the clocks); an event earlier in the block
+    is a bug of :func:`_horizon` and raises.
+    """
+    alpha, need, timeout, enc_lim, end_hold, dt, ev_reset, ev_resume = (tp[0], tp[1], tp[2], tp[3], tp[4], tp[5],
+                                                                        tp[6], tp[7])
+    phase, since, tloc, ramp_T, tol, settled, last_slip = (traj[0], traj[1], traj[2], traj[3], traj[4], traj[5],
+                                                           traj[6])
+    B = phase.shape[0]
+    for i in range(n):
+        row = buf[k + i]
+        event = False
+        for b in range(B):
+            row[0, b] = tloc[b]
+            for j in range(6):
+                row[1 + j, b] = pose[i, j, b]
+                row[7 + j, b] = cmd[i, j, b]
+                row[13 + j, b] = wrench[i, j, b]
+            for j in range(3):
+                meas[j, b] = wrench[i, j, b]
+                row[19 + j, b] = desired[i, j, b]
+                row[24 + j, b] = force[i, j, b]
+            row[22, b] = 1.0 if active[b] else 0.0
+            code = 0.0
+            if pending[b] == 2:
+                code = ev_reset
+            elif pending[b] == 1:
+                code = ev_resume
+            row[23, b] = code
+            if pending[b] > 0:
+                pending[b] -= 1
+            if slip[i, b]:
+                last_slip[b] = tloc[b]
+            err = 0.0
+            amax = 0.0
+            for j in range(3):
+                smooth[j, b] += alpha * (meas[j, b] - smooth[j, b])
+                err = max(err, abs(smooth[j, b] - f_to[j, b]))
+                amax = max(amax, abs(meas[j, b]))
+            within = phase[b] >= ramp_T[b] and err <= tol[b]
+            settled[b] = (settled[b] + dt) if within else 0.0
+            live = active[b] and not ending[b]
+            ready = live and (settled[b] >= need or since[b] >= timeout) and amax <= enc_lim
+            done_end = active[b] and ending[b] and phase[b] >= ramp_T[b] + end_hold
+            fault = active[b] and (out_ws[i, b] or sat[i, b])
+            flags[0, b] = ready
+            flags[1, b] = done_end
+            flags[2, b] = fault
+            event = event or ready or done_end or fault
+        if event:
+            if i != n - 1:
+                raise RuntimeError("a trajectory event fell inside a block (the horizon is wrong)")
+            return True
+        for b in range(B):
+            phase[b] += dt
+            since[b] += dt
+            tloc[b] += dt
+    return False
 
 
 def _row_index(chunks: list[np.ndarray], k: int, b: int, buf: np.ndarray) -> int:

@@ -103,6 +103,18 @@ def read_parquet_summary(path: str | os.PathLike[str]) -> dict:
     return json.loads(meta[SUMMARY_KEY]) if SUMMARY_KEY in meta else {}
 
 
+def write_figure(path: str | os.PathLike[str], fig: Any, dpi: int = 110, tight: bool = True) -> None:
+    """Save a matplotlib figure as PNG atomically, then close it.
+
+    ``tight`` crops the canvas to the drawn content (``bbox_inches="tight"``).
+    """
+    import matplotlib.pyplot as plt
+
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=dpi, format="png", **({"bbox_inches": "tight"} if tight else {}))
+    plt.close(fig)
+
+
 def write_npz(path: str | os.PathLike[str], compressed: bool = True, **arrays: np.ndarray) -> None:
     """Save arrays to an ``.npz`` file atomically (compressed by default)."""
     with atomic_path(path, suffix=".npz") as tmp:

@@ -5,13 +5,19 @@ from __future__ import annotations
 import os
 import struct
 import zlib
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
 
 from fingernail.io.atomic import write_bytes
 from fingernail.io.errors import DataError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from fingernail.io.session import Session
 
 IMAGE_NAME_DIGITS = 6
 
@@ -42,6 +48,12 @@ def read_image(path: str | os.PathLike[str]) -> np.ndarray:
     if bgr.ndim != 3 or bgr.shape[2] != 3:
         raise DataError(p, f"expected a 3-channel RGB image, got shape {bgr.shape}")
     return np.ascontiguousarray(bgr[:, :, ::-1])
+
+
+def read_images(session: "Session", numbers: Sequence[int], workers: int = 2) -> list[np.ndarray]:
+    """Images ``numbers`` of ``session`` in that order (PNG decoding in threads: OpenCV releases the GIL)."""
+    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
+        return list(pool.map(lambda k: read_image(session.image_path(int(k))), numbers))
 
 
 def png_bytes(rgb: np.ndarray) -> bytes:

@@ -1,4 +1,4 @@
-"""Where things live: session ids and the directory layout of ARCHITECTURE.md."""
+"""Where things live: session ids and the directory layout of the data contract (docs/architecture.md)."""
 
 from __future__ import annotations
 
@@ -8,11 +8,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fingernail.io.errors import DataError
+from fingernail.vocab import FINGERS, LEDS, SUBJECT_PATTERN
 
-FINGERS = ("index", "thumb")
-LEDS = ("white", "green")
-SUBJECT_PATTERN = r"S\d{2,3}"
-SESSION_RE = re.compile(rf"^(?P<subject>{SUBJECT_PATTERN})/(?P<finger>index|thumb)_(?P<led>white|green)$")
+SESSION_RE = re.compile(rf"^(?P<subject>{SUBJECT_PATTERN})/(?P<finger>{'|'.join(FINGERS)})_(?P<led>{'|'.join(LEDS)})$")
 
 
 @dataclass(frozen=True, order=True)

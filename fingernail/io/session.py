@@ -10,12 +10,9 @@ from typing import Any
 from fingernail.io.atomic import write_json
 from fingernail.io.errors import DataError, read_json_object
 from fingernail.io.images import image_name
-from fingernail.io.paths import FINGERS, LEDS, SessionId
-
-GRIDS = ("cartesian", "cylindrical")
-N_REGIONS = 9
-VISITS_PER_REGION = 3
-REGION_ORDER_LENGTH = N_REGIONS * VISITS_PER_REGION  # Table C.1's 27-digit strings
+from fingernail.io.logs import trajectory_log_name
+from fingernail.io.paths import SessionId
+from fingernail.vocab import FINGERS, GRID_TYPES, LEDS, N_REGIONS, REGION_ORDER_LENGTH, VISITS_PER_REGION
 
 
 @dataclass
@@ -84,7 +81,7 @@ class Session:
         """``logs/traj_01.txt`` … for the 27 trajectories, in order."""
         if self.path is None:
             raise ValueError("session has no directory")
-        return [self.path / "logs" / f"traj_{k:02d}.txt" for k in range(1, REGION_ORDER_LENGTH + 1)]
+        return [self.path / "logs" / trajectory_log_name(k) for k in range(1, REGION_ORDER_LENGTH + 1)]
 
     def to_json(self) -> dict[str, Any]:
         d = asdict(self)
@@ -115,8 +112,8 @@ def check_session(s: Session, where: str | os.PathLike[str] | None = None) -> No
         problems.append(f"finger {s.finger!r} not in {FINGERS}")
     if s.led not in LEDS:
         problems.append(f"led {s.led!r} not in {LEDS}")
-    if s.grid not in GRIDS:
-        problems.append(f"grid {s.grid!r} not in {GRIDS}")
+    if s.grid not in GRID_TYPES:
+        problems.append(f"grid {s.grid!r} not in {GRID_TYPES}")
     if s.bits not in (8, 16):
         problems.append(f"bits must be 8 or 16, got {s.bits}")
     if s.n_images < 0:

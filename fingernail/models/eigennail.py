@@ -5,103 +5,93 @@ Principal Components Regression: a PCA of the registered pixel vectors keeps the
 coordinates ``w`` of every image are related to Fx, Fy, Fz at once by linear least squares
 with an offset (eq. 4.4, ``F = K w + F_0``). The pipeline passes the green channel.
 
-Besides :meth:`EigenNailModel.fit`/:meth:`~EigenNailModel.predict`,
-:class:`EigenNailFactory` offers the validation shortcut used by
-:func:`fingernail.validation.validate`: the Gram matrix ``X Xᵀ`` of all images is computed
-once, and each split's PCA comes from the eigen-decomposition of the centred training
-block of it — the same small-sample computation :func:`fingernail.pca.fit_pca` performs,
-so predictions are identical up to rounding (tested).
+Besides :meth:`EigenNail.fit`/:meth:`~EigenNail.predict`, :class:`EigenNail` offers the
+validation shortcut used by :func:`fingernail.evaluation.validation.validate`: the Gram
+matrix ``X Xᵀ`` of all images is computed once, and each split's PCA comes from the
+eigen-decomposition of the centred training block of it — the same small-sample
+computation :func:`fingernail.pca.fit_pca` performs, so predictions are identical up to
+rounding (tested).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import os
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
+from fingernail.models.base import check_xf, load_model_arrays, lstsq_with_offset, save_model
 from fingernail.pca import PCAModel, fit_pca, n_components_for
 
 VARIANCE_KEPT = 0.99  # §4.4.2: "retain 99% of the variation"
 
 
-def _check_xf(x: np.ndarray, f: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
-    x = np.asarray(x)
-    if x.ndim != 2:
-        raise ValueError(f"X must be (n_images, n_pixels), got shape {x.shape}")
-    if f is None:
-        return x, None
-    f = np.asarray(f, dtype=np.float64)
-    if f.ndim != 2 or f.shape[1] != 3 or f.shape[0] != x.shape[0]:
-        raise ValueError(f"F must be ({x.shape[0]}, 3) Fx, Fy, Fz to match X, got shape {f.shape}")
-    if x.shape[0] < 2:
-        raise ValueError(f"need at least 2 images to fit, got {x.shape[0]}")
-    return x, f
-
-
-def _lstsq_with_offset(w: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Least squares ``F ≈ w K^T + F_0`` (eq. 4.4); returns ``(K^T (k, 3), F_0 (3,))``."""
-    a = np.hstack([w, np.ones((w.shape[0], 1))])
-    sol, *_ = np.linalg.lstsq(a, f, rcond=None)
-    return sol[:-1], sol[-1]
-
-
-@dataclass(frozen=True)
-class EigenNailModel:
-    """A fitted EigenNail Magnitude Model.
+@dataclass(frozen=True, eq=False)
+class EigenNail:
+    """The EigenNail Magnitude Model; unfitted until :meth:`fit` returns it with its parameters.
 
     Attributes
     ----------
+    variance_kept
+        Fraction of the pixel variance the EigenNails keep (eq. 4.3: 99 %).
     pca
-        The EigenNails (``pca.components`` are ``Σᵀ`` of eq. 4.3).
+        The EigenNails (``pca.components`` are ``Σᵀ`` of eq. 4.3); None before fitting.
     coef
         ``(k, 3)`` = ``Kᵀ`` of eq. 4.4 (one column per force direction).
     offset
         ``(3,)`` = ``F_0``.
     """
 
-    pca: PCAModel
-    coef: np.ndarray
-    offset: np.ndarray
+    variance_kept: float = VARIANCE_KEPT
+    pca: PCAModel | None = None
+    coef: np.ndarray | None = None
+    offset: np.ndarray | None = None
 
-    @classmethod
-    def fit(cls, x: np.ndarray, f: np.ndarray, variance_kept: float = VARIANCE_KEPT) -> "EigenNailModel":
-        """Fit to pixels ``x`` ``(n, d)`` and forces ``f`` ``(n, 3)``."""
-        x, f = _check_xf(x, f)
-        pca = fit_pca(x, variance_kept=variance_kept)
-        coef, offset = _lstsq_with_offset(pca.project(x), f)
-        return cls(pca=pca, coef=coef, offset=offset)
+    name = "eigennail"
+
+    def fit(self, x: np.ndarray, f: np.ndarray, **aux: Any) -> "EigenNail":
+        """Fit to pixels ``x`` ``(n, d)`` and forces ``f`` ``(n, 3)``; ``aux`` is not used."""
+        x, f = check_xf(x, f)
+        pca = fit_pca(x, variance_kept=self.variance_kept)
+        coef, offset = lstsq_with_offset(pca.project(x), f)
+        return replace(self, pca=pca, coef=coef, offset=offset)
+
+    def _fitted(self) -> PCAModel:
+        if self.pca is None:
+            raise ValueError("the EigenNail model is not fitted: call fit() first")
+        return self.pca
 
     def nail_space(self, x: np.ndarray) -> np.ndarray:
         """Nail-Space coordinates ``w`` ``(n, k)`` of pixel rows ``x``."""
-        return self.pca.project(x)
+        return self._fitted().project(x)
 
     def predict(self, x: np.ndarray) -> np.ndarray:
         """Forces ``(n, 3)`` predicted for pixel rows ``x`` ``(n, d)``."""
-        x, _ = _check_xf(x)
-        if x.shape[1] != self.pca.mean.size:
-            raise ValueError(f"X has {x.shape[1]} pixels, the model was fitted on {self.pca.mean.size}")
+        pca = self._fitted()
+        x, _ = check_xf(x)
+        if x.shape[1] != pca.mean.size:
+            raise ValueError(f"X has {x.shape[1]} pixels, the model was fitted on {pca.mean.size}")
         return self.nail_space(x) @ self.coef + self.offset
 
     @property
     def n_components(self) -> int:
-        return self.pca.n_components
+        return self._fitted().n_components
 
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the fitted model to ``path`` (NPZ)."""
+        pca = self._fitted()
+        save_model(path, self.name, variance_kept=np.array(self.variance_kept), mean=pca.mean,
+                   components=pca.components, variances=pca.variances,
+                   total_variance=np.array(pca.total_variance), coef=self.coef, offset=self.offset)
 
-def fit_eigennail(x: np.ndarray, f: np.ndarray, variance_kept: float = VARIANCE_KEPT) -> EigenNailModel:
-    """Functional alias of :meth:`EigenNailModel.fit`."""
-    return EigenNailModel.fit(x, f, variance_kept)
-
-
-@dataclass(frozen=True)
-class EigenNailFactory:
-    """Model factory for validation: ``factory(X, F) -> EigenNailModel``, plus the Gram
-    shortcut (``prepare`` once, ``fit_predict`` per split) that
-    :func:`fingernail.validation.validate` uses when present."""
-
-    variance_kept: float = VARIANCE_KEPT
-
-    def __call__(self, x: np.ndarray, f: np.ndarray) -> EigenNailModel:
-        return EigenNailModel.fit(x, f, self.variance_kept)
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> "EigenNail":
+        """Read a model written by :meth:`save`."""
+        a = load_model_arrays(path, cls.name)
+        pca = PCAModel(mean=a["mean"], components=a["components"], variances=a["variances"],
+                       total_variance=float(a["total_variance"]))
+        return cls(variance_kept=float(a["variance_kept"]), pca=pca, coef=a["coef"], offset=a["offset"])
 
     def prepare(self, x: np.ndarray, block_rows: int = 128) -> np.ndarray:
         """Gram matrix ``(X − x̄)(X − x̄)ᵀ`` ``(n, n)`` of all images, in float64.
@@ -110,7 +100,7 @@ class EigenNailFactory:
         a large common offset); any centring is fine because each split re-centres on its
         own training mean. Rows are converted to float64 in blocks to bound memory.
         """
-        x, _ = _check_xf(x)
+        x, _ = check_xf(x)
         n = x.shape[0]
         mu = x.mean(axis=0, dtype=np.float64)
         gram = np.empty((n, n))

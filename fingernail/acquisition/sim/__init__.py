@@ -1,4 +1,4 @@
-"""Simulated acquisition: the synthetic finger camera and annotator (issue 3).
+"""Simulated acquisition: the synthetic finger camera and annotator.
 
 Public API of the camera side (the rig physics modules live beside it)::
 
@@ -10,13 +10,12 @@ Public API of the camera side (the rig physics modules live beside it)::
 """
 
 from fingernail.acquisition.sim.annotator import AnnotationError, simulate_annotation
-from fingernail.acquisition.sim.camera import LEDS, CameraParams, RenderTruth, render
+from fingernail.acquisition.sim.camera import CameraParams, RenderTruth, render
 from fingernail.acquisition.sim.perfusion import Perfusion, Physiology
 from fingernail.acquisition.sim.pose import Pose, PoseParams, PoseProcess
-from fingernail.acquisition.sim.subject import FINGERS, Subject, SubjectParams, make_subject
+from fingernail.acquisition.sim.subject import Subject, SubjectParams, make_subject
 
 __all__ = [
     "SubjectParams", "Subject", "make_subject", "CameraParams", "Pose", "PoseParams", "PoseProcess",
     "Perfusion", "Physiology", "render", "RenderTruth", "simulate_annotation", "AnnotationError",
-    "LEDS", "FINGERS",
 ]

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fingernail.contours import ContourError, point_in_polygon, smooth_landmarks
+from fingernail.landmarks.contours import ContourError, point_in_polygon, smooth_landmarks
 from fingernail.io.annotations import Annotation
 
 N_POINTS_RANGE = (10, 25)

@@ -42,7 +42,9 @@ bilinear ``D`` and taking ``A p``.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import cv2
 import numpy as np
@@ -51,8 +53,8 @@ from numba import njit
 from fingernail.acquisition.sim.perfusion import Perfusion
 from fingernail.acquisition.sim.pose import Pose, pose_matrix
 from fingernail.acquisition.sim.subject import Subject
+from fingernail.vocab import LEDS
 
-LEDS = ("white", "green")
 NOISE_BANK_PAD = 1 << 17
 NOISE_BANK_SEED = 0x5EED_F1E4
 _NOISE_BANKS: dict[tuple[int, int], np.ndarray] = {}
@@ -114,6 +116,20 @@ class CameraParams:
     green_led_rgb: tuple[float, float, float] = (0.05, 1.0, 0.14)
     background_reflectance: float = 0.025
     glare: bool = False
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any]) -> "CameraParams":
+        """From the configuration's ``simulation.camera`` mapping (``frame_width``,
+        ``frame_height``, ``aoi`` as ``[x0, y0, w, h]`` or absent for the full frame,
+        ``finger_scale``, ``bits``); everything else keeps its default."""
+        convert = {"frame_width": int, "frame_height": int, "finger_scale": float, "bits": int}
+        unknown = sorted(set(cfg) - set(convert) - {"aoi"})
+        if unknown:
+            raise ValueError(f"unknown camera setting(s) {unknown}; known: {sorted([*convert, 'aoi'])}")
+        kw: dict[str, Any] = {k: f(cfg[k]) for k, f in convert.items() if k in cfg}
+        if cfg.get("aoi") is not None:
+            kw["aoi"] = tuple(int(v) for v in cfg["aoi"])
+        return cls(**kw)
 
     @property
     def window(self) -> tuple[int, int, int, int]:

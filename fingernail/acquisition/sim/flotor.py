@@ -161,12 +161,6 @@ class ActuatorModel:
         return command + ((command / _FULL_SCALE) @ self.error.T) * _FULL_SCALE
 
 
-def limit_wrench(wrench: np.ndarray, params: FlotorParams) -> np.ndarray:
-    """Clip ``(B, 6)`` wrench commands (force rows first) to ±20 N / ±4 N·m per axis."""
-    lim = np.array([params.max_force_N] * 3 + [params.max_torque_Nm] * 3)
-    return np.clip(wrench, -lim, lim)
-
-
 def gravity_terms_linear(params: FlotorParams) -> tuple[np.ndarray, np.ndarray]:
     """G (A.8) to first order in the angles: ``G(θ) ≈ g0 + Gθ @ θ``; returns ``(g0 (6,), Gθ (6,3))``."""
     m = params.mass_kg
@@ -217,12 +211,12 @@ class SimFlotor:
 
     # --- Flotor protocol -------------------------------------------------------------
     def read_pose(self) -> np.ndarray:
-        """``(B, 6)``: x, y, z [m], θx, θy, θz [rad]."""
-        return np.concatenate([self.p, self.th]).T.copy()
+        """``(6, B)``: x, y, z [m], θx, θy, θz [rad]."""
+        return np.concatenate([self.p, self.th])
 
     def read_velocity(self) -> np.ndarray:
-        """``(B, 6)``: v [m/s], ω [rad/s] (world frame)."""
-        return np.concatenate([self.v, self.w]).T.copy()
+        """``(6, B)``: v [m/s], ω [rad/s] (world frame)."""
+        return np.concatenate([self.v, self.w])
 
     def command_wrench(self, wrench: np.ndarray) -> np.ndarray:
         """Set the coil wrench ``(6, B)`` = ``[F_m; τ_m]`` (component-major); returns it limited."""

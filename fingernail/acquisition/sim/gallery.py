@@ -1,4 +1,4 @@
-"""Gallery of synthetic finger images (issue 3, "Show it").
+"""Gallery of synthetic finger images: what the simulated camera shows.
 
 ``python -m fingernail.acquisition.sim.gallery --out results/figures/`` writes
 
@@ -27,7 +27,7 @@ from fingernail.acquisition.sim.camera import CameraParams, render
 from fingernail.acquisition.sim.perfusion import Perfusion
 from fingernail.acquisition.sim.pose import Pose
 from fingernail.acquisition.sim.subject import make_subject
-from fingernail.io.atomic import atomic_path
+from fingernail.io.atomic import write_figure
 from fingernail.io.images import write_image
 
 FORCES = {
@@ -81,9 +81,7 @@ def make_gallery(out_dir: str | os.PathLike[str], seeds=(11, 12, 13), diff_range
                 ax.set_ylabel(f"S{seed} {finger}\n{led}", fontsize=7)
                 axd.set_ylabel(f"ΔG ±{diff_range:g}", fontsize=7)
     paths = [out / "sim_gallery.png", out / "sim_frames.png", out / "sim_closeups.png"]
-    with atomic_path(paths[0], suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
-    plt.close(fig)
+    write_figure(paths[0], fig)
 
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
     for ax, (finger, led) in zip(axes, (("index", "white"), ("thumb", "green"))):
@@ -92,9 +90,7 @@ def make_gallery(out_dir: str | os.PathLike[str], seeds=(11, 12, 13), diff_range
         ax.imshow(img)
         ax.set_title(f"S{seeds[0]} {finger} {led}, full 1024×768 frame", fontsize=9)
         ax.set_xticks([]); ax.set_yticks([])
-    with atomic_path(paths[1], suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
-    plt.close(fig)
+    write_figure(paths[1], fig)
 
     tiles = []
     for finger in ("index", "thumb"):
@@ -156,9 +152,7 @@ def make_physiology_figure(out_dir: str | os.PathLike[str], seed: int = 11, fing
     axes[0].legend(h1 + [plt.Line2D([], [], color="k", alpha=0.5)], l1 + ["truth blood_nail (right axis)"],
                    fontsize=7, loc="upper right")
     path = out / "sim_physiology.png"
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
-    plt.close(fig)
+    write_figure(path, fig)
     return path
 
 

@@ -14,7 +14,7 @@ px, under 2 degrees, under 2 % scale.
 :func:`finger_motion_pose` adds the motion the subject makes with the whole finger. The
 camera stands on a static frame (§2.2) while the restraint only guides the proximal
 phalanx and the subject moves the finger to keep the flotor in the workspace (§2.3.2), so
-the finger's displacement at the rig (simulated by :mod:`fingernail.acquisition.rig`)
+the finger's displacement at the rig (simulated by :mod:`fingernail.acquisition.sim.rig`)
 moves the nail in the image: lateral/distal displacement translates it, the lateral part
 also turns the finger about the MCP joint 8 cm proximal (§2.3.2), and motion towards the
 camera magnifies it. :func:`compose` stacks that on the restraint drift above; the truth
@@ -132,7 +132,7 @@ def finger_motion_pose(displacement_m: np.ndarray, px_per_mm: float, ref_angle_r
     ----------
     displacement_m :
         ``(3,)`` displacement in the data frame [m]: x lateral, y distal, z towards the
-        camera (:meth:`fingernail.acquisition.rig.SimRig.finger_displacement`).
+        camera (:meth:`fingernail.acquisition.sim.rig.SimRig.finger_displacement`).
     px_per_mm :
         Image scale at the nail (``Subject.px_per_mm``).
     ref_angle_rad :

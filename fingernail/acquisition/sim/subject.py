@@ -52,11 +52,11 @@ import cv2
 import numpy as np
 
 from fingernail.acquisition.sim.perfusion import Physiology, draw_physiology
+from fingernail.vocab import FINGERS
 
 if TYPE_CHECKING:  # pragma: no cover
     from fingernail.acquisition.sim.camera import CameraParams
 
-FINGERS = ("index", "thumb")
 PX_PER_MM_PAPER = 13.6  # ≈22 mm field across the 300 px finger region of §3.3
 N_FINGER_POINTS = 400   # dense truth contours have a fixed length (contours.npz is (n, m, 2))
 N_NAIL_POINTS = 320

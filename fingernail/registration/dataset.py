@@ -22,7 +22,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from fingernail.aam import AAM, FitParams, FitResult, fit, initialise
-from fingernail.training import group_images
+from fingernail.registration.training import group_images
 
 START_AUTO = "auto"
 START_PREVIOUS = "previous"
@@ -58,7 +58,7 @@ class RegistrationParams:
         Registration passes in all, the first included (the dissertation needed at most 2).
     group_method
         How set-aside images are grouped before one per group joins the training set
-        (:func:`fingernail.training.group_images`): ``"all"`` = one group, the literal
+        (:func:`fingernail.registration.training.group_images`): ``"all"`` = one group, the literal
         reading of §3.4.6 (one image added per pass); ``"force"`` = force-space groups.
     """
 

@@ -23,7 +23,7 @@ bandwidth: the load average is printed); the wall-clock median is on the line be
 the contour interpolation of the click-derived landmarks; landmarks from the dense true contours
 (~1 px samples, where linear interpolation is exact) always use ``linear``.
 ``--snap-radius-px`` (0: off, the dissertation) snaps the click-derived landmarks onto the
-image edge (:mod:`fingernail.edge_snap`), as ``analysis.smoothing.snap_radius_px`` does.
+image edge (:mod:`fingernail.landmarks.snap`), as ``analysis.smoothing.snap_radius_px`` does.
 """
 
 from __future__ import annotations
@@ -44,12 +44,12 @@ import numpy as np  # noqa: E402
 from fingernail.aam import (AAMParams, FitParams, Pose, build_aam, fit,  # noqa: E402
                             initialise, smooth_landmarks)
 from fingernail.aam.shape import similarity_fit  # noqa: E402
-from fingernail.contours import CLICK_SIGMA_PX, INTERPOLATIONS  # noqa: E402
+from fingernail.landmarks.contours import CLICK_SIGMA_PX, INTERPOLATIONS  # noqa: E402
 from fingernail.acquisition.sim import (CameraParams, Perfusion, make_subject,  # noqa: E402
                                         render, simulate_annotation)
 from fingernail.acquisition.sim import Pose as CamPose  # noqa: E402
-from fingernail.edge_snap import SnapParams, snap_landmarks  # noqa: E402
-from fingernail.regerror import landmark_error_vs_truth  # noqa: E402
+from fingernail.landmarks.snap import SnapParams, snap_landmarks  # noqa: E402
+from fingernail.registration.error import landmark_error_vs_truth  # noqa: E402
 
 
 def landmark_rms(lm: np.ndarray, n_finger: int, truth) -> float:

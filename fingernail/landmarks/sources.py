@@ -1,21 +1,29 @@
-"""Where the clicks of a training image come from.
+"""Where the clicks of a training image come from, and the annotations artefact.
 
 A session's own ``annotations/`` (hand-clicked) come first. For a simulated session, and
 only when the configuration allows it, the simulated annotator supplies the clicks from
 the ground truth. Otherwise :class:`AnnotationsNeeded` lists exactly which images need
 annotating and in what format.
+
+The annotations artefact (``results/…/annotations/``) is a flat directory of the clicks
+actually used, one ``NNNNNN.json`` per image in the data contract's format, and
+``sources.json`` mapping each image to where its clicks came from.
 """
 
 from __future__ import annotations
 
+import json
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
-from fingernail.io import Annotation, DataError, Session, image_name, read_annotations
+from fingernail.io import (Annotation, DataError, Session, image_name, read_annotation, read_annotations, read_session,
+                           write_annotation)
+from fingernail.io.atomic import write_json
 from fingernail.io.truth import read_truth
 from fingernail.seeds import derive_rng
 
@@ -69,6 +77,13 @@ class AnnotationSource:
         self._own = read_annotations(self.session.path)
         self._truth = None
 
+    @classmethod
+    def for_session(cls, session_dir: str | os.PathLike[str], truth_dir: str | os.PathLike[str] | None,
+                    allow_simulated: bool, study_seed: int) -> "AnnotationSource":
+        """The source of a session directory; ``truth_dir`` counts only if it exists."""
+        tdir = Path(truth_dir) if truth_dir and Path(truth_dir).is_dir() else None
+        return cls(read_session(session_dir), tdir, allow_simulated, study_seed)
+
     @property
     def can_simulate(self) -> bool:
         return bool(self.allow_simulated and self.session.simulated and self.truth_dir is not None)
@@ -118,3 +133,24 @@ class AnnotationSource:
 def annotation_file(directory: str | os.PathLike[str], number: int) -> Path:
     """Where the annotations artefact (a flat directory) keeps image ``number``'s clicks."""
     return Path(directory) / (Path(image_name(number)).stem + ".json")
+
+
+def write_used_annotations(directory: str | os.PathLike[str], used: Mapping[int, tuple[Annotation, str]]) -> dict[str, str]:
+    """Write the annotations artefact: each image's clicks and ``sources.json``; returns the sources."""
+    out = Path(directory)
+    sources = {}
+    for number, (a, source) in used.items():
+        write_annotation(annotation_file(out, number), a)
+        sources[a.image] = source
+    write_json(out / "sources.json", sources)
+    return sources
+
+
+def read_used_annotations(directory: str | os.PathLike[str]) -> dict[int, Annotation]:
+    """The annotations artefact, keyed by image number."""
+    d = Path(directory)
+    sources_path = d / "sources.json"
+    if not sources_path.is_file():
+        raise DataError(sources_path, "annotations artefact has no sources.json")
+    sources = json.loads(sources_path.read_text())
+    return {int(Path(name).stem): read_annotation(d / (Path(name).stem + ".json")) for name in sources}

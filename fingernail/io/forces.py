@@ -1,4 +1,4 @@
-"""Ingest stage: a session's trajectory logs -> ``log.parquet``, its images -> ``forces.parquet``.
+"""The forces of a session's images: pixel (1,1) decoded and checked against the log (§3.3).
 
 ``forces.parquet`` has one row per image in capture order: the force decoded from pixel
 (1,1), the sensor force the log recorded at that image's capture row, their difference and
@@ -7,6 +7,7 @@ a ``mismatch`` flag for differences above :data:`MISMATCH_STEPS` codec steps.
 
 from __future__ import annotations
 
+import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -17,19 +18,22 @@ import pyarrow as pa
 from fingernail.io.codec import codec_step, decode_force
 from fingernail.io.errors import DataError
 from fingernail.io.images import read_image
-from fingernail.io.logs import ingest_logs
 from fingernail.io.session import Session
+from fingernail.vocab import FORCE_COLUMNS
 
 MISMATCH_STEPS = 1.5
 """Decoded and logged force may differ by this many codec steps before an image is flagged."""
 
-FORCE_COLUMNS = ("fx_N", "fy_N", "fz_N")
 LOG_FORCE_COLUMNS = ("fs_x_N", "fs_y_N", "fs_z_N")
 
 
-def ingest_session_logs(session: Session) -> pa.Table:
-    """All 27 trajectory logs of ``session`` as one typed table (trajectory order)."""
-    return ingest_logs(session.log_paths())
+def read_forces(path: str | os.PathLike[str]) -> pd.DataFrame:
+    """``forces.parquet`` of the decode stage; DataError naming the file if a column is missing."""
+    table = pd.read_parquet(path)
+    missing = [c for c in ("image", *FORCE_COLUMNS) if c not in table.columns]
+    if missing:
+        raise DataError(path, f"forces table lacks column(s) {missing}")
+    return table
 
 
 def capture_rows(log: pa.Table | pd.DataFrame, where: str) -> pd.DataFrame:

@@ -1,4 +1,4 @@
-"""The 1 kHz tick compiled with numba: the rig's fused tick and the trajectories' per-tick bookkeeping.
+"""The simulated rig's 1 kHz tick compiled with numba: the fused tick and runs of ticks.
 
 Why compiled: a tick for 27 lanes is ~150 tiny NumPy calls (≈ 250 µs, most of it call
 overhead), which made the physics alone a third of a session's wall time. Here the same
@@ -9,11 +9,12 @@ fault code — runs compiled in a few µs. Results equal the NumPy forms to roun
 tests hold the two equal.
 
 Python keeps everything that draws random numbers (sensor noise blocks, the subjects'
-100 Hz velocity updates, reset durations) and the rare per-lane events, so the random
-streams are exactly those of the NumPy implementation.
+100 Hz velocity updates), so the random streams are exactly those of the NumPy
+implementation.
 
-All kernels live in this one file so that numba's on-disk cache (``cache=True``,
-``__pycache__`` or numba's user cache dir) is invalidated whenever any of them changes.
+The kernels that call each other live in this one file: numba's on-disk cache
+(``cache=True``, ``__pycache__`` or numba's user cache dir) is invalidated when the file of
+the compiled function changes, not when a function it calls in another file does.
 """
 
 from __future__ import annotations
@@ -21,11 +22,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-# run_ticks status codes
-BUDGET = 0     # tick budget used, chunk buffer full, or the sensor noise block is used up
+# run_block status codes
+DONE = 0       # every tick of the block has run
 SUBJECT = 1    # the tick's physics is done and the subjects must choose a new velocity
-EVENT = 2      # a lane captures, faults or ends: Python handles it, then advances the clocks
-DONE = 3       # no lane is active
+NOISE = 2      # the block of sensor noise is used up: draw the next one
+FAULT = 3      # a driven lane faulted on the last tick run
 
 
 def csr(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -162,99 +163,55 @@ def rig_tick(W, mats, geo, zn, q, prm, sens, state, noise, fd_rig, th_d, use_thd
 
 
 @njit(cache=True)
-def run_ticks(W, mats, geo, zn, q, prm, sens, state, noise_block, meas6, out_ws, sat, fd_rig, th_d,
-              R, cnt, clock, every, resume,
-              buf, traj, tp, f_from, f_to, smooth, active, ending, pending, flags, meas_d, max_n):
-    """Run whole ticks of ``trajectory.run_trajectories`` until something needs Python.
+def run_block(W, mats, geo, zn, q, prm, sens, state, noise_block, meas6, out_ws, sat, fd_rig,
+              R, cnt, clock, every, resume, desired, angles, use_thd, driven,
+              pose, cmd, wrench, force, out_ws_t, sat_t, slip_t, i):
+    """Ticks ``i, i+1, …`` of ``SimRig.run`` until something needs Python or a driven lane faults.
 
-    ``cnt`` = [rig tick, noise position, chunk row k]; ``clock`` = [rig time]. ``traj`` rows:
-    phase, since_start, t_local (the clocks), ramp_T, tol, settled_for, last_slip. ``tp``:
-    alpha, need, timeout, encodable limit, end hold, dt, reset code, resume code.
-    ``flags`` rows (out): ready, done_end, fault. ``resume``: the subjects have just set
-    their velocity for the tick whose physics ran last (status SUBJECT); finish that tick first.
-    Returns (status, ticks advanced).
+    Per tick: the desired force ``desired[i]`` (3, B), data frame, rotated into the rig frame
+    by ``R``; :func:`rig_tick`; then the tick's readings recorded at row ``i`` of ``pose``,
+    ``cmd`` (6, B), ``wrench`` (6, B, data frame), ``force`` (3, B, data frame) and the
+    (B,) flags. ``angles[i]`` are the desired angles when ``use_thd`` (else ``angles[0]``,
+    zeros). ``cnt`` = [rig tick, noise position]; ``clock`` = [rig time]. ``resume``: the
+    subjects have just set their velocity for the tick whose physics ran last (status
+    SUBJECT); record that tick first. Returns (status, next row).
     """
     B = W.shape[1]
-    alpha, need, timeout, enc_lim, end_hold, dt, ev_reset, ev_resume = (tp[0], tp[1], tp[2], tp[3], tp[4], tp[5],
-                                                                        tp[6], tp[7])
-    phase, since, tloc, ramp_T, tol, settled, last_slip = (traj[0], traj[1], traj[2], traj[3], traj[4], traj[5],
-                                                           traj[6])
+    dt = sens[0]
     slipping = state[1]
-    n = 0
-    while True:
+    n = desired.shape[0]
+    while i < n:
         if not resume:
-            any_active = False
-            for b in range(B):
-                if active[b]:
-                    any_active = True
-            if not any_active:
-                return DONE, n
-            if n >= max_n or cnt[1] >= noise_block.shape[0] or cnt[2] >= buf.shape[0]:
-                return BUDGET, n
+            if cnt[1] >= noise_block.shape[0]:
+                return NOISE, i
             noise = noise_block[cnt[1]]
             cnt[1] += 1
             subj = cnt[0] % every == 0
             for b in range(B):
-                frac = min(max(phase[b] / ramp_T[b], 0.0), 1.0)
                 for j in range(3):
-                    fd = f_from[j, b] + (f_to[j, b] - f_from[j, b]) * frac
-                    buf[cnt[2], 19 + j, b] = fd
-                for j in range(3):
-                    fd_rig[j, b] = (R[j, 0] * buf[cnt[2], 19, b] + R[j, 1] * buf[cnt[2], 20, b]
-                                    + R[j, 2] * buf[cnt[2], 21, b])
-            rig_tick(W, mats, geo, zn, q, prm, sens, state, noise, fd_rig, th_d, False, not subj, meas6, out_ws, sat)
+                    fd_rig[j, b] = R[j, 0] * desired[i, 0, b] + R[j, 1] * desired[i, 1, b] + R[j, 2] * desired[i, 2, b]
+            rig_tick(W, mats, geo, zn, q, prm, sens, state, noise, fd_rig, angles[i if use_thd else 0], use_thd,
+                     not subj, meas6, out_ws, sat)
             if subj:
-                return SUBJECT, n
+                return SUBJECT, i
         resume = False
         cnt[0] += 1
         clock[0] += dt
-        # --- record the row and the capture logic (as trajectory.run_trajectories)
-        k = cnt[2]
-        event = False
+        fault = False
         for b in range(B):
-            row = buf[k]
-            row[0, b] = tloc[b]
             for j in range(6):
-                row[1 + j, b] = W[j, b]
-                row[7 + j, b] = W[33 + j, b]
+                pose[i, j, b] = W[j, b]
+                cmd[i, j, b] = W[33 + j, b]
             for j in range(3):
-                m = R[0, j] * meas6[0, b] + R[1, j] * meas6[1, b] + R[2, j] * meas6[2, b]
-                meas_d[j, b] = m
-                row[13 + j, b] = m
-                row[16 + j, b] = R[0, j] * meas6[3, b] + R[1, j] * meas6[4, b] + R[2, j] * meas6[5, b]
-                row[24 + j, b] = R[0, j] * W[25, b] + R[1, j] * W[26, b] + R[2, j] * W[27, b]
-            row[22, b] = 1.0 if active[b] else 0.0
-            code = 0.0
-            if pending[b] == 2:
-                code = ev_reset
-            elif pending[b] == 1:
-                code = ev_resume
-            row[23, b] = code
-            if pending[b] > 0:
-                pending[b] -= 1
-            if slipping[b]:
-                last_slip[b] = tloc[b]
-            err = 0.0
-            amax = 0.0
-            for j in range(3):
-                smooth[j, b] += alpha * (meas_d[j, b] - smooth[j, b])
-                err = max(err, abs(smooth[j, b] - f_to[j, b]))
-                amax = max(amax, abs(meas_d[j, b]))
-            within = phase[b] >= ramp_T[b] and err <= tol[b]
-            settled[b] = (settled[b] + dt) if within else 0.0
-            live = active[b] and not ending[b]
-            ready = live and (settled[b] >= need or since[b] >= timeout) and amax <= enc_lim
-            done_end = active[b] and ending[b] and phase[b] >= ramp_T[b] + end_hold
-            fault = active[b] and (out_ws[b] or sat[b])
-            flags[0, b] = ready
-            flags[1, b] = done_end
-            flags[2, b] = fault
-            event = event or ready or done_end or fault
-        n += 1
-        if event:
-            return EVENT, n
-        for b in range(B):
-            phase[b] += dt
-            since[b] += dt
-            tloc[b] += dt
-        cnt[2] += 1
+                wrench[i, j, b] = R[0, j] * meas6[0, b] + R[1, j] * meas6[1, b] + R[2, j] * meas6[2, b]
+                wrench[i, 3 + j, b] = R[0, j] * meas6[3, b] + R[1, j] * meas6[4, b] + R[2, j] * meas6[5, b]
+                force[i, j, b] = R[0, j] * W[25, b] + R[1, j] * W[26, b] + R[2, j] * W[27, b]
+            out_ws_t[i, b] = out_ws[b]
+            sat_t[i, b] = sat[b]
+            slip_t[i, b] = slipping[b]
+            if driven[b] and (out_ws[b] or sat[b]):
+                fault = True
+        i += 1
+        if fault:
+            return FAULT, i
+    return DONE, i

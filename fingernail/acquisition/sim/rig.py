@@ -22,11 +22,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fingernail.acquisition import kernels
+from fingernail.acquisition.sim import kernels
 from fingernail.acquisition.control import Controller, ControllerState, Gains, TABLE_2_2, cross_rows
 from fingernail.acquisition.sim.contact import ContactParams, contact_arrays, contact_force
 from fingernail.acquisition.sim.flotor import ActuatorModel, FlotorParams, SimFlotor, perturbed_params, skew
 from fingernail.acquisition.sim.human import HumanParams, SimSubjects
+from fingernail.acquisition.devices import TickBlock
 from fingernail.acquisition.sim.sensor import CALIBRATION_A1, SensorParams, SimForceSensor
 
 DT_S = 1e-3
@@ -76,11 +77,8 @@ class RigParams:
 
 @dataclass
 class StepResult:
-    """One tick's quantities for all lanes, component-major ``(k, B)``, in the *rig* frame.
-
-    Use :meth:`SimRig.to_data_frame` to rotate forces into the data frame (a no-op for the
-    index finger); the session runner does it in bulk per chunk.
-    """
+    """One tick of :meth:`SimRig.step_reference` for all lanes, component-major ``(k, B)``,
+    in the *rig* frame (:meth:`SimRig.to_data_frame` rotates forces into the data frame)."""
 
     force_true: np.ndarray      # (3,B) exact contact force (finger on plate), sensor frame [N]
     wrench_meas: np.ndarray     # (6,B) sensor reading [N, N·mm]
@@ -92,15 +90,17 @@ class StepResult:
 
 
 class SimRig:
-    """``B`` simulated rigs of one finger stepped together at 1 kHz.
+    """``B`` simulated rigs of one finger stepped together at 1 kHz (a
+    :class:`~fingernail.acquisition.devices.ForceRig` and
+    :class:`~fingernail.acquisition.devices.FaultInjection`).
 
     The devices (:class:`SimFlotor`, :class:`SimForceSensor`, the contact and the subjects)
     and the :class:`Controller` are the modules' own; for speed the linear parts of one tick
     — contact geometry, gauge voltages, controller (eqs 2.4–2.7) with its integrators, and
     rigid body (A.3, linearised) with the semi-implicit Euler update — are precomputed
     matrices acting on one working buffer that stacks the state ``Z = [p; θ; v; ω; ∫ΔF; ∫θ]``
-    (18, B) with the tick's inputs (:meth:`step`, compiled in :mod:`.kernels`); :meth:`step_reference` is the same tick
-    written module by module, and the tests hold the two equal to rounding. The tick equals
+    (18, B) with the tick's inputs (:meth:`run`, compiled in :mod:`.kernels`); :meth:`step_reference`
+    is the same tick written module by module, and the tests hold the two equal to rounding. The tick equals
     ``Controller.step`` followed by ``SimFlotor.step`` except that eq. 2.7's ``⁰R_f`` and
     the sensor frame's tilt are taken at θ = 0 (they rotate forces by the flotor's tilt,
     < 0.5° in operation); the plate normal and contact point do tilt.
@@ -152,16 +152,16 @@ class SimRig:
         self._W[self._I1] = 1.0
         self.Z = self._W[self._IZ]                         # views: callers may edit them
         self.anchor = self._W[self._IA]
-        self.rest_anchor = np.zeros((3, B))                # where reset() placed each finger
-        self._cnt = np.array([0, 1000, 0], np.int64)      # tick, noise position, (trajectory chunk row)
+        self.rest_anchor = np.zeros((3, B))                # where place_finger() put each finger
+        self._cnt = np.array([0, 1000], np.int64)         # tick, noise position
         self._clock = np.zeros(1)                          # time since construction [s]
         self._build_fused()
         self.stuck = np.zeros((2, B))
         self.slipping = np.zeros(B, bool)
-        self.reset()
+        self.place_finger()
 
     def _build_fused(self) -> None:
-        """The linear stages of a tick as matrices on the rows of ``_W`` (see :meth:`step`)."""
+        """The linear stages of a tick as matrices on the rows of ``_W`` (see :meth:`run`)."""
         c = self.controller
         C = c._C
         kp, ki, kv = c._kp[:, 0], c._ki[:, 0], c._kv[:, 0]
@@ -254,21 +254,30 @@ class SimRig:
                       *(float(x) for x in self.n0))
         self._geo, self._zn, self._q = np.zeros((20, self.B)), np.zeros((21, self.B)), np.zeros((6, self.B))
         self._out, self._sat = np.zeros(self.B, bool), np.zeros(self.B, bool)
-        self._zero3 = np.zeros((3, self.B))
+        self._meas, self._fd_rig = np.zeros((6, self.B)), np.zeros((3, self.B))
+        self._zero_angles = np.zeros((1, 3, self.B))
+        self._R = np.ascontiguousarray(self.R_ff, float)
 
     def _set_prm(self) -> None:
         c = self.contact_prm
         self._prm = np.stack([c["k_f"], c["b_f"], c["k_t"], c["b_t"], c["mu_s"], c["mu_k"], self._mu_slip,
                               c["d_stiff_m"]])
 
-    # ------------------------------------------------------------------ lifecycle
-    def reset(self, mask: np.ndarray | None = None, preload_N: float = 0.0) -> None:
-        """Re-levitate, restart the controller and place the finger on the plate.
+    # ------------------------------------------------------------------ ForceRig
+    n_lanes = property(lambda self: self.B)
+    dt_s = DT_S
+
+    def settings(self) -> dict:
+        """The simulated hardware's parameters (``session.json``'s ``rig``)."""
+        return self.params.as_dict()
+
+    def place_finger(self, lanes: np.ndarray | None = None, preload_N: float = 0.0) -> None:
+        """Re-levitate, restart the controller and place the finger on the plate (all lanes by default).
 
         The pad is placed compressed so that it presses with ``preload_N`` (the subject
         rests the finger on the plate); 0 means just touching.
         """
-        m = np.ones(self.B, bool) if mask is None else np.asarray(mask, bool)
+        m = np.ones(self.B, bool) if lanes is None else np.asarray(lanes, bool)
         self.Z[:, m] = 0.0
         self.sensor.reset(m)
         self.subjects.reset(m)
@@ -299,13 +308,10 @@ class SimRig:
         self._mu_slip = np.minimum(self.contact_prm["mu_s"], self.contact_prm["mu_k"])
         self._set_prm()
 
-    def finger_displacement(self, lane: int) -> np.ndarray:
-        """``(3,)`` the finger's (pad anchor's) displacement from where it was placed, data frame [m].
-
-        The camera is fixed to the frame (§2.2), so this is how far the subject has moved
-        the finger in the image: x lateral, y distal, z towards the camera.
-        """
-        return self.to_data_frame(self.anchor[:, lane] - self.rest_anchor[:, lane])
+    def knock(self, lane: int) -> None:
+        """Fault injection (:class:`~fingernail.acquisition.devices.FaultInjection`): a 1.5 m/s
+        kick of the flotor along the plate, which takes it out of the workspace."""
+        self.Z[6:9, lane] = 1.5 * self.t0[0]
 
     def to_data_frame(self, x: np.ndarray) -> np.ndarray:
         """Rotate rig-frame vectors ``(3, …)`` into the data frame."""
@@ -330,40 +336,50 @@ class SimRig:
     _IV = slice(42, 45)       # subject's anchor velocity
     _NW = 45
 
-    def step(self, fd_rig: np.ndarray, th_d: np.ndarray | None = None) -> StepResult:
-        """Advance all lanes by one 1 kHz tick towards desired sensor forces ``fd_rig`` ``(3, B)``.
+    def run(self, desired_N: np.ndarray, driven: np.ndarray,
+            desired_angles_rad: np.ndarray | None = None) -> TickBlock:
+        """Run ticks towards the desired forces ``(n, 3, B)`` (data frame, N) — :class:`ForceRig`.
 
-        ``fd_rig`` is in the rig (sensor) frame — :meth:`to_rig_frame` of the data-frame
-        target. ``th_d`` ``(3, B)`` [rad] overrides the zero desired angles (angle sweeps).
-
-        The same tick as :meth:`step_reference` with the linear stages fused into four
-        matrix products on ``_W`` (contact geometry; gauge voltages; controller; plant with
-        integrators and semi-implicit Euler) and the nonlinear parts (contact with
-        stiffening and stick/slip, quantisation, ADC range, wrench limits, faults)
-        elementwise, compiled (:func:`~fingernail.acquisition.kernels.rig_tick`); it agrees
-        with it to rounding (tests).
+        Stops after the first tick on which a ``driven`` lane ``(B,)`` faults. Each tick is
+        :meth:`step_reference` with the linear stages fused into four matrix products on
+        ``_W`` (contact geometry; gauge voltages; controller; plant with integrators and
+        semi-implicit Euler) and the nonlinear parts (contact with stiffening and stick/slip,
+        quantisation, ADC range, wrench limits, faults) elementwise, compiled
+        (:func:`~fingernail.acquisition.sim.kernels.run_block`); it agrees with it to rounding
+        (tests). ``desired_angles_rad`` ``(n, 3, B)`` overrides the zero desired angles.
         """
-        if self._noise_pos >= 1000:
-            self._refill_noise()
-        noise = self._noise[self._noise_pos]
-        self._cnt[1] += 1
-        fd = np.ascontiguousarray(fd_rig, float).reshape(3, self.B)
-        use_thd = th_d is not None
-        thd = np.ascontiguousarray(th_d, float).reshape(3, self.B) if use_thd else self._zero3
-        meas = np.empty((6, self.B))
-        subj = self.tick % self.subjects.every == 0
-        kernels.rig_tick(*self._kernel_args(), noise, fd, thd, use_thd, not subj, meas, self._out, self._sat)
-        self.sensor.last = meas
-        if subj:
-            self._subject_update()
-        self._t += DT_S
-        self.tick += 1
-        out, sat = self._out.copy(), self._sat.copy()
-        return StepResult(self._W[self._IF].copy(), meas, self._W[self._IC].copy(), self.slipping.copy(),
-                          out, sat, bool(out.any() or sat.any()))
+        B = self.B
+        desired = np.ascontiguousarray(desired_N, float)
+        if desired.ndim != 3 or desired.shape[1:] != (3, B):
+            raise ValueError(f"desired forces must be (n, 3, {B}), got shape {desired.shape}")
+        n = desired.shape[0]
+        drv = np.ascontiguousarray(np.broadcast_to(np.asarray(driven, bool), (B,)))
+        use_thd = desired_angles_rad is not None
+        angles = np.ascontiguousarray(desired_angles_rad, float) if use_thd else self._zero_angles
+        if use_thd and angles.shape != desired.shape:
+            raise ValueError(f"desired angles must be {desired.shape}, got shape {angles.shape}")
+        pose, cmd, wrench = (np.empty((n, 6, B)) for _ in range(3))
+        force = np.empty((n, 3, B))
+        out_ws, sat, slip = (np.empty((n, B), bool) for _ in range(3))
+        i, resume = 0, False
+        while True:
+            if self._noise_pos >= 1000:
+                self._refill_noise()
+            status, i = kernels.run_block(*self._kernel_args(), self._noise, self._meas, self._out, self._sat,
+                                          self._fd_rig, self._R, self._cnt, self._clock, self.subjects.every,
+                                          resume, desired, angles, use_thd, drv, pose, cmd, wrench, force,
+                                          out_ws, sat, slip, i)
+            resume = status == kernels.SUBJECT
+            if resume:
+                self._subject_update()
+            elif status != kernels.NOISE:
+                break
+        self.sensor.last = self._meas.copy()
+        return TickBlock(pose[:i], cmd[:i], wrench[:i], out_ws[:i], sat[:i], force[:i], slip[:i],
+                         self.to_data_frame(self.anchor - self.rest_anchor))
 
     def _kernel_args(self) -> tuple:
-        """The rig's arrays as :func:`~fingernail.acquisition.kernels.rig_tick` takes them
+        """The rig's arrays as :func:`~fingernail.acquisition.sim.kernels.rig_tick` takes them
         (rebuilt per call: the reference tick rebinds some state arrays)."""
         sen = self.sensor
         return (self._W, self._mats, self._geo, self._zn, self._q, self._prm, self._sens,
@@ -386,10 +402,10 @@ class SimRig:
     _t = property(lambda self: float(self._clock[0]), lambda self, v: self._clock.__setitem__(0, v))
 
     def step_reference(self, fd_rig: np.ndarray, th_d: np.ndarray | None = None) -> StepResult:
-        """The tick written out module by module (the specification :meth:`step` is tested against).
+        """One tick written out module by module (the specification :meth:`run` is tested against).
 
-        Same state and arguments as :meth:`step`; do not interleave the two on one rig
-        (the fast tick keeps the subject velocity it applies in its own buffer).
+        Same state as :meth:`run`; do not interleave the two on one rig (the fast tick keeps
+        the subject velocity it applies in its own buffer).
 
         ``fd_rig`` is in the rig (sensor) frame — :meth:`to_rig_frame` of the data-frame
         target. ``th_d`` ``(3, B)`` [rad] overrides the zero desired angles (angle sweeps).

@@ -1,8 +1,8 @@
-"""Baseline pixels without registration: one fixed rectangle cropped from every image.
+"""Features without registration: one fixed rectangle cropped from every image.
 
-Issue 6 asks whether EigenNail on AAM-registered pixels beats EigenNail on "fixed,
-unregistered crops of the same images" — the difference is what registration buys (the
-bounding-box methods of §3.2 calibrate partly to finger motion inside the box).
+EigenNail on these pixels is the comparison registration is for: the difference between it
+and EigenNail on AAM-registered pixels is what registration buys (the bounding-box methods
+of §3.2 calibrate partly to finger motion inside the box).
 
 Choice of the rectangle (documented, a parameter of :func:`fixed_crop_box`): the bounding
 box of the *mean of the training images' landmarks in image coordinates* (no alignment),
@@ -10,7 +10,7 @@ plus an optional margin. The training landmarks come from the annotations, not f
 registration, so the baseline uses nothing the registration produced; the training set
 spans the force space (§3.4.1), so its mean landmarks sit where the finger is on average.
 Row 0 and column 0 are always excluded because pixel (0, 0) carries the encoded force
-(ARCHITECTURE.md codec) — a crop containing it would leak the answer.
+(the force-pixel codec) — a crop containing it would leak the answer.
 
 The crop is optionally block-averaged by an integer factor so that its pixel count is
 comparable to the registered textures (``target_pixels``); the intensities are returned
@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-CHANNELS = {"red": 0, "green": 1, "blue": 2}
+from fingernail.vocab import RGB
 
 
 @dataclass(frozen=True)
@@ -114,11 +114,11 @@ def crop_pixels(
     -------
     ndarray of float32
     """
-    if channel not in CHANNELS:
-        raise ValueError(f"channel must be one of {sorted(CHANNELS)}, got {channel!r}")
+    if channel not in RGB:
+        raise ValueError(f"channel must be one of {RGB}, got {channel!r}")
     if box.x0 == 0 and box.y0 == 0:
         raise ValueError("crop box contains pixel (0, 0), which carries the encoded force")
-    c = CHANNELS[channel]
+    c = RGB.index(channel)
     k = _block_factor(box, target_pixels)
     hb, wb = box.height // k, box.width // k
     if hb < 1 or wb < 1:

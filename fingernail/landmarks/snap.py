@@ -152,7 +152,7 @@ def snap_landmarks(image: np.ndarray, points: np.ndarray, n_finger: int, params:
     """Snap the finger polylines and the nail loop (the points after ``n_finger``) separately.
 
     ``finger_segments`` are the ``(start, stop)`` ranges of the finger polylines
-    (:class:`fingernail.contours.Landmarks`; default one polyline ``(0, n_finger)``).
+    (:class:`fingernail.landmarks.contours.Landmarks`; default one polyline ``(0, n_finger)``).
     Returns the snapped ``(n, 2)`` landmarks and the ``(n,)`` offsets (px).
     """
     pts = np.asarray(points, float)

@@ -3,7 +3,7 @@
 §3.4.1: "The images are grouped by location in the force space, first by their proximity
 to the z-axis and then by their angular coordinate … A representative image from each
 group is randomly selected". The group boundaries are those of the rig's calibration
-regions (appendix C.1, fig. C.1): group 1 is the core of near-zero shear,
+regions (appendix C.1, fig. C.1; :func:`fingernail.vocab.region_of`): group 1 is the core of near-zero shear,
 ``|F_s| = hypot(Fx, Fy) <= 0.5 N``; groups 2–9 are 45°-wide wedges of the shear angle
 ``θ = atan2(Fy, Fx)``, group 2 spanning ``-157.5° <= θ < -112.5°`` and each next group the
 next 45° counter-clockwise in the (Fx, Fy) plane, group 9 wrapping across ±180°.
@@ -23,13 +23,11 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-CORE_SHEAR_N = 0.5  # appendix C.1: region 1 is |F_s| <= 0.5 N
-N_WEDGES = 8
-WEDGE_START_RAD = np.deg2rad(-157.5)  # appendix C.1: region 2 starts at -157.5°
+from fingernail.vocab import CORE_SHEAR_N, N_REGIONS, region_of
 
-#: Groups produced by :func:`group_images` for the "force" method (1 core + 8 wedges),
-#: before any normal-force split of the core.
-FORCE_GROUPS = tuple(range(1, 1 + 1 + N_WEDGES))
+#: Groups produced by :func:`group_images` for the "force" method (the 9 calibration
+#: regions: 1 core + 8 wedges), before any normal-force split of the core.
+FORCE_GROUPS = tuple(range(1, N_REGIONS + 1))
 
 
 def _check_forces(forces: np.ndarray) -> np.ndarray:
@@ -40,31 +38,6 @@ def _check_forces(forces: np.ndarray) -> np.ndarray:
         bad = np.flatnonzero(~np.all(np.isfinite(f), axis=1))
         raise ValueError(f"forces contain non-finite values at image index(es) {bad[:10].tolist()}")
     return f
-
-
-def force_region(forces: np.ndarray, core_shear_N: float = CORE_SHEAR_N) -> np.ndarray:
-    """Calibration region 1–9 (appendix C.1) of each force.
-
-    Parameters
-    ----------
-    forces
-        ``(n, 3)`` Fx, Fy, Fz in N.
-    core_shear_N
-        Radius of the near-zero-shear core (region 1), ``|F_s| <= core_shear_N``.
-
-    Returns
-    -------
-    ndarray of int
-        ``(n,)`` region numbers: 1 for the core, 2–9 for the 45° wedges starting at
-        -157.5° and proceeding counter-clockwise in the (Fx, Fy) plane.
-    """
-    f = _check_forces(forces)
-    shear = np.hypot(f[:, 0], f[:, 1])
-    theta = np.arctan2(f[:, 1], f[:, 0])
-    # wedge k covers [start + k·45°, start + (k+1)·45°), wrapping modulo 360°
-    k = np.floor(np.mod(theta - WEDGE_START_RAD, 2 * np.pi) / (2 * np.pi / N_WEDGES)).astype(np.int64)
-    k = np.clip(k, 0, N_WEDGES - 1)  # guard the mod() == 2π rounding edge
-    return np.where(shear <= core_shear_N, 1, 2 + k)
 
 
 def group_images(
@@ -111,11 +84,11 @@ def group_images(
     if idx.size and (idx.min() < 0 or idx.max() >= n):
         raise ValueError(f"indices must lie in [0, {n}), got range [{idx.min()}, {idx.max()}]")
     if method == "force":
-        g = force_region(f[idx], core_shear_N)
+        g = region_of(f[idx], core_shear_N)
         edges = np.sort(np.asarray(core_normal_edges_N, dtype=np.float64))
         if edges.size:
             level = np.searchsorted(edges, f[idx, 2], side="right")  # 0 … len(edges)
-            g = np.where((g == 1) & (level > 0), 1 + N_WEDGES + level, g)
+            g = np.where((g == 1) & (level > 0), N_REGIONS + level, g)
         return g
     if method == "runs":
         if max_gap < 1:

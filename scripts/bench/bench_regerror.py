@@ -1,5 +1,5 @@
 import time, resource, numpy as np
-from fingernail.regerror import registration_error, landmark_error_vs_truth
+from fingernail.registration.error import registration_error, landmark_error_vs_truth
 rng = np.random.default_rng(0)
 n, p = 600, 120_000
 F = np.column_stack([rng.uniform(-4, 4, n), rng.uniform(-4, 4, n), rng.uniform(-6, 0, n)])

@@ -12,8 +12,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from fingernail.io.atomic import atomic_path  # noqa: E402
-from fingernail.study import DIRECTION_LABELS, force_rms_ci  # noqa: E402
+from fingernail.io.atomic import write_figure  # noqa: E402
+from fingernail.study.summary import DIRECTION_LABELS, force_rms_ci  # noqa: E402
 
 
 def _panel(ax: plt.Axes, stats: pd.DataFrame, by: list[str], title: str) -> None:
@@ -41,47 +41,42 @@ def _panel(ax: plt.Axes, stats: pd.DataFrame, by: list[str], title: str) -> None
 def figure_force_rms(
     summary: pd.DataFrame,
     path: str | os.PathLike[str],
+    models: Sequence[tuple[str, str]] = (("eigennail", "EigenNail, AAM-registered pixels"),),
     by: Sequence[str] = ("finger", "led"),
     confidence: float = 0.95,
-    show_baseline: bool | None = None,
 ) -> None:
     """Fig. 3.22 style: force-prediction RMS per direction, mean ± 95 % CI across subjects.
 
     Parameters
     ----------
     summary
-        Study table from :func:`fingernail.study.summarize`.
+        Study table from :func:`fingernail.study.summary.summarize`.
     path
         PNG to write (atomically).
+    models
+        ``(name, title)`` of each model, one panel each (sharing the y axis), in this order;
+        every model needs values in the summary.
     by
         Grouping columns drawn as side-by-side bars (``()`` for one bar per direction).
     confidence
         Confidence level of the error bars (t-distribution across subjects).
-    show_baseline
-        Add a second panel for EigenNail on fixed, unregistered crops; by default when the
-        summary has baseline values. Both panels share the y axis.
     """
     by = list(by)
-    reg = force_rms_ci(summary, "eigennail", by, confidence)
-    has_bl = all(f"baseline_rms_{d}_N" in summary.columns for d in DIRECTION_LABELS) and \
-        summary[[f"baseline_rms_{d}_N" for d in DIRECTION_LABELS]].notna().any().any()
-    if show_baseline is None:
-        show_baseline = bool(has_bl)
-    if show_baseline and not has_bl:
-        raise ValueError("show_baseline=True but the summary has no baseline_rms_* values")
-    ncols = 2 if show_baseline else 1
+    if not models:
+        raise ValueError("no model to draw")
+    for name, _ in models:
+        cols = [f"{name}_rms_{d}_N" for d in DIRECTION_LABELS]
+        if not all(c in summary.columns for c in cols) or not summary[cols].notna().any().any():
+            raise ValueError(f"the summary has no {name}_rms_* values to draw")
+    ncols = len(models)
     fig, axes = plt.subplots(1, ncols, figsize=(5.5 * ncols, 4.2), sharey=True, squeeze=False)
     pct = f"{confidence:.0%}"
-    _panel(axes[0, 0], reg, by, "EigenNail, AAM-registered pixels")
-    if show_baseline:
-        _panel(axes[0, 1], force_rms_ci(summary, "baseline", by, confidence), by,
-               "EigenNail, fixed unregistered crop")
+    for ax, (name, title) in zip(axes[0], models):
+        _panel(ax, force_rms_ci(summary, name, by, confidence), by, title)
     axes[0, 0].set_ylabel(f"force prediction RMS error (N), mean ± {pct} CI")
     axes[0, 0].set_ylim(bottom=0)
     handles, labels = axes[0, 0].get_legend_handles_labels()
     # one legend under the panels: it never hides a bar, whatever the bar heights
     fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 4), fontsize=8, frameon=False)
     fig.tight_layout(rect=(0, 0.09, 1, 1))
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    plt.close(fig)
+    write_figure(path, fig, dpi=120, tight=False)

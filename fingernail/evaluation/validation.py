@@ -15,15 +15,13 @@ An image no split held out has NaN errors and ``held_out_count == 0``; it is cou
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
-DIRECTIONS = ("fx", "fy", "fz")
+from fingernail.models.base import ForceModel
 
 
 def repeated_random_splits(
@@ -139,7 +137,7 @@ def _aggregate(f: np.ndarray, splits: np.ndarray, err_sum: np.ndarray,
 
 
 def validate(
-    model_factory: Callable[[np.ndarray, np.ndarray], Any],
+    model: ForceModel,
     x: np.ndarray,
     f: np.ndarray,
     splits: np.ndarray,
@@ -152,12 +150,13 @@ def validate(
 
     Parameters
     ----------
-    model_factory
-        ``model_factory(X_train, F_train)`` returns an object with ``predict(X) -> (m, 3)``.
+    model
+        An unfitted :class:`~fingernail.models.base.ForceModel`: each split fits it on the
+        training rows (``model.fit(X_train, F_train)``) and predicts the held-out ones.
         If it also has ``prepare(X)`` and ``fit_predict(state, train, test, F_train)``
-        (e.g. :class:`fingernail.models.EigenNailFactory`, whose state is the Gram matrix)
-        and ``use_shortcut`` is true, that path is used: ``prepare`` once, then per split
-        only small ``n × n`` algebra.
+        (e.g. :class:`fingernail.models.EigenNail`, whose state is the Gram matrix) and
+        ``use_shortcut`` is true, that path is used: ``prepare`` once, then per split only
+        small ``n × n`` algebra.
     x
         ``(n, d)`` pixel (or parameter) matrix.
     f
@@ -185,17 +184,17 @@ def validate(
     splits = np.asarray(splits)
     if splits.dtype != bool or splits.ndim != 2 or splits.shape[1] != n:
         raise ValueError(f"splits must be a boolean (n_splits, {n}) mask, got {splits.dtype} {splits.shape}")
-    shortcut = use_shortcut and hasattr(model_factory, "prepare") and hasattr(model_factory, "fit_predict")
-    state = model_factory.prepare(x) if shortcut else None
+    shortcut = use_shortcut and hasattr(model, "prepare") and hasattr(model, "fit_predict")
+    state = model.prepare(x) if shortcut else None
     err_sum = np.zeros((n, 3))
     split_rms = np.empty((splits.shape[0], 3))
     for s, val_mask in enumerate(tqdm(splits, desc=desc, disable=not progress, leave=False)):
         test = np.flatnonzero(val_mask)
         train = np.flatnonzero(~val_mask)
         if shortcut:
-            pred = model_factory.fit_predict(state, train, test, f[train])
+            pred = model.fit_predict(state, train, test, f[train])
         else:
-            pred = model_factory(x[train], f[train]).predict(x[test])
+            pred = model.fit(x[train], f[train]).predict(x[test])
         e = np.asarray(pred, dtype=np.float64) - f[test]
         err_sum[test] += e
         split_rms[s] = np.sqrt(np.mean(e ** 2, axis=0)) if test.size else np.nan

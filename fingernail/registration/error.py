@@ -19,13 +19,17 @@ distance of the fitted landmarks from the dense true contours
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from scipy import sparse
 from scipy.spatial import cKDTree
+
+from fingernail.io.errors import DataError
 
 KERNEL_WIDTH_N = 0.25  # §3.5: K = 0.25
 CUTOFF_N = 0.5  # §3.5: d_c = 2K = 0.5
@@ -279,3 +283,16 @@ def landmark_error_vs_truth(
         if p - n_finger:
             d2[s:e, n_finger:] = point_polyline_distance(pts[s:e, n_finger:], nail[s:e]) ** 2
     return np.sqrt(d2.mean(axis=1)) if p else np.full(n, np.nan)
+
+
+def landmark_error_vs_truth_dir(numbers: Sequence[int], fitted: np.ndarray, n_finger: int,
+                                truth_dir: str | os.PathLike[str]) -> np.ndarray:
+    """:func:`landmark_error_vs_truth` of images ``numbers`` against a simulated session's
+    true contours (``data/truth/…/contours.npz``); DataError if the truth lacks an image."""
+    from fingernail.io.truth import read_truth
+
+    _, contours = read_truth(truth_dir)
+    pos = pd.Index(contours["image"]).get_indexer(np.asarray(numbers))
+    if (pos < 0).any():
+        raise DataError(Path(truth_dir) / "contours.npz", "truth lacks some registered images")
+    return landmark_error_vs_truth(fitted, n_finger, contours["finger"][pos], contours["nail"][pos])

@@ -36,7 +36,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import make_smoothing_spline, splev, splprep
 
-POINT_VARIANTS = ("75", "50", "25", "15", "6", "sides")
+from fingernail.vocab import POINT_VARIANTS
+
 N_INITIAL = 51  # §3.4.2: both contours first interpolated to 51 points
 SIDE_POINTS = 5  # §3.6.3: 5 points along each side of the finger
 INTERPOLATIONS = ("linear", "spline", "smoothing_spline")

@@ -1,0 +1,198 @@
+"""A simulated session: the simulated rig and camera plugged into the session runner, and the truth.
+
+:func:`run_session` builds the person (pad, friction, behaviour; anatomy and colour from the
+subject's own seed, so the same person is used for index/thumb and both LEDs), the
+simulated rig with one lane per trajectory (:class:`~fingernail.acquisition.sim.rig.SimRig`)
+and the synthetic camera, then runs
+:func:`~fingernail.acquisition.session.record_session`. The camera renders in capture order
+(:class:`SimulatedCaptures`): the subject's hemodynamics are advanced with the exact force
+trace of the log between captures, the finger pose is stepped (the slow settling drift in the
+restraint, and the displacement the subject gave the finger at the rig), and each image is
+rendered with its true contours, which go to ``{truth_root}/{subject}/{finger}_{led}/``
+(truth.parquet, contours.npz) before ``session.json`` is written.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from fingernail.acquisition.session import (SessionPlan, SessionSummary, clear_session_dir, plan_session,
+                                            record_session, session_rng)
+from fingernail.acquisition.sim.camera import CameraParams
+from fingernail.acquisition.sim.devices import SimCamera, SimLedBox
+from fingernail.acquisition.sim.human import fatigue_at, subject_traits
+from fingernail.acquisition.sim.perfusion import Perfusion
+from fingernail.acquisition.sim.pose import FingerMotionParams, PoseParams, PoseProcess, compose, finger_motion_pose
+from fingernail.acquisition.sim.rig import RigParams, SimRig
+from fingernail.acquisition.sim.subject import make_subject
+from fingernail.acquisition.trajectory import Capture, LaneResult, TrajectoryParams
+from fingernail.io import SessionId, write_truth
+from fingernail.io.truth import TRUTH_COLUMNS
+from fingernail.seeds import derive_seed
+from fingernail.vocab import REGION_ORDER_LENGTH
+
+PERFUSION_DT_S = 0.01
+"""The force trace is handed to the hemodynamics in 10 ms means (their lag is ≥ 0.1 s)."""
+
+
+def subject_seed(study_seed: int, subject: str, stream: str = "anatomy") -> np.random.SeedSequence:
+    """Seed that depends on the subject only (the same person for index/thumb, white/green)."""
+    return derive_seed(study_seed, subject, stream)
+
+
+def _rng(ss: np.random.SeedSequence) -> np.random.Generator:
+    return np.random.Generator(np.random.PCG64(ss))
+
+
+def default_camera() -> CameraParams:
+    """The default study's camera: paper-scale finger in a 512×384 AOI of the 1024×768 frame."""
+    return CameraParams(frame_width=1024, frame_height=768, aoi=(256, 192, 512, 384), finger_scale=1.0, bits=8)
+
+
+@dataclass(frozen=True)
+class SessionConfig:
+    """What to simulate. ``grid=None`` draws the grid type from the session's seed."""
+
+    subject: str
+    finger: str
+    led: str
+    study_seed: int
+    grid: str | None = None
+    grid_density: str = "full"
+    camera: CameraParams | None = None     # default: paper-scale in a 512×384 AOI
+    trajectory: TrajectoryParams = field(default_factory=TrajectoryParams)
+    rig: RigParams = field(default_factory=RigParams)
+    rest_s: float = 120.0                  # after every 9 trajectories (§4.3.3)
+    gap_s: float = 5.0                     # between trajectories
+    forced_faults: tuple[tuple[int, int], ...] = ()   # (trajectory 1–27, target index)
+    finger_motion: FingerMotionParams = field(default_factory=FingerMotionParams)
+
+    @property
+    def sid(self) -> SessionId:
+        return SessionId(self.subject, self.finger, self.led)
+
+
+def start_time(study_seed: int, sid: SessionId) -> str:
+    """Deterministic ISO-8601 start time (a weekday morning in 2014, from the seed)."""
+    r = session_rng(study_seed, sid, "start_time")
+    day = _dt.date(2014, 1, 6) + _dt.timedelta(days=int(r.integers(0, 52)) * 7 + int(r.integers(0, 5)))
+    t = _dt.datetime.combine(day, _dt.time(8, 0), tzinfo=_dt.timezone.utc) + _dt.timedelta(
+        seconds=int(r.integers(0, 8 * 3600)))
+    return t.isoformat()
+
+
+def _downsample(forces: np.ndarray, n: int) -> np.ndarray:
+    """Means of consecutive blocks of ``n`` rows (the last block may be short)."""
+    m = len(forces) // n
+    head = forces[: m * n].reshape(m, n, 3).mean(1) if m else np.zeros((0, 3))
+    tail = forces[m * n:]
+    return np.vstack([head, tail.mean(0, keepdims=True)]) if len(tail) else head
+
+
+class SimulatedCaptures:
+    """The synthetic camera's images of a session, rendered in capture order, and their truth
+    (implements :class:`~fingernail.acquisition.session.CaptureImages`)."""
+
+    def __init__(self, cfg: SessionConfig, plan: SessionPlan, camera_params: CameraParams, truth_dir: Path) -> None:
+        sid, seed = cfg.sid, cfg.study_seed
+        self.plan, self.motion, self.truth_dir = plan, cfg.finger_motion, truth_dir
+        self.subject = make_subject(subject_seed(seed, sid.subject), sid.finger, camera=camera_params)
+        self.perfusion = Perfusion.initial(self.subject)
+        self.pose = PoseProcess(session_rng(seed, sid, "pose"), PoseParams(px_scale=camera_params.finger_scale))
+        self.camera = SimCamera(self.subject, camera_params, SimLedBox(sid.led), session_rng(seed, sid, "render"))
+        self.t_prev = 0.0
+        self.t_last_image = 0.0
+        self.rows: list[dict] = []
+        self.fingers: list[np.ndarray] = []
+        self.nails: list[np.ndarray] = []
+
+    def on_capture(self, lane: int, capture: Capture) -> None:
+        """Nothing to do at the capture: the image is rendered in the pass after."""
+
+    def begin_trajectory(self, trajectory: int, lane: LaneResult, start_s: float) -> None:
+        # hemodynamics rest until the trajectory starts (the pad is unloaded between trajectories)
+        self.perfusion = self.perfusion.advance(np.zeros(3), max(start_s - self.t_prev, 0.0))
+        self.t_prev = start_s
+        self.lane, self.start, self.last_row = lane, start_s, 0
+
+    def image(self, trajectory: int, number: int, capture: Capture) -> np.ndarray:
+        lane, start, cap = self.lane, self.start, capture
+        # the exact force trace since the previous capture, split where the log jumps (resets)
+        tt = lane.log["t_s"]
+        seg_t, seg_f = tt[self.last_row:cap.row + 1], lane.exact_force[self.last_row:cap.row + 1]
+        jumps = np.flatnonzero(np.diff(seg_t) > 1.5e-3) + 1
+        for part_f, part_t in zip(np.split(seg_f, jumps), np.split(seg_t, jumps)):
+            gap = start + part_t[0] - self.t_prev
+            if gap > 1.5e-3:  # during a reset the finger is off the plate
+                self.perfusion = self.perfusion.advance(np.zeros(3), gap)
+            self.perfusion = self.perfusion.advance(_downsample(part_f, 10), PERFUSION_DT_S)
+            self.t_prev = start + part_t[-1] + 1e-3
+        self.last_row = cap.row + 1
+        t_abs = start + cap.t_s
+        drift, jumped = self.pose.step(max(t_abs - self.t_last_image, 0.0))
+        self.t_last_image = t_abs
+        moved = finger_motion_pose(cap.finger_m, self.subject.px_per_mm, self.subject.ref_angle_rad, self.motion)
+        pose = compose(moved, drift)
+        self.camera.set_scene(cap.exact_N, self.perfusion, pose)
+        image = self.camera.capture(t_abs)
+        truth = self.camera.last_truth
+        region = self.plan.regions[trajectory - 1]
+        target = self.plan.targets[trajectory - 1][cap.target]
+        self.rows.append({"image": number, "fx_N": cap.exact_N[0], "fy_N": cap.exact_N[1], "fz_N": cap.exact_N[2],
+                          "tx_px": pose.tx_px, "ty_px": pose.ty_px, "theta_rad": pose.theta_rad,
+                          "scale": pose.scale, "jump": jumped, "finger_x_mm": 1e3 * cap.finger_m[0],
+                          "finger_y_mm": 1e3 * cap.finger_m[1], "finger_z_mm": 1e3 * cap.finger_m[2],
+                          "settled": cap.settled, "trajectory": trajectory, "region": region,
+                          "target_fx_N": target[0], "target_fy_N": target[1], "target_fz_N": target[2],
+                          "t_s": t_abs})
+        self.fingers.append(truth.finger)
+        self.nails.append(truth.nail)
+        return image
+
+    def finish(self) -> None:
+        """Write the truth of every image (``truth.parquet``, ``contours.npz``)."""
+        table = pd.DataFrame(self.rows)
+        write_truth(self.truth_dir, table[list(TRUTH_COLUMNS) + [c for c in table.columns if c not in TRUTH_COLUMNS]],
+                    np.stack(self.fingers), np.stack(self.nails))
+
+    def settings(self) -> dict:
+        return self.camera.settings()
+
+
+def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path,
+                overwrite: bool = False, progress: bool = False) -> SessionSummary:
+    """Simulate one session and write it (see the module docstring).
+
+    Parameters
+    ----------
+    cfg
+        Session configuration.
+    raw_root, truth_root
+        The ``data/raw`` and ``data/truth`` directories.
+    overwrite
+        Replace an existing session directory; otherwise an existing ``session.json`` is an error.
+    progress
+        Show tqdm bars (the rig's captures, then each trajectory's images).
+    """
+    sid, seed = cfg.sid, cfg.study_seed
+    raw = Path(raw_root) / sid.subject / sid.dataset
+    tru = Path(truth_root) / sid.subject / sid.dataset
+    clear_session_dir(raw, overwrite)
+    plan = plan_session(seed, sid, cfg.grid, cfg.grid_density)
+    contact, human = subject_traits(_rng(subject_seed(seed, sid.subject, f"traits/{sid.finger}")), sid.finger)
+    fatigue = np.array([fatigue_at(k) for k in range(1, REGION_ORDER_LENGTH + 1)])
+    rig = SimRig(sid.finger, [contact] * REGION_ORDER_LENGTH, [human] * REGION_ORDER_LENGTH, fatigue,
+                 session_rng(seed, sid, "rig"), cfg.rig)
+    camera = SimulatedCaptures(cfg, plan, cfg.camera if cfg.camera is not None else default_camera(), tru)
+    finger_frame = ("data frame = sensor frame" if sid.finger == "index" else
+                    "rig at 90°: data = R_y(+90°)ᵀ · sensor (data z = flotor +x)")
+    return record_session(plan, rig, camera, raw, trajectory=cfg.trajectory,
+                          resets_rng=session_rng(seed, sid, "resets"), start_time=start_time(seed, sid),
+                          rest_s=cfg.rest_s, gap_s=cfg.gap_s, forced_faults=cfg.forced_faults,
+                          rig_info={"finger_frame": finger_frame, "study_seed": int(seed)}, simulated=True,
+                          progress=progress, truth_dir=tru)

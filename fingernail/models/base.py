@@ -1,0 +1,87 @@
+"""What a force prediction model is: the :class:`ForceModel` protocol and shared helpers.
+
+A model maps one feature row per image (registered pixels, or a registration's
+parameters) to the three forces ``(Fx, Fy, Fz)`` in N. It is constructed unfitted with
+its settings, ``fit`` returns the fitted model, ``predict`` applies it, ``save``/``load``
+keep a fitted model in one NPZ file so that live prediction can reuse it.
+
+A model may also offer the validation shortcut ``prepare(X)`` / ``fit_predict(state,
+train, test, F_train)`` (one precomputation shared by every split, see
+:func:`fingernail.evaluation.validation.validate`).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from fingernail.io.atomic import write_npz
+from fingernail.io.errors import DataError
+
+MODEL_FORMAT_VERSION = 1
+
+
+@runtime_checkable
+class ForceModel(Protocol):
+    """A force prediction model (dissertation chapter 4)."""
+
+    name: str
+
+    def fit(self, x: np.ndarray, f: np.ndarray, **aux: Any) -> "ForceModel":
+        """Fit to features ``x`` ``(n, d)`` and measured forces ``f`` ``(n, 3)``; return the fitted model."""
+
+    def predict(self, x: np.ndarray) -> np.ndarray:
+        """Forces ``(m, 3)`` [N] for feature rows ``x`` ``(m, d)``."""
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the fitted model to an NPZ file (atomically)."""
+
+
+def check_xf(x: np.ndarray, f: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """Validate a feature matrix ``(n, d)`` and, if given, its forces ``(n, 3)``."""
+    x = np.asarray(x)
+    if x.ndim != 2:
+        raise ValueError(f"X must be (n_images, n_features), got shape {x.shape}")
+    if f is None:
+        return x, None
+    f = np.asarray(f, dtype=np.float64)
+    if f.ndim != 2 or f.shape[1] != 3 or f.shape[0] != x.shape[0]:
+        raise ValueError(f"F must be ({x.shape[0]}, 3) Fx, Fy, Fz to match X, got shape {f.shape}")
+    if x.shape[0] < 2:
+        raise ValueError(f"need at least 2 images to fit, got {x.shape[0]}")
+    return x, f
+
+
+def lstsq_with_offset(w: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Least squares ``F ≈ w K^T + F_0`` (eqs 4.4, 4.5); returns ``(K^T (k, 3), F_0 (3,))``."""
+    a = np.hstack([w, np.ones((w.shape[0], 1))])
+    sol, *_ = np.linalg.lstsq(a, f, rcond=None)
+    return sol[:-1], sol[-1]
+
+
+def save_model(path: str | os.PathLike[str], name: str, **arrays: np.ndarray) -> None:
+    """One fitted model as an NPZ: its registry ``name``, the format version and its arrays."""
+    write_npz(path, model=np.array(name), format_version=np.array(MODEL_FORMAT_VERSION), **arrays)
+
+
+def load_model_arrays(path: str | os.PathLike[str], name: str) -> dict[str, np.ndarray]:
+    """The arrays of a model file written by :func:`save_model` for model ``name``.
+
+    Raises :class:`DataError` naming the file if it is missing, of another format version
+    or holds another model.
+    """
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except FileNotFoundError:
+        raise DataError(path, "model file is missing") from None
+    except (OSError, ValueError) as exc:
+        raise DataError(path, f"not a model file ({exc})") from None
+    if int(arrays.pop("format_version", -1)) != MODEL_FORMAT_VERSION:
+        raise DataError(path, f"model file format is not version {MODEL_FORMAT_VERSION}")
+    stored = str(arrays.pop("model", ""))
+    if stored != name:
+        raise DataError(path, f"holds a {stored!r} model, not {name!r}")
+    return arrays

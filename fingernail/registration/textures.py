@@ -1,0 +1,85 @@
+"""Registered textures of a data set: every image's pixels warped to the mean shape.
+
+The ``textures/{variant}.npz`` artefact: ``textures`` (images × pixels, float16 — ample for
+0–255 intensities; raw intensities, not photometrically normalised), ``image`` (numbers),
+``forces`` ``(n, 3)`` [N], ``channel`` (the AAM's channel layout), ``n_pixels`` (per channel)
+and ``texture_shape`` ``(H, W, C)`` of the reference frame. Pixels are raster-scanned over
+the reference mask per channel, channels concatenated (:func:`fingernail.aam.sample_texture`).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from fingernail.aam import AAM, sample_texture
+from fingernail.io.atomic import write_npz
+from fingernail.io.errors import DataError
+from fingernail.vocab import RGB
+
+TEXTURE_KEYS = ("textures", "image", "forces", "channel", "n_pixels", "texture_shape")
+CHUNK_IMAGES = 64
+"""Images decoded at a time while sampling (bounds memory to a few frames per worker)."""
+
+
+def sample_textures(model: AAM, read_images: Callable[[Sequence[int]], list[np.ndarray]],
+                    numbers: Sequence[int], landmarks: np.ndarray) -> np.ndarray:
+    """Registered pixels of every image, ``(n, C · model.n_pixels)`` float16.
+
+    Parameters
+    ----------
+    model
+        The AAM whose mean shape is the reference frame.
+    read_images
+        ``read_images(numbers) -> images``, called on chunks of :data:`CHUNK_IMAGES`.
+    numbers
+        Image numbers in the order of ``landmarks``.
+    landmarks
+        ``(n, p, 2)`` registered landmarks of each image.
+    """
+    numbers = list(numbers)
+    x = np.empty((len(numbers), model.n_pixels * model.texture_shape(0)[2]), np.float16)
+    for chunk in range(0, len(numbers), CHUNK_IMAGES):
+        for j, img in enumerate(read_images(numbers[chunk:chunk + CHUNK_IMAGES])):
+            x[chunk + j] = sample_texture(model, img, landmarks[chunk + j])
+    return x
+
+
+def write_textures(path: str | os.PathLike[str], textures: np.ndarray, numbers: Sequence[int],
+                   forces: np.ndarray, model: AAM) -> None:
+    """Write the textures artefact (uncompressed NPZ: pixel noise does not compress)."""
+    write_npz(path, compressed=False, textures=textures, image=np.asarray(numbers, np.int64),
+              forces=np.asarray(forces, np.float64), channel=np.array(model.channel),
+              n_pixels=np.array(model.n_pixels), texture_shape=np.array(model.texture_shape(0)))
+
+
+def load_textures(path: str | os.PathLike[str], channel: str | None = None) -> dict[str, np.ndarray]:
+    """Read a textures artefact; ``channel="green"`` keeps only the green block of RGB textures.
+
+    Raises :class:`DataError` naming the file if it is missing or lacks an array.
+    """
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            d = {k: z[k] for k in z.files}
+    except FileNotFoundError:
+        raise DataError(path, "textures file is missing") from None
+    missing = [k for k in TEXTURE_KEYS if k not in d]
+    if missing:
+        raise DataError(path, f"textures file lacks {missing}")
+    if channel is not None:
+        d["textures"] = select_channel(d["textures"], str(d["channel"]), int(d["n_pixels"]), channel)
+    return d
+
+
+def select_channel(x: np.ndarray, stored: str, n_pixels: int, wanted: str) -> np.ndarray:
+    """The ``wanted`` channel block of textures stored with channel layout ``stored``."""
+    if stored == wanted:
+        return x
+    if stored == "rgb" and wanted in RGB:
+        k = RGB.index(wanted)
+        return x[:, k * n_pixels:(k + 1) * n_pixels]
+    if stored == "rgb" and wanted == "gray":
+        return x.reshape(len(x), 3, n_pixels).astype(np.float32).mean(axis=1)
+    raise ValueError(f"cannot take the {wanted} channel from {stored} textures")

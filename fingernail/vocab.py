@@ -1,0 +1,99 @@
+"""The one vocabulary of the project: the names every layer must agree on.
+
+Fingers, LED colours, calibration grids and regions, force columns and directions, colour
+channels and landmark point sets, and the ``{points}_{channel}`` registration variant. The
+data contract (:mod:`fingernail.io`), the rig (:mod:`fingernail.acquisition`), the analysis,
+the JSON schema of the configuration and the workflow's wildcard constraints all take them
+from here (the schema and the constraints are tested against this module).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+FINGERS = ("index", "thumb")
+LEDS = ("white", "green")
+SUBJECT_PATTERN = r"S\d{2,3}"
+"""Subject ids: ``S01`` … ``S999``."""
+
+GRID_TYPES = ("cartesian", "cylindrical")
+"""Calibration grids (§4.3.2)."""
+N_REGIONS = 9
+VISITS_PER_REGION = 3
+REGION_ORDER_LENGTH = N_REGIONS * VISITS_PER_REGION
+"""Trajectories per session: each region visited three times (Table C.1's 27-digit orders)."""
+CORE_SHEAR_N = 0.5
+"""Region 1, the near-zero-shear core: ``|(Fx, Fy)| <= 0.5 N`` (appendix C.1)."""
+WEDGE_START_DEG = -157.5
+"""Region 2 starts at this shear angle; regions 2–9 are 45° wedges counter-clockwise (C.1)."""
+_REGION_TOL = 1e-9
+
+FORCE_COLUMNS = ("fx_N", "fy_N", "fz_N")
+"""Measured force per image in the analysis tables (data frame, N; pressing is Fz < 0)."""
+DIRECTIONS = ("fx", "fy", "fz")
+"""Force directions as used in column names (``rms_fx_N``, ``err_fy_N``, …)."""
+
+CHANNELS = ("rgb", "gray", "red", "green", "blue")
+"""Colour channels an AAM can be built on (§3.6.2); ``red``/``green``/``blue`` are the
+single channels of an RGB image."""
+RGB = ("red", "green", "blue")
+POINT_VARIANTS = ("75", "50", "25", "15", "6", "sides")
+"""Landmark point sets (§3.6.1, §3.6.3): 75 is the standard model."""
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A registration model, written ``{points}_{channel}``, e.g. ``75_rgb`` (the standard model)."""
+
+    points: str
+    channel: str
+
+    def __post_init__(self) -> None:
+        if self.points not in POINT_VARIANTS or self.channel not in CHANNELS:
+            raise ValueError(f"variant must be {{points}}_{{channel}} with points in {POINT_VARIANTS} "
+                             f"and channel in {CHANNELS}, got {self.points!r}_{self.channel!r}")
+
+    @classmethod
+    def parse(cls, text: str) -> "Variant":
+        """Parse ``"75_rgb"``; ValueError for anything else."""
+        points, sep, channel = str(text).partition("_")
+        if not sep:
+            raise ValueError(f"variant must be {{points}}_{{channel}}, got {text!r}")
+        return cls(points, channel)
+
+    def __str__(self) -> str:
+        return f"{self.points}_{self.channel}"
+
+
+STANDARD_VARIANT = Variant("75", "rgb")
+
+
+def variant_pattern() -> str:
+    """Regular expression of every variant name (the workflow's wildcard constraint)."""
+    return f"({'|'.join(POINT_VARIANTS)})_({'|'.join(CHANNELS)})"
+
+
+def region_of(forces: np.ndarray, core_shear_N: float = CORE_SHEAR_N) -> np.ndarray:
+    """Calibration region 1–9 of each force ``(…, 3)`` (appendix C.1).
+
+    Region 1: ``|(Fx, Fy)| <= core_shear_N``. Regions 2–9: 45° wedges of the shear angle
+    ``θ = atan2(Fy, Fx)``, region 2 = [−157.5°, −112.5°), region 3 = [−112.5°, −67.5°), …,
+    region 9 = [157.5°, 202.5°) (θ ≥ 157.5° or θ < −157.5°). Boundaries are taken with a
+    1e-9 tolerance so that grid points computed in floating point exactly on the core's edge
+    or on a wedge edge fall on the documented side.
+
+    Returns
+    -------
+    ndarray of int
+        ``(n,)`` region numbers (a single force gives one element).
+    """
+    f = np.atleast_2d(np.asarray(forces, float))
+    if f.shape[-1] != 3:
+        raise ValueError(f"forces must be (n, 3) Fx, Fy, Fz in N, got shape {np.shape(forces)}")
+    mag = np.hypot(f[:, 0], f[:, 1])
+    theta = np.degrees(np.arctan2(f[:, 1], f[:, 0]))
+    wedge = np.floor(np.mod(theta - WEDGE_START_DEG, 360.0) / 45.0 + 1e-12).astype(int)
+    wedge = np.minimum(wedge, N_REGIONS - 2)
+    return np.where(mag <= core_shear_N + _REGION_TOL, 1, 2 + wedge)
