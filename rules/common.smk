@@ -1,4 +1,4 @@
-# Helpers shared by every rule file: the study's sessions, path patterns, wildcard
+# Helpers shared by the rules files: the study's sessions, path patterns, wildcard
 # constraints and the get_* input functions. Paths follow docs/architecture.md.
 import os
 

@@ -7,7 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fingernail.aam import FitParams, Pose, build_aam, fit, initialise, smooth_landmarks
+from fingernail.aam import FitParams, Pose, build_aam, fit, initialise
+from fingernail.landmarks.contours import smooth_landmarks
 from fingernail.aam.shape import similarity_fit
 from fingernail.acquisition.sim import (CameraParams, Perfusion, make_subject, render,
                                         simulate_annotation)

@@ -7,7 +7,7 @@ The library knows nothing of Snakemake or the file layout. Images are ``(H, W, 3
 
 Public API
 ----------
-Landmarks (``fingernail.landmarks.contours``)::
+Landmarks come from :mod:`fingernail.landmarks.contours` (not re-exported here)::
 
     smooth_landmarks(finger_clicks: (m, 2), nail_clicks: (k, 2), points: str = "75",
                      interpolation: str = "linear", click_sigma_px: float = 1.5)
@@ -79,9 +79,5 @@ from fingernail.aam.initialisation import InitParams, initialise
 from fingernail.aam.model import AAM, AAMParams, FORMAT_VERSION
 from fingernail.aam.search import FitParams, FitResult, Pose, fit, sample_texture
 from fingernail.aam.texture import CHANNELS
-from fingernail.landmarks.contours import (POINT_VARIANTS, ContourError, Landmarks,
-                                 smooth_landmarks)
-
 __all__ = ["AAM", "AAMParams", "CHANNELS", "FORMAT_VERSION", "FitParams", "FitResult", "InitParams", "initialise",
-           "Landmarks", "ContourError", "POINT_VARIANTS", "Pose", "build_aam", "fit",
-           "sample_texture", "smooth_landmarks"]
+           "Pose", "build_aam", "fit", "sample_texture"]

@@ -30,7 +30,7 @@ from typing import Protocol
 import numpy as np
 
 import fingernail
-from fingernail.acquisition.devices import ForceRig
+from fingernail.acquisition.devices import Camera, ForceRig, LedBox
 from fingernail.acquisition.grids import GRID_DENSITIES, GridSpec, make_grid, random_region_order, region_points
 from fingernail.acquisition.trajectory import Capture, LaneResult, TrajectoryParams, run_trajectories
 from fingernail.io import (EVENT_CODES, LOG_COLUMNS, Session, SessionId, encode_force, image_name,
@@ -120,6 +120,35 @@ class CaptureImages(Protocol):
 
     def settings(self) -> dict:
         """Camera settings for ``session.json``: at least ``frame_width``, ``frame_height``, ``aoi``, ``bits``."""
+
+
+class LiveCaptures:
+    """Images from a camera taken at the moment of each capture (a real rig's camera).
+
+    Implements :class:`CaptureImages`: :meth:`on_capture` grabs the frame under the LED
+    box while the trajectory runs, and the image pass hands the frames over in order.
+    """
+
+    def __init__(self, camera: Camera, led: LedBox) -> None:
+        self.camera, self.led = camera, led
+        self._frames: dict[tuple[int, int], np.ndarray] = {}
+
+    def on_capture(self, lane: int, capture: Capture) -> None:
+        self.led.set_on(True)
+        self._frames[(lane + 1, capture.row)] = self.camera.capture(capture.t_s)
+
+    def begin_trajectory(self, trajectory: int, lane: LaneResult, start_s: float) -> None:
+        pass
+
+    def image(self, trajectory: int, number: int, capture: Capture) -> np.ndarray:
+        return self._frames.pop((trajectory, capture.row))
+
+    def finish(self) -> None:
+        if self._frames:
+            raise RuntimeError(f"{len(self._frames)} captured frame(s) were never written")
+
+    def settings(self) -> dict:
+        return self.camera.settings()
 
 
 @dataclass

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
+from zlib_ng import zlib_ng
 
 from fingernail.io.atomic import write_bytes
 from fingernail.io.errors import DataError
@@ -59,13 +60,11 @@ def read_images(session: "Session", numbers: Sequence[int], workers: int = 2) ->
 def png_bytes(rgb: np.ndarray) -> bytes:
     """A lossless PNG of an RGB ``uint8``/``uint16`` image: "up" row filter, Huffman-only deflate.
 
-    Measured on 512×384 camera frames: 3 ms and 255 kB per image, against 10 ms (same size)
-    for OpenCV/zlib with the same filter and strategy — camera frames are pixel noise, so
-    zlib's string matching buys little (level 1 with every filter tried: 17 ms, 290 kB).
-    The deflate coder is :mod:`fingernail.io._deflate` (compiled).
+    Camera frames are pixel noise, so deflate's string matching buys little: Huffman-only
+    coding of the up-filtered rows gives the smallest files per unit of time. The coder is
+    zlib-ng (measured on 512×384 frames: 2.2 ms and 254 kB per frame, against 4.5 ms for
+    Python's zlib with the same strategy and 7–12 ms for OpenCV's PNG writer).
     """
-    from fingernail.io._deflate import zlib_compress
-
     _check_rgb(rgb)
     h, w, _ = rgb.shape
     rows = np.ascontiguousarray(rgb, ">u2" if rgb.dtype.itemsize == 2 else np.uint8).view(np.uint8).reshape(h, -1)
@@ -74,8 +73,9 @@ def png_bytes(rgb: np.ndarray) -> bytes:
     raw[0, 1:] = rows[0]
     np.subtract(rows[1:], rows[:-1], out=raw[1:, 1:])  # modulo 256
     ihdr = struct.pack(">IIBBBBB", w, h, 8 * rgb.dtype.itemsize, 2, 0, 0, 0)  # RGB, no interlace
-    return b"".join([b"\x89PNG\r\n\x1a\n", _chunk(b"IHDR", ihdr), _chunk(b"IDAT", zlib_compress(raw)),
-                     _chunk(b"IEND", b"")])
+    coder = zlib_ng.compressobj(1, zlib_ng.DEFLATED, zlib_ng.MAX_WBITS, 9, zlib_ng.Z_HUFFMAN_ONLY)
+    idat = coder.compress(raw) + coder.flush()
+    return b"".join([b"\x89PNG\r\n\x1a\n", _chunk(b"IHDR", ihdr), _chunk(b"IDAT", idat), _chunk(b"IEND", b"")])
 
 
 def _chunk(kind: bytes, data: bytes) -> bytes:

@@ -1,4 +1,4 @@
-"""Benchmark of the AAM library on a simulated session (issue 5).
+"""Benchmark of the AAM library on a simulated session.
 
 Simulates one subject's session with the synthetic finger camera, builds the 75-point
 model (channel ``rgb`` by default) from ~10 training images at varied forces, and fits
@@ -41,8 +41,8 @@ import time  # noqa: E402
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
-from fingernail.aam import (AAMParams, FitParams, Pose, build_aam, fit,  # noqa: E402
-                            initialise, smooth_landmarks)
+from fingernail.aam import AAMParams, FitParams, Pose, build_aam, fit, initialise  # noqa: E402
+from fingernail.landmarks.contours import smooth_landmarks  # noqa: E402
 from fingernail.aam.shape import similarity_fit  # noqa: E402
 from fingernail.landmarks.contours import CLICK_SIGMA_PX, INTERPOLATIONS  # noqa: E402
 from fingernail.acquisition.sim import (CameraParams, Perfusion, make_subject,  # noqa: E402

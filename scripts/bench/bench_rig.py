@@ -11,7 +11,7 @@ writing included, on one core, and prints
 The compiled kernels (numba) are cached on disk; the first run after a fresh checkout or a
 change to one of them compiles it as well (≈ 20 s in all), so measure the second run.
 
-Usage: python scripts/bench_rig.py [--grid cartesian|cylindrical] [--finger index|thumb] [--seed N]
+Usage: python scripts/bench/bench_rig.py [--grid cartesian|cylindrical] [--finger index|thumb] [--seed N]
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ import argparse
 import os
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -27,7 +28,9 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import cv2  # noqa: E402
 
-from fingernail.acquisition.session import SessionConfig, default_camera, run_session  # noqa: E402
+from fingernail.acquisition.grids import GRID_DENSITIES  # noqa: E402
+from fingernail.acquisition.sim.session import SessionConfig, default_camera, run_session  # noqa: E402
+from fingernail.vocab import FINGERS, GRID_TYPES  # noqa: E402
 
 cv2.setNumThreads(1)
 
@@ -38,15 +41,16 @@ def _du(path: Path) -> int:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--grid", default="cartesian", choices=("cartesian", "cylindrical"))
-    ap.add_argument("--finger", default="index", choices=("index", "thumb"))
-    ap.add_argument("--density", default="full", choices=("full", "coarse"))
+    ap.add_argument("--grid", default="cartesian", choices=GRID_TYPES)
+    ap.add_argument("--finger", default="index", choices=FINGERS)
+    ap.add_argument("--density", default="full", choices=tuple(GRID_DENSITIES))
+    ap.add_argument("--bits", type=int, default=8, choices=(8, 16), help="image bit depth")
     ap.add_argument("--seed", type=int, default=20140801)
     a = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         t0, c0 = time.perf_counter(), time.process_time()
         cfg = SessionConfig("S01", a.finger, "white", a.seed, grid=a.grid, grid_density=a.density,
-                            camera=default_camera())
+                            camera=replace(default_camera(), bits=a.bits))
         s = run_session(cfg, Path(tmp) / "raw", Path(tmp) / "truth")
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         size = _du(Path(tmp))
