@@ -1,4 +1,4 @@
-"""Simulated annotator (issue 3): sparse, uneven, jittered clicks in the data-contract format,
+"""Simulated annotator: sparse, uneven, jittered clicks in the data-contract format,
 curvature-aware placement, and never an annotation the smoothing (§3.4.2) rejects."""
 
 from __future__ import annotations

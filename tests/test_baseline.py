@@ -1,4 +1,4 @@
-"""Fixed, unregistered crops (the comparison baseline of issue 6)."""
+"""Fixed, unregistered crops (the features of the fixed_crop model: what registration is compared with)."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""Synthetic finger camera (issue 3): the phenomena, asserted quantitatively."""
+"""Synthetic finger camera: the phenomena, asserted quantitatively."""
 
 from __future__ import annotations
 

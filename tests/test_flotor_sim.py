@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
 
 from fingernail.acquisition.control import Controller, ControllerState, compensate_exact
 from fingernail.acquisition.devices import FaultInjection, Flotor, ForceRig, ForceSensor
@@ -11,8 +10,7 @@ from fingernail.acquisition.sim.contact import ContactParams
 from fingernail.acquisition.sim.flotor import (FlotorParams, G_WORLD, SimFlotor, dynamics_terms,
                                                rotation_zyx)
 from fingernail.acquisition.sim.human import still_subject
-from fingernail.acquisition.sim.sensor import (CALIBRATION_A1, SimForceSensor, voltages_to_wrench,
-                                               wrench_to_voltages)
+from fingernail.acquisition.sim.sensor import SimForceSensor
 
 
 def test_sim_devices_implement_the_protocols():
@@ -67,20 +65,6 @@ def test_rotation_is_zyx():
 def test_inertia_about_origin_is_physical():
     I = FlotorParams().inertia_origin
     assert np.all(np.linalg.eigvalsh(I) > 0)
-
-
-def test_sensor_matrix_maps_voltages_to_wrench():
-    s = np.array([1.0, 0, 0, 0, 0, 0])
-    assert voltages_to_wrench(s) == pytest.approx(CALIBRATION_A1[:, 0])
-    s = np.array([0.1, -0.2, 0.3, 0.05, -0.4, 0.25])
-    assert voltages_to_wrench(s) == pytest.approx(CALIBRATION_A1 @ s)
-
-
-@settings(max_examples=30, deadline=None)
-@given(st.lists(st.floats(-10, 10), min_size=6, max_size=6))
-def test_sensor_voltage_round_trip(w):
-    w = np.array(w)
-    assert voltages_to_wrench(wrench_to_voltages(w)) == pytest.approx(w, abs=1e-9)
 
 
 def test_sensor_noise_near_resolution_and_dc_gain_one():

@@ -1,5 +1,6 @@
 """The workflow's configuration schema and a dry run over a fixture data directory."""
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -104,6 +105,9 @@ def test_dry_run_on_fixture_data(tmp_path):
     assert "ingest_logs" in out and "decode_forces" in out
     for subject in ("S01", "S02"):
         assert f"results/{subject}/index_white/forces.parquet" in out
+        for model in ("eigennail", "fixed_crop"):  # one validate_model job per data set × model × variant
+            assert f"results/{subject}/index_white/validation/{model}/75_rgb.parquet" in out
+    assert re.search(r"^validate_model\s+4$", out, re.M)
 
 
 def test_invalid_config_stops_the_workflow(tmp_path):
@@ -114,3 +118,23 @@ def test_invalid_config_stops_the_workflow(tmp_path):
     r = _snakemake(tmp_path, "-n", "--configfile", str(cfg))
     assert r.returncode != 0
     assert "'led' was unexpected" in r.stdout + r.stderr
+
+
+def test_architecture_names_the_function_of_every_rule_and_scripts_stay_thin():
+    import importlib
+    import re
+
+    doc = (REPO / "docs" / "architecture.md").read_text()
+    table = re.findall(r"^\| `(\w+)` \| `(scripts/\w+\.py)` \| `(fingernail\.[\w.]+)` \|", doc, re.M)
+    smk = {p.name: p.read_text() for p in (REPO / "rules").glob("*.smk")}
+    rules = {name: text for text in smk.values() for name in re.findall(r"^\s*rule (\w+):", text, re.M)}
+    assert {r for r, _, _ in table} == set(rules)
+    for rule, script, func in table:
+        body = re.search(rf"rule {rule}:\n(.*?)(?=\n\S|\n\s*rule |\Z)", rules[rule], re.S).group(1)
+        assert f'"../{script}"' in body, rule
+        module, name = func.rsplit(".", 1)
+        code = (REPO / script).read_text()
+        assert f"from {module} import {name}" in code and f"    {name}(" in code, script
+        assert len(code.splitlines()) <= 25, script
+        assert callable(getattr(importlib.import_module(module), name))
+    assert sorted(p.name for p in (REPO / "scripts").glob("*.py")) == sorted(s.split("/")[1] for _, s, _ in table)

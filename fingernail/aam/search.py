@@ -6,7 +6,7 @@ residual with the learnt linear regression, and try damped steps (1, 0.5, 0.25);
 first that lowers the residual; at most 7 iterations per level; stop early when no step
 improves or the residual is under a threshold.
 
-The optional final Gauss-Newton refinement of issue 5 is not offered: a full-resolution
+An optional final Gauss-Newton refinement is not offered: a full-resolution
 Gauss-Newton minimisation of the same residual over (c, pose) lowered the residual but
 raised the landmark error against truth (simulated session, 15 held-out images: truth-
 trained 0.18 -> 0.20 px, click-trained 1.43 -> 1.54 px; pose-only: unchanged), i.e. a

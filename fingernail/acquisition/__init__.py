@@ -1,17 +1,19 @@
-"""Acquisition: the (simulated) calibration rig and its session runner.
+"""Acquisition: the calibration rig and its session runner (simulated devices in :mod:`.sim`).
 
-Modules (one concern each):
+Device-agnostic modules, which talk to the rig only through :mod:`.devices`:
 
-- :mod:`.devices` — Protocols a real driver can implement: ``Flotor``, ``ForceSensor``,
-  ``Camera``, ``LedBox``.
-- :mod:`.sim` — simulated devices: ``flotor`` (6-DOF rigid body, eqs A.3–A.8), ``sensor``
-  (Nano17, eq. A.1), ``contact`` (pad stiffness/damping, friction, slip), ``human`` (the
-  subject following the GUI, fatigue) and the synthetic camera (issue 3).
+- :mod:`.devices` — the Protocols a driver implements: ``ForceRig`` (flotor + sensor under
+  1 kHz force control, run in blocks of ticks), ``FaultInjection``, ``Flotor``,
+  ``ForceSensor``, ``Camera``, ``LedBox``; one array layout, component-major ``(k, B)``.
 - :mod:`.control` — PIVF force control with nonlinear compensation (eqs 2.4–2.7, Table 2.2).
-- :mod:`.rig` — the devices and controller closed at 1 kHz for a batch of rigs (frames).
-- :mod:`.grids` — calibration grids, friction cone, regions, region orders (§4.3, C.1).
+- :mod:`.grids` — calibration grids, friction cone, region orders (§4.3, C.1).
 - :mod:`.trajectory` — ramp-and-hold trajectories, capture rule, fault recovery.
-- :mod:`.session` — one session end to end in the data contract (``run_session``).
+- :mod:`.session` — one session end to end in the data contract (``record_session``).
 - :mod:`.characterize` — controller characterisation (steps, tracking, sweeps, margins).
 - :mod:`.cli` — ``fingernail-rig grid | session | characterize``.
+
+Simulated (:mod:`.sim`): the rig (``rig``, its compiled ``kernels``; ``flotor``, eqs A.3–A.8;
+``sensor``, Nano17, eq. A.1; ``contact``; ``human``, the subject following the GUI), the
+synthetic camera (``subject``, ``perfusion``, ``pose``, ``camera``), the camera and LED box
+devices, the simulated annotator, and ``session`` (a simulated session with its truth).
 """

@@ -20,8 +20,9 @@ import pandas as pd
 
 from fingernail.io.atomic import write_npz, write_parquet
 from fingernail.io.errors import DataError
+from fingernail.vocab import FORCE_COLUMNS
 
-TRUTH_COLUMNS = ("image", "fx_N", "fy_N", "fz_N", "tx_px", "ty_px", "theta_rad", "scale", "jump")
+TRUTH_COLUMNS = ("image", *FORCE_COLUMNS, "tx_px", "ty_px", "theta_rad", "scale", "jump")
 
 
 def write_truth(truth_dir: str | os.PathLike[str], table: pd.DataFrame,

@@ -20,6 +20,7 @@ import pandas as pd
 import pyarrow as pa
 
 from fingernail.io.logs import LOG_COLUMNS, ingest_logs, write_trajectory_log
+from fingernail.vocab import REGION_ORDER_LENGTH
 
 
 def synthetic_trajectory(rng: np.random.Generator, n: int, t0: float) -> dict[str, np.ndarray]:
@@ -41,7 +42,7 @@ def write_logs(directory: Path, target_mb: float, seed: int = 0) -> list[Path]:
     paths = []
     # ~190 bytes per row
     rows = int(target_mb * 1e6 / 190 / 27)
-    for k in range(1, 28):
+    for k in range(1, REGION_ORDER_LENGTH + 1):
         p = directory / f"traj_{k:02d}.txt"
         write_trajectory_log(p, {"trajectory": k, "region": 1 + (k - 1) % 9, "visit": 1 + (k - 1) // 9},
                              synthetic_trajectory(rng, rows, (k - 1) * rows / 1000))

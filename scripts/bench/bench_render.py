@@ -1,4 +1,4 @@
-"""Benchmark: median time of one 1024×768 render on one core (issue 3).
+"""Benchmark: median time of one 1024×768 render on one core.
 
 Last line: ``render_ms_median=<ms> ...``.
 """

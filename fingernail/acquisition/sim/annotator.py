@@ -1,4 +1,4 @@
-"""Simulated annotator: the sparse, imprecise points a person clicks (issue 3, §3.4).
+"""Simulated annotator: the sparse, imprecise points a person clicks (§3.4).
 
 Behavioural model (how people click an outline, not tuned to any pipeline figure):
 

@@ -1,4 +1,4 @@
-"""The synthetic finger camera: render one frame of a subject under force (issue 3).
+"""The synthetic finger camera: render one frame of a subject under force.
 
 Per render the camera (i) adds the subject's colour-response maps weighted by their
 sigmoid responses to the lagged force (:mod:`.perfusion`, fast lag plus slow pooling) and

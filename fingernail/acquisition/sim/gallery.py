@@ -29,6 +29,7 @@ from fingernail.acquisition.sim.pose import Pose
 from fingernail.acquisition.sim.subject import make_subject
 from fingernail.io.atomic import write_figure
 from fingernail.io.images import write_image
+from fingernail.vocab import FINGERS, LEDS
 
 FORCES = {
     "zero": (0.0, 0.0, 0.0),
@@ -55,7 +56,7 @@ def make_gallery(out_dir: str | os.PathLike[str], seeds=(11, 12, 13), diff_range
     out.mkdir(parents=True, exist_ok=True)
     cam = CameraParams()
     cmap = LinearSegmentedColormap.from_list("gy", ["#1a7a1a", "#000000", "#f2e21b"])
-    sessions = [(s, f, led) for s in seeds for f in ("index", "thumb") for led in ("white", "green")]
+    sessions = [(s, f, led) for s in seeds for f in FINGERS for led in LEDS]
     ncol = len(FORCES)
     fig, axes = plt.subplots(2 * len(sessions), ncol, figsize=(1.55 * ncol, 1.55 * 2 * len(sessions)),
                              gridspec_kw=dict(wspace=0.03, hspace=0.03))
@@ -93,7 +94,7 @@ def make_gallery(out_dir: str | os.PathLike[str], seeds=(11, 12, 13), diff_range
     write_figure(paths[1], fig)
 
     tiles = []
-    for finger in ("index", "thumb"):
+    for finger in FINGERS:
         row = []
         for seed in seeds:
             subj = make_subject(seed, finger, camera=cam)

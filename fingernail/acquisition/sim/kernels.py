@@ -55,7 +55,7 @@ def _rows(ptr, idx, val, W, off, out):
 @njit(cache=True)
 def rig_tick(W, mats, geo, zn, q, prm, sens, state, noise, fd_rig, th_d, use_thd, move_anchor, meas_out,
              out_ws, sat):
-    """One tick of every lane (``SimRig.step``); writes ``W``, the state and ``meas_out`` (6, B).
+    """One tick of every lane (as ``SimRig.step_reference``); writes ``W``, the state and ``meas_out`` (6, B).
 
     ``mats``: CSR triples of G, Vx, Cq, Kc, M, Kthd, then the wrench limits (6,). ``prm`` (8, B):
     k_f, b_f, k_t, b_t, μ_s, μ_k, μ_slip, d_stiff. ``sens``: dt, filter (c1, a1, c2, a2,

@@ -1,4 +1,4 @@
-"""Hemodynamic state and physiological nuisance of nail-bed colour (issue 3).
+"""Hemodynamic state and physiological nuisance of nail-bed colour.
 
 Force-driven blood displacement
 -------------------------------

@@ -1,15 +1,15 @@
-"""Finger pose in the image: slow drift and occasional repositioning jumps (issue 3).
+"""Finger pose in the image: slow drift and occasional repositioning jumps.
 
 A :class:`Pose` is a similarity transform of the finger relative to the subject's
 reference placement: rotate by ``theta_rad`` (positive clockwise in the y-down image
 frame, as in the dissertation) and scale by ``scale`` about the reference nail centre,
-then translate by ``(tx_px, ty_px)`` image pixels. Out-of-plane rotation is neglected
-(issue 3: "out-of-plane rotation negligible").
+then translate by ``(tx_px, ty_px)`` image pixels. Out-of-plane rotation is neglected:
+the restraint guides the proximal phalanx and the camera looks down on the nail (§2.3.2).
 
 :class:`PoseProcess` drifts as an Ornstein–Uhlenbeck process (exact discretisation, so
 any ``dt_s`` gives the same statistics) and, as a Poisson process, jumps to a freshly
-drawn offset when the subject repositions the finger. Magnitudes follow the issue: a few
-px, under 2 degrees, under 2 % scale.
+drawn offset when the subject repositions the finger. Magnitudes: a few px, under 2
+degrees, under 2 % scale (a finger resting in its restraint).
 
 :func:`finger_motion_pose` adds the motion the subject makes with the whole finger. The
 camera stands on a static frame (§2.2) while the restraint only guides the proximal

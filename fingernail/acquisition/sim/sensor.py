@@ -28,16 +28,6 @@ CALIBRATION_A1 = np.array([
 """Eq. A.1: ``[Fx Fy Fz τx τy τz] = C @ [s1 … s6]`` (N, N·mm per volt)."""
 
 
-def voltages_to_wrench(volts: np.ndarray, calibration: np.ndarray = CALIBRATION_A1) -> np.ndarray:
-    """Eq. A.1 for voltages ``(..., 6)`` → wrench ``(..., 6)`` (N, N·mm)."""
-    return np.asarray(volts, float) @ calibration.T
-
-
-def wrench_to_voltages(wrench: np.ndarray, calibration: np.ndarray = CALIBRATION_A1) -> np.ndarray:
-    """Inverse of eq. A.1 (what the gauges read for a given wrench)."""
-    return np.linalg.solve(calibration, np.asarray(wrench, float).T).T
-
-
 @dataclass(frozen=True)
 class SensorParams:
     cutoff_hz: float = 40.0

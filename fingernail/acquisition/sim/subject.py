@@ -1,4 +1,4 @@
-"""One subject's finger as precomputed maps, drawn from a seed (issue 3).
+"""One subject's finger as precomputed maps, drawn from a seed.
 
 Geometry and colour are built once per subject and finger in a *canonical patch*: the
 finger points up (−y), the nail centre is the canonical origin, x is lateral (image right
@@ -107,7 +107,7 @@ class SubjectParams:
     n_wrinkles_range: tuple[int, int] = (3, 8)                    # knuckle creases
     hangnail_prob: float = 0.35
     n_marks_mean: float = 1.2                                     # freckles, small scars
-    tau_s_range: tuple[float, float] = (0.1, 0.4)                 # hemodynamic lag, issue 3
+    tau_s_range: tuple[float, float] = (0.1, 0.4)                 # hemodynamic lag, §2.4.1: 0.1–0.4 s
     nail_f50_N: float = 2.6      # |Fz| of half response of nail-bed regions (≈96 % at 6 N)
     nail_width_N: float = 0.95
     skin_f50_N: float = 5.0      # skin regions: ≈94 % at 10 N
