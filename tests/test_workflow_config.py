@@ -34,8 +34,6 @@ def test_mini_has_groups_for_statistics():
 
 
 def test_schema_and_wildcards_speak_the_one_vocabulary():
-    import re
-
     from fingernail import vocab
     from fingernail.acquisition.grids import GRID_DENSITIES
     from fingernail.models import MODELS
@@ -122,7 +120,6 @@ def test_invalid_config_stops_the_workflow(tmp_path):
 
 def test_architecture_names_the_function_of_every_rule_and_scripts_stay_thin():
     import importlib
-    import re
 
     doc = (REPO / "docs" / "architecture.md").read_text()
     table = re.findall(r"^\| `(\w+)` \| `(scripts/\w+\.py)` \| `(fingernail\.[\w.]+)` \|", doc, re.M)
