@@ -6,7 +6,7 @@ from hypothesis import given, settings, strategies as st
 
 from fingernail.acquisition.grids import (GridSpec, grid_summary, in_friction_cone, make_grid, normal_levels,
                                           random_region_order, region_points)
-from fingernail.acquisition.session import session_rng
+from fingernail.seeds import derive_rng
 from fingernail.io import validate_region_order
 from fingernail.vocab import region_of
 
@@ -73,13 +73,13 @@ def test_regions_partition_the_grid_and_order_is_fixed_and_local(kind):
 
 
 def test_region_orders_random_across_sessions_and_reproducible():
-    orders = [random_region_order(session_rng(7, f"S0{i}/index_white", "region_order")) for i in range(1, 7)]
+    orders = [random_region_order(derive_rng(7, f"S0{i}/index_white", "region_order")) for i in range(1, 7)]
     for o in orders:
         validate_region_order(o)
     assert len(set(orders)) == len(orders)
-    again = random_region_order(session_rng(7, "S01/index_white", "region_order"))
+    again = random_region_order(derive_rng(7, "S01/index_white", "region_order"))
     assert again == orders[0]
-    assert random_region_order(session_rng(8, "S01/index_white", "region_order")) != orders[0]
+    assert random_region_order(derive_rng(8, "S01/index_white", "region_order")) != orders[0]
 
 
 @settings(max_examples=20, deadline=None)

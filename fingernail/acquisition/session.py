@@ -4,7 +4,7 @@ A session (§2.3.3, §4.3.3) visits each of the 9 regions of its grid 3 times in
 order: 27 trajectories. Two-minute rest breaks follow trajectories 9 and 18. The runner
 
 1. plans the session (:func:`plan_session`): every seed derives from the study seed and
-   the session id (:func:`session_seed`); the grid type (unless fixed) and the region order
+   the session id (:func:`fingernail.seeds.derive_rng`); the grid type (unless fixed) and the region order
    are drawn, and each trajectory gets the points of its region;
 2. runs the 27 trajectories on a :class:`~fingernail.acquisition.devices.ForceRig`
    (:func:`~fingernail.acquisition.trajectory.run_trajectories`): each starts with the
@@ -35,25 +35,11 @@ from fingernail.acquisition.grids import GRID_DENSITIES, GridSpec, make_grid, ra
 from fingernail.acquisition.trajectory import Capture, LaneResult, TrajectoryParams, run_trajectories
 from fingernail.io import (EVENT_CODES, LOG_COLUMNS, Session, SessionId, encode_force, image_name,
                            trajectory_log_name, write_image, write_session, write_trajectory_log)
-from fingernail.seeds import derive_seed
+from fingernail.seeds import derive_rng
 from fingernail.vocab import GRID_TYPES, REGION_ORDER_LENGTH
 
 REST_EVERY = 9
 """A rest break follows every 9 trajectories (§4.3.3)."""
-
-
-def session_seed(study_seed: int, sid: SessionId | str, stream: str = "") -> np.random.SeedSequence:
-    """Seed of one session's random stream (:func:`fingernail.seeds.derive_seed`).
-
-    Entropy = study seed, spawn key = SHA-256 of ``"S03/index_white"`` and ``stream``
-    (``"grid"``, ``"rig"``, …) — stable across runs and machines, unlike ``hash()``.
-    """
-    return derive_seed(study_seed, str(sid), stream)
-
-
-def session_rng(study_seed: int, sid: SessionId | str, stream: str) -> np.random.Generator:
-    """A generator on :func:`session_seed`."""
-    return np.random.Generator(np.random.PCG64(session_seed(study_seed, sid, stream)))
 
 
 @dataclass(frozen=True)
@@ -77,10 +63,10 @@ def plan_session(study_seed: int, sid: SessionId, grid: str | None = None, grid_
     if grid_density not in GRID_DENSITIES:
         raise ValueError(f"grid_density must be one of {sorted(GRID_DENSITIES)}, got {grid_density!r}")
     if grid is None:
-        grid = str(session_rng(study_seed, sid, "grid").choice(GRID_TYPES))
+        grid = str(derive_rng(study_seed, str(sid), "grid").choice(GRID_TYPES))
     if grid not in GRID_TYPES:
         raise ValueError(f"grid must be one of {GRID_TYPES} or None, got {grid!r}")
-    order = random_region_order(session_rng(study_seed, sid, "region_order"))
+    order = random_region_order(derive_rng(study_seed, str(sid), "region_order"))
     points = make_grid(GridSpec(kind=grid, coarsen=GRID_DENSITIES[grid_density]))
     return SessionPlan(sid, grid, grid_density, order, points, [region_points(points, int(r)) for r in order])
 

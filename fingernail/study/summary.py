@@ -79,7 +79,7 @@ def dataset_row(session_id: str, registration: pd.DataFrame, *summaries: Mapping
     return row
 
 
-def summarize(rows: Iterable[Mapping[str, Any]], models: Sequence[str] = REGISTRATION_GAIN[::-1]) -> pd.DataFrame:
+def summarize(rows: Iterable[Mapping[str, Any]], models: Sequence[str] = ("eigennail", "fixed_crop")) -> pd.DataFrame:
     """The study table: one row per data set, sorted by subject, finger, LED.
 
     Columns follow :func:`summary_columns` of ``models`` (absent values are NaN), then any

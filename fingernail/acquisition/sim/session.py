@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from fingernail.acquisition.session import (SessionPlan, SessionSummary, clear_session_dir, plan_session,
-                                            record_session, session_rng)
+                                            record_session)
 from fingernail.acquisition.sim.camera import CameraParams
 from fingernail.acquisition.sim.devices import SimCamera, SimLedBox
 from fingernail.acquisition.sim.human import fatigue_at, subject_traits
@@ -33,20 +33,11 @@ from fingernail.acquisition.sim.subject import make_subject
 from fingernail.acquisition.trajectory import Capture, LaneResult, TrajectoryParams
 from fingernail.io import SessionId, write_truth
 from fingernail.io.truth import TRUTH_COLUMNS
-from fingernail.seeds import derive_seed
+from fingernail.seeds import derive_rng, derive_seed
 from fingernail.vocab import REGION_ORDER_LENGTH
 
 PERFUSION_DT_S = 0.01
 """The force trace is handed to the hemodynamics in 10 ms means (their lag is ≥ 0.1 s)."""
-
-
-def subject_seed(study_seed: int, subject: str, stream: str = "anatomy") -> np.random.SeedSequence:
-    """Seed that depends on the subject only (the same person for index/thumb, white/green)."""
-    return derive_seed(study_seed, subject, stream)
-
-
-def _rng(ss: np.random.SeedSequence) -> np.random.Generator:
-    return np.random.Generator(np.random.PCG64(ss))
 
 
 def default_camera() -> CameraParams:
@@ -79,7 +70,7 @@ class SessionConfig:
 
 def start_time(study_seed: int, sid: SessionId) -> str:
     """Deterministic ISO-8601 start time (a weekday morning in 2014, from the seed)."""
-    r = session_rng(study_seed, sid, "start_time")
+    r = derive_rng(study_seed, str(sid), "start_time")
     day = _dt.date(2014, 1, 6) + _dt.timedelta(days=int(r.integers(0, 52)) * 7 + int(r.integers(0, 5)))
     t = _dt.datetime.combine(day, _dt.time(8, 0), tzinfo=_dt.timezone.utc) + _dt.timedelta(
         seconds=int(r.integers(0, 8 * 3600)))
@@ -101,10 +92,10 @@ class SimulatedCaptures:
     def __init__(self, cfg: SessionConfig, plan: SessionPlan, camera_params: CameraParams, truth_dir: Path) -> None:
         sid, seed = cfg.sid, cfg.study_seed
         self.plan, self.motion, self.truth_dir = plan, cfg.finger_motion, truth_dir
-        self.subject = make_subject(subject_seed(seed, sid.subject), sid.finger, camera=camera_params)
+        self.subject = make_subject(derive_seed(seed, sid.subject, "anatomy"), sid.finger, camera=camera_params)
         self.perfusion = Perfusion.initial(self.subject)
-        self.pose = PoseProcess(session_rng(seed, sid, "pose"), PoseParams(px_scale=camera_params.finger_scale))
-        self.camera = SimCamera(self.subject, camera_params, SimLedBox(sid.led), session_rng(seed, sid, "render"))
+        self.pose = PoseProcess(derive_rng(seed, str(sid), "pose"), PoseParams(px_scale=camera_params.finger_scale))
+        self.camera = SimCamera(self.subject, camera_params, SimLedBox(sid.led), derive_rng(seed, str(sid), "render"))
         self.t_prev = 0.0
         self.t_last_image = 0.0
         self.rows: list[dict] = []
@@ -184,15 +175,15 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
     tru = Path(truth_root) / sid.subject / sid.dataset
     clear_session_dir(raw, overwrite)
     plan = plan_session(seed, sid, cfg.grid, cfg.grid_density)
-    contact, human = subject_traits(_rng(subject_seed(seed, sid.subject, f"traits/{sid.finger}")), sid.finger)
+    contact, human = subject_traits(derive_rng(seed, sid.subject, f"traits/{sid.finger}"), sid.finger)
     fatigue = np.array([fatigue_at(k) for k in range(1, REGION_ORDER_LENGTH + 1)])
     rig = SimRig(sid.finger, [contact] * REGION_ORDER_LENGTH, [human] * REGION_ORDER_LENGTH, fatigue,
-                 session_rng(seed, sid, "rig"), cfg.rig)
+                 derive_rng(seed, str(sid), "rig"), cfg.rig)
     camera = SimulatedCaptures(cfg, plan, cfg.camera if cfg.camera is not None else default_camera(), tru)
     finger_frame = ("data frame = sensor frame" if sid.finger == "index" else
                     "rig at 90°: data = R_y(+90°)ᵀ · sensor (data z = flotor +x)")
     return record_session(plan, rig, camera, raw, trajectory=cfg.trajectory,
-                          resets_rng=session_rng(seed, sid, "resets"), start_time=start_time(seed, sid),
+                          resets_rng=derive_rng(seed, str(sid), "resets"), start_time=start_time(seed, sid),
                           rest_s=cfg.rest_s, gap_s=cfg.gap_s, forced_faults=cfg.forced_faults,
                           rig_info={"finger_frame": finger_frame, "study_seed": int(seed)}, simulated=True,
                           progress=progress, truth_dir=tru)
