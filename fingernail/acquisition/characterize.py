@@ -19,12 +19,14 @@ friction μ_s = 1.3) held still by the subject:
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from fingernail.acquisition.devices import TickBlock
 from fingernail.acquisition.sim.rig import DT_S, RigParams, SimRig
 from fingernail.acquisition.sim.contact import ContactParams
 from fingernail.acquisition.sim.human import still_subject
@@ -95,13 +97,12 @@ def _rig(n: int, seed: int) -> SimRig:
     return SimRig("index", [contact] * n, [still_subject()] * n, np.zeros(n), np.random.default_rng(seed), RigParams())
 
 
-def _run(rig: SimRig, desired: np.ndarray, angles: np.ndarray | None = None):
-    """The rig's readings for ``desired`` ``(n, 3, B)`` (and desired angles), in chunks; no lane stops it."""
-    blocks = []
+def _run(rig: SimRig, desired: np.ndarray, angles: np.ndarray | None = None) -> Iterator[TickBlock]:
+    """The rig's readings for ``desired`` ``(n, 3, B)`` (and desired angles), chunk by chunk;
+    no lane's fault stops it."""
     for s in range(0, len(desired), CHUNK_TICKS):
-        blocks.append(rig.run(desired[s:s + CHUNK_TICKS], np.zeros(rig.n_lanes, bool),
-                              None if angles is None else angles[s:s + CHUNK_TICKS]))
-    return blocks
+        yield rig.run(desired[s:s + CHUNK_TICKS], np.zeros(rig.n_lanes, bool),
+                      None if angles is None else angles[s:s + CHUNK_TICKS])
 
 
 def run_steps(seed: int = 0, t_step: float = 1.0, duration: float = 2.5) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -190,22 +191,18 @@ def run_sweeps(freqs_hz: np.ndarray | None = None, seed: int = 2) -> pd.DataFram
     base = np.repeat(BASE_N[:, None], B, 1)
     lane = np.arange(B)
     force_lane, angle_lane = dir_idx < 3, dir_idx >= 3
-    resp = []
-    for s in range(0, n, CHUNK_TICKS):  # the reference of a chunk, then the rig runs it
-        m = min(CHUNK_TICKS, n - s)
-        fd, th_d = np.empty((m, 3, B)), np.zeros((m, 3, B))
-        for i in range(s, s + m):
-            t = i * DT_S
-            ramp = min(1.0, t / 0.3)
-            u = amp * np.sin(2 * np.pi * fvec * max(t - 0.5, 0.0)) * (t >= 0.5)
-            fd[i - s] = base * ramp
-            fd[i - s, dir_idx[force_lane], lane[force_lane]] += u[force_lane]
-            th_d[i - s, dir_idx[angle_lane] - 3, lane[angle_lane]] = u[angle_lane]
-            cmd[i] = u
-        r = rig.run(fd, np.zeros(B, bool), th_d)
-        resp.append(np.where(force_lane, r.wrench[:, np.minimum(dir_idx, 2), lane],
-                             r.pose[:, 3 + np.maximum(dir_idx - 3, 0), lane]))
-    resp = np.concatenate(resp)
+    fd, th_d = np.empty((n, 3, B)), np.zeros((n, 3, B))
+    for i in range(n):
+        t = i * DT_S
+        ramp = min(1.0, t / 0.3)
+        u = amp * np.sin(2 * np.pi * fvec * max(t - 0.5, 0.0)) * (t >= 0.5)
+        fd[i] = base * ramp
+        fd[i, dir_idx[force_lane], lane[force_lane]] += u[force_lane]
+        th_d[i, dir_idx[angle_lane] - 3, lane[angle_lane]] = u[angle_lane]
+        cmd[i] = u
+    # the measured force of a force direction, the flotor angle of an angle direction
+    resp = np.concatenate([np.where(force_lane, r.wrench[:, np.minimum(dir_idx, 2), lane],
+                                    r.pose[:, 3 + np.maximum(dir_idx - 3, 0), lane]) for r in _run(rig, fd, th_d)])
     tt = np.arange(n) * DT_S
     rows = []
     for b, (d, fi) in enumerate(lanes):
