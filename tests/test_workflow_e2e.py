@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from fingernail.io import discover_sessions, read_session
-from fingernail.io.atomic import read_parquet_summary
+
 
 REPO = Path(__file__).resolve().parents[1]
 

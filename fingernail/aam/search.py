@@ -22,7 +22,7 @@ import numpy as np
 
 from fingernail.aam.model import AAM, Level
 from fingernail.aam.shape import apply_similarity, compose, invert, similarity_fit
-from fingernail.aam.texture import normalise, to_channels
+from fingernail.aam.texture import to_channels
 from fingernail.aam.texture import normalise as _photometric
 
 

@@ -111,7 +111,6 @@ def run_steps(seed: int = 0, t_step: float = 1.0, duration: float = 2.5) -> tupl
     B = len(names)
     rig = _rig(B, seed)
     n = int(round(duration / DT_S))
-    fd = np.repeat(BASE_N[:, None], B, 1)
     final = np.stack([BASE_N + STEPS[k] for k in names], 1)
     ramp_in = int(0.3 / DT_S)
     desired = np.empty((n, 3, B))

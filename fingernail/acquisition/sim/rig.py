@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fingernail.acquisition.sim import kernels
-from fingernail.acquisition.control import Controller, ControllerState, Gains, TABLE_2_2, cross_rows
+from fingernail.acquisition.control import Controller, Gains, TABLE_2_2, cross_rows
 from fingernail.acquisition.sim.contact import ContactParams, contact_arrays, contact_force
 from fingernail.acquisition.sim.flotor import ActuatorModel, FlotorParams, SimFlotor, perturbed_params, skew
 from fingernail.acquisition.sim.human import HumanParams, SimSubjects
