@@ -22,7 +22,7 @@ simulation:
 analysis:
   variants: [75_rgb]
   # force models validated on each variant (fingernail.models.MODELS)
-  models: [eigennail, fixed_crop]
+  models: [eigennail, lsm, shape_params, texture_params, appearance_params, pls, fixed_crop]
   simulated_annotator: true
   # beyond the dissertation (faithful: interpolation linear, snap_radius_px 0): follow
   # curves between sparse clicks and snap each landmark onto the clicked edge

@@ -25,6 +25,9 @@ SESSIONS = [
 SID = "{subject}/{finger}_{led}"
 VARIANTS = config["analysis"]["variants"]
 MODEL_NAMES = config["analysis"]["models"]
+SUMMARY_FILES = ("summary.parquet", "models.parquet", "reduction.parquet", "observability.parquet",
+                 "timing.parquet", "figures/force_rms.png", "figures/models.png", "figures/reduction.png",
+                 "figures/observability.png")
 # the study summary is made for the standard model when it is configured, else the first
 STANDARD = str(vocab.STANDARD_VARIANT) if str(vocab.STANDARD_VARIANT) in VARIANTS else VARIANTS[0]
 
@@ -102,13 +105,46 @@ def get_truth_files(wildcards):
 
 
 def get_validation_inputs(wildcards):
-    """What the model's features need: the variant's textures always (forces, image numbers,
-    pixel count); for unregistered crops also the images, forces and training landmarks."""
-    files = {"textures": res("textures/{variant}.npz").format(**wildcards)}
-    if get_model(wildcards.model).features == "fixed_crop":
-        files.update(session=get_session_json(wildcards), images=get_session_images(wildcards),
-                     forces=res("forces.parquet").format(**wildcards),
+    """What the model's features need: the variant's textures and the session (forces, image
+    numbers, pixel count, bit depth) always; the registration for AAM-parameter models; for
+    unregistered crops also the images, forces and training landmarks."""
+    files = {"textures": res("textures/{variant}.npz").format(**wildcards),
+             "session": get_session_json(wildcards)}
+    features = get_model(wildcards.model).features
+    if features == "aam_parameters":
+        files["registration"] = res("registration/{variant}.parquet").format(**wildcards)
+    if features == "fixed_crop":
+        files.update(images=get_session_images(wildcards), forces=res("forces.parquet").format(**wildcards),
                      landmarks=res("landmarks/{variant}.parquet").format(**wildcards))
+    return files
+
+
+def get_model_settings():
+    """Per-model settings from the configuration (analysis.lsm, analysis.pls)."""
+    return {name: config["analysis"].get(name, {}) for name in ("lsm", "pls")}
+
+
+MAPPED_MODELS = [m for m in ("eigennail", "lsm", "texture_params") if m in MODEL_NAMES]
+"""Models whose contribution maps are drawn (eq. 4.10, figs 4.15–4.20)."""
+
+
+def _model_files(wildcards, names):
+    return {f"model_{m}": res("models/{model}/{variant}.npz").format(model=m, **wildcards) for m in names}
+
+
+def get_timing_inputs(wildcards):
+    """Every configured model's saved fit, plus what their features and the registration timing need."""
+    files = _model_files(wildcards, MODEL_NAMES)
+    files.update(textures=res("textures/{variant}.npz").format(**wildcards),
+                 registration=res("registration/{variant}.parquet").format(**wildcards),
+                 aam=res("aam/{variant}.npz").format(**wildcards), session=get_session_json(wildcards),
+                 images=get_session_images(wildcards))
+    return files
+
+
+def get_contribution_inputs(wildcards):
+    files = _model_files(wildcards, MAPPED_MODELS)
+    files["aam"] = res("aam/{variant}.npz").format(**wildcards)
     return files
 
 
@@ -120,6 +156,8 @@ def get_summary_inputs(wildcards):
     for m in MODEL_NAMES:
         files[f"validation_{m}"] = session_targets(res("validation/{model}/{variant}.parquet"), model=m,
                                                    variant=STANDARD)
+    for name in ("reduction", "observability", "timing"):
+        files[name] = session_targets(res(name + "/{variant}.parquet"), variant=STANDARD)
     return files
 
 
@@ -130,6 +168,10 @@ def get_all_targets(subject=None):
         files += session_targets(res("regerror/{variant}.parquet"), subject, variant=variant)
         for m in MODEL_NAMES:
             files += session_targets(res("validation/{model}/{variant}.parquet"), subject, model=m, variant=variant)
+        for name in ("reduction", "observability", "timing"):
+            files += session_targets(res(name + "/{variant}.parquet"), subject, variant=variant)
+        if MAPPED_MODELS:
+            files += session_targets(res("figures/contributions_{variant}.png"), subject, variant=variant)
     if subject is None:
-        files += [study("summary.parquet"), study("figures/force_rms.png")]
+        files += [study(name) for name in SUMMARY_FILES]
     return files

@@ -25,13 +25,79 @@ rule validate_model:
         unpack(get_validation_inputs),
     output:
         validation=res("validation/{model}/{variant}.parquet"),
+        model=res("models/{model}/{variant}.npz"),
     params:
         seed=config["study"]["seed"],
         session=SID,
         validation=config["analysis"]["validation"],
+        settings=get_model_settings(),
     log:
         log_file("validate_model", "_{model}_{variant}"),
     benchmark:
         benchmark_file("validate_model", "_{model}_{variant}")
     script:
         "../scripts/validate_model.py"
+
+
+rule validate_reduced:
+    input:
+        textures=res("textures/{variant}.npz"),
+    output:
+        reduction=res("reduction/{variant}.parquet"),
+    params:
+        seed=config["study"]["seed"],
+        session=SID,
+        removed=config["analysis"]["reduction"]["removed_fractions"],
+        validation=config["analysis"]["validation"],
+    log:
+        log_file("validate_reduced", "_{variant}"),
+    benchmark:
+        benchmark_file("validate_reduced", "_{variant}")
+    script:
+        "../scripts/validate_reduced.py"
+
+
+rule compute_observability:
+    input:
+        textures=res("textures/{variant}.npz"),
+    output:
+        observability=res("observability/{variant}.parquet"),
+    params:
+        seed=config["study"]["seed"],
+        session=SID,
+        removed=config["analysis"]["reduction"]["removed_fractions"],
+        matrix=config["analysis"]["observability"]["matrix"],
+    log:
+        log_file("compute_observability", "_{variant}"),
+    script:
+        "../scripts/compute_observability.py"
+
+
+rule time_models:
+    input:
+        unpack(get_timing_inputs),
+    output:
+        timing=res("timing/{variant}.parquet"),
+    params:
+        seed=config["study"]["seed"],
+        session=SID,
+        timing=config["analysis"]["timing"],
+    log:
+        log_file("time_models", "_{variant}"),
+    benchmark:
+        benchmark_file("time_models", "_{variant}")
+    script:
+        "../scripts/time_models.py"
+
+
+rule draw_contributions:
+    input:
+        unpack(get_contribution_inputs),
+    output:
+        figure=res("figures/contributions_{variant}.png"),
+    params:
+        session=SID,
+    log:
+        log_file("draw_contributions", "_{variant}"),
+    script:
+        "../scripts/draw_contributions.py"

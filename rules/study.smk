@@ -7,7 +7,14 @@ rule summarize_study:
     output:
         summary=study("summary.parquet"),
         csv=study("summary.csv"),
+        models=study("models.parquet"),
+        reduction=study("reduction.parquet"),
+        observability=study("observability.parquet"),
+        timing=study("timing.parquet"),
         figure=study("figures/force_rms.png"),
+        figure_models=study("figures/models.png"),
+        figure_reduction=study("figures/reduction.png"),
+        figure_observability=study("figures/observability.png"),
     params:
         sessions=[str(s) for s in SESSIONS],
         models=MODEL_NAMES,

@@ -5,6 +5,7 @@ from fingernail.workflow.study import summarize_study
 
 sm = snakemake  # noqa: F821 (snakemake is injected by Snakemake)
 with rule_logging(sm.log[0]):
-    validation = {m: list(sm.input[f"validation_{m}"]) for m in sm.params.models}
-    summarize_study(sm.params.sessions, sm.input.registration, sm.input.regerror, validation,
-                    sm.output.summary, sm.output.csv, sm.output.figure)
+    i = sm.input
+    validation = {m: list(i[f"validation_{m}"]) for m in sm.params.models}
+    summarize_study(sm.params.sessions, i.registration, i.regerror, validation, dict(sm.output.items()),
+                    reduction=list(i.reduction), observability=list(i.observability), timing=list(i.timing))

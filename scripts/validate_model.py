@@ -5,7 +5,8 @@ from fingernail.workflow.rulelog import rule_logging
 
 sm = snakemake  # noqa: F821 (snakemake is injected by Snakemake)
 with rule_logging(sm.log[0]):
-    inputs = sm.input
-    validate_model(sm.wildcards.model, inputs.textures, sm.output.validation, sm.params.seed, sm.params.session,
-                   session_dir=inputs.get("session"), forces_path=inputs.get("forces"),
-                   landmarks_path=inputs.get("landmarks"), **sm.params.validation)
+    i = sm.input
+    validate_model(sm.wildcards.model, sm.wildcards.variant, i.textures, sm.output.validation, sm.output.model,
+                   sm.params.seed, sm.params.session, registration_path=i.get("registration"),
+                   session_dir=i.get("session"), forces_path=i.get("forces"), landmarks_path=i.get("landmarks"),
+                   settings=sm.params.settings, **sm.params.validation)

@@ -106,8 +106,8 @@ properties:
         minItems: 1
         uniqueItems: true
         items:
-          enum: [eigennail, fixed_crop]
-        default: [eigennail, fixed_crop]
+          enum: [eigennail, lsm, shape_params, texture_params, appearance_params, pls, fixed_crop]
+        default: [eigennail, lsm, shape_params, texture_params, appearance_params, pls, fixed_crop]
       simulated_annotator:
         type: boolean
         default: true
@@ -180,3 +180,46 @@ properties:
             exclusiveMinimum: 0
             maximum: 1
             default: 0.99
+      lsm:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          kernel_width_N: {type: number, exclusiveMinimum: 0, default: 1.0}
+          neighbour_widths: {type: number, exclusiveMinimum: 0, default: 3.0}
+          min_neighbours: {type: integer, minimum: 4, default: 5}
+          gradient_fraction: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.2}
+          min_range: {type: number, minimum: 0, default: 5.0}
+          min_correlation: {type: number, minimum: 0, maximum: 1, default: 0.8}
+          weights: {enum: [residual, intensity], default: residual}
+      pls:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          max_components: {type: integer, minimum: 1, default: 30}
+          inner_folds: {type: integer, minimum: 2, default: 5}
+      reduction:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          removed_fractions:
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+            default: [0.16666666666666666, 0.3333333333333333, 0.5, 0.6666666666666666]
+      observability:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          matrix: {enum: [force_design, force_design_scaled], default: force_design}
+      timing:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          n_images: {type: integer, minimum: 1, default: 100}
+          registration: {type: boolean, default: true}

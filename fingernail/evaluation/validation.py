@@ -22,6 +22,7 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from fingernail.models.base import ForceModel
+from fingernail.seeds import derive_rng
 
 
 def repeated_random_splits(
@@ -63,6 +64,16 @@ def repeated_random_splits(
     mask = np.zeros((n_splits, n), dtype=bool)
     np.put_along_axis(mask, order[:, :n_val], True, axis=1)
     return mask
+
+
+def dataset_splits(study_seed: int, session_id: str, n: int, n_splits: int = 100,
+                   validation_fraction: float = 0.25, tag: str = "validation_splits") -> np.ndarray:
+    """The validation masks of one data set, shared by every model validated on it.
+
+    Seeded by the study seed, the session and ``tag`` only (never the model), so every
+    model of a data set sees the same splits and is compared image for image.
+    """
+    return repeated_random_splits(n, n_splits, validation_fraction, derive_rng(study_seed, session_id, tag))
 
 
 @dataclass(frozen=True)

@@ -9,18 +9,41 @@ Features (:mod:`fingernail.models.features`):
 
 - ``registered``: the variant's registered pixels (``textures/{variant}.npz``), one channel;
 - ``fixed_crop``: one fixed, unregistered rectangle of the raw images (the comparison
-  registration is for, :mod:`fingernail.models.fixed_crop`).
+  registration is for, :mod:`fingernail.models.fixed_crop`);
+- ``aam_parameters``: the registration's AAM parameters of each image (``b_s``, ``b_g`` or
+  ``c`` of ``registration/{variant}.parquet``, :mod:`fingernail.models.parameters`).
+
+The models (chapter 4 and beyond):
+
+==================  =====================================================  ==============
+name                model                                                  features
+==================  =====================================================  ==============
+eigennail           EigenNail Magnitude Model (§4.4.2)                     registered
+lsm                 Linearized Sigmoid Model (§4.4.1)                      registered
+shape_params        Shape Parameters Model (§4.4.3)                        aam_parameters
+texture_params      Texture Parameters Model (§4.4.3)                      aam_parameters
+appearance_params   Appearance Parameters Model (§4.4.3)                   aam_parameters
+pls                 PLS regression, inner-CV components (beyond)           registered
+fixed_crop          EigenNail on a fixed unregistered crop (baseline)      fixed_crop
+==================  =====================================================  ==============
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
-from fingernail.models.base import ForceModel
+from fingernail.io.errors import DataError
+from fingernail.models.base import ForceModel, read_model_meta
 from fingernail.models.eigennail import EigenNail
+from fingernail.models.lsm import SETTINGS as LSM_SETTINGS
+from fingernail.models.lsm import LinearizedSigmoid
+from fingernail.models.parameters import PARAMETERS, ParameterModel
+from fingernail.models.pls import PLS
 
-FEATURES = ("registered", "fixed_crop")
+FEATURES = ("registered", "fixed_crop", "aam_parameters")
 
 
 @dataclass(frozen=True)
@@ -38,7 +61,11 @@ class ModelSpec:
     make
         ``make(**settings) -> ForceModel`` (unfitted).
     channel
-        Colour channel of the features (§4.4.2: EigenNail uses green).
+        Colour channel of pixel features (§4.4.2: EigenNail uses green).
+    parameter
+        For ``aam_parameters`` features: ``b_s``, ``b_g`` or ``c``.
+    model_class
+        The class with ``load(path)`` reading a saved fitted model.
     """
 
     name: str
@@ -46,10 +73,13 @@ class ModelSpec:
     features: str
     make: Callable[..., ForceModel]
     channel: str = "green"
+    parameter: str | None = None
 
     def __post_init__(self) -> None:
         if self.features not in FEATURES:
             raise ValueError(f"features must be one of {FEATURES}, got {self.features!r}")
+        if (self.features == "aam_parameters") != (self.parameter is not None):
+            raise ValueError("a parameter (b_s, b_g, c) is given exactly for aam_parameters features")
 
 
 MODELS: dict[str, ModelSpec] = {}
@@ -71,7 +101,40 @@ def get_model(name: str) -> ModelSpec:
         raise ValueError(f"unknown model {name!r}; registered models: {sorted(MODELS)}") from None
 
 
-register_model(ModelSpec("eigennail", "EigenNail, AAM-registered pixels", "registered", EigenNail))
-register_model(ModelSpec("fixed_crop", "EigenNail, fixed unregistered crop", "fixed_crop", EigenNail))
+def _settings(cls: type, names: tuple[str, ...]) -> Callable[..., ForceModel]:
+    """``make(**settings)`` keeping the settings ``cls`` takes (the config passes one set for all)."""
+    def make(**settings: Any) -> ForceModel:
+        return cls(**{k: v for k, v in settings.items() if k in names})
+    return make
 
-__all__ = ["FEATURES", "MODELS", "EigenNail", "ForceModel", "ModelSpec", "get_model", "register_model"]
+
+register_model(ModelSpec("eigennail", "EigenNail (registered)", "registered",
+                         _settings(EigenNail, ("variance_kept",))))
+register_model(ModelSpec("lsm", "Linearized Sigmoid", "registered",
+                         _settings(LinearizedSigmoid, LSM_SETTINGS)))
+for _parameter, _kind in PARAMETERS.items():
+    register_model(ModelSpec(f"{_kind}_params", f"{_kind.capitalize()} Parameters", "aam_parameters",
+                             lambda _p=_parameter, **_: ParameterModel(parameter=_p), parameter=_parameter))
+register_model(ModelSpec("pls", "PLS (registered)", "registered",
+                         _settings(PLS, ("max_components", "inner_folds"))))
+register_model(ModelSpec("fixed_crop", "EigenNail (fixed crop)", "fixed_crop",
+                         _settings(EigenNail, ("variance_kept",))))
+
+
+def load_fitted_model(path: str | os.PathLike[str]) -> tuple[ForceModel, dict[str, Any]]:
+    """A fitted model saved by the workflow (``models/{model}/{variant}.npz``) and its meta.
+
+    The file names its registry entry; the meta says what the model predicts from
+    (variant, channel, features, pixel count, intensity scale).
+    """
+    name, meta = read_model_meta(path)
+    spec = MODELS.get(name)
+    if spec is None:
+        raise DataError(path, f"holds a model {name!r} that is not registered ({sorted(MODELS)})")
+    probe = spec.make()
+    if isinstance(probe, ParameterModel):
+        return ParameterModel.load(path, probe.parameter), meta
+    return type(probe).load(path), meta
+
+__all__ = ["FEATURES", "MODELS", "PLS", "EigenNail", "ForceModel", "LinearizedSigmoid", "ModelSpec",
+           "ParameterModel", "get_model", "load_fitted_model", "register_model"]

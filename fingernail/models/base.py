@@ -13,6 +13,7 @@ train, test, F_train)`` (one precomputation shared by every split, see
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -35,8 +36,8 @@ class ForceModel(Protocol):
     def predict(self, x: np.ndarray) -> np.ndarray:
         """Forces ``(m, 3)`` [N] for feature rows ``x`` ``(m, d)``."""
 
-    def save(self, path: str | os.PathLike[str]) -> None:
-        """Write the fitted model to an NPZ file (atomically)."""
+    def save(self, path: str | os.PathLike[str], meta: Mapping[str, Any] | None = None) -> None:
+        """Write the fitted model and its ``meta`` to an NPZ file (atomically)."""
 
 
 def check_xf(x: np.ndarray, f: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
@@ -61,9 +62,35 @@ def lstsq_with_offset(w: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndar
     return sol[:-1], sol[-1]
 
 
-def save_model(path: str | os.PathLike[str], name: str, **arrays: np.ndarray) -> None:
-    """One fitted model as an NPZ: its registry ``name``, the format version and its arrays."""
-    write_npz(path, model=np.array(name), format_version=np.array(MODEL_FORMAT_VERSION), **arrays)
+META_PREFIX = "meta_"
+
+
+def save_model(path: str | os.PathLike[str], name: str, meta: Mapping[str, Any] | None = None,
+               **arrays: np.ndarray) -> None:
+    """One fitted model as an NPZ: its registry ``name``, the format version and its arrays.
+
+    ``meta`` is what a user needs to apply the model to new frames (variant, channel,
+    features, pixel count, intensity scale, …); it is stored as ``meta_<key>`` arrays and
+    read back by :func:`read_model_meta`.
+    """
+    extra = {f"{META_PREFIX}{k}": np.asarray(v) for k, v in (meta or {}).items()}
+    write_npz(path, model=np.array(name), format_version=np.array(MODEL_FORMAT_VERSION), **arrays, **extra)
+
+
+def read_model_meta(path: str | os.PathLike[str]) -> tuple[str, dict[str, Any]]:
+    """The registry name of the model in ``path`` and its ``meta`` (scalars as Python values)."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            name = str(z["model"]) if "model" in z.files else ""
+            meta = {k[len(META_PREFIX):]: (z[k].item() if z[k].ndim == 0 else z[k])
+                    for k in z.files if k.startswith(META_PREFIX)}
+    except FileNotFoundError:
+        raise DataError(path, "model file is missing") from None
+    except (OSError, ValueError) as exc:
+        raise DataError(path, f"not a model file ({exc})") from None
+    if not name:
+        raise DataError(path, "not a model file (no 'model' entry)")
+    return name, meta
 
 
 def load_model_arrays(path: str | os.PathLike[str], name: str) -> dict[str, np.ndarray]:
@@ -81,6 +108,7 @@ def load_model_arrays(path: str | os.PathLike[str], name: str) -> dict[str, np.n
         raise DataError(path, f"not a model file ({exc})") from None
     if int(arrays.pop("format_version", -1)) != MODEL_FORMAT_VERSION:
         raise DataError(path, f"model file format is not version {MODEL_FORMAT_VERSION}")
+    arrays = {k: v for k, v in arrays.items() if not k.startswith(META_PREFIX)}
     stored = str(arrays.pop("model", ""))
     if stored != name:
         raise DataError(path, f"holds a {stored!r} model, not {name!r}")

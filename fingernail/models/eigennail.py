@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from fingernail.models.base import check_xf, load_model_arrays, lstsq_with_offset, save_model
+from fingernail.models.gram import centre_gram_blocks, centred_gram
 from fingernail.pca import PCAModel, fit_pca, n_components_for
 
 VARIANCE_KEPT = 0.99  # §4.4.2: "retain 99% of the variation"
@@ -72,16 +73,27 @@ class EigenNail:
         x, _ = check_xf(x)
         if x.shape[1] != pca.mean.size:
             raise ValueError(f"X has {x.shape[1]} pixels, the model was fitted on {pca.mean.size}")
-        return self.nail_space(x) @ self.coef + self.offset
+        # (x − ḡ) Σ Kᵀ with Σ Kᵀ folded once into a (d, 3) pixel map: same result, one product
+        w = self.__dict__.get("_pixel_coef")
+        if w is None:
+            w = pca.components.T @ self.coef
+            object.__setattr__(self, "_pixel_coef", w)
+        return (np.asarray(x, np.float64) - pca.mean) @ w + self.offset
+
+    def maps(self) -> dict[str, np.ndarray]:
+        """Contribution of every pixel to each force (eq. 4.10): ``p_j = Σ_i a_ji φ_i √λ_i``, ``(d,)`` each."""
+        pca = self._fitted()
+        p = (pca.components.T * np.sqrt(pca.variances[:pca.n_components])) @ self.coef
+        return {"fx": p[:, 0], "fy": p[:, 1], "fz": p[:, 2]}
 
     @property
     def n_components(self) -> int:
         return self._fitted().n_components
 
-    def save(self, path: str | os.PathLike[str]) -> None:
+    def save(self, path: str | os.PathLike[str], meta: dict[str, Any] | None = None) -> None:
         """Write the fitted model to ``path`` (NPZ)."""
         pca = self._fitted()
-        save_model(path, self.name, variance_kept=np.array(self.variance_kept), mean=pca.mean,
+        save_model(path, self.name, meta, variance_kept=np.array(self.variance_kept), mean=pca.mean,
                    components=pca.components, variances=pca.variances,
                    total_variance=np.array(pca.total_variance), coef=self.coef, offset=self.offset)
 
@@ -93,25 +105,9 @@ class EigenNail:
                        total_variance=float(a["total_variance"]))
         return cls(variance_kept=float(a["variance_kept"]), pca=pca, coef=a["coef"], offset=a["offset"])
 
-    def prepare(self, x: np.ndarray, block_rows: int = 128) -> np.ndarray:
-        """Gram matrix ``(X − x̄)(X − x̄)ᵀ`` ``(n, n)`` of all images, in float64.
-
-        Centring on the overall mean first keeps the products precise (pixel values share
-        a large common offset); any centring is fine because each split re-centres on its
-        own training mean. Rows are converted to float64 in blocks to bound memory.
-        """
-        x, _ = check_xf(x)
-        n = x.shape[0]
-        mu = x.mean(axis=0, dtype=np.float64)
-        gram = np.empty((n, n))
-        for s in range(0, n, block_rows):
-            a = x[s:s + block_rows].astype(np.float64) - mu
-            for t in range(s, n, block_rows):
-                b = a if t == s else x[t:t + block_rows].astype(np.float64) - mu
-                blk = a @ b.T
-                gram[s:s + a.shape[0], t:t + b.shape[0]] = blk
-                gram[t:t + b.shape[0], s:s + a.shape[0]] = blk.T
-        return gram
+    def prepare(self, x: np.ndarray) -> np.ndarray:
+        """Gram matrix of all images (:func:`fingernail.models.gram.centred_gram`)."""
+        return centred_gram(x)
 
     def fit_predict(self, gram: np.ndarray, train: np.ndarray, test: np.ndarray,
                     f_train: np.ndarray) -> np.ndarray:
@@ -125,9 +121,7 @@ class EigenNail:
         m = train.size
         if m < 2:
             raise ValueError(f"need at least 2 training images, got {m}")
-        gtt = gram[np.ix_(train, train)]
-        rmean = gtt.mean(axis=1)
-        gc = gtt - rmean[:, None] - rmean[None, :] + rmean.mean()
+        gc, kc = centre_gram_blocks(gram, train, test)
         ev, u = np.linalg.eigh(gc / (m - 1))
         ev, u = ev[::-1], u[:, ::-1]
         total = float(np.clip(ev, 0, None).sum())
@@ -139,8 +133,6 @@ class EigenNail:
         ok = lam > (ev[0] if ev.size else 0.0) * 1e-12 * m
         u, lam = u[:, :k][:, ok], lam[ok]
         scale = 1.0 / np.sqrt((m - 1) * lam)
-        gtv = gram[np.ix_(train, test)]
-        kc = gtv - gtv.mean(axis=0)[None, :] - rmean[:, None] + rmean.mean()
         w_test = (kc.T @ u) * scale
         # the training coordinates w_T = U sqrt((m−1)Λ) have zero mean and orthogonal
         # columns, so the least squares of eq. 4.4 is closed-form: F_0 = mean F and

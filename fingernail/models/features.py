@@ -3,11 +3,22 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import pandas as pd
 
-from fingernail.models.fixed_crop import crop_pixels, fixed_crop_box
-from fingernail.registration.textures import select_channel
+from fingernail.io import read_images, read_session
+from fingernail.io.forces import read_forces
+from fingernail.landmarks.table import landmark_points
+from fingernail.models.fixed_crop import block_factor, crop_pixels, fixed_crop_box
+from fingernail.models.parameters import aam_parameter_features
+from fingernail.registration.textures import load_textures, select_channel
+from fingernail.vocab import FORCE_COLUMNS
+
+if TYPE_CHECKING:
+    from fingernail.models import ModelSpec
 
 CROP_CHUNK = 64
 """Images decoded at a time while cropping."""
@@ -49,3 +60,75 @@ def fixed_crop_features(read_images: Callable[[Sequence[int]], list[np.ndarray]]
     x = np.concatenate([crop_pixels(read_images(numbers[i:i + CROP_CHUNK]), box, channel=channel,
                                     target_pixels=n_pixels) for i in range(0, len(numbers), CROP_CHUNK)])
     return x.astype(np.float32)
+
+
+@dataclass(frozen=True)
+class Features:
+    """What a model of one data set is fitted on.
+
+    Attributes
+    ----------
+    x
+        ``(n, d)`` feature rows (pixels or AAM parameters).
+    forces
+        ``(n, 3)`` measured Fx, Fy, Fz [N].
+    numbers
+        ``(n,)`` image numbers of the rows.
+    meta
+        What the fitted model needs to be applied to a new frame: ``features``, ``variant``,
+        ``channel``, ``n_features``, ``intensity_full_scale``, and per kind ``aam`` (the AAM
+        artefact whose reference frame the pixels are in), ``parameter`` or the ``crop_*`` box.
+    """
+
+    x: np.ndarray
+    forces: np.ndarray
+    numbers: np.ndarray
+    meta: dict[str, Any] = field(default_factory=dict)
+
+
+def load_features(spec: "ModelSpec", variant: str, textures_path: str, *, registration_path: str | None = None,
+                  session_dir: str | None = None, forces_path: str | None = None,
+                  landmarks_path: str | None = None) -> Features:
+    """The features of ``spec`` for one data set and variant, from the workflow's artefacts.
+
+    ``registered`` and ``aam_parameters`` rows follow the textures' image order;
+    ``fixed_crop`` rows the forces table's. Missing inputs raise ValueError naming them.
+    """
+    needs = {"aam_parameters": {"registration_path": registration_path},
+             "fixed_crop": {"session_dir": session_dir, "forces_path": forces_path,
+                            "landmarks_path": landmarks_path}}.get(spec.features, {})
+    missing = [k for k, v in needs.items() if v is None]
+    if missing:
+        raise ValueError(f"model {spec.name!r} ({spec.features} features) needs {missing}")
+    tex = load_textures(textures_path)
+    numbers = np.asarray(tex["image"], np.int64)
+    meta: dict[str, Any] = {"features": spec.features, "variant": variant, "textures": "textures/{variant}.npz"}
+    if spec.features == "registered":
+        x = registered_pixels(tex, spec.channel)
+        meta.update(channel=spec.channel, aam=f"aam/{variant}.npz", n_pixels=int(tex["n_pixels"]),
+                    texture_shape=np.asarray(tex["texture_shape"]),
+                    normalisation="none: raw intensities of the channel, pixels in the AAM reference frame")
+        forces = np.asarray(tex["forces"], np.float64)
+    elif spec.features == "aam_parameters":
+        reg = pd.read_parquet(registration_path, columns=["image", spec.parameter])
+        x = aam_parameter_features(reg, spec.parameter, numbers, source=str(registration_path))
+        meta.update(parameter=spec.parameter, aam=f"aam/{variant}.npz")
+        forces = np.asarray(tex["forces"], np.float64)
+    else:
+        session = read_session(session_dir)
+        table = read_forces(forces_path)
+        numbers = table["image"].astype(np.int64).to_numpy()
+        lms = np.concatenate(landmark_points(pd.read_parquet(landmarks_path)))
+        w, h = session.image_size
+        box = fixed_crop_box(lms, (h, w, 3))
+        x = fixed_crop_features(lambda ks: read_images(session, ks), numbers, session.image_size, lms,
+                                int(tex["n_pixels"]), spec.channel)
+        meta.update(channel=spec.channel, crop_box=np.array([box.x0, box.y0, box.x1, box.y1]),
+                    crop_block=block_factor(box, int(tex["n_pixels"])),
+                    normalisation="none: raw intensities, crop block-averaged by crop_block")
+        forces = table[list(FORCE_COLUMNS)].to_numpy(np.float64)
+    if spec.features != "aam_parameters":
+        bits = read_session(session_dir).bits if session_dir else None
+        meta["intensity_full_scale"] = float(2 ** bits - 1) if bits else 255.0
+    meta["n_features"] = int(x.shape[1])
+    return Features(x=x, forces=forces, numbers=numbers, meta=meta)

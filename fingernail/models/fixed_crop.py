@@ -78,7 +78,8 @@ def fixed_crop_box(landmarks: np.ndarray, image_shape: tuple[int, ...], margin_p
     return box
 
 
-def _block_factor(box: CropBox, target_pixels: int | None) -> int:
+def block_factor(box: CropBox, target_pixels: int | None) -> int:
+    """The integer block-averaging factor giving about ``target_pixels`` pixels (1 for None)."""
     if target_pixels is None:
         return 1
     if target_pixels < 1:
@@ -93,6 +94,7 @@ def crop_pixels(
     *,
     channel: str = "green",
     target_pixels: int | None = None,
+    block: int | None = None,
 ) -> np.ndarray:
     """Pixel matrix ``(n_images, n_pixels)`` of one fixed crop of every image.
 
@@ -109,6 +111,9 @@ def crop_pixels(
         If given, block-average by the integer factor ``floor(sqrt(area / target))`` so the
         result has about ``target_pixels`` pixels (between a quarter of it and, up to
         the dropped trailing rows/columns that do not fill a block, a little over it).
+    block
+        The block-averaging factor itself (overrides ``target_pixels``), e.g. the
+        ``crop_block`` stored with a fitted model.
 
     Returns
     -------
@@ -119,7 +124,7 @@ def crop_pixels(
     if box.x0 == 0 and box.y0 == 0:
         raise ValueError("crop box contains pixel (0, 0), which carries the encoded force")
     c = RGB.index(channel)
-    k = _block_factor(box, target_pixels)
+    k = int(block) if block is not None else block_factor(box, target_pixels)
     hb, wb = box.height // k, box.width // k
     if hb < 1 or wb < 1:
         raise ValueError(f"crop {box} is smaller than one {k}×{k} block")

@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from fingernail.io.atomic import write_figure  # noqa: E402
-from fingernail.study.summary import DIRECTION_LABELS, force_rms_ci  # noqa: E402
+from fingernail.study.summary import DIRECTION_LABELS, force_rms_ci, mean_ci, model_rms_ci  # noqa: E402
 
 
 def _panel(ax: plt.Axes, stats: pd.DataFrame, by: list[str], title: str) -> None:
@@ -68,15 +68,104 @@ def figure_force_rms(
         cols = [f"{name}_rms_{d}_N" for d in DIRECTION_LABELS]
         if not all(c in summary.columns for c in cols) or not summary[cols].notna().any().any():
             raise ValueError(f"the summary has no {name}_rms_* values to draw")
-    ncols = len(models)
-    fig, axes = plt.subplots(1, ncols, figsize=(5.5 * ncols, 4.2), sharey=True, squeeze=False)
+    ncols = min(len(models), 4)
+    nrows = -(-len(models) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 3.9 * nrows + 0.6), sharey=True, squeeze=False)
     pct = f"{confidence:.0%}"
-    for ax, (name, title) in zip(axes[0], models):
+    for ax, (name, title) in zip(axes.ravel(), models):
         _panel(ax, force_rms_ci(summary, name, by, confidence), by, title)
-    axes[0, 0].set_ylabel(f"force prediction RMS error (N), mean ± {pct} CI")
+    for ax in axes.ravel()[len(models):]:
+        ax.set_visible(False)
+    for r in range(nrows):
+        axes[r, 0].set_ylabel(f"RMS error (N), mean ± {pct} CI")
     axes[0, 0].set_ylim(bottom=0)
     handles, labels = axes[0, 0].get_legend_handles_labels()
     # one legend under the panels: it never hides a bar, whatever the bar heights
     fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 4), fontsize=8, frameon=False)
-    fig.tight_layout(rect=(0, 0.09, 1, 1))
+    fig.tight_layout(rect=(0, 0.09 / nrows, 1, 1))
+    write_figure(path, fig, dpi=120, tight=False)
+
+
+def figure_models(models: pd.DataFrame, path: str | os.PathLike[str], labels: dict[str, str] | None = None,
+                  confidence: float = 0.95) -> None:
+    """Fig. 4.14 style: force-prediction RMS per direction for every model, mean ± CI across subjects.
+
+    ``models`` is the long table (:func:`fingernail.study.summary.models_table`).
+    """
+    stats = model_rms_ci(models, (), confidence)
+    if stats.empty:
+        raise ValueError("no model validation to draw")
+    names = list(dict.fromkeys(stats["model"]))
+    directions = list(DIRECTION_LABELS)
+    x = np.arange(len(directions))
+    width = 0.84 / len(names)
+    fig, ax = plt.subplots(figsize=(max(7.0, 1.1 * len(names) + 4), 4.4))
+    for i, m in enumerate(names):
+        sel = stats[stats["model"] == m].set_index("direction").reindex(directions)
+        ci = sel["ci_N"].to_numpy(dtype=float)
+        n = int(np.nanmax(sel["n_subjects"].to_numpy(dtype=float)))
+        ax.bar(x + (i - (len(names) - 1) / 2) * width, sel["mean_N"].to_numpy(dtype=float), width,
+               yerr=np.where(np.isfinite(ci), ci, 0.0), capsize=2,
+               label=f"{(labels or {}).get(m, m)} (n={n})")
+    ax.set_xticks(x, [DIRECTION_LABELS[d] for d in directions])
+    ax.set_xlabel("force direction")
+    ax.set_ylabel(f"force prediction RMS error (N), mean ± {confidence:.0%} CI")
+    ax.set_ylim(bottom=0)
+    ax.grid(axis="y", alpha=0.3)
+    ax.set_title("Force prediction error by model (same 100 splits per data set; n = subjects)")
+    ax.legend(fontsize=8, ncol=2, loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)
+    fig.tight_layout()
+    write_figure(path, fig, dpi=120, tight=False)
+
+
+def figure_reduction(reduction: pd.DataFrame, path: str | os.PathLike[str], confidence: float = 0.95) -> None:
+    """Figs 4.10–4.12 style: EigenNail RMS per direction against the fraction of images kept.
+
+    ``reduction`` is the stacked per-data-set table (``removed_fraction``, ``n_images``,
+    ``rms_*``); points are means across subjects with their CI.
+    """
+    if reduction.empty:
+        raise ValueError("no reduction results to draw")
+    df = reduction.copy()
+    df["kept"] = 1.0 - df["removed_fraction"]
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for d, label in DIRECTION_LABELS.items():
+        col = f"rms_{d}_N"
+        pts = []
+        for kept, grp in df.groupby("kept"):
+            per_subject = grp.groupby("subject")[col].mean().to_numpy()
+            m, h, _ = mean_ci(per_subject, confidence)
+            pts.append((kept, m, h, grp["n_images"].mean()))
+        pts = np.array(pts)
+        ax.errorbar(pts[:, 0], pts[:, 1], yerr=np.nan_to_num(pts[:, 2]), marker="o", capsize=3, label=label)
+    ax.set_xlabel("fraction of the data set's images kept")
+    ax.set_ylabel(f"EigenNail RMS error (N), mean ± {confidence:.0%} CI")
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(title="direction", fontsize=8)
+    sizes = df.groupby("kept")["n_images"].mean()
+    ax.set_title("Data-set size reduction (mean images per data set: "
+                 + ", ".join(f"{v:.0f}" for v in sizes.to_numpy()) + ")", fontsize=10)
+    fig.tight_layout()
+    write_figure(path, fig, dpi=120, tight=False)
+
+
+def figure_observability(obs: pd.DataFrame, path: str | os.PathLike[str]) -> None:
+    """Fig. 4.13 style: O1–O4 and the condition number of every data set's force points, by size."""
+    if obs.empty:
+        raise ValueError("no observability results to draw")
+    keys = ["O1", "O2", "O3", "O4", "condition_number"]
+    fig, axes = plt.subplots(1, len(keys), figsize=(3.2 * len(keys), 3.6))
+    df = obs.copy()
+    df["kept"] = 1.0 - df["removed_fraction"]
+    kept = sorted(df["kept"].unique())
+    for ax, k in zip(axes, keys):
+        data = [df.loc[df["kept"] == v, k].to_numpy(dtype=float) for v in kept]
+        ax.boxplot(data, tick_labels=[f"{v:.2f}" for v in kept])
+        ax.set_title(k if k != "condition_number" else "condition number I", fontsize=10)
+        ax.set_xlabel("fraction kept")
+        ax.grid(axis="y", alpha=0.3)
+    fig.suptitle(f"Observability of the force points ({df['matrix'].iloc[0]} matrix; one box per size, "
+                 "all data sets)", fontsize=10)
+    fig.tight_layout()
     write_figure(path, fig, dpi=120, tight=False)

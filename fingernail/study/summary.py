@@ -167,3 +167,68 @@ def force_rms_ci(
     order = {d: i for i, d in enumerate(DIRECTION_LABELS)}
     res["_o"] = res["direction"].map(order)
     return res.sort_values(by + ["_o"]).drop(columns="_o").reset_index(drop=True)
+
+
+VALIDATION_KEYS = ("rms_fx_N", "rms_fy_N", "rms_fz_N", "rms_overall_N", "rms_mag_N", "n_never_held_out")
+"""The figures of one validation artefact's summary (unprefixed)."""
+
+
+def prefixed(model: str, validation_summary: Mapping[str, Any]) -> dict[str, Any]:
+    """A validation summary's figures as the wide table's ``<model>_…`` columns."""
+    return {f"{model}_{k}": validation_summary[k] for k in VALIDATION_KEYS if k in validation_summary}
+
+
+def stack_per_dataset(session_ids: Sequence[str], frames: Sequence[pd.DataFrame]) -> pd.DataFrame:
+    """Per-data-set tables stacked, with ``subject, finger, led`` in front (sorted by them)."""
+    if len(session_ids) != len(frames):
+        raise ValueError(f"{len(session_ids)} data sets but {len(frames)} tables")
+    parts = []
+    for sid, df in zip(session_ids, frames):
+        s = SessionId.parse(sid)
+        df = df.copy()
+        for i, (k, v) in enumerate(zip(KEY_COLUMNS, (s.subject, s.finger, s.led))):
+            df.insert(i, k, v)
+        parts.append(df)
+    if not parts:
+        return pd.DataFrame(columns=list(KEY_COLUMNS))
+    out = pd.concat(parts, ignore_index=True)
+    return out.sort_values(list(KEY_COLUMNS), kind="stable").reset_index(drop=True)
+
+
+def models_table(wide: pd.DataFrame, validation: Mapping[str, Sequence[Mapping[str, Any]]],
+                 session_ids: Sequence[str]) -> pd.DataFrame:
+    """The long study table: one row per data set × model.
+
+    Columns: ``subject, finger, led, model``, the data set's registration figures (from the
+    wide table ``wide``), then the model's validation summary (``rms_*``, ``n_features`` and
+    what its full fit kept, e.g. ``n_components``, ``n_kept_pixels``).
+    """
+    per_set = wide.set_index(list(KEY_COLUMNS))
+    shared = [c for c in (*DATASET_COLUMNS, *REGERROR_COLUMNS) if c in per_set.columns]
+    rows = []
+    for i, sid in enumerate(session_ids):
+        s = SessionId.parse(sid)
+        key = (s.subject, s.finger, s.led)
+        base = {"subject": s.subject, "finger": s.finger, "led": s.led}
+        reg = per_set.loc[key, shared].to_dict() if key in per_set.index else {}
+        for model, summaries in validation.items():
+            v = {k: val for k, val in summaries[i].items() if k not in ("model",)}
+            rows.append(base | {"model": model} | reg | v)
+    df = pd.DataFrame(rows)
+    if df.empty:
+        return df
+    order = {m: j for j, m in enumerate(validation)}
+    df["_m"] = df["model"].map(order)
+    return df.sort_values([*KEY_COLUMNS, "_m"], kind="stable").drop(columns="_m").reset_index(drop=True)
+
+
+def model_rms_ci(models: pd.DataFrame, by: Sequence[str] = (), confidence: float = 0.95) -> pd.DataFrame:
+    """Fig. 4.14 statistics from the long table: per model (and ``by``) and direction, the mean
+    RMS across subjects (a subject's data sets averaged first) and its CI half-width."""
+    parts = []
+    for model, grp in models.groupby("model", sort=False):
+        wide = grp.rename(columns={f"rms_{d}_N": f"m_rms_{d}_N" for d in DIRECTION_LABELS})
+        stats_ = force_rms_ci(wide, "m", by, confidence)
+        stats_.insert(0, "model", model)
+        parts.append(stats_)
+    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()

@@ -2,23 +2,32 @@
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import logging
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from fingernail.evaluation.validation import repeated_random_splits, validate
+from fingernail.aam import AAM, FitParams, fit
+from fingernail.evaluation.observability import grid_observability
+from fingernail.evaluation.reduction import fraction_label, reduced_subsets
+from fingernail.evaluation.timing import time_each, time_predictions
+from fingernail.evaluation.validation import dataset_splits, validate
 from fingernail.io import read_images, read_session
 from fingernail.io.atomic import write_parquet
-from fingernail.io.forces import read_forces
 from fingernail.landmarks.table import landmark_points
-from fingernail.models import get_model
-from fingernail.models.features import fixed_crop_features, registered_pixels
+from fingernail.models import get_model, load_fitted_model
+from fingernail.models.features import load_features, registered_pixels
+from fingernail.models.fixed_crop import CropBox, crop_pixels
+from fingernail.models.parameters import aam_parameter_features
+from fingernail.seeds import derive_rng
+from fingernail.study.contributions import figure_contributions, texture_model_maps
 from fingernail.registration.error import landmark_error_vs_truth_dir, registration_error
 from fingernail.registration.textures import load_textures
-from fingernail.seeds import derive_rng
-from fingernail.vocab import FORCE_COLUMNS
 
 log = logging.getLogger("fingernail")
 
@@ -44,42 +53,191 @@ def compute_registration_error(textures_path: str, registration_path: str, out_p
     return summary
 
 
-def validate_model(model: str, textures_path: str, out_path: str, study_seed: int, session_id: str, *,
+def model_settings(spec_name: str, variance_kept: float, settings: Mapping[str, Mapping[str, Any]] | None,
+                   meta: Mapping[str, Any]) -> dict[str, Any]:
+    """Settings of one model from the configuration (``analysis.<model>``) and its features."""
+    out: dict[str, Any] = {"variance_kept": variance_kept}
+    out.update((settings or {}).get(spec_name, {}))
+    if "intensity_full_scale" in meta:
+        out.setdefault("full_scale", meta["intensity_full_scale"])
+    return out
+
+
+def fitted_summary(model: Any) -> dict[str, float]:
+    """What the fit on all images says about the model: components kept, pixels kept."""
+    out: dict[str, float] = {}
+    for attr in ("n_components", "n_kept"):
+        try:
+            v = getattr(model, attr)
+        except (AttributeError, ValueError):
+            continue
+        if v is not None:
+            out["n_kept_pixels" if attr == "n_kept" else attr] = int(v)
+    return out
+
+
+def validate_model(model: str, variant: str, textures_path: str, out_path: str, model_path: str,
+                   study_seed: int, session_id: str, *, registration_path: str | None = None,
                    session_dir: str | None = None, forces_path: str | None = None,
                    landmarks_path: str | None = None, n_splits: int = 100, validation_fraction: float = 0.25,
-                   variance_kept: float = 0.99, progress: bool = True) -> dict[str, float]:
-    """Rule validate: the registered ``model`` over repeated random splits (§4.5.1.2).
+                   variance_kept: float = 0.99, settings: Mapping[str, Mapping[str, Any]] | None = None,
+                   progress: bool = True) -> dict[str, Any]:
+    """Rule validate_model: ``model`` over repeated random splits (§4.5.1.2), and fitted on all images.
 
-    Every model of a data set is validated on the same splits (seeded by the session), so
-    models are compared on equal terms. Features by the model's registry entry
-    (:data:`fingernail.models.MODELS`): ``registered`` reads the variant's textures;
-    ``fixed_crop`` crops the session's images (``session_dir``, ``forces_path``) around the
-    training landmarks (``landmarks_path``), with as many pixels as the textures have.
-    The summary keys (kept in the Parquet metadata) are prefixed with the model name.
+    Every model of a data set is validated on the same splits (:func:`dataset_splits`, seeded
+    by the study seed and the session, not the model), so models are compared image for
+    image. Features by the model's registry entry (:func:`fingernail.models.features.load_features`).
+    The model fitted on every image is saved to ``model_path`` with what it needs to predict
+    from a new frame. The summary (kept in the Parquet metadata) carries ``model``,
+    ``variant``, the RMS figures, ``n_features`` and what the full fit kept.
     """
     spec = get_model(model)
-    if spec.features == "registered":
-        tex = load_textures(textures_path)
-        x, forces, numbers = registered_pixels(tex, spec.channel), tex["forces"], tex["image"]
-    else:
-        if session_dir is None or forces_path is None or landmarks_path is None:
-            raise ValueError(f"model {model!r} crops the images: session_dir, forces_path and landmarks_path are needed")
-        session = read_session(session_dir)
-        table = read_forces(forces_path)
-        numbers = table["image"].astype(int).to_numpy()
-        with np.load(textures_path) as z:
-            n_pixels = int(z["n_pixels"])
-        x = fixed_crop_features(lambda ks: read_images(session, ks), numbers, session.image_size,
-                                np.concatenate(landmark_points(pd.read_parquet(landmarks_path))), n_pixels,
-                                spec.channel)
-        forces = table[list(FORCE_COLUMNS)].to_numpy()
-    rng = derive_rng(study_seed, session_id, "validation_splits")
-    splits = repeated_random_splits(len(x), n_splits, validation_fraction, rng)
-    result = validate(spec.make(variance_kept=variance_kept), x, forces, splits, progress=progress,
-                      desc=f"validate {model}")
+    feats = load_features(spec, variant, textures_path, registration_path=registration_path,
+                          session_dir=session_dir, forces_path=forces_path, landmarks_path=landmarks_path)
+    make = functools.partial(spec.make, **model_settings(model, variance_kept, settings, feats.meta))
+    splits = dataset_splits(study_seed, session_id, len(feats.x), n_splits, validation_fraction)
+    result = validate(make(), feats.x, feats.forces, splits, progress=progress, desc=f"validate {model}")
     table = result.to_frame().drop(columns="image_index")
-    table.insert(0, "image", numbers)
-    summary = {f"{model}_{k}": v for k, v in result.summary().items()}
+    table.insert(0, "image", feats.numbers)
+    fitted = make().fit(feats.x, feats.forces)
+    fitted.save(model_path, meta=feats.meta | {"session": session_id, "registry_name": model})
+    summary = {"model": model, "variant": variant, **result.summary(), "n_features": int(feats.x.shape[1]),
+               **fitted_summary(fitted)}
     write_parquet(out_path, table, summary=summary)
-    log.info("%s (%s): %s", spec.label, session_id, summary)
+    log.info("%s (%s, %s): %s", spec.label, session_id, variant, summary)
     return summary
+
+
+def validate_reduced(textures_path: str, out_path: str, study_seed: int, session_id: str,
+                     removed_fractions: list[float], *, n_splits: int = 100, validation_fraction: float = 0.25,
+                     variance_kept: float = 0.99, progress: bool = True) -> pd.DataFrame:
+    """Rule validate_reduced: EigenNail on the full and on randomly reduced data sets (§4.5.2.2).
+
+    One row per size (``removed_fraction`` 0 is the full set): ``n_images`` and the RMS
+    figures over that subset's own 100 splits. The Gram matrix of all images is computed
+    once; each subset's validation uses its block.
+    """
+    spec = get_model("eigennail")
+    feats = load_features(spec, "", textures_path)
+    model = spec.make(variance_kept=variance_kept)
+    gram = model.prepare(feats.x)
+    rows = []
+    for fraction, keep in reduced_subsets(len(feats.x), removed_fractions, study_seed, session_id).items():
+        splits = dataset_splits(study_seed, session_id, keep.size, n_splits, validation_fraction,
+                                tag=f"validation_splits/reduced/{fraction_label(fraction)}")
+        sub = _GramView(model, gram[np.ix_(keep, keep)])
+        res = validate(sub, feats.x[keep], feats.forces[keep], splits, progress=progress,
+                       desc=f"reduced {fraction:.2f}")
+        rows.append({"removed_fraction": fraction, "n_images": int(keep.size), **res.summary()})
+    table = pd.DataFrame(rows)
+    write_parquet(out_path, table, summary={"session": session_id})
+    log.info("%s size reduction:\n%s", session_id, table.to_string())
+    return table
+
+
+@dataclasses.dataclass(frozen=True)
+class _GramView:
+    """A Gram-shortcut model whose ``prepare`` returns a precomputed Gram block."""
+
+    model: Any
+    gram: np.ndarray
+    name: str = "eigennail"
+
+    def prepare(self, x: np.ndarray) -> np.ndarray:
+        return self.gram
+
+    def fit_predict(self, gram: np.ndarray, train: np.ndarray, test: np.ndarray, f_train: np.ndarray) -> np.ndarray:
+        return self.model.fit_predict(gram, train, test, f_train)
+
+    def fit(self, x: np.ndarray, f: np.ndarray, **aux: Any) -> Any:
+        return self.model.fit(x, f)
+
+
+def compute_observability(textures_path: str, out_path: str, study_seed: int, session_id: str,
+                          removed_fractions: list[float], matrix: str = "force_design") -> pd.DataFrame:
+    """Rule compute_observability: O1–O4 and the condition number (eqs 4.6–4.9) of the data
+    set's force points, full and reduced (the same subsets as :func:`validate_reduced`)."""
+    forces = load_textures(textures_path)["forces"]
+    rows = [{"removed_fraction": fraction, "n_images": int(keep.size), "matrix": matrix,
+             **grid_observability(forces[keep], matrix)}
+            for fraction, keep in reduced_subsets(len(forces), removed_fractions, study_seed, session_id).items()]
+    table = pd.DataFrame(rows)
+    write_parquet(out_path, table, summary={"session": session_id})
+    log.info("%s observability:\n%s", session_id, table.to_string())
+    return table
+
+
+def time_models(model_paths: Mapping[str, str], textures_path: str, out_path: str, study_seed: int,
+                session_id: str, variant: str, *, registration_path: str | None = None,
+                aam_path: str | None = None, session_dir: str | None = None, n_images: int = 100,
+                registration: bool = True) -> pd.DataFrame:
+    """Rule time_models: per-image prediction time of every saved model (§3.7), one core.
+
+    The same ``n_images`` random images (seeded) for every model; each predicted alone from
+    its features (registered pixels, AAM parameters, or the fixed crop cut from the frame
+    with the box stored in the model file). With ``registration``, also the AAM search of
+    each image from the previous image's registered landmarks (the tracking the registration
+    does), reported as the row ``model = "registration"``.
+    """
+    tex = load_textures(textures_path)
+    numbers = np.asarray(tex["image"], np.int64)
+    rng = derive_rng(study_seed, session_id, "timing", variant)
+    rows_idx = np.sort(rng.choice(numbers.size, size=min(n_images, numbers.size), replace=False))
+    session = read_session(session_dir) if session_dir else None
+    reg = pd.read_parquet(registration_path) if registration_path else None
+    out = []
+    for name, path in model_paths.items():
+        spec = get_model(name)
+        model, meta = load_fitted_model(path)
+        if spec.features == "registered":
+            x = registered_pixels(tex, spec.channel)[rows_idx]
+        elif spec.features == "aam_parameters":
+            if reg is None:
+                raise ValueError(f"timing {name!r} needs the registration table")
+            x = aam_parameter_features(reg, spec.parameter, numbers[rows_idx], source=str(registration_path))
+        else:
+            if session is None:
+                raise ValueError(f"timing {name!r} needs the session's images")
+            x0, y0, x1, y1 = (int(v) for v in meta["crop_box"])
+            x = crop_pixels(np.stack(read_images(session, numbers[rows_idx].tolist())), CropBox(x0, y0, x1, y1),
+                            channel=spec.channel, block=int(meta["crop_block"]))
+            if x.shape[1] != int(meta["n_features"]):
+                raise ValueError(f"{path}: the crop gives {x.shape[1]} pixels, the model has {meta['n_features']}")
+        t = time_predictions(model.predict, x, range(len(rows_idx)))
+        out.append({"model": name, "variant": variant, "features": spec.features, "n_features": x.shape[1],
+                    **t.row("predict")})
+    if registration:
+        if aam_path is None or session is None or reg is None:
+            raise ValueError("registration timing needs the AAM, the session and the registration table")
+        aam = AAM.load(aam_path)
+        lms = np.stack(landmark_points(reg, "landmarks"))
+        order = {int(k): i for i, k in enumerate(reg["image"])}
+        pos = np.array([order[int(k)] for k in numbers[rows_idx]])
+        images = read_images(session, numbers[rows_idx].tolist())
+        starts = lms[np.maximum(pos - 1, 0)]          # the previous image's result, as in tracking
+        t = time_each(lambda i: fit(aam, images[i], starts[i], FitParams()), range(len(pos)))
+        out.append({"model": "registration", "variant": variant, "features": "image", "n_features": aam.n_pixels,
+                    **t.row("predict")})
+    table = pd.DataFrame(out)
+    write_parquet(out_path, table, summary={"session": session_id, "variant": variant})
+    log.info("%s %s timing:\n%s", session_id, variant, table.to_string())
+    return table
+
+
+def draw_contributions(model_paths: Mapping[str, str], aam_path: str, out_path: str, session_id: str,
+                       variant: str) -> None:
+    """Rule draw_contributions: the contribution maps of EigenNail, the LSM and the Texture
+    Parameters Model (those configured) in the mean shape (eq. 4.10, figs 4.15–4.20)."""
+    aam = AAM.load(aam_path)
+    rows = []
+    for name, path in model_paths.items():
+        model, meta = load_fitted_model(path)
+        if name == "eigennail":
+            rows.append(("EigenNail", model.maps() | {"mean": model.pca.mean}, "mean pixels ḡ"))
+        elif name == "lsm":
+            rows.append((f"Linearized Sigmoid\n({model.n_kept} of {model.keep.size} pixels kept)", model.maps(),
+                         "pixel offset d"))
+        elif name == "texture_params":
+            rows.append(("Texture Parameters", texture_model_maps(aam, model.coef, "green"),
+                         "mean texture (normalised)"))
+    figure_contributions(aam, rows, out_path, title=f"{session_id} {variant}: contribution of each pixel to force")

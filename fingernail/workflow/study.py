@@ -9,29 +9,51 @@ import pandas as pd
 
 from fingernail.io.atomic import read_parquet_summary, write_csv, write_parquet
 from fingernail.models import get_model
-from fingernail.study.figures import figure_force_rms
-from fingernail.study.summary import dataset_row, summarize
+from fingernail.study.figures import figure_force_rms, figure_models, figure_observability, figure_reduction
+from fingernail.study.summary import dataset_row, models_table, prefixed, stack_per_dataset, summarize
 
 log = logging.getLogger("fingernail")
 
 
 def summarize_study(session_ids: Sequence[str], registration: Sequence[str], regerror: Sequence[str],
-                    validation: Mapping[str, Sequence[str]], out_parquet: str, out_csv: str,
-                    out_figure: str) -> pd.DataFrame:
-    """Rule summarize: the study table (one row per data set) and the fig. 3.22-style figure.
+                    validation: Mapping[str, Sequence[str]], outputs: Mapping[str, str],
+                    reduction: Sequence[str] = (), observability: Sequence[str] = (),
+                    timing: Sequence[str] = ()) -> pd.DataFrame:
+    """Rule summarize_study: the study tables and figures.
 
-    ``registration``, ``regerror`` and each model's ``validation[model]`` list one artefact
-    per data set, in the order of ``session_ids``.
+    ``registration``, ``regerror``, each model's ``validation[model]`` and the per-data-set
+    ``reduction``, ``observability`` and ``timing`` tables list one artefact per data set, in
+    the order of ``session_ids``. ``outputs`` names the files: ``summary`` (+ ``csv``, one row
+    per data set, a column group per model), ``models`` (one row per data set × model),
+    ``reduction`` (data set × size), ``observability`` (data set × size), ``timing`` (data set ×
+    model), and the figures ``figure`` (fig. 3.22 per model), ``figure_models`` (fig. 4.14),
+    ``figure_reduction`` (figs 4.10–4.12), ``figure_observability`` (fig. 4.13).
     """
     models = list(validation)
     rows = []
+    val_summaries: dict[str, list[dict]] = {m: [] for m in models}
     for i, sid in enumerate(session_ids):
         reg = pd.read_parquet(registration[i], columns=["image", "converged", "registration_pass", "training"])
-        summaries = [read_parquet_summary(p) for p in (regerror[i], *(validation[m][i] for m in models))]
+        summaries = [read_parquet_summary(regerror[i])]
+        for m in models:
+            v = read_parquet_summary(validation[m][i])
+            val_summaries[m].append(v)
+            summaries.append(prefixed(m, v))
         rows.append(dataset_row(sid, reg, *summaries))
     table = summarize(rows, models)
-    write_parquet(out_parquet, table)
-    write_csv(out_csv, table)
-    figure_force_rms(table, out_figure, models=[(m, get_model(m).label) for m in models])
+    write_parquet(outputs["summary"], table)
+    write_csv(outputs["csv"], table)
+    long = models_table(table, val_summaries, session_ids)
+    write_parquet(outputs["models"], long)
+    figure_force_rms(table, outputs["figure"], models=[(m, get_model(m).label) for m in models])
+    figure_models(long, outputs["figure_models"], labels={m: get_model(m).label for m in models})
+    for key, paths in (("reduction", reduction), ("observability", observability), ("timing", timing)):
+        if key in outputs:
+            write_parquet(outputs[key], stack_per_dataset(session_ids, [pd.read_parquet(p) for p in paths]))
+    if "figure_reduction" in outputs:
+        figure_reduction(pd.read_parquet(outputs["reduction"]), outputs["figure_reduction"])
+    if "figure_observability" in outputs:
+        figure_observability(pd.read_parquet(outputs["observability"]), outputs["figure_observability"])
     log.info("study summary of %d data sets:\n%s", len(table), table.to_string())
+    log.info("models:\n%s", long.to_string())
     return table

@@ -1,0 +1,312 @@
+"""Linearized Sigmoid Model (dissertation §4.4.1, eqs 4.1–4.2; Sun, Hollerbach & Mascaro).
+
+Every pixel responds to force roughly as a sigmoid (eq. 4.1): flat, then linear, then
+saturated. Instead of fitting the sigmoid, the model:
+
+1. fits, at every training image's force ``F_j``, a locally weighted *linear* regression
+   (LWLR) of the pixel's intensity on the three forces; its slope is the pixel's local
+   gradient ``∇p_i(F_j)``;
+2. marks the images whose gradient magnitude exceeds ``gradient_fraction`` (20 %) of the
+   pixel's largest as its *response range*;
+3. rejects the pixel if its intensities over the response range span less than
+   ``min_range`` (5 on a 0–255 scale: "not varying enough");
+4. fits the hyperplane ``p_i = a_i f_x + b_i f_y + c_i f_z + d_i`` to the response range and
+   rejects the pixel if its correlation coefficient is under ``min_correlation`` (0.8);
+5. predicts force from the kept pixels by generalised least squares (eq. 4.2),
+   ``F = (Lᵀ Σ⁻¹ L)⁻¹ Lᵀ Σ⁻¹ (p − d)``, with ``L = [a b c]`` and ``Σ`` diagonal.
+
+Readings where the text is open (the defaults follow the author's later public code; each
+is a parameter):
+
+- the LWLR kernel is Gaussian in force space with standard deviation ``kernel_width_N``
+  (1 N), truncated to neighbours within ``neighbour_widths`` (3) widths; a local fit with
+  fewer than ``min_neighbours`` (5) images, or a singular one, has no gradient (zero);
+- the gradient magnitude is the Euclidean norm of the 3-D slope;
+- the correlation coefficient of the hyperplane is the multiple correlation ``R`` (the
+  correlation of the fitted with the measured intensities);
+- ``Σ`` holds each kept pixel's residual variance about its hyperplane
+  (``weights="residual"``; ``"intensity"`` uses the variance of its intensities instead,
+  the other reading of "the variances of each of the M retained pixels").
+
+Prediction is linear in the pixels, ``F = Q p − Q d`` with ``Q = (Lᵀ Σ⁻¹ L)⁻¹ Lᵀ Σ⁻¹``,
+so ``Q`` is precomputed at fit time.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from fingernail.models.base import check_xf, load_model_arrays, save_model
+
+PIXEL_CHUNK = 2048
+"""Pixels processed at a time while fitting (bounds the ``3n × chunk`` gradient block)."""
+QUERY_BLOCK = 32
+"""Training images whose local fits share one neighbour set (a block of the sparse LWLR)."""
+
+
+def lwlr_slope_operator(f: np.ndarray, kernel_width_N: float, neighbour_widths: float,
+                        min_neighbours: int) -> np.ndarray:
+    """The linear map from pixel intensities to their LWLR slopes at every image's force.
+
+    For query image ``j`` the local fit minimises ``Σ_k w_jk (p_k − α − βᵀ(F_k − F_j))²``
+    with Gaussian weights ``w_jk``; its slope is ``β_j = H_j p`` for every pixel at once.
+
+    Parameters
+    ----------
+    f
+        ``(n, 3)`` forces [N].
+    kernel_width_N, neighbour_widths, min_neighbours
+        See :class:`LinearizedSigmoid`.
+
+    Returns
+    -------
+    ndarray
+        ``(n, 3, n)``: ``H[j, c]`` is the row giving the slope along force ``c`` at image ``j``.
+    """
+    f = np.asarray(f, dtype=np.float64)
+    d = f[None, :, :] - f[:, None, :]                       # (query j, point k, 3)
+    r2 = np.einsum("jkc,jkc->jk", d, d)
+    w = np.exp(-0.5 * r2 / kernel_width_N ** 2)
+    w[r2 > (neighbour_widths * kernel_width_N) ** 2] = 0.0
+    a = np.concatenate([np.ones(d.shape[:2] + (1,)), d], axis=2)   # (j, k, 4): [1, F_k − F_j]
+    m = np.einsum("jk,jkr,jks->jrs", w, a, a)
+    ok = (w > 0).sum(axis=1) >= min_neighbours
+    # a singular local fit (all neighbours on a plane/line) gets no gradient
+    cond = np.linalg.cond(m[ok]) if ok.any() else np.array([])
+    ok[np.flatnonzero(ok)[cond > 1e10]] = False
+    minv = np.zeros_like(m)
+    minv[ok] = np.linalg.inv(m[ok])
+    return np.einsum("jcr,jkr,jk->jck", minv[:, 1:, :], a, w)
+
+
+@dataclass(frozen=True, eq=False)
+class LinearizedSigmoid:
+    """The Linearized Sigmoid Model; unfitted until :meth:`fit` returns it with its parameters.
+
+    Attributes
+    ----------
+    kernel_width_N
+        Standard deviation of the Gaussian LWLR kernel in force space (1 N).
+    neighbour_widths
+        Neighbours farther than this many kernel widths get no weight (3).
+    min_neighbours
+        Fewest images in a local fit for it to give a gradient.
+    gradient_fraction
+        An image is in a pixel's response range where the gradient magnitude exceeds this
+        fraction of the pixel's largest (0.2).
+    min_range
+        Smallest intensity span over the response range, on a 0–255 scale (5).
+    full_scale
+        The intensity of a saturated pixel (255 for 8-bit images, 65535 for 16-bit):
+        ``min_range`` is scaled by ``full_scale / 255``.
+    min_correlation
+        Smallest correlation coefficient of the response-range hyperplane (0.8).
+    weights
+        ``"residual"`` (Σ from hyperplane residuals) or ``"intensity"`` (from intensities).
+    keep
+        ``(d,)`` bool, the pixels kept (None before fitting); ``coef`` ``(M, 3)`` = ``L``,
+        ``offset`` ``(M,)`` = ``d``, ``variance`` ``(M,)`` = ``diag Σ`` of the kept pixels.
+    rejected
+        Counts of the rejected pixels by reason (``flat``: no gradient anywhere,
+        ``range``, ``correlation``, ``underdetermined``: < 4 images in the response range).
+    """
+
+    kernel_width_N: float = 1.0
+    neighbour_widths: float = 3.0
+    min_neighbours: int = 5
+    gradient_fraction: float = 0.2
+    min_range: float = 5.0
+    min_correlation: float = 0.8
+    weights: str = "residual"
+    full_scale: float = 255.0
+    keep: np.ndarray | None = None
+    coef: np.ndarray | None = None
+    offset: np.ndarray | None = None
+    variance: np.ndarray | None = None
+    rejected: dict[str, int] = field(default_factory=dict)
+
+    name = "lsm"
+
+    def __post_init__(self) -> None:
+        if self.weights not in ("residual", "intensity"):
+            raise ValueError(f"weights must be 'residual' or 'intensity', got {self.weights!r}")
+        if self.kernel_width_N <= 0 or self.neighbour_widths <= 0:
+            raise ValueError("kernel_width_N and neighbour_widths must be > 0")
+        if not 0 <= self.gradient_fraction < 1:
+            raise ValueError(f"gradient_fraction must be in [0, 1), got {self.gradient_fraction}")
+
+    # ------------------------------------------------------------------ fitting
+    def fit(self, x: np.ndarray, f: np.ndarray, **aux: Any) -> "LinearizedSigmoid":
+        """Fit to pixels ``x`` ``(n, d)`` and forces ``f`` ``(n, 3)``; ``aux`` is not used.
+
+        Raises ValueError if fewer than 3 pixels survive (force is then not estimable).
+        """
+        x, f = check_xf(x, f)
+        n, npx = x.shape
+        h = lwlr_slope_operator(f, self.kernel_width_N, self.neighbour_widths, self.min_neighbours)
+        blocks = [(q, nb, h[np.ix_(q, np.arange(3), nb)].reshape(-1, nb.size).astype(np.float32))
+                  for q, nb in _query_blocks(h, f, self.kernel_width_N)]
+        a_design = np.hstack([f, np.ones((n, 1))])                           # [fx fy fz 1]
+        outer = np.einsum("kr,ks->krs", a_design, a_design).reshape(n, 16).astype(np.float32)
+        a_design = a_design.astype(np.float32)
+        keep = np.zeros(npx, bool)
+        coef = np.zeros((npx, 3))
+        offset = np.zeros(npx)
+        variance = np.zeros(npx)
+        reasons = np.zeros(npx, np.int8)  # 0 kept, 1 flat, 2 range, 3 correlation, 4 underdetermined
+        for s in range(0, npx, PIXEL_CHUNK):
+            p = np.asarray(x[:, s:s + PIXEL_CHUNK], dtype=np.float32)
+            r = self._fit_chunk(p, blocks, a_design, outer)
+            sl = slice(s, s + p.shape[1])
+            keep[sl], coef[sl], offset[sl], variance[sl], reasons[sl] = r
+        n_keep = int(keep.sum())
+        rejected = {k: int((reasons == i).sum()) for i, k in
+                    enumerate(("kept", "flat", "range", "correlation", "underdetermined")) if i}
+        if n_keep < 3:
+            raise ValueError(f"the Linearized Sigmoid Model kept {n_keep} of {npx} pixels (rejected: {rejected}); "
+                             "at least 3 are needed to estimate three forces")
+        return replace(self, keep=keep, coef=coef[keep], offset=offset[keep], variance=variance[keep],
+                       rejected=rejected)
+
+    def _fit_chunk(self, p: np.ndarray, blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
+                   a_design: np.ndarray, outer: np.ndarray) -> tuple[np.ndarray, ...]:
+        n, c = p.shape
+        mu = p.mean(axis=0, dtype=np.float64)
+        pc = p - mu.astype(np.float32)                      # centred: precise float32 sums
+        # 1. LWLR gradient magnitude of every pixel at every image, block-sparse in force space
+        gnorm = np.empty((n, c), np.float32)
+        for queries, nbrs, hb in blocks:
+            g = (hb @ pc[nbrs]).reshape(queries.size, 3, c)
+            gnorm[queries] = np.sqrt(g[:, 0] ** 2 + g[:, 1] ** 2 + g[:, 2] ** 2)
+        gmax = gnorm.max(axis=0)
+        flat = gmax <= 0
+        resp = gnorm > self.gradient_fraction * gmax                       # 2. response range
+        # 3. intensity span over the response range
+        span = np.where(resp, pc, -np.inf).max(axis=0) - np.where(resp, pc, np.inf).min(axis=0)
+        # 4. hyperplane over the response range: normal equations per pixel (float32 products
+        # of centred intensities; the sums of squares in float64)
+        rm = resp.astype(np.float32)
+        pm = pc * rm
+        cnt = rm.sum(axis=0, dtype=np.float64)
+        normal = (rm.T @ outer).reshape(c, 4, 4).astype(np.float64)
+        rhs = (pm.T @ a_design).astype(np.float64)                         # (c, 4)
+        s1 = pm.sum(axis=0, dtype=np.float64)
+        s2 = np.square(pm, dtype=np.float64).sum(axis=0)
+        under = cnt < 5
+        normal[under] = np.eye(4)
+        ev = np.linalg.eigvalsh(normal)
+        under |= ev[:, 0] <= 1e-10 * ev[:, -1]                            # response range on a plane
+        normal[under] = np.eye(4)
+        beta = np.linalg.solve(normal, rhs[..., None])[..., 0]
+        ss_res = np.maximum(s2 - np.einsum("pr,pr->p", beta, rhs), 0.0)
+        ss_tot = s2 - s1 ** 2 / np.maximum(cnt, 1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            corr = np.sqrt(np.clip(1.0 - ss_res / ss_tot, 0.0, 1.0))
+        corr[~(ss_tot > 0)] = 0.0
+        reasons = np.zeros(c, np.int8)
+        reasons[corr < self.min_correlation] = 3
+        reasons[span < self.min_range * self.full_scale / 255.0] = 2
+        reasons[under & ~flat] = 4
+        reasons[flat] = 1
+        keep = reasons == 0
+        if self.weights == "residual":
+            var = ss_res / np.maximum(cnt - 4, 1)
+        else:
+            var = np.square(pc, dtype=np.float64).sum(axis=0) / (n - 1)
+        keep &= var > 0
+        return keep, beta[:, :3], beta[:, 3] + mu, var, reasons
+
+    # ------------------------------------------------------------------ prediction
+    def _fitted(self) -> np.ndarray:
+        if self.keep is None:
+            raise ValueError("the Linearized Sigmoid Model is not fitted: call fit() first")
+        return self.keep
+
+    @property
+    def gls_operator(self) -> np.ndarray:
+        """``Q = (Lᵀ Σ⁻¹ L)⁻¹ Lᵀ Σ⁻¹`` ``(3, M)`` of eq. 4.2 over the kept pixels."""
+        self._fitted()
+        lw = self.coef / self.variance[:, None]                # Σ⁻¹ L
+        return np.linalg.solve(self.coef.T @ lw, lw.T)
+
+    def predict(self, x: np.ndarray) -> np.ndarray:
+        """Forces ``(n, 3)`` by eq. 4.2 for pixel rows ``x`` ``(n, d)``."""
+        keep = self._fitted()
+        x, _ = check_xf(x)
+        if x.shape[1] != keep.size:
+            raise ValueError(f"X has {x.shape[1]} pixels, the model was fitted on {keep.size}")
+        q = _cached(self, "_q", lambda: self.gls_operator)
+        return (np.asarray(x[:, keep], np.float64) - self.offset) @ q.T
+
+    @property
+    def n_kept(self) -> int:
+        return int(self._fitted().sum())
+
+    def maps(self) -> dict[str, np.ndarray]:
+        """Per-pixel maps over all ``d`` pixels (0 where rejected): ``d`` and ``fx, fy, fz`` = ``a, b, c``."""
+        keep = self._fitted()
+        out = {}
+        for name, col in (("d", self.offset), ("fx", self.coef[:, 0]), ("fy", self.coef[:, 1]),
+                          ("fz", self.coef[:, 2])):
+            v = np.zeros(keep.size)
+            v[keep] = col
+            out[name] = v
+        return out
+
+    # ------------------------------------------------------------------ I/O
+    def save(self, path: str | os.PathLike[str], meta: dict[str, Any] | None = None) -> None:
+        """Write the fitted model to ``path`` (NPZ)."""
+        self._fitted()
+        settings = {k: np.array(getattr(self, k)) for k in SETTINGS}
+        save_model(path, self.name, meta, keep=self.keep, coef=self.coef, offset=self.offset,
+                   variance=self.variance,
+                   rejected=np.array([self.rejected.get(k, 0) for k in REJECT_REASONS]), **settings)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> "LinearizedSigmoid":
+        """Read a model written by :meth:`save`."""
+        a = load_model_arrays(path, cls.name)
+        settings = {k: a[k].item() for k in SETTINGS}
+        return cls(**settings, keep=a["keep"], coef=a["coef"], offset=a["offset"], variance=a["variance"],
+                   rejected=dict(zip(REJECT_REASONS, (int(v) for v in a["rejected"]))))
+
+
+SETTINGS = ("kernel_width_N", "neighbour_widths", "min_neighbours", "gradient_fraction", "min_range",
+            "min_correlation", "weights", "full_scale")
+REJECT_REASONS = ("flat", "range", "correlation", "underdetermined")
+
+
+def _cached(obj: object, attr: str, make: Any) -> np.ndarray:
+    """A derived array computed once per (frozen) model instance."""
+    v = obj.__dict__.get(attr)
+    if v is None:
+        v = make()
+        object.__setattr__(obj, attr, v)
+    return v
+
+
+def _query_blocks(h: np.ndarray, f: np.ndarray, cell_N: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Groups of query images close in force space, each with the union of their neighbours.
+
+    The slope operator is zero beyond the kernel's truncation radius, so one dense product
+    per block over its neighbours only gives the same gradients as the full product.
+    Queries are ordered along a Z-order (Morton) curve of force-space cells of ``cell_N``,
+    which keeps consecutive blocks compact.
+    """
+    n = h.shape[0]
+    support = np.any(h != 0, axis=1)                            # (query, point)
+    cell = np.floor((f - f.min(axis=0)) / cell_N).astype(np.int64)
+    code = np.zeros(n, np.int64)
+    for bit in range(16):                                       # interleave the cells' bits
+        for c in range(3):
+            code |= ((cell[:, c] >> bit) & 1) << (3 * bit + c)
+    order = np.argsort(code, kind="stable")
+    blocks = []
+    for b in range(0, n, QUERY_BLOCK):
+        q = np.sort(order[b:b + QUERY_BLOCK])
+        blocks.append((q, np.flatnonzero(support[q].any(axis=0))))
+    return blocks

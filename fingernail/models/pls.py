@@ -1,0 +1,201 @@
+"""Partial least squares regression on registered pixels (beyond the dissertation).
+
+PLS is the chemometrics alternative to the principal components regression of EigenNail:
+its latent directions maximise covariance with the forces rather than pixel variance, so
+fewer components can carry the force signal. This is PLS2 (one model for Fx, Fy, Fz) on
+the centred pixels and forces, neither scaled (all pixels share one intensity unit, all
+forces one unit, N).
+
+The number of components is chosen by ``inner_folds``-fold cross-validation on the
+training images only (the RMS over the three directions, smallest wins), up to
+``max_components``.
+
+Computation (n images ≪ d pixels): the *kernel* form of NIPALS PLS (Rännar et al. 1994;
+Rosipal & Trejo 2001) works on the n × n Gram matrix ``K = X_c X_cᵀ``. For PLS2 the
+NIPALS iteration for each component has a closed form: the X-weight is the leading left
+singular vector of ``X_cᵀ Y``, so the score is ``t ∝ K Y a`` with ``a`` the leading
+eigenvector of ``Yᵀ K Y`` (3 × 3). After deflation of ``K`` and ``Y`` by ``t``, the fitted
+model predicts ``Ŷ = K_* U (Tᵀ K U)⁻¹ Tᵀ Y`` (``K_*`` the cross-Gram of new rows, on the
+undeflated ``K``; ``U`` the Y-scores ``Y a``), which is exactly linear PLS.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from fingernail.models.base import check_xf, load_model_arrays, save_model
+from fingernail.models.gram import centred_gram, centre_gram_blocks
+
+
+def kernel_pls_scores(k: np.ndarray, y: np.ndarray, n_components: int) -> tuple[np.ndarray, np.ndarray]:
+    """X-scores ``T`` and Y-scores ``U`` ``(m, a)`` of kernel PLS2 on a centred Gram ``k``.
+
+    ``y`` is centred. Stops early (fewer columns) when the deflated forces or kernel vanish.
+    """
+    k = np.array(k, dtype=np.float64)
+    y = np.array(y, dtype=np.float64)
+    m = k.shape[0]
+    t_cols, u_cols = [], []
+    scale = max(float(np.trace(k)), 1e-300)
+    for _ in range(n_components):
+        ky = k @ y
+        evals, evecs = np.linalg.eigh(y.T @ ky)
+        if evals[-1] <= 1e-12 * scale * max(float(np.sum(y * y)), 1e-300):
+            break
+        a = evecs[:, -1]
+        u = y @ a
+        t = ky @ a
+        tn = np.linalg.norm(t)
+        if tn <= 0:
+            break
+        t /= tn
+        t_cols.append(t)
+        u_cols.append(u)
+        kt = k @ t
+        tkt = t @ kt
+        # K ← (I − t tᵀ) K (I − t tᵀ),  Y ← Y − t tᵀ Y
+        k += np.outer(t, t) * tkt - np.outer(t, kt) - np.outer(kt, t)
+        y -= np.outer(t, t @ y)
+    if not t_cols:
+        return np.zeros((m, 0)), np.zeros((m, 0))
+    return np.column_stack(t_cols), np.column_stack(u_cols)
+
+
+def kernel_pls_dual(k: np.ndarray, y: np.ndarray, t: np.ndarray, u: np.ndarray, a: int) -> np.ndarray:
+    """Dual coefficients ``α`` ``(m, 3)`` of the ``a``-component model: ``Ŷ_c = K_* α``."""
+    if a == 0:
+        return np.zeros((k.shape[0], y.shape[1]))
+    ta, ua = t[:, :a], u[:, :a]
+    return ua @ np.linalg.solve(ta.T @ k @ ua, ta.T @ y)
+
+
+def choose_components(k: np.ndarray, y: np.ndarray, max_components: int, folds: np.ndarray) -> tuple[int, np.ndarray]:
+    """Inner cross-validation: the component count with the smallest pooled RMS, and the RMS per count.
+
+    ``folds`` ``(m,)`` assigns every training image to a fold; the RMS of counts ``0..max``
+    (0 = predict the mean force) is returned.
+    """
+    sq = np.zeros(max_components + 1)
+    count = 0
+    for fold in np.unique(folds):
+        val = np.flatnonzero(folds == fold)
+        tr = np.flatnonzero(folds != fold)
+        if tr.size < 3 or val.size == 0:
+            continue
+        kc_tr, kc_val = centre_gram_blocks(k, tr, val)
+        ym = y[tr].mean(axis=0)
+        yc = y[tr] - ym
+        a_max = min(max_components, tr.size - 2)
+        t, u = kernel_pls_scores(kc_tr, yc, a_max)
+        for a in range(max_components + 1):
+            a_eff = min(a, t.shape[1])
+            pred = kc_val.T @ kernel_pls_dual(kc_tr, yc, t, u, a_eff) + ym
+            sq[a] += np.sum((pred - y[val]) ** 2)
+        count += val.size * y.shape[1]
+    rms = np.sqrt(sq / max(count, 1))
+    return int(np.argmin(rms)), rms
+
+
+def inner_folds(m: int, n_folds: int, seed: int) -> np.ndarray:
+    """Fold of each of ``m`` training images: a seeded permutation dealt into ``n_folds``."""
+    perm = np.random.default_rng(seed).permutation(m)
+    folds = np.empty(m, np.int64)
+    folds[perm] = np.arange(m) % max(1, min(n_folds, m))
+    return folds
+
+
+@dataclass(frozen=True, eq=False)
+class PLS:
+    """PLS2 regression of the forces on registered pixels, components by inner cross-validation.
+
+    Attributes
+    ----------
+    max_components
+        Largest component count considered.
+    inner_folds
+        Folds of the inner cross-validation on the training images.
+    seed
+        Seed of the inner folds (fixed, so the model is a deterministic function of its data).
+    n_components
+        The chosen count (None before fitting).
+    coef, x_mean, offset
+        The fitted map ``F = (x − x̄) B + F̄``: ``B`` ``(d, 3)``, ``x̄`` ``(d,)``, ``F̄`` ``(3,)``.
+    """
+
+    max_components: int = 30
+    inner_folds: int = 5
+    seed: int = 0
+    n_components: int | None = None
+    coef: np.ndarray | None = None
+    x_mean: np.ndarray | None = None
+    offset: np.ndarray | None = None
+
+    name = "pls"
+
+    def __post_init__(self) -> None:
+        if self.max_components < 1 or self.inner_folds < 2:
+            raise ValueError("max_components must be >= 1 and inner_folds >= 2")
+
+    def _select(self, k: np.ndarray, f: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+        """Choose the count on the training Gram ``k`` (uncentred block), fit, return dual coefficients."""
+        m = k.shape[0]
+        a, _ = choose_components(k, f, self.max_components, inner_folds(m, self.inner_folds, self.seed))
+        idx = np.arange(m)
+        kc, _ = centre_gram_blocks(k, idx, idx[:0])
+        fm = f.mean(axis=0)
+        t, u = kernel_pls_scores(kc, f - fm, a)
+        a = t.shape[1]
+        return a, kernel_pls_dual(kc, f - fm, t, u, a), fm, kc
+
+    def fit(self, x: np.ndarray, f: np.ndarray, **aux: Any) -> "PLS":
+        """Fit to pixels ``x`` ``(n, d)`` and forces ``f`` ``(n, 3)``; ``aux`` is not used."""
+        x, f = check_xf(x, f)
+        xm = x.mean(axis=0, dtype=np.float64)
+        k = centred_gram(x)
+        a, alpha, fm, _ = self._select(k, f)
+        # primal coefficients: Ŷ_c = X_c* X_cᵀ α  ⇒  B = X_cᵀ α
+        b = np.zeros((x.shape[1], 3))
+        for s in range(0, x.shape[0], 256):
+            b += (np.asarray(x[s:s + 256], np.float64) - xm).T @ alpha[s:s + 256]
+        return replace(self, n_components=a, coef=b, x_mean=xm, offset=fm)
+
+    def predict(self, x: np.ndarray) -> np.ndarray:
+        """Forces ``(n, 3)`` for pixel rows ``x`` ``(n, d)``."""
+        if self.coef is None:
+            raise ValueError("the PLS model is not fitted: call fit() first")
+        x, _ = check_xf(x)
+        if x.shape[1] != self.coef.shape[0]:
+            raise ValueError(f"X has {x.shape[1]} pixels, the model was fitted on {self.coef.shape[0]}")
+        return (np.asarray(x, np.float64) - self.x_mean) @ self.coef + self.offset
+
+    def prepare(self, x: np.ndarray) -> np.ndarray:
+        """The Gram matrix of all images (see :func:`fingernail.models.gram.centred_gram`)."""
+        return centred_gram(x)
+
+    def fit_predict(self, gram: np.ndarray, train: np.ndarray, test: np.ndarray, f_train: np.ndarray) -> np.ndarray:
+        """Fit on the ``train`` rows (count by inner CV on them only) and predict ``test``, from the Gram matrix."""
+        f_train = np.asarray(f_train, np.float64)
+        _, alpha, fm, _ = self._select(gram[np.ix_(train, train)], f_train)
+        _, kc_test = centre_gram_blocks(gram, train, test)
+        return kc_test.T @ alpha + fm
+
+    def save(self, path: str | os.PathLike[str], meta: dict[str, Any] | None = None) -> None:
+        """Write the fitted model to ``path`` (NPZ)."""
+        if self.coef is None:
+            raise ValueError("the PLS model is not fitted: call fit() first")
+        save_model(path, self.name, meta, max_components=np.array(self.max_components),
+                   inner_folds=np.array(self.inner_folds), seed=np.array(self.seed),
+                   n_components=np.array(self.n_components), coef=self.coef, x_mean=self.x_mean,
+                   offset=self.offset)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> "PLS":
+        """Read a model written by :meth:`save`."""
+        a = load_model_arrays(path, cls.name)
+        return cls(max_components=int(a["max_components"]), inner_folds=int(a["inner_folds"]),
+                   seed=int(a["seed"]), n_components=int(a["n_components"]), coef=a["coef"],
+                   x_mean=a["x_mean"], offset=a["offset"])
