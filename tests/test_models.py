@@ -31,8 +31,8 @@ def test_every_registered_model_fits_predicts_and_round_trips(name, tmp_path):
 
 
 def test_unknown_model_lists_the_registered_ones():
-    with pytest.raises(ValueError, match=r"unknown model 'pls'.*eigennail.*fixed_crop"):
-        get_model("pls")
+    with pytest.raises(ValueError, match=r"unknown model 'ridge'.*eigennail.*fixed_crop"):
+        get_model("ridge")
 
 
 def test_a_name_registers_once_and_features_are_checked():

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 import yaml
+
+from fingernail.models import MODELS
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import validate
 
@@ -103,9 +105,12 @@ def test_dry_run_on_fixture_data(tmp_path):
     assert "ingest_logs" in out and "decode_forces" in out
     for subject in ("S01", "S02"):
         assert f"results/{subject}/index_white/forces.parquet" in out
-        for model in ("eigennail", "fixed_crop"):  # one validate_model job per data set × model × variant
+        for model in MODELS:  # one validate_model job per data set × model × variant, all by default
             assert f"results/{subject}/index_white/validation/{model}/75_rgb.parquet" in out
-    assert re.search(r"^validate_model\s+4$", out, re.M)
+            assert f"results/{subject}/index_white/models/{model}/75_rgb.npz" in out
+    assert re.search(rf"^validate_model\s+{2 * len(MODELS)}$", out, re.M)
+    for rule in ("validate_reduced", "compute_observability", "time_models", "draw_contributions"):
+        assert re.search(rf"^{rule}\s+2$", out, re.M), rule
 
 
 def test_invalid_config_stops_the_workflow(tmp_path):

@@ -131,10 +131,7 @@ def load_fitted_model(path: str | os.PathLike[str]) -> tuple[ForceModel, dict[st
     spec = MODELS.get(name)
     if spec is None:
         raise DataError(path, f"holds a model {name!r} that is not registered ({sorted(MODELS)})")
-    probe = spec.make()
-    if isinstance(probe, ParameterModel):
-        return ParameterModel.load(path, probe.parameter), meta
-    return type(probe).load(path), meta
+    return type(spec.make()).load(path), meta
 
 __all__ = ["FEATURES", "MODELS", "PLS", "EigenNail", "ForceModel", "LinearizedSigmoid", "ModelSpec",
            "ParameterModel", "get_model", "load_fitted_model", "register_model"]

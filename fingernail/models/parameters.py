@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from fingernail.models.base import check_xf, load_model_arrays, lstsq_with_offset, save_model
+from fingernail.io.errors import DataError
+from fingernail.models.base import check_xf, load_model_arrays, lstsq_with_offset, read_model_meta, save_model
 
 PARAMETERS = {"b_s": "shape", "b_g": "texture", "c": "appearance"}
 """Registration columns and the AAM model they are coordinates of."""
@@ -70,8 +71,14 @@ class ParameterModel:
         save_model(path, self.name, meta, parameter=np.array(self.parameter), coef=self.coef, offset=self.offset)
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str], parameter: str = "b_s") -> "ParameterModel":
-        """Read a model written by :meth:`save` (of the given ``parameter``)."""
+    def load(cls, path: str | os.PathLike[str], parameter: str | None = None) -> "ParameterModel":
+        """Read a model written by :meth:`save`; ``parameter`` (if given) must match the file's."""
+        if parameter is None:
+            stored, _ = read_model_meta(path)
+            by_name = {f"{kind}_params": p for p, kind in PARAMETERS.items()}
+            if stored not in by_name:
+                raise DataError(path, f"holds a {stored!r} model, not a parameter model ({sorted(by_name)})")
+            parameter = by_name[stored]
         a = load_model_arrays(path, cls(parameter=parameter).name)
         return cls(parameter=str(a["parameter"]), coef=a["coef"], offset=a["offset"])
 
