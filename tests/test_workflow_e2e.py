@@ -81,3 +81,44 @@ def test_rerun_is_a_no_op_and_one_subject_reruns_alone(mini_run):
     assert r.returncode == 0, out
     planned = [line for line in out.splitlines() if "results/" in line and "output:" in line]
     assert planned and all("S02/index_white" in line or "results/study" in line for line in planned), planned
+
+
+def test_every_model_is_validated_on_the_same_splits_and_saved(mini_run):
+    from fingernail.models import MODELS, load_fitted_model
+    from fingernail.registration.textures import load_textures
+
+    models = pd.read_parquet(mini_run / "results" / "study" / "models.parquet")
+    n_sets = len(discover_sessions(mini_run / "data" / "raw"))
+    assert len(models) == n_sets * len(MODELS) and set(models["model"]) == set(MODELS)
+    assert models[["rms_fx_N", "rms_fy_N", "rms_fz_N", "rms_overall_N"]].notna().all().all()
+    res = mini_run / "results" / "S01" / "index_white"
+    counts = {m: pd.read_parquet(res / "validation" / m / "75_rgb.parquet")["held_out_count"].to_numpy()
+              for m in MODELS}
+    for m in MODELS:  # same seed → same splits → every image held out equally often by every model
+        np.testing.assert_array_equal(counts[m], counts["eigennail"])
+    model, meta = load_fitted_model(res / "models" / "eigennail" / "75_rgb.npz")
+    tex = load_textures(res / "textures" / "75_rgb.npz", channel="green")
+    assert meta["variant"] == "75_rgb" and meta["channel"] == "green" and meta["n_features"] == tex["textures"].shape[1]
+    fit_rms = np.sqrt(np.mean((model.predict(tex["textures"].astype(np.float32)) - tex["forces"]) ** 2))
+    val = models[(models["model"] == "eigennail") & (models["subject"] == "S01") & (models["finger"] == "index")
+                 & (models["led"] == "white")]["rms_overall_N"].iloc[0]
+    assert fit_rms < val  # the fit on all images explains them better than held-out prediction
+
+
+def test_study_analyses_timing_reduction_observability_and_maps(mini_run):
+    study = mini_run / "results" / "study"
+    timing = pd.read_parquet(study / "timing.parquet")
+    assert {"eigennail", "lsm", "pls", "registration"} <= set(timing["model"])
+    assert (timing["predict_ms_ci_low"] <= timing["predict_ms_median"]).all()
+    assert (timing["n_timed"] == 100).all()
+    red = pd.read_parquet(study / "reduction.parquet")
+    full = red[red["removed_fraction"] == 0].set_index(["subject", "finger", "led"])["n_images"]
+    for frac, grp in red.groupby("removed_fraction"):
+        kept = grp.set_index(["subject", "finger", "led"])["n_images"]
+        assert (kept == (full * (1 - frac)).round().astype(int)).all()
+    obs = pd.read_parquet(study / "observability.parquet")
+    assert len(obs) == len(red) and (obs["condition_number"] >= 1).all()
+    for name in ("models", "reduction", "observability"):
+        assert (study / "figures" / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    png = mini_run / "results" / "S01" / "index_white" / "figures" / "contributions_75_rgb.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from fingernail.models.base import check_xf, load_model_arrays, lstsq_with_offset, save_model
+from fingernail.models.base import cached_map, check_xf, load_model_arrays, lstsq_with_offset, save_model
 from fingernail.models.gram import centre_gram_blocks, centred_gram
 from fingernail.pca import PCAModel, fit_pca, n_components_for
 
@@ -73,12 +73,11 @@ class EigenNail:
         x, _ = check_xf(x)
         if x.shape[1] != pca.mean.size:
             raise ValueError(f"X has {x.shape[1]} pixels, the model was fitted on {pca.mean.size}")
-        # (x − ḡ) Σ Kᵀ with Σ Kᵀ folded once into a (d, 3) pixel map: same result, one product
-        w = self.__dict__.get("_pixel_coef")
-        if w is None:
+        # (x − ḡ) Σ Kᵀ + F_0 folded once into x W + b with W = Σ Kᵀ (d, 3): one product per frame
+        def fold() -> tuple[np.ndarray, np.ndarray]:
             w = pca.components.T @ self.coef
-            object.__setattr__(self, "_pixel_coef", w)
-        return (np.asarray(x, np.float64) - pca.mean) @ w + self.offset
+            return w, self.offset - pca.mean @ w
+        return cached_map(self, fold)(x)
 
     def maps(self) -> dict[str, np.ndarray]:
         """Contribution of every pixel to each force (eq. 4.10): ``p_j = Σ_i a_ji φ_i √λ_i``, ``(d,)`` each."""

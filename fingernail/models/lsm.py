@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from fingernail.models.base import check_xf, load_model_arrays, save_model
+from fingernail.models.base import cached_map, check_xf, load_model_arrays, save_model
 
 PIXEL_CHUNK = 2048
 """Pixels processed at a time while fitting (bounds the ``3n × chunk`` gradient block)."""
@@ -239,8 +239,13 @@ class LinearizedSigmoid:
         x, _ = check_xf(x)
         if x.shape[1] != keep.size:
             raise ValueError(f"X has {x.shape[1]} pixels, the model was fitted on {keep.size}")
-        q = _cached(self, "_q", lambda: self.gls_operator)
-        return (np.asarray(x[:, keep], np.float64) - self.offset) @ q.T
+        def fold() -> tuple[np.ndarray, np.ndarray]:
+            # F = Q (p_kept − d) = x W + b with W zero on the rejected pixels
+            q = self.gls_operator
+            w = np.zeros((keep.size, 3))
+            w[keep] = q.T
+            return w, -(q @ self.offset)
+        return cached_map(self, fold)(x)
 
     @property
     def n_kept(self) -> int:
@@ -278,15 +283,6 @@ class LinearizedSigmoid:
 SETTINGS = ("kernel_width_N", "neighbour_widths", "min_neighbours", "gradient_fraction", "min_range",
             "min_correlation", "weights", "full_scale")
 REJECT_REASONS = ("flat", "range", "correlation", "underdetermined")
-
-
-def _cached(obj: object, attr: str, make: Any) -> np.ndarray:
-    """A derived array computed once per (frozen) model instance."""
-    v = obj.__dict__.get(attr)
-    if v is None:
-        v = make()
-        object.__setattr__(obj, attr, v)
-    return v
 
 
 def _query_blocks(h: np.ndarray, f: np.ndarray, cell_N: float) -> list[tuple[np.ndarray, np.ndarray]]:

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from fingernail.models.base import check_xf, load_model_arrays, save_model
+from fingernail.models.base import cached_map, check_xf, load_model_arrays, save_model
 from fingernail.models.gram import centred_gram, centre_gram_blocks
 
 
@@ -168,9 +168,7 @@ class PLS:
         if self.coef is None:
             raise ValueError("the PLS model is not fitted: call fit() first")
         x, _ = check_xf(x)
-        if x.shape[1] != self.coef.shape[0]:
-            raise ValueError(f"X has {x.shape[1]} pixels, the model was fitted on {self.coef.shape[0]}")
-        return (np.asarray(x, np.float64) - self.x_mean) @ self.coef + self.offset
+        return cached_map(self, lambda: (self.coef, self.offset - self.x_mean @ self.coef))(x)
 
     def prepare(self, x: np.ndarray) -> np.ndarray:
         """The Gram matrix of all images (see :func:`fingernail.models.gram.centred_gram`)."""
