@@ -113,6 +113,7 @@ def get_validation_inputs(wildcards):
     features = get_model(wildcards.model).features
     if features == "aam_parameters":
         files["registration"] = res("registration/{variant}.parquet").format(**wildcards)
+        files["aam"] = res("aam/{variant}.npz").format(**wildcards)
     if features == "fixed_crop":
         files.update(images=get_session_images(wildcards), forces=res("forces.parquet").format(**wildcards),
                      landmarks=res("landmarks/{variant}.parquet").format(**wildcards))

@@ -9,4 +9,4 @@ with rule_logging(sm.log[0]):
     validate_model(sm.wildcards.model, sm.wildcards.variant, i.textures, sm.output.validation, sm.output.model,
                    sm.params.seed, sm.params.session, registration_path=i.get("registration"),
                    session_dir=i.get("session"), forces_path=i.get("forces"), landmarks_path=i.get("landmarks"),
-                   settings=sm.params.settings, **sm.params.validation)
+                   aam_path=i.get("aam"), settings=sm.params.settings, **sm.params.validation)

@@ -122,3 +122,22 @@ def test_study_analyses_timing_reduction_observability_and_maps(mini_run):
         assert (study / "figures" / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     png = mini_run / "results" / "S01" / "index_white" / "figures" / "contributions_75_rgb.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_projected_shape_parameters_match_the_registrations(mini_run):
+    # images registered by a rebuilt AAM get their parameters by projection onto the data
+    # set's AAM; for the shape that is the search's own b_s (its landmarks are x(b_s) posed)
+    from fingernail.aam import AAM
+    from fingernail.landmarks.table import landmark_points
+    from fingernail.models.parameters import project_parameters
+    from fingernail.registration.textures import load_textures
+
+    res = mini_run / "results" / "S02" / "thumb_green"
+    reg = pd.read_parquet(res / "registration" / "75_rgb.parquet").iloc[:15]
+    tex = load_textures(res / "textures" / "75_rgb.npz")
+    rows = [list(tex["image"]).index(k) for k in reg["image"]]
+    proj = project_parameters(AAM.load(res / "aam" / "75_rgb.npz"), np.stack(landmark_points(reg, "landmarks")),
+                              tex["textures"][rows])
+    b_s = np.stack(reg["b_s"])
+    np.testing.assert_allclose(proj["b_s"], b_s, atol=5e-3 * np.abs(b_s).max())  # float32 search
+    assert proj["b_g"].shape == np.stack(reg["b_g"]).shape and proj["c"].shape == np.stack(reg["c"]).shape

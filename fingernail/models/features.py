@@ -13,7 +13,8 @@ from fingernail.io import read_images, read_session
 from fingernail.io.forces import read_forces
 from fingernail.landmarks.table import landmark_points
 from fingernail.models.fixed_crop import block_factor, crop_pixels, fixed_crop_box
-from fingernail.models.parameters import aam_parameter_features
+from fingernail.aam import AAM
+from fingernail.models.parameters import aam_parameter_features, project_parameters
 from fingernail.registration.textures import load_textures, select_channel
 from fingernail.vocab import FORCE_COLUMNS
 
@@ -88,7 +89,7 @@ class Features:
 
 def load_features(spec: "ModelSpec", variant: str, textures_path: str, *, registration_path: str | None = None,
                   session_dir: str | None = None, forces_path: str | None = None,
-                  landmarks_path: str | None = None) -> Features:
+                  landmarks_path: str | None = None, aam_path: str | None = None) -> Features:
     """The features of ``spec`` for one data set and variant, from the workflow's artefacts.
 
     ``registered`` and ``aam_parameters`` rows follow the textures' image order;
@@ -110,9 +111,22 @@ def load_features(spec: "ModelSpec", variant: str, textures_path: str, *, regist
                     normalisation="none: raw intensities of the channel, pixels in the AAM reference frame")
         forces = np.asarray(tex["forces"], np.float64)
     elif spec.features == "aam_parameters":
-        reg = pd.read_parquet(registration_path, columns=["image", spec.parameter])
-        x = aam_parameter_features(reg, spec.parameter, numbers, source=str(registration_path))
-        meta.update(parameter=spec.parameter, aam=f"aam/{variant}.npz")
+        reg = pd.read_parquet(registration_path)
+        later = reg["registration_pass"].to_numpy() > 1
+        if later.any():
+            # registered by a rebuilt AAM: project onto the data set's AAM, one space for all rows
+            if aam_path is None:
+                raise ValueError(f"{registration_path}: {int(later.sum())} image(s) were registered by a rebuilt "
+                                 "AAM; the AAM (aam_path) is needed to project them")
+            tex_row = {int(k): i for i, k in enumerate(numbers)}
+            rows = [tex_row[int(k)] for k in reg.loc[later, "image"]]  # same order as reg[later]
+            proj = project_parameters(AAM.load(aam_path), np.stack(landmark_points(reg[later], "landmarks")),
+                                      np.asarray(tex["textures"][rows], np.float64))
+            reg = reg.copy()
+            reg.loc[later, spec.parameter] = pd.Series(list(proj[spec.parameter]), index=reg.index[later])
+        x = aam_parameter_features(reg[["image", spec.parameter]], spec.parameter, numbers,
+                                   source=str(registration_path))
+        meta.update(parameter=spec.parameter, aam=f"aam/{variant}.npz", n_projected=int(later.sum()))
         forces = np.asarray(tex["forces"], np.float64)
     else:
         session = read_session(session_dir)

@@ -4,7 +4,10 @@ Each relates one set of AAM parameters of an image to the three forces by linear
 squares with an offset: ``F = S b_s + F_0`` (shape), ``F = T b_g + F_0`` (texture),
 ``F = A c + F_0`` (appearance). The parameters are those the registration found for every
 image (the ``b_s``, ``b_g``, ``c`` columns of ``registration/{variant}.parquet``, see
-:func:`aam_parameter_features`).
+:func:`aam_parameter_features`). Images registered after the refinement rebuilt the AAM
+(``registration_pass > 1``) have coordinates in the rebuilt model's spaces; so that all rows
+live in one space, theirs are replaced by the projection of their registered landmarks and
+texture onto the data set's AAM (:func:`project_parameters`), and the count is reported.
 """
 
 from __future__ import annotations
@@ -16,6 +19,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from fingernail.aam import AAM
+from fingernail.aam.search import c_from, params_from_landmarks
+from fingernail.aam.texture import normalise as normalise_texture
 from fingernail.io.errors import DataError
 from fingernail.models.base import check_xf, load_model_arrays, lstsq_with_offset, read_model_meta, save_model
 
@@ -117,3 +123,24 @@ def aam_parameter_features(registration: pd.DataFrame, parameter: str, numbers: 
         raise ValueError(f"{source}: {parameter} vectors have lengths {sorted(sizes)}; the images were "
                          "registered by different AAMs and their parameters are not comparable")
     return np.stack(rows)
+
+
+def project_parameters(aam: AAM, landmarks: np.ndarray, textures: np.ndarray) -> dict[str, np.ndarray]:
+    """``b_s``, ``b_g`` and ``c`` of images projected onto ``aam`` (§4.4.3: "projecting a given
+    image onto the corresponding eigenvectors").
+
+    Parameters
+    ----------
+    aam
+        The model whose parameter spaces are wanted.
+    landmarks
+        ``(n, p, 2)`` registered landmarks (image coordinates).
+    textures
+        ``(n, C · m)`` the images' registered pixels in the AAM's reference frame and channel
+        layout (the textures artefact), unnormalised.
+    """
+    lv = aam.levels[0]
+    b_s = np.stack([params_from_landmarks(aam, lm)[1] for lm in np.asarray(landmarks, np.float64)])
+    b_g = lv.texture.project(normalise_texture(np.asarray(textures, np.float64), lv.gbar))
+    c = np.stack([c_from(lv, s, g) for s, g in zip(b_s, b_g)])
+    return {"b_s": b_s, "b_g": b_g, "c": c}

@@ -23,7 +23,6 @@ from fingernail.landmarks.table import landmark_points
 from fingernail.models import get_model, load_fitted_model
 from fingernail.models.features import load_features, registered_pixels
 from fingernail.models.fixed_crop import CropBox, crop_pixels
-from fingernail.models.parameters import aam_parameter_features
 from fingernail.seeds import derive_rng
 from fingernail.study.contributions import figure_contributions, texture_model_maps
 from fingernail.registration.error import landmark_error_vs_truth_dir, registration_error
@@ -79,7 +78,8 @@ def fitted_summary(model: Any) -> dict[str, float]:
 def validate_model(model: str, variant: str, textures_path: str, out_path: str, model_path: str,
                    study_seed: int, session_id: str, *, registration_path: str | None = None,
                    session_dir: str | None = None, forces_path: str | None = None,
-                   landmarks_path: str | None = None, n_splits: int = 100, validation_fraction: float = 0.25,
+                   landmarks_path: str | None = None, aam_path: str | None = None, n_splits: int = 100,
+                   validation_fraction: float = 0.25,
                    variance_kept: float = 0.99, settings: Mapping[str, Mapping[str, Any]] | None = None,
                    progress: bool = True) -> dict[str, Any]:
     """Rule validate_model: ``model`` over repeated random splits (§4.5.1.2), and fitted on all images.
@@ -93,7 +93,8 @@ def validate_model(model: str, variant: str, textures_path: str, out_path: str, 
     """
     spec = get_model(model)
     feats = load_features(spec, variant, textures_path, registration_path=registration_path,
-                          session_dir=session_dir, forces_path=forces_path, landmarks_path=landmarks_path)
+                          session_dir=session_dir, forces_path=forces_path, landmarks_path=landmarks_path,
+                          aam_path=aam_path)
     make = functools.partial(spec.make, **model_settings(model, variance_kept, settings, feats.meta))
     splits = dataset_splits(study_seed, session_id, len(feats.x), n_splits, validation_fraction)
     result = validate(make(), feats.x, feats.forces, splits, progress=progress, desc=f"validate {model}")
@@ -103,6 +104,8 @@ def validate_model(model: str, variant: str, textures_path: str, out_path: str, 
     fitted.save(model_path, meta=feats.meta | {"session": session_id, "registry_name": model})
     summary = {"model": model, "variant": variant, **result.summary(), "n_features": int(feats.x.shape[1]),
                **fitted_summary(fitted)}
+    if "n_projected" in feats.meta:
+        summary["n_projected"] = feats.meta["n_projected"]
     write_parquet(out_path, table, summary=summary)
     log.info("%s (%s, %s): %s", spec.label, session_id, variant, summary)
     return summary
@@ -192,9 +195,8 @@ def time_models(model_paths: Mapping[str, str], textures_path: str, out_path: st
         if spec.features == "registered":
             x = registered_pixels(tex, spec.channel)[rows_idx]
         elif spec.features == "aam_parameters":
-            if reg is None:
-                raise ValueError(f"timing {name!r} needs the registration table")
-            x = aam_parameter_features(reg, spec.parameter, numbers[rows_idx], source=str(registration_path))
+            x = load_features(spec, variant, textures_path, registration_path=registration_path,
+                              aam_path=aam_path).x[rows_idx]
         else:
             if session is None:
                 raise ValueError(f"timing {name!r} needs the session's images")
