@@ -221,3 +221,13 @@ def test_median_ci_is_an_order_statistic_interval():
     assert cover / 300 > 0.92  # nominal 95 %, exact and conservative
     t = time_predictions(lambda z: z.sum(axis=1), np.ones((20, 4)), range(20))
     assert t.seconds.size == 20 and t.ci_low_ms <= t.median_ms <= t.ci_high_ms
+
+
+def test_lsm_validation_shortcut_matches_the_plain_fits():
+    rng = np.random.default_rng(10)
+    f = _forces(rng, 160)
+    x = _sigmoid_pixels(rng, f, n_responsive=1500, n_flat=700, noise=1.0)  # > one pixel chunk
+    splits = repeated_random_splits(160, 3, 0.25, np.random.default_rng(2))
+    fast = validate(LinearizedSigmoid(), x, f, splits, progress=False)
+    plain = validate(LinearizedSigmoid(), x, f, splits, progress=False, use_shortcut=False)
+    np.testing.assert_allclose(fast.mean_error, plain.mean_error, atol=1e-4)  # N; float32 downdating

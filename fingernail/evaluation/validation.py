@@ -164,7 +164,7 @@ def validate(
     model
         An unfitted :class:`~fingernail.models.base.ForceModel`: each split fits it on the
         training rows (``model.fit(X_train, F_train)``) and predicts the held-out ones.
-        If it also has ``prepare(X)`` and ``fit_predict(state, train, test, F_train)``
+        If it also has ``prepare(X, F)`` and ``fit_predict(state, train, test, F_train)``
         (e.g. :class:`fingernail.models.EigenNail`, whose state is the Gram matrix) and
         ``use_shortcut`` is true, that path is used: ``prepare`` once, then per split only
         small ``n × n`` algebra.
@@ -196,7 +196,7 @@ def validate(
     if splits.dtype != bool or splits.ndim != 2 or splits.shape[1] != n:
         raise ValueError(f"splits must be a boolean (n_splits, {n}) mask, got {splits.dtype} {splits.shape}")
     shortcut = use_shortcut and hasattr(model, "prepare") and hasattr(model, "fit_predict")
-    state = model.prepare(x) if shortcut else None
+    state = model.prepare(x, f) if shortcut else None
     err_sum = np.zeros((n, 3))
     split_rms = np.empty((splits.shape[0], 3))
     for s, val_mask in enumerate(tqdm(splits, desc=desc, disable=not progress, leave=False)):

@@ -5,7 +5,7 @@ parameters) to the three forces ``(Fx, Fy, Fz)`` in N. It is constructed unfitte
 its settings, ``fit`` returns the fitted model, ``predict`` applies it, ``save``/``load``
 keep a fitted model in one NPZ file so that live prediction can reuse it.
 
-A model may also offer the validation shortcut ``prepare(X)`` / ``fit_predict(state,
+A model may also offer the validation shortcut ``prepare(X, F)`` / ``fit_predict(state,
 train, test, F_train)`` (one precomputation shared by every split, see
 :func:`fingernail.evaluation.validation.validate`).
 """

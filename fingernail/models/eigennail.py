@@ -104,7 +104,7 @@ class EigenNail:
                        total_variance=float(a["total_variance"]))
         return cls(variance_kept=float(a["variance_kept"]), pca=pca, coef=a["coef"], offset=a["offset"])
 
-    def prepare(self, x: np.ndarray) -> np.ndarray:
+    def prepare(self, x: np.ndarray, f: np.ndarray | None = None) -> np.ndarray:
         """Gram matrix of all images (:func:`fingernail.models.gram.centred_gram`)."""
         return centred_gram(x)
 

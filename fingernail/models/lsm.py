@@ -42,7 +42,7 @@ import numpy as np
 
 from fingernail.models.base import cached_map, check_xf, load_model_arrays, save_model
 
-PIXEL_CHUNK = 2048
+PIXEL_CHUNK = 1024
 """Pixels processed at a time while fitting (bounds the ``3n × chunk`` gradient block)."""
 QUERY_BLOCK = 32
 """Training images whose local fits share one neighbour set (a block of the sparse LWLR)."""
@@ -146,42 +146,54 @@ class LinearizedSigmoid:
         Raises ValueError if fewer than 3 pixels survive (force is then not estimable).
         """
         x, f = check_xf(x, f)
-        n, npx = x.shape
         h = lwlr_slope_operator(f, self.kernel_width_N, self.neighbour_widths, self.min_neighbours)
         blocks = [(q, nb, h[np.ix_(q, np.arange(3), nb)].reshape(-1, nb.size).astype(np.float32))
                   for q, nb in _query_blocks(h, f, self.kernel_width_N)]
+
+        def gradient_norms(pc: np.ndarray, chunk: slice) -> np.ndarray:
+            gnorm = np.empty(pc.shape, np.float32)
+            for queries, nbrs, hb in blocks:   # block-sparse in force space
+                g = (hb @ pc[nbrs]).reshape(queries.size, 3, pc.shape[1])
+                gnorm[queries] = np.sqrt(g[:, 0] ** 2 + g[:, 1] ** 2 + g[:, 2] ** 2)
+            return gnorm
+
+        def centred(chunk: slice) -> tuple[np.ndarray, np.ndarray]:
+            p = np.asarray(x[:, chunk], dtype=np.float32)
+            mu = p.mean(axis=0, dtype=np.float64)
+            return p - mu.astype(np.float32), mu              # centred: precise float32 sums
+
+        return self._fit_pixels(x.shape[1], f, centred, gradient_norms)
+
+    def _fit_pixels(self, n_pixels: int, f: np.ndarray, centred: Any, gradient_norms: Any) -> "LinearizedSigmoid":
+        """Steps 2–4 for every pixel chunk: ``centred(chunk) -> (p − μ, μ)`` gives the training
+        intensities, ``gradient_norms(p − μ, chunk)`` their LWLR gradient magnitudes."""
+        n = f.shape[0]
         a_design = np.hstack([f, np.ones((n, 1))])                           # [fx fy fz 1]
         outer = np.einsum("kr,ks->krs", a_design, a_design).reshape(n, 16).astype(np.float32)
         a_design = a_design.astype(np.float32)
-        keep = np.zeros(npx, bool)
-        coef = np.zeros((npx, 3))
-        offset = np.zeros(npx)
-        variance = np.zeros(npx)
-        reasons = np.zeros(npx, np.int8)  # 0 kept, 1 flat, 2 range, 3 correlation, 4 underdetermined
-        for s in range(0, npx, PIXEL_CHUNK):
-            p = np.asarray(x[:, s:s + PIXEL_CHUNK], dtype=np.float32)
-            r = self._fit_chunk(p, blocks, a_design, outer)
-            sl = slice(s, s + p.shape[1])
+        keep = np.zeros(n_pixels, bool)
+        coef = np.zeros((n_pixels, 3))
+        offset = np.zeros(n_pixels)
+        variance = np.zeros(n_pixels)
+        reasons = np.zeros(n_pixels, np.int8)  # 0 kept, 1 flat, 2 range, 3 correlation, 4 underdetermined
+        for s in range(0, n_pixels, PIXEL_CHUNK):
+            sl = slice(s, min(s + PIXEL_CHUNK, n_pixels))
+            pc, mu = centred(sl)
+            r = self._select_chunk(pc, mu, gradient_norms(pc, sl), a_design, outer)
             keep[sl], coef[sl], offset[sl], variance[sl], reasons[sl] = r
         n_keep = int(keep.sum())
         rejected = {k: int((reasons == i).sum()) for i, k in
                     enumerate(("kept", "flat", "range", "correlation", "underdetermined")) if i}
         if n_keep < 3:
-            raise ValueError(f"the Linearized Sigmoid Model kept {n_keep} of {npx} pixels (rejected: {rejected}); "
+            raise ValueError(f"the Linearized Sigmoid Model kept {n_keep} of {n_pixels} pixels (rejected: {rejected}); "
                              "at least 3 are needed to estimate three forces")
         return replace(self, keep=keep, coef=coef[keep], offset=offset[keep], variance=variance[keep],
                        rejected=rejected)
 
-    def _fit_chunk(self, p: np.ndarray, blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
-                   a_design: np.ndarray, outer: np.ndarray) -> tuple[np.ndarray, ...]:
-        n, c = p.shape
-        mu = p.mean(axis=0, dtype=np.float64)
-        pc = p - mu.astype(np.float32)                      # centred: precise float32 sums
-        # 1. LWLR gradient magnitude of every pixel at every image, block-sparse in force space
-        gnorm = np.empty((n, c), np.float32)
-        for queries, nbrs, hb in blocks:
-            g = (hb @ pc[nbrs]).reshape(queries.size, 3, c)
-            gnorm[queries] = np.sqrt(g[:, 0] ** 2 + g[:, 1] ** 2 + g[:, 2] ** 2)
+    def _select_chunk(self, pc: np.ndarray, mu: np.ndarray, gnorm: np.ndarray, a_design: np.ndarray,
+                      outer: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Response range, span and hyperplane tests of a pixel chunk; ``pc + μ`` are the intensities."""
+        n, c = pc.shape
         gmax = gnorm.max(axis=0)
         flat = gmax <= 0
         resp = gnorm > self.gradient_fraction * gmax                       # 2. response range
@@ -216,9 +228,83 @@ class LinearizedSigmoid:
         if self.weights == "residual":
             var = ss_res / np.maximum(cnt - 4, 1)
         else:
-            var = np.square(pc, dtype=np.float64).sum(axis=0) / (n - 1)
+            tot1 = pc.sum(axis=0, dtype=np.float64)
+            var = (np.square(pc, dtype=np.float64).sum(axis=0) - tot1 ** 2 / n) / (n - 1)
         keep &= var > 0
         return keep, beta[:, :3], beta[:, 3] + mu, var, reasons
+
+    # ------------------------------------------------------------------ validation shortcut
+    def prepare(self, x: np.ndarray, f: np.ndarray) -> dict[str, np.ndarray]:
+        """Kernel sums over *all* images, shared by every split (see :meth:`fit_predict`).
+
+        With the truncated Gaussian weights ``w_jk`` of all images and pixels centred on
+        their overall mean, ``S_0 = W P`` and ``S_c = W (F_c ∘ P)`` (c = x, y, z).
+        """
+        x, f = check_xf(x, f)
+        p32 = np.asarray(x, np.float32)
+        mu = p32.mean(axis=0, dtype=np.float64)
+        pc = p32 - mu.astype(np.float32)
+        d = f[None, :, :] - f[:, None, :]
+        r2 = np.einsum("jkc,jkc->jk", d, d)
+        w = np.exp(-0.5 * r2 / self.kernel_width_N ** 2)
+        w[r2 > (self.neighbour_widths * self.kernel_width_N) ** 2] = 0.0
+        w32 = w.astype(np.float32)
+        f32 = f.astype(np.float32)
+        # one contiguous block per pixel chunk: a split's rows are then gathered fast
+        pcs, sums = [], []
+        for s in range(0, pc.shape[1], PIXEL_CHUNK):
+            p = np.ascontiguousarray(pc[:, s:s + PIXEL_CHUNK])
+            blk = np.empty((p.shape[0], 4, p.shape[1]), np.float32)   # (image, [S_0, S_x, S_y, S_z], pixel)
+            blk[:, 0] = w32 @ p
+            for c in range(3):
+                blk[:, c + 1] = w32 @ (p * f32[:, c:c + 1])
+            pcs.append(p)
+            sums.append(blk)
+        return {"pc": pcs, "mu": mu, "f": f, "w": w, "sums": sums, "n_pixels": pc.shape[1]}
+
+    def fit_predict(self, state: dict[str, np.ndarray], train: np.ndarray, test: np.ndarray,
+                    f_train: np.ndarray) -> np.ndarray:
+        """Fit on the ``train`` rows and predict ``test``, from :meth:`prepare`'s sums.
+
+        The local fit at training image ``j`` needs ``Σ_{k∈T} w_jk a_jk p_k`` with
+        ``a_jk = [1, F_k − F_j]``: the sum over all images (from the shared sums) minus the
+        held-out images' part, ``β_j = C_j S_j − H_jV p_V`` (``C_j`` the slope rows of the
+        inverse local moment matrix). This costs ``3 m v d`` instead of ``3 m² d`` per split;
+        float32 rounding makes the gradients differ from :meth:`fit` by ~1e-5 relative.
+        """
+        f = state["f"]
+        pcs, mu, w, sums = state["pc"], state["mu"], state["w"], state["sums"]
+        ft = f[train]
+        a_tt = np.concatenate([np.ones((train.size, train.size, 1)), ft[None, :, :] - ft[:, None, :]], axis=2)
+        w_tt = w[np.ix_(train, train)]
+        m = np.einsum("jk,jkr,jks->jrs", w_tt, a_tt, a_tt)
+        ok = (w_tt > 0).sum(axis=1) >= self.min_neighbours
+        cond = np.linalg.cond(m[ok]) if ok.any() else np.array([])
+        ok[np.flatnonzero(ok)[cond > 1e10]] = False
+        cmat = np.zeros((train.size, 3, 4))
+        cmat[ok] = np.linalg.inv(m[ok])[:, 1:, :]
+        fv = f[test]
+        a_tv = np.concatenate([np.ones((train.size, test.size, 1)), fv[None, :, :] - ft[:, None, :]], axis=2)
+        hv = np.einsum("jor,jkr,jk->jok", cmat, a_tv, w[np.ix_(train, test)]).reshape(-1, test.size)
+        hv = hv.astype(np.float32)
+        # local coordinates: Σ w (F_k − F_j) p = S_c − F_jc S_0, folded into the slope rows
+        shift = np.tile(np.eye(4), (train.size, 1, 1))
+        shift[:, 1:, 0] = -ft
+        dmat = np.matmul(cmat, shift).astype(np.float32)          # (m, 3, 4)
+
+        def centred(chunk: slice) -> tuple[np.ndarray, np.ndarray]:
+            return pcs[chunk.start // PIXEL_CHUNK][train], mu[chunk]
+
+        def gradient_norms(pct: np.ndarray, chunk: slice) -> np.ndarray:
+            k = chunk.start // PIXEL_CHUNK
+            g = np.matmul(dmat, sums[k][train])                        # (m, 3, c) over all images
+            g -= (hv @ pcs[k][test]).reshape(train.size, 3, -1)        # minus the held-out ones
+            np.square(g, out=g)
+            return np.sqrt(g.sum(axis=1))
+
+        fitted = self._fit_pixels(int(state["n_pixels"]), ft, centred, gradient_norms)
+        x_test = np.concatenate([p[test] for p in pcs], axis=1) + mu.astype(np.float32)
+        return fitted.predict(x_test)
 
     # ------------------------------------------------------------------ prediction
     def _fitted(self) -> np.ndarray:

@@ -170,7 +170,7 @@ class PLS:
         x, _ = check_xf(x)
         return cached_map(self, lambda: (self.coef, self.offset - self.x_mean @ self.coef))(x)
 
-    def prepare(self, x: np.ndarray) -> np.ndarray:
+    def prepare(self, x: np.ndarray, f: np.ndarray | None = None) -> np.ndarray:
         """The Gram matrix of all images (see :func:`fingernail.models.gram.centred_gram`)."""
         return centred_gram(x)
 

@@ -146,7 +146,7 @@ class _GramView:
     gram: np.ndarray
     name: str = "eigennail"
 
-    def prepare(self, x: np.ndarray) -> np.ndarray:
+    def prepare(self, x: np.ndarray, f: np.ndarray | None = None) -> np.ndarray:
         return self.gram
 
     def fit_predict(self, gram: np.ndarray, train: np.ndarray, test: np.ndarray, f_train: np.ndarray) -> np.ndarray:
