@@ -116,23 +116,20 @@ def load_model_arrays(path: str | os.PathLike[str], name: str) -> dict[str, np.n
 
 
 class LinearMap:
-    """``F = x W + b`` precomputed for fast per-frame prediction (eq. 4.4, 4.2 and PLS are all linear).
+    """``F = x W + b`` precomputed for fast per-frame prediction (eqs 4.2, 4.4 and PLS are linear).
 
-    ``weights`` ``(d, 3)`` and ``bias`` ``(3,)`` in float64. float32 rows are multiplied by
-    a contiguous float32 copy of ``Wᵀ`` (about 2× faster for single frames; the float32
-    accumulation changes the forces by ~1e-6 N), other rows in float64.
+    ``weights`` ``(d, 3)`` and ``bias`` ``(3,)``, in float64: one product per frame instead
+    of centring, projecting and mapping (float32 accumulation would save ~20 µs a frame but
+    costs ~1e-5 N, the pixels' common offset cancelling in the sum).
     """
 
     def __init__(self, weights: np.ndarray, bias: np.ndarray) -> None:
         self.weights = np.ascontiguousarray(weights, dtype=np.float64)
         self.bias = np.asarray(bias, dtype=np.float64)
-        self._wt32 = np.ascontiguousarray(self.weights.T, dtype=np.float32)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         if x.shape[1] != self.weights.shape[0]:
             raise ValueError(f"X has {x.shape[1]} features, the model was fitted on {self.weights.shape[0]}")
-        if x.dtype == np.float32:
-            return (self._wt32 @ x.T).T.astype(np.float64) + self.bias
         return np.asarray(x, np.float64) @ self.weights + self.bias
 
 
