@@ -14,9 +14,12 @@ Computation (n images ≪ d pixels): the *kernel* form of NIPALS PLS (Rännar et
 Rosipal & Trejo 2001) works on the n × n Gram matrix ``K = X_c X_cᵀ``. For PLS2 the
 NIPALS iteration for each component has a closed form: the X-weight is the leading left
 singular vector of ``X_cᵀ Y``, so the score is ``t ∝ K Y a`` with ``a`` the leading
-eigenvector of ``Yᵀ K Y`` (3 × 3). After deflation of ``K`` and ``Y`` by ``t``, the fitted
+eigenvector of ``Yᵀ K Y`` (3 × 3). After deflation by ``t`` (of ``Y``; the deflated
+kernel's products are ``(I − T Tᵀ) K Y``, so ``K`` itself is never rebuilt), the fitted
 model predicts ``Ŷ = K_* U (Tᵀ K U)⁻¹ Tᵀ Y`` (``K_*`` the cross-Gram of new rows, on the
-undeflated ``K``; ``U`` the Y-scores ``Y a``), which is exactly linear PLS.
+undeflated ``K``; ``U`` the Y-scores ``Y a``), which is exactly linear PLS (tested against
+explicit NIPALS). The inner cross-validation gets the predictions of every component count
+from one decomposition per fold.
 """
 
 from __future__ import annotations
@@ -32,45 +35,52 @@ from fingernail.models.gram import centred_gram, centre_gram_blocks
 
 
 def kernel_pls_scores(k: np.ndarray, y: np.ndarray, n_components: int) -> tuple[np.ndarray, np.ndarray]:
-    """X-scores ``T`` and Y-scores ``U`` ``(m, a)`` of kernel PLS2 on a centred Gram ``k``.
+    """X-scores ``T`` (orthonormal) and Y-scores ``U`` ``(m, a)`` of kernel PLS2 on a centred Gram ``k``.
 
-    ``y`` is centred. Stops early (fewer columns) when the deflated forces or kernel vanish.
+    ``y`` is centred. The kernel is never deflated: with ``Y`` deflated by the previous
+    scores, the deflated kernel's product is ``K_a Y_a = (I − T Tᵀ) K Y_a``. Stops early
+    (fewer columns) when the deflated forces vanish.
     """
-    k = np.array(k, dtype=np.float64)
+    k = np.asarray(k, dtype=np.float64)
     y = np.array(y, dtype=np.float64)
     m = k.shape[0]
-    t_cols, u_cols = [], []
-    scale = max(float(np.trace(k)), 1e-300)
-    for _ in range(n_components):
+    t_all = np.zeros((m, n_components))
+    u_all = np.zeros((m, n_components))
+    scale = max(float(np.trace(k)), 1e-300) * max(float(np.sum(y * y)), 1e-300)
+    a = 0
+    for a in range(n_components):
         ky = k @ y
+        if a:
+            ky -= t_all[:, :a] @ (t_all[:, :a].T @ ky)
         evals, evecs = np.linalg.eigh(y.T @ ky)
-        if evals[-1] <= 1e-12 * scale * max(float(np.sum(y * y)), 1e-300):
+        if evals[-1] <= 1e-12 * scale:
             break
-        a = evecs[:, -1]
-        u = y @ a
-        t = ky @ a
+        w = evecs[:, -1]
+        t = ky @ w
         tn = np.linalg.norm(t)
         if tn <= 0:
             break
         t /= tn
-        t_cols.append(t)
-        u_cols.append(u)
-        kt = k @ t
-        tkt = t @ kt
-        # K ← (I − t tᵀ) K (I − t tᵀ),  Y ← Y − t tᵀ Y
-        k += np.outer(t, t) * tkt - np.outer(t, kt) - np.outer(kt, t)
+        t_all[:, a] = t
+        u_all[:, a] = y @ w
         y -= np.outer(t, t @ y)
-    if not t_cols:
-        return np.zeros((m, 0)), np.zeros((m, 0))
-    return np.column_stack(t_cols), np.column_stack(u_cols)
+    else:
+        a = n_components
+    return t_all[:, :a], u_all[:, :a]
 
 
-def kernel_pls_dual(k: np.ndarray, y: np.ndarray, t: np.ndarray, u: np.ndarray, a: int) -> np.ndarray:
+def kernel_pls_path(k: np.ndarray, y: np.ndarray, t: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(Tᵀ K U, Tᵀ Y)``: what the dual coefficients of every component count are made from."""
+    return t.T @ (k @ u), t.T @ y
+
+
+def kernel_pls_dual(k: np.ndarray, y: np.ndarray, t: np.ndarray, u: np.ndarray, a: int,
+                    path: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Dual coefficients ``α`` ``(m, 3)`` of the ``a``-component model: ``Ŷ_c = K_* α``."""
     if a == 0:
         return np.zeros((k.shape[0], y.shape[1]))
-    ta, ua = t[:, :a], u[:, :a]
-    return ua @ np.linalg.solve(ta.T @ k @ ua, ta.T @ y)
+    tku, tty = path if path is not None else kernel_pls_path(k, y, t, u)
+    return u[:, :a] @ np.linalg.solve(tku[:a, :a], tty[:a])
 
 
 def choose_components(k: np.ndarray, y: np.ndarray, max_components: int, folds: np.ndarray) -> tuple[int, np.ndarray]:
@@ -89,11 +99,12 @@ def choose_components(k: np.ndarray, y: np.ndarray, max_components: int, folds: 
         kc_tr, kc_val = centre_gram_blocks(k, tr, val)
         ym = y[tr].mean(axis=0)
         yc = y[tr] - ym
-        a_max = min(max_components, tr.size - 2)
-        t, u = kernel_pls_scores(kc_tr, yc, a_max)
+        t, u = kernel_pls_scores(kc_tr, yc, min(max_components, tr.size - 2))
+        tku, tty = kernel_pls_path(kc_tr, yc, t, u)
+        kvu = kc_val.T @ u
         for a in range(max_components + 1):
             a_eff = min(a, t.shape[1])
-            pred = kc_val.T @ kernel_pls_dual(kc_tr, yc, t, u, a_eff) + ym
+            pred = ym + (kvu[:, :a_eff] @ np.linalg.solve(tku[:a_eff, :a_eff], tty[:a_eff]) if a_eff else 0.0)
             sq[a] += np.sum((pred - y[val]) ** 2)
         count += val.size * y.shape[1]
     rms = np.sqrt(sq / max(count, 1))
