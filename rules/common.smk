@@ -158,7 +158,7 @@ def get_summary_inputs(wildcards):
         files[f"validation_{m}"] = session_targets(res("validation/{model}/{variant}.parquet"), model=m,
                                                    variant=STANDARD)
     for name in ("reduction", "observability", "timing"):
-        files[name] = session_targets(res(name + "/{variant}.parquet"), variant=STANDARD)
+        files[name] = session_targets(res(f"{name}/{{variant}}.parquet"), variant=STANDARD)
     return files
 
 
@@ -170,7 +170,7 @@ def get_all_targets(subject=None):
         for m in MODEL_NAMES:
             files += session_targets(res("validation/{model}/{variant}.parquet"), subject, model=m, variant=variant)
         for name in ("reduction", "observability", "timing"):
-            files += session_targets(res(name + "/{variant}.parquet"), subject, variant=variant)
+            files += session_targets(res(f"{name}/{{variant}}.parquet"), subject, variant=variant)
         if MAPPED_MODELS:
             files += session_targets(res("figures/contributions_{variant}.png"), subject, variant=variant)
     if subject is None:

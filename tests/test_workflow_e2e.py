@@ -141,3 +141,11 @@ def test_projected_shape_parameters_match_the_registrations(mini_run):
     b_s = np.stack(reg["b_s"])
     np.testing.assert_allclose(proj["b_s"], b_s, atol=5e-3 * np.abs(b_s).max())  # float32 search
     assert proj["b_g"].shape == np.stack(reg["b_g"]).shape and proj["c"].shape == np.stack(reg["c"]).shape
+
+
+def test_full_size_row_of_the_reduction_is_the_eigennail_validation(mini_run):
+    red = pd.read_parquet(mini_run / "results" / "study" / "reduction.parquet")
+    models = pd.read_parquet(mini_run / "results" / "study" / "models.parquet")
+    full = red[red["removed_fraction"] == 0].set_index(["subject", "finger", "led"])["rms_overall_N"]
+    en = models[models["model"] == "eigennail"].set_index(["subject", "finger", "led"])["rms_overall_N"]
+    np.testing.assert_allclose(full.sort_index().to_numpy(), en.sort_index().to_numpy(), rtol=1e-9)

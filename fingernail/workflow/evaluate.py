@@ -126,8 +126,9 @@ def validate_reduced(textures_path: str, out_path: str, study_seed: int, session
     gram = model.prepare(feats.x)
     rows = []
     for fraction, keep in reduced_subsets(len(feats.x), removed_fractions, study_seed, session_id).items():
-        splits = dataset_splits(study_seed, session_id, keep.size, n_splits, validation_fraction,
-                                tag=f"validation_splits/reduced/{fraction_label(fraction)}")
+        # the full set uses the validation's own splits, so its row equals validate_model's
+        tag = "validation_splits" if fraction == 0 else f"validation_splits/reduced/{fraction_label(fraction)}"
+        splits = dataset_splits(study_seed, session_id, keep.size, n_splits, validation_fraction, tag=tag)
         sub = _GramView(model, gram[np.ix_(keep, keep)])
         res = validate(sub, feats.x[keep], feats.forces[keep], splits, progress=progress,
                        desc=f"reduced {fraction:.2f}")
