@@ -15,7 +15,7 @@ import pandas as pd
 from fingernail.aam import AAM, FitParams, fit
 from fingernail.evaluation.observability import grid_observability
 from fingernail.evaluation.reduction import fraction_label, reduced_subsets
-from fingernail.evaluation.timing import time_each, time_predictions
+from fingernail.evaluation.timing import median_ci, time_each, time_predictions
 from fingernail.evaluation.validation import dataset_splits, validate
 from fingernail.io import read_images, read_session
 from fingernail.io.atomic import write_parquet
@@ -181,7 +181,8 @@ def time_models(model_paths: Mapping[str, str], textures_path: str, out_path: st
     its features (registered pixels, AAM parameters, or the fixed crop cut from the frame
     with the box stored in the model file). With ``registration``, also the AAM search of
     each image from the previous image's registered landmarks (the tracking the registration
-    does), reported as the row ``model = "registration"``.
+    does), reported as the row ``model = "registration"``, and per registered-image model the
+    registration + prediction time of the same images (``with_registration_ms_*``).
     """
     tex = load_textures(textures_path)
     numbers = np.asarray(tex["image"], np.int64)
@@ -190,6 +191,19 @@ def time_models(model_paths: Mapping[str, str], textures_path: str, out_path: st
     session = read_session(session_dir) if session_dir else None
     reg = pd.read_parquet(registration_path) if registration_path else None
     out = []
+    reg_time = None
+    if registration:
+        if aam_path is None or session is None or reg is None:
+            raise ValueError("registration timing needs the AAM, the session and the registration table")
+        aam = AAM.load(aam_path)
+        lms = np.stack(landmark_points(reg, "landmarks"))
+        order = {int(k): i for i, k in enumerate(reg["image"])}
+        pos = np.array([order[int(k)] for k in numbers[rows_idx]])
+        images = read_images(session, numbers[rows_idx].tolist())
+        starts = lms[np.maximum(pos - 1, 0)]          # the previous image's result, as in tracking
+        reg_time = time_each(lambda i: fit(aam, images[i], starts[i], FitParams()), range(len(pos)))
+        out.append({"model": "registration", "variant": variant, "features": "image", "n_features": aam.n_pixels,
+                    **reg_time.row("predict")})
     for name, path in model_paths.items():
         spec = get_model(name)
         model, meta = load_fitted_model(path)
@@ -207,20 +221,14 @@ def time_models(model_paths: Mapping[str, str], textures_path: str, out_path: st
             if x.shape[1] != int(meta["n_features"]):
                 raise ValueError(f"{path}: the crop gives {x.shape[1]} pixels, the model has {meta['n_features']}")
         t = time_predictions(model.predict, x, range(len(rows_idx)))
-        out.append({"model": name, "variant": variant, "features": spec.features, "n_features": x.shape[1],
-                    **t.row("predict")})
-    if registration:
-        if aam_path is None or session is None or reg is None:
-            raise ValueError("registration timing needs the AAM, the session and the registration table")
-        aam = AAM.load(aam_path)
-        lms = np.stack(landmark_points(reg, "landmarks"))
-        order = {int(k): i for i, k in enumerate(reg["image"])}
-        pos = np.array([order[int(k)] for k in numbers[rows_idx]])
-        images = read_images(session, numbers[rows_idx].tolist())
-        starts = lms[np.maximum(pos - 1, 0)]          # the previous image's result, as in tracking
-        t = time_each(lambda i: fit(aam, images[i], starts[i], FitParams()), range(len(pos)))
-        out.append({"model": "registration", "variant": variant, "features": "image", "n_features": aam.n_pixels,
-                    **t.row("predict")})
+        row = {"model": name, "variant": variant, "features": spec.features, "n_features": x.shape[1],
+               **t.row("predict")}
+        if reg_time is not None and spec.features != "fixed_crop":
+            # registration + prediction of the same images, image by image
+            med, lo, hi = median_ci((reg_time.seconds + t.seconds) * 1e3)
+            row.update(with_registration_ms_median=med, with_registration_ms_ci_low=lo,
+                       with_registration_ms_ci_high=hi)
+        out.append(row)
     table = pd.DataFrame(out)
     write_parquet(out_path, table, summary={"session": session_id, "variant": variant})
     log.info("%s %s timing:\n%s", session_id, variant, table.to_string())
