@@ -231,3 +231,25 @@ def test_lsm_validation_shortcut_matches_the_plain_fits():
     fast = validate(LinearizedSigmoid(), x, f, splits, progress=False)
     plain = validate(LinearizedSigmoid(), x, f, splits, progress=False, use_shortcut=False)
     np.testing.assert_allclose(fast.mean_error, plain.mean_error, atol=1e-4)  # N; float32 downdating
+
+
+def test_eigennail_files_are_compact_unless_the_eigennails_are_asked_for(tmp_path):
+    from fingernail.models import EigenNail
+
+    rng = np.random.default_rng(12)
+    f = _forces(rng, 120)
+    x = _sigmoid_pixels(rng, f, 300, 20)
+    m = EigenNail().fit(x, f)
+    m.save(tmp_path / "small.npz")
+    m.save(tmp_path / "full.npz", eigennails=True)
+    assert (tmp_path / "small.npz").stat().st_size < (tmp_path / "full.npz").stat().st_size / 5
+    small, full = EigenNail.load(tmp_path / "small.npz"), EigenNail.load(tmp_path / "full.npz")
+    for back in (small, full):
+        np.testing.assert_allclose(back.predict(x[:9]), m.predict(x[:9]), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(back.maps()["fz"], m.maps()["fz"])
+        assert back.n_components == m.n_components
+    np.testing.assert_allclose(full.nail_space(x[:3]), m.nail_space(x[:3]))
+    with pytest.raises(ValueError, match="saved without its EigenNails"):
+        small.nail_space(x[:3])
+    refit = small.fit(x[:100], f[:100])  # a loaded model refits from scratch
+    np.testing.assert_allclose(refit.predict(x[:5]), EigenNail().fit(x[:100], f[:100]).predict(x[:5]))

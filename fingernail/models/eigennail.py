@@ -48,6 +48,7 @@ class EigenNail:
     pca: PCAModel | None = None
     coef: np.ndarray | None = None
     offset: np.ndarray | None = None
+    folded: dict[str, np.ndarray] | None = None
 
     name = "eigennail"
 
@@ -56,12 +57,25 @@ class EigenNail:
         x, f = check_xf(x, f)
         pca = fit_pca(x, variance_kept=self.variance_kept)
         coef, offset = lstsq_with_offset(pca.project(x), f)
-        return replace(self, pca=pca, coef=coef, offset=offset)
+        return replace(self, pca=pca, coef=coef, offset=offset, folded=None)
 
     def _fitted(self) -> PCAModel:
         if self.pca is None:
-            raise ValueError("the EigenNail model is not fitted: call fit() first")
+            raise ValueError("the EigenNail model is not fitted: call fit() first" if self.folded is None else
+                             "this EigenNail model was saved without its EigenNails (save(..., eigennails=True) "
+                             "keeps them); it predicts and draws maps but has no Nail Space")
         return self.pca
+
+    def _fold(self) -> dict[str, np.ndarray]:
+        """The model as per-pixel maps: ``weights`` ``Σ Kᵀ`` (d, 3), ``contribution`` (eq. 4.10), ``mean``."""
+        if self.folded is not None:
+            return self.folded
+        pca = self._fitted()
+        f = {"weights": pca.components.T @ self.coef,
+             "contribution": (pca.components.T * np.sqrt(pca.variances)) @ self.coef,
+             "mean": pca.mean, "variances": pca.variances}
+        object.__setattr__(self, "folded", f)
+        return f
 
     def nail_space(self, x: np.ndarray) -> np.ndarray:
         """Nail-Space coordinates ``w`` ``(n, k)`` of pixel rows ``x``."""
@@ -69,40 +83,55 @@ class EigenNail:
 
     def predict(self, x: np.ndarray) -> np.ndarray:
         """Forces ``(n, 3)`` predicted for pixel rows ``x`` ``(n, d)``."""
-        pca = self._fitted()
+        if self.pca is None and self.folded is None:
+            self._fitted()
         x, _ = check_xf(x)
-        if x.shape[1] != pca.mean.size:
-            raise ValueError(f"X has {x.shape[1]} pixels, the model was fitted on {pca.mean.size}")
         # (x − ḡ) Σ Kᵀ + F_0 folded once into x W + b with W = Σ Kᵀ (d, 3): one product per frame
-        def fold() -> tuple[np.ndarray, np.ndarray]:
-            w = pca.components.T @ self.coef
-            return w, self.offset - pca.mean @ w
-        return cached_map(self, fold)(x)
+        f = self._fold()
+        return cached_map(self, lambda: (f["weights"], self.offset - f["mean"] @ f["weights"]))(x)
 
     def maps(self) -> dict[str, np.ndarray]:
         """Contribution of every pixel to each force (eq. 4.10): ``p_j = Σ_i a_ji φ_i √λ_i``, ``(d,)`` each."""
-        pca = self._fitted()
-        p = (pca.components.T * np.sqrt(pca.variances[:pca.n_components])) @ self.coef
+        p = self._fold()["contribution"]
         return {"fx": p[:, 0], "fy": p[:, 1], "fz": p[:, 2]}
 
     @property
-    def n_components(self) -> int:
-        return self._fitted().n_components
+    def mean(self) -> np.ndarray:
+        """The mean pixel vector ``ḡ``."""
+        return self._fold()["mean"]
 
-    def save(self, path: str | os.PathLike[str], meta: dict[str, Any] | None = None) -> None:
-        """Write the fitted model to ``path`` (NPZ)."""
-        pca = self._fitted()
-        save_model(path, self.name, meta, variance_kept=np.array(self.variance_kept), mean=pca.mean,
-                   components=pca.components, variances=pca.variances,
-                   total_variance=np.array(pca.total_variance), coef=self.coef, offset=self.offset)
+    @property
+    def n_components(self) -> int:
+        return int(self._fold()["variances"].size)
+
+    def save(self, path: str | os.PathLike[str], meta: dict[str, Any] | None = None,
+             eigennails: bool = False) -> None:
+        """Write the fitted model to ``path`` (NPZ).
+
+        By default only what prediction and the contribution maps need is kept (the folded
+        ``(d, 3)`` maps, a few MB); ``eigennails=True`` also keeps the ``k × d`` EigenNails
+        (hundreds of MB at full resolution) so that :meth:`nail_space` works after loading.
+        """
+        f = self._fold()
+        full = {}
+        if eigennails:
+            pca = self._fitted()
+            full = {"components": pca.components, "total_variance": np.array(pca.total_variance)}
+        save_model(path, self.name, meta, variance_kept=np.array(self.variance_kept), mean=f["mean"],
+                   variances=f["variances"], weights=f["weights"], contribution=f["contribution"],
+                   coef=self.coef, offset=self.offset, **full)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> "EigenNail":
         """Read a model written by :meth:`save`."""
         a = load_model_arrays(path, cls.name)
-        pca = PCAModel(mean=a["mean"], components=a["components"], variances=a["variances"],
-                       total_variance=float(a["total_variance"]))
-        return cls(variance_kept=float(a["variance_kept"]), pca=pca, coef=a["coef"], offset=a["offset"])
+        pca = None
+        if "components" in a:
+            pca = PCAModel(mean=a["mean"], components=a["components"], variances=a["variances"],
+                           total_variance=float(a["total_variance"]))
+        folded = {k: a[k] for k in ("weights", "contribution", "mean", "variances")}
+        return cls(variance_kept=float(a["variance_kept"]), pca=pca, coef=a["coef"], offset=a["offset"],
+                   folded=folded)
 
     def prepare(self, x: np.ndarray, f: np.ndarray | None = None) -> np.ndarray:
         """Gram matrix of all images (:func:`fingernail.models.gram.centred_gram`)."""

@@ -244,7 +244,7 @@ def draw_contributions(model_paths: Mapping[str, str], aam_path: str, out_path: 
     for name, path in model_paths.items():
         model, meta = load_fitted_model(path)
         if name == "eigennail":
-            rows.append(("EigenNail", model.maps() | {"mean": model.pca.mean}, "mean pixels ḡ"))
+            rows.append(("EigenNail", model.maps() | {"mean": model.mean}, "mean pixels ḡ"))
         elif name == "lsm":
             rows.append((f"Linearized Sigmoid\n({model.n_kept} of {model.keep.size} pixels kept)", model.maps(),
                          "pixel offset d"))
