@@ -242,7 +242,9 @@ def test_eigennail_files_are_compact_unless_the_eigennails_are_asked_for(tmp_pat
     m = EigenNail().fit(x, f)
     m.save(tmp_path / "small.npz")
     m.save(tmp_path / "full.npz", eigennails=True)
-    assert (tmp_path / "small.npz").stat().st_size < (tmp_path / "full.npz").stat().st_size / 5
+    with np.load(tmp_path / "small.npz") as z:
+        assert "components" not in z.files and z["weights"].shape == (x.shape[1], 3)
+    assert (tmp_path / "small.npz").stat().st_size < (tmp_path / "full.npz").stat().st_size
     small, full = EigenNail.load(tmp_path / "small.npz"), EigenNail.load(tmp_path / "full.npz")
     for back in (small, full):
         np.testing.assert_allclose(back.predict(x[:9]), m.predict(x[:9]), rtol=1e-12, atol=1e-12)
