@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from fingernail.io.errors import DataError
 from fingernail.models.base import cached_map, check_xf, load_model_arrays, lstsq_with_offset, save_model
 from fingernail.models.gram import centre_gram_blocks, centred_gram
 from fingernail.pca import PCAModel, fit_pca, n_components_for
@@ -129,7 +130,10 @@ class EigenNail:
         if "components" in a:
             pca = PCAModel(mean=a["mean"], components=a["components"], variances=a["variances"],
                            total_variance=float(a["total_variance"]))
-        folded = {k: a[k] for k in ("weights", "contribution", "mean", "variances")}
+        keys = ("weights", "contribution", "mean", "variances")
+        folded = {k: a[k] for k in keys} if all(k in a for k in keys) else None
+        if pca is None and folded is None:
+            raise DataError(path, "EigenNail file has neither EigenNails nor folded maps")
         return cls(variance_kept=float(a["variance_kept"]), pca=pca, coef=a["coef"], offset=a["offset"],
                    folded=folded)
 
