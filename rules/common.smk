@@ -159,6 +159,7 @@ def get_summary_inputs(wildcards):
                                                    variant=STANDARD)
     for name in ("reduction", "observability", "timing"):
         files[name] = session_targets(res(f"{name}/{{variant}}.parquet"), variant=STANDARD)
+    files["sessions"] = session_targets(raw("session.json"))
     return files
 
 

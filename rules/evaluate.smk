@@ -42,6 +42,7 @@ rule validate_model:
 rule validate_reduced:
     input:
         textures=res("textures/{variant}.npz"),
+        session=get_session_json,
     output:
         reduction=res("reduction/{variant}.parquet"),
     params:
@@ -60,6 +61,7 @@ rule validate_reduced:
 rule compute_observability:
     input:
         textures=res("textures/{variant}.npz"),
+        session=get_session_json,
     output:
         observability=res("observability/{variant}.parquet"),
     params:

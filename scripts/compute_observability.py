@@ -6,4 +6,4 @@ from fingernail.workflow.rulelog import rule_logging
 sm = snakemake  # noqa: F821 (snakemake is injected by Snakemake)
 with rule_logging(sm.log[0]):
     compute_observability(sm.input.textures, sm.output.observability, sm.params.seed, sm.params.session,
-                          sm.params.removed, sm.params.matrix)
+                          sm.params.removed, sm.params.matrix, session_dir=sm.input.get("session"))

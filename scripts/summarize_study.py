@@ -8,4 +8,5 @@ with rule_logging(sm.log[0]):
     i = sm.input
     validation = {m: list(i[f"validation_{m}"]) for m in sm.params.models}
     summarize_study(sm.params.sessions, i.registration, i.regerror, validation, dict(sm.output.items()),
-                    reduction=list(i.reduction), observability=list(i.observability), timing=list(i.timing))
+                    reduction=list(i.reduction), observability=list(i.observability), timing=list(i.timing),
+                    session_files=list(i.get("sessions", [])))

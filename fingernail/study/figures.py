@@ -151,21 +151,36 @@ def figure_reduction(reduction: pd.DataFrame, path: str | os.PathLike[str], conf
 
 
 def figure_observability(obs: pd.DataFrame, path: str | os.PathLike[str]) -> None:
-    """Fig. 4.13 style: O1–O4 and the condition number of every data set's force points, by size."""
+    """Fig. 4.13 style: O1–O4 and the condition number of every data set's force points, by size
+    and (when the table names it) by calibration grid, one box per group."""
     if obs.empty:
         raise ValueError("no observability results to draw")
     keys = ["O1", "O2", "O3", "O4", "condition_number"]
-    fig, axes = plt.subplots(1, len(keys), figsize=(3.2 * len(keys), 3.6))
+    fig, axes = plt.subplots(1, len(keys), figsize=(3.4 * len(keys), 3.8))
     df = obs.copy()
     df["kept"] = 1.0 - df["removed_fraction"]
     kept = sorted(df["kept"].unique())
+    grids = sorted(df["grid"].unique()) if "grid" in df.columns else [None]
+    width = 0.8 / len(grids)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for ax, k in zip(axes, keys):
-        data = [df.loc[df["kept"] == v, k].to_numpy(dtype=float) for v in kept]
-        ax.boxplot(data, tick_labels=[f"{v:.2f}" for v in kept])
+        for gi, g in enumerate(grids):
+            sel = df if g is None else df[df["grid"] == g]
+            data = [sel.loc[sel["kept"] == v, k].to_numpy(dtype=float) for v in kept]
+            pos = np.arange(len(kept)) + (gi - (len(grids) - 1) / 2) * width
+            bp = ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True, manage_ticks=False)
+            for patch in bp["boxes"]:
+                patch.set_facecolor(colours[gi % len(colours)])
+                patch.set_alpha(0.6)
+            if g is not None and k == keys[0]:
+                ax.plot([], [], color=colours[gi % len(colours)], lw=6, alpha=0.6, label=g)
+        ax.set_xticks(np.arange(len(kept)), [f"{v:.2f}" for v in kept])
         ax.set_title(k if k != "condition_number" else "condition number I", fontsize=10)
-        ax.set_xlabel("fraction kept")
+        ax.set_xlabel("fraction of images kept")
         ax.grid(axis="y", alpha=0.3)
-    fig.suptitle(f"Observability of the force points ({df['matrix'].iloc[0]} matrix; one box per size, "
+    if grids != [None]:
+        axes[0].legend(fontsize=8, title="grid")
+    fig.suptitle(f"Observability of the force points ({df['matrix'].iloc[0]} matrix, eqs 4.6–4.9; "
                  "all data sets)", fontsize=10)
     fig.tight_layout()
     write_figure(path, fig, dpi=120, tight=False)

@@ -204,7 +204,7 @@ def models_table(wide: pd.DataFrame, validation: Mapping[str, Sequence[Mapping[s
     what its full fit kept, e.g. ``n_components``, ``n_kept_pixels``).
     """
     per_set = wide.set_index(list(KEY_COLUMNS))
-    shared = [c for c in (*DATASET_COLUMNS, *REGERROR_COLUMNS) if c in per_set.columns]
+    shared = [c for c in ("grid", *DATASET_COLUMNS, *REGERROR_COLUMNS) if c in per_set.columns]
     rows = []
     for i, sid in enumerate(session_ids):
         s = SessionId.parse(sid)

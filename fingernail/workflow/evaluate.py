@@ -112,13 +112,15 @@ def validate_model(model: str, variant: str, textures_path: str, out_path: str, 
 
 
 def validate_reduced(textures_path: str, out_path: str, study_seed: int, session_id: str,
-                     removed_fractions: list[float], *, n_splits: int = 100, validation_fraction: float = 0.25,
-                     variance_kept: float = 0.99, progress: bool = True) -> pd.DataFrame:
+                     removed_fractions: list[float], *, session_dir: str | None = None, n_splits: int = 100,
+                     validation_fraction: float = 0.25, variance_kept: float = 0.99,
+                     progress: bool = True) -> pd.DataFrame:
     """Rule validate_reduced: EigenNail on the full and on randomly reduced data sets (§4.5.2.2).
 
     One row per size (``removed_fraction`` 0 is the full set): ``n_images`` and the RMS
     figures over that subset's own 100 splits. The Gram matrix of all images is computed
-    once; each subset's validation uses its block.
+    once; each subset's validation uses its block. With ``session_dir`` the table names the
+    data set's calibration ``grid``.
     """
     spec = get_model("eigennail")
     feats = load_features(spec, "", textures_path)
@@ -134,6 +136,8 @@ def validate_reduced(textures_path: str, out_path: str, study_seed: int, session
                        desc=f"reduced {fraction:.2f}")
         rows.append({"removed_fraction": fraction, "n_images": int(keep.size), **res.summary()})
     table = pd.DataFrame(rows)
+    if session_dir:
+        table.insert(0, "grid", read_session(session_dir).grid)
     write_parquet(out_path, table, summary={"session": session_id})
     log.info("%s size reduction:\n%s", session_id, table.to_string())
     return table
@@ -158,14 +162,18 @@ class _GramView:
 
 
 def compute_observability(textures_path: str, out_path: str, study_seed: int, session_id: str,
-                          removed_fractions: list[float], matrix: str = "force_design") -> pd.DataFrame:
+                          removed_fractions: list[float], matrix: str = "force_design",
+                          session_dir: str | None = None) -> pd.DataFrame:
     """Rule compute_observability: O1–O4 and the condition number (eqs 4.6–4.9) of the data
-    set's force points, full and reduced (the same subsets as :func:`validate_reduced`)."""
+    set's force points, full and reduced (the same subsets as :func:`validate_reduced`); with
+    ``session_dir`` the table names the data set's calibration ``grid``."""
     forces = load_textures(textures_path)["forces"]
     rows = [{"removed_fraction": fraction, "n_images": int(keep.size), "matrix": matrix,
              **grid_observability(forces[keep], matrix)}
             for fraction, keep in reduced_subsets(len(forces), removed_fractions, study_seed, session_id).items()]
     table = pd.DataFrame(rows)
+    if session_dir:
+        table.insert(0, "grid", read_session(session_dir).grid)
     write_parquet(out_path, table, summary={"session": session_id})
     log.info("%s observability:\n%s", session_id, table.to_string())
     return table

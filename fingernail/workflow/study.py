@@ -7,6 +7,7 @@ from collections.abc import Mapping, Sequence
 
 import pandas as pd
 
+from fingernail.io import read_session
 from fingernail.io.atomic import read_parquet_summary, write_csv, write_parquet
 from fingernail.models import get_model
 from fingernail.study.figures import figure_force_rms, figure_models, figure_observability, figure_reduction
@@ -18,7 +19,7 @@ log = logging.getLogger("fingernail")
 def summarize_study(session_ids: Sequence[str], registration: Sequence[str], regerror: Sequence[str],
                     validation: Mapping[str, Sequence[str]], outputs: Mapping[str, str],
                     reduction: Sequence[str] = (), observability: Sequence[str] = (),
-                    timing: Sequence[str] = ()) -> pd.DataFrame:
+                    timing: Sequence[str] = (), session_files: Sequence[str] = ()) -> pd.DataFrame:
     """Rule summarize_study: the study tables and figures.
 
     ``registration``, ``regerror``, each model's ``validation[model]`` and the per-data-set
@@ -28,6 +29,7 @@ def summarize_study(session_ids: Sequence[str], registration: Sequence[str], reg
     ``reduction`` (data set × size), ``observability`` (data set × size), ``timing`` (data set ×
     model), and the figures ``figure`` (fig. 3.22 per model), ``figure_models`` (fig. 4.14),
     ``figure_reduction`` (figs 4.10–4.12), ``figure_observability`` (fig. 4.13).
+    ``session_files`` (each data set's ``session.json``) add the calibration ``grid`` column.
     """
     models = list(validation)
     rows = []
@@ -39,6 +41,8 @@ def summarize_study(session_ids: Sequence[str], registration: Sequence[str], reg
             v = read_parquet_summary(validation[m][i])
             val_summaries[m].append(v)
             summaries.append(prefixed(m, v))
+        if session_files:
+            summaries.append({"grid": read_session(session_files[i]).grid})
         rows.append(dataset_row(sid, reg, *summaries))
     table = summarize(rows, models)
     write_parquet(outputs["summary"], table)
