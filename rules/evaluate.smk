@@ -71,6 +71,8 @@ rule compute_observability:
         matrix=config["analysis"]["observability"]["matrix"],
     log:
         log_file("compute_observability", "_{variant}"),
+    benchmark:
+        benchmark_file("compute_observability", "_{variant}")
     script:
         "../scripts/compute_observability.py"
 
@@ -101,5 +103,7 @@ rule draw_contributions:
         session=SID,
     log:
         log_file("draw_contributions", "_{variant}"),
+    benchmark:
+        benchmark_file("draw_contributions", "_{variant}")
     script:
         "../scripts/draw_contributions.py"
