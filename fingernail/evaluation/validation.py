@@ -156,6 +156,7 @@ def validate(
     progress: bool = True,
     desc: str = "validate",
     use_shortcut: bool = True,
+    state: object | None = None,
 ) -> ValidationResult:
     """Repeated-split validation of a force model.
 
@@ -180,6 +181,9 @@ def validate(
         Label of the bar.
     use_shortcut
         Set False to force the plain fit/predict path (for checking the shortcut).
+    state
+        A precomputed ``prepare`` result of these rows (e.g. a block of a larger Gram
+        matrix), used instead of calling ``prepare``.
 
     Returns
     -------
@@ -196,7 +200,8 @@ def validate(
     if splits.dtype != bool or splits.ndim != 2 or splits.shape[1] != n:
         raise ValueError(f"splits must be a boolean (n_splits, {n}) mask, got {splits.dtype} {splits.shape}")
     shortcut = use_shortcut and hasattr(model, "prepare") and hasattr(model, "fit_predict")
-    state = model.prepare(x, f) if shortcut else None
+    if shortcut and state is None:
+        state = model.prepare(x, f)
     err_sum = np.zeros((n, 3))
     split_rms = np.empty((splits.shape[0], 3))
     for s, val_mask in enumerate(tqdm(splits, desc=desc, disable=not progress, leave=False)):

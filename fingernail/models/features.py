@@ -89,11 +89,13 @@ class Features:
 
 def load_features(spec: "ModelSpec", variant: str, textures_path: str, *, registration_path: str | None = None,
                   session_dir: str | None = None, forces_path: str | None = None,
-                  landmarks_path: str | None = None, aam_path: str | None = None) -> Features:
+                  landmarks_path: str | None = None, aam_path: str | None = None,
+                  textures: dict[str, np.ndarray] | None = None) -> Features:
     """The features of ``spec`` for one data set and variant, from the workflow's artefacts.
 
     ``registered`` and ``aam_parameters`` rows follow the textures' image order;
     ``fixed_crop`` rows the forces table's. Missing inputs raise ValueError naming them.
+    ``textures`` is the already loaded textures artefact, if the caller has it.
     """
     needs = {"aam_parameters": {"registration_path": registration_path},
              "fixed_crop": {"session_dir": session_dir, "forces_path": forces_path,
@@ -101,7 +103,8 @@ def load_features(spec: "ModelSpec", variant: str, textures_path: str, *, regist
     missing = [k for k, v in needs.items() if v is None]
     if missing:
         raise ValueError(f"model {spec.name!r} ({spec.features} features) needs {missing}")
-    tex = load_textures(textures_path)
+    tex = textures if textures is not None else load_textures(textures_path)
+    session = read_session(session_dir) if session_dir else None
     numbers = np.asarray(tex["image"], np.int64)
     meta: dict[str, Any] = {"features": spec.features, "variant": variant, "textures": "textures/{variant}.npz"}
     if spec.features == "registered":
@@ -129,7 +132,6 @@ def load_features(spec: "ModelSpec", variant: str, textures_path: str, *, regist
         meta.update(parameter=spec.parameter, aam=f"aam/{variant}.npz", n_projected=int(later.sum()))
         forces = np.asarray(tex["forces"], np.float64)
     else:
-        session = read_session(session_dir)
         table = read_forces(forces_path)
         numbers = table["image"].astype(np.int64).to_numpy()
         lms = np.concatenate(landmark_points(pd.read_parquet(landmarks_path)))
@@ -142,7 +144,6 @@ def load_features(spec: "ModelSpec", variant: str, textures_path: str, *, regist
                     normalisation="none: raw intensities, crop block-averaged by crop_block")
         forces = table[list(FORCE_COLUMNS)].to_numpy(np.float64)
     if spec.features != "aam_parameters":
-        bits = read_session(session_dir).bits if session_dir else None
-        meta["intensity_full_scale"] = float(2 ** bits - 1) if bits else 255.0
+        meta["intensity_full_scale"] = float(2 ** session.bits - 1) if session else 255.0
     meta["n_features"] = int(x.shape[1])
     return Features(x=x, forces=forces, numbers=numbers, meta=meta)

@@ -48,6 +48,36 @@ QUERY_BLOCK = 32
 """Training images whose local fits share one neighbour set (a block of the sparse LWLR)."""
 
 
+def local_design(f_query: np.ndarray, f_points: np.ndarray, kernel_width_N: float,
+                 neighbour_widths: float) -> tuple[np.ndarray, np.ndarray]:
+    """Kernel weights and local design of the LWLR between query and point forces.
+
+    Returns ``w`` ``(q, k)``, Gaussian of σ = ``kernel_width_N`` truncated beyond
+    ``neighbour_widths`` σ, and ``a`` ``(q, k, 4)`` = ``[1, F_k − F_j]``.
+    """
+    d = np.asarray(f_points, np.float64)[None, :, :] - np.asarray(f_query, np.float64)[:, None, :]
+    r2 = np.einsum("jkc,jkc->jk", d, d)
+    w = np.exp(-0.5 * r2 / kernel_width_N ** 2)
+    w[r2 > (neighbour_widths * kernel_width_N) ** 2] = 0.0
+    return w, np.concatenate([np.ones(d.shape[:2] + (1,)), d], axis=2)
+
+
+def slope_rows(w: np.ndarray, a: np.ndarray, min_neighbours: int) -> np.ndarray:
+    """``C_j`` ``(q, 3, 4)``: the slope rows of each local fit's inverse moment matrix.
+
+    The local fit at query ``j`` has slope ``β_j = C_j Σ_k w_jk a_jk p_k``. A fit with fewer
+    than ``min_neighbours`` neighbours, or a singular one (all neighbours on a plane or a
+    line), gets ``C_j = 0``: no gradient.
+    """
+    m = np.einsum("jk,jkr,jks->jrs", w, a, a)
+    ok = (w > 0).sum(axis=1) >= min_neighbours
+    cond = np.linalg.cond(m[ok]) if ok.any() else np.array([])
+    ok[np.flatnonzero(ok)[cond > 1e10]] = False
+    c = np.zeros((w.shape[0], 3, 4))
+    c[ok] = np.linalg.inv(m[ok])[:, 1:, :]
+    return c
+
+
 def lwlr_slope_operator(f: np.ndarray, kernel_width_N: float, neighbour_widths: float,
                         min_neighbours: int) -> np.ndarray:
     """The linear map from pixel intensities to their LWLR slopes at every image's force.
@@ -67,20 +97,8 @@ def lwlr_slope_operator(f: np.ndarray, kernel_width_N: float, neighbour_widths: 
     ndarray
         ``(n, 3, n)``: ``H[j, c]`` is the row giving the slope along force ``c`` at image ``j``.
     """
-    f = np.asarray(f, dtype=np.float64)
-    d = f[None, :, :] - f[:, None, :]                       # (query j, point k, 3)
-    r2 = np.einsum("jkc,jkc->jk", d, d)
-    w = np.exp(-0.5 * r2 / kernel_width_N ** 2)
-    w[r2 > (neighbour_widths * kernel_width_N) ** 2] = 0.0
-    a = np.concatenate([np.ones(d.shape[:2] + (1,)), d], axis=2)   # (j, k, 4): [1, F_k − F_j]
-    m = np.einsum("jk,jkr,jks->jrs", w, a, a)
-    ok = (w > 0).sum(axis=1) >= min_neighbours
-    # a singular local fit (all neighbours on a plane/line) gets no gradient
-    cond = np.linalg.cond(m[ok]) if ok.any() else np.array([])
-    ok[np.flatnonzero(ok)[cond > 1e10]] = False
-    minv = np.zeros_like(m)
-    minv[ok] = np.linalg.inv(m[ok])
-    return np.einsum("jcr,jkr,jk->jck", minv[:, 1:, :], a, w)
+    w, a = local_design(f, f, kernel_width_N, neighbour_widths)
+    return np.einsum("jcr,jkr,jk->jck", slope_rows(w, a, min_neighbours), a, w)
 
 
 @dataclass(frozen=True, eq=False)
@@ -244,11 +262,7 @@ class LinearizedSigmoid:
         p32 = np.asarray(x, np.float32)
         mu = p32.mean(axis=0, dtype=np.float64)
         pc = p32 - mu.astype(np.float32)
-        d = f[None, :, :] - f[:, None, :]
-        r2 = np.einsum("jkc,jkc->jk", d, d)
-        w = np.exp(-0.5 * r2 / self.kernel_width_N ** 2)
-        w[r2 > (self.neighbour_widths * self.kernel_width_N) ** 2] = 0.0
-        w32 = w.astype(np.float32)
+        w32 = local_design(f, f, self.kernel_width_N, self.neighbour_widths)[0].astype(np.float32)
         f32 = f.astype(np.float32)
         # one contiguous block per pixel chunk: a split's rows are then gathered fast
         pcs, sums = [], []
@@ -260,7 +274,7 @@ class LinearizedSigmoid:
                 blk[:, c + 1] = w32 @ (p * f32[:, c:c + 1])
             pcs.append(p)
             sums.append(blk)
-        return {"pc": pcs, "mu": mu, "f": f, "w": w, "sums": sums, "n_pixels": pc.shape[1]}
+        return {"pc": pcs, "mu": mu, "f": f, "sums": sums, "n_pixels": pc.shape[1]}
 
     def fit_predict(self, state: dict[str, np.ndarray], train: np.ndarray, test: np.ndarray,
                     f_train: np.ndarray) -> np.ndarray:
@@ -273,19 +287,11 @@ class LinearizedSigmoid:
         float32 rounding makes the gradients differ from :meth:`fit` by ~1e-5 relative.
         """
         f = state["f"]
-        pcs, mu, w, sums = state["pc"], state["mu"], state["w"], state["sums"]
+        pcs, mu, sums = state["pc"], state["mu"], state["sums"]
         ft = f[train]
-        a_tt = np.concatenate([np.ones((train.size, train.size, 1)), ft[None, :, :] - ft[:, None, :]], axis=2)
-        w_tt = w[np.ix_(train, train)]
-        m = np.einsum("jk,jkr,jks->jrs", w_tt, a_tt, a_tt)
-        ok = (w_tt > 0).sum(axis=1) >= self.min_neighbours
-        cond = np.linalg.cond(m[ok]) if ok.any() else np.array([])
-        ok[np.flatnonzero(ok)[cond > 1e10]] = False
-        cmat = np.zeros((train.size, 3, 4))
-        cmat[ok] = np.linalg.inv(m[ok])[:, 1:, :]
-        fv = f[test]
-        a_tv = np.concatenate([np.ones((train.size, test.size, 1)), fv[None, :, :] - ft[:, None, :]], axis=2)
-        hv = np.einsum("jor,jkr,jk->jok", cmat, a_tv, w[np.ix_(train, test)]).reshape(-1, test.size)
+        cmat = slope_rows(*local_design(ft, ft, self.kernel_width_N, self.neighbour_widths), self.min_neighbours)
+        w_tv, a_tv = local_design(ft, f[test], self.kernel_width_N, self.neighbour_widths)
+        hv = np.einsum("jor,jkr,jk->jok", cmat, a_tv, w_tv).reshape(-1, test.size)
         hv = hv.astype(np.float32)
         # local coordinates: Σ w (F_k − F_j) p = S_c − F_jc S_0, folded into the slope rows
         shift = np.tile(np.eye(4), (train.size, 1, 1))

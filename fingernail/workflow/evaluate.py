@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import logging
 from collections.abc import Mapping
@@ -131,9 +130,8 @@ def validate_reduced(textures_path: str, out_path: str, study_seed: int, session
         # the full set uses the validation's own splits, so its row equals validate_model's
         tag = "validation_splits" if fraction == 0 else f"validation_splits/reduced/{fraction_label(fraction)}"
         splits = dataset_splits(study_seed, session_id, keep.size, n_splits, validation_fraction, tag=tag)
-        sub = _GramView(model, gram[np.ix_(keep, keep)])
-        res = validate(sub, feats.x[keep], feats.forces[keep], splits, progress=progress,
-                       desc=f"reduced {fraction:.2f}")
+        res = validate(model, feats.x[keep], feats.forces[keep], splits, progress=progress,
+                       desc=f"reduced {fraction:.2f}", state=gram[np.ix_(keep, keep)])
         rows.append({"removed_fraction": fraction, "n_images": int(keep.size), **res.summary()})
     table = pd.DataFrame(rows)
     if session_dir:
@@ -141,24 +139,6 @@ def validate_reduced(textures_path: str, out_path: str, study_seed: int, session
     write_parquet(out_path, table, summary={"session": session_id})
     log.info("%s size reduction:\n%s", session_id, table.to_string())
     return table
-
-
-@dataclasses.dataclass(frozen=True)
-class _GramView:
-    """A Gram-shortcut model whose ``prepare`` returns a precomputed Gram block."""
-
-    model: Any
-    gram: np.ndarray
-    name: str = "eigennail"
-
-    def prepare(self, x: np.ndarray, f: np.ndarray | None = None) -> np.ndarray:
-        return self.gram
-
-    def fit_predict(self, gram: np.ndarray, train: np.ndarray, test: np.ndarray, f_train: np.ndarray) -> np.ndarray:
-        return self.model.fit_predict(gram, train, test, f_train)
-
-    def fit(self, x: np.ndarray, f: np.ndarray, **aux: Any) -> Any:
-        return self.model.fit(x, f)
 
 
 def compute_observability(textures_path: str, out_path: str, study_seed: int, session_id: str,
@@ -212,14 +192,17 @@ def time_models(model_paths: Mapping[str, str], textures_path: str, out_path: st
         reg_time = time_each(lambda i: fit(aam, images[i], starts[i], FitParams()), range(len(pos)))
         out.append({"model": "registration", "variant": variant, "features": "image", "n_features": aam.n_pixels,
                     **reg_time.row("predict")})
+    pixels: dict[str, np.ndarray] = {}   # the timed images' registered pixels, per channel
     for name, path in model_paths.items():
         spec = get_model(name)
         model, meta = load_fitted_model(path)
         if spec.features == "registered":
-            x = registered_pixels(tex, spec.channel)[rows_idx]
+            if spec.channel not in pixels:
+                pixels[spec.channel] = registered_pixels(tex, spec.channel)[rows_idx]
+            x = pixels[spec.channel]
         elif spec.features == "aam_parameters":
             x = load_features(spec, variant, textures_path, registration_path=registration_path,
-                              aam_path=aam_path).x[rows_idx]
+                              aam_path=aam_path, textures=tex).x[rows_idx]
         else:
             if session is None:
                 raise ValueError(f"timing {name!r} needs the session's images")
