@@ -133,11 +133,17 @@ def validate_reduced(textures_path: str, out_path: str, study_seed: int, session
         res = validate(model, feats.x[keep], feats.forces[keep], splits, progress=progress,
                        desc=f"reduced {fraction:.2f}", state=gram[np.ix_(keep, keep)])
         rows.append({"removed_fraction": fraction, "n_images": int(keep.size), **res.summary()})
+    return _write_per_size(out_path, rows, session_id, session_dir, "size reduction")
+
+
+def _write_per_size(out_path: str, rows: list[dict[str, Any]], session_id: str, session_dir: str | None,
+                    what: str) -> pd.DataFrame:
+    """A per-size table of one data set, with its calibration ``grid`` when the session is given."""
     table = pd.DataFrame(rows)
     if session_dir:
         table.insert(0, "grid", read_session(session_dir).grid)
     write_parquet(out_path, table, summary={"session": session_id})
-    log.info("%s size reduction:\n%s", session_id, table.to_string())
+    log.info("%s %s:\n%s", session_id, what, table.to_string())
     return table
 
 
@@ -151,12 +157,7 @@ def compute_observability(textures_path: str, out_path: str, study_seed: int, se
     rows = [{"removed_fraction": fraction, "n_images": int(keep.size), "matrix": matrix,
              **grid_observability(forces[keep], matrix)}
             for fraction, keep in reduced_subsets(len(forces), removed_fractions, study_seed, session_id).items()]
-    table = pd.DataFrame(rows)
-    if session_dir:
-        table.insert(0, "grid", read_session(session_dir).grid)
-    write_parquet(out_path, table, summary={"session": session_id})
-    log.info("%s observability:\n%s", session_id, table.to_string())
-    return table
+    return _write_per_size(out_path, rows, session_id, session_dir, "observability")
 
 
 def time_models(model_paths: Mapping[str, str], textures_path: str, out_path: str, study_seed: int,
