@@ -44,8 +44,6 @@ from fingernail.models.base import cached_map, check_xf, load_model_arrays, save
 
 PIXEL_CHUNK = 1024
 """Pixels processed at a time while fitting (bounds the ``3n × chunk`` gradient block)."""
-QUERY_BLOCK = 32
-"""Training images whose local fits share one neighbour set (a block of the sparse LWLR)."""
 
 
 def local_design(f_query: np.ndarray, f_points: np.ndarray, kernel_width_N: float,
@@ -130,7 +128,7 @@ class LinearizedSigmoid:
         ``offset`` ``(M,)`` = ``d``, ``variance`` ``(M,)`` = ``diag Σ`` of the kept pixels.
     rejected
         Counts of the rejected pixels by reason (``flat``: no gradient anywhere,
-        ``range``, ``correlation``, ``underdetermined``: < 4 images in the response range).
+        ``range``, ``correlation``, ``underdetermined``: < 5 images in the response range, or all on a plane).
     """
 
     kernel_width_N: float = 1.0
@@ -164,16 +162,14 @@ class LinearizedSigmoid:
         Raises ValueError if fewer than 3 pixels survive (force is then not estimable).
         """
         x, f = check_xf(x, f)
+        # one dense product per chunk: blocking the truncated kernel's ~45 % non-zeros by
+        # force-space neighbourhoods was measured no faster (small GEMMs plus row gathers)
         h = lwlr_slope_operator(f, self.kernel_width_N, self.neighbour_widths, self.min_neighbours)
-        blocks = [(q, nb, h[np.ix_(q, np.arange(3), nb)].reshape(-1, nb.size).astype(np.float32))
-                  for q, nb in _query_blocks(h, f, self.kernel_width_N)]
+        h32 = h.reshape(-1, h.shape[2]).astype(np.float32)           # (3n, n)
 
         def gradient_norms(pc: np.ndarray, chunk: slice) -> np.ndarray:
-            gnorm = np.empty(pc.shape, np.float32)
-            for queries, nbrs, hb in blocks:   # block-sparse in force space
-                g = (hb @ pc[nbrs]).reshape(queries.size, 3, pc.shape[1])
-                gnorm[queries] = np.sqrt(g[:, 0] ** 2 + g[:, 1] ** 2 + g[:, 2] ** 2)
-            return gnorm
+            g = (h32 @ pc).reshape(pc.shape[0], 3, pc.shape[1])
+            return np.sqrt(g[:, 0] ** 2 + g[:, 1] ** 2 + g[:, 2] ** 2)
 
         def centred(chunk: slice) -> tuple[np.ndarray, np.ndarray]:
             p = np.asarray(x[:, chunk], dtype=np.float32)
@@ -375,26 +371,3 @@ class LinearizedSigmoid:
 SETTINGS = ("kernel_width_N", "neighbour_widths", "min_neighbours", "gradient_fraction", "min_range",
             "min_correlation", "weights", "full_scale")
 REJECT_REASONS = ("flat", "range", "correlation", "underdetermined")
-
-
-def _query_blocks(h: np.ndarray, f: np.ndarray, cell_N: float) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Groups of query images close in force space, each with the union of their neighbours.
-
-    The slope operator is zero beyond the kernel's truncation radius, so one dense product
-    per block over its neighbours only gives the same gradients as the full product.
-    Queries are ordered along a Z-order (Morton) curve of force-space cells of ``cell_N``,
-    which keeps consecutive blocks compact.
-    """
-    n = h.shape[0]
-    support = np.any(h != 0, axis=1)                            # (query, point)
-    cell = np.floor((f - f.min(axis=0)) / cell_N).astype(np.int64)
-    code = np.zeros(n, np.int64)
-    for bit in range(16):                                       # interleave the cells' bits
-        for c in range(3):
-            code |= ((cell[:, c] >> bit) & 1) << (3 * bit + c)
-    order = np.argsort(code, kind="stable")
-    blocks = []
-    for b in range(0, n, QUERY_BLOCK):
-        q = np.sort(order[b:b + QUERY_BLOCK])
-        blocks.append((q, np.flatnonzero(support[q].any(axis=0))))
-    return blocks
