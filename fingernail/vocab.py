@@ -1,7 +1,8 @@
 """The one vocabulary of the project: the names every layer must agree on.
 
 Fingers, LED colours, calibration grids and regions, force columns and directions, colour
-channels and landmark point sets, and the ``{points}_{channel}`` registration variant. The
+channels and landmark point sets, the ``{points}_{channel}`` registration variant and the
+registration methods without an AAM of their own. The
 data contract (:mod:`fingernail.io`), the rig (:mod:`fingernail.acquisition`), the analysis,
 the JSON schema of the configuration and the workflow's wildcard constraints all take them
 from here (the schema and the constraints are tested against this module).
@@ -71,8 +72,55 @@ STANDARD_VARIANT = Variant("75", "rgb")
 
 
 def variant_pattern() -> str:
-    """Regular expression of every variant name (the workflow's wildcard constraint)."""
+    """Regular expression of every AAM variant name."""
     return f"({'|'.join(POINT_VARIANTS)})_({'|'.join(CHANNELS)})"
+
+
+PRIOR_METHODS = ("rigid", "harris", "canny")
+"""Registration methods before the AAM (§3.2.1): scaled rigid body, Harris and Canny + RANSAC."""
+REGISTRATION_METHODS = (*PRIOR_METHODS, "convert_sides", "oracle")
+"""Registrations without an AAM of their own: the prior methods; ``convert_sides``, the
+standard registration's contours converted to the Sides model (§3.7, fig. 3.25); and
+``oracle``, the true contours of a simulated session resampled like the standard landmarks."""
+SIDES_VARIANT = Variant("sides", "rgb")
+
+
+def is_variant(name: str) -> bool:
+    """True for an AAM variant ``{points}_{channel}``, False for a registration method."""
+    try:
+        Variant.parse(name)
+    except ValueError:
+        return False
+    return True
+
+
+def check_registration(name: str) -> str:
+    """``name`` if it is an AAM variant or a registration method, else ValueError."""
+    if not is_variant(name) and name not in REGISTRATION_METHODS:
+        raise ValueError(f"unknown registration {name!r}: expected a variant {{points}}_{{channel}} "
+                         f"(points {POINT_VARIANTS}, channel {CHANNELS}) or a method {REGISTRATION_METHODS}")
+    return name
+
+
+def frame_variant(name: str) -> Variant:
+    """The AAM variant whose mean shape and triangulation are the reference frame of the
+    registration ``name``: the variant itself; the Sides model for ``convert_sides``; the
+    standard model for the other methods (their landmarks are the standard's)."""
+    check_registration(name)
+    if is_variant(name):
+        return Variant.parse(name)
+    return SIDES_VARIANT if name == "convert_sides" else STANDARD_VARIANT
+
+
+def registration_channel(name: str) -> str:
+    """The colour channel the registration ``name`` registers on (its kernel error's channel)."""
+    return Variant.parse(name).channel if is_variant(name) else "rgb"
+
+
+def registration_pattern() -> str:
+    """Regular expression of every registration name: variants and methods (the workflow's
+    ``{variant}`` wildcard constraint)."""
+    return f"({variant_pattern()}|{'|'.join(REGISTRATION_METHODS)})"
 
 
 def region_of(forces: np.ndarray, core_shear_N: float = CORE_SHEAR_N) -> np.ndarray:

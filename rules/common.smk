@@ -24,19 +24,25 @@ SESSIONS = [
 ]
 SID = "{subject}/{finger}_{led}"
 VARIANTS = config["analysis"]["variants"]
+METHODS = config["analysis"]["registration_methods"]
 MODEL_NAMES = config["analysis"]["models"]
+VARIANT_MODELS = config["analysis"]["variant_models"]
 SUMMARY_FILES = ("summary.parquet", "models.parquet", "reduction.parquet", "observability.parquet",
-                 "timing.parquet", "figures/force_rms.png", "figures/models.png", "figures/reduction.png",
-                 "figures/observability.png")
+                 "timing.parquet", "registrations.parquet", "registrations.csv", "oracle_gap.parquet",
+                 "figures/force_rms.png", "figures/models.png", "figures/reduction.png",
+                 "figures/observability.png", "figures/registrations.png")
 # the study summary is made for the standard model when it is configured, else the first
 STANDARD = str(vocab.STANDARD_VARIANT) if str(vocab.STANDARD_VARIANT) in VARIANTS else VARIANTS[0]
+STANDARD_MODEL = str(vocab.STANDARD_VARIANT)
+"""The standard 75-point RGB model: the prior methods carry its landmarks, Convert Sides converts
+its registration, and the variants' registration error is computed from it (§3.6)."""
 
 
 wildcard_constraints:
     subject=vocab.SUBJECT_PATTERN,
     finger="|".join(vocab.FINGERS),
     led="|".join(vocab.LEDS),
-    variant=vocab.variant_pattern(),
+    variant=vocab.registration_pattern(),
     model="|".join(MODELS),
 
 
@@ -104,6 +110,50 @@ def get_truth_files(wildcards):
     return [f"{d}/truth.parquet", f"{d}/contours.npz"] if d else []
 
 
+def session_wildcards(session):
+    return {"subject": session.subject, "finger": session.finger, "led": session.led}
+
+
+def has_truth(session):
+    """Whether the session has (or, simulated, will have) ground truth: the oracle needs it."""
+    return SIMULATE or os.path.isdir(f"{DATA}/truth/{session.subject}/{session.finger}_{session.led}")
+
+
+def registrations(session=None):
+    """The study's registrations: the variants, then the methods (the oracle only where the
+    session has truth)."""
+    return list(VARIANTS) + [m for m in METHODS if m != "oracle" or session is None or has_truth(session)]
+
+
+def models_for(registration):
+    """Force models validated on a registration: all configured models on the standard variant,
+    ``analysis.variant_models`` on the others (without AAM-parameter models on registrations
+    that have no AAM parameters: the prior methods, Convert Sides, the oracle)."""
+    if registration == STANDARD:
+        return list(MODEL_NAMES)
+    return [m for m in VARIANT_MODELS
+            if vocab.is_variant(registration) or get_model(m).features != "aam_parameters"]
+
+
+def get_frame_aam(wildcards):
+    """The AAM whose mean shape and triangulation are the registration's texture frame."""
+    return res(f"aam/{vocab.frame_variant(wildcards.variant)}.npz").format(**wildcards)
+
+
+def get_regerror_inputs(wildcards):
+    """The registration's textures and table (and truth, when simulated); for a variant other than
+    the standard model, also what its registration error as the dissertation computes it needs:
+    the standard registration, the images and the variant's AAM."""
+    files = {"textures": res("textures/{variant}.npz").format(**wildcards),
+             "registration": res("registration/{variant}.parquet").format(**wildcards),
+             "truth": get_truth_files(wildcards)}
+    if vocab.is_variant(wildcards.variant) and wildcards.variant != STANDARD_MODEL:
+        files.update(standard_registration=res(f"registration/{STANDARD_MODEL}.parquet").format(**wildcards),
+                     session=get_session_json(wildcards), images=get_session_images(wildcards),
+                     aam=res("aam/{variant}.npz").format(**wildcards))
+    return files
+
+
 def get_validation_inputs(wildcards):
     """What the model's features need: the variant's textures and the session (forces, image
     numbers, pixel count, bit depth) always; the registration for AAM-parameter models; for
@@ -115,8 +165,9 @@ def get_validation_inputs(wildcards):
         files["registration"] = res("registration/{variant}.parquet").format(**wildcards)
         files["aam"] = res("aam/{variant}.npz").format(**wildcards)
     if features == "fixed_crop":
+        frame = vocab.frame_variant(wildcards.variant)
         files.update(images=get_session_images(wildcards), forces=res("forces.parquet").format(**wildcards),
-                     landmarks=res("landmarks/{variant}.parquet").format(**wildcards))
+                     landmarks=res(f"landmarks/{frame}.parquet").format(**wildcards))
     return files
 
 
@@ -151,7 +202,9 @@ def get_contribution_inputs(wildcards):
 
 def get_summary_inputs(wildcards):
     """Per data set, the standard variant's registration, its registration error and each
-    configured model's validation (named validation_<model>)."""
+    configured model's validation (named validation_<model>); per registration (named
+    reg_<name>, regerror_<name>, validation_<name>_<model>) the same for the comparison of
+    registrations, listed for the data sets of :func:`registration_sessions`."""
     files = {"registration": session_targets(res("registration/{variant}.parquet"), variant=STANDARD),
              "regerror": session_targets(res("regerror/{variant}.parquet"), variant=STANDARD)}
     for m in MODEL_NAMES:
@@ -160,20 +213,39 @@ def get_summary_inputs(wildcards):
     for name in ("reduction", "observability", "timing"):
         files[name] = session_targets(res(f"{name}/{{variant}}.parquet"), variant=STANDARD)
     files["sessions"] = session_targets(raw("session.json"))
+    for r in registrations():
+        ids = registration_sessions(r)
+        files[f"reg_{r}"] = [res("registration/{variant}.parquet").format(**session_wildcards(s), variant=r) for s in ids]
+        files[f"regerror_{r}"] = [res("regerror/{variant}.parquet").format(**session_wildcards(s), variant=r) for s in ids]
+        for m in models_for(r):
+            files[f"validation_{r}_{m}"] = [res("validation/{model}/{variant}.parquet").format(
+                **session_wildcards(s), model=m, variant=r) for s in ids]
     return files
 
 
+def registration_sessions(registration):
+    """The data sets a registration runs on: all, but the oracle only where there is truth."""
+    return [s for s in SESSIONS if registration != "oracle" or has_truth(s)]
+
+
 def get_all_targets(subject=None):
-    """Every final artefact of the study, or of one subject (without the study summary)."""
+    """Every final artefact of the study, or of one subject (without the study summary).
+
+    Every registration gets its registration error and its models' validation; reduction,
+    observability, timing and the contribution maps are made for the standard variant.
+    """
     files = session_targets(res("log.parquet"), subject)
-    for variant in VARIANTS:
-        files += session_targets(res("regerror/{variant}.parquet"), subject, variant=variant)
-        for m in MODEL_NAMES:
-            files += session_targets(res("validation/{model}/{variant}.parquet"), subject, model=m, variant=variant)
-        for name in ("reduction", "observability", "timing"):
-            files += session_targets(res(f"{name}/{{variant}}.parquet"), subject, variant=variant)
-        if MAPPED_MODELS:
-            files += session_targets(res("figures/contributions_{variant}.png"), subject, variant=variant)
+    for r in registrations():
+        for s in registration_sessions(r):
+            if subject is not None and s.subject != subject:
+                continue
+            w = dict(session_wildcards(s), variant=r)
+            files.append(res("regerror/{variant}.parquet").format(**w))
+            files += [res("validation/{model}/{variant}.parquet").format(**w, model=m) for m in models_for(r)]
+    for name in ("reduction", "observability", "timing"):
+        files += session_targets(res(f"{name}/{{variant}}.parquet"), subject, variant=STANDARD)
+    if MAPPED_MODELS:
+        files += session_targets(res("figures/contributions_{variant}.png"), subject, variant=STANDARD)
     if subject is None:
         files += [study(name) for name in SUMMARY_FILES]
     return files

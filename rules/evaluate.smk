@@ -4,14 +4,13 @@
 
 rule registration_error:
     input:
-        textures=res("textures/{variant}.npz"),
-        registration=res("registration/{variant}.parquet"),
-        truth=get_truth_files,
+        unpack(get_regerror_inputs),
     output:
         regerror=res("regerror/{variant}.parquet"),
     params:
         truth_dir=get_truth_dir,
         kernel=config["analysis"]["registration_error"],
+        interpolation=config["analysis"]["smoothing"]["interpolation"],
     log:
         log_file("registration_error", "_{variant}"),
     benchmark:

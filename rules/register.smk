@@ -1,4 +1,6 @@
-# Registration: training images, their clicks, landmarks, the AAM and the sequential search.
+# Registration: training images, their clicks, landmarks, the AAM and the sequential search;
+# the registrations without an AAM of their own (prior methods, Convert Sides, the oracle);
+# the registered textures of every registration.
 
 
 rule select_training:
@@ -34,6 +36,8 @@ rule annotate_training:
 
 
 rule smooth_contours:
+    wildcard_constraints:
+        variant=vocab.variant_pattern(),
     input:
         session=get_session_json,
         images=get_session_images,
@@ -49,6 +53,8 @@ rule smooth_contours:
 
 
 rule build_aam:
+    wildcard_constraints:
+        variant=vocab.variant_pattern(),
     input:
         session=get_session_json,
         landmarks=res("landmarks/{variant}.parquet"),
@@ -63,6 +69,8 @@ rule build_aam:
 
 
 rule register_images:
+    wildcard_constraints:
+        variant=vocab.variant_pattern(),
     input:
         session=get_session_json,
         images=get_session_images,
@@ -86,12 +94,64 @@ rule register_images:
         "../scripts/register_images.py"
 
 
+rule register_prior_method:
+    input:
+        session=get_session_json,
+        images=get_session_images,
+        forces=res("forces.parquet"),
+        landmarks=res(f"landmarks/{vocab.STANDARD_VARIANT}.parquet"),
+    output:
+        registration=res("registration/{method}.parquet"),
+    wildcard_constraints:
+        method="|".join(vocab.PRIOR_METHODS),
+    params:
+        seed=config["study"]["seed"],
+        settings=config["analysis"]["prior_methods"],
+    log:
+        log_file("register_prior_method", "_{method}"),
+    benchmark:
+        benchmark_file("register_prior_method", "_{method}")
+    script:
+        "../scripts/register_prior_method.py"
+
+
+rule convert_registration:
+    input:
+        registration=res(f"registration/{vocab.STANDARD_VARIANT}.parquet"),
+    output:
+        registration=res("registration/convert_sides.parquet"),
+    params:
+        interpolation=config["analysis"]["smoothing"]["interpolation"],
+    log:
+        log_file("convert_registration", "_convert_sides"),
+    benchmark:
+        benchmark_file("convert_registration", "_convert_sides")
+    script:
+        "../scripts/convert_registration.py"
+
+
+rule register_oracle:
+    input:
+        forces=res("forces.parquet"),
+        truth=get_truth_files,
+    output:
+        registration=res("registration/oracle.parquet"),
+    params:
+        truth_dir=get_truth_dir,
+    log:
+        log_file("register_oracle", "_oracle"),
+    benchmark:
+        benchmark_file("register_oracle", "_oracle")
+    script:
+        "../scripts/register_oracle.py"
+
+
 rule extract_textures:
     input:
         session=get_session_json,
         images=get_session_images,
         registration=res("registration/{variant}.parquet"),
-        aam=res("aam/{variant}.npz"),
+        aam=get_frame_aam,
         forces=res("forces.parquet"),
     output:
         textures=res("textures/{variant}.npz"),

@@ -15,9 +15,15 @@ rule summarize_study:
         figure_models=study("figures/models.png"),
         figure_reduction=study("figures/reduction.png"),
         figure_observability=study("figures/observability.png"),
+        registrations=study("registrations.parquet"),
+        registrations_csv=study("registrations.csv"),
+        oracle_gap=study("oracle_gap.parquet"),
+        figure_registrations=study("figures/registrations.png"),
     params:
         sessions=[str(s) for s in SESSIONS],
         models=MODEL_NAMES,
+        registrations={r: {"sessions": [str(s) for s in registration_sessions(r)], "models": models_for(r)}
+                       for r in registrations()},
     log:
         "logs/summarize_study/study.log",
     script:

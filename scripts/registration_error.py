@@ -5,5 +5,9 @@ from fingernail.workflow.rulelog import rule_logging
 
 sm = snakemake  # noqa: F821 (snakemake is injected by Snakemake)
 with rule_logging(sm.log[0]):
-    compute_registration_error(sm.input.textures, sm.input.registration, sm.output.regerror,
-                               sm.params.truth_dir or None, **sm.params.kernel)
+    i = sm.input
+    compute_registration_error(i.textures, i.registration, sm.output.regerror, sm.params.truth_dir or None,
+                               **sm.params.kernel, registration=sm.wildcards.variant,
+                               standard_registration_path=i.get("standard_registration"),
+                               session_dir=i.get("session"), aam_path=i.get("aam"),
+                               interpolation=sm.params.interpolation)

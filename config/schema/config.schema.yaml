@@ -100,7 +100,39 @@ properties:
         items:
           type: string
           pattern: "^(75|50|25|15|6|sides)_(rgb|gray|red|green|blue)$"
-        default: [75_rgb]
+        default: [75_rgb, 50_rgb, 25_rgb, 15_rgb, 6_rgb, 75_gray, 75_red, 75_green, 75_blue, sides_rgb]
+      registration_methods:
+        type: array
+        uniqueItems: true
+        items:
+          enum: [rigid, harris, canny, convert_sides, oracle]
+        default: [rigid, harris, canny, convert_sides, oracle]
+      variant_models:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items:
+          enum: [eigennail, lsm, shape_params, texture_params, appearance_params, pls, fixed_crop]
+        default: [eigennail]
+      prior_methods:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          blur_sigma_px: {type: number, minimum: 0, default: 1.5}
+          opening_px: {type: integer, minimum: 0, default: 5}
+          max_features: {type: integer, minimum: 3, default: 400}
+          harris_quality: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.001}
+          harris_min_distance_px: {type: number, minimum: 0, default: 4.0}
+          harris_k: {type: number, exclusiveMinimum: 0, default: 0.04}
+          canny_low: {type: number, exclusiveMinimum: 0, default: 10.0}
+          canny_high: {type: number, exclusiveMinimum: 0, default: 30.0}
+          patch_radius_px: {type: integer, minimum: 1, default: 7}
+          min_correlation: {type: number, minimum: -1, maximum: 1, default: 0.8}
+          ransac_threshold_px: {type: number, exclusiveMinimum: 0, default: 2.0}
+          ransac_iterations: {type: integer, minimum: 1, default: 2000}
+          ransac_confidence: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.995}
+          min_inliers: {type: integer, minimum: 2, default: 8}
       models:
         type: array
         minItems: 1

@@ -2,7 +2,10 @@
 
 The ``textures/{variant}.npz`` artefact: ``textures`` (images × pixels, float16 — ample for
 0–255 intensities; raw intensities, not photometrically normalised), ``image`` (numbers),
-``forces`` ``(n, 3)`` [N], ``channel`` (the AAM's channel layout), ``n_pixels`` (per channel)
+``forces`` ``(n, 3)`` [N], ``channel`` (the stored channel layout: ``rgb`` for every
+registration, whatever channel its AAM registers on, so that every variant's force models
+read the green pixels of the original image through the variant's landmarks and
+triangulation, §3.7), ``n_pixels`` (per channel)
 and ``texture_shape`` ``(H, W, C)`` of the reference frame. Pixels are raster-scanned over
 the reference mask per channel, channels concatenated (:func:`fingernail.aam.sample_texture`).
 """
@@ -14,7 +17,8 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from fingernail.aam import AAM, sample_texture
+from fingernail.aam import AAM
+from fingernail.aam.texture import n_channels, to_channels
 from fingernail.io.atomic import write_npz
 from fingernail.io.errors import DataError
 from fingernail.vocab import RGB
@@ -25,34 +29,39 @@ CHUNK_IMAGES = 64
 
 
 def sample_textures(model: AAM, read_images: Callable[[Sequence[int]], list[np.ndarray]],
-                    numbers: Sequence[int], landmarks: np.ndarray) -> np.ndarray:
+                    numbers: Sequence[int], landmarks: np.ndarray, channel: str = "rgb") -> np.ndarray:
     """Registered pixels of every image, ``(n, C · model.n_pixels)`` float16.
 
     Parameters
     ----------
     model
-        The AAM whose mean shape is the reference frame.
+        The AAM whose mean shape and triangulation are the reference frame.
     read_images
         ``read_images(numbers) -> images``, called on chunks of :data:`CHUNK_IMAGES`.
     numbers
         Image numbers in the order of ``landmarks``.
     landmarks
         ``(n, p, 2)`` registered landmarks of each image.
+    channel
+        The channels sampled (:func:`fingernail.aam.texture.to_channels`), independent of
+        the channel the model registers on; channel-major within each row.
     """
     numbers = list(numbers)
-    x = np.empty((len(numbers), model.n_pixels * model.texture_shape(0)[2]), np.float16)
+    frame = model.levels[0].frame
+    x = np.empty((len(numbers), model.n_pixels * n_channels(channel)), np.float16)
     for chunk in range(0, len(numbers), CHUNK_IMAGES):
         for j, img in enumerate(read_images(numbers[chunk:chunk + CHUNK_IMAGES])):
-            x[chunk + j] = sample_texture(model, img, landmarks[chunk + j])
+            x[chunk + j] = frame.sample(to_channels(img, channel), landmarks[chunk + j]).T.ravel()
     return x
 
 
 def write_textures(path: str | os.PathLike[str], textures: np.ndarray, numbers: Sequence[int],
-                   forces: np.ndarray, model: AAM) -> None:
+                   forces: np.ndarray, model: AAM, channel: str = "rgb") -> None:
     """Write the textures artefact (uncompressed NPZ: pixel noise does not compress)."""
+    shape = model.texture_shape(0)
     write_npz(path, compressed=False, textures=textures, image=np.asarray(numbers, np.int64),
-              forces=np.asarray(forces, np.float64), channel=np.array(model.channel),
-              n_pixels=np.array(model.n_pixels), texture_shape=np.array(model.texture_shape(0)))
+              forces=np.asarray(forces, np.float64), channel=np.array(channel),
+              n_pixels=np.array(model.n_pixels), texture_shape=np.array((*shape[:2], n_channels(channel))))
 
 
 def load_textures(path: str | os.PathLike[str], channel: str | None = None) -> dict[str, np.ndarray]:

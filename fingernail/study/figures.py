@@ -184,3 +184,49 @@ def figure_observability(obs: pd.DataFrame, path: str | os.PathLike[str]) -> Non
                  "all data sets)", fontsize=10)
     fig.tight_layout()
     write_figure(path, fig, dpi=120, tight=False)
+
+
+def figure_registrations(table: pd.DataFrame, path: str | os.PathLike[str], model: str = "eigennail",
+                         confidence: float = 0.95) -> None:
+    """Figs 3.18, 3.19 and 3.23–3.25 in one: per registration, mean ± CI across data sets of
+    the kernel registration error (bars: its own; diamonds: as the dissertation computes it for
+    a variant), the landmark error against truth (simulated sessions) and ``model``'s overall
+    force RMS, grouped (point density, colour channel, shape, methods) with the oracle beside.
+    """
+    from fingernail.study.registrations import GROUPS, registration_stats
+
+    panels = [("regerror_rms", "regerror_standard_rms", "kernel registration error\n(RMS, 0–255)"),
+              ("landmark_rms_median_px", "landmark_rms_p90_px", "landmark error vs truth\n(median; ◆ p90, px)"),
+              (f"{model}_rms_overall_N", None, f"{model} force RMS,\noverall (N)")]
+    stats_ = registration_stats(table, [c for p in panels for c in p[:2] if c], confidence)
+    names = list(dict.fromkeys(stats_["registration"]))
+    labels = stats_.drop_duplicates("registration").set_index("registration").loc[names]
+    colours = {g: plt.cm.tab10(i) for i, g in enumerate(GROUPS)}
+    x = np.arange(len(names))
+    fig, axes = plt.subplots(len(panels), 1, figsize=(max(8.0, 0.6 * len(names) + 2), 9.5), sharex=True)
+    for ax, (col, marker_col, title) in zip(axes, panels):
+        s = stats_[stats_["column"] == col].set_index("registration").reindex(names)
+        ci = s["ci"].to_numpy(float)
+        ax.bar(x, s["mean"].to_numpy(float), 0.7, yerr=np.where(np.isfinite(ci), ci, 0.0), capsize=3,
+               color=[colours[g] for g in labels["group"]])
+        if marker_col:
+            m = stats_[stats_["column"] == marker_col].set_index("registration").reindex(names)
+            mci = m["ci"].to_numpy(float)
+            ax.errorbar(x + 0.2, m["mean"].to_numpy(float), yerr=np.where(np.isfinite(mci), mci, 0.0), fmt="D",
+                        color="k", ms=4, capsize=2, lw=0.8,
+                        label="standard contours converted to the variant (§3.6)" if col == "regerror_rms" else "p90")
+            ax.legend(loc="upper left", fontsize=8)
+        if not np.isfinite(s["mean"].to_numpy(float)).any():
+            ax.text(0.5, 0.5, "no values (no truth for these sessions)", transform=ax.transAxes, ha="center")
+        ax.set_ylabel(title)
+        ax.grid(axis="y", alpha=0.3)
+        edges = np.flatnonzero(labels["group"].to_numpy()[1:] != labels["group"].to_numpy()[:-1])
+        for e in edges:
+            ax.axvline(e + 0.5, color="0.6", lw=0.8, ls="--")
+    axes[-1].set_xticks(x, labels["label"].tolist(), rotation=40, ha="right")
+    n = int(stats_["n"].max()) if len(stats_) else 0
+    fig.suptitle(f"Registrations compared: mean ± {confidence:.0%} CI across data sets (up to n={n})")
+    handles = [plt.Rectangle((0, 0), 1, 1, color=colours[g]) for g in GROUPS if g in set(labels["group"])]
+    fig.legend(handles, [g for g in GROUPS if g in set(labels["group"])], loc="upper right", fontsize=8, ncol=3)
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    write_figure(path, fig, dpi=120, tight=False)

@@ -16,7 +16,7 @@ from fingernail.evaluation.observability import grid_observability
 from fingernail.evaluation.reduction import fraction_label, reduced_subsets
 from fingernail.evaluation.timing import median_ci, time_each, time_predictions
 from fingernail.evaluation.validation import dataset_splits, validate
-from fingernail.io import read_images, read_session
+from fingernail.io import DataError, read_images, read_session
 from fingernail.io.atomic import write_parquet
 from fingernail.landmarks.table import landmark_points
 from fingernail.models import get_model, load_fitted_model
@@ -25,27 +25,75 @@ from fingernail.models.fixed_crop import CropBox, crop_pixels
 from fingernail.seeds import derive_rng
 from fingernail.study.contributions import figure_contributions, texture_model_maps
 from fingernail.registration.error import landmark_error_vs_truth_dir, registration_error
-from fingernail.registration.textures import load_textures
+from fingernail.registration.convert import convert_landmarks
+from fingernail.registration.textures import load_textures, sample_textures, select_channel
+from fingernail.vocab import STANDARD_VARIANT, Variant, registration_channel
 
 log = logging.getLogger("fingernail")
 
 
+def standard_way_textures(registration: str, standard_registration_path: str, session_dir: str, aam_path: str,
+                          interpolation: str = "linear") -> tuple[np.ndarray, np.ndarray]:
+    """The dissertation's registration error input for a variant (§3.6.1–3.6.3): the
+    standard model's registered contours converted into the variant's frame (re-smoothed to
+    its point set, or as they are when the points agree) and the images sampled there in the
+    variant's channel. Returns the textures and the image numbers."""
+    v = Variant.parse(registration)
+    reg = pd.read_parquet(standard_registration_path, columns=["image", "landmarks", "n_finger"])
+    numbers = reg["image"].astype(int).tolist()
+    lm = np.stack(landmark_points(reg, "landmarks"))
+    if v.points != STANDARD_VARIANT.points:
+        lm, _, _ = convert_landmarks(lm, int(reg["n_finger"].iloc[0]), v.points, interpolation,
+                                     names=[f"{standard_registration_path}: image {k}" for k in numbers])
+    model = AAM.load(aam_path)
+    session = read_session(session_dir)
+    return sample_textures(model, lambda ks: read_images(session, ks), numbers, lm, channel=v.channel), \
+        np.asarray(numbers)
+
+
 def compute_registration_error(textures_path: str, registration_path: str, out_path: str, truth_dir: str | None,
-                               kernel_width_N: float = 0.25, cutoff_N: float = 0.5) -> dict[str, float]:
-    """Rule registration_error (eqs 3.8–3.9), plus landmark error vs truth when simulated."""
+                               kernel_width_N: float = 0.25, cutoff_N: float = 0.5, *,
+                               registration: str | None = None, standard_registration_path: str | None = None,
+                               session_dir: str | None = None, aam_path: str | None = None,
+                               interpolation: str = "linear") -> dict[str, Any]:
+    """Rule registration_error (eqs 3.8–3.9), plus landmark error vs truth when simulated.
+
+    ``regerror_rms`` is the registration's own kernel error, on its registered textures in the
+    channel it registers on (:func:`fingernail.vocab.registration_channel`). For a variant other
+    than the standard, given ``standard_registration_path``, ``session_dir`` and the variant's
+    ``aam_path``, ``regerror_standard_rms`` is the error as the dissertation computes it
+    (:func:`standard_way_textures`). The summary also counts failed (``converged = False``)
+    images and, for simulated sessions, gives the landmark error's median, 90th percentile
+    and maximum.
+    """
     tex = load_textures(textures_path)
-    err = registration_error(tex["textures"].astype(np.float32), tex["forces"],
-                             kernel_width_N=kernel_width_N, cutoff_N=cutoff_N)
+    channel = registration_channel(registration) if registration else str(tex["channel"])
+    x = select_channel(tex["textures"], str(tex["channel"]), int(tex["n_pixels"]), channel)
+    err = registration_error(x.astype(np.float32), tex["forces"], kernel_width_N=kernel_width_N, cutoff_N=cutoff_N)
     table = err.to_frame().drop(columns="image_index")
     table.insert(0, "image", tex["image"])
-    summary: dict[str, float] = {"regerror_rms": err.dataset_rms, "regerror_mean_rms": err.mean_rms,
-                                 "regerror_n_isolated": err.n_isolated}
+    reg = pd.read_parquet(registration_path, columns=["image", "landmarks", "n_finger", "converged"])
+    summary: dict[str, Any] = {"registration": registration or "", "regerror_channel": channel,
+                               "regerror_rms": err.dataset_rms, "regerror_mean_rms": err.mean_rms,
+                               "regerror_n_isolated": err.n_isolated,
+                               "n_failed": int((~reg["converged"].astype(bool)).sum())}
+    if standard_registration_path:
+        if not (session_dir and aam_path and registration):
+            raise ValueError("the standard-way registration error needs registration, session_dir and aam_path")
+        xs, numbers = standard_way_textures(registration, standard_registration_path, session_dir, aam_path,
+                                            interpolation)
+        if not np.array_equal(numbers, tex["image"]):
+            raise DataError(standard_registration_path, f"images differ from those of {textures_path}")
+        std = registration_error(xs.astype(np.float32), tex["forces"], kernel_width_N=kernel_width_N,
+                                 cutoff_N=cutoff_N)
+        table["regerror_standard_rms"] = std.rms
+        summary.update(regerror_standard_rms=std.dataset_rms, regerror_standard_mean_rms=std.mean_rms)
     if truth_dir and Path(truth_dir).is_dir():
-        reg = pd.read_parquet(registration_path, columns=["image", "landmarks", "n_finger"])
         rms = landmark_error_vs_truth_dir(reg["image"], np.stack(landmark_points(reg, "landmarks")),
                                           int(reg["n_finger"].iloc[0]), truth_dir)
         table["landmark_rms_px"] = rms
-        summary.update(landmark_rms_median_px=float(np.nanmedian(rms)), landmark_rms_max_px=float(np.nanmax(rms)))
+        summary.update(landmark_rms_median_px=float(np.nanmedian(rms)),
+                       landmark_rms_p90_px=float(np.nanpercentile(rms, 90)), landmark_rms_max_px=float(np.nanmax(rms)))
     write_parquet(out_path, table, summary=summary)
     log.info("registration error: %s", summary)
     return summary

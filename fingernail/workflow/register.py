@@ -1,26 +1,31 @@
 """Rule functions of ``rules/register.smk``: training images, their clicks, landmarks, the AAM,
-the registration of every image and the registered textures."""
+the registration of every image (by the AAM, a prior method, a conversion or the oracle) and
+the registered textures."""
 
 from __future__ import annotations
 
 import logging
 from collections import Counter
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
+from tqdm import tqdm
 
 from fingernail.aam import AAM, build_aam
-from fingernail.io import Session, read_images, read_session
+from fingernail.io import DataError, Session, read_images, read_session
 from fingernail.io.atomic import write_parquet
 from fingernail.io.forces import read_forces
 from fingernail.landmarks.sources import AnnotationSource, read_used_annotations, write_used_annotations
 from fingernail.landmarks.table import finger_segments, landmark_points, smooth_landmarks_table
+from fingernail.registration.convert import convert_landmarks, oracle_landmarks
 from fingernail.registration.dataset import RegistrationParams, register_dataset
+from fingernail.registration.prior import PriorParams, register_prior, template_index
 from fingernail.registration.textures import sample_textures, write_textures
 from fingernail.registration.training import select_training
+from fingernail.io.truth import read_truth
 from fingernail.seeds import derive_rng
-from fingernail.vocab import FORCE_COLUMNS, Variant
+from fingernail.vocab import FORCE_COLUMNS, Variant, frame_variant
 
 log = logging.getLogger("fingernail")
 
@@ -144,16 +149,106 @@ def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam
     return table
 
 
+def method_table(numbers: Sequence[int], landmarks: np.ndarray, n_finger: int, method: str,
+                 converged: np.ndarray | None = None, training: Sequence[int] = (),
+                 extra: pd.DataFrame | None = None) -> pd.DataFrame:
+    """A registration table for a registration without an AAM search: the columns every
+    consumer reads (``image, n_finger, landmarks, converged, start, registration_pass,
+    training, added_after_pass``) plus the method's own (``extra``, row for row)."""
+    n = len(numbers)
+    table = pd.DataFrame({
+        "image": np.asarray(numbers, np.int64), "n_finger": int(n_finger),
+        "landmarks": [np.asarray(v, np.float64).ravel().tolist() for v in landmarks],
+        "converged": np.ones(n, bool) if converged is None else np.asarray(converged, bool),
+        "start": method, "registration_pass": 1,
+        "training": np.isin(np.asarray(numbers), np.asarray(list(training), np.int64)),
+        "added_after_pass": 0})
+    if extra is not None:
+        table = pd.concat([table, extra.drop(columns=[c for c in extra if c in table]).reset_index(drop=True)],
+                          axis=1)
+    return table
+
+
+def register_by_prior_method(method: str, session_dir: str, forces_path: str, landmarks_path: str,
+                             out_path: str, study_seed: int, params: Mapping | None = None,
+                             progress: bool = True) -> pd.DataFrame:
+    """Rule register_prior_method (§3.2.1): every image by a method from before the AAM.
+
+    The template is the annotated training image nearest zero force; its standard
+    landmarks (``landmarks_path``) are carried to every image by the method's similarity.
+    """
+    session = read_session(session_dir)
+    forces = read_forces(forces_path)
+    numbers = forces["image"].astype(int).tolist()
+    landmarks = pd.read_parquet(landmarks_path)
+    index_of = {k: i for i, k in enumerate(numbers)}
+    annotated = [int(k) for k in landmarks["image"]]
+    t = template_index(forces[list(FORCE_COLUMNS)].to_numpy(), [index_of[k] for k in annotated])
+    template_lm = landmark_points(landmarks)[annotated.index(numbers[t])]
+    full_scale = float(2 ** session.bits - 1)
+    seeds = derive_rng(study_seed, str(session.id), "register", method).integers(0, 2 ** 31 - 1, len(numbers))
+    chunks = (read_images(session, numbers[c:c + 64]) for c in range(0, len(numbers), 64))
+    with tqdm(total=len(numbers), desc=f"register {method}", unit="img", disable=not progress,
+              mininterval=1.0) as bar:
+        fits = register_prior(method, chunks, read_images(session, [numbers[t]])[0], template_lm, seeds,
+                              PriorParams(**(params or {})), full_scale, progress=bar.update)
+    lm = np.stack(landmark_points(fits, "landmarks"))
+    table = method_table(numbers, lm, int(landmarks["n_finger"].iloc[0]), method, fits["converged"].to_numpy(),
+                         [numbers[t]], fits.drop(columns=["landmarks", "converged"]))
+    failed = table.loc[~table["converged"], "image"]
+    log.info("%s %s: template %06d.png; %d of %d images registered, %d failed (kept with the template's "
+             "pose, flagged converged = False)%s", session.id, method, numbers[t], len(table) - len(failed),
+             len(table), len(failed), (": " + ", ".join(f"{k:06d}.png" for k in failed[:20])
+                                        + (" …" if len(failed) > 20 else "")) if len(failed) else "")
+    write_parquet(out_path, table)
+    return table
+
+
+def convert_registration(registration_path: str, out_path: str, points: str = "sides",
+                         interpolation: str = "linear") -> pd.DataFrame:
+    """Rule convert_registration: the standard registration's contours converted to the
+    ``points`` model with no registration of its own (Convert Sides, §3.7)."""
+    reg = pd.read_parquet(registration_path, columns=["image", "landmarks", "n_finger", "converged", "training"])
+    numbers = reg["image"].astype(int).tolist()
+    lm, n_finger, _ = convert_landmarks(np.stack(landmark_points(reg, "landmarks")), int(reg["n_finger"].iloc[0]),
+                                        points, interpolation, names=[f"{registration_path}: image {k}" for k in numbers])
+    table = method_table(numbers, lm, n_finger, f"convert_{points}", reg["converged"].to_numpy(),
+                         reg.loc[reg["training"], "image"].astype(int).tolist())
+    write_parquet(out_path, table)
+    log.info("%d registered images converted to the %s model (%s interpolation)", len(table), points, interpolation)
+    return table
+
+
+def register_oracle(forces_path: str, truth_dir: str, out_path: str, points: str = "75") -> pd.DataFrame:
+    """Rule register_oracle: the true contours resampled like the standard landmarks (simulated only)."""
+    numbers = read_forces(forces_path)["image"].astype(int).tolist()
+    _, contours = read_truth(truth_dir)
+    pos = pd.Index(contours["image"]).get_indexer(numbers)
+    if (pos < 0).any():
+        raise DataError(f"{truth_dir}/contours.npz", f"truth lacks {int((pos < 0).sum())} image(s) of the data set")
+    lm, n_finger, _ = oracle_landmarks(contours["finger"][pos], contours["nail"][pos], points,
+                                       names=[f"{truth_dir}: image {k}" for k in numbers])
+    table = method_table(numbers, lm, n_finger, "oracle")
+    write_parquet(out_path, table)
+    log.info("oracle: the true contours of %d images resampled to %s landmarks", len(table), points)
+    return table
+
+
 def extract_textures(session_dir: str, registration_path: str, aam_path: str, forces_path: str,
-                     out_path: str) -> None:
-    """Rule extract_textures: registered pixels (images × pixels per channel) + forces."""
+                     out_path: str, registration: str | None = None) -> None:
+    """Rule extract_textures: registered RGB pixels (images × pixels per channel) + forces, in
+    the frame (mean shape, triangulation) of ``aam_path``, the registration's frame AAM."""
     session = read_session(session_dir)
     model = AAM.load(aam_path)
     reg = pd.read_parquet(registration_path)
     forces = read_forces(forces_path).set_index("image").loc[reg["image"]]
     numbers = reg["image"].astype(int).tolist()
     landmarks = np.stack(landmark_points(reg, "landmarks"))
+    if landmarks.shape[1] != model.n_landmarks:
+        want = f" ({frame_variant(registration)} frame)" if registration else ""
+        raise DataError(registration_path, f"{landmarks.shape[1]} landmarks per image, but the frame AAM "
+                        f"{aam_path}{want} has {model.n_landmarks}")
     x = sample_textures(model, lambda ks: read_images(session, ks), numbers, landmarks)
     write_textures(out_path, x, numbers, forces[list(FORCE_COLUMNS)].to_numpy(np.float64), model)
-    log.info("%s: textures of %d images, %d pixels each, written to %s", session.id, len(numbers), x.shape[1],
+    log.info("%s: RGB textures of %d images, %d pixels each, written to %s", session.id, len(numbers), x.shape[1],
              out_path)

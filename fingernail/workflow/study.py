@@ -4,22 +4,57 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 
 import pandas as pd
 
 from fingernail.io import read_session
 from fingernail.io.atomic import read_parquet_summary, write_csv, write_parquet
 from fingernail.models import get_model
-from fingernail.study.figures import figure_force_rms, figure_models, figure_observability, figure_reduction
+from fingernail.study.figures import (figure_force_rms, figure_models, figure_observability, figure_reduction,
+                                      figure_registrations)
+from fingernail.study.registrations import oracle_gap, registration_row, registrations_table
 from fingernail.study.summary import dataset_row, models_table, prefixed, stack_per_dataset, summarize
 
 log = logging.getLogger("fingernail")
 
 
+@dataclass(frozen=True)
+class RegistrationFiles:
+    """One registration's artefacts across the data sets ``session_ids`` (same order)."""
+
+    session_ids: Sequence[str]
+    registration: Sequence[str]
+    regerror: Sequence[str]
+    validation: Mapping[str, Sequence[str]] = field(default_factory=dict)
+
+
+def compare_registrations(registrations: Mapping[str, RegistrationFiles], outputs: Mapping[str, str],
+                          model: str = "eigennail") -> pd.DataFrame:
+    """The registrations table, the AAM-vs-oracle gap and the comparison figure."""
+    rows = []
+    for name, f in registrations.items():
+        for i, sid in enumerate(f.session_ids):
+            reg = pd.read_parquet(f.registration[i], columns=["image", "converged"])
+            vals = {m: read_parquet_summary(paths[i]) for m, paths in f.validation.items()}
+            rows.append(registration_row(sid, name, reg, read_parquet_summary(f.regerror[i]), vals))
+    table = registrations_table(rows)
+    write_parquet(outputs["registrations"], table)
+    write_csv(outputs["registrations_csv"], table)
+    gap = oracle_gap(table, model)
+    write_parquet(outputs["oracle_gap"], gap)
+    figure_registrations(table, outputs["figure_registrations"], model)
+    log.info("registrations:\n%s", table.to_string())
+    if len(gap):
+        log.info("%s force RMS, standard AAM vs oracle:\n%s", model, gap.to_string())
+    return table
+
+
 def summarize_study(session_ids: Sequence[str], registration: Sequence[str], regerror: Sequence[str],
                     validation: Mapping[str, Sequence[str]], outputs: Mapping[str, str],
                     reduction: Sequence[str] = (), observability: Sequence[str] = (),
-                    timing: Sequence[str] = (), session_files: Sequence[str] = ()) -> pd.DataFrame:
+                    timing: Sequence[str] = (), session_files: Sequence[str] = (),
+                    registrations: Mapping[str, "RegistrationFiles"] | None = None) -> pd.DataFrame:
     """Rule summarize_study: the study tables and figures.
 
     ``registration``, ``regerror``, each model's ``validation[model]`` and the per-data-set
@@ -30,6 +65,9 @@ def summarize_study(session_ids: Sequence[str], registration: Sequence[str], reg
     model), and the figures ``figure`` (fig. 3.22 per model), ``figure_models`` (fig. 4.14),
     ``figure_reduction`` (figs 4.10–4.12), ``figure_observability`` (fig. 4.13).
     ``session_files`` (each data set's ``session.json``) add the calibration ``grid`` column.
+    ``registrations`` (name → :class:`RegistrationFiles`) give the comparison of registrations:
+    ``registrations`` (+ ``registrations_csv``, data set × registration), ``oracle_gap`` and
+    the figure ``figure_registrations``.
     """
     models = list(validation)
     rows = []
@@ -58,6 +96,8 @@ def summarize_study(session_ids: Sequence[str], registration: Sequence[str], reg
         figure_reduction(pd.read_parquet(outputs["reduction"]), outputs["figure_reduction"])
     if "figure_observability" in outputs:
         figure_observability(pd.read_parquet(outputs["observability"]), outputs["figure_observability"])
+    if registrations:
+        compare_registrations(registrations, outputs)
     log.info("study summary of %d data sets:\n%s", len(table), table.to_string())
     log.info("models:\n%s", long.to_string())
     return table

@@ -1,0 +1,8 @@
+"""Snakemake script of rule convert_registration."""
+
+from fingernail.workflow.register import convert_registration
+from fingernail.workflow.rulelog import rule_logging
+
+sm = snakemake  # noqa: F821 (snakemake is injected by Snakemake)
+with rule_logging(sm.log[0]):
+    convert_registration(sm.input.registration, sm.output.registration, "sides", sm.params.interpolation)

@@ -1,0 +1,212 @@
+"""Registration variants, prior methods (§3.2.1), conversions and the oracle: unit behaviour."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fingernail import vocab
+from fingernail.io import DataError
+from fingernail.registration.convert import convert_landmarks, oracle_landmarks
+from fingernail.registration.error import landmark_error_vs_truth
+from fingernail.registration.prior import (PriorParams, PriorRegistration, apply_matrix, blob_pose, finger_mask,
+                                           register_prior, similarity_between, template_index)
+from fingernail.study.registrations import (oracle_gap, registration_group, registration_label, registration_order,
+                                            registration_row, registrations_table)
+
+
+def similarity(scale: float, theta: float, tx: float, ty: float) -> np.ndarray:
+    c, s = scale * np.cos(theta), scale * np.sin(theta)
+    return np.array([[c, -s, tx], [s, c, ty]])
+
+
+def textured_finger(h: int = 240, w: int = 320, seed: int = 0) -> np.ndarray:
+    """A bright, textured, finger-like ellipse on a dark background (RGB uint8)."""
+    rng = np.random.default_rng(seed)
+    noise = cv2.GaussianBlur(rng.normal(0, 1, (h, w)).astype(np.float32), (0, 0), 2.0)
+    noise = noise / noise.std()
+    mask = np.zeros((h, w), np.uint8)
+    cv2.ellipse(mask, (w // 2, h // 2), (45, 80), 0, 0, 360, 1, -1)
+    gray = np.where(mask > 0, 150 + 25 * noise, 6).clip(0, 255)
+    return np.repeat(gray[:, :, None], 3, axis=2).astype(np.uint8)
+
+
+def warp(image: np.ndarray, m: np.ndarray) -> np.ndarray:
+    return cv2.warpAffine(image, m, (image.shape[1], image.shape[0]), flags=cv2.INTER_LINEAR,
+                          borderMode=cv2.BORDER_CONSTANT, borderValue=(6, 6, 6))
+
+
+# --- vocabulary ----------------------------------------------------------------------------
+
+
+def test_registration_names_and_frames():
+    assert vocab.is_variant("25_rgb") and vocab.is_variant("sides_rgb") and not vocab.is_variant("canny")
+    assert vocab.frame_variant("50_gray") == vocab.Variant("50", "gray")
+    assert vocab.frame_variant("convert_sides") == vocab.SIDES_VARIANT
+    assert all(vocab.frame_variant(m) == vocab.STANDARD_VARIANT for m in ("rigid", "harris", "canny", "oracle"))
+    assert vocab.registration_channel("75_red") == "red" and vocab.registration_channel("harris") == "rgb"
+    import re
+    pat = vocab.registration_pattern()
+    assert all(re.fullmatch(pat, n) for n in ("75_rgb", "6_blue", "oracle", "convert_sides"))
+    assert not re.fullmatch(pat, "sift") and not re.fullmatch(pat, "75_infrared")
+    with pytest.raises(ValueError, match="unknown registration 'sift'"):
+        vocab.frame_variant("sift")
+
+
+# --- prior methods -------------------------------------------------------------------------
+
+
+@settings(max_examples=15, deadline=None)
+@given(scale=st.floats(0.85, 1.15), theta=st.floats(-0.3, 0.3), tx=st.floats(-15, 15), ty=st.floats(-15, 15))
+def test_blob_pose_similarity_recovers_a_known_motion(scale, theta, tx, ty):
+    """The scaled rigid body's measurements: centroid, major axis and width move with the blob."""
+    h, w = 240, 320
+    mask = np.zeros((h, w), np.uint8)
+    cv2.ellipse(mask, (160, 120), (30, 70), 10, 0, 360, 255, -1)
+    centre = np.array([160.0, 120.0])
+    m = similarity(scale, theta, 0, 0)
+    m[:, 2] = centre - m[:, :2] @ centre + [tx, ty]
+    moved = warp(np.repeat(mask[:, :, None], 3, 2), m)[:, :, 0] > 127
+    t = blob_pose(mask > 127)
+    est = similarity_between(t, blob_pose(moved, t.angle_rad))
+    pts = np.array([[150.0, 80.0], [170.0, 160.0], [160.0, 120.0]])
+    np.testing.assert_allclose(apply_matrix(est, pts), apply_matrix(m, pts), atol=1.0)
+
+
+def test_finger_mask_keeps_the_largest_component_and_fails_readably():
+    img = np.full((100, 100), 5, np.float32)
+    img[20:80, 30:60] = 160  # finger
+    img[5:12, 80:95] = 120  # fixture part, smaller
+    mask = finger_mask(img)
+    assert mask[50, 45] and not mask[8, 88]
+    with pytest.raises(ValueError, match="does not stand out"):
+        finger_mask(np.zeros((50, 50), np.float32))
+
+
+@pytest.mark.parametrize("method", ["harris", "canny"])
+def test_feature_methods_recover_a_known_similarity(method):
+    template = textured_finger()
+    m = similarity(1.05, 0.12, 0, 0)
+    centre = np.array([160.0, 120.0])
+    m[:, 2] = centre - m[:, :2] @ centre + [6.0, -4.0]
+    reg = PriorRegistration(method, template, PriorParams(max_features=600))
+    fit = reg.fit(warp(template, m), seed=3)
+    assert fit.converged and fit.n_inliers >= 8
+    pts = np.array([[140.0, 60.0], [180.0, 180.0], [160.0, 120.0]])
+    np.testing.assert_allclose(apply_matrix(fit.matrix, pts), apply_matrix(m, pts), atol=1.0)
+    # seeded RANSAC: the same seed gives the same transform (the dissertation's complaint, fixed)
+    np.testing.assert_array_equal(reg.fit(warp(template, m), seed=3).matrix, fit.matrix)
+
+
+def test_failed_registration_is_kept_and_flagged():
+    template = textured_finger()
+    reg = PriorRegistration("harris", template)
+    blank = np.full_like(template, 6)
+    fit = reg.fit(blank)
+    assert not fit.converged
+    np.testing.assert_array_equal(fit.matrix, np.hstack([np.eye(2), np.zeros((2, 1))]))
+    table = register_prior("harris", [[template, blank]], template, np.array([[1.0, 2.0], [3.0, 4.0]]), [0, 1])
+    assert table["converged"].tolist() == [True, False] and len(table) == 2
+
+
+def test_template_is_the_annotated_image_nearest_zero_force():
+    f = np.array([[1.0, 0, -3], [0.1, 0.1, -0.5], [0, 0, -0.2], [2, 2, -1]])
+    assert template_index(f, [0, 1, 3]) == 1
+    with pytest.raises(ValueError, match="no annotated image"):
+        template_index(f, [])
+
+
+def test_prior_params_are_checked():
+    with pytest.raises(ValueError, match="canny_low"):
+        PriorParams(canny_low=50, canny_high=10)
+    with pytest.raises(ValueError, match="unknown prior method"):
+        PriorRegistration("sift", textured_finger())
+
+
+# --- conversions and the oracle ------------------------------------------------------------
+
+
+def finger_and_nail(n_f: int = 300, n_n: int = 240) -> tuple[np.ndarray, np.ndarray]:
+    """A U-shaped finger outline (open at the bottom, y grows down) and an elliptic nail in it."""
+    t = np.linspace(0, 1, n_f)
+    # up the left side, round the tip, down the right side
+    s = t * (2 * 120 + np.pi * 40)
+    pts = []
+    for v in s:
+        if v < 120:
+            pts.append([60.0, 200 - v])
+        elif v < 120 + np.pi * 40:
+            a = np.pi - (v - 120) / 40
+            pts.append([100 + 40 * np.cos(a), 80 - 40 * np.sin(a)])
+        else:
+            pts.append([140.0, 80 + (v - 120 - np.pi * 40)])
+    a = np.linspace(0, 2 * np.pi, n_n, endpoint=False)
+    nail = np.column_stack([100 + 25 * np.cos(a), 90 + 35 * np.sin(a)])
+    return np.asarray(pts), nail
+
+
+@pytest.mark.parametrize("points", ["75", "25", "6", "sides"])
+def test_oracle_lands_on_the_true_contours(points):
+    finger, nail = finger_and_nail()
+    lm, n_finger, segments = oracle_landmarks([finger, finger + 3], [nail, nail + 3], points)
+    nf, nn = {"75": (30, 45), "25": (10, 15), "6": (3, 3), "sides": (10, 45)}[points]
+    assert lm.shape == (2, nf + nn, 2) and n_finger == nf
+    assert len(segments) == (2 if points == "sides" else 1)
+    err = landmark_error_vs_truth(lm, n_finger, [finger, finger + 3], [nail, nail + 3])
+    # only the chord error of B.1's 51-point linear interpolation (≈ L²/8R on the 40 px tip)
+    assert np.all(err < 0.15)
+
+
+def test_convert_landmarks_matches_smoothing_the_contours_directly():
+    """Converting a 75-point registration to 25 points = smoothing its contours to 25 points."""
+    finger, nail = finger_and_nail()
+    std, nf, _ = oracle_landmarks([finger], [nail], "75")
+    conv, nf25, _ = convert_landmarks(std, nf, "25")
+    direct, _, _ = oracle_landmarks([finger], [nail], "25")
+    assert nf25 == 10
+    assert np.sqrt(np.mean(np.sum((conv - direct) ** 2, axis=-1))) < 1.5
+    assert landmark_error_vs_truth(conv, nf25, [finger], [nail])[0] < 0.5
+
+
+def test_convert_names_the_image_that_cannot_be_converted():
+    finger, nail = finger_and_nail()
+    std, nf, _ = oracle_landmarks([finger], [nail], "75")
+    bad = std.copy()
+    bad[0, nf:] += 500.0  # the nail far outside the finger
+    with pytest.raises(DataError, match="000042.png: contours cannot be converted to the sides-point model: nail lies outside"):
+        convert_landmarks(np.concatenate([std, bad]), nf, "sides", names=["000041.png", "000042.png"])
+
+
+# --- the study's registrations table -------------------------------------------------------
+
+
+def test_groups_labels_and_order():
+    names = ["oracle", "75_blue", "sides_rgb", "harris", "6_rgb", "75_rgb", "convert_sides", "50_rgb", "75_gray"]
+    assert registration_order(names) == ["75_rgb", "50_rgb", "6_rgb", "75_gray", "75_blue", "sides_rgb",
+                                         "convert_sides", "harris", "oracle"]
+    assert registration_group("25_rgb") == "point density" and registration_group("75_green") == "colour channel"
+    assert registration_group("convert_sides") == "shape" and registration_group("50_gray") == "other variants"
+    assert registration_label("sides_rgb") == "Register Sides" and registration_label("canny") == "Canny + RANSAC"
+
+
+def test_registrations_table_and_oracle_gap():
+    reg = pd.DataFrame({"image": [1, 2, 3], "converged": [True, False, True]})
+    val = lambda r: {"rms_fx_N": r, "rms_fy_N": r, "rms_fz_N": r, "rms_overall_N": r, "rms_mag_N": 2 * r}
+    rows = [registration_row("S01/index_white", "75_rgb", reg, {"regerror_rms": 3.0}, {"eigennail": val(0.5)}),
+            registration_row("S01/index_white", "oracle", reg, {"regerror_rms": 2.0}, {"eigennail": val(0.4)}),
+            registration_row("S01/index_white", "25_rgb", reg, {"regerror_rms": 4.0, "regerror_standard_rms": 5.0},
+                             {"eigennail": val(0.6)})]
+    table = registrations_table(rows)
+    assert table["registration"].tolist() == ["75_rgb", "25_rgb", "oracle"]
+    assert table["n_failed"].tolist() == [1, 1, 1]
+    # the standard model is the reference of the dissertation's computation; a method has none
+    assert table.loc[0, "regerror_standard_rms"] == 3.0 and np.isnan(table.loc[2, "regerror_standard_rms"])
+    gap = oracle_gap(table)
+    assert len(gap) == 1 and gap.loc[0, "gap_overall_N"] == pytest.approx(0.1)
+    assert gap.loc[0, "gap_fraction"] == pytest.approx(0.2)
+    with pytest.raises(ValueError, match="repeated"):
+        registrations_table(rows + rows[:1])
