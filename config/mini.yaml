@@ -19,11 +19,13 @@ simulation:
     finger_scale: 0.4
     bits: 8
 analysis:
-  # registration variants (§3.6), each with its own AAM; 75_rgb is the standard model
-  variants: [75_rgb, 50_rgb, 25_rgb, 15_rgb, 6_rgb, 75_gray, 75_red, 75_green, 75_blue, sides_rgb]
+  # registration variants (§3.6), each with its own AAM; 75_rgb is the standard model. CI runs
+  # two through the workflow (every variant and method runs through its stage functions in
+  # tests/test_workflow_e2e.py); the default config runs all
+  variants: [75_rgb, sides_rgb]
   # registrations without an AAM of their own: prior methods (§3.2.1), Convert Sides (§3.7),
   # the ground-truth oracle (simulated sessions only)
-  registration_methods: [rigid, harris, canny, convert_sides, oracle]
+  registration_methods: [harris, convert_sides, oracle]
   # models validated on every registration but the standard (which gets all of `models`)
   variant_models: [eigennail]
   # force models validated on each variant (fingernail.models.MODELS)

@@ -10,7 +10,7 @@ rule registration_error:
     params:
         truth_dir=get_truth_dir,
         kernel=config["analysis"]["registration_error"],
-        interpolation=config["analysis"]["smoothing"]["interpolation"],
+        interpolation=config["analysis"]["conversion_interpolation"],
     log:
         log_file("registration_error", "_{variant}"),
     benchmark:

@@ -121,7 +121,7 @@ rule convert_registration:
     output:
         registration=res("registration/convert_sides.parquet"),
     params:
-        interpolation=config["analysis"]["smoothing"]["interpolation"],
+        interpolation=config["analysis"]["conversion_interpolation"],
     log:
         log_file("convert_registration", "_convert_sides"),
     benchmark:

@@ -1,7 +1,8 @@
 """Snakemake script of rule summarize_study."""
 
 from fingernail.workflow.rulelog import rule_logging
-from fingernail.workflow.study import RegistrationFiles, summarize_study
+from fingernail.workflow.study import summarize_study
+from fingernail.workflow.study import RegistrationFiles
 
 sm = snakemake  # noqa: F821 (snakemake is injected by Snakemake)
 with rule_logging(sm.log[0]):

@@ -52,10 +52,17 @@ def test_schema_and_wildcards_speak_the_one_vocabulary():
     assert variant == f"^{vocab.variant_pattern()}$"
     names = [f"{p}_{c}" for p in vocab.POINT_VARIANTS for c in vocab.CHANNELS]
     assert all(re.fullmatch(variant, n) for n in names) and not re.fullmatch(variant, "75_infrared")
+    assert analysis["registration_methods"]["items"]["enum"] == list(vocab.REGISTRATION_METHODS)
+    assert analysis["variant_models"]["items"]["enum"] == list(MODELS)
+    from dataclasses import fields
+
+    from fingernail.registration.prior import PriorParams
+    prior = analysis["prior_methods"]["properties"]
+    assert {k: v["default"] for k, v in prior.items()} == {f.name: f.default for f in fields(PriorParams)}
     # the workflow's wildcard constraints are built from the same module
     common = (REPO / "rules" / "common.smk").read_text()
     for line in ("subject=vocab.SUBJECT_PATTERN", 'finger="|".join(vocab.FINGERS)', 'led="|".join(vocab.LEDS)',
-                 "variant=vocab.variant_pattern()", 'model="|".join(MODELS)'):
+                 "variant=vocab.registration_pattern()", 'model="|".join(MODELS)'):
         assert line in common
 
 
@@ -108,7 +115,12 @@ def test_dry_run_on_fixture_data(tmp_path):
         for model in MODELS:  # one validate_model job per data set × model × variant, all by default
             assert f"results/{subject}/index_white/validation/{model}/75_rgb.parquet" in out
             assert f"results/{subject}/index_white/models/{model}/75_rgb.npz" in out
-    assert re.search(rf"^validate_model\s+{2 * len(MODELS)}$", out, re.M)
+    # by default all ten variants and the methods, EigenNail on each; no oracle without truth
+    from fingernail import vocab
+    others = 9 + len(vocab.REGISTRATION_METHODS) - 1
+    assert re.search(rf"^validate_model\s+{2 * (len(MODELS) + others)}$", out, re.M)
+    assert "registration/oracle.parquet" not in out and "registration/canny.parquet" in out
+    assert re.search(r"^register_images\s+20$", out, re.M)
     for rule in ("validate_reduced", "compute_observability", "time_models", "draw_contributions"):
         assert re.search(rf"^{rule}\s+2$", out, re.M), rule
 

@@ -149,3 +149,90 @@ def test_full_size_row_of_the_reduction_is_the_eigennail_validation(mini_run):
     full = red[red["removed_fraction"] == 0].set_index(["subject", "finger", "led"])["rms_overall_N"]
     en = models[models["model"] == "eigennail"].set_index(["subject", "finger", "led"])["rms_overall_N"]
     np.testing.assert_allclose(full.sort_index().to_numpy(), en.sort_index().to_numpy(), rtol=1e-9)
+
+
+def test_the_configured_registrations_are_compared_in_the_study(mini_run):
+    import yaml
+
+    cfg = yaml.safe_load((REPO / "config" / "mini.yaml").read_text())["analysis"]
+    names = cfg["variants"] + cfg["registration_methods"]
+    study = mini_run / "results" / "study"
+    table = pd.read_parquet(study / "registrations.parquet")
+    n_sets = len(discover_sessions(mini_run / "data" / "raw"))
+    assert len(table) == n_sets * len(names) and set(table["registration"]) == set(names)
+    assert table[["regerror_rms", "landmark_rms_median_px", "eigennail_rms_overall_N"]].notna().all().all()
+    variants = table[table["registration"].isin(cfg["variants"])]
+    assert variants["regerror_standard_rms"].notna().all()  # the dissertation's way, for every variant
+    gap = pd.read_parquet(study / "oracle_gap.parquet")
+    assert len(gap) == n_sets and np.isfinite(gap["gap_overall_N"]).all()
+    # the standard row of the comparison is the study's EigenNail validation
+    summary = pd.read_parquet(study / "summary.parquet").set_index(["subject", "finger", "led"])
+    std = table[table["registration"] == "75_rgb"].set_index(["subject", "finger", "led"])
+    np.testing.assert_allclose(std["eigennail_rms_overall_N"].sort_index(),
+                               summary["eigennail_rms_overall_N"].sort_index())
+    assert (study / "figures" / "registrations.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (study / "registrations.csv").read_text().startswith("subject,finger,led,registration")
+
+
+ALL_REGISTRATIONS = ("50_rgb", "25_rgb", "15_rgb", "6_rgb", "75_gray", "75_red", "75_green", "75_blue", "sides_rgb",
+                     "rigid", "harris", "canny", "convert_sides", "oracle")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ALL_REGISTRATIONS)
+def test_every_variant_and_method_runs_through_its_stages(mini_run, tmp_path, name):
+    """Each registration the schema accepts, through the stage functions of its rules on one
+    mini data set: registration, RGB textures in its frame, its registration error both ways
+    and EigenNail on the green pixels (the crash of single-channel variants is gone)."""
+    from fingernail import vocab
+    from fingernail.io.atomic import read_parquet_summary
+    from fingernail.registration.textures import load_textures
+    from fingernail.workflow import evaluate, register
+
+    sid = "S01/index_white"
+    raw, res, truth = (mini_run / d / sid for d in ("data/raw", "results", "data/truth"))
+    out = tmp_path
+    std_reg = res / "registration" / "75_rgb.parquet"
+    frame = vocab.frame_variant(name)
+    aam = res / "aam" / f"{frame}.npz"
+    if vocab.is_variant(name):
+        register.smooth_contours(str(res / "annotations"), name, str(out / "landmarks.parquet"),
+                                 "smoothing_spline", 6.0, str(raw))
+        aam = out / "aam.npz"
+        register.build_model(str(raw), str(out / "landmarks.parquet"), name, str(aam))
+        register.register_images(str(raw), str(res / "forces.parquet"), str(out / "landmarks.parquet"), str(aam),
+                                 str(truth), str(out / "reg.parquet"), name, 7, True, progress=False)
+    elif name in vocab.PRIOR_METHODS:
+        register.register_by_prior_method(name, str(raw), str(res / "forces.parquet"),
+                                          str(res / "landmarks" / "75_rgb.parquet"), str(out / "reg.parquet"), 7,
+                                          progress=False)
+    elif name == "convert_sides":
+        if not aam.exists():  # the mini config may not build the Sides AAM
+            register.smooth_contours(str(res / "annotations"), "sides_rgb", str(out / "lm_sides.parquet"),
+                                     "smoothing_spline", 6.0, str(raw))
+            aam = out / "aam.npz"
+            register.build_model(str(raw), str(out / "lm_sides.parquet"), "sides_rgb", str(aam))
+        register.convert_registration(str(std_reg), str(out / "reg.parquet"))
+    else:
+        register.register_oracle(str(res / "forces.parquet"), str(truth), str(out / "reg.parquet"))
+    reg = pd.read_parquet(out / "reg.parquet")
+    forces = pd.read_parquet(res / "forces.parquet")
+    assert reg["image"].tolist() == forces["image"].tolist()  # every image, none dropped
+    register.extract_textures(str(raw), str(out / "reg.parquet"), str(aam), str(res / "forces.parquet"),
+                              str(out / "tex.npz"), name)
+    tex = load_textures(out / "tex.npz")
+    assert str(tex["channel"]) == "rgb" and tex["textures"].shape[1] == 3 * int(tex["n_pixels"])
+    standard_way = vocab.is_variant(name)
+    summary = evaluate.compute_registration_error(
+        str(out / "tex.npz"), str(out / "reg.parquet"), str(out / "regerror.parquet"), str(truth),
+        registration=name, standard_registration_path=str(std_reg) if standard_way else None,
+        session_dir=str(raw), aam_path=str(aam))
+    assert summary["regerror_channel"] == vocab.registration_channel(name)
+    assert np.isfinite(summary["regerror_rms"]) and np.isfinite(summary["landmark_rms_median_px"])
+    assert np.isfinite(summary.get("regerror_standard_rms", np.nan)) == standard_way
+    if name == "oracle":  # the true contours, resampled: the best registration there is
+        std = read_parquet_summary(res / "regerror" / "75_rgb.parquet")
+        assert summary["landmark_rms_median_px"] < min(0.3, std["landmark_rms_median_px"])
+    val = evaluate.validate_model("eigennail", name, str(out / "tex.npz"), str(out / "val.parquet"),
+                                  str(out / "model.npz"), 7, sid, n_splits=5, progress=False)
+    assert np.isfinite(val["rms_overall_N"]) and val["n_features"] == int(tex["n_pixels"])

@@ -114,6 +114,9 @@ properties:
         items:
           enum: [eigennail, lsm, shape_params, texture_params, appearance_params, pls, fixed_crop]
         default: [eigennail]
+      conversion_interpolation:
+        enum: [linear, spline, smoothing_spline]
+        default: linear
       prior_methods:
         type: object
         additionalProperties: false

@@ -123,8 +123,12 @@ def load_features(spec: "ModelSpec", variant: str, textures_path: str, *, regist
                                  "AAM; the AAM (aam_path) is needed to project them")
             tex_row = {int(k): i for i, k in enumerate(numbers)}
             rows = [tex_row[int(k)] for k in reg.loc[later, "image"]]  # same order as reg[later]
-            proj = project_parameters(AAM.load(aam_path), np.stack(landmark_points(reg[later], "landmarks")),
-                                      np.asarray(tex["textures"][rows], np.float64))
+            aam = AAM.load(aam_path)
+            # the textures are stored RGB; the AAM's texture model is in its own channel
+            g = select_channel(np.asarray(tex["textures"][rows]), str(tex["channel"]), int(tex["n_pixels"]),
+                               aam.channel)
+            proj = project_parameters(aam, np.stack(landmark_points(reg[later], "landmarks")),
+                                      np.asarray(g, np.float64))
             reg = reg.copy()
             reg.loc[later, spec.parameter] = pd.Series(list(proj[spec.parameter]), index=reg.index[later])
         x = aam_parameter_features(reg[["image", spec.parameter]], spec.parameter, numbers,

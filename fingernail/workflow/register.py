@@ -196,10 +196,11 @@ def register_by_prior_method(method: str, session_dir: str, forces_path: str, la
     table = method_table(numbers, lm, int(landmarks["n_finger"].iloc[0]), method, fits["converged"].to_numpy(),
                          [numbers[t]], fits.drop(columns=["landmarks", "converged"]))
     failed = table.loc[~table["converged"], "image"]
-    log.info("%s %s: template %06d.png; %d of %d images registered, %d failed (kept with the template's "
-             "pose, flagged converged = False)%s", session.id, method, numbers[t], len(table) - len(failed),
-             len(table), len(failed), (": " + ", ".join(f"{k:06d}.png" for k in failed[:20])
-                                        + (" …" if len(failed) > 20 else "")) if len(failed) else "")
+    shown = ", ".join(f"{k:06d}.png" for k in failed[:20]) + (" …" if len(failed) > 20 else "")
+    log.info("%s %s: template %06d.png; %d of %d images registered%s", session.id, method, numbers[t],
+             len(table) - len(failed), len(table),
+             f"; {len(failed)} failed, kept with the template's pose and flagged converged = False: {shown}"
+             if len(failed) else "")
     write_parquet(out_path, table)
     return table
 
