@@ -190,6 +190,7 @@ def test_groups_labels_and_order():
                                          "convert_sides", "harris", "oracle"]
     assert registration_group("25_rgb") == "point density" and registration_group("75_green") == "colour channel"
     assert registration_group("convert_sides") == "shape" and registration_group("50_gray") == "other variants"
+    assert registration_group("oracle") == "oracle" and registration_group("canny") == "methods"
     assert registration_label("sides_rgb") == "Register Sides" and registration_label("canny") == "Canny + RANSAC"
 
 

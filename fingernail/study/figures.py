@@ -225,8 +225,9 @@ def figure_registrations(table: pd.DataFrame, path: str | os.PathLike[str], mode
             ax.axvline(e + 0.5, color="0.6", lw=0.8, ls="--")
     axes[-1].set_xticks(x, labels["label"].tolist(), rotation=40, ha="right")
     n = int(stats_["n"].max()) if len(stats_) else 0
-    fig.suptitle(f"Registrations compared: mean ± {confidence:.0%} CI across data sets (up to n={n})")
-    handles = [plt.Rectangle((0, 0), 1, 1, color=colours[g]) for g in GROUPS if g in set(labels["group"])]
-    fig.legend(handles, [g for g in GROUPS if g in set(labels["group"])], loc="upper right", fontsize=8, ncol=3)
-    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    fig.suptitle(f"Registrations compared: mean ± {confidence:.0%} CI across data sets (up to n={n})", y=0.995)
+    present = [g for g in GROUPS if g in set(labels["group"])]
+    fig.legend([plt.Rectangle((0, 0), 1, 1, color=colours[g]) for g in present], present, loc="upper center",
+               bbox_to_anchor=(0.5, 0.965), fontsize=8, ncol=len(present), frameon=False)
+    fig.tight_layout(rect=(0, 0, 1, 0.935))
     write_figure(path, fig, dpi=120, tight=False)

@@ -19,7 +19,7 @@ from fingernail.io.paths import SessionId
 from fingernail.study.summary import DIRECTION_LABELS, KEY_COLUMNS, mean_ci
 from fingernail.vocab import STANDARD_VARIANT, Variant, is_variant
 
-GROUPS = ("standard", "point density", "colour channel", "shape", "other variants", "methods")
+GROUPS = ("standard", "point density", "colour channel", "shape", "other variants", "methods", "oracle")
 """Registration groups in the order they are drawn."""
 METHOD_LABELS = {"rigid": "scaled rigid body", "harris": "Harris + RANSAC", "canny": "Canny + RANSAC",
                  "convert_sides": "Convert Sides", "oracle": "oracle (truth)"}
@@ -35,6 +35,8 @@ def registration_group(name: str) -> str:
         return "standard"
     if name == "convert_sides":
         return "shape"
+    if name == "oracle":
+        return "oracle"
     if not is_variant(name):
         return "methods"
     v = Variant.parse(name)
