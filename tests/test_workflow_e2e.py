@@ -1,6 +1,7 @@
 """The whole workflow, end to end, on the CI study (config/mini.yaml) in a temporary
 directory: simulated rig -> ingest -> registration -> validation -> study summary."""
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -17,7 +18,10 @@ REPO = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="module")
 def mini_run(tmp_path_factory):
-    work = tmp_path_factory.mktemp("mini")
+    # FINGERNAIL_MINI_RUN=<dir> reuses (and brings up to date) a mini study run there, for
+    # quick iterations on these tests; CI always runs the study afresh in a temporary directory
+    reuse = os.environ.get("FINGERNAIL_MINI_RUN")
+    work = Path(reuse) if reuse else tmp_path_factory.mktemp("mini")
     r = subprocess.run(
         [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(work),
          "--configfile", str(REPO / "config" / "mini.yaml"), "-j2", "--quiet", "rules"],
