@@ -119,10 +119,9 @@ def has_truth(session):
     return SIMULATE or os.path.isdir(f"{DATA}/truth/{session.subject}/{session.finger}_{session.led}")
 
 
-def registrations(session=None):
-    """The study's registrations: the variants, then the methods (the oracle only where the
-    session has truth)."""
-    return list(VARIANTS) + [m for m in METHODS if m != "oracle" or session is None or has_truth(session)]
+def registrations():
+    """The study's registrations: the variants, then the methods."""
+    return list(VARIANTS) + list(METHODS)
 
 
 def models_for(registration):
@@ -214,12 +213,12 @@ def get_summary_inputs(wildcards):
         files[name] = session_targets(res(f"{name}/{{variant}}.parquet"), variant=STANDARD)
     files["sessions"] = session_targets(raw("session.json"))
     for r in registrations():
-        ids = registration_sessions(r)
-        files[f"reg_{r}"] = [res("registration/{variant}.parquet").format(**session_wildcards(s), variant=r) for s in ids]
-        files[f"regerror_{r}"] = [res("regerror/{variant}.parquet").format(**session_wildcards(s), variant=r) for s in ids]
+        sets = [dict(session_wildcards(s), variant=r) for s in registration_sessions(r)]
+        files[f"reg_{r}"] = [res("registration/{variant}.parquet").format(**w) for w in sets]
+        files[f"regerror_{r}"] = [res("regerror/{variant}.parquet").format(**w) for w in sets]
         for m in models_for(r):
-            files[f"validation_{r}_{m}"] = [res("validation/{model}/{variant}.parquet").format(
-                **session_wildcards(s), model=m, variant=r) for s in ids]
+            files[f"validation_{r}_{m}"] = [res("validation/{model}/{variant}.parquet").format(**w, model=m)
+                                            for w in sets]
     return files
 
 

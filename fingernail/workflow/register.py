@@ -212,7 +212,8 @@ def convert_registration(registration_path: str, out_path: str, points: str = "s
     reg = pd.read_parquet(registration_path, columns=["image", "landmarks", "n_finger", "converged", "training"])
     numbers = reg["image"].astype(int).tolist()
     lm, n_finger, _ = convert_landmarks(np.stack(landmark_points(reg, "landmarks")), int(reg["n_finger"].iloc[0]),
-                                        points, interpolation, names=[f"{registration_path}: image {k}" for k in numbers])
+                                        points, interpolation,
+                                        names=[f"{registration_path}: image {k}" for k in numbers])
     table = method_table(numbers, lm, n_finger, f"convert_{points}", reg["converged"].to_numpy(),
                          reg.loc[reg["training"], "image"].astype(int).tolist())
     write_parquet(out_path, table)
