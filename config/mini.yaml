@@ -25,7 +25,7 @@ analysis:
   variants: [75_rgb, sides_rgb]
   # registrations without an AAM of their own: prior methods (§3.2.1), Convert Sides (§3.7),
   # the ground-truth oracle (simulated sessions only)
-  registration_methods: [harris, convert_sides, oracle]
+  registration_methods: [rigid, convert_sides, oracle]
   # models validated on every registration but the standard (which gets all of `models`)
   variant_models: [eigennail]
   # force models validated on each variant (fingernail.models.MODELS)
