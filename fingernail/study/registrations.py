@@ -132,7 +132,7 @@ def oracle_gap(table: pd.DataFrame, model: str = "eigennail", standard: str = st
         return pd.DataFrame(columns=[*KEY_COLUMNS])
     a = table[table["registration"] == standard].set_index(list(KEY_COLUMNS))[cols]
     o = table[table["registration"] == "oracle"].set_index(list(KEY_COLUMNS))[cols]
-    both = a.join(o, lsuffix="_aam", rsuffix="_oracle", how="inner")
+    both = a.add_suffix("_aam").join(o.add_suffix("_oracle"), how="inner")
     for d in DIRECTION_LABELS:
         c = f"{model}_rms_{d}_N"
         both[f"gap_{d}_N"] = both[f"{c}_aam"] - both[f"{c}_oracle"]
