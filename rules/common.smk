@@ -33,6 +33,8 @@ SUMMARY_FILES = ("summary.parquet", "models.parquet", "reduction.parquet", "obse
                  "figures/observability.png", "figures/registrations.png")
 # the study summary is made for the standard model when it is configured, else the first
 STANDARD = str(vocab.STANDARD_VARIANT) if str(vocab.STANDARD_VARIANT) in VARIANTS else VARIANTS[0]
+COMPARED_PATTERN = rf"(?!{STANDARD}\b){vocab.registration_pattern()}"
+"""Every registration name but the study's standard one (the compared registrations)."""
 STANDARD_MODEL = str(vocab.STANDARD_VARIANT)
 """The standard 75-point RGB model: the prior methods carry its landmarks, Convert Sides converts
 its registration, and the variants' registration error is computed from it (§3.6)."""

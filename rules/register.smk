@@ -147,6 +147,8 @@ rule register_oracle:
 
 
 rule extract_textures:
+    wildcard_constraints:
+        variant=STANDARD,
     input:
         session=get_session_json,
         images=get_session_images,
@@ -161,3 +163,14 @@ rule extract_textures:
         benchmark_file("extract_textures", "_{variant}")
     script:
         "../scripts/extract_textures.py"
+
+
+# The compared registrations' textures (≈ 0.3 GB per data set each at the default scale, 65 GB
+# for the default study) are temporary: deleted once their registration error and validation
+# are written (`--notemp` keeps them). The standard's stay: timing, reduction, observability
+# and the contribution maps read them too.
+use rule extract_textures as extract_compared_textures with:
+    wildcard_constraints:
+        variant=COMPARED_PATTERN,
+    output:
+        textures=temp(res("textures/{variant}.npz")),
