@@ -165,7 +165,8 @@ def test_convert_landmarks_matches_smoothing_the_contours_directly():
     """Converting a 75-point registration to 25 points = smoothing its contours to 25 points."""
     finger, nail = finger_and_nail()
     std, nf, _ = oracle_landmarks([finger], [nail], "75")
-    conv, nf25, _ = convert_landmarks(std, nf, "25")
+    conv, nf25, _, ok = convert_landmarks(std, nf, "25")
+    assert ok.all()
     direct, _, _ = oracle_landmarks([finger], [nail], "25")
     assert nf25 == 10
     assert np.sqrt(np.mean(np.sum((conv - direct) ** 2, axis=-1))) < 1.5
@@ -179,6 +180,12 @@ def test_convert_names_the_image_that_cannot_be_converted():
     bad[0, nf:] += 500.0  # the nail far outside the finger
     with pytest.raises(DataError, match="000042.png: contours cannot be converted to the sides-point model: nail lies outside"):
         convert_landmarks(np.concatenate([std, bad]), nf, "sides", names=["000041.png", "000042.png"])
+    # a registration method holds instead: the failed image takes its neighbour's landmarks, flagged
+    lm, _, _, ok = convert_landmarks(np.concatenate([std, bad, std]), nf, "sides", hold_failures=True)
+    assert ok.tolist() == [True, False, True]
+    np.testing.assert_array_equal(lm[1], lm[0])
+    with pytest.raises(DataError, match="no image's contours could be converted"):
+        convert_landmarks(bad, nf, "sides", hold_failures=True)
 
 
 # --- the study's registrations table -------------------------------------------------------

@@ -22,17 +22,31 @@ from fingernail.landmarks.contours import ContourError, smooth_landmarks, varian
 
 
 def _smooth_all(fingers: Sequence[np.ndarray], nails: Sequence[np.ndarray], points: str, interpolation: str,
-                names: Sequence[str]) -> tuple[np.ndarray, int, tuple[tuple[int, int], ...]]:
+                names: Sequence[str], hold_failures: bool = False
+                ) -> tuple[np.ndarray, int, tuple[tuple[int, int], ...], np.ndarray]:
     out = np.empty((len(fingers), sum(variant_counts(points)), 2))
+    ok = np.ones(len(fingers), bool)
     segments: tuple[tuple[int, int], ...] = ()
     n_finger = variant_counts(points)[0]
+    problems: list[str] = []
     for i, (finger, nail) in enumerate(zip(fingers, nails)):  # one contour algorithm per image
         try:
             lm = smooth_landmarks(finger, nail, points, interpolation=interpolation)
         except ContourError as exc:
-            raise DataError(names[i], f"contours cannot be converted to the {points}-point model: {exc}") from None
+            if not hold_failures:
+                raise DataError(names[i], f"contours cannot be converted to the {points}-point model: {exc}") from None
+            ok[i] = False
+            problems.append(f"{names[i]}: {exc}")
+            continue
         out[i], segments = lm.points, lm.finger_segments
-    return out, n_finger, segments
+    if not ok.any():
+        raise DataError(names[0] if names else "landmarks", f"no image's contours could be converted to the "
+                        f"{points}-point model: {'; '.join(problems[:3])}")
+    if not ok.all():  # hold: the nearest converted image in capture order (the earlier one on a tie)
+        good = np.flatnonzero(ok)
+        for i in np.flatnonzero(~ok):
+            out[i] = out[good[np.argmin(np.abs(good - i))]]
+    return out, n_finger, segments, ok
 
 
 EXTEND_FRACTION = 0.1
@@ -57,29 +71,40 @@ def extend_ends(polyline: np.ndarray, fraction: float = EXTEND_FRACTION) -> np.n
 
 
 def convert_landmarks(landmarks: np.ndarray, n_finger: int, points: str, interpolation: str = "linear",
-                      names: Sequence[str] | None = None) -> tuple[np.ndarray, int, tuple[tuple[int, int], ...]]:
+                      names: Sequence[str] | None = None, hold_failures: bool = False
+                      ) -> tuple[np.ndarray, int, tuple[tuple[int, int], ...], np.ndarray]:
     """Registered landmarks ``(n, p, 2)`` converted to the point set ``points``.
 
     Each image's finger landmarks (the first ``n_finger``, extended at both ends by
     :func:`extend_ends`) and nail loop are treated as the clicked contours of
     :func:`fingernail.landmarks.contours.smooth_landmarks`.
 
+    Parameters
+    ----------
+    hold_failures
+        An image whose contours cannot be converted (e.g. a finger contour that does not
+        reach past the nail's proximal end, which the Sides model cuts at) raises, or with
+        ``hold_failures`` takes the nearest converted image's landmarks and is marked
+        ``False`` in ``converted``.
+
     Returns
     -------
-    landmarks, n_finger, finger_segments
-        ``(n, p', 2)`` converted landmarks, their finger count and finger polylines.
+    landmarks, n_finger, finger_segments, converted
+        ``(n, p', 2)`` converted landmarks, their finger count, finger polylines and which
+        images were converted (all, unless held).
 
     Raises
     ------
     DataError
-        Naming the image (``names[i]``, else its index) whose contours cannot be converted.
+        Naming the image (``names[i]``, else its index) whose contours cannot be converted,
+        or, when holding, if none can.
     """
     lm = np.asarray(landmarks, np.float64)
     if lm.ndim != 3 or lm.shape[2] != 2 or not 4 <= n_finger <= lm.shape[1] - 4:
         raise ValueError(f"landmarks must be (n, p, 2) with 4 <= n_finger <= p - 4, got {lm.shape}, {n_finger}")
     names = [str(i) for i in range(len(lm))] if names is None else list(names)
     fingers = [extend_ends(f) for f in lm[:, :n_finger]]
-    return _smooth_all(fingers, lm[:, n_finger:], points, interpolation, names)
+    return _smooth_all(fingers, lm[:, n_finger:], points, interpolation, names, hold_failures)
 
 
 def oracle_landmarks(true_finger: Sequence[np.ndarray], true_nail: Sequence[np.ndarray], points: str = "75",
@@ -91,4 +116,4 @@ def oracle_landmarks(true_finger: Sequence[np.ndarray], true_nail: Sequence[np.n
     if len(true_finger) != len(true_nail):
         raise ValueError(f"{len(true_finger)} finger contours but {len(true_nail)} nail contours")
     names = [str(i) for i in range(len(true_finger))] if names is None else list(names)
-    return _smooth_all(true_finger, true_nail, points, "linear", names)
+    return _smooth_all(true_finger, true_nail, points, "linear", names)[:3]

@@ -43,8 +43,13 @@ def standard_way_textures(registration: str, standard_registration_path: str, se
     numbers = reg["image"].astype(int).tolist()
     lm = np.stack(landmark_points(reg, "landmarks"))
     if v.points != STANDARD_VARIANT.points:
-        lm, _, _ = convert_landmarks(lm, int(reg["n_finger"].iloc[0]), v.points, interpolation,
-                                     names=[f"{standard_registration_path}: image {k}" for k in numbers])
+        lm, _, _, ok = convert_landmarks(lm, int(reg["n_finger"].iloc[0]), v.points, interpolation,
+                                         names=[f"{standard_registration_path}: image {k}" for k in numbers],
+                                         hold_failures=True)
+        if not ok.all():
+            log.warning("%d standard contour(s) could not be converted to %s; they hold the nearest converted "
+                        "image's landmarks: %s", int((~ok).sum()), registration,
+                        ", ".join(str(k) for k in np.asarray(numbers)[~ok][:20]))
     model = AAM.load(aam_path)
     session = read_session(session_dir)
     return sample_textures(model, lambda ks: read_images(session, ks), numbers, lm, channel=v.channel), \

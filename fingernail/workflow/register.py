@@ -211,13 +211,18 @@ def convert_registration(registration_path: str, out_path: str, points: str = "s
     ``points`` model with no registration of its own (Convert Sides, §3.7)."""
     reg = pd.read_parquet(registration_path, columns=["image", "landmarks", "n_finger", "converged", "training"])
     numbers = reg["image"].astype(int).tolist()
-    lm, n_finger, _ = convert_landmarks(np.stack(landmark_points(reg, "landmarks")), int(reg["n_finger"].iloc[0]),
-                                        points, interpolation,
-                                        names=[f"{registration_path}: image {k}" for k in numbers])
-    table = method_table(numbers, lm, n_finger, f"convert_{points}", reg["converged"].to_numpy(),
-                         reg.loc[reg["training"], "image"].astype(int).tolist())
+    lm, n_finger, _, ok = convert_landmarks(np.stack(landmark_points(reg, "landmarks")),
+                                            int(reg["n_finger"].iloc[0]), points, interpolation,
+                                            names=[f"{registration_path}: image {k}" for k in numbers],
+                                            hold_failures=True)
+    table = method_table(numbers, lm, n_finger, f"convert_{points}", reg["converged"].to_numpy() & ok,
+                         reg.loc[reg["training"], "image"].astype(int).tolist(),
+                         pd.DataFrame({"converted": ok}))
     write_parquet(out_path, table)
-    log.info("%d registered images converted to the %s model (%s interpolation)", len(table), points, interpolation)
+    held = [k for k, good in zip(numbers, ok) if not good]
+    log.info("%d registered images converted to the %s model (%s interpolation)%s", int(ok.sum()), points,
+             interpolation, f"; {len(held)} could not be and hold the nearest converted image's landmarks, "
+             f"flagged converged = False: {', '.join(f'{k:06d}.png' for k in held[:20])}" if held else "")
     return table
 
 
