@@ -11,6 +11,8 @@ from fingernail import vocab
 from fingernail.io.logs import trajectory_log_name
 from fingernail.io.paths import SessionId
 from fingernail.models import MODELS, get_model
+from fingernail.study.comparisons import BY_NAME as COMPARISON_BY_NAME, available as available_comparisons
+from fingernail.workflow.statistics import CONTROLLER_FILES
 
 DATA = config["data_dir"]
 RESULTS = config["results_dir"]
@@ -46,6 +48,8 @@ wildcard_constraints:
     led="|".join(vocab.LEDS),
     variant=vocab.registration_pattern(),
     model="|".join(MODELS),
+    chapter="[0-9]+",
+    comparison="|".join(COMPARISON_BY_NAME),
 
 
 def raw(name=""):
@@ -177,6 +181,10 @@ def get_model_settings():
     return {name: config["analysis"].get(name, {}) for name in ("lsm", "pls")}
 
 
+AAM_DIAGNOSTICS = {"shape_modes": "shape modes", "texture_modes": "texture modes", "spectra": "eigenvalue spectra",
+                   "registered": "registered sample"}
+"""The AAM diagnostics figures of a data set (§3.4.3–3.4.5), key → label."""
+
 MAPPED_MODELS = [m for m in ("eigennail", "lsm", "texture_params") if m in MODEL_NAMES]
 """Models whose contribution maps are drawn (eq. 4.10, figs 4.15–4.20)."""
 
@@ -229,13 +237,38 @@ def registration_sessions(registration):
     return [s for s in SESSIONS if registration != "oracle" or has_truth(s)]
 
 
+COMPARISONS = available_comparisons(registrations(), MODEL_NAMES, VARIANT_MODELS)
+"""The comparisons of chapters 2–4 this configuration can make (fingernail.study.comparisons)."""
+
+
+def comparison_figure(comparison):
+    return study(f"figures/chapter{comparison.chapter}/{comparison.name}.png")
+
+
+def comparison_caption(name):
+    """What the comparison figure's caption shows (rules/report/comparison.rst)."""
+    c = COMPARISON_BY_NAME[name]
+    return {"title": c.title, "source": c.source, "note": c.note, "chapter": c.chapter}
+
+
+def statistics_targets():
+    """The study's statistics: tables, findings, a figure per comparison, and (simulated rig)
+    the controller characterisation."""
+    files = [study(n) for n in ("table.parquet", "table.csv", "statistics/groups.csv", "statistics/anova.csv",
+                                "statistics/tukey.csv", "findings.md", "reference.csv")]
+    files += [comparison_figure(c) for c in COMPARISONS]
+    if SIMULATE:
+        files.append(f"{RESULTS}/controller/characterisation.csv")
+    return files
+
+
 def get_all_targets(subject=None):
     """Every final artefact of the study, or of one subject (without the study summary).
 
     Every registration gets its registration error and its models' validation; reduction,
     observability, timing and the contribution maps are made for the standard variant.
     """
-    files = session_targets(res("log.parquet"), subject)
+    files = session_targets(res("log.parquet"), subject) + session_targets(res("tracking.parquet"), subject)
     for r in registrations():
         for s in registration_sessions(r):
             if subject is not None and s.subject != subject:
@@ -247,6 +280,8 @@ def get_all_targets(subject=None):
         files += session_targets(res(f"{name}/{{variant}}.parquet"), subject, variant=STANDARD)
     if MAPPED_MODELS:
         files += session_targets(res("figures/contributions_{variant}.png"), subject, variant=STANDARD)
+    for key in AAM_DIAGNOSTICS:
+        files += session_targets(res(f"figures/aam_{{variant}}_{key}.png"), subject, variant=STANDARD)
     if subject is None:
-        files += [study(name) for name in SUMMARY_FILES]
+        files += [study(name) for name in SUMMARY_FILES] + statistics_targets()
     return files

@@ -97,7 +97,9 @@ rule draw_contributions:
     input:
         unpack(get_contribution_inputs),
     output:
-        figure=res("figures/contributions_{variant}.png"),
+        figure=report(res("figures/contributions_{variant}.png"), caption="report/contributions.rst",
+                      category="Chapter 4", subcategory="Contribution maps",
+                      labels={"data set": "{subject}/{finger}_{led}", "registration": "{variant}"}),
     params:
         session=SID,
     log:
@@ -106,3 +108,37 @@ rule draw_contributions:
         benchmark_file("draw_contributions", "_{variant}")
     script:
         "../scripts/draw_contributions.py"
+
+
+rule compute_tracking:
+    input:
+        log=res("log.parquet"),
+    output:
+        tracking=res("tracking.parquet"),
+    params:
+        tracking=config["analysis"]["tracking"],
+    log:
+        log_file("compute_tracking"),
+    script:
+        "../scripts/compute_tracking.py"
+
+
+rule draw_aam_diagnostics:
+    input:
+        aam=res("aam/{variant}.npz"),
+        registration=res("registration/{variant}.parquet"),
+        session=get_session_json,
+        images=get_session_images,
+    output:
+        **{key: report(res(f"figures/aam_{{variant}}_{key}.png"), caption="report/aam_diagnostics.rst",
+                       category="Chapter 3", subcategory="AAM diagnostics",
+                       labels={"data set": "{subject}/{finger}_{led}", "figure": label})
+           for key, label in AAM_DIAGNOSTICS.items()},
+    params:
+        seed=config["study"]["seed"],
+    log:
+        log_file("draw_aam_diagnostics", "_{variant}"),
+    benchmark:
+        benchmark_file("draw_aam_diagnostics", "_{variant}")
+    script:
+        "../scripts/draw_aam_diagnostics.py"

@@ -6,19 +6,24 @@ rule summarize_study:
         unpack(get_summary_inputs),
     output:
         summary=study("summary.parquet"),
-        csv=study("summary.csv"),
+        csv=report(study("summary.csv"), caption="report/summary.rst", category="Study"),
         models=study("models.parquet"),
         reduction=study("reduction.parquet"),
         observability=study("observability.parquet"),
         timing=study("timing.parquet"),
-        figure=study("figures/force_rms.png"),
-        figure_models=study("figures/models.png"),
-        figure_reduction=study("figures/reduction.png"),
-        figure_observability=study("figures/observability.png"),
+        figure=report(study("figures/force_rms.png"), caption="report/force_rms.rst", category="Chapter 3",
+                      subcategory="Force prediction"),
+        figure_models=report(study("figures/models.png"), caption="report/models.rst", category="Chapter 4",
+                             subcategory="Force models"),
+        figure_reduction=report(study("figures/reduction.png"), caption="report/reduction.rst",
+                                category="Chapter 4", subcategory="Data-set size"),
+        figure_observability=report(study("figures/observability.png"), caption="report/observability.rst",
+                                    category="Chapter 4", subcategory="Observability"),
         registrations=study("registrations.parquet"),
         registrations_csv=study("registrations.csv"),
         oracle_gap=study("oracle_gap.parquet"),
-        figure_registrations=study("figures/registrations.png"),
+        figure_registrations=report(study("figures/registrations.png"), caption="report/registrations.rst",
+                                    category="Chapter 3", subcategory="Registrations compared"),
     params:
         sessions=[str(s) for s in SESSIONS],
         models=MODEL_NAMES,
@@ -28,3 +33,66 @@ rule summarize_study:
         "logs/summarize_study/study.log",
     script:
         "../scripts/summarize_study.py"
+
+
+rule compute_statistics:
+    input:
+        summary=study("summary.parquet"),
+        registrations=study("registrations.parquet"),
+        models=study("models.parquet"),
+        reduction=study("reduction.parquet"),
+        observability=study("observability.parquet"),
+        timing=study("timing.parquet"),
+        tracking=session_targets(res("tracking.parquet")),
+    output:
+        table=study("table.parquet"),
+        table_csv=report(study("table.csv"), caption="report/table.rst", category="Study"),
+        groups=study("statistics/groups.parquet"),
+        groups_csv=report(study("statistics/groups.csv"), caption="report/groups.rst", category="Study"),
+        anova=study("statistics/anova.parquet"),
+        anova_csv=report(study("statistics/anova.csv"), caption="report/anova.rst", category="Study"),
+        tukey=study("statistics/tukey.parquet"),
+        tukey_csv=report(study("statistics/tukey.csv"), caption="report/tukey.rst", category="Study"),
+        findings=report(study("findings.md"), caption="report/findings.rst", category="Study"),
+        reference=report(study("reference.csv"), caption="report/reference.rst", category="Study"),
+    params:
+        sessions=[str(s) for s in SESSIONS],
+        comparisons=[c.name for c in COMPARISONS],
+        study_name=config["study"]["name"],
+    log:
+        "logs/compute_statistics/study.log",
+    script:
+        "../scripts/compute_statistics.py"
+
+
+rule draw_comparison:
+    input:
+        table=study("table.parquet"),
+    output:
+        figure=report(study("figures/chapter{chapter}/{comparison}.png"), caption="report/comparison.rst",
+                      category="Chapter {chapter}", subcategory="Comparisons",
+                      labels={"comparison": "{comparison}"}),
+    params:
+        comparison=lambda w: comparison_caption(w.comparison),
+    log:
+        "logs/draw_comparison/{chapter}_{comparison}.log",
+    script:
+        "../scripts/draw_comparison.py"
+
+
+rule characterize_controller:
+    output:
+        table=report(f"{RESULTS}/controller/characterisation.csv", caption="report/controller.rst",
+                     category="Chapter 2", subcategory="Controller"),
+        figures=[report(f"{RESULTS}/controller/{name}", caption="report/controller_figure.rst",
+                        category="Chapter 2", subcategory="Controller", labels={"figure": name})
+                 for name in CONTROLLER_FILES if name.endswith(".png")],
+        tables=[f"{RESULTS}/controller/{name}" for name in CONTROLLER_FILES if name.endswith(".parquet")],
+    params:
+        seed=config["study"]["seed"],
+    log:
+        "logs/characterize_controller/controller.log",
+    benchmark:
+        "benchmarks/characterize_controller/controller.tsv"
+    script:
+        "../scripts/characterize_controller.py"

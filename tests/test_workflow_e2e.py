@@ -240,3 +240,62 @@ def test_every_variant_and_method_runs_through_its_stages(mini_run, tmp_path, na
     val = evaluate.validate_model("eigennail", name, str(out / "tex.npz"), str(out / "val.parquet"),
                                   str(out / "model.npz"), 7, sid, n_splits=5, progress=False)
     assert np.isfinite(val["rms_overall_N"]) and val["n_features"] == int(tex["n_pixels"])
+
+
+def _mini_config():
+    import yaml
+
+    return yaml.safe_load((REPO / "config" / "mini.yaml").read_text())
+
+
+def test_the_study_statistics_state_every_comparison(mini_run):
+    from fingernail.study.comparisons import TABLE_COLUMNS, available
+
+    cfg = _mini_config()["analysis"]
+    comps = available(cfg["variants"] + cfg["registration_methods"], cfg["models"], cfg["variant_models"])
+    assert {"prediction_led", "prediction_model", "prediction_shape", "tracking_force_led"} <= {c.name for c in comps}
+    st = mini_run / "results" / "study"
+    table = pd.read_parquet(st / "table.parquet")
+    assert tuple(table.columns) == TABLE_COLUMNS
+    assert table["value"].notna().all() and table["grid"].notna().all()
+    findings = (st / "findings.md").read_text()
+    anova = pd.read_csv(st / "statistics" / "anova.csv")
+    for c in comps:
+        assert f"**{c.title}**" in findings, c.name
+        assert (st / "figures" / f"chapter{c.chapter}" / f"{c.name}.png").stat().st_size > 10_000, c.name
+    # with 3 subjects × 2 fingers × 2 LEDs every comparison of the mini study is tested
+    assert set(anova["comparison"]) == {c.name for c in comps}
+    tukey = pd.read_csv(st / "statistics" / "tukey.csv")
+    assert tukey["p_adj"].between(0, 1).all()
+    # the force models differ (LSM and the parameter models are far worse than EigenNail)
+    model = anova[(anova.comparison == "prediction_model") & (anova.term == "factor")]
+    assert float(model["p"].iloc[0]) < 0.01
+    for sid in ("S01/index_white", "S03/thumb_green"):
+        tr = pd.read_parquet(mini_run / "results" / sid / "tracking.parquet").iloc[0]
+        assert 0 < tr["force_rms_fz_N"] < 0.2 and 0 < tr["angle_rms_thz_deg"] < 1.0
+    ctrl = pd.read_csv(mini_run / "results" / "controller" / "characterisation.csv")
+    both = ctrl.dropna(subset=["simulated", "dissertation"])
+    assert {"settling_s", "overshoot_pct", "bandwidth_hz", "phase_margin_deg"} <= set(both["measure"])
+
+
+def test_the_report_builds_with_every_entry(mini_run, tmp_path):
+    from fingernail.study.comparisons import available
+
+    report = tmp_path / "report.html"
+    r = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(mini_run),
+                        "--configfile", str(REPO / "config" / "mini.yaml"), "--report", str(report)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, (r.stdout + r.stderr)[-4000:]
+    html = report.read_text(encoding="utf-8")
+    cfg = _mini_config()["analysis"]
+    expected = ["findings.md", "reference.csv", "table.csv", "anova.csv", "tukey.csv", "groups.csv",
+                "summary.csv", "force_rms.png", "models.png", "registrations.png", "characterisation.csv",
+                "steps.png", "bode_force.png", "contributions_75_rgb.png", "aam_75_rgb_shape_modes.png"]
+    expected += [f"{c.name}.png" for c in available(cfg["variants"] + cfg["registration_methods"], cfg["models"],
+                                                     cfg["variant_models"])]
+    missing = [e for e in expected if e not in html]
+    assert not missing, missing
+    for category in ("Chapter 2", "Chapter 3", "Chapter 4", "Study"):
+        assert category in html
+    # captions are rendered (the comparison's title comes from its parameters)
+    assert "EigenNail force RMS by LED" in html and "{{" not in html.split("<script", 1)[0]

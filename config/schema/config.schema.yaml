@@ -117,6 +117,14 @@ properties:
       conversion_interpolation:
         enum: [linear, spline, smoothing_spline]
         default: linear
+      tracking:
+        description: rig tracking RMS (§2.5.2) leaves out these windows around faults and restarts
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          pre_fault_s: {type: number, minimum: 0, default: 0.5}
+          settle_s: {type: number, minimum: 0, default: 0.5}
       prior_methods:
         type: object
         additionalProperties: false

@@ -231,3 +231,58 @@ def figure_registrations(table: pd.DataFrame, path: str | os.PathLike[str], mode
                bbox_to_anchor=(0.5, 0.965), fontsize=8, ncol=len(present), frameon=False)
     fig.tight_layout(rect=(0, 0, 1, 0.935))
     write_figure(path, fig, dpi=120, tight=False)
+
+
+def figure_comparison(result, path: str | os.PathLike[str]) -> None:
+    """One comparison (:class:`fingernail.study.comparisons.ComparisonResult`): cell means
+    ± 95 % CI, the homogeneous groups (Tukey, α = 0.05) as letters over the bars, and the
+    ANOVA's F and p in the title — the dissertation's figs 2.16–2.25, 3.18–3.25, 4.6–4.14."""
+    from fingernail.study.comparisons import MEASURES, level_label
+    from fingernail.study.stats import ALL
+
+    c = result.comparison
+    desc, unit = MEASURES.get(c.measure, (c.measure, ""))
+    strata = list(result.strata.items())
+    split = len(strata) > 1 or strata[0][0] is not None
+    fig, axes = plt.subplots(1, len(strata), figsize=(max(4.0, 2.2 + 3.2 * len(strata)) if split else 7.5, 4.2),
+                             squeeze=False)
+    for ax, (stratum, r) in zip(axes[0], strata):
+        cells = r.groups[r.groups["scope"] == "cell"]
+        levels = list(dict.fromkeys(cells["factor"]))
+        bys = [b for b in dict.fromkeys(cells["by"])]
+        width = 0.8 / max(len(levels), 1)
+        x = np.arange(len(bys))
+        colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+        heights = (cells["mean"] + cells["ci"].fillna(0)).to_numpy(float)
+        top = float(np.nanmax(heights)) if np.isfinite(heights).any() else 1.0
+        if not len(cells):
+            ax.text(0.5, 0.5, f"no data ({r.design})", ha="center", va="center", transform=ax.transAxes)
+        for li, lv in enumerate(levels):
+            sel = cells[cells["factor"] == lv].set_index("by").reindex(bys)
+            xs = x + (li - (len(levels) - 1) / 2) * width
+            means = sel["mean"].to_numpy(float)
+            ci = sel["ci"].to_numpy(float)
+            ax.bar(xs, means, width, yerr=np.where(np.isfinite(ci), ci, 0.0), capsize=3,
+                   color=colours[li % len(colours)], label=f"{level_label(c.factor, lv)}")
+            for xi, m, h, letters in zip(xs, means, ci, sel["letters"].fillna("")):
+                if letters and np.isfinite(m):
+                    ax.text(xi, m + (h if np.isfinite(h) else 0) + 0.02 * top, letters, ha="center", va="bottom",
+                            fontsize=8)
+        if bys != [ALL]:
+            ax.set_xticks(x, [level_label(c.by, b) for b in bys])
+            ax.set_xlabel(c.by.replace("_", " "))
+        else:
+            ax.set_xticks([])
+        ax.set_ylim(0, top * 1.18 if np.isfinite(top) and top > 0 else 1)
+        stat = (f"F = {r.F('factor'):.2f}, p = {r.p('factor'):.3g}" if r.tested else r.design)
+        head = f"{level_label(c.by, stratum)}: " if stratum is not None else ""
+        ax.set_title(f"{head}{stat}", fontsize=9)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0, 0].set_ylabel(f"{desc}" + (f" [{unit}]" if unit else ""), fontsize=9)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=max(1, min(len(labels), 6)), fontsize=8, frameon=False,
+               bbox_to_anchor=(0.5, 0.93))
+    fig.suptitle(f"{c.title} ({c.source}) — mean ± 95 % CI; bars sharing a letter do not differ (Tukey HSD)",
+                 fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 0.86))
+    write_figure(path, fig)
