@@ -186,7 +186,9 @@ def _long(df: pd.DataFrame, ids: Mapping[str, Any], values: Mapping[str, tuple[s
         part["direction"] = direction
         part["measure"] = measure
         part["value"] = pd.to_numeric(df[col], errors="coerce").astype(np.float64)
-        parts.append(part)
+        # a wide table's empty cell is a measure not taken at that level (e.g. a model run on
+        # the standard registration only): it has no row
+        parts.append(part[part["value"].notna()])
     return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=TABLE_COLUMNS)
 
 
