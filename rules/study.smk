@@ -44,6 +44,7 @@ rule compute_statistics:
         observability=study("observability.parquet"),
         timing=study("timing.parquet"),
         tracking=session_targets(res("tracking.parquet")),
+        controller=[f"{RESULTS}/controller/characterisation.csv"] if SIMULATE else [],
     output:
         table=study("table.parquet"),
         table_csv=report(study("table.csv"), caption="report/table.rst", category="Study"),

@@ -8,4 +8,5 @@ with rule_logging(sm.log[0]):
     i = sm.input
     study_files = {k: i[k] for k in ("summary", "registrations", "models", "reduction", "observability", "timing")}
     compute_statistics(study_files, sm.params.sessions, list(i.tracking), sm.params.comparisons,
-                       dict(sm.output.items()), study_name=sm.params.study_name)
+                       dict(sm.output.items()), study_name=sm.params.study_name,
+                       controller=i.controller[0] if i.controller else None)

@@ -276,6 +276,7 @@ def test_the_study_statistics_state_every_comparison(mini_run):
     ctrl = pd.read_csv(mini_run / "results" / "controller" / "characterisation.csv")
     both = ctrl.dropna(subset=["simulated", "dissertation"])
     assert {"settling_s", "overshoot_pct", "bandwidth_hz", "phase_margin_deg"} <= set(both["measure"])
+    assert "## The controller" in findings and "| step_fz | settling_s (s) |" in findings
 
 
 def test_the_report_builds_with_every_entry(mini_run, tmp_path):

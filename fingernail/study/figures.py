@@ -267,7 +267,7 @@ def figure_comparison(result, path: str | os.PathLike[str]) -> None:
             for xi, m, h, letters in zip(xs, means, ci, sel["letters"].fillna("")):
                 if letters and np.isfinite(m):
                     ax.text(xi, m + (h if np.isfinite(h) else 0) + 0.02 * top, letters, ha="center", va="bottom",
-                            fontsize=8)
+                            fontsize=8 if len(cells) <= 12 else 6, rotation=0 if len(letters) <= 3 else 90)
         if bys != [ALL]:
             ax.set_xticks(x, [level_label(c.by, b) for b in bys])
             ax.set_xlabel(c.by.replace("_", " "))

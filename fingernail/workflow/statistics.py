@@ -75,8 +75,22 @@ def reference_table(results: Sequence[ComparisonResult]) -> pd.DataFrame:
         [c if c not in ("value", "ci") else {"value": "dissertation", "ci": "dissertation_ci"}[c] for c in cols]]
 
 
+def controller_markdown(controller: pd.DataFrame) -> list[str]:
+    """The controller characterisation's headline rows beside the dissertation's, as Markdown."""
+    keep = controller[controller["measure"].isin(("settling_s", "overshoot_pct", "bandwidth_hz", "phase_margin_deg",
+                                                  "gain_margin", "force_error_N"))
+                      & controller["simulated"].notna() & controller["dissertation"].notna()]
+    lines = ["## The controller (simulated rig, Table 2.2's gains) beside the dissertation", "",
+             "Step tests, rotating shear (RMS here; the dissertation's bounds may be maxima) and the "
+             "closed-loop sweeps (`results/controller/characterisation.csv` has every row and note).", "",
+             "| test / direction | measure | simulated | dissertation | source |", "|---|---|---|---|---|"]
+    for r in keep.itertuples():
+        lines.append(f"| {r.group} | {r.measure} ({r.unit}) | {r.simulated:.3g} | {r.dissertation:.3g} | {r.source} |")
+    return lines + [""]
+
+
 def findings_markdown(results: Sequence[ComparisonResult], reference: pd.DataFrame, n_datasets: int,
-                      n_subjects: int, study_name: str) -> str:
+                      n_subjects: int, study_name: str, controller: pd.DataFrame | None = None) -> str:
     """``findings.md``: each comparison's conclusion in one line, by chapter, and the table of
     headline figures beside the dissertation's."""
     lines = [f"# Findings — study `{study_name}`", "",
@@ -92,6 +106,8 @@ def findings_markdown(results: Sequence[ComparisonResult], reference: pd.DataFra
                     f" *({r.comparison.source})*"
                 lines.append(f"- {conclusion(r)}{note}")
         lines.append("")
+    if controller is not None and len(controller):
+        lines += controller_markdown(controller)
     lines += ["## This study beside the dissertation (for reference only)", "",
               "Simulated subjects: the numbers are whatever honest measurement on the simulator gives; the "
               "dissertation's are its real subjects'. Nothing is tuned to match.", ""]
@@ -108,8 +124,8 @@ def findings_markdown(results: Sequence[ComparisonResult], reference: pd.DataFra
 
 
 def compute_statistics(study_files: Mapping[str, str], session_ids: Sequence[str], tracking: Sequence[str],
-                       comparisons: Sequence[str], outputs: Mapping[str, str], study_name: str = "study") -> \
-        list[ComparisonResult]:
+                       comparisons: Sequence[str], outputs: Mapping[str, str], study_name: str = "study",
+                       controller: str | None = None) -> list[ComparisonResult]:
     """Rule compute_statistics.
 
     ``study_files`` names the study tables of ``summarize_study`` (``summary``,
@@ -117,7 +133,8 @@ def compute_statistics(study_files: Mapping[str, str], session_ids: Sequence[str
     lists each data set's tracking table in the order of ``session_ids``; ``comparisons`` the
     comparisons to make (:data:`fingernail.study.comparisons.COMPARISONS` names).
     ``outputs``: ``table`` (+ ``table_csv``), ``groups``, ``anova``, ``tukey`` (+ ``_csv``
-    each), ``findings`` and ``reference``.
+    each), ``findings`` and ``reference``. ``controller`` (the characterisation table, when the
+    rig is simulated) adds its headline rows to ``findings.md``.
     """
     summary = pd.read_parquet(study_files["summary"])
     table = study_table(pd.read_parquet(study_files["registrations"]), pd.read_parquet(study_files["models"]),
@@ -135,7 +152,8 @@ def compute_statistics(study_files: Mapping[str, str], session_ids: Sequence[str
         write_csv(outputs[f"{key}_csv"], df)
     ref = reference_table(results)
     write_csv(outputs["reference"], ref)
-    text = findings_markdown(results, ref, len(summary), summary["subject"].nunique(), study_name)
+    ctrl = pd.read_csv(controller) if controller else None
+    text = findings_markdown(results, ref, len(summary), summary["subject"].nunique(), study_name, ctrl)
     with atomic_path(outputs["findings"], suffix=".md") as tmp:
         Path(tmp).write_text(text, encoding="utf-8")
     log.info("findings:\n%s", text)
