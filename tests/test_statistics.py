@@ -206,8 +206,10 @@ def _table(**kw):
 
 def test_study_table_is_tidy_with_every_factor():
     t = _table()
-    assert list(t.columns) == ["subject", "finger", "led", "grid", "n_images", "registration", "model",
-                               "size_fraction", "direction", "measure", "value"]
+    assert list(t.columns) == ["subject", "finger", "led", "grid", "n_images", "registration", "registration_group",
+                               "model", "size_fraction", "direction", "measure", "value"]
+    groups = t.dropna(subset=["registration"]).groupby("registration")["registration_group"].first().to_dict()
+    assert groups == {"75_rgb": "standard", "6_rgb": "point density", "rigid": "methods"}
     force = t[t.measure == "force_rms_N"]
     # 16 data sets × (2 models on the standard + 2 compared registrations) × 4 directions
     assert len(force) == 16 * 4 * 4

@@ -3,7 +3,7 @@ tests, and its conclusion in one line.
 
 :func:`study_table` stacks the study artefacts into one tidy table — one row per data set ×
 analysis level × measure, every factor a column (subject, finger, LED, grid, number of
-images, registration, model, size fraction, direction). Each :class:`Comparison` names a
+images, registration and its group, model, size fraction, direction). Each :class:`Comparison` names a
 measure, the rows it uses and the factor it compares; :func:`run_comparison` tests it with
 :func:`fingernail.study.stats.anova_tukey` and :func:`conclusion` states the result.
 """
@@ -19,12 +19,12 @@ import pandas as pd
 
 from fingernail import vocab
 from fingernail.models import MODELS, get_model
-from fingernail.study.registrations import registration_label
+from fingernail.study.registrations import registration_group, registration_label
 from fingernail.study.stats import ALL, ALPHA, AnovaTukey, anova_tukey
 
 STANDARD = str(vocab.STANDARD_VARIANT)
-FACTOR_COLUMNS = ("subject", "finger", "led", "grid", "n_images", "registration", "model", "size_fraction",
-                  "direction")
+FACTOR_COLUMNS = ("subject", "finger", "led", "grid", "n_images", "registration", "registration_group", "model",
+                  "size_fraction", "direction")
 TABLE_COLUMNS = (*FACTOR_COLUMNS, "measure", "value")
 FORCE_DIRECTIONS = ("fx", "fy", "fz")
 ANGLE_DIRECTIONS = ("thx", "thy", "thz")
@@ -257,6 +257,8 @@ def study_table(registrations: pd.DataFrame, models: pd.DataFrame, reduction: pd
     if datasets is not None and len(datasets):
         table = table.merge(datasets[["subject", "finger", "led", "grid", "n_images"]], on=["subject", "finger", "led"],
                             how="left")
+    table["registration_group"] = [registration_group(r) if isinstance(r, str) else None
+                                   for r in table["registration"]]
     for c in TABLE_COLUMNS:
         if c not in table:
             table[c] = None
