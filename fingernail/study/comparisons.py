@@ -374,9 +374,9 @@ def _homogeneous(groups: pd.DataFrame, factor: str) -> str:
 
 def _designs(result: ComparisonResult) -> str:
     ds = list(dict.fromkeys(r.design for r in result.strata.values()))
-    n = max((int(r.groups["n"].max()) if len(r.groups) else 0) for r in result.strata.values()) if result.strata \
-        else 0
-    return f"{'; '.join(ds)}, up to {n} data sets per group"
+    cells = [r.groups[r.groups["scope"] == "cell"] for r in result.strata.values()]
+    n = max((int(c["n"].max()) if len(c) else 0) for c in cells) if cells else 0
+    return f"{'; '.join(ds)}, up to {n} data sets per cell"
 
 
 def result_tables(results: Sequence[ComparisonResult]) -> dict[str, pd.DataFrame]:
