@@ -17,9 +17,9 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from fingernail.io.paths import SessionId
+from fingernail.study.stats import mean_ci as stats_mean_ci
 from fingernail.vocab import DIRECTIONS
 
 KEY_COLUMNS = ("subject", "finger", "led")
@@ -111,15 +111,7 @@ def mean_ci(values: Sequence[float] | np.ndarray, confidence: float = 0.95) -> t
 
     The half-width is NaN with fewer than two values (no spread to estimate).
     """
-    v = np.asarray(values, dtype=np.float64)
-    v = v[np.isfinite(v)]
-    n = int(v.size)
-    if n == 0:
-        return float("nan"), float("nan"), 0
-    m = float(v.mean())
-    if n < 2:
-        return m, float("nan"), n
-    half = float(stats.t.ppf(0.5 + confidence / 2, n - 1) * v.std(ddof=1) / np.sqrt(n))
+    m, half, _, n = stats_mean_ci(values, confidence)
     return m, half, n
 
 
