@@ -69,10 +69,9 @@ def reference_table(results: Sequence[ComparisonResult]) -> pd.DataFrame:
                              "study_ci": g.ci, "study_n": g.n})
     ours_df = pd.DataFrame(ours, columns=["comparison", "group", "measure", "study_mean", "study_ci", "study_n"])
     merged = rep.merge(ours_df, on=["comparison", "group", "measure"], how="inner")
-    cols = ["comparison", "group", "measure", "unit", "study_mean", "study_ci", "study_n", "value", "ci", "source",
-            "note"]
-    return merged.rename(columns={"value": "dissertation", "ci": "dissertation_ci"})[
-        [c if c not in ("value", "ci") else {"value": "dissertation", "ci": "dissertation_ci"}[c] for c in cols]]
+    merged = merged.rename(columns={"value": "dissertation", "ci": "dissertation_ci"})
+    return merged[["comparison", "group", "measure", "unit", "study_mean", "study_ci", "study_n", "dissertation",
+                   "dissertation_ci", "source", "note"]]
 
 
 def controller_markdown(controller: pd.DataFrame) -> list[str]:
