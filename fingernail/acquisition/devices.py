@@ -158,3 +158,26 @@ class LedBox(Protocol):
 
     def set_on(self, on: bool) -> None:
         """Switch the box on or off."""
+
+
+@runtime_checkable
+class PoseServo(Protocol):
+    """The MLHD under its own pose controller with no finger on the plate — the device the
+    identification experiments of §2.4.3 run (``B = 1``; arrays ``(n, 6)``, flotor frame)."""
+
+    dt_s: float
+
+    def run_setpoints(self, setpoints: np.ndarray):
+        """Servo through ``setpoints`` ``(n, 6)`` (one per tick); returns a log with at least
+        ``pose`` (measured, ``(n, 6)``) and ``command`` (the wrench sent, ``(n, 6)``)."""
+
+    def hold(self, pose: np.ndarray, settle_s: float = 0.5):
+        """Move to ``pose`` ``(6,)`` and settle; returns ``(measured pose, true pose or None)``."""
+
+
+@runtime_checkable
+class CalibrationCamera(Protocol):
+    """The previously calibrated camera looking at the fiducial tape on the plate (§2.4.3.1)."""
+
+    def capture(self) -> np.ndarray:
+        """One frame ``(H, W, 3)`` of the tape at the flotor's current pose."""

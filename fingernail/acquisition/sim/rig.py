@@ -19,6 +19,7 @@ in the flotor frame.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -29,6 +30,9 @@ from fingernail.acquisition.sim.flotor import ActuatorModel, FlotorParams, SimFl
 from fingernail.acquisition.sim.human import HumanParams, SimSubjects
 from fingernail.acquisition.devices import TickBlock
 from fingernail.acquisition.sim.sensor import CALIBRATION_A1, SensorParams, SimForceSensor
+
+if TYPE_CHECKING:
+    from fingernail.acquisition.sim.hardware import RigHardware
 
 DT_S = 1e-3
 PAD_THICKNESS_M = 5e-3
@@ -57,10 +61,21 @@ class RigParams:
     actuator_gain_error: float = 0.03
     actuator_coupling_error: float = 0.003
     inertial_error_scale: float = 1.0   # true flotor = Table 2.1 ± this × its uncertainty
+    compensator: FlotorParams | None = None   # the model eqs 2.6–2.7 use; None: the nominal Table 2.1
+    compensation: str = "nominal"       # its name in the records: nominal | identified
+    gains_name: str = "table_2_2"       # table_2_2 | tuned
+
+    @property
+    def compensator_model(self) -> FlotorParams:
+        return self.compensator or self.nominal
 
     def as_dict(self) -> dict:
         n = self.nominal
+        c = self.compensator_model
         return {
+            "compensation": self.compensation, "gains_name": self.gains_name,
+            "compensator_model": {"mass_kg": c.mass_kg, "com_m": list(c.com_m), "inertia_kg_m2": list(c.inertia),
+                                  "z_s_m": c.z_s_m},
             "flotor_nominal": {"mass_kg": n.mass_kg, "com_m": list(n.com_m), "inertia_kg_m2": list(n.inertia),
                                "z_s_m": n.z_s_m, "max_force_N": n.max_force_N, "max_torque_Nm": n.max_torque_Nm,
                                "workspace_radius_m": n.workspace_radius_m,
@@ -114,23 +129,30 @@ class SimRig:
     fatigue
         Fatigue 0–1 per lane.
     rng
-        Generator for the rig's hardware errors and all noise.
+        Generator for all noise (and for the hardware when ``hardware`` is None).
     params
         Rig hardware parameters.
+    hardware
+        The rig as built (:class:`~fingernail.acquisition.sim.hardware.RigHardware`, one per
+        study); None draws one from ``rng``.
     """
 
     def __init__(self, finger: str, contacts: list[ContactParams], humans: list[HumanParams],
-                 fatigue: np.ndarray, rng: np.random.Generator, params: RigParams | None = None) -> None:
+                 fatigue: np.ndarray, rng: np.random.Generator, params: RigParams | None = None,
+                 hardware: "RigHardware | None" = None) -> None:
         self.params = params or RigParams()
         B = len(contacts)
         self.B = B
         hw_rng, self.noise_rng, subj_rng = rng.spawn(3)
-        true = perturbed_params(self.params.nominal, hw_rng, self.params.inertial_error_scale)
-        act = ActuatorModel.random(hw_rng, self.params.actuator_gain_error, self.params.actuator_coupling_error)
+        if hardware is None:
+            true = perturbed_params(self.params.nominal, hw_rng, self.params.inertial_error_scale)
+            act = ActuatorModel.random(hw_rng, self.params.actuator_gain_error, self.params.actuator_coupling_error)
+        else:
+            true, act = hardware.flotor, hardware.actuator
         self.true_params = true
         self.flotor = SimFlotor(B, true, act, DT_S)
         self.sensor = SimForceSensor(B, self.params.sensor, DT_S)
-        self.controller = Controller(self.params.nominal, self.params.gains, DT_S)
+        self.controller = Controller(self.params.compensator_model, self.params.gains, DT_S)
         self.subjects = SimSubjects(humans, fatigue, subj_rng, DT_S)
         self.contact_prm = contact_arrays(contacts)
         self._base_mu = (self.contact_prm["mu_s"].copy(), self.contact_prm["mu_k"].copy())

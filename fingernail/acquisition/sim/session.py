@@ -28,6 +28,7 @@ from fingernail.acquisition.sim.devices import SimCamera, SimLedBox
 from fingernail.acquisition.sim.human import fatigue_at, subject_traits
 from fingernail.acquisition.sim.perfusion import Perfusion
 from fingernail.acquisition.sim.pose import FingerMotionParams, PoseParams, PoseProcess, compose, finger_motion_pose
+from fingernail.acquisition.sim.hardware import study_hardware
 from fingernail.acquisition.sim.rig import RigParams, SimRig
 from fingernail.acquisition.sim.subject import make_subject
 from fingernail.acquisition.trajectory import Capture, LaneResult, TrajectoryParams
@@ -178,7 +179,7 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
     contact, human = subject_traits(derive_rng(seed, sid.subject, f"traits/{sid.finger}"), sid.finger)
     fatigue = np.array([fatigue_at(k) for k in range(1, REGION_ORDER_LENGTH + 1)])
     rig = SimRig(sid.finger, [contact] * REGION_ORDER_LENGTH, [human] * REGION_ORDER_LENGTH, fatigue,
-                 derive_rng(seed, str(sid), "rig"), cfg.rig)
+                 derive_rng(seed, str(sid), "rig"), cfg.rig, hardware=study_hardware(seed, cfg.rig))
     camera = SimulatedCaptures(cfg, plan, cfg.camera if cfg.camera is not None else default_camera(), tru)
     finger_frame = ("data frame = sensor frame" if sid.finger == "index" else
                     "rig at 90°: data = R_y(+90°)ᵀ · sensor (data z = flotor +x)")
