@@ -92,6 +92,17 @@ def session_targets(pattern, subject=None, **fixed):
     ]
 
 
+RIG = config.get("simulation", {}).get("rig", {})
+RIG_IDENTIFICATION = f"{RESULTS}/rig/rig.json"
+USES_IDENTIFICATION = SIMULATE and (RIG.get("compensation", "nominal"), RIG.get("gains", "table_2_2")) != (
+    "nominal", "table_2_2")
+
+
+def get_rig_identification(wildcards=None):
+    """``rig.json`` when the simulated rig runs with the identified compensator or tuned gains, else nothing."""
+    return [RIG_IDENTIFICATION] if USES_IDENTIFICATION else []
+
+
 def get_session_json(wildcards):
     return raw("session.json").format(**wildcards)
 

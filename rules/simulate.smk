@@ -5,7 +5,29 @@
 
 if SIMULATE:
 
+    rule identify_rig:
+        """Identify the study's rig (static kinematic, inertial) and tune its gains (§2.4.3, A.2)."""
+        output:
+            rig=RIG_IDENTIFICATION,
+            kinematic=report(f"{RESULTS}/rig/kinematic/calibration_views.png", caption="report/rig.rst",
+                             category="Chapter 2", subcategory="Rig identification"),
+            inertial=report(f"{RESULTS}/rig/inertial/validation.png", caption="report/rig.rst",
+                            category="Chapter 2", subcategory="Rig identification"),
+            tuning=report(f"{RESULTS}/rig/tuning/steps.png", caption="report/rig.rst",
+                          category="Chapter 2", subcategory="Rig identification"),
+        params:
+            seed=config["study"]["seed"],
+            identification=RIG.get("identification", {}),
+        log:
+            "logs/identify_rig/rig.log",
+        benchmark:
+            "benchmarks/identify_rig/rig.tsv"
+        script:
+            "../scripts/identify_rig.py"
+
     rule simulate_session:
+        input:
+            identification=get_rig_identification,
         output:
             session=raw("session.json"),
             logs=[raw(f"logs/{trajectory_log_name(k)}") for k in range(1, vocab.REGION_ORDER_LENGTH + 1)],

@@ -82,6 +82,8 @@ rule draw_comparison:
 
 
 rule characterize_controller:
+    input:
+        identification=get_rig_identification,
     output:
         table=report(f"{RESULTS}/controller/characterisation.csv", caption="report/controller.rst",
                      category="Chapter 2", subcategory="Controller"),
@@ -91,6 +93,7 @@ rule characterize_controller:
         tables=[f"{RESULTS}/controller/{name}" for name in CONTROLLER_FILES if name.endswith(".parquet")],
     params:
         seed=config["study"]["seed"],
+        simulation=config.get("simulation", {}),
     log:
         "logs/characterize_controller/controller.log",
     benchmark:

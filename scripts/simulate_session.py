@@ -7,4 +7,4 @@ sm = snakemake  # noqa: F821 (snakemake is injected by Snakemake)
 with rule_logging(sm.log[0]):
     w = sm.wildcards
     simulate_session(w.subject, w.finger, w.led, sm.params.seed, sm.params.simulation, sm.output.session,
-                     sm.output.truth)
+                     sm.output.truth, identification=sm.input.identification[0] if sm.input.identification else None)

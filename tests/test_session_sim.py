@@ -132,3 +132,18 @@ def test_the_finger_moves_in_the_image_as_the_subject_moves_it(mini):
     assert r > 0.9
     resid = table["tx_px"] + ppm * table["finger_y_mm"]
     assert resid.std() < 0.5 * (ppm * table["finger_y_mm"]).std()
+
+
+def test_the_rig_alone_runs_the_recorded_session(mini):
+    # run_rig_only (controller comparisons) is the same physics as the recorded session
+    from fingernail.acquisition.sim.session import run_rig_only
+
+    root, _ = mini
+    ses = read_session(root / "raw" / "S02" / "thumb_green")
+    alone = run_rig_only(_cfg())
+    assert sorted(alone.trajectory.unique()) == list(range(1, 28))
+    for k, (meta, df) in enumerate(_logs(ses)[:3], start=1):
+        mine = alone[alone.trajectory == k]
+        assert len(mine) == len(df)
+        assert np.allclose(mine["fs_z_N"].to_numpy(), df["fs_z_N"].to_numpy(), atol=1e-3)
+    assert ses.rig["compensation"] == "nominal" and ses.rig["gains_name"] == "table_2_2"

@@ -1,5 +1,6 @@
 """The workflow's configuration schema and a dry run over a fixture data directory."""
 
+import json
 import re
 import subprocess
 import sys
@@ -152,3 +153,25 @@ def test_architecture_names_the_function_of_every_rule_and_scripts_stay_thin():
         assert len(code.splitlines()) <= 25, script
         assert callable(getattr(importlib.import_module(module), name))
     assert sorted(p.name for p in (REPO / "scripts").glob("*.py")) == sorted(s.split("/")[1] for _, s, _ in table)
+
+
+def test_identify_rig_feeds_the_sessions_its_compensator_and_tuned_gains(tmp_path):
+    # the workflow target of the rig identification, then one session on the tuned rig
+    cfg = _load("mini.yaml")
+    cfg["study"]["subjects"] = ["S01"]
+    cfg["simulation"]["rig"] = {"compensation": "identified", "gains": "tuned",
+                                "identification": {"kinematic_poses": 16, "inertial_duration_s": 8,
+                                                   "tuning_evaluations": 4}}
+    path = tmp_path / "study.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    r = _snakemake(tmp_path, "data/raw/S01/index_white/session.json", "-j1", "--configfile", str(path))
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "identify_rig" in r.stdout + r.stderr
+    rig = json.loads((tmp_path / "results/rig/rig.json").read_text())
+    session = json.loads((tmp_path / "data/raw/S01/index_white/session.json").read_text())
+    assert session["rig"]["compensation"] == "identified" and session["rig"]["gains_name"] == "tuned"
+    assert session["rig"]["gains"] == rig["tuned_gains"]
+    assert session["rig"]["compensator_model"]["mass_kg"] == pytest.approx(rig["identified"]["mass_kg"])
+    for name in ("kinematic/parameters.csv", "inertial/parameters.csv", "tuning/tracking.csv", "tuning/gap.csv"):
+        assert (tmp_path / "results/rig" / name).stat().st_size > 0
+    assert "kinematic calibration:" in (tmp_path / "logs/identify_rig/rig.log").read_text()

@@ -59,6 +59,34 @@ properties:
       finger_motion:
         type: boolean
         default: true
+      rig:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          compensation:
+            enum: [nominal, identified]
+            default: nominal
+          gains:
+            enum: [table_2_2, tuned]
+            default: table_2_2
+          identification:
+            type: object
+            additionalProperties: false
+            default: {}
+            properties:
+              kinematic_poses:
+                type: integer
+                minimum: 10
+                default: 120
+              inertial_duration_s:
+                type: number
+                minimum: 5
+                default: 80.0
+              tuning_evaluations:
+                type: integer
+                minimum: 1
+                default: 300
       camera:
         type: object
         additionalProperties: false

@@ -20,7 +20,8 @@ friction μ_s = 1.3) held still by the subject:
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +32,9 @@ from fingernail.acquisition.sim.rig import DT_S, RigParams, SimRig
 from fingernail.acquisition.sim.contact import ContactParams
 from fingernail.acquisition.sim.human import still_subject
 from fingernail.io.atomic import write_figure, write_parquet
+
+if TYPE_CHECKING:
+    from fingernail.acquisition.sim.hardware import RigHardware
 
 BASE_N = np.array([0.0, 0.0, -3.0])
 STEPS = {
@@ -92,9 +96,24 @@ CHUNK_TICKS = 2000
 """Ticks per call of the rig (bounds the memory of a long sweep)."""
 
 
-def _rig(n: int, seed: int) -> SimRig:
-    contact = ContactParams(mu_s=1.3, mu_k=1.0)
-    return SimRig("index", [contact] * n, [still_subject()] * n, np.zeros(n), np.random.default_rng(seed), RigParams())
+NOMINAL_FINGER = ContactParams(mu_s=1.3, mu_k=1.0)
+"""§2.4.4's pad (k_f = 2000 N/m, b_f = 5 N·s/m) with friction high enough never to slip."""
+
+
+@dataclass(frozen=True)
+class RigSetup:
+    """What a characterisation runs on: the rig's settings (gains, compensator, sensor), the
+    finger's pad, and the hardware (None: drawn from the experiment's seed)."""
+
+    params: RigParams = field(default_factory=RigParams)
+    contact: ContactParams = NOMINAL_FINGER
+    hardware: "RigHardware | None" = None
+
+
+def _rig(n: int, seed: int, setup: RigSetup | None = None) -> SimRig:
+    s = setup or RigSetup()
+    return SimRig("index", [s.contact] * n, [still_subject()] * n, np.zeros(n), np.random.default_rng(seed), s.params,
+                  hardware=s.hardware)
 
 
 def _run(rig: SimRig, desired: np.ndarray, angles: np.ndarray | None = None) -> Iterator[TickBlock]:
@@ -105,11 +124,12 @@ def _run(rig: SimRig, desired: np.ndarray, angles: np.ndarray | None = None) -> 
                       None if angles is None else angles[s:s + CHUNK_TICKS])
 
 
-def run_steps(seed: int = 0, t_step: float = 1.0, duration: float = 2.5) -> tuple[pd.DataFrame, pd.DataFrame]:
+def run_steps(seed: int = 0, t_step: float = 1.0, duration: float = 2.5, setup: RigSetup | None = None
+              ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Step experiments: time series (long format) and metrics per step and axis."""
     names = list(STEPS)
     B = len(names)
-    rig = _rig(B, seed)
+    rig = _rig(B, seed, setup)
     n = int(round(duration / DT_S))
     final = np.stack([BASE_N + STEPS[k] for k in names], 1)
     ramp_in = int(0.3 / DT_S)
@@ -150,9 +170,9 @@ def run_steps(seed: int = 0, t_step: float = 1.0, duration: float = 2.5) -> tupl
 
 
 def run_rotating_shear(seed: int = 1, magnitude_N: float = 1.0, omega_rad_s: float = 1.0,
-                       turns: float = 2.0) -> tuple[pd.DataFrame, dict]:
+                       turns: float = 2.0, setup: RigSetup | None = None) -> tuple[pd.DataFrame, dict]:
     """Constant normal force, shear of constant magnitude rotating at ``omega`` (fig. 2.14)."""
-    rig = _rig(1, seed)
+    rig = _rig(1, seed, setup)
     t_in = 1.5
     T = t_in + turns * 2 * np.pi / omega_rad_s
     n = int(round(T / DT_S))
@@ -173,12 +193,12 @@ def run_rotating_shear(seed: int = 1, magnitude_N: float = 1.0, omega_rad_s: flo
     return df, summary
 
 
-def run_sweeps(freqs_hz: np.ndarray | None = None, seed: int = 2) -> pd.DataFrame:
+def run_sweeps(freqs_hz: np.ndarray | None = None, seed: int = 2, setup: RigSetup | None = None) -> pd.DataFrame:
     """Closed-loop frequency response of each direction (§A.3): one lane per (direction, f)."""
     f = np.geomspace(0.1, 100.0, 16) if freqs_hz is None else np.asarray(freqs_hz, float)
     lanes = [(d, fi) for d in DIRECTIONS for fi in f]
     B = len(lanes)
-    rig = _rig(B, seed)
+    rig = _rig(B, seed, setup)
     t_settle = 1.5
     periods = np.array([max(2.0, min(20.0, 2.0 * fi)) for _, fi in lanes])   # ≥ 2 periods
     span = periods / np.array([fi for _, fi in lanes])
@@ -252,7 +272,7 @@ def margins(sweep: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def plot_steps(series: pd.DataFrame, path: Path) -> None:
+def plot_steps(series: pd.DataFrame, path: Path, gains_name: str = "Table 2.2") -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -271,7 +291,7 @@ def plot_steps(series: pd.DataFrame, path: Path) -> None:
                 a.set_ylabel(f"{name} step\nforce [N]")
     for a in axs[-1]:
         a.set_xlabel("time after step [s]")
-    fig.suptitle("Step responses, Table 2.2 gains (simulated rig, index finger)")
+    fig.suptitle(f"Step responses, {gains_name} gains (simulated rig, index finger)")
     write_figure(path, fig)
 
 
@@ -311,13 +331,14 @@ def plot_bode(sweep: pd.DataFrame, marg: pd.DataFrame, directions: tuple[str, ..
     write_figure(path, fig)
 
 
-def characterize(out_dir: str | Path, seed: int = 0, freqs_hz: np.ndarray | None = None) -> dict:
+def characterize(out_dir: str | Path, seed: int = 0, freqs_hz: np.ndarray | None = None,
+                 setup: RigSetup | None = None) -> dict:
     """Run all three experiments; write Parquet + PNG into ``out_dir``; return a summary dict."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    series, steps = run_steps(seed)
-    rot_df, rot = run_rotating_shear(seed + 1)
-    sweep = run_sweeps(freqs_hz, seed + 2)
+    series, steps = run_steps(seed, setup=setup)
+    rot_df, rot = run_rotating_shear(seed + 1, setup=setup)
+    sweep = run_sweeps(freqs_hz, seed + 2, setup=setup)
     marg = margins(sweep)
     write_parquet(out / "step_responses.parquet", series)
     write_parquet(out / "step_metrics.parquet", steps)
@@ -325,7 +346,8 @@ def characterize(out_dir: str | Path, seed: int = 0, freqs_hz: np.ndarray | None
     write_parquet(out / "rotating_shear_summary.parquet", pd.DataFrame([rot]))
     write_parquet(out / "frequency_response.parquet", sweep)
     write_parquet(out / "margins.parquet", marg)
-    plot_steps(series, out / "steps.png")
+    gains = (setup or RigSetup()).params.gains_name
+    plot_steps(series, out / "steps.png", "Table 2.2" if gains == "table_2_2" else gains)
     plot_rotating(rot_df, rot, out / "rotating_shear.png")
     plot_bode(sweep, marg, DIRECTIONS[:3], out / "bode_force.png")
     plot_bode(sweep, marg, DIRECTIONS[3:], out / "bode_angle.png")

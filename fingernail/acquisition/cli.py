@@ -5,6 +5,8 @@ Subcommands::
     fingernail-rig grid --type cartesian|cylindrical [--density full|coarse]
     fingernail-rig session --subject S03 --finger index --led white [--grid cartesian] --seed N --out data/raw
     fingernail-rig characterize --out results/controller
+    fingernail-rig identify kinematic|inertial|all|coverage --out DIR [--study-seed N]
+    fingernail-rig tune --out DIR [--study-seed N]
 """
 
 from __future__ import annotations
@@ -71,6 +73,72 @@ def _characterize(args: argparse.Namespace) -> int:
     return 0
 
 
+def _identify(args: argparse.Namespace) -> int:
+    from fingernail.acquisition.identify.experiments import identify_inertial, identify_kinematic
+    from fingernail.acquisition.identify.rig import IdentificationSettings, identify_rig
+    from fingernail.acquisition.sim.hardware import study_hardware
+
+    out = Path(args.out)
+    hw = study_hardware(args.study_seed)
+    if args.what == "kinematic":
+        k = identify_kinematic(out, hw, args.seed, args.poses, progress=not args.quiet)
+        print(f"static calibration: {k['n_points']} corner points in {k['n_poses']} views, {k['iterations']} "
+              f"Gauss-Newton iterations, residual u {k['residual_u_px']:.3f} / v {k['residual_v_px']:.3f} px")
+        print(f"condition number {k['condition_number']:.0f} (dissertation 53-54); z_s = {k['z_s_mm']:.3f} "
+              f"± {k['z_s_ci95_mm']:.3f} mm (simulated truth {k['z_s_true_mm']:.3f}); "
+              f"{k['n_covered']}/{k['n_parameters']} intervals hold the truth -> {out}")
+    elif args.what == "inertial":
+        i, fit = identify_inertial(out, hw, args.seed, args.duration)
+        print(f"inertial identification over {args.duration:.0f} s: condition number {i['condition_number']:.1f} "
+              f"(dissertation 4.4); {i['n_covered']}/{i['n_parameters']} intervals hold the truth")
+        print(f"mass {fit.table[0]:.4f} ± {1.96 * fit.table_std[0]:.4f} kg (true {hw.flotor.mass_kg:.4f}); "
+              f"validation RMS Fz {i['validation_rms_identified']['Fz']:.3f} N identified vs "
+              f"{i['validation_rms_nominal']['Fz']:.3f} N with Table 2.1 -> {out}")
+    elif args.what == "coverage":
+        from fingernail.acquisition.identify.coverage import coverage_study
+
+        table = coverage_study(out, n_seeds=args.seeds, n_poses=args.poses, duration_s=args.duration,
+                               progress=not args.quiet)
+        for (exp, coils), g in table.groupby(["experiment", "coils"], sort=False):
+            worst = g.groupby("parameter").covered.mean().min()
+            print(f"{exp:9s} ({coils} coils): each parameter's 95 % interval held the truth in >= {worst:.0%} "
+                  f"of {args.seeds} rigs")
+        print(f"-> {out}")
+    else:
+        ident = identify_rig(out, args.study_seed, IdentificationSettings(kinematic_poses=args.poses,
+                                                                          inertial_duration_s=args.duration),
+                             progress=not args.quiet)
+        print(f"identified compensator: m = {ident.compensator.mass_kg:.4f} kg, z_s = "
+              f"{ident.compensator.z_s_m * 1e3:.3f} mm; tuned gains in {out / 'rig.json'}")
+    return 0
+
+
+def _tune(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from fingernail.acquisition.identify.experiments import identify_inertial, identify_kinematic
+    from fingernail.acquisition.identify.inertial import params_from_table
+    from fingernail.acquisition.identify.rig import IdentificationSettings, tune
+    from fingernail.acquisition.identify.tuning import TuningParams
+    from fingernail.acquisition.sim.hardware import study_hardware
+
+    out = Path(args.out)
+    hw = study_hardware(args.study_seed)
+    settings = IdentificationSettings(tuning=TuningParams(max_evaluations=args.evaluations))
+    kin = identify_kinematic(out / "kinematic", hw, settings.seed, settings.kinematic_poses)
+    _, fit = identify_inertial(out / "inertial", hw, settings.seed, settings.inertial_duration_s)
+    identified = replace(params_from_table(fit.table), z_s_m=float(kin["phi"][6]))
+    s, gains = tune(out, hw, identified, args.study_seed, settings, progress=not args.quiet)
+    for name in ("table_2_2", "tuned"):
+        m = s[name]
+        print(f"{name:9s}: slowest 2% settling {m['settling_s']:.3f} s, largest overshoot {m['overshoot_pct']:.0f} %, "
+              f"Fz phase margin {s['phase_margin_deg'][name]['Fz']:.1f} deg")
+    for c, v in s["tracking_force_rms_N"].items():
+        print(f"session force-tracking RMS, {c}: {v:.4f} N")
+    print(f"tuned gains: {gains.as_dict()} -> {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="fingernail-rig",
@@ -116,6 +184,33 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--out", default="results/controller", help="output directory")
     c.add_argument("--seed", type=int, default=0, help="seed of the rig's hardware errors and noise")
     c.set_defaults(func=_characterize)
+
+    i = sub.add_parser("identify", help="identify the rig (static kinematic, inertial) on its simulated hardware",
+                       description="System identification of the study's rig (§2.4.3, appendix A.2). kinematic: "
+                                   "the tape's corners in views at many poses and the 15-parameter Gauss-Newton "
+                                   "(Table A.1); inertial: the 80 s step trajectory and the 10-parameter least "
+                                   "squares (Table 2.1, Table A.2); all: both, the gain tuning and rig.json; "
+                                   "coverage: both on many rigs, how often each 95 % interval holds the truth.")
+    i.add_argument("what", choices=("kinematic", "inertial", "all", "coverage"), help="which identification")
+    i.add_argument("--out", required=True, help="output directory (tables, figures, summary.json)")
+    i.add_argument("--study-seed", type=int, default=20140801, help="the study whose rig is identified")
+    i.add_argument("--seed", type=int, default=0, help="seed of the experiment's noise and poses")
+    i.add_argument("--poses", type=int, default=120, help="calibration views (dissertation: 120)")
+    i.add_argument("--duration", type=float, default=80.0, help="identification trajectory length [s] (80)")
+    i.add_argument("--seeds", type=int, default=20, help="rigs for 'coverage'")
+    i.add_argument("--quiet", action="store_true", help="no progress bar")
+    i.set_defaults(func=_identify)
+
+    t = sub.add_parser("tune", help="tune the PIVF gains on the identified plant",
+                       description="Identify the rig, choose PIVF gains by minimising a step-response cost on "
+                                   "the identified plant (sessions must track no worse than with Table 2.2), and "
+                                   "compare both gain sets on the true rig: steps, margins, session tracking; "
+                                   "plus which modelling choice explains Table 2.2's slow steps.")
+    t.add_argument("--out", required=True, help="output directory")
+    t.add_argument("--study-seed", type=int, default=20140801, help="the study whose rig is tuned")
+    t.add_argument("--evaluations", type=int, default=300, help="cost evaluations of the search")
+    t.add_argument("--quiet", action="store_true", help="no progress bar")
+    t.set_defaults(func=_tune)
     return p
 
 

@@ -50,6 +50,9 @@ class Gains:
 TABLE_2_2 = Gains()
 
 
+FORCE_READINGS = ("force", "acceleration")
+
+
 @dataclass
 class ControllerState:
     """Integrators of eqs 2.4 and 2.5 for a batch: ``(3, B)`` each (component-major)."""
@@ -105,13 +108,19 @@ class Controller:
         Table 2.2 by default.
     dt_s
         Control period (1 kHz).
+    force_reading
+        How eq. 2.7 reads ``F_in``: ``"force"`` (a = ⁰R_f F_in / m, the default, see the module
+        text) or ``"acceleration"`` (eq. 2.8 literally, a = ⁰R_f F_in: every force gain times m_f).
     """
 
     model: FlotorParams = field(default_factory=FlotorParams)
     gains: Gains = TABLE_2_2
     dt_s: float = 1e-3
+    force_reading: str = "force"
 
     def __post_init__(self) -> None:
+        if self.force_reading not in FORCE_READINGS:
+            raise ValueError(f"force_reading must be one of {FORCE_READINGS}, got {self.force_reading!r}")
         g = self.gains
         col = lambda x: np.asarray(x, float)[:, None]  # noqa: E731
         self._kp, self._ki, self._kv = col(g.force_kp), col(g.force_ki), col(g.force_kv)
@@ -119,7 +128,8 @@ class Controller:
         H0, _, _ = dynamics_terms(self.model, np.eye(3)[None], np.zeros((1, 3)))
         H0 = H0[0]
         scale = np.zeros((6, 6))
-        scale[:3, :3] = np.eye(3) / self.model.mass_kg
+        # "force": a = F_in / m (the module's reading); "acceleration": eq. 2.8 literally, a = F_in
+        scale[:3, :3] = np.eye(3) / (self.model.mass_kg if self.force_reading == "force" else 1.0)
         scale[3:, 3:] = np.linalg.inv(H0[3:, 3:])
         lever = np.zeros((6, 6))
         lever[3:, :3] = skew(np.array([0.0, 0.0, self.model.z_s_m]))

@@ -15,11 +15,22 @@ from fingernail.acquisition.sim.session import SessionConfig, run_session
 log = logging.getLogger("fingernail")
 
 
+def rig_params(simulation: Mapping[str, Any], identification: str | None = None):
+    """The rig's settings from ``simulation.rig`` (and ``rig.json`` when it asks for the
+    identified compensator or the tuned gains)."""
+    from fingernail.acquisition.identify.rig import load_identification, rig_params_for
+
+    rig = simulation.get("rig", {}) or {}
+    ident = load_identification(identification) if identification else None
+    return rig_params_for(rig.get("compensation", "nominal"), rig.get("gains", "table_2_2"), ident)
+
+
 def session_config(subject: str, finger: str, led: str, study_seed: int,
-                   simulation: Mapping[str, Any]) -> SessionConfig:
+                   simulation: Mapping[str, Any], identification: str | None = None) -> SessionConfig:
     """The session's :class:`SessionConfig` from the configuration's ``simulation`` mapping."""
     grid = simulation.get("grid", "random")
     return SessionConfig(subject=subject, finger=finger, led=led, study_seed=int(study_seed),
+                         rig=rig_params(simulation, identification),
                          grid=None if grid == "random" else grid,
                          grid_density=simulation.get("grid_density", "full"),
                          camera=CameraParams.from_config(simulation.get("camera", {})),
@@ -27,10 +38,11 @@ def session_config(subject: str, finger: str, led: str, study_seed: int,
 
 
 def simulate_session(subject: str, finger: str, led: str, study_seed: int, simulation: Mapping[str, Any],
-                     session_json: str, truth_parquet: str) -> SessionSummary:
+                     session_json: str, truth_parquet: str, identification: str | None = None) -> SessionSummary:
     """Rule simulate_session: write ``data/raw/{subject}/{finger}_{led}/`` (whose ``session.json``
-    is ``session_json``) and its truth (beside ``truth_parquet``), replacing what was there."""
-    cfg = session_config(subject, finger, led, study_seed, simulation)
+    is ``session_json``) and its truth (beside ``truth_parquet``), replacing what was there.
+    ``identification``: the study's ``rig.json`` (needed for ``simulation.rig`` other than nominal/table_2_2)."""
+    cfg = session_config(subject, finger, led, study_seed, simulation, identification)
     raw_root = Path(session_json).parents[2]
     truth_root = Path(truth_parquet).parents[2]
     s = run_session(cfg, raw_root, truth_root, overwrite=True)

@@ -173,15 +173,20 @@ CONTROLLER_FILES = ("step_responses.parquet", "step_metrics.parquet", "rotating_
 """What :func:`fingernail.acquisition.characterize.characterize` writes into its directory."""
 
 
-def characterize_controller(table: str, seed: int = 0) -> pd.DataFrame:
+def characterize_controller(table: str, seed: int = 0, simulation: dict | None = None,
+                            identification: str | None = None) -> pd.DataFrame:
     """Rule characterize_controller: the step, rotating-shear and frequency-sweep tests of
-    ``fingernail-rig characterize`` into ``table``'s directory, and ``table`` (CSV): their
+    ``fingernail-rig characterize`` on the study's rig (its hardware, and the compensator and
+    gains ``simulation.rig`` chooses) into ``table``'s directory, and ``table`` (CSV): their
     figures beside the dissertation's (:func:`fingernail.study.controller.controller_comparison`)."""
-    from fingernail.acquisition.characterize import characterize
+    from fingernail.acquisition.characterize import RigSetup, characterize
+    from fingernail.acquisition.sim.hardware import study_hardware
     from fingernail.study.controller import controller_comparison
+    from fingernail.workflow.simulate import rig_params
 
     out = Path(table).parent
-    res = characterize(out, seed=seed)
+    setup = RigSetup(params=rig_params(simulation or {}, identification), hardware=study_hardware(seed))
+    res = characterize(out, seed=seed, setup=setup)
     comp = controller_comparison(res["steps"], res["rotating"], res["margins"])
     write_csv(table, comp)
     log.info("controller beside the dissertation:\n%s", comp.drop(columns="note").to_string())

@@ -64,6 +64,7 @@ class RigParams:
     compensator: FlotorParams | None = None   # the model eqs 2.6–2.7 use; None: the nominal Table 2.1
     compensation: str = "nominal"       # its name in the records: nominal | identified
     gains_name: str = "table_2_2"       # table_2_2 | tuned
+    force_reading: str = "force"          # how eq. 2.7 reads F_in (Controller.force_reading)
 
     @property
     def compensator_model(self) -> FlotorParams:
@@ -73,7 +74,7 @@ class RigParams:
         n = self.nominal
         c = self.compensator_model
         return {
-            "compensation": self.compensation, "gains_name": self.gains_name,
+            "compensation": self.compensation, "gains_name": self.gains_name, "force_reading": self.force_reading,
             "compensator_model": {"mass_kg": c.mass_kg, "com_m": list(c.com_m), "inertia_kg_m2": list(c.inertia),
                                   "z_s_m": c.z_s_m},
             "flotor_nominal": {"mass_kg": n.mass_kg, "com_m": list(n.com_m), "inertia_kg_m2": list(n.inertia),
@@ -152,7 +153,7 @@ class SimRig:
         self.true_params = true
         self.flotor = SimFlotor(B, true, act, DT_S)
         self.sensor = SimForceSensor(B, self.params.sensor, DT_S)
-        self.controller = Controller(self.params.compensator_model, self.params.gains, DT_S)
+        self.controller = Controller(self.params.compensator_model, self.params.gains, DT_S, self.params.force_reading)
         self.subjects = SimSubjects(humans, fatigue, subj_rng, DT_S)
         self.contact_prm = contact_arrays(contacts)
         self._base_mu = (self.contact_prm["mu_s"].copy(), self.contact_prm["mu_k"].copy())

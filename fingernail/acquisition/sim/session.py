@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from fingernail.acquisition.session import (SessionPlan, SessionSummary, clear_session_dir, plan_session,
+from fingernail.acquisition.session import (forced_fault_lanes, SessionPlan, SessionSummary, clear_session_dir, plan_session,
                                             record_session)
 from fingernail.acquisition.sim.camera import CameraParams
 from fingernail.acquisition.sim.devices import SimCamera, SimLedBox
@@ -31,7 +31,7 @@ from fingernail.acquisition.sim.pose import FingerMotionParams, PoseParams, Pose
 from fingernail.acquisition.sim.hardware import study_hardware
 from fingernail.acquisition.sim.rig import RigParams, SimRig
 from fingernail.acquisition.sim.subject import make_subject
-from fingernail.acquisition.trajectory import Capture, LaneResult, TrajectoryParams
+from fingernail.acquisition.trajectory import Capture, LaneResult, TrajectoryParams, run_trajectories
 from fingernail.io import SessionId, write_truth
 from fingernail.io.truth import TRUTH_COLUMNS
 from fingernail.seeds import derive_rng, derive_seed
@@ -156,6 +156,30 @@ class SimulatedCaptures:
         return self.camera.settings()
 
 
+def _session_rig(cfg: SessionConfig):
+    sid, seed = cfg.sid, cfg.study_seed
+    plan = plan_session(seed, sid, cfg.grid, cfg.grid_density)
+    contact, human = subject_traits(derive_rng(seed, sid.subject, f"traits/{sid.finger}"), sid.finger)
+    fatigue = np.array([fatigue_at(k) for k in range(1, REGION_ORDER_LENGTH + 1)])
+    rig = SimRig(sid.finger, [contact] * REGION_ORDER_LENGTH, [human] * REGION_ORDER_LENGTH, fatigue,
+                 derive_rng(seed, str(sid), "rig"), cfg.rig, hardware=study_hardware(seed, cfg.rig))
+    return plan, rig
+
+
+def run_rig_only(cfg: SessionConfig) -> pd.DataFrame:
+    """The session's 27 trajectories on the simulated rig without the camera: its 1 kHz log
+    (the ingested log's columns, ``trajectory`` 1–27) — for comparing controllers quickly.
+
+    Same plan, subject and rig as :func:`run_session`, so the forces are those of the
+    recorded session.
+    """
+    plan, rig = _session_rig(cfg)
+    lanes = run_trajectories(rig, plan.targets, cfg.trajectory, derive_rng(cfg.study_seed, str(cfg.sid), "resets"),
+                             forced_fault_lanes(plan, cfg.forced_faults))
+    return pd.concat([pd.DataFrame(lane.log).assign(trajectory=k + 1, n_faults=len(lane.faults))
+                      for k, lane in enumerate(lanes)], ignore_index=True)
+
+
 def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path,
                 overwrite: bool = False, progress: bool = False) -> SessionSummary:
     """Simulate one session and write it (see the module docstring).
@@ -175,11 +199,7 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
     raw = Path(raw_root) / sid.subject / sid.dataset
     tru = Path(truth_root) / sid.subject / sid.dataset
     clear_session_dir(raw, overwrite)
-    plan = plan_session(seed, sid, cfg.grid, cfg.grid_density)
-    contact, human = subject_traits(derive_rng(seed, sid.subject, f"traits/{sid.finger}"), sid.finger)
-    fatigue = np.array([fatigue_at(k) for k in range(1, REGION_ORDER_LENGTH + 1)])
-    rig = SimRig(sid.finger, [contact] * REGION_ORDER_LENGTH, [human] * REGION_ORDER_LENGTH, fatigue,
-                 derive_rng(seed, str(sid), "rig"), cfg.rig, hardware=study_hardware(seed, cfg.rig))
+    plan, rig = _session_rig(cfg)
     camera = SimulatedCaptures(cfg, plan, cfg.camera if cfg.camera is not None else default_camera(), tru)
     finger_frame = ("data frame = sensor frame" if sid.finger == "index" else
                     "rig at 90°: data = R_y(+90°)ᵀ · sensor (data z = flotor +x)")
