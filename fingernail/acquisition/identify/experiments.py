@@ -132,6 +132,7 @@ def _plot_kinematic(exp: KinematicExperiment, path: Path) -> None:
     a.set_title(f"{f.n_points} points in {f.n_poses} views; RMS u {f.residual_px[0]:.3f}, v {f.residual_px[1]:.3f} px\n"
                 f"condition number {f.condition_number:.0f} (dissertation 53–54)", fontsize=9)
     a.set_aspect("equal", adjustable="datalim")
+    fig.subplots_adjust(wspace=0.3)
     fig.suptitle("Static kinematic calibration (§2.4.3.1): calibration views and residuals")
     write_figure(path, fig)
 
@@ -212,6 +213,7 @@ def _plot_trajectory(log, path: Path, seconds: float = 6.0) -> None:
             axs[i, j].plot(t, data[j][:, i], lw=0.7)
             axs[i, j].set_ylabel(f"{labels[j][i]} [{units[j]}]")
         axs[-1, j].set_xlabel("time [s]")
+    fig.subplots_adjust(wspace=0.45)
     fig.suptitle("Identification trajectory (cf. Fig. 2.6): pose and the wrench commanded, first seconds")
     write_figure(path, fig)
 

@@ -14,18 +14,16 @@ from __future__ import annotations
 
 import json
 import logging
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
-from fingernail.acquisition.characterize import NOMINAL_FINGER, RigSetup, margins, run_steps, run_sweeps, step_metrics
+from fingernail.acquisition.characterize import RigSetup, margins, run_steps, run_sweeps
 from fingernail.acquisition.control import TABLE_2_2, Gains
 from fingernail.acquisition.identify.experiments import identify_inertial, identify_kinematic
 from fingernail.acquisition.identify.inertial import InertialParams, params_from_table
-from fingernail.acquisition.identify.tuning import (TuningParams, gap_setups, identified_plant, step_metrics_over_pads,
-                                                    summarize_steps, tune_gains)
+from fingernail.acquisition.identify.tuning import TuningParams, gap_setups, identified_plant, summarize_steps, tune_gains
 from fingernail.acquisition.sim.flotor import FlotorParams
 from fingernail.io.atomic import write_csv, write_figure, write_json
 
