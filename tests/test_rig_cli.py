@@ -55,3 +55,23 @@ def test_sim_camera_and_led_box_implement_the_protocols():
     led.set_on(False)
     with pytest.raises(RuntimeError, match="off"):
         c.capture(0.0)
+
+
+def test_identify_kinematic_prints_its_headline_and_writes_tables(tmp_path, capsys):
+    assert main(["identify", "kinematic", "--poses", "12", "--out", str(tmp_path), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "condition number" in out and "dissertation 53-54" in out and "z_s =" in out
+    for name in ("parameters.csv", "parameters.parquet", "points.parquet", "observability.csv",
+                 "calibration_views.png", "summary.json"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+
+def test_tune_help_names_its_choices(capsys):
+    # tune itself runs in the identify_rig workflow test (tests/test_workflow_config.py)
+    with pytest.raises(SystemExit) as e:
+        build_parser().parse_args(["tune", "--help"])
+    assert e.value.code == 0
+    text = capsys.readouterr().out
+    for flag in ("--out", "--study-seed", "--evaluations", "--poses", "--duration", "--tracking-subjects"):
+        assert flag in text

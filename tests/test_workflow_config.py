@@ -161,7 +161,7 @@ def test_identify_rig_feeds_the_sessions_its_compensator_and_tuned_gains(tmp_pat
     cfg["study"]["subjects"] = ["S01"]
     cfg["simulation"]["rig"] = {"compensation": "identified", "gains": "tuned",
                                 "identification": {"kinematic_poses": 16, "inertial_duration_s": 8,
-                                                   "tuning_evaluations": 4}}
+                                                   "tuning_evaluations": 4, "tracking_subjects": ["S01"]}}
     path = tmp_path / "study.yaml"
     path.write_text(yaml.safe_dump(cfg))
     r = _snakemake(tmp_path, "data/raw/S01/index_white/session.json", "-j1", "--configfile", str(path))

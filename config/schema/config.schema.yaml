@@ -87,6 +87,13 @@ properties:
                 type: integer
                 minimum: 1
                 default: 300
+              tracking_subjects:
+                type: array
+                items:
+                  type: string
+                  pattern: "^S[0-9]{2}$"
+                minItems: 1
+                default: [S01, S02, S03, S04]
       camera:
         type: object
         additionalProperties: false

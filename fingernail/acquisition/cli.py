@@ -124,7 +124,10 @@ def _tune(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     hw = study_hardware(args.study_seed)
-    settings = IdentificationSettings(tuning=TuningParams(max_evaluations=args.evaluations))
+    settings = IdentificationSettings(kinematic_poses=args.poses, inertial_duration_s=args.duration,
+                                      tuning=TuningParams(max_evaluations=args.evaluations),
+                                      tracking_sessions=tuple((s, f, "white") for s in args.tracking_subjects
+                                                              for f in ("index", "thumb")))
     kin = identify_kinematic(out / "kinematic", hw, settings.seed, settings.kinematic_poses)
     _, fit = identify_inertial(out / "inertial", hw, settings.seed, settings.inertial_duration_s)
     identified = replace(params_from_table(fit.table), z_s_m=float(kin["phi"][6]))
@@ -209,6 +212,10 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--out", required=True, help="output directory")
     t.add_argument("--study-seed", type=int, default=20140801, help="the study whose rig is tuned")
     t.add_argument("--evaluations", type=int, default=300, help="cost evaluations of the search")
+    t.add_argument("--poses", type=int, default=120, help="calibration views of the identification first run")
+    t.add_argument("--duration", type=float, default=80.0, help="inertial trajectory length [s]")
+    t.add_argument("--tracking-subjects", nargs="+", default=["S01", "S02", "S03", "S04"], metavar="SUBJECT",
+                   help="subjects whose index and thumb sessions compare the controllers' tracking")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=_tune)
     return p

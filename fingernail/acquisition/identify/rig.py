@@ -41,15 +41,20 @@ class IdentificationSettings:
     kinematic_poses: int = 120
     inertial_duration_s: float = 80.0
     tuning: TuningParams = TuningParams()
-    tracking_sessions: tuple[tuple[str, str, str], ...] = (("S01", "index", "white"), ("S01", "thumb", "white"))
+    tracking_sessions: tuple[tuple[str, str, str], ...] = tuple(
+        (s, f, "white") for s in ("S01", "S02", "S03", "S04") for f in ("index", "thumb"))
     seed: int = 0
 
     @classmethod
     def from_config(cls, cfg: dict | None) -> "IdentificationSettings":
         c = dict(cfg or {})
         t = TuningParams(max_evaluations=int(c.get("tuning_evaluations", TuningParams.max_evaluations)))
-        return cls(kinematic_poses=int(c.get("kinematic_poses", cls.kinematic_poses)),
-                   inertial_duration_s=float(c.get("inertial_duration_s", cls.inertial_duration_s)), tuning=t)
+        out = cls(kinematic_poses=int(c.get("kinematic_poses", cls.kinematic_poses)),
+                  inertial_duration_s=float(c.get("inertial_duration_s", cls.inertial_duration_s)), tuning=t)
+        if "tracking_subjects" in c:
+            out = replace(out, tracking_sessions=tuple((s, f, "white") for s in c["tracking_subjects"]
+                                                       for f in ("index", "thumb")))
+        return out
 
 
 @dataclass(frozen=True)
