@@ -103,16 +103,17 @@ NOMINAL_FINGER = ContactParams(mu_s=1.3, mu_k=1.0)
 @dataclass(frozen=True)
 class RigSetup:
     """What a characterisation runs on: the rig's settings (gains, compensator, sensor), the
-    finger's pad, and the hardware (None: drawn from the experiment's seed)."""
+    finger's pad, the hardware (None: drawn from the experiment's seed) and the finger's mount."""
 
     params: RigParams = field(default_factory=RigParams)
     contact: ContactParams = NOMINAL_FINGER
     hardware: "RigHardware | None" = None
+    finger: str = "index"       # the thumb's rig stands at 90°: its normal force is the flotor's x
 
 
 def _rig(n: int, seed: int, setup: RigSetup | None = None) -> SimRig:
     s = setup or RigSetup()
-    return SimRig("index", [s.contact] * n, [still_subject()] * n, np.zeros(n), np.random.default_rng(seed), s.params,
+    return SimRig(s.finger, [s.contact] * n, [still_subject()] * n, np.zeros(n), np.random.default_rng(seed), s.params,
                   hardware=s.hardware)
 
 

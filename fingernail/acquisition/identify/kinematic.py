@@ -177,7 +177,7 @@ class KinematicFit:
         return self.phi - half, self.phi + half
 
 
-COVARIANCES = ("image", "iid")
+COVARIANCES = ("image", "jackknife", "iid")
 
 
 def calibrate(uv: np.ndarray, poses: np.ndarray, phi0: np.ndarray,
@@ -198,8 +198,10 @@ def calibrate(uv: np.ndarray, poses: np.ndarray, phi0: np.ndarray,
         Stop when the scaled step's norm falls below ``tol`` (relative to φ's scale).
     covariance
         ``"image"``: standard errors clustered by view (a sandwich over the views), because
-        the four corners of a view share the error of its measured pose; ``"iid"``: every
-        coordinate independent (too narrow when pose errors matter).
+        the four corners of a view share the error of its measured pose; ``"jackknife"``: the
+        delete-one-view jackknife of the linearised estimate (a little wider, the usual
+        finite-sample correction of the sandwich); ``"iid"``: every coordinate independent
+        (too narrow when pose errors matter).
 
     Raises
     ------
@@ -249,11 +251,23 @@ def calibrate(uv: np.ndarray, poses: np.ndarray, phi0: np.ndarray,
         cov = float(rs @ rs / dof) * bread
     else:
         view = np.repeat(np.nonzero(seen)[0], 2)                       # the view of each equation
-        scores = np.zeros((poses.shape[0], len(phi)))
-        np.add.at(scores, view, Cs * rs[:, None])
-        used = np.unique(view).size
-        factor = used / max(1, used - 1) * (Cs.shape[0] - 1) / dof
-        cov = factor * bread @ (scores.T @ scores) @ bread
+        used_views = np.unique(view)
+        used = used_views.size
+        if covariance == "image":
+            scores = np.zeros((poses.shape[0], len(phi)))
+            np.add.at(scores, view, Cs * rs[:, None])
+            factor = used / max(1, used - 1) * (Cs.shape[0] - 1) / dof
+            cov = factor * bread @ (scores.T @ scores) @ bread
+        else:
+            # φ without view j, one Gauss–Newton step from φ̂: (CᵀC − C_jᵀC_j)⁻¹ (−C_jᵀ r_j)
+            CtC = Cs.T @ Cs
+            deltas = np.empty((used, len(phi)))
+            for k, j in enumerate(used_views):
+                rows = view == j
+                Cj, rj = Cs[rows], rs[rows]
+                deltas[k] = -np.linalg.solve(CtC - Cj.T @ Cj, Cj.T @ rj)
+            d = deltas - deltas.mean(0)
+            cov = (used - 1) / used * d.T @ d
     obs = observability(Cn, 2 * N_CORNERS)
     return KinematicFit(phi=phi, std=np.sqrt(np.diag(cov)), condition_number=obs["condition_number"],
                         observability=obs, residual_px=tuple(float(x) for x in np.sqrt(np.mean(r ** 2, 0))),

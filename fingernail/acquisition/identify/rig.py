@@ -150,7 +150,8 @@ def tune(out_dir: str | Path, hardware, identified: FlotorParams, study_seed: in
          settings: IdentificationSettings = IdentificationSettings(), progress: bool = False) -> tuple[dict, Gains]:
     """Tune the gains on the identified plant and compare them with Table 2.2's on the true rig.
 
-    Writes ``gains.csv``, ``steps.csv`` (settling and overshoot per step and axis), ``margins.csv``,
+    Writes ``gains.csv``, ``steps.csv`` (settling and overshoot per mount, step and axis), ``margins.csv``
+    (per mount),
     ``tracking.csv`` (session force-tracking RMS per controller), ``gap.csv`` (Table 2.2's steps under
     each modelling choice), ``steps.png`` and ``summary.json``.
     """
@@ -167,10 +168,13 @@ def tune(out_dir: str | Path, hardware, identified: FlotorParams, study_seed: in
                    "tuned": RigSetup(RigParams(gains=res.gains, gains_name="tuned"), hardware=hardware)}
     steps, series, marg = [], {}, []
     for name, setup in true_setups.items():
-        s, m = run_steps(settings.seed, setup=setup)
-        series[name] = s
-        steps.append(m[m.stepped].assign(gains=name))
-        marg.append(margins(run_sweeps(seed=settings.seed + 2, setup=setup)).assign(gains=name))
+        for finger in ("index", "thumb"):
+            at = replace(setup, finger=finger)
+            s, m = run_steps(settings.seed, setup=at)
+            if finger == "index":
+                series[name] = s
+            steps.append(m[m.stepped].assign(gains=name, finger=finger))
+            marg.append(margins(run_sweeps(seed=settings.seed + 2, setup=at)).assign(gains=name, finger=finger))
     steps_df, marg_df = pd.concat(steps, ignore_index=True), pd.concat(marg, ignore_index=True)
     write_csv(out / "steps.csv", steps_df)
     write_csv(out / "margins.csv", marg_df)
@@ -189,7 +193,10 @@ def tune(out_dir: str | Path, hardware, identified: FlotorParams, study_seed: in
     summary = {"cost_start": res.cost_start, "cost": res.cost, "evaluations": res.evaluations,
                "table_2_2": summarize_steps(steps_df[steps_df.gains == "table_2_2"]),
                "tuned": summarize_steps(steps_df[steps_df.gains == "tuned"]),
-               "phase_margin_deg": {g: dict(zip(d.direction, d.phase_margin_deg)) for g, d in marg_df.groupby("gains")},
+               "phase_margin_deg": {g: dict(zip(d.direction, d.phase_margin_deg))
+                                    for g, d in marg_df[marg_df.finger == "index"].groupby("gains")},
+               "phase_margin_thumb_deg": {g: dict(zip(d.direction, d.phase_margin_deg))
+                                          for g, d in marg_df[marg_df.finger == "thumb"].groupby("gains")},
                "tracking_force_rms_N": {c: float(d.force_rms_overall_N.mean()) for c, d in tracking.groupby("controller")},
                "gap": {r["variant"]: {"settling_s": r["settling_s"], "overshoot_pct": r["overshoot_pct"]} for r in gap}}
     write_json(out / "summary.json", summary)

@@ -7,17 +7,19 @@ The plant is the simulated rig built from what identification knows: the identif
 a step-response cost on it, by Nelder–Mead in log-gain space from Table 2.2:
 
 ``J = max over steps of the 2 % settling time + w_o · Σ max(0, overshoot − target)² / 100²
-+ w_t · max(0, RMS_track / RMS_track(Table 2.2) − 1)``,
++ w_t · Σ max(0, RMS_track / RMS_track(Table 2.2) − 1)``,
 
 - the steps are those of :mod:`fingernail.acquisition.characterize` (1 N in Fx, Fy, Fz, shear
-  and all three at once, from a 3 N press), repeated for pads half and twice as stiff as the
-  nominal one so that the gains hold for fingers other than the model's; an unsettled step
-  costs as much as the whole window;
-- the tracking term keeps what sessions need: the force-tracking RMS of ramp-and-hold
-  trajectories through a calibration grid with a typical subject (GUI following, drift, tremor;
-  :class:`~fingernail.acquisition.sim.human.HumanParams`) pressing on the nominal pad may not
-  exceed Table 2.2's (step-only tuning buys settling with velocity damping, which resists the
-  finger's own motion and tracks sessions worse).
+  and all three at once, from a 3 N press), on both mounts — the index finger's, and the thumb's
+  at 90°, where the normal force is the flotor's x (the gains are per flotor axis and serve
+  both) — and for pads half and twice as stiff as the nominal one so that the gains hold for
+  fingers other than the model's; an unsettled step costs as much as the whole window;
+- the tracking term keeps what sessions need: on each mount, each axis's force-tracking RMS of
+  ramp-and-hold trajectories through a calibration grid with a typical subject (GUI following,
+  drift, tremor; :class:`~fingernail.acquisition.sim.human.HumanParams`) on the nominal pad may not
+  exceed Table 2.2's (``w_t · Σ max(0, RMS/RMS(Table 2.2) − 1)`` over mounts and axes): step-only
+  tuning buys settling with velocity damping, which resists the finger's own motion, and a gain
+  good for the index finger's shear axis can be poor for the thumb's normal axis.
 
 The angle loops keep Table 2.2's gains unless ``tune_angles``.
 """
@@ -44,6 +46,7 @@ class TuningParams:
     overshoot_target_pct: float = 30.0      # the cost's knee, below the 40 % goal
     overshoot_weight: float = 20.0
     pad_scales: tuple[float, ...] = (0.5, 1.0, 2.0)
+    fingers: tuple[str, ...] = ("index", "thumb")
     tune_angles: bool = False
     max_evaluations: int = 300
     step_duration_s: float = 1.8            # 0.8 s after the step
@@ -87,14 +90,15 @@ def _gains(v: np.ndarray, start: Gains, angles: bool) -> Gains:
 
 
 def step_metrics_over_pads(gains: Gains, plant: RigSetup, params: TuningParams = TuningParams()) -> pd.DataFrame:
-    """Step metrics (settling, overshoot per stepped axis) of ``gains`` on ``plant`` for each pad scale."""
+    """Step metrics (settling, overshoot per stepped axis) of ``gains`` on ``plant`` for each mount and pad scale."""
     rows = []
-    for s in params.pad_scales:
-        c = plant.contact
-        setup = replace(plant, params=replace(plant.params, gains=gains),
-                        contact=replace(c, k_f=c.k_f * s, k_t=c.k_t * s, d_stiff_m=c.d_stiff_m))
-        _, m = run_steps(params.seed, duration=params.step_duration_s, setup=setup)
-        rows.append(m[m.stepped].assign(pad_scale=s))
+    for finger in params.fingers:
+        for s in params.pad_scales:
+            c = plant.contact
+            setup = replace(plant, params=replace(plant.params, gains=gains), finger=finger,
+                            contact=replace(c, k_f=c.k_f * s, k_t=c.k_t * s, d_stiff_m=c.d_stiff_m))
+            _, m = run_steps(params.seed, duration=params.step_duration_s, setup=setup)
+            rows.append(m[m.stepped].assign(pad_scale=s, finger=finger))
     return pd.concat(rows, ignore_index=True)
 
 
@@ -106,8 +110,9 @@ def step_cost(metrics: pd.DataFrame, params: TuningParams = TuningParams()) -> f
     return float(settle.max() + params.overshoot_weight * np.sum(over ** 2) / 100.0 ** 2)
 
 
-def tracking_test(gains: Gains, plant: RigSetup, params: TuningParams = TuningParams()) -> float:
-    """Force-tracking RMS [N] of ramp-and-hold trajectories with a typical subject (module docstring)."""
+def tracking_test(gains: Gains, plant: RigSetup, params: TuningParams = TuningParams()) -> np.ndarray:
+    """Force-tracking RMS [N] per mount and axis ``(len(fingers), 3)`` of ramp-and-hold
+    trajectories with a typical subject (module docstring)."""
     from fingernail.acquisition.grids import GridSpec, make_grid
     from fingernail.acquisition.sim.human import HumanParams
     from fingernail.acquisition.sim.rig import SimRig
@@ -119,11 +124,15 @@ def tracking_test(gains: Gains, plant: RigSetup, params: TuningParams = TuningPa
     targets = [grid[rng.choice(len(grid), params.tracking_points, replace=False)] for _ in range(params.tracking_lanes)]
     n = params.tracking_lanes
     human = replace(HumanParams(), twitch_per_min=0.0)
-    rig = SimRig("index", [plant.contact] * n, [human] * n, np.zeros(n), np.random.default_rng(params.seed + 1),
-                 replace(plant.params, gains=gains), hardware=plant.hardware)
-    lanes = run_trajectories(rig, targets, TrajectoryParams(), np.random.default_rng(params.seed + 2))
-    log = pd.concat([pd.DataFrame(l.log).assign(trajectory=k + 1) for k, l in enumerate(lanes)], ignore_index=True)
-    return float(tracking_rms(log)["force_rms_overall_N"])
+    out = []
+    for finger in params.fingers:
+        rig = SimRig(finger, [plant.contact] * n, [human] * n, np.zeros(n), np.random.default_rng(params.seed + 1),
+                     replace(plant.params, gains=gains), hardware=plant.hardware)
+        lanes = run_trajectories(rig, targets, TrajectoryParams(), np.random.default_rng(params.seed + 2))
+        log = pd.concat([pd.DataFrame(l.log).assign(trajectory=k + 1) for k, l in enumerate(lanes)], ignore_index=True)
+        r = tracking_rms(log)
+        out.append([r[f"force_rms_f{a}_N"] for a in ("x", "y", "z")])
+    return np.asarray(out)
 
 
 def tune_gains(plant: RigSetup, start: Gains = TABLE_2_2, params: TuningParams = TuningParams(),
@@ -140,7 +149,7 @@ def tune_gains(plant: RigSetup, start: Gains = TABLE_2_2, params: TuningParams =
         g = _gains(np.exp(x), start, params.tune_angles)
         c = step_cost(step_metrics_over_pads(g, plant, params), params)
         if params.tracking_weight > 0:
-            c += params.tracking_weight * max(0.0, tracking_test(g, plant, params) / track_ref - 1.0)
+            c += params.tracking_weight * float(np.maximum(0.0, tracking_test(g, plant, params) / track_ref - 1.0).sum())
         history.append(c)
         bar.update(1)
         bar.set_postfix(best=f"{min(history):.3f}")
