@@ -60,6 +60,20 @@ def test_gauss_newton_recovers_the_parameters_exactly_from_noise_free_points():
     assert 10 < fit.condition_number < 100              # identifiable by Schröer's heuristic, like the 53–54 reported
 
 
+def test_a_shared_pose_error_per_view_widens_the_clustered_intervals():
+    # the four corners of a view share its pose error: treating them as independent
+    # understates the uncertainty; clustering by view (or the jackknife over views) does not
+    rng = np.random.default_rng(11)
+    truth = _truth()
+    true_poses = calibration_poses(rng, 60)
+    measured = true_poses + rng.normal(0, 1, true_poses.shape) * np.r_[[5e-6] * 3, [1e-4] * 3]
+    uv = project(truth, true_poses) + rng.normal(0, 0.01, (60, 4, 2))
+    fits = {c: calibrate(uv, measured, TABLE_A1, covariance=c) for c in ("image", "jackknife", "iid")}
+    assert np.median(fits["image"].std / fits["iid"].std) > 1.3
+    assert np.all((fits["jackknife"].std / fits["image"].std > 0.8) & (fits["jackknife"].std / fits["image"].std < 1.5))
+    assert np.allclose(fits["image"].phi, fits["iid"].phi)                        # the estimate is the same
+
+
 def test_calibration_refuses_too_little_data_and_unknown_options():
     with pytest.raises(ValueError, match="equations for 15 parameters"):
         calibrate(np.full((2, 4, 2), np.nan), np.zeros((2, 6)), TABLE_A1)

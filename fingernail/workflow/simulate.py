@@ -51,3 +51,12 @@ def simulate_session(subject: str, finger: str, led: str, study_seed: int, simul
              s.session.grid, s.session.region_order, len(s.session.faults), s.simulated_s, s.active_s,
              s.wall_s, s.wall_physics_s, s.wall_render_s)
     return s
+
+
+def identify_rig(rig_json: str, study_seed: int, identification: Mapping[str, Any] | None = None):
+    """Rule identify_rig: identify the study's simulated rig and tune its gains; everything into
+    ``rig_json``'s directory (``results/rig/``), the compensator and gains into ``rig_json``."""
+    from fingernail.acquisition.identify.rig import IdentificationSettings
+    from fingernail.acquisition.identify.rig import identify_rig as run
+
+    return run(Path(rig_json).parent, int(study_seed), IdentificationSettings.from_config(dict(identification or {})))
