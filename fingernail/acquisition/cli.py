@@ -98,7 +98,7 @@ def _identify(args: argparse.Namespace) -> int:
         from fingernail.acquisition.identify.coverage import coverage_study
 
         table = coverage_study(out, n_seeds=args.seeds, n_poses=args.poses, duration_s=args.duration,
-                               progress=not args.quiet)
+                               progress=not args.quiet, first_seed=args.first_seed)
         for (exp, coils), g in table.groupby(["experiment", "coils"], sort=False):
             worst = g.groupby("parameter").covered.mean().min()
             print(f"{exp:9s} ({coils} coils): each parameter's 95 % interval held the truth in >= {worst:.0%} "
@@ -201,6 +201,7 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("--poses", type=int, default=120, help="calibration views (dissertation: 120)")
     i.add_argument("--duration", type=float, default=80.0, help="identification trajectory length [s] (80)")
     i.add_argument("--seeds", type=int, default=20, help="rigs for 'coverage'")
+    i.add_argument("--first-seed", type=int, default=0, help="first rig seed for 'coverage'")
     i.add_argument("--quiet", action="store_true", help="no progress bar")
     i.set_defaults(func=_identify)
 

@@ -25,7 +25,7 @@ from fingernail.io.atomic import write_csv, write_figure
 
 
 def coverage_study(out_dir: str | Path, n_seeds: int = 20, n_poses: int = 120, duration_s: float = 80.0,
-                   progress: bool = False) -> pd.DataFrame:
+                   progress: bool = False, first_seed: int = 0) -> pd.DataFrame:
     """One row per (seed, experiment, coils, parameter): estimate, interval, truth, covered.
 
     Writes ``coverage.csv`` (those rows), ``coverage_summary.csv`` (per parameter: fraction covered,
@@ -36,7 +36,7 @@ def coverage_study(out_dir: str | Path, n_seeds: int = 20, n_poses: int = 120, d
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
-    for seed in tqdm(range(n_seeds), desc="rigs", disable=not progress):
+    for seed in tqdm(range(first_seed, first_seed + n_seeds), desc="rigs", disable=not progress):
         hw = RigHardware.draw(np.random.default_rng(np.random.SeedSequence([seed, 7])))
         r_servo, r_cam, r_poses, r_traj, r_exact = np.random.default_rng(np.random.SeedSequence([seed, 8])).spawn(5)
         servo = SimServoFlotor(hw.flotor, hw.actuator, r_servo)
