@@ -38,8 +38,9 @@ def calibration_matrix(forces: np.ndarray, matrix: str = "force_design") -> np.n
     return c
 
 
-def observability_indices(c: np.ndarray, equations_per_pose: int = 1) -> dict[str, float]:
-    """O1–O4 (eqs 4.6–4.9) and the condition number of a calibration matrix ``c`` ``(M·P, N)``."""
+def observability_indices(c: np.ndarray, equations_per_pose: int = 1, o5: bool = False) -> dict[str, float]:
+    """O1–O4 (eqs 4.6–4.9) and the condition number of a calibration matrix ``c`` ``(M·P, N)``;
+    with ``o5`` also appendix A's O5 = Σ 1/μ_j² (A.57)."""
     c = np.asarray(c, dtype=np.float64)
     mu = np.linalg.svd(c, compute_uv=False)
     n = mu.size
@@ -47,9 +48,13 @@ def observability_indices(c: np.ndarray, equations_per_pose: int = 1) -> dict[st
     mu_1, mu_n = float(mu[0]), float(mu[-1])
     with np.errstate(divide="ignore"):
         o1 = float(np.exp(np.mean(np.log(mu)))) / np.sqrt(equations_per_pose * poses)
-    return {"O1": o1, "O2": mu_n / mu_1, "O3": mu_n, "O4": mu_n ** 2 / mu_1,
-            "condition_number": mu_1 / mu_n if mu_n > 0 else float("inf"), "n_parameters": n,
-            "n_poses": int(poses)}
+    out = {"O1": o1, "O2": mu_n / mu_1, "O3": mu_n, "O4": mu_n ** 2 / mu_1,
+           "condition_number": mu_1 / mu_n if mu_n > 0 else float("inf"), "n_parameters": n,
+           "n_poses": int(poses)}
+    if o5:
+        with np.errstate(divide="ignore"):
+            out["O5"] = float(np.sum(1.0 / mu ** 2))
+    return out
 
 
 def grid_observability(forces: np.ndarray, matrix: str = "force_design") -> dict[str, float]:

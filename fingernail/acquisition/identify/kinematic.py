@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fingernail.acquisition.sim.flotor import rotation_zyx
+from fingernail.evaluation.observability import observability_indices
 
 PARAMETER_NAMES = ("c_x", "c_y", "c_z", "theta_cx", "theta_cy", "theta_cz", "z_s",
                    "x_1", "y_1", "x_2", "y_2", "x_3", "y_3", "x_4", "y_4")
@@ -132,12 +133,7 @@ def jacobian(phi: np.ndarray, poses: np.ndarray, intrinsics: CameraIntrinsics = 
 
 def observability(C: np.ndarray, equations_per_pose: int) -> dict[str, float]:
     """O1–O5 (A.53–A.57) and the condition number of a calibration matrix ``C`` ``(M·P, N)``."""
-    mu = np.linalg.svd(np.asarray(C, float), compute_uv=False)
-    poses = C.shape[0] / equations_per_pose
-    mu1, muN = float(mu[0]), float(mu[-1])
-    return {"O1": float(np.exp(np.mean(np.log(mu)))) / np.sqrt(equations_per_pose * poses),
-            "O2": muN / mu1, "O3": muN, "O4": muN ** 2 / mu1, "O5": float(np.sum(1.0 / mu ** 2)),
-            "condition_number": mu1 / muN}
+    return observability_indices(C, equations_per_pose, o5=True)
 
 
 @dataclass
