@@ -245,7 +245,9 @@ def identify_inertial(out_dir: str | Path, hardware, seed: int = 0, duration_s: 
 
     Writes ``parameters.parquet``/``.csv`` (Table 2.1 beside the estimates), ``observability.csv``
     (Table A.2 beside ours), ``validation.csv`` (RMS wrench error per axis, identified and
-    nominal model), ``trajectory.png``, ``validation.png`` and ``summary.json``.
+    nominal model), ``agreement.csv`` (the parameters identified from the validation run beside
+    the calibration run's, in units of their combined standard error), ``trajectory.png``,
+    ``validation.png`` and ``summary.json``.
     """
     from fingernail.acquisition.sim.servo import SimServoFlotor
 
@@ -263,6 +265,11 @@ def identify_inertial(out_dir: str | Path, hardware, seed: int = 0, duration_s: 
     obs = pd.DataFrame([{"trajectory": "calibration", **fit.observability}, {"trajectory": "validation", **fit_val.observability}])
     write_csv(out / "observability.csv", pd.concat([obs.assign(source="measured"), TABLE_A2.iloc[1:].assign(source="dissertation")],
                                                    ignore_index=True))
+    # the check a user has without truth: do two independent runs agree within their intervals?
+    z = (fit.table - fit_val.table) / np.sqrt(fit.table_std ** 2 + fit_val.table_std ** 2)
+    agreement = pd.DataFrame({"parameter": TABLE_NAMES, "calibration": fit.table, "validation": fit_val.table,
+                              "z": z, "within_95": np.abs(z) <= 1.96})
+    write_csv(out / "agreement.csv", agreement)
     pred_id = predict_wrench(fit, val.pose, val.command, servo.dt_s, params)
     pred_nom = predict_wrench(FlotorParams(), val.pose, val.command, servo.dt_s, params)
     rows = []
@@ -278,6 +285,7 @@ def identify_inertial(out_dir: str | Path, hardware, seed: int = 0, duration_s: 
     summary = {"duration_s": duration_s, "condition_number": fit.condition_number,
                "condition_number_dissertation": REPORTED_CONDITION["inertial"],
                "n_covered": int(table.covered.sum()), "n_parameters": len(table),
+               "n_agreeing": int(agreement.within_95.sum()),
                "validation_rms_identified": dict(zip(rms.axis, rms.rms_identified)),
                "validation_rms_nominal": dict(zip(rms.axis, rms.rms_nominal)),
                "table": [float(x) for x in fit.table]}
