@@ -223,10 +223,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from fingernail.io.errors import DataError
+
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
-    except (FileExistsError, ValueError) as exc:
+    except (FileExistsError, ValueError, DataError) as exc:
         print(f"fingernail-rig: error: {exc}", file=sys.stderr)
         return 2
 

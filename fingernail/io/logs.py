@@ -171,14 +171,33 @@ def _locate_bad_line(path: Path, first_data_line: int) -> tuple[int, str]:
     return -1, "unreadable"
 
 
+def _check_values(p: Path, table: pa.Table, n_head: int) -> None:
+    """Every number finite and time strictly increasing; else the first bad line (1-based)."""
+    first_line = n_head + 1
+    for name in table.column_names:
+        col = table.column(name)
+        if not pa.types.is_floating(col.type):
+            continue
+        v = col.to_numpy()
+        bad = ~np.isfinite(v)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise DataError(p, f"{name} is {v[i]} (every value must be a finite number)", line=first_line + i)
+    t = table.column("t_s").to_numpy()
+    step = np.diff(t)
+    if (step <= 0).any():
+        i = int(np.argmax(step <= 0)) + 1
+        raise DataError(p, f"t_s does not increase ({t[i - 1]:.6f} then {t[i]:.6f})", line=first_line + i)
+
+
 def read_trajectory_log(path: str | os.PathLike[str]) -> pa.Table:
     """Read one trajectory log into a typed Arrow table.
 
     The data rows are parsed by pyarrow's multithreaded CSV reader; the trajectory,
     region and visit metadata become int columns. Any defect — empty file, missing or
-    malformed metadata, header mismatch, missing/extra field, non-numeric value,
-    truncated last line (no final newline), no data rows — raises :class:`DataError`
-    naming the file and, where it applies, the line.
+    malformed metadata, header mismatch, missing/extra field, non-numeric value, NaN or
+    infinite value, time not increasing, truncated last line (no final newline), no data
+    rows — raises :class:`DataError` naming the file and, where it applies, the line.
     """
     p = Path(path)
     meta, _, n_head = read_log_header(p)
@@ -201,6 +220,7 @@ def read_trajectory_log(path: str | os.PathLike[str]) -> pa.Table:
         raise DataError(p, f"{why} ({exc})" if line < 0 else why, line=None if line < 0 else line) from None
     if table.num_rows == 0:
         raise DataError(p, "log has a header but no data rows")
+    _check_values(p, table, n_head)
     n = table.num_rows
     return table.append_column("trajectory", pa.array(np.full(n, int(meta["trajectory"]), np.int16))) \
                 .append_column("region", pa.array(np.full(n, int(meta["region"]), np.int8))) \

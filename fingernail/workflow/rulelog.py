@@ -11,11 +11,16 @@ from pathlib import Path
 
 @contextlib.contextmanager
 def rule_logging(log_path: str | None, name: str = "fingernail") -> Iterator[logging.Logger]:
-    """Log to the rule's log file (and stderr); record any exception with its traceback.
+    """Log to the rule's log file (and stderr); record a failure there.
 
     Used as ``with rule_logging(snakemake.log[0]) as log: ...`` in every script, so a
-    failing rule leaves the reason in ``logs/{rule}/...log``.
+    failing rule leaves the reason in ``logs/{rule}/...log``. Bad input
+    (:class:`~fingernail.io.errors.DataError`) is the user's to fix, not a bug: it is logged as
+    the one line ``file[, line N | , image I]: problem`` and the rule exits with status 1,
+    without a traceback. Any other exception keeps its traceback.
     """
+    from fingernail.io.errors import DataError
+
     logger = logging.getLogger(name)
     logger.setLevel(logging.INFO)
     logger.handlers.clear()
@@ -29,6 +34,9 @@ def rule_logging(log_path: str | None, name: str = "fingernail") -> Iterator[log
         logger.addHandler(h)
     try:
         yield logger
+    except DataError as exc:
+        logger.error("%s", exc)
+        raise SystemExit(1) from None
     except Exception:
         logger.exception("rule failed")
         raise

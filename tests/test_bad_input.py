@@ -1,0 +1,185 @@
+"""Bad input, driven through the workflow: each case stops the run with one clear line naming
+the file (and line or image) and the problem, exits non-zero, leaves no output of the rule that
+met it, and shows no traceback (a data error is the user's to fix, not a bug)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+
+from fingernail.io import SessionId
+
+REPO = Path(__file__).resolve().parents[1]
+SESSION = "data/raw/S01/index_white"
+LOG_TARGET = "results/S01/index_white/log.parquet"
+FORCES_TARGET = "results/S01/index_white/forces.parquet"
+
+
+def _study(tmp_path: Path) -> Path:
+    from conftest import write_fixture_session
+
+    write_fixture_session(tmp_path / "data", SessionId("S01", "index", "white"), images_per_trajectory=1)
+    cfg = tmp_path / "study.yaml"
+    cfg.write_text(yaml.safe_dump({"study": {"seed": 1, "subjects": ["S01"], "fingers": ["index"], "leds": ["white"]},
+                                   "data_source": "recorded"}))
+    return cfg
+
+
+def _lines(path: Path) -> list[str]:
+    return path.read_text().splitlines()
+
+
+def _edit_log(k: int, edit):
+    def f(root: Path) -> None:
+        p = root / SESSION / "logs" / f"traj_{k:02d}.txt"
+        lines = _lines(p)
+        first = next(i for i, l in enumerate(lines) if not l.startswith("#")) + 1      # first data row
+        p.write_text("\n".join(edit(lines, first)) + "\n")
+    return f
+
+
+def _set_field(k: int, row: int, col: int, value: str):
+    def edit(lines, first):
+        f = lines[first + row].split("\t")
+        f[col] = value
+        lines[first + row] = "\t".join(f)
+        return lines
+    return _edit_log(k, edit)
+
+
+def _truncate_mid_row(root: Path) -> None:
+    p = root / SESSION / "logs" / "traj_05.txt"
+    data = p.read_bytes()
+    p.write_bytes(data[: len(data) - 25])
+
+
+def _cut_row(lines, first):
+    lines[first + 10] = lines[first + 10][: len(lines[first + 10]) // 2]
+    return lines
+
+
+def _extra_field(lines, first):
+    lines[first + 3] += "\t1.0"
+    return lines
+
+
+def _drop_header_column(lines, first):
+    h = lines[first - 1].split("\t")
+    lines[first - 1] = "\t".join(h[:-1])
+    return lines
+
+
+def _rename_header_column(lines, first):
+    lines[first - 1] = lines[first - 1].replace("fs_x_N", "fx_N")
+    return lines
+
+
+def _time_backwards(lines, first):
+    a, b = lines[first + 6].split("\t"), lines[first + 7].split("\t")
+    a[0], b[0] = b[0], a[0]
+    lines[first + 6], lines[first + 7] = "\t".join(a), "\t".join(b)
+    return lines
+
+
+def _empty_log(root: Path) -> None:
+    (root / SESSION / "logs" / "traj_09.txt").write_text("")
+
+
+def _image(n: int) -> str:
+    return f"{SESSION}/images/{n:06d}.png"
+
+
+def _truncate_png(root: Path) -> None:
+    p = root / _image(3)
+    p.write_bytes(p.read_bytes()[:60])
+
+
+def _not_png(root: Path) -> None:
+    (root / _image(4)).write_text("this is not an image\n")
+
+
+def _rewrite_image(n: int, change):
+    def f(root: Path) -> None:
+        p = root / _image(n)
+        img = cv2.imread(str(p), cv2.IMREAD_UNCHANGED)
+        cv2.imwrite(str(p), change(img))
+    return f
+
+
+def _extra_image(root: Path) -> None:
+    src = root / _image(1)
+    (root / _image(28)).write_bytes(src.read_bytes())
+
+
+def _edit_session(change):
+    def f(root: Path) -> None:
+        p = root / SESSION / "session.json"
+        d = json.loads(p.read_text())
+        change(d)
+        p.write_text(json.dumps(d))
+    return f
+
+
+def _region_order(d):
+    d["region_order"] = d["region_order"][:-1] + "0"
+
+
+# (id, target, mutate, the file named, the problem's words)
+CASES = [
+    ("log truncated mid-row", LOG_TARGET, _truncate_mid_row, "logs/traj_05.txt", "last line is truncated"),
+    ("log row cut short", LOG_TARGET, _edit_log(6, _cut_row), "logs/traj_06.txt, line", "tab-separated fields"),
+    ("non-numeric field", LOG_TARGET, _set_field(7, 4, 14, "abc"), "logs/traj_07.txt, line", "abc"),
+    ("NaN in a field", LOG_TARGET, _set_field(8, 5, 14, "nan"), "logs/traj_08.txt, line", "finite number"),
+    ("inf in a field", LOG_TARGET, _set_field(10, 2, 3, "inf"), "logs/traj_10.txt, line", "finite number"),
+    ("extra column in a row", LOG_TARGET, _edit_log(11, _extra_field), "logs/traj_11.txt, line", "fields"),
+    ("missing column in the header", LOG_TARGET, _edit_log(12, _drop_header_column), "logs/traj_12.txt", "header"),
+    ("header differing between trajectories", LOG_TARGET, _edit_log(13, _rename_header_column), "logs/traj_13.txt",
+     "header"),
+    ("time not increasing", LOG_TARGET, _edit_log(14, _time_backwards), "logs/traj_14.txt, line", "does not increase"),
+    ("empty log file", LOG_TARGET, _empty_log, "logs/traj_09.txt", "empty"),
+    # Snakemake itself meets this one, before any rule runs: its message names the file on the next line
+    ("missing trajectory file", LOG_TARGET, lambda r: (r / SESSION / "logs" / "traj_15.txt").unlink(),
+     "logs/traj_15.txt", "Missing input files"),
+    ("truncated PNG", FORCES_TARGET, _truncate_png, "images/000003.png", "cannot be decoded"),
+    ("not a PNG", FORCES_TARGET, _not_png, "images/000004.png", "cannot be decoded"),
+    ("image of the wrong size", FORCES_TARGET, _rewrite_image(5, lambda im: im[:-2]), "images/000005.png",
+     "session.json says"),
+    ("image of the wrong bit depth", FORCES_TARGET, _rewrite_image(6, lambda im: im.astype(np.uint16) * 257),
+     "images/000006.png", "-bit"),
+    ("grey instead of RGB", FORCES_TARGET, _rewrite_image(7, lambda im: im[..., 0]), "images/000007.png",
+     "3-channel"),
+    ("more images than session.json says", FORCES_TARGET, _extra_image, "images", "not counted in session.json"),
+    ("session.json missing a key", LOG_TARGET, _edit_session(lambda d: d.pop("grid")), "session.json", "missing key"),
+    ("session.json wrong type", LOG_TARGET, _edit_session(lambda d: d.__setitem__("n_images", "27")), "session.json",
+     "n_images"),
+    ("unknown finger", LOG_TARGET, _edit_session(lambda d: d.__setitem__("finger", "middle")), "session.json",
+     "middle"),
+    ("region order malformed", LOG_TARGET, _edit_session(_region_order), "session.json", "region"),
+]
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
+def test_bad_input_stops_with_one_clear_line(tmp_path, case):
+    _, target, mutate, named, problem = case
+    cfg = _study(tmp_path)
+    mutate(tmp_path)
+    r = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(tmp_path), target,
+                        "-j1", "--configfile", str(cfg)], capture_output=True, text=True, timeout=300)
+    out = r.stdout + r.stderr
+    assert r.returncode != 0, out
+    if problem == "Missing input files":
+        assert problem in out and named in out, out[-3000:]
+    else:
+        hits = [l for l in out.splitlines() if named in l and problem in l]
+        assert hits, f"no line naming {named!r} with {problem!r}:\n{out[-3000:]}"
+    assert "Traceback" not in out, out[-3000:]
+    assert not (tmp_path / target).exists()
+    for log in (tmp_path / "logs").rglob("*.log"):
+        assert "Traceback" not in log.read_text(), log
