@@ -131,6 +131,15 @@ def _region_order(d):
     d["region_order"] = d["region_order"][:-1] + "0"
 
 
+def _edit_config(change):
+    def f(root: Path) -> None:
+        p = root / "study.yaml"
+        d = yaml.safe_load(p.read_text())
+        change(d)
+        p.write_text(yaml.safe_dump(d))
+    return f
+
+
 # (id, target, mutate, the file named, the problem's words)
 CASES = [
     ("log truncated mid-row", LOG_TARGET, _truncate_mid_row, "logs/traj_05.txt", "last line is truncated"),
@@ -162,6 +171,14 @@ CASES = [
     ("unknown finger", LOG_TARGET, _edit_session(lambda d: d.__setitem__("finger", "middle")), "session.json",
      "middle"),
     ("region order malformed", LOG_TARGET, _edit_session(_region_order), "session.json", "region"),
+    ("config with an unknown key", LOG_TARGET, _edit_config(lambda d: d.__setitem__("studdy", {})), "", "'studdy'"),
+    ("config with a wrong type", LOG_TARGET, _edit_config(lambda d: d["study"].__setitem__("seed", "one")), "",
+     "'one' is not of type 'integer'"),
+    ("config with an empty study", LOG_TARGET, _edit_config(lambda d: d["study"].__setitem__("subjects", [])), "",
+     "subjects"),
+    ("a subject without data", "results/S02/index_white/log.parquet",
+     _edit_config(lambda d: d["study"].__setitem__("subjects", ["S01", "S02"])),
+     "data/raw/S02/index_white", "Missing input files"),
 ]
 
 
