@@ -140,6 +140,32 @@ def _edit_config(change):
     return f
 
 
+ANNOTATIONS_TARGET = "results/S01/index_white/annotations"
+GOOD_FINGER = [[2, 23], [2, 5], [16, 1], [30, 5], [30, 23]]          # the fixture's images are 32×24
+GOOD_NAIL = [[10, 8], [22, 8], [22, 16], [10, 16]]
+
+
+def _annotate(bad: dict | str | None = None, bad_image: int | None = None):
+    """Hand-clicked contours for every training image, one of them replaced by ``bad``."""
+    def f(root: Path) -> None:
+        import pandas as pd
+        r = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(root),
+                            "results/S01/index_white/training.parquet", "-j1", "--configfile", str(root / "study.yaml")],
+                           capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stdout + r.stderr
+        numbers = pd.read_parquet(root / "results/S01/index_white/training.parquet")["image"].tolist()
+        d = root / SESSION / "annotations"
+        d.mkdir(exist_ok=True)
+        for n in numbers:
+            (d / f"{n:06d}.json").write_text(json.dumps({"image": f"{n:06d}.png", "finger": GOOD_FINGER,
+                                                         "nail": GOOD_NAIL, "annotator": "test"}))
+        n = bad_image or numbers[0]
+        if bad is not None:
+            (d / f"{n:06d}.json").write_text(bad if isinstance(bad, str) else
+                                             json.dumps({"image": f"{n:06d}.png", "annotator": "test", **bad}))
+    return f
+
+
 # (id, target, mutate, the file named, the problem's words)
 CASES = [
     ("log truncated mid-row", LOG_TARGET, _truncate_mid_row, "logs/traj_05.txt", "last line is truncated"),
@@ -171,6 +197,17 @@ CASES = [
     ("unknown finger", LOG_TARGET, _edit_session(lambda d: d.__setitem__("finger", "middle")), "session.json",
      "middle"),
     ("region order malformed", LOG_TARGET, _edit_session(_region_order), "session.json", "region"),
+    ("annotation malformed JSON", ANNOTATIONS_TARGET, _annotate('{"image": "0000'), "annotations/0000", "JSON"),
+    ("annotation with too few points", ANNOTATIONS_TARGET, _annotate({"finger": GOOD_FINGER[:3], "nail": GOOD_NAIL}),
+     "annotations/0000", "at least 4"),
+    ("annotation with a self-intersecting nail", ANNOTATIONS_TARGET,
+     _annotate({"finger": GOOD_FINGER, "nail": [[10, 8], [22, 16], [22, 8], [10, 16]]}), "annotations/0000",
+     "intersects itself"),
+    ("annotation with points outside the image", ANNOTATIONS_TARGET,
+     _annotate({"finger": GOOD_FINGER[:-1] + [[45, 23]], "nail": GOOD_NAIL}), "annotations/0000", "outside the 32×24"),
+    ("annotation for an image that does not exist", ANNOTATIONS_TARGET,
+     _annotate({"finger": GOOD_FINGER, "nail": GOOD_NAIL}, bad_image=99), "annotations/000099.json",
+     "the session has images 1–27"),
     ("config with an unknown key", LOG_TARGET, _edit_config(lambda d: d.__setitem__("studdy", {})), "", "'studdy'"),
     ("config with a wrong type", LOG_TARGET, _edit_config(lambda d: d["study"].__setitem__("seed", "one")), "",
      "'one' is not of type 'integer'"),

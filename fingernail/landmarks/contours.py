@@ -356,6 +356,33 @@ def _check_clicks(pts: np.ndarray, name: str) -> np.ndarray:
     return pts
 
 
+def check_clicks(finger_clicks: np.ndarray, nail_clicks: np.ndarray, size: tuple[int, int] | None = None) -> None:
+    """The checks clicked contours must pass before smoothing (and in an annotation tool).
+
+    At least 4 finite points per contour, every point inside the ``size`` = (width, height)
+    image when given, a nail loop that does not cross itself, and the nail's clicks inside
+    the finger contour (closed by the segment between its ends).
+
+    Raises
+    ------
+    ContourError
+        Saying which check failed.
+    """
+    finger = _check_clicks(finger_clicks, "finger")
+    nail = _check_clicks(nail_clicks, "nail")
+    if size is not None:
+        w, h = size
+        for name, pts in (("finger", finger), ("nail", nail)):
+            out = (pts[:, 0] < -0.5) | (pts[:, 0] > w - 0.5) | (pts[:, 1] < -0.5) | (pts[:, 1] > h - 0.5)
+            if out.any():
+                x, y = pts[int(np.argmax(out))]
+                raise ContourError(f"{name} point ({x:g}, {y:g}) lies outside the {w}×{h} image")
+    if _segments_intersect(nail):
+        raise ContourError("nail contour intersects itself")
+    if not point_in_polygon(nail.mean(axis=0), finger)[0]:
+        raise ContourError("nail lies outside the finger contour")
+
+
 def smooth_landmarks(finger_clicks: np.ndarray, nail_clicks: np.ndarray,
                      points: str = "75", interpolation: str = "linear",
                      click_sigma_px: float = CLICK_SIGMA_PX) -> Landmarks:

@@ -21,8 +21,8 @@ from typing import Sequence
 
 import numpy as np
 
-from fingernail.io import (Annotation, DataError, Session, image_name, read_annotation, read_annotations, read_session,
-                           write_annotation)
+from fingernail.io import (Annotation, DataError, Session, annotation_path, image_name, read_annotation,
+                           read_annotations, read_session, write_annotation)
 from fingernail.io.atomic import write_json
 from fingernail.io.truth import read_truth
 from fingernail.seeds import derive_rng
@@ -76,6 +76,24 @@ class AnnotationSource:
         assert self.session.path is not None
         self._own = read_annotations(self.session.path)
         self._truth = None
+        self._check_own()
+
+    def _check_own(self) -> None:
+        """Every hand-clicked file is for an image of the session and passes the smoothing's
+        checks, else a :class:`DataError` naming the annotation file."""
+        from fingernail.landmarks.contours import ContourError, check_clicks
+
+        cam = self.session.camera or {}
+        aoi = cam.get("aoi")
+        size = (int(aoi[2]), int(aoi[3])) if aoi else None
+        for number, a in sorted(self._own.items()):
+            path = annotation_path(self.session.path, a.image)
+            if not 1 <= number <= self.session.n_images:
+                raise DataError(path, f"annotates image {a.image}, but the session has images 1–{self.session.n_images}")
+            try:
+                check_clicks(a.finger, a.nail, size)
+            except ContourError as exc:
+                raise DataError(path, f"clicked contours cannot be used: {exc}") from None
 
     @classmethod
     def for_session(cls, session_dir: str | os.PathLike[str], truth_dir: str | os.PathLike[str] | None,
