@@ -114,11 +114,7 @@ def _identify(args: argparse.Namespace) -> int:
 
 
 def _tune(args: argparse.Namespace) -> int:
-    from dataclasses import replace
-
-    from fingernail.acquisition.identify.experiments import identify_inertial, identify_kinematic
-    from fingernail.acquisition.identify.inertial import params_from_table
-    from fingernail.acquisition.identify.rig import IdentificationSettings, tune
+    from fingernail.acquisition.identify.rig import IdentificationSettings, identify_compensator, tune
     from fingernail.acquisition.identify.tuning import TuningParams
     from fingernail.acquisition.sim.hardware import study_hardware
 
@@ -128,9 +124,7 @@ def _tune(args: argparse.Namespace) -> int:
                                       tuning=TuningParams(max_evaluations=args.evaluations),
                                       tracking_sessions=tuple((s, f, "white") for s in args.tracking_subjects
                                                               for f in ("index", "thumb")))
-    kin = identify_kinematic(out / "kinematic", hw, settings.seed, settings.kinematic_poses)
-    _, fit = identify_inertial(out / "inertial", hw, settings.seed, settings.inertial_duration_s)
-    identified = replace(params_from_table(fit.table), z_s_m=float(kin["phi"][6]))
+    identified = identify_compensator(out, hw, settings)
     s, gains = tune(out, hw, identified, args.study_seed, settings, progress=not args.quiet)
     for name in ("table_2_2", "tuned"):
         m = s[name]

@@ -203,6 +203,22 @@ def tune(out_dir: str | Path, hardware, identified: FlotorParams, study_seed: in
     return summary, res.gains
 
 
+def identify_compensator(out_dir: str | Path, hardware, settings: IdentificationSettings = IdentificationSettings(),
+                         progress: bool = False) -> FlotorParams:
+    """Both identifications into ``out_dir``/``kinematic`` and ``/inertial``; the compensator
+    model they give (the identified inertial parameters with the calibrated z_s)."""
+    out = Path(out_dir)
+    kin = identify_kinematic(out / "kinematic", hardware, settings.seed, settings.kinematic_poses, progress=progress)
+    log.info("kinematic calibration: %d points in %d views, residual %.3f/%.3f px, condition number %.0f, "
+             "z_s = %.3f ± %.3f mm (true %.3f)", kin["n_points"], kin["n_poses"], kin["residual_u_px"],
+             kin["residual_v_px"], kin["condition_number"], kin["z_s_mm"], kin["z_s_ci95_mm"], kin["z_s_true_mm"])
+    ine, fit = identify_inertial(out / "inertial", hardware, settings.seed, settings.inertial_duration_s,
+                                 InertialParams())
+    log.info("inertial identification: condition number %.1f; %d of %d 95 %% intervals hold the true value",
+             ine["condition_number"], ine["n_covered"], ine["n_parameters"])
+    return replace(params_from_table(fit.table), z_s_m=float(kin["phi"][6]))
+
+
 def identify_rig(out_dir: str | Path, study_seed: int, settings: IdentificationSettings = IdentificationSettings(),
                  progress: bool = False) -> RigIdentification:
     """Identify the study's rig and tune its controller; write everything under ``out_dir``
@@ -211,14 +227,7 @@ def identify_rig(out_dir: str | Path, study_seed: int, settings: IdentificationS
 
     out = Path(out_dir)
     hw = study_hardware(study_seed)
-    kin = identify_kinematic(out / "kinematic", hw, settings.seed, settings.kinematic_poses, progress=progress)
-    log.info("kinematic calibration: %d points in %d views, residual %.3f/%.3f px, condition number %.0f, "
-             "z_s = %.3f ± %.3f mm (true %.3f)", kin["n_points"], kin["n_poses"], kin["residual_u_px"],
-             kin["residual_v_px"], kin["condition_number"], kin["z_s_mm"], kin["z_s_ci95_mm"], kin["z_s_true_mm"])
-    ine, fit = identify_inertial(out / "inertial", hw, settings.seed, settings.inertial_duration_s, InertialParams())
-    log.info("inertial identification: condition number %.1f; %d of %d 95 %% intervals hold the true value",
-             ine["condition_number"], ine["n_covered"], ine["n_parameters"])
-    identified = replace(params_from_table(fit.table), z_s_m=float(kin["phi"][6]))
+    identified = identify_compensator(out, hw, settings, progress)
     tun, gains = tune(out / "tuning", hw, identified, study_seed, settings, progress=progress)
     log.info("tuning: slowest settling %.3f → %.3f s, largest overshoot %.0f → %.0f %%",
              tun["table_2_2"]["settling_s"], tun["tuned"]["settling_s"], tun["table_2_2"]["overshoot_pct"],

@@ -65,10 +65,6 @@ class PoseLog:
     true_pose: np.ndarray | None = None
 
 
-def _inertia_origin(p: FlotorParams) -> np.ndarray:
-    return p.inertia_origin
-
-
 @njit(cache=True)
 def _rot(th):
     cx, cy, cz = np.cos(th[0]), np.cos(th[1]), np.cos(th[2])
@@ -198,7 +194,7 @@ class SimServoFlotor:
         noise = self.rng.standard_normal((n, 6)) * np.array([pr.position_noise_m] * 3 + [pr.angle_noise_rad] * 3)
         pose, cmd, true = np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6))
         tp, nom = self.true_params, self.nominal
-        _run(sp, noise, self._state, tp.mass_kg, np.asarray(tp.com_m, float), _inertia_origin(tp), self._act,
+        _run(sp, noise, self._state, tp.mass_kg, np.asarray(tp.com_m, float), tp.inertia_origin, self._act,
              self._lim, nom.mass_kg, np.asarray(nom.com_m, float), self._kp, self._kd, G_WORLD, DT_S,
              self._alpha_v, pose, cmd, true)
         t = self._t + DT_S * np.arange(n)
