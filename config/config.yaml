@@ -1,5 +1,5 @@
 # Default study: 4 simulated subjects × {index, thumb} × {white, green}, full calibration
-# grids, paper-scale finger (≈300×300 px) in a 512×384 camera AOI.
+# grids, paper-scale finger (≈300×300 px) in a camera AOI framed around the finger's reach.
 # Every key is documented in config/README.md and checked by config/schema/config.schema.yaml.
 study:
   name: default
@@ -16,7 +16,10 @@ simulation:
   camera:
     frame_width: 1024
     frame_height: 768
-    aoi: [256, 192, 512, 384]
+    # the experimenter frames the AOI to keep the finger in view over its reach (≈ 440×590 px
+    # for an index finger, ≈ 600×490 px for a thumb; fingernail/acquisition/sim/framing.py)
+    aoi: auto
+    framing_reach_mm: 6.0
     finger_scale: 1.0
     bits: 8
 analysis:

@@ -13,9 +13,9 @@ simulation:
   grid: random
   grid_density: coarse
   camera:
-    frame_width: 320
-    frame_height: 240
-    aoi: [0, 0, 320, 240]
+    frame_width: 352
+    frame_height: 288
+    aoi: auto
     finger_scale: 0.4
     bits: 8
 analysis:

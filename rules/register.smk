@@ -107,6 +107,7 @@ rule register_prior_method:
     params:
         seed=config["study"]["seed"],
         settings=config["analysis"]["prior_methods"],
+        frame_tolerance_px=config["analysis"]["registration"]["frame_tolerance_px"],
     log:
         log_file("register_prior_method", "_{method}"),
     benchmark:
@@ -117,11 +118,13 @@ rule register_prior_method:
 
 rule convert_registration:
     input:
+        session=get_session_json,
         registration=res(f"registration/{vocab.STANDARD_VARIANT}.parquet"),
     output:
         registration=res("registration/convert_sides.parquet"),
     params:
         interpolation=config["analysis"]["conversion_interpolation"],
+        frame_tolerance_px=config["analysis"]["registration"]["frame_tolerance_px"],
     log:
         log_file("convert_registration", "_convert_sides"),
     benchmark:
@@ -132,12 +135,14 @@ rule convert_registration:
 
 rule register_oracle:
     input:
+        session=get_session_json,
         forces=res("forces.parquet"),
         truth=get_truth_files,
     output:
         registration=res("registration/oracle.parquet"),
     params:
         truth_dir=get_truth_dir,
+        frame_tolerance_px=config["analysis"]["registration"]["frame_tolerance_px"],
     log:
         log_file("register_oracle", "_oracle"),
     benchmark:

@@ -6,4 +6,5 @@ from fingernail.workflow.rulelog import rule_logging
 sm = snakemake  # noqa: F821 (snakemake is injected by Snakemake)
 with rule_logging(sm.log[0]):
     register_by_prior_method(sm.wildcards.method, sm.input.session, sm.input.forces, sm.input.landmarks,
-                             sm.output.registration, sm.params.seed, sm.params.settings)
+                             sm.output.registration, sm.params.seed, sm.params.settings,
+                             frame_tolerance_px=sm.params.frame_tolerance_px)

@@ -75,3 +75,42 @@ def test_jump_triggers_automatic_initialisation(monkeypatch):
                                  np.random.default_rng(0), progress=False)
     assert [fits[i].start for i in range(6)] == ["auto", "previous", "previous", "auto", "previous", "previous"]
     assert fits[3].result.residual == pytest.approx(0.12)
+
+
+def test_an_image_whose_finger_leaves_the_frame_is_set_aside_with_its_reason(monkeypatch):
+    """Unconverged or not, a fit reaching beyond the image sets its image aside instead of
+    failing the data set; it is never picked for annotation, and it is named in the table."""
+    images = [np.full((24, 32, 3), k, np.uint8) for k in range(8)]   # 32×24 px; the value is the number
+
+    def landmarks(k: int) -> np.ndarray:
+        lm = np.array([[5.0, 5.0], [20.0, 5.0], [12.0, 18.0]])
+        if k in (5, 6):
+            lm[0, 1] = -8.0          # the fingertip above the top edge
+        return lm
+
+    def fake_fit(model, image, init, params):
+        k = int(image[0, 0, 0])
+        return FitResult(landmarks(k), Pose(0, 0), np.zeros(1), np.zeros(1), np.zeros(1), 0.1, (1,), k != 5)
+
+    monkeypatch.setattr(reg, "fit", fake_fit)
+    monkeypatch.setattr(reg, "initialise", lambda model, image, rng=None: fake_fit(model, image, None, None))
+    annotated = []
+    out = register_dataset(images, np.zeros((8, 3)), [0], lambda t: FakeModel(tuple(t)), annotated.append,
+                           RegistrationParams(max_passes=3), np.random.default_rng(0), progress=False)
+    assert sorted(out.set_aside) == [5, 6] and annotated == []
+    assert out.set_aside[5] == "finger outside the frame: 1 of 3 landmarks beyond the top edge (up to 8.0 px)"
+    frame = out.to_frame(range(1, 9))
+    assert frame["set_aside"].tolist() == [False] * 5 + [True, True, False]
+    assert frame.loc[frame["set_aside"], "set_aside_reason"].str.contains("top edge").all()
+
+
+def test_frame_reason_names_each_edge_and_respects_the_tolerance():
+    size = (32, 24)
+    inside = np.array([[0.0, 0.0], [31.0, 23.0], [-0.9, 23.9]])
+    assert reg.frame_reason(inside, size, tolerance_px=1.0) == ""
+    out = np.array([[-3.0, 5.0], [40.0, 30.0], [10.0, 10.0]])
+    why = reg.frame_reason(out, size)
+    assert "1 of 3 landmarks beyond the left edge (up to 3.0 px)" in why
+    assert "beyond the right edge (up to 9.0 px)" in why and "beyond the bottom edge (up to 7.0 px)" in why
+    assert "top" not in why
+    np.testing.assert_allclose(reg.frame_excursion(out[None], size), [[3.0, 0.0, 9.0, 7.0]])

@@ -108,13 +108,19 @@ properties:
             minimum: 48
             default: 768
           aoi:
-            type: array
-            items:
-              type: integer
-              minimum: 0
-            minItems: 4
-            maxItems: 4
+            oneOf:
+              - type: array
+                items:
+                  type: integer
+                  minimum: 0
+                minItems: 4
+                maxItems: 4
+              - const: auto
             default: [0, 0, 1024, 768]
+          framing_reach_mm:
+            type: number
+            minimum: 0
+            default: 6.0
           finger_scale:
             type: number
             exclusiveMinimum: 0
@@ -223,6 +229,10 @@ properties:
             type: number
             minimum: 1
             default: 1.5
+          frame_tolerance_px:
+            type: number
+            minimum: 0
+            default: 1.0
           group_method:
             enum: [all, force, runs]
             default: all

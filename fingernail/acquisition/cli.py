@@ -40,10 +40,17 @@ def _session(args: argparse.Namespace) -> int:
     out = Path(args.out)
     truth = Path(args.truth) if args.truth else out.parent / "truth"
     faults = tuple(tuple(int(v) for v in f.split(":")) for f in args.force_fault)
+    if args.aoi == ["auto"]:
+        aoi: object = "auto"
+    elif len(args.aoi) == 4 and all(v.isdigit() for v in args.aoi):
+        aoi = [int(v) for v in args.aoi]
+    else:
+        raise SystemExit(f"fingernail-rig session: --aoi takes four non-negative integers or auto, got {' '.join(args.aoi)}")
     cfg = SessionConfig(subject=args.subject, finger=args.finger, led=args.led, study_seed=args.seed,
                         grid=None if args.grid == "random" else args.grid, grid_density=args.density,
                         camera=CameraParams.from_config({"frame_width": args.frame_width,
-                                                         "frame_height": args.frame_height, "aoi": args.aoi,
+                                                         "frame_height": args.frame_height, "aoi": aoi,
+                                                         "framing_reach_mm": args.reach_mm,
                                                          "finger_scale": args.finger_scale, "bits": args.bits}),
                         forced_faults=faults)
     s = run_session(cfg, out, truth, overwrite=args.overwrite, progress=not args.quiet)
@@ -165,8 +172,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--truth", help="the data/truth directory (default: beside --out)")
     s.add_argument("--frame-width", type=int, default=1024, help="sensor width [px]")
     s.add_argument("--frame-height", type=int, default=768, help="sensor height [px]")
-    s.add_argument("--aoi", type=int, nargs=4, metavar=("X0", "Y0", "W", "H"), default=[256, 192, 512, 384],
-                   help="camera area of interest (default: 512×384 in the centre)")
+    s.add_argument("--aoi", nargs="+", metavar="X0 Y0 W H | auto", default=["auto"],
+                   help="camera area of interest: four integers, or auto (default) to frame it around the "
+                        "finger's reachable motion, as the default study does")
+    s.add_argument("--reach-mm", type=float, default=6.0,
+                   help="with --aoi auto: how far the finger may move from where it was placed [mm] (default 6)")
     s.add_argument("--finger-scale", type=float, default=1.0, help="finger size relative to the paper's")
     s.add_argument("--bits", type=int, choices=(8, 16), default=8, help="image bit depth / force codec")
     s.add_argument("--force-fault", action="append", default=[], metavar="TRAJ:TARGET",

@@ -8,8 +8,15 @@ looks like a jump, start from :func:`fingernail.aam.initialise` instead — no m
 Images whose search does not converge are set aside. After the pass they are grouped, one
 random member of each group is annotated and added to the training set, the models are
 rebuilt and the set-aside images registered again; this repeats until none remain or
-``max_passes`` is reached, and then fails loudly naming the images (§3.4.6). No image is
-ever dropped silently.
+``max_passes`` is reached, and then fails loudly naming the images (§3.4.6).
+
+Beyond the dissertation: an image whose finger is partly outside the frame cannot be
+registered (there are no pixels where part of the model lies), and it must not take the
+data set down with it. An image whose registered shape reaches more than
+``frame_tolerance_px`` beyond the image, converged or not, is *set aside* for good
+(:func:`frame_reason` says which edge and how far): it is never picked for annotation, it is
+kept in the registration table with ``set_aside = True`` and its reason, and the textures,
+models and statistics leave it out and count it. No image is ever dropped silently.
 """
 
 from __future__ import annotations
@@ -26,6 +33,33 @@ from fingernail.registration.training import group_images
 
 START_AUTO = "auto"
 START_PREVIOUS = "previous"
+EDGES = ("left", "top", "right", "bottom")
+
+
+def frame_excursion(landmarks: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """How far beyond the image each shape reaches [px]: ``(n, 4)`` (left, top, right, bottom),
+    0 where it stays inside; ``landmarks`` ``(n, L, 2)``, ``size`` ``(width, height)``, pixel
+    centres at ``0 … size − 1``."""
+    lm = np.asarray(landmarks, float)
+    w, h = size
+    out = np.stack([-lm[..., 0].min(-1), -lm[..., 1].min(-1), lm[..., 0].max(-1) - (w - 1),
+                    lm[..., 1].max(-1) - (h - 1)], axis=-1)
+    return np.maximum(out, 0.0)
+
+
+def frame_reason(landmarks: np.ndarray, size: tuple[int, int], tolerance_px: float = 1.0) -> str:
+    """Why one shape ``(L, 2)`` is outside the frame (``""`` if it is not), e.g. ``"finger
+    outside the frame: 9 of 75 landmarks beyond the top edge (up to 14.2 px)"``."""
+    lm = np.asarray(landmarks, float)
+    w, h = size
+    beyond = np.stack([-lm[:, 0], -lm[:, 1], lm[:, 0] - (w - 1), lm[:, 1] - (h - 1)], axis=1)   # (L, 4)
+    parts = []
+    for e, name in enumerate(EDGES):
+        out = beyond[:, e] > tolerance_px
+        if out.any():
+            parts.append(f"{int(out.sum())} of {len(lm)} landmarks beyond the {name} edge "
+                         f"(up to {beyond[out, e].max():.1f} px)")
+    return "finger outside the frame: " + "; ".join(parts) if parts else ""
 
 
 class RegistrationFailed(RuntimeError):
@@ -56,6 +90,9 @@ class RegistrationParams:
         and the better of the two results is kept.
     max_passes
         Registration passes in all, the first included (the dissertation needed at most 2).
+    frame_tolerance_px
+        A registered shape reaching further than this beyond the image sets its image aside
+        (the finger is partly outside the frame).
     group_method
         How set-aside images are grouped before one per group joins the training set
         (:func:`fingernail.registration.training.group_images`): ``"all"`` = one group, the literal
@@ -65,6 +102,7 @@ class RegistrationParams:
     fit: FitParams = field(default_factory=FitParams)
     jump_factor: float = 1.5
     max_passes: int = 3
+    frame_tolerance_px: float = 1.0
     group_method: str = "all"
 
 
@@ -135,9 +173,11 @@ class DatasetRegistration:
     training: list[int]
     added: dict[int, int]  # image index -> pass after which it joined the training set
     model: AAM
+    set_aside: dict[int, str] = field(default_factory=dict)  # image index -> reason
 
     def to_frame(self, numbers: Sequence[int]) -> pd.DataFrame:
-        """Per image: landmarks, pose, b_s, b_g, c, residual, iterations, converged, pass."""
+        """Per image: landmarks, pose, b_s, b_g, c, residual, iterations, converged, pass,
+        ``set_aside`` and ``set_aside_reason``."""
         rows = []
         for f in self.fits:
             r = f.result
@@ -156,6 +196,8 @@ class DatasetRegistration:
                 "registration_pass": int(f.registration_pass),
                 "training": f.index in self.training,
                 "added_after_pass": int(self.added.get(f.index, 0)),
+                "set_aside": f.index in self.set_aside,
+                "set_aside_reason": self.set_aside.get(f.index, ""),
             })
         return pd.DataFrame(rows)
 
@@ -195,20 +237,35 @@ def register_dataset(
     Raises
     ------
     RegistrationFailed
-        If images remain unconverged after ``params.max_passes`` passes.
+        If images remain unconverged after ``params.max_passes`` passes (images whose finger
+        is outside the frame are set aside instead, see the module docstring).
     """
     n = len(images)
+    shape = np.shape(images[0]) if n else ()
+    size = (int(shape[1]), int(shape[0])) if len(shape) >= 2 else None
     train = list(training)
     added: dict[int, int] = {}
     model = build(train)
     fits = register_sequence(model, images, range(n), params, rng, 1, progress=progress)
+
+    def outside() -> dict[int, str]:
+        if size is None:
+            return {}
+        reasons = {i: frame_reason(f.result.landmarks, size, params.frame_tolerance_px) for i, f in fits.items()}
+        return {i: r for i, r in reasons.items() if r}
+
     for p in range(2, params.max_passes + 1):
-        pending = sorted(i for i, f in fits.items() if not f.result.converged)
+        off_frame = outside()
+        pending = sorted(i for i, f in fits.items() if not f.result.converged or i in off_frame)
         if not pending:
             break
-        groups = group_images(forces, pending, method=params.group_method)
+        # nobody can click a finger that is not in the image: only in-frame images are picked
+        pickable = [i for i in pending if i not in off_frame]
+        if not pickable:
+            break   # the same model would search the same images again
+        groups = group_images(forces, pickable, method=params.group_method)
         for g in np.unique(groups):
-            members = np.asarray(pending)[groups == g]
+            members = np.asarray(pickable)[groups == g]
             members = members[~np.isin(members, train)]
             if members.size:
                 pick = int(rng.choice(members))
@@ -218,7 +275,8 @@ def register_dataset(
         model = build(train)
         good = {i: f.result for i, f in fits.items() if f.result.converged}
         fits.update(register_sequence(model, images, pending, params, rng, p, starts=good, progress=progress))
-    failed = sorted(i for i, f in fits.items() if not f.result.converged)
+    off_frame = outside()
+    failed = sorted(i for i, f in fits.items() if not f.result.converged and i not in off_frame)
     if failed:
         raise RegistrationFailed([names[i] for i in failed] if names else failed, params.max_passes, where)
-    return DatasetRegistration([fits[i] for i in range(n)], train, added, model)
+    return DatasetRegistration([fits[i] for i in range(n)], train, added, model, dict(sorted(off_frame.items())))

@@ -36,6 +36,7 @@ MEASURES: dict[str, tuple[str, str]] = {
     "regerror_standard_rms": ("registration error (§3.6, from the standard registration)", "intensity 0–255"),
     "landmark_rms_median_px": ("landmark error vs truth, median", "px"),
     "n_failed": ("images not registered", "images"),
+    "n_set_aside": ("images set aside (finger outside the frame)", "images"),
     "tracking_force_rms_N": ("force tracking RMS", "N"),
     "tracking_angle_rms_deg": ("angle tracking RMS", "deg"),
     "predict_ms": ("prediction time per image (median)", "ms"),
@@ -229,7 +230,8 @@ def study_table(registrations: pd.DataFrame, models: pd.DataFrame, reduction: pd
         sub = registrations[~std]
         cols = {f"{m}_rms_{d}_N": ("force_rms_N", d) for d in (*FORCE_DIRECTIONS, "overall")}
         parts.append(_long(sub, _KEYS | {"registration": "registration", "model": m, "size_fraction": 1.0}, cols))
-    per_reg = {c: (c, None) for c in ("regerror_rms", "regerror_standard_rms", "landmark_rms_median_px", "n_failed")}
+    per_reg = {c: (c, None) for c in ("regerror_rms", "regerror_standard_rms", "landmark_rms_median_px", "n_failed",
+                                        "n_set_aside")}
     parts.append(_long(registrations, _KEYS | {"registration": "registration"}, per_reg))
     mids = _KEYS | {"registration": STANDARD, "model": "model", "size_fraction": 1.0}
     if "variant" in models:

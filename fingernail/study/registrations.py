@@ -70,7 +70,7 @@ def registration_order(names: Iterable[str]) -> list[str]:
     return sorted(set(names), key=key)
 
 
-REGISTRATION_COLUMNS = ("n_images", "n_failed", "regerror_rms", "regerror_standard_rms", "landmark_rms_median_px",
+REGISTRATION_COLUMNS = ("n_images", "n_failed", "n_set_aside", "regerror_rms", "regerror_standard_rms", "landmark_rms_median_px",
                         "landmark_rms_p90_px")
 
 
@@ -85,9 +85,8 @@ def registration_row(session_id: str, registration: str, registration_table: pd.
     s = SessionId.parse(session_id)
     row: dict[str, Any] = {"subject": s.subject, "finger": s.finger, "led": s.led, "registration": registration,
                            "group": registration_group(registration), "label": registration_label(registration),
-                           "n_images": len(registration_table),
-                           "n_failed": int((~registration_table["converged"].astype(bool)).sum())}
-    for k in REGISTRATION_COLUMNS[2:]:
+                           "n_images": len(registration_table), **registration_counts(registration_table)}
+    for k in REGISTRATION_COLUMNS[3:]:
         row[k] = float(regerror_summary.get(k, np.nan))
     if registration == str(STANDARD_VARIANT):
         row["regerror_standard_rms"] = row["regerror_rms"]
@@ -95,6 +94,15 @@ def registration_row(session_id: str, registration: str, registration_table: pd.
         for d in DIRECTION_LABELS:
             row[f"{model}_rms_{d}_N"] = float(v.get(f"rms_{d}_N", np.nan))
     return row
+
+
+def registration_counts(registration_table: pd.DataFrame) -> dict[str, int]:
+    """``n_failed`` (not converged) and ``n_set_aside`` (finger outside the frame, whether the
+    search converged or not) of a registration table; a table without ``set_aside`` has none."""
+    aside = (registration_table["set_aside"].to_numpy(bool) if "set_aside" in registration_table
+             else np.zeros(len(registration_table), bool))
+    return {"n_failed": int((~registration_table["converged"].to_numpy(bool) & ~aside).sum()),
+            "n_set_aside": int(aside.sum())}
 
 
 def registrations_table(rows: Iterable[Mapping[str, Any]]) -> pd.DataFrame:

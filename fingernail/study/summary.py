@@ -23,7 +23,7 @@ from fingernail.study.stats import mean_ci as stats_mean_ci
 from fingernail.vocab import DIRECTIONS
 
 KEY_COLUMNS = ("subject", "finger", "led")
-DATASET_COLUMNS = ("n_images", "n_registered", "n_training", "passes")
+DATASET_COLUMNS = ("n_images", "n_registered", "n_set_aside", "n_training", "passes")
 REGERROR_COLUMNS = ("regerror_rms", "regerror_mean_rms", "regerror_n_isolated",
                     "landmark_rms_median_px", "landmark_rms_max_px")
 REGISTRATION_GAIN = ("fixed_crop", "eigennail")
@@ -67,8 +67,11 @@ def dataset_row(session_id: str, registration: pd.DataFrame, *summaries: Mapping
         (:func:`fingernail.io.atomic.read_parquet_summary`); later keys win.
     """
     s = SessionId.parse(session_id)
+    aside = registration["set_aside"].to_numpy(bool) if "set_aside" in registration else np.zeros(len(registration), bool)
     row: dict[str, Any] = {"subject": s.subject, "finger": s.finger, "led": s.led,
-                           "n_images": len(registration), "n_registered": int(registration["converged"].sum()),
+                           "n_images": len(registration),
+                           "n_registered": int((registration["converged"].to_numpy(bool) & ~aside).sum()),
+                           "n_set_aside": int(aside.sum()),
                            "n_training": int(registration["training"].sum()),
                            "passes": int(registration["registration_pass"].max())}
     for summary in summaries:

@@ -33,13 +33,20 @@ log = logging.getLogger("fingernail")
 
 
 def standard_way_textures(registration: str, standard_registration_path: str, session_dir: str, aam_path: str,
-                          interpolation: str = "linear") -> tuple[np.ndarray, np.ndarray]:
+                          interpolation: str = "linear", images: np.ndarray | None = None
+                          ) -> tuple[np.ndarray, np.ndarray]:
     """The dissertation's registration error input for a variant (§3.6.1–3.6.3): the
     standard model's registered contours converted into the variant's frame (re-smoothed to
     its point set, or as they are when the points agree) and the images sampled there in the
-    variant's channel. Returns the textures and the image numbers."""
+    variant's channel. Returns the textures and the image numbers (``images``, in that order,
+    if given: the variant's registered images)."""
     v = Variant.parse(registration)
     reg = pd.read_parquet(standard_registration_path, columns=["image", "landmarks", "n_finger"])
+    if images is not None:
+        pos = pd.Index(reg["image"].astype(np.int64)).get_indexer(np.asarray(images, np.int64))
+        if (pos < 0).any():
+            raise DataError(standard_registration_path, f"lacks {int((pos < 0).sum())} image(s) of the variant's textures")
+        reg = reg.iloc[pos].reset_index(drop=True)
     numbers = reg["image"].astype(int).tolist()
     lm = np.stack(landmark_points(reg, "landmarks"))
     if v.points != STANDARD_VARIANT.points:
@@ -77,16 +84,23 @@ def compute_registration_error(textures_path: str, registration_path: str, out_p
     err = registration_error(x.astype(np.float32), tex["forces"], kernel_width_N=kernel_width_N, cutoff_N=cutoff_N)
     table = err.to_frame().drop(columns="image_index")
     table.insert(0, "image", tex["image"])
-    reg = pd.read_parquet(registration_path, columns=["image", "landmarks", "n_finger", "converged"])
+    reg = pd.read_parquet(registration_path)
+    aside = reg["set_aside"].to_numpy(bool) if "set_aside" in reg else np.zeros(len(reg), bool)
     summary: dict[str, Any] = {"registration": registration or "", "regerror_channel": channel,
                                "regerror_rms": err.dataset_rms, "regerror_mean_rms": err.mean_rms,
                                "regerror_n_isolated": err.n_isolated,
-                               "n_failed": int((~reg["converged"].astype(bool)).sum())}
+                               "n_failed": int((~reg["converged"].astype(bool) & ~aside).sum()),
+                               "n_set_aside": int(aside.sum())}
+    # the textures hold the images the registration kept, in its order
+    pos = pd.Index(reg["image"].astype(np.int64)).get_indexer(np.asarray(tex["image"], np.int64))
+    if (pos < 0).any():
+        raise DataError(registration_path, f"lacks {int((pos < 0).sum())} image(s) of {textures_path}")
+    reg = reg.iloc[pos].reset_index(drop=True)
     if standard_registration_path:
         if not (session_dir and aam_path and registration):
             raise ValueError("the standard-way registration error needs registration, session_dir and aam_path")
         xs, numbers = standard_way_textures(registration, standard_registration_path, session_dir, aam_path,
-                                            interpolation)
+                                            interpolation, images=tex["image"])
         if not np.array_equal(numbers, tex["image"]):
             raise DataError(standard_registration_path, f"images differ from those of {textures_path}")
         std = registration_error(xs.astype(np.float32), tex["forces"], kernel_width_N=kernel_width_N,

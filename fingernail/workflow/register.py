@@ -19,7 +19,7 @@ from fingernail.io.forces import read_forces
 from fingernail.landmarks.sources import AnnotationSource, read_used_annotations, write_used_annotations
 from fingernail.landmarks.table import finger_segments, landmark_points, smooth_landmarks_table
 from fingernail.registration.convert import convert_landmarks, oracle_landmarks
-from fingernail.registration.dataset import RegistrationParams, register_dataset
+from fingernail.registration.dataset import RegistrationParams, frame_reason, register_dataset
 from fingernail.registration.prior import PriorParams, register_prior, template_index
 from fingernail.registration.textures import sample_textures, write_textures
 from fingernail.registration.training import select_training
@@ -105,7 +105,7 @@ def build_model(session_dir: str, landmarks_path: str, variant: str, out_path: s
 def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam_path: str,
                     truth_dir: str | None, out_path: str, variant: str, study_seed: int,
                     allow_simulated: bool, max_passes: int = 3, jump_factor: float = 1.5,
-                    group_method: str = "all", interpolation: str = "linear",
+                    frame_tolerance_px: float = 1.0, group_method: str = "all", interpolation: str = "linear",
                     snap_radius_px: float = 0.0, progress: bool = True) -> pd.DataFrame:
     """Rule register: every image in capture order, with the refinement loop of §3.4.6."""
     session = read_session(session_dir)
@@ -132,7 +132,8 @@ def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam
         return _build(session, pd.concat([landmarks, *extra], ignore_index=True), v.channel, by_number)
 
     training = [index_of[int(k)] for k in landmarks["image"]]
-    params = RegistrationParams(max_passes=max_passes, jump_factor=jump_factor, group_method=group_method)
+    params = RegistrationParams(max_passes=max_passes, jump_factor=jump_factor, frame_tolerance_px=frame_tolerance_px,
+                                group_method=group_method)
     rng = derive_rng(study_seed, str(session.id), "register", variant)
     result = register_dataset(images, forces[list(FORCE_COLUMNS)].to_numpy(), training, build, annotate, params,
                               rng, progress=progress, where=f"{session.id} {variant}",
@@ -143,10 +144,42 @@ def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam
         log.info("%d image(s) joined the training set during refinement: %s", len(result.added),
                  ", ".join(session.image_path(numbers[i]).name for i in sorted(result.added)))
     log.info("%s %s: %d images registered in %d pass(es); %d from automatic initialisation",
-             session.id, variant, len(table), int(table["registration_pass"].max()),
+             session.id, variant, len(table) - len(result.set_aside), int(table["registration_pass"].max()),
              int((table["start"] == "auto").sum()))
+    log_set_aside(table, f"{session.id} {variant}")
     write_parquet(out_path, table)
     return table
+
+
+def log_set_aside(table: pd.DataFrame, what: str) -> None:
+    """Name every image a registration set aside, with its reason (a warning: never silent)."""
+    aside = table.loc[table["set_aside"]]
+    if len(aside):
+        log.warning("%s: %d of %d image(s) set aside, left out of textures, models and statistics:\n%s", what,
+                    len(aside), len(table), "\n".join(f"  {int(k):06d}.png: {r}"
+                                                       for k, r in zip(aside["image"], aside["set_aside_reason"])))
+
+
+def frame_check(table: pd.DataFrame, frame_size: tuple[int, int] | None, tolerance_px: float = 1.0,
+                inherited: pd.DataFrame | None = None) -> pd.DataFrame:
+    """``table`` with ``set_aside`` / ``set_aside_reason``: images whose landmarks leave the
+    ``frame_size`` image (:func:`fingernail.registration.dataset.frame_reason`), and those
+    set aside in ``inherited`` (the registration this one was derived from)."""
+    reasons = [""] * len(table)
+    if frame_size is not None:
+        reasons = [frame_reason(lm, frame_size, tolerance_px) for lm in landmark_points(table, "landmarks")]
+    if inherited is not None and "set_aside" in inherited:
+        before = dict(zip(inherited["image"].astype(int), inherited["set_aside_reason"].where(inherited["set_aside"], "")))
+        reasons = [r or before.get(int(k), "") for k, r in zip(table["image"], reasons)]
+    out = table.copy()
+    out["set_aside"] = [bool(r) for r in reasons]
+    out["set_aside_reason"] = reasons
+    return out
+
+
+def frame_size_of(session: Session) -> tuple[int, int]:
+    """The session's image size ``(width, height)`` (its camera AOI)."""
+    return int(session.camera["aoi"][2]), int(session.camera["aoi"][3])
 
 
 def method_table(numbers: Sequence[int], landmarks: np.ndarray, n_finger: int, method: str,
@@ -154,7 +187,7 @@ def method_table(numbers: Sequence[int], landmarks: np.ndarray, n_finger: int, m
                  extra: pd.DataFrame | None = None) -> pd.DataFrame:
     """A registration table for a registration without an AAM search: the columns every
     consumer reads (``image, n_finger, landmarks, converged, start, registration_pass,
-    training, added_after_pass``) plus the method's own (``extra``, row for row)."""
+    training, added_after_pass, set_aside, set_aside_reason``; none set aside) plus the method's own (``extra``, row for row)."""
     n = len(numbers)
     table = pd.DataFrame({
         "image": np.asarray(numbers, np.int64), "n_finger": int(n_finger),
@@ -162,7 +195,7 @@ def method_table(numbers: Sequence[int], landmarks: np.ndarray, n_finger: int, m
         "converged": np.ones(n, bool) if converged is None else np.asarray(converged, bool),
         "start": method, "registration_pass": 1,
         "training": np.isin(np.asarray(numbers), np.asarray(list(training), np.int64)),
-        "added_after_pass": 0})
+        "added_after_pass": 0, "set_aside": False, "set_aside_reason": ""})
     if extra is not None:
         table = pd.concat([table, extra.drop(columns=[c for c in extra if c in table]).reset_index(drop=True)],
                           axis=1)
@@ -171,7 +204,7 @@ def method_table(numbers: Sequence[int], landmarks: np.ndarray, n_finger: int, m
 
 def register_by_prior_method(method: str, session_dir: str, forces_path: str, landmarks_path: str,
                              out_path: str, study_seed: int, params: Mapping | None = None,
-                             progress: bool = True) -> pd.DataFrame:
+                             progress: bool = True, frame_tolerance_px: float = 1.0) -> pd.DataFrame:
     """Rule register_prior_method (§3.2.1): every image by a method from before the AAM.
 
     The template is the annotated training image nearest zero force; its standard
@@ -195,6 +228,8 @@ def register_by_prior_method(method: str, session_dir: str, forces_path: str, la
     lm = np.stack(landmark_points(fits, "landmarks"))
     table = method_table(numbers, lm, int(landmarks["n_finger"].iloc[0]), method, fits["converged"].to_numpy(),
                          [numbers[t]], fits.drop(columns=["landmarks", "converged"]))
+    table = frame_check(table, frame_size_of(session), frame_tolerance_px)
+    log_set_aside(table, f"{session.id} {method}")
     failed = table.loc[~table["converged"], "image"]
     shown = ", ".join(f"{k:06d}.png" for k in failed[:20]) + (" …" if len(failed) > 20 else "")
     log.info("%s %s: template %06d.png; %d of %d images registered%s", session.id, method, numbers[t],
@@ -206,10 +241,11 @@ def register_by_prior_method(method: str, session_dir: str, forces_path: str, la
 
 
 def convert_registration(registration_path: str, out_path: str, points: str = "sides",
-                         interpolation: str = "linear") -> pd.DataFrame:
+                         interpolation: str = "linear", frame_size: tuple[int, int] | None = None,
+                         frame_tolerance_px: float = 1.0) -> pd.DataFrame:
     """Rule convert_registration: the standard registration's contours converted to the
     ``points`` model with no registration of its own (Convert Sides, §3.7)."""
-    reg = pd.read_parquet(registration_path, columns=["image", "landmarks", "n_finger", "converged", "training"])
+    reg = pd.read_parquet(registration_path)
     numbers = reg["image"].astype(int).tolist()
     lm, n_finger, _, ok = convert_landmarks(np.stack(landmark_points(reg, "landmarks")),
                                             int(reg["n_finger"].iloc[0]), points, interpolation,
@@ -218,6 +254,7 @@ def convert_registration(registration_path: str, out_path: str, points: str = "s
     table = method_table(numbers, lm, n_finger, f"convert_{points}", reg["converged"].to_numpy() & ok,
                          reg.loc[reg["training"], "image"].astype(int).tolist(),
                          pd.DataFrame({"converted": ok}))
+    table = frame_check(table, frame_size, frame_tolerance_px, inherited=reg)
     write_parquet(out_path, table)
     held = [k for k, good in zip(numbers, ok) if not good]
     log.info("%d registered images converted to the %s model (%s interpolation)%s", int(ok.sum()), points,
@@ -226,8 +263,10 @@ def convert_registration(registration_path: str, out_path: str, points: str = "s
     return table
 
 
-def register_oracle(forces_path: str, truth_dir: str, out_path: str, points: str = "75") -> pd.DataFrame:
-    """Rule register_oracle: the true contours resampled like the standard landmarks (simulated only)."""
+def register_oracle(forces_path: str, truth_dir: str, out_path: str, points: str = "75",
+                    frame_size: tuple[int, int] | None = None, frame_tolerance_px: float = 1.0) -> pd.DataFrame:
+    """Rule register_oracle: the true contours resampled like the standard landmarks (simulated
+    only); images whose true contours leave the ``frame_size`` image are set aside."""
     numbers = read_forces(forces_path)["image"].astype(int).tolist()
     _, contours = read_truth(truth_dir)
     pos = pd.Index(contours["image"]).get_indexer(numbers)
@@ -235,7 +274,8 @@ def register_oracle(forces_path: str, truth_dir: str, out_path: str, points: str
         raise DataError(f"{truth_dir}/contours.npz", f"truth lacks {int((pos < 0).sum())} image(s) of the data set")
     lm, n_finger, _ = oracle_landmarks(contours["finger"][pos], contours["nail"][pos], points,
                                        names=[f"{truth_dir}: image {k}" for k in numbers])
-    table = method_table(numbers, lm, n_finger, "oracle")
+    table = frame_check(method_table(numbers, lm, n_finger, "oracle"), frame_size, frame_tolerance_px)
+    log_set_aside(table, "oracle")
     write_parquet(out_path, table)
     log.info("oracle: the true contours of %d images resampled to %s landmarks", len(table), points)
     return table
@@ -248,6 +288,11 @@ def extract_textures(session_dir: str, registration_path: str, aam_path: str, fo
     session = read_session(session_dir)
     model = AAM.load(aam_path)
     reg = pd.read_parquet(registration_path)
+    aside = reg["set_aside"].to_numpy(bool) if "set_aside" in reg else np.zeros(len(reg), bool)
+    if aside.any():
+        log.info("%d image(s) set aside by the registration are left out: %s", int(aside.sum()),
+                 ", ".join(f"{int(k):06d}.png" for k in reg.loc[aside, "image"]))
+        reg = reg.loc[~aside]
     forces = read_forces(forces_path).set_index("image").loc[reg["image"]]
     numbers = reg["image"].astype(int).tolist()
     landmarks = np.stack(landmark_points(reg, "landmarks"))

@@ -35,7 +35,7 @@ def compare_registrations(registrations: Mapping[str, RegistrationFiles], output
     rows = []
     for name, f in registrations.items():
         for i, sid in enumerate(f.session_ids):
-            reg = pd.read_parquet(f.registration[i], columns=["image", "converged"])
+            reg = pd.read_parquet(f.registration[i], columns=["image", "converged", "set_aside"])
             vals = {m: read_parquet_summary(paths[i]) for m, paths in f.validation.items()}
             rows.append(registration_row(sid, name, reg, read_parquet_summary(f.regerror[i]), vals))
     table = registrations_table(rows)
@@ -73,7 +73,7 @@ def summarize_study(session_ids: Sequence[str], registration: Sequence[str], reg
     rows = []
     val_summaries: dict[str, list[dict]] = {m: [] for m in models}
     for i, sid in enumerate(session_ids):
-        reg = pd.read_parquet(registration[i], columns=["image", "converged", "registration_pass", "training"])
+        reg = pd.read_parquet(registration[i], columns=["image", "converged", "set_aside", "registration_pass", "training"])
         summaries = [read_parquet_summary(regerror[i])]
         for m in models:
             v = read_parquet_summary(validation[m][i])

@@ -43,7 +43,7 @@ bilinear ``D`` and taking ``A p``.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import cv2
@@ -51,7 +51,8 @@ import numpy as np
 from numba import njit
 
 from fingernail.acquisition.sim.perfusion import Perfusion
-from fingernail.acquisition.sim.pose import Pose, pose_matrix
+from fingernail.acquisition.sim.framing import Framing, frame_aoi
+from fingernail.acquisition.sim.pose import FingerMotionParams, Pose, PoseParams, pose_matrix
 from fingernail.acquisition.sim.subject import Subject
 from fingernail.vocab import LEDS
 
@@ -96,6 +97,10 @@ class CameraParams:
         The dark cloth behind the finger.
     glare :
         Add specular highlights (off by default; for robustness tests).
+    framing :
+        If set, the AOI is not ``aoi`` but the window the experimenter frames around the
+        finger's reachable motion (:func:`.framing.frame_aoi`), chosen per session by
+        :meth:`framed_for`.
     """
 
     frame_width: int = 1024
@@ -116,20 +121,37 @@ class CameraParams:
     green_led_rgb: tuple[float, float, float] = (0.05, 1.0, 0.14)
     background_reflectance: float = 0.025
     glare: bool = False
+    framing: Framing | None = None
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> "CameraParams":
         """From the configuration's ``simulation.camera`` mapping (``frame_width``,
-        ``frame_height``, ``aoi`` as ``[x0, y0, w, h]`` or absent for the full frame,
-        ``finger_scale``, ``bits``); everything else keeps its default."""
+        ``frame_height``, ``aoi`` as ``[x0, y0, w, h]``, ``"auto"`` (framed around the
+        finger's reach, ``framing_reach_mm``) or absent for the full frame, ``finger_scale``,
+        ``bits``); everything else keeps its default."""
         convert = {"frame_width": int, "frame_height": int, "finger_scale": float, "bits": int}
-        unknown = sorted(set(cfg) - set(convert) - {"aoi"})
+        known = [*convert, "aoi", "framing_reach_mm"]
+        unknown = sorted(set(cfg) - set(known))
         if unknown:
-            raise ValueError(f"unknown camera setting(s) {unknown}; known: {sorted([*convert, 'aoi'])}")
+            raise ValueError(f"unknown camera setting(s) {unknown}; known: {sorted(known)}")
         kw: dict[str, Any] = {k: f(cfg[k]) for k, f in convert.items() if k in cfg}
-        if cfg.get("aoi") is not None:
-            kw["aoi"] = tuple(int(v) for v in cfg["aoi"])
+        aoi = cfg.get("aoi")
+        if isinstance(aoi, str):
+            if aoi != "auto":
+                raise ValueError(f"camera aoi must be [x0, y0, width, height] or 'auto', got {aoi!r}")
+            kw["framing"] = Framing(reach_mm=float(cfg.get("framing_reach_mm", Framing.reach_mm)))
+        elif aoi is not None:
+            kw["aoi"] = tuple(int(v) for v in aoi)
         return cls(**kw)
+
+    def framed_for(self, subject: Subject, motion: FingerMotionParams | None = None,
+                   restraint: PoseParams | None = None) -> "CameraParams":
+        """These settings with the AOI the experimenter frames for ``subject`` (unchanged
+        without ``framing``)."""
+        if self.framing is None:
+            return self
+        framed = frame_aoi(subject, (self.frame_width, self.frame_height), self.framing, motion, restraint)
+        return replace(self, aoi=framed.window)
 
     @property
     def window(self) -> tuple[int, int, int, int]:

@@ -50,6 +50,10 @@ class SimCamera:
 
     def settings(self) -> dict:
         x0, y0, w, h = self.params.window
-        return {"frame_width": int(self.params.frame_width), "frame_height": int(self.params.frame_height),
-                "aoi": [int(x0), int(y0), int(w), int(h)], "finger_scale": float(self.params.finger_scale),
-                "bits": int(self.params.bits), "model": "simulated FLEA (fingernail.acquisition.sim)"}
+        out = {"frame_width": int(self.params.frame_width), "frame_height": int(self.params.frame_height),
+               "aoi": [int(x0), int(y0), int(w), int(h)], "finger_scale": float(self.params.finger_scale),
+               "bits": int(self.params.bits), "model": "simulated FLEA (fingernail.acquisition.sim)"}
+        if self.params.framing is not None:
+            f = self.params.framing
+            out["aoi_framing"] = {"reach_mm": float(f.reach_mm), "margin_mm": float(f.margin_mm), "step_px": int(f.step_px)}
+        return out

@@ -95,7 +95,10 @@ class SimulatedCaptures:
         self.plan, self.motion, self.truth_dir = plan, cfg.finger_motion, truth_dir
         self.subject = make_subject(derive_seed(seed, sid.subject, "anatomy"), sid.finger, camera=camera_params)
         self.perfusion = Perfusion.initial(self.subject)
-        self.pose = PoseProcess(derive_rng(seed, str(sid), "pose"), PoseParams(px_scale=camera_params.finger_scale))
+        restraint = PoseParams(px_scale=camera_params.finger_scale)
+        self.pose = PoseProcess(derive_rng(seed, str(sid), "pose"), restraint)
+        # with ``aoi: auto`` the experimenter frames the AOI around this finger's reach
+        camera_params = camera_params.framed_for(self.subject, cfg.finger_motion, restraint)
         self.camera = SimCamera(self.subject, camera_params, SimLedBox(sid.led), derive_rng(seed, str(sid), "render"))
         self.t_prev = 0.0
         self.t_last_image = 0.0
