@@ -54,7 +54,7 @@ rule smooth_contours:
 
 rule build_aam:
     wildcard_constraints:
-        variant=vocab.variant_pattern(),
+        variant=STANDARD,
     input:
         session=get_session_json,
         landmarks=res("landmarks/{variant}.parquet"),
@@ -66,6 +66,16 @@ rule build_aam:
         benchmark_file("build_aam", "_{variant}")
     script:
         "../scripts/build_aam.py"
+
+
+# The standard AAM stays (it is the data set's model: live prediction loads it); the other
+# variants' (≈ 15–37 MB each at the default scale) are temporary, deleted once their
+# registration, textures and registration error are written (`--notemp` keeps them).
+use rule build_aam as build_variant_aam with:
+    wildcard_constraints:
+        variant=rf"(?!{STANDARD}\b){vocab.variant_pattern()}",
+    output:
+        aam=temp(res("aam/{variant}.npz")),
 
 
 rule register_images:
@@ -161,7 +171,7 @@ rule extract_textures:
         aam=get_frame_aam,
         forces=res("forces.parquet"),
     output:
-        textures=res("textures/{variant}.npz"),
+        textures=temp(res("textures/{variant}.npz")),
     log:
         log_file("extract_textures", "_{variant}"),
     benchmark:
@@ -170,10 +180,11 @@ rule extract_textures:
         "../scripts/extract_textures.py"
 
 
-# The compared registrations' textures (≈ 0.3 GB per data set each at the default scale, 65 GB
-# for the default study) are temporary: deleted once their registration error and validation
-# are written (`--notemp` keeps them). The standard's stay: timing, reduction, observability
-# and the contribution maps read them too.
+# Textures (≈ 0.25 GB per registration and data set at the default scale, 60 GB for the
+# default study) are temporary: each is deleted once everything that reads it (registration
+# error, validation; for the standard also timing, reduction, observability and the
+# contribution maps) is written. `--notemp` keeps them; a later rule that needs one again
+# re-extracts it from its registration.
 use rule extract_textures as extract_compared_textures with:
     wildcard_constraints:
         variant=COMPARED_PATTERN,

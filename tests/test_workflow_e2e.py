@@ -24,7 +24,10 @@ def mini_run(tmp_path_factory):
     work = Path(reuse) if reuse else tmp_path_factory.mktemp("mini")
     r = subprocess.run(
         [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(work),
-         "--configfile", str(REPO / "config" / "mini.yaml"), "-j2", "--quiet", "rules"],
+         "--configfile", str(REPO / "config" / "mini.yaml"), "-j2", "--quiet", "rules",
+         # these tests inspect intermediates (textures, variant AAMs); tests/test_reliability.py
+         # runs without --notemp and checks that they are removed
+         "--notemp"],
         capture_output=True, text=True, timeout=1200,
     )
     assert r.returncode == 0, (r.stdout + r.stderr)[-6000:]

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from fingernail.aam.warp import Frame
-from fingernail.io.atomic import atomic_path
+from fingernail.io.atomic import write_npz
 from fingernail.io.errors import DataError
 from fingernail.pca import PCAModel
 
@@ -184,9 +184,7 @@ class AAM:
         a |= _pca_arrays("shape", self.shape)
         for l, lv in enumerate(self.levels):
             a |= lv.arrays(l)
-        with atomic_path(path, suffix=".npz") as tmp:
-            with open(tmp, "wb") as fh:
-                np.savez(fh, **a)
+        write_npz(path, compressed=False, **a)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> "AAM":

@@ -83,9 +83,7 @@ class AnnotationSource:
         checks, else a :class:`DataError` naming the annotation file."""
         from fingernail.landmarks.contours import ContourError, check_clicks
 
-        cam = self.session.camera or {}
-        aoi = cam.get("aoi")
-        size = (int(aoi[2]), int(aoi[3])) if aoi else None
+        size = self._size()
         for number, a in sorted(self._own.items()):
             path = annotation_path(self.session.path, a.image)
             if not 1 <= number <= self.session.n_images:
@@ -127,8 +125,24 @@ class AnnotationSource:
         self.require([number])
         return self._simulate(number), SOURCE_SIMULATED
 
-    def _simulate(self, number: int) -> Annotation:
-        from fingernail.acquisition.sim import Pose, RenderTruth, simulate_annotation
+    def in_view(self, number: int) -> bool:
+        """Whether the whole finger of image ``number`` is in the image, as an annotator sees it:
+        hand clicks are (they were checked to lie inside); the simulated annotator looks at the
+        true contours."""
+        number = int(number)
+        if number in self._own or not self.can_simulate:
+            return True
+        size = self._size()
+        a = self._truth_of(number)
+        pts = np.vstack([a.finger, a.nail])
+        return size is None or bool(np.all((pts >= 0) & (pts <= [size[0] - 1, size[1] - 1])))
+
+    def _size(self) -> tuple[int, int] | None:
+        aoi = (self.session.camera or {}).get("aoi")
+        return (int(aoi[2]), int(aoi[3])) if aoi else None
+
+    def _truth_of(self, number: int):
+        from fingernail.acquisition.sim import Pose, RenderTruth
 
         if self._truth is None:
             self._truth = read_truth(self.truth_dir)
@@ -137,13 +151,18 @@ class AnnotationSource:
         if rows.size != 1:
             raise DataError(Path(self.truth_dir) / "truth.parquet", f"no truth row for image {number}")
         r = table.iloc[rows[0]]
-        truth = RenderTruth(
+        return RenderTruth(
             force_N=np.array([r["fx_N"], r["fy_N"], r["fz_N"]], dtype=np.float64),
             pose=Pose(tx_px=float(r["tx_px"]), ty_px=float(r["ty_px"]), theta_rad=float(r["theta_rad"]),
                       scale=float(r["scale"])),
             finger=np.asarray(contours["finger"][rows[0]], np.float64),
             nail=np.asarray(contours["nail"][rows[0]], np.float64),
         )
+
+    def _simulate(self, number: int) -> Annotation:
+        from fingernail.acquisition.sim import simulate_annotation
+
+        truth = self._truth_of(number)
         rng = derive_rng(self.study_seed, str(self.session.id), "simulated_annotator", str(number))
         return simulate_annotation(truth, rng, image_name(number))
 

@@ -213,6 +213,7 @@ def register_dataset(
     progress: bool = True,
     where: str = "",
     names: Sequence[str] | None = None,
+    annotatable: Callable[[int], bool] | None = None,
 ) -> DatasetRegistration:
     """Register every image; refine the training set until all converge (§3.4.6).
 
@@ -233,6 +234,9 @@ def register_dataset(
         Settings and the generator for auto-initialisation and picking group members.
     where, names
         The data set and its image names, for the error message.
+    annotatable
+        ``annotatable(index)``: whether the annotator can click that image (its finger wholly
+        in view); others are not picked. Default: every image whose fit stays in the frame.
 
     Raises
     ------
@@ -260,7 +264,7 @@ def register_dataset(
         if not pending:
             break
         # nobody can click a finger that is not in the image: only in-frame images are picked
-        pickable = [i for i in pending if i not in off_frame]
+        pickable = [i for i in pending if i not in off_frame and (annotatable is None or annotatable(i))]
         if not pickable:
             break   # the same model would search the same images again
         groups = group_images(forces, pickable, method=params.group_method)

@@ -53,11 +53,28 @@ def annotate_training_images(session_dir: str, training_path: str, truth_dir: st
     """
     src = AnnotationSource.for_session(session_dir, truth_dir, allow_simulated, study_seed)
     training = pd.read_parquet(training_path)
-    numbers = training.loc[training["chosen"], "image"].astype(int).tolist()
+    numbers = [in_view_member(training, int(k), src.in_view)
+               for k in training.loc[training["chosen"], "image"].astype(int)]
     src.require(numbers)
     sources = write_used_annotations(out_dir, {k: src.get(k) for k in numbers})
     log.info("annotations of %d training images; sources: %s", len(sources), dict(Counter(sources.values())))
     return sources
+
+
+def in_view_member(training: pd.DataFrame, chosen: int, in_view) -> int:
+    """``chosen``, or, if its finger is not wholly in the image (nobody can click it), the
+    member of its training group nearest to it in capture order whose finger is."""
+    if in_view(chosen):
+        return chosen
+    t = training.set_index("image")
+    members = t.index[t["group"] == t.at[chosen, "group"]].to_numpy(np.int64)
+    for k in members[np.argsort(np.abs(members - chosen), kind="stable")]:
+        if in_view(int(k)):
+            log.warning("training image %06d.png: the finger is partly outside the frame; its group's "
+                        "image %06d.png is annotated instead", chosen, int(k))
+            return int(k)
+    raise DataError(f"{chosen:06d}.png", f"the finger is partly outside the frame in every image of training "
+                    f"group {int(t.at[chosen, 'group'])}")
 
 
 def smooth_contours(annotations_dir: str, variant: str, out_path: str, interpolation: str = "linear",
@@ -137,7 +154,8 @@ def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam
     rng = derive_rng(study_seed, str(session.id), "register", variant)
     result = register_dataset(images, forces[list(FORCE_COLUMNS)].to_numpy(), training, build, annotate, params,
                               rng, progress=progress, where=f"{session.id} {variant}",
-                              names=[session.image_path(k).name for k in numbers])
+                              names=[session.image_path(k).name for k in numbers],
+                              annotatable=lambda i: src.in_view(numbers[i]))
     table = result.to_frame(numbers)
     table.insert(1, "n_finger", result.model.n_finger)
     if result.added:

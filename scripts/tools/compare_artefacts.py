@@ -1,5 +1,8 @@
 """Fingerprint a run's artefacts and compare two runs: are they the same bytes, or the same content?
 
+Two runs of the same configuration on the same machine give the same bytes (tests/test_reliability.py);
+across machines, ``sums RUN_DIR`` prints every file's SHA-256 for ``sha256sum -c`` there.
+
 Used to check that a refactoring changes the structure and not the results: run the same
 config before and after, then
 
@@ -100,14 +103,16 @@ def content_hash(path: Path, renames: Sequence[tuple[str, str]] = ()) -> str:
 
 
 def manifest(run_dir: Path, renames: Sequence[tuple[str, str]] = ()) -> dict[str, dict[str, str]]:
-    """``{relative path: {"bytes": sha, "content": sha}}`` of every artefact of a run."""
+    """``{relative path: {"bytes": sha, "content": sha}}`` of every artefact of a run; ``bytes``
+    is the file's plain SHA-256 (what ``sha256sum`` prints)."""
     out = {}
     for root in ROOTS:
         base = run_dir / root
         for p in sorted(base.rglob("*")) if base.is_dir() else []:
             if p.is_file() and not p.name.startswith("."):
                 key = _rename(p.relative_to(run_dir).as_posix(), renames)
-                out[key] = {"bytes": _sha(p.read_bytes()), "content": content_hash(p, renames)}
+                data = p.read_bytes()
+                out[key] = {"bytes": hashlib.sha256(data).hexdigest(), "content": content_hash(p, renames)}
     return out
 
 
@@ -143,6 +148,9 @@ def main(argv: list[str] | None = None) -> int:
     m = sub.add_parser("manifest", help="write the fingerprints of a run directory as JSON")
     m.add_argument("run_dir", type=Path, help="directory holding results/ and data/")
     m.add_argument("-o", "--out", type=Path, help="JSON file to write (default: standard output)")
+    h = sub.add_parser("sums", help="print the SHA-256 of every artefact in sha256sum's format "
+                                    "(check another machine's run with `sha256sum -c` in its run directory)")
+    h.add_argument("run_dir", type=Path, help="directory holding results/ and data/")
     c = sub.add_parser("compare", help="compare two runs (each a run directory or a manifest JSON)")
     c.add_argument("first")
     c.add_argument("second")
@@ -155,6 +163,13 @@ def main(argv: list[str] | None = None) -> int:
             args.out.write_text(text + "\n")
         else:
             print(text)
+        return 0
+    if args.command == "sums":
+        for root in ROOTS:
+            base = args.run_dir / root
+            for f in sorted(base.rglob("*")) if base.is_dir() else []:
+                if f.is_file() and not f.name.startswith("."):
+                    print(f"{hashlib.sha256(f.read_bytes()).hexdigest()}  {f.relative_to(args.run_dir).as_posix()}")
         return 0
     renames = [tuple(r.split("=", 1)) for r in args.rename]
     if any(len(r) != 2 for r in renames):

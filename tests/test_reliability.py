@@ -1,0 +1,237 @@
+"""Reliability of whole runs on a tiny study (config/mini.yaml cut to one subject, both
+fingers, the white LED, the standard registration and EigenNail): other seeds complete; a
+finger outside a too-tight frame is set aside, counted, never silent; two clean runs give the
+same bytes; a run killed during simulate_session and during register_images resumes, with the
+README's commands, to the same bytes; numba kernels compiled by two jobs at once into a fresh
+cache neither fail nor corrupt it."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "scripts" / "tools"))
+import compare_artefacts  # noqa: E402
+
+PROFILE = REPO / "profiles" / "default"
+SEED = 11                  # the shared clean run's study seed (the mini config's is 7)
+OTHER_SEEDS = (23, 40)     # further seeds that must complete at the shipped framing
+TIGHT_SEED = 31
+
+
+def tiny_config(path: Path, seed: int, **camera) -> Path:
+    cfg = yaml.safe_load((REPO / "config" / "mini.yaml").read_text())
+    cfg["study"].update(name="tiny", seed=seed, subjects=["S01"], fingers=["index", "thumb"], leds=["white"])
+    cfg["analysis"].update(variants=["75_rgb"], registration_methods=[], variant_models=["eigennail"],
+                           models=["eigennail"])
+    cfg["simulation"]["camera"].update(camera)
+    path.write_text(yaml.safe_dump(cfg))
+    return path
+
+
+def command(work: Path, config: Path, *extra: str) -> list[str]:
+    # the README's command, pointed at a working directory; the workflow profile is named
+    # explicitly because Snakemake looks for it relative to the current directory
+    return [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(work),
+            "--workflow-profile", str(PROFILE), "--configfile", str(config), "-j2", *extra]
+
+
+def run(work: Path, config: Path, *extra: str, env: dict | None = None, timeout: float = 900) -> str:
+    r = subprocess.run(command(work, config, *extra), capture_output=True, text=True, timeout=timeout,
+                       env={**os.environ, **(env or {})})
+    out = r.stdout + r.stderr
+    assert r.returncode == 0, out[-6000:]
+    return out
+
+
+def manifest(work: Path) -> dict[str, str]:
+    """SHA-256 of the bytes of every artefact (logs and benchmarks live outside data/ and results/)."""
+    return {path: entry["bytes"] for path, entry in compare_artefacts.manifest(work).items()}
+
+
+@pytest.fixture(scope="module")
+def clean_run(tmp_path_factory):
+    work = tmp_path_factory.mktemp("tiny_clean")
+    run(work, tiny_config(work / "tiny.yaml", SEED))
+    return work
+
+
+def summary(work: Path) -> pd.DataFrame:
+    return pd.read_parquet(work / "results" / "study" / "summary.parquet")
+
+
+@pytest.mark.slow
+def test_the_clean_run_registers_every_image(clean_run):
+    s = summary(clean_run)
+    assert len(s) == 2 and (s["n_registered"] == s["n_images"]).all() and (s["n_set_aside"] == 0).all()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", OTHER_SEEDS)
+def test_other_seeds_complete(tmp_path, seed):
+    run(tmp_path, tiny_config(tmp_path / "tiny.yaml", seed))
+    s = summary(tmp_path)
+    assert len(s) == 2 and (s["n_registered"] + s["n_set_aside"] == s["n_images"]).all()
+    assert s["eigennail_rms_overall_N"].notna().all()
+
+
+@pytest.mark.slow
+def test_a_finger_leaving_a_too_tight_frame_is_set_aside_counted_and_named(tmp_path):
+    """Framed for a 0.3 mm reach, the finger leaves the frame in some images: the study still
+    completes; those images are set aside with their reason, counted in the summary, left out
+    of the textures; and every image whose true outline leaves the frame is among them or was
+    still registered inside it — none vanishes."""
+    run(tmp_path, tiny_config(tmp_path / "tiny.yaml", TIGHT_SEED, framing_reach_mm=0.3))
+    s = summary(tmp_path).set_index(["finger"])
+    assert s["n_set_aside"].sum() > 0
+    assert (s["n_registered"] + s["n_set_aside"] == s["n_images"]).all()
+    for finger in ("index", "thumb"):
+        res = tmp_path / "results" / "S01" / f"{finger}_white"
+        reg = pd.read_parquet(res / "registration" / "75_rgb.parquet")
+        aside = reg[reg["set_aside"]]
+        assert len(aside) == s.at[finger, "n_set_aside"]
+        assert aside["set_aside_reason"].str.startswith("finger outside the frame: ").all()
+        with np.load(res / "textures" / "75_rgb.npz") as z:
+            kept = z["image"]
+        assert sorted(kept.tolist() + aside["image"].tolist()) == reg["image"].tolist()
+        session = json.loads((tmp_path / "data" / "raw" / "S01" / f"{finger}_white" / "session.json").read_text())
+        w, h = session["camera"]["aoi"][2:]
+        with np.load(tmp_path / "data" / "truth" / "S01" / f"{finger}_white" / "contours.npz") as z:
+            truth = np.concatenate([z["finger"], z["nail"]], axis=1)
+            numbers = z["image"]
+        beyond = np.maximum(-truth.min(1), truth.max(1) - [w - 1, h - 1]).max(1)
+        # set-aside images really have the finger at or beyond the frame's edge
+        at_edge = dict(zip(numbers.tolist(), beyond))
+        assert all(at_edge[int(k)] > -3.0 for k in aside["image"]), aside[["image", "set_aside_reason"]]
+        log = (tmp_path / "logs" / "register_images" / "S01" / f"{finger}_white_75_rgb.log").read_text()
+        if len(aside):
+            assert f"{len(aside)} of {len(reg)} image(s) set aside" in log
+
+
+@pytest.mark.slow
+def test_two_clean_runs_give_the_same_bytes_even_compiling_numba_twice_at_once(clean_run, tmp_path):
+    """The second run compiles the numba kernels afresh into an empty cache with -j2 (two
+    simulate_session jobs at once); it must neither fail nor change a byte."""
+    work = tmp_path / "again"
+    work.mkdir()
+    cache = tmp_path / "numba_cache"
+    out = run(work, tiny_config(work / "tiny.yaml", SEED), env={"NUMBA_CACHE_DIR": str(cache)})
+    assert any(cache.rglob("*.nbi")), "the fresh numba cache was not used"
+    assert "simulate_session" in out
+    first, second = manifest(clean_run), manifest(work)
+    assert sorted(first) == sorted(second)
+    differ = sorted(p for p in first if first[p] != second[p])
+    assert differ == [], differ
+    # the cache the two jobs wrote serves a third process without recompiling
+    probe = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True, timeout=300,
+                           env={**os.environ, "NUMBA_CACHE_DIR": str(cache)})
+    assert probe.returncode == 0, probe.stderr[-3000:]
+    assert probe.stdout.split()[-1] == "cached", probe.stdout
+
+
+# runs the rig (its tick and bookkeeping kernels) and counts numba's cache hits and misses
+PROBE = """
+from numba.core.dispatcher import Dispatcher
+import fingernail.acquisition.sim.kernels as k, fingernail.acquisition.trajectory as t
+from fingernail.acquisition.sim.session import SessionConfig, run_rig_only
+run_rig_only(SessionConfig(subject="S01", finger="index", led="white", study_seed=1, grid_density="coarse"))
+used = [d for m in (k, t) for d in vars(m).values() if isinstance(d, Dispatcher) and d.signatures]
+hits = sum(sum(d.stats.cache_hits.values()) for d in used)
+misses = sum(sum(d.stats.cache_misses.values()) for d in used)
+print(len(used), hits, misses, "cached" if used and hits and not misses else "compiled")
+"""
+
+
+def kill_when(work: Path, config: Path, ready, timeout: float = 600) -> bool:
+    """Start the README command and SIGKILL its whole process group as soon as ``ready()``
+    (a power cut: no handler runs). False if the run ended first."""
+    p = subprocess.Popen(command(work, config), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                         start_new_session=True)
+    t0 = time.monotonic()
+    while p.poll() is None and time.monotonic() - t0 < timeout:
+        if ready():
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+            return True
+        time.sleep(0.05)
+    if p.poll() is None:
+        os.killpg(p.pid, signal.SIGKILL)
+    return False
+
+
+@pytest.mark.slow
+def test_a_run_killed_during_simulation_and_registration_resumes_to_the_same_bytes(clean_run, tmp_path):
+    work = tmp_path / "killed"
+    work.mkdir()
+    config = tiny_config(work / "tiny.yaml", SEED)
+    images = work / "data" / "raw" / "S01" / "index_white" / "images"
+    # killed with a session half written: some of its images on disk, session.json not yet
+    assert kill_when(work, config, lambda: len(list(images.glob("*.png"))) >= 20)
+    assert not (images.parent / "session.json").exists()
+    # the README: after a crash, unlock, then the same command (the profile reruns incomplete jobs)
+    run(work, config, "--unlock")
+    reg_log = work / "logs" / "register_images" / "S01"
+    assert kill_when(work, config, lambda: any(reg_log.glob("*.log")) and time.sleep(0.5) is None)
+    run(work, config, "--unlock")
+    run(work, config)
+    first, resumed = manifest(clean_run), manifest(work)
+    assert sorted(first) == sorted(resumed)
+    differ = sorted(p for p in first if first[p] != resumed[p])
+    assert differ == [], differ
+
+
+@pytest.mark.slow
+def test_recorded_sessions_name_the_images_to_annotate_then_complete_without_truth(clean_run, tmp_path):
+    """data_source: recorded, no truth, no annotations: the run stops naming exactly the
+    training images to click and where; with those files written (by a person; here by the
+    simulated annotator from the first run's truth) it completes and never reads a truth."""
+    import re
+    import shutil
+
+    from fingernail.io import annotation_path, image_name, write_annotation
+    from fingernail.landmarks.sources import AnnotationSource
+
+    session = Path("data") / "raw" / "S01" / "index_white"
+    shutil.copytree(clean_run / session, tmp_path / session)
+    assert not (tmp_path / "data" / "truth").exists()
+    config = tiny_config(tmp_path / "recorded.yaml", SEED)
+    cfg = yaml.safe_load(config.read_text())
+    cfg["data_source"] = "recorded"
+    cfg["study"]["fingers"] = ["index"]
+    cfg["analysis"]["simulated_annotator"] = False
+    config.write_text(yaml.safe_dump(cfg))
+    clicker = AnnotationSource.for_session(clean_run / session, clean_run / "data" / "truth" / "S01" / "index_white",
+                                           True, SEED)
+    asked: list[list[str]] = []
+    for _ in range(4):
+        r = subprocess.run(command(tmp_path, config), capture_output=True, text=True, timeout=900)
+        if r.returncode == 0:
+            break
+        out = r.stdout + r.stderr
+        line = next((l for l in out.splitlines() if "need hand-clicked contours" in l), None)
+        assert line is not None, out[-4000:]
+        assert f"{tmp_path / session / 'annotations'}:" in line and "Traceback" not in out
+        asked.append(line.split("need hand-clicked contours: ")[1].split(". Write one")[0].split(", "))
+        assert all(re.fullmatch(r"\d{6}\.png", name) for name in asked[-1]), line
+        for name in asked[-1]:
+            a, _ = clicker.get(int(name[:6]))
+            write_annotation(annotation_path(tmp_path / session, image_name(int(name[:6]))), a)
+    assert r.returncode == 0, (r.stdout + r.stderr)[-4000:]
+    training = pd.read_parquet(tmp_path / "results" / "S01" / "index_white" / "training.parquet")
+    assert sorted(asked[0]) == sorted(f"{k:06d}.png" for k in training.loc[training["chosen"], "image"])
+    assert not (tmp_path / "data" / "truth").exists()
+    s = summary(tmp_path)
+    assert len(s) == 1 and s["eigennail_rms_overall_N"].notna().all() and s["n_registered"].iloc[0] > 0
+    sources = json.loads((tmp_path / "results" / "S01" / "index_white" / "annotations" / "sources.json").read_text())
+    assert set(sources.values()) == {"session"}
