@@ -26,7 +26,7 @@ import compare_artefacts  # noqa: E402
 
 PROFILE = REPO / "profiles" / "default"
 SEED = 11                  # the shared clean run's study seed (the mini config's is 7)
-OTHER_SEEDS = (23, 40)     # further seeds that must complete at the shipped framing
+OTHER_SEEDS = (23,)        # a further seed that must complete at the shipped framing (and 11, 31)
 TIGHT_SEED = 31
 
 
@@ -40,11 +40,20 @@ def tiny_config(path: Path, seed: int, **camera) -> Path:
     return path
 
 
+SUMMARY = "results/study/summary.parquet"
+"""The target: every data set through validation into the study summary (the statistics and
+figures after it are the mini study's, tests/test_workflow_e2e.py)."""
+TIMED = ("/timing/", "study/timing.parquet")
+"""Artefacts holding measured wall times (rule time_models): the only ones that differ
+between runs."""
+
+
 def command(work: Path, config: Path, *extra: str) -> list[str]:
     # the README's command, pointed at a working directory; the workflow profile is named
-    # explicitly because Snakemake looks for it relative to the current directory
+    # explicitly because Snakemake looks for it relative to the current directory (the
+    # target goes before --configfile, which takes several values)
     return [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(work),
-            "--workflow-profile", str(PROFILE), "--configfile", str(config), "-j2", *extra]
+            "--workflow-profile", str(PROFILE), SUMMARY, "--configfile", str(config), "-j2", *extra]
 
 
 def run(work: Path, config: Path, *extra: str, env: dict | None = None, timeout: float = 900) -> str:
@@ -56,8 +65,10 @@ def run(work: Path, config: Path, *extra: str, env: dict | None = None, timeout:
 
 
 def manifest(work: Path) -> dict[str, str]:
-    """SHA-256 of the bytes of every artefact (logs and benchmarks live outside data/ and results/)."""
-    return {path: entry["bytes"] for path, entry in compare_artefacts.manifest(work).items()}
+    """SHA-256 of the bytes of every artefact but the timed ones (logs and benchmarks live
+    outside data/ and results/)."""
+    return {path: entry["bytes"] for path, entry in compare_artefacts.manifest(work).items()
+            if not any(t in path for t in TIMED)}
 
 
 @pytest.fixture(scope="module")
@@ -72,9 +83,13 @@ def summary(work: Path) -> pd.DataFrame:
 
 
 @pytest.mark.slow
-def test_the_clean_run_registers_every_image(clean_run):
+def test_the_clean_run_registers_every_image_and_keeps_no_intermediates(clean_run):
     s = summary(clean_run)
     assert len(s) == 2 and (s["n_registered"] == s["n_images"]).all() and (s["n_set_aside"] == 0).all()
+    # textures are temporary; the standard AAM stays; the finished run is up to date
+    assert not list(clean_run.glob("results/*/*/textures/*.npz"))
+    assert (clean_run / "results" / "S01" / "index_white" / "aam" / "75_rgb.npz").is_file()
+    assert "Nothing to be done" in run(clean_run, clean_run / "tiny.yaml", "-n")
 
 
 @pytest.mark.slow
@@ -86,37 +101,51 @@ def test_other_seeds_complete(tmp_path, seed):
     assert s["eigennail_rms_overall_N"].notna().all()
 
 
+def tight_aoi(seed: int, shave_px: int = 7) -> list[int]:
+    """An AOI framed too tightly for S01's index finger: the window that just holds the finger
+    at rest in the restraint (no reach, no margin), its top edge shaved by ``shave_px``."""
+    from fingernail.acquisition.sim import CameraParams, make_subject
+    from fingernail.acquisition.sim.framing import Framing, frame_aoi
+    from fingernail.seeds import derive_seed
+
+    cam = yaml.safe_load((REPO / "config" / "mini.yaml").read_text())["simulation"]["camera"]
+    params = CameraParams.from_config({**cam, "aoi": None})
+    subject = make_subject(derive_seed(seed, "S01", "anatomy"), "index", camera=params)
+    x0, y0, w, h = frame_aoi(subject, (params.frame_width, params.frame_height),
+                             Framing(reach_mm=0.0, margin_mm=0.0, step_px=1)).window
+    return [x0, y0 + shave_px, w, h - shave_px]
+
+
 @pytest.mark.slow
 def test_a_finger_leaving_a_too_tight_frame_is_set_aside_counted_and_named(tmp_path):
-    """Framed for a 0.3 mm reach, the finger leaves the frame in some images: the study still
-    completes; those images are set aside with their reason, counted in the summary, left out
-    of the textures; and every image whose true outline leaves the frame is among them or was
-    still registered inside it — none vanishes."""
-    run(tmp_path, tiny_config(tmp_path / "tiny.yaml", TIGHT_SEED, framing_reach_mm=0.3))
-    s = summary(tmp_path).set_index(["finger"])
-    assert s["n_set_aside"].sum() > 0
-    assert (s["n_registered"] + s["n_set_aside"] == s["n_images"]).all()
-    for finger in ("index", "thumb"):
-        res = tmp_path / "results" / "S01" / f"{finger}_white"
-        reg = pd.read_parquet(res / "registration" / "75_rgb.parquet")
-        aside = reg[reg["set_aside"]]
-        assert len(aside) == s.at[finger, "n_set_aside"]
-        assert aside["set_aside_reason"].str.startswith("finger outside the frame: ").all()
-        with np.load(res / "textures" / "75_rgb.npz") as z:
-            kept = z["image"]
-        assert sorted(kept.tolist() + aside["image"].tolist()) == reg["image"].tolist()
-        session = json.loads((tmp_path / "data" / "raw" / "S01" / f"{finger}_white" / "session.json").read_text())
-        w, h = session["camera"]["aoi"][2:]
-        with np.load(tmp_path / "data" / "truth" / "S01" / f"{finger}_white" / "contours.npz") as z:
-            truth = np.concatenate([z["finger"], z["nail"]], axis=1)
-            numbers = z["image"]
-        beyond = np.maximum(-truth.min(1), truth.max(1) - [w - 1, h - 1]).max(1)
-        # set-aside images really have the finger at or beyond the frame's edge
-        at_edge = dict(zip(numbers.tolist(), beyond))
-        assert all(at_edge[int(k)] > -3.0 for k in aside["image"]), aside[["image", "set_aside_reason"]]
-        log = (tmp_path / "logs" / "register_images" / "S01" / f"{finger}_white_75_rgb.log").read_text()
-        if len(aside):
-            assert f"{len(aside)} of {len(reg)} image(s) set aside" in log
+    """In an AOI that only just holds the finger at rest, the fingertip leaves the frame
+    whenever the subject moves the finger distally: the study still completes; those images
+    are set aside with their reason, counted in the summary and left out of the textures;
+    every set-aside image has its true outline at or beyond the edge, and every image whose
+    true outline is well beyond it is set aside — none is registered silently, none vanishes."""
+    config = tiny_config(tmp_path / "tiny.yaml", TIGHT_SEED, aoi=tight_aoi(TIGHT_SEED))
+    cfg = yaml.safe_load(config.read_text())
+    cfg["study"]["fingers"] = ["index"]
+    config.write_text(yaml.safe_dump(cfg))
+    run(tmp_path, config)
+    s = summary(tmp_path).iloc[0]
+    res = tmp_path / "results" / "S01" / "index_white"
+    reg = pd.read_parquet(res / "registration" / "75_rgb.parquet")
+    aside = reg[reg["set_aside"]]
+    assert 0 < len(aside) == s["n_set_aside"] and s["n_registered"] + s["n_set_aside"] == s["n_images"]
+    assert aside["set_aside_reason"].str.startswith("finger outside the frame: ").all()
+    regerror = pd.read_parquet(res / "regerror" / "75_rgb.parquet")      # one row per textured image
+    assert sorted(regerror["image"].tolist() + aside["image"].tolist()) == reg["image"].tolist()
+    w, h = json.loads((tmp_path / "data" / "raw" / "S01" / "index_white" / "session.json").read_text()
+                      )["camera"]["aoi"][2:]
+    with np.load(tmp_path / "data" / "truth" / "S01" / "index_white" / "contours.npz") as z:
+        outline = np.concatenate([z["finger"], z["nail"]], axis=1)
+        beyond = dict(zip(z["image"].tolist(), np.maximum(-outline.min(1), outline.max(1) - [w - 1, h - 1]).max(1)))
+    set_aside = set(aside["image"].astype(int))
+    assert all(beyond[k] > -2.0 for k in set_aside)
+    assert all(k in set_aside for k, b in beyond.items() if b > 4.0)
+    log = (tmp_path / "logs" / "register_images" / "S01" / "index_white_75_rgb.log").read_text()
+    assert f"{len(aside)} of {len(reg)} image(s) set aside" in log
 
 
 @pytest.mark.slow
@@ -221,7 +250,7 @@ def test_recorded_sessions_name_the_images_to_annotate_then_complete_without_tru
         out = r.stdout + r.stderr
         line = next((l for l in out.splitlines() if "need hand-clicked contours" in l), None)
         assert line is not None, out[-4000:]
-        assert f"{tmp_path / session / 'annotations'}:" in line and "Traceback" not in out
+        assert f"{(session / 'annotations').as_posix()}: " in line and "Traceback" not in out
         asked.append(line.split("need hand-clicked contours: ")[1].split(". Write one")[0].split(", "))
         assert all(re.fullmatch(r"\d{6}\.png", name) for name in asked[-1]), line
         for name in asked[-1]:

@@ -68,8 +68,12 @@ def coarse_scores(model: AAM, image: np.ndarray, level: int, params: InitParams,
     The score of a placement is 1 − the zero-mean normalised correlation between the image
     and the mean texture drawn at that rotation and scale, over the mesh's pixels (a
     monotone proxy of the normalised residual that ``cv2.matchTemplate`` computes for all
-    translations at once). ``rng`` is accepted for interface stability; the search is
-    exhaustive and deterministic.
+    translations at once). The template is the bounding box of the rotated, scaled mesh, so a
+    finger that only just fits the image can still be found. A rotation or scale whose mesh
+    does not fit the image is skipped; if none fits, the finger cannot lie wholly in the image
+    and the one candidate is the mean shape centred in it (score 1), whose fit then leaves the
+    frame (:func:`fingernail.registration.dataset.frame_reason`). ``rng`` is accepted for
+    interface stability; the search is exhaustive and deterministic.
     """
     lv = model.levels[level]
     img = pyramid(model, image, level + 1)[level]
@@ -78,31 +82,33 @@ def coarse_scores(model: AAM, image: np.ndarray, level: int, params: InitParams,
     offset = lv.frame.shape[0] - model.mean_shape[0] * sc  # frame px = model·sc + offset
     tex = model.texture_image(lv.texture.mean, level).astype(np.float32)
     msk = model.texture_image(np.ones(len(lv.texture.mean)), level).astype(np.float32)
-    radius = float(np.abs(lv.frame.pixels - offset).max()) + 2.0
+    rel = lv.frame.pixels - offset            # mesh pixels about the model origin (level px)
     poses, scores = [], []
     for th in params.rotations:
         for s in params.scales:
-            half = int(np.ceil(radius * s)) + 1
-            size = 2 * half + 1
-            if size >= min(h, w):
-                continue
             c, sn = s * np.cos(th), s * np.sin(th)
-            # frame px p -> template px: sR(p − offset) + half
             a = np.array([[c, -sn], [sn, c]])
-            aff = np.hstack([a, (half - a @ offset)[:, None]])
-            t_img = cv2.warpAffine(tex, aff, (size, size), flags=cv2.INTER_LINEAR)
-            t_msk = cv2.warpAffine(msk, aff, (size, size), flags=cv2.INTER_LINEAR)
+            q = rel @ a.T
+            lo = np.floor(q.min(0)) - 2.0
+            sx, sy = (int(v) for v in np.ceil(q.max(0)) + 3.0 - lo)
+            if sx > w or sy > h:
+                continue
+            # frame px p -> template px: sR(p − offset) − lo (the model origin sits at −lo)
+            aff = np.hstack([a, (-lo - a @ offset)[:, None]])
+            t_img = cv2.warpAffine(tex, aff, (sx, sy), flags=cv2.INTER_LINEAR)
+            t_msk = cv2.warpAffine(msk, aff, (sx, sy), flags=cv2.INTER_LINEAR)
             if t_img.ndim == 2:
                 t_img, t_msk = t_img[:, :, None], t_msk[:, :, None]
             t_msk = (t_msk > 0.999).astype(np.float32)
             res = cv2.matchTemplate(img, t_img, cv2.TM_CCOEFF_NORMED, mask=t_msk)
             res = np.nan_to_num(res, nan=-1.0, posinf=-1.0, neginf=-1.0)
             ys, xs = np.mgrid[0:res.shape[0], 0:res.shape[1]]
-            t = np.column_stack([xs.ravel() + half, ys.ravel() + half]) / sc
+            t = np.column_stack([xs.ravel() - lo[0], ys.ravel() - lo[1]]) / sc
             poses.append(np.column_stack([t, np.full((len(t), 2), (th, s))]))
             scores.append(1.0 - res.ravel())
     if not poses:
-        raise ValueError(f"image {w}x{h} at level {level} is smaller than the model")
+        centre = np.array([[(w - 1) / 2, (h - 1) / 2]]) / sc     # the model's origin at the image centre
+        return np.column_stack([centre, [[0.0, 1.0]]]), np.ones(1)
     return np.concatenate(poses), np.concatenate(scores)
 
 
