@@ -1,7 +1,7 @@
 """Snakemake script of rule convert_registration."""
 
 from fingernail.io import read_session
-from fingernail.workflow.register import frame_size_of, convert_registration
+from fingernail.workflow.register import convert_registration, frame_size_of
 from fingernail.workflow.rulelog import rule_logging
 
 sm = snakemake  # noqa: F821 (snakemake is injected by Snakemake)

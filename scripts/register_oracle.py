@@ -1,7 +1,7 @@
 """Snakemake script of rule register_oracle."""
 
 from fingernail.io import read_session
-from fingernail.workflow.register import frame_size_of, register_oracle
+from fingernail.workflow.register import register_oracle, frame_size_of
 from fingernail.workflow.rulelog import rule_logging
 
 sm = snakemake  # noqa: F821 (snakemake is injected by Snakemake)

@@ -96,3 +96,22 @@ def test_errors():
     with pytest.raises(ValueError, match="indices"):
         group_images(np.zeros((3, 3)), [5])
 
+
+
+def test_a_training_image_out_of_view_is_swapped_for_its_nearest_group_mate():
+    from pathlib import Path
+
+    import pandas as pd
+
+    from fingernail.io import DataError
+    from fingernail.workflow.register import in_view_member
+
+    training = pd.DataFrame({"image": [1, 2, 3, 4, 5, 6], "group": [1, 1, 1, 2, 2, 2],
+                             "chosen": [False, True, False, False, False, True]})
+    in_view = lambda k: k not in (2, 4, 5, 6)  # noqa: E731
+    path = lambda k: Path(f"data/raw/S01/index_white/images/{k:06d}.png")  # noqa: E731
+    assert in_view_member(training, 2, in_view, path) == 1   # nearest in capture order, earlier first
+    assert in_view_member(training, 3, in_view, path) == 3
+    with pytest.raises(DataError, match=r"000006\.png: the finger is partly outside the frame in this and every "
+                                        r"other image of its training group \(2\)"):
+        in_view_member(training, 6, in_view, path)

@@ -13,7 +13,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
 
 
 @dataclass(frozen=True)
@@ -52,6 +51,8 @@ def median_ci(values: np.ndarray, confidence: float = 0.95) -> tuple[float, floa
         raise ValueError("no values")
     med = float(np.median(v))
     alpha = 1.0 - confidence
+    from scipy import stats   # here, not at import: scipy.stats adds 0.2 s to every validation job's start
+
     j = int(stats.binom.ppf(alpha / 2, n, 0.5))
     k = int(n - j)
     lo = v[max(j - 1, 0)]

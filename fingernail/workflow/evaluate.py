@@ -23,7 +23,6 @@ from fingernail.models import get_model, load_fitted_model
 from fingernail.models.features import load_features, registered_pixels
 from fingernail.models.fixed_crop import CropBox, crop_pixels
 from fingernail.seeds import derive_rng
-from fingernail.study.contributions import figure_contributions, texture_model_maps
 from fingernail.registration.error import landmark_error_vs_truth_dir, registration_error
 from fingernail.registration.convert import convert_landmarks
 from fingernail.registration.textures import load_textures, sample_textures, select_channel
@@ -298,6 +297,9 @@ def draw_contributions(model_paths: Mapping[str, str], aam_path: str, out_path: 
                        variant: str) -> None:
     """Rule draw_contributions: the contribution maps of EigenNail, the LSM and the Texture
     Parameters Model (those configured) in the mean shape (eq. 4.10, figs 4.15–4.20)."""
+    # matplotlib only here: the module's other rules (the many validation jobs) start faster
+    from fingernail.study.contributions import figure_contributions, texture_model_maps
+
     aam = AAM.load(aam_path)
     rows = []
     for name, path in model_paths.items():

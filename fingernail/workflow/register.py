@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import logging
 from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -53,7 +54,7 @@ def annotate_training_images(session_dir: str, training_path: str, truth_dir: st
     """
     src = AnnotationSource.for_session(session_dir, truth_dir, allow_simulated, study_seed)
     training = pd.read_parquet(training_path)
-    numbers = [in_view_member(training, int(k), src.in_view)
+    numbers = [in_view_member(training, int(k), src.in_view, src.session.image_path)
                for k in training.loc[training["chosen"], "image"].astype(int)]
     src.require(numbers)
     sources = write_used_annotations(out_dir, {k: src.get(k) for k in numbers})
@@ -61,9 +62,11 @@ def annotate_training_images(session_dir: str, training_path: str, truth_dir: st
     return sources
 
 
-def in_view_member(training: pd.DataFrame, chosen: int, in_view) -> int:
+def in_view_member(training: pd.DataFrame, chosen: int, in_view: Callable[[int], bool],
+                   image_path: Callable[[int], Path]) -> int:
     """``chosen``, or, if its finger is not wholly in the image (nobody can click it), the
-    member of its training group nearest to it in capture order whose finger is."""
+    member of its training group nearest to it in capture order whose finger is; a
+    :class:`DataError` naming the image if there is none."""
     if in_view(chosen):
         return chosen
     t = training.set_index("image")
@@ -73,8 +76,8 @@ def in_view_member(training: pd.DataFrame, chosen: int, in_view) -> int:
             log.warning("training image %06d.png: the finger is partly outside the frame; its group's "
                         "image %06d.png is annotated instead", chosen, int(k))
             return int(k)
-    raise DataError(f"{chosen:06d}.png", f"the finger is partly outside the frame in every image of training "
-                    f"group {int(t.at[chosen, 'group'])}")
+    raise DataError(image_path(chosen), "the finger is partly outside the frame in this and every other image of "
+                    f"its training group ({int(t.at[chosen, 'group'])}): frame the camera wider")
 
 
 def smooth_contours(annotations_dir: str, variant: str, out_path: str, interpolation: str = "linear",
@@ -205,7 +208,8 @@ def method_table(numbers: Sequence[int], landmarks: np.ndarray, n_finger: int, m
                  extra: pd.DataFrame | None = None) -> pd.DataFrame:
     """A registration table for a registration without an AAM search: the columns every
     consumer reads (``image, n_finger, landmarks, converged, start, registration_pass,
-    training, added_after_pass, set_aside, set_aside_reason``; none set aside) plus the method's own (``extra``, row for row)."""
+    training, added_after_pass, set_aside, set_aside_reason``; none set aside) plus the
+    method's own (``extra``, row for row)."""
     n = len(numbers)
     table = pd.DataFrame({
         "image": np.asarray(numbers, np.int64), "n_finger": int(n_finger),
