@@ -114,3 +114,20 @@ def test_frame_reason_names_each_edge_and_respects_the_tolerance():
     assert "beyond the right edge (up to 9.0 px)" in why and "beyond the bottom edge (up to 7.0 px)" in why
     assert "top" not in why
     np.testing.assert_allclose(reg.frame_excursion(out[None], size), [[3.0, 0.0, 9.0, 7.0]])
+
+
+def test_a_derived_registration_sets_aside_its_own_and_its_source_s_off_frame_images():
+    import pandas as pd
+
+    from fingernail.workflow.register import frame_check, method_table
+
+    inside = np.array([[5.0, 5.0], [20.0, 9.0], [12.0, 18.0]])
+    below = inside + [0.0, 10.0]                          # reaches y = 28 in a 24 px high image
+    table = method_table([1, 2, 3], np.stack([inside, below, inside]), 2, "oracle")
+    assert not table["set_aside"].any() and (table["set_aside_reason"] == "").all()
+    source = pd.DataFrame({"image": [1, 2, 3], "set_aside": [False, False, True],
+                           "set_aside_reason": ["", "", "finger outside the frame: from the source"]})
+    out = frame_check(table, (32, 24), 1.0, inherited=source)
+    assert out["set_aside"].tolist() == [False, True, True]
+    assert out["set_aside_reason"].iloc[1].startswith("finger outside the frame: 1 of 3 landmarks beyond the bottom")
+    assert out["set_aside_reason"].iloc[2] == "finger outside the frame: from the source"

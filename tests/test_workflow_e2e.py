@@ -303,3 +303,53 @@ def test_the_report_builds_with_every_entry(mini_run, tmp_path):
         assert category in html
     # captions are rendered (the comparison's title comes from its parameters)
     assert "EigenNail force RMS by LED" in html and "{{" not in html.split("<script", 1)[0]
+
+
+@pytest.mark.slow
+def test_live_prediction_from_a_video_tracks_the_pixel_forces_and_flags_a_lost_frame(mini_run, tmp_path):
+    """fingernail-predict on a lossless video of a session's images with a blank frame
+    inserted: the forces follow those encoded in pixel (1,1) within 1.5 × the data set's
+    validation error, the blank frame is flagged lost (no force) and the next one tracked."""
+    import cv2
+
+    from fingernail.io.atomic import read_parquet_summary
+
+    res = mini_run / "results" / "S01" / "index_white"
+    images = sorted((mini_run / "data" / "raw" / "S01" / "index_white" / "images").glob("*.png"))
+    first = cv2.imread(str(images[0]))
+    video = tmp_path / "session.avi"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"FFV1"), 30, first.shape[1::-1])
+    blank = 40
+    for k, f in enumerate(images):
+        if k == blank:
+            writer.write(np.zeros_like(first))
+        writer.write(cv2.imread(str(f)))
+    writer.release()
+    out, overlay = tmp_path / "forces.parquet", tmp_path / "overlay.mp4"
+    r = subprocess.run([sys.executable, "-m", "fingernail.live.cli", "--model", str(res), "--source", str(video),
+                        "--out", str(out), "--overlay", str(overlay), "--quiet"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert f"{len(images) + 1} frames in" in r.stdout
+    table = pd.read_parquet(out)
+    assert len(table) == len(images) + 1
+    assert table.at[blank, "quality"] == "lost" and table.loc[blank, ["fx_N", "fy_N", "fz_N"]].isna().all()
+    assert table.at[blank + 1, "quality"] in ("tracked", "reinitialised")
+    kept = table.drop(index=blank).reset_index(drop=True)
+    assert kept["quality"].isin(["tracked", "reinitialised"]).all()
+    truth = pd.read_parquet(res / "forces.parquet")[["fx_N", "fy_N", "fz_N"]].to_numpy()
+    rms = float(np.sqrt(np.mean((kept[["fx_N", "fy_N", "fz_N"]].to_numpy() - truth) ** 2)))
+    validation = read_parquet_summary(res / "validation" / "eigennail" / "75_rgb.parquet")["rms_overall_N"]
+    assert rms <= 1.5 * validation, (rms, validation)
+    cap = cv2.VideoCapture(str(overlay))
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == len(images) + 1
+    cap.release()
+
+
+def test_fingernail_predict_names_a_missing_model_in_one_line(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "fingernail.live.cli", "--model", str(tmp_path / "S01" / "index_white"),
+                        "--source", str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 1 and "Traceback" not in r.stderr
+    assert r.stderr.strip() == (f"fingernail-predict: {tmp_path}/S01/index_white/aam/75_rgb.npz: AAM file is missing "
+                                "(has the workflow run for this data set, and is this the right --variant / "
+                                "--force-model?)")

@@ -1,0 +1,133 @@
+"""``fingernail-predict``: force from a camera, a video or a directory of frames, with a
+calibrated data set's AAM and fitted force model."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from tqdm import tqdm
+
+from fingernail.io.errors import DataError
+
+DESCRIPTION = """\
+Read frames from a video, a directory of images or a camera, register each one with a
+calibrated data set's AAM (from the previous frame; automatic initialisation when the fit is
+lost) and predict its force with the data set's fitted model. Writes one row per frame:
+frame, t_s, fx_N, fy_N, fz_N, residual, quality (tracked, reinitialised, lost, out_of_frame),
+reason. Frames flagged lost or out_of_frame get no force (NaN).
+"""
+
+EPILOG = """\
+example:
+  fingernail-predict --model results/S01/index_white --source session.avi --out forces.parquet \\
+      --overlay overlay.mp4
+"""
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="fingernail-predict", description=DESCRIPTION, epilog=EPILOG,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--model", required=True, metavar="DATASET_DIR",
+                   help="a data set's results directory (results/{subject}/{finger}_{led}) holding aam/ and models/")
+    p.add_argument("--source", required=True, metavar="VIDEO|DIRECTORY|DEVICE_INDEX",
+                   help="a video file, a directory of images (name order) or a camera index such as 0")
+    p.add_argument("--variant", default="75_rgb", help="the AAM variant the model was fitted on (default 75_rgb)")
+    p.add_argument("--force-model", default="eigennail",
+                   help="the fitted model under models/ (default eigennail; also lsm, pls, texture_params, …)")
+    p.add_argument("--out", default="forces.parquet", help="the per-frame table (Parquet; default forces.parquet)")
+    p.add_argument("--overlay", metavar="VIDEO", help="also write the frames with contours and a force gauge "
+                                                      "(.mp4, or .avi for lossless FFV1)")
+    p.add_argument("--show", action="store_true", help="show the overlaid frames in a window (needs a GUI build "
+                                                       "of OpenCV); q or Esc stops")
+    p.add_argument("--fps", type=float, help="frame rate for the time stamps of a directory (default 30) or to "
+                                             "override a video's")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def load_predictor(dataset_dir: str | Path, variant: str, force_model: str):
+    """The :class:`~fingernail.live.tracker.LivePredictor` of a data set's results directory."""
+    from fingernail.aam import AAM
+    from fingernail.live.tracker import LivePredictor
+    from fingernail.models import load_fitted_model
+
+    d = Path(dataset_dir)
+    aam_path, model_path = d / "aam" / f"{variant}.npz", d / "models" / force_model / f"{variant}.npz"
+    for path, what in ((aam_path, "AAM"), (model_path, "fitted model")):
+        if not path.is_file():
+            raise DataError(path, f"{what} file is missing (has the workflow run for this data set, "
+                                  "and is this the right --variant / --force-model?)")
+    model, meta = load_fitted_model(model_path)
+    return LivePredictor(AAM.load(aam_path), model, meta, source=str(model_path))
+
+
+def run(args: argparse.Namespace) -> pd.DataFrame:
+    from fingernail.io.atomic import write_parquet
+    from fingernail.live.overlay import OverlayWriter, draw_overlay
+    from fingernail.live.sources import frames
+
+    predictor = load_predictor(args.model, args.variant, args.force_model)
+    writer = OverlayWriter(args.overlay, args.fps or 30.0) if args.overlay else None
+    show = _window() if args.show else None
+    rows = []
+    t0 = time.perf_counter()
+    try:
+        for t_s, rgb in tqdm(frames(args.source, args.fps), desc="predict", unit="frame", disable=args.quiet,
+                             mininterval=1.0):
+            r = predictor.step(rgb, t_s)
+            rows.append({"frame": r.index, "t_s": r.t_s, "fx_N": r.force_N[0], "fy_N": r.force_N[1],
+                         "fz_N": r.force_N[2], "residual": r.residual, "quality": r.quality, "reason": r.reason})
+            if writer or show:
+                over = draw_overlay(rgb, r, predictor.aam.n_finger)
+                if writer:
+                    writer.write(over)
+                if show and not show(over):
+                    break
+    except KeyboardInterrupt:
+        print("interrupted: writing the frames so far", file=sys.stderr)
+    finally:
+        if writer:
+            writer.close()
+    wall = time.perf_counter() - t0
+    table = pd.DataFrame(rows, columns=["frame", "t_s", "fx_N", "fy_N", "fz_N", "residual", "quality", "reason"])
+    write_parquet(args.out, table)
+    counts = table["quality"].value_counts()
+    print(f"{len(table)} frames in {wall:.1f} s ({len(table) / max(wall, 1e-9):.1f} frames/s): "
+          + ", ".join(f"{k} {int(counts.get(k, 0))}" for k in ("tracked", "reinitialised", "lost", "out_of_frame"))
+          + f" -> {args.out}")
+    return table
+
+
+def _window():
+    import cv2
+
+    try:
+        cv2.namedWindow("fingernail-predict")
+    except cv2.error:
+        raise SystemExit("fingernail-predict: --show needs a GUI build of OpenCV (pip install opencv-python); "
+                         "this one is headless — use --overlay VIDEO instead") from None
+
+    def show(rgb: np.ndarray) -> bool:
+        cv2.imshow("fingernail-predict", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+        return (cv2.waitKey(1) & 0xFF) not in (ord("q"), 27)
+
+    return show
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        run(args)
+    except DataError as exc:
+        print(f"fingernail-predict: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,164 @@
+"""Force from a stream of frames: register each frame from the previous one, then predict.
+
+A calibrated data set gives the two parts: its AAM (``results/{s}/{f}_{led}/aam/{variant}.npz``)
+and a force model fitted on all its images (``models/{model}/{variant}.npz``). Each frame is
+searched from the last good fit, as the workflow's sequential registration does
+(:mod:`fingernail.registration.dataset`); when that search does not converge or its residual
+jumps above ``jump_factor`` × the running median, the frame is searched again from the
+automatic initialisation (:func:`fingernail.aam.initialise`) and the better fit is kept.
+
+Each frame gets a quality flag:
+
+``tracked``
+    searched from the previous fit, converged, residual typical;
+``reinitialised``
+    found again by the automatic initialisation (the first frame, or after a jump);
+``lost``
+    no fit converged with a residual within ``lost_factor`` × the running median — the finger
+    is not (recognisably) there; the force is NaN and the next frame starts again from the
+    last good fit;
+``out_of_frame``
+    the fit reaches beyond the image (the finger partly outside the frame,
+    :func:`fingernail.registration.dataset.frame_reason`); the force is NaN.
+
+The running median covers the last ``history`` good frames, so a slow change of lighting or
+perfusion moves it along.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from fingernail.aam import AAM, FitParams, FitResult, fit, initialise
+from fingernail.aam.texture import to_channels
+from fingernail.io.errors import DataError
+from fingernail.registration.dataset import frame_reason
+
+TRACKED, REINITIALISED, LOST, OUT_OF_FRAME = "tracked", "reinitialised", "lost", "out_of_frame"
+QUALITIES = (TRACKED, REINITIALISED, LOST, OUT_OF_FRAME)
+GOOD = (TRACKED, REINITIALISED)
+
+
+@dataclass(frozen=True)
+class LiveParams:
+    """Settings of :class:`LivePredictor` (see the module docstring)."""
+
+    fit: FitParams = field(default_factory=FitParams)
+    jump_factor: float = 1.5
+    lost_factor: float = 3.0
+    history: int = 50
+    frame_tolerance_px: float = 1.0
+
+
+@dataclass(frozen=True)
+class FrameForce:
+    """One frame's outcome: its force [N] (NaN unless the fit is good), the fit and its flag."""
+
+    index: int
+    t_s: float
+    force_N: np.ndarray
+    residual: float
+    quality: str
+    landmarks: np.ndarray
+    reason: str = ""
+
+
+class ForceFeatures:
+    """What a fitted model predicts from, computed from one frame and its fit: the registered
+    pixels of its channel (EigenNail, the LSM, PLS) or an AAM parameter vector (the
+    parameter models), exactly as the workflow built its training rows."""
+
+    def __init__(self, aam: AAM, meta: dict[str, Any], source: str = "model") -> None:
+        self.aam, self.kind = aam, str(meta.get("features", ""))
+        if self.kind == "registered":
+            self.channel = str(meta["channel"])
+            if int(meta.get("n_pixels", aam.n_pixels)) != aam.n_pixels:
+                raise DataError(source, f"was fitted on {int(meta['n_pixels'])} pixels per channel, but the AAM "
+                                        f"has {aam.n_pixels}: use the AAM of the model's variant ({meta.get('aam')})")
+        elif self.kind == "aam_parameters":
+            self.parameter = str(meta["parameter"])
+        else:
+            raise DataError(source, f"predicts from {self.kind or 'unknown'} features; live prediction needs a "
+                                    "model on registered pixels or AAM parameters (not fixed_crop)")
+
+    def __call__(self, image: np.ndarray, result: FitResult) -> np.ndarray:
+        if self.kind == "aam_parameters":
+            return np.asarray(getattr(result, self.parameter), np.float64)[None, :]
+        g = self.aam.levels[0].frame.sample(to_channels(image, self.channel), result.landmarks).T.ravel()
+        # the workflow stores textures as float16: round the same way
+        return g.astype(np.float16).astype(np.float32)[None, :]
+
+
+class LivePredictor:
+    """Registers frames one after another and predicts each one's force.
+
+    Parameters
+    ----------
+    aam
+        The data set's AAM (of the model's variant).
+    model
+        A fitted force model (``predict(x) -> (n, 3)``).
+    meta
+        The model file's meta (:func:`fingernail.models.load_fitted_model`).
+    params
+        :class:`LiveParams`.
+    rng
+        For the automatic initialisation's interface (its search is deterministic).
+    """
+
+    def __init__(self, aam: AAM, model: Any, meta: dict[str, Any], params: LiveParams | None = None,
+                 rng: np.random.Generator | None = None, source: str = "model") -> None:
+        self.aam, self.model, self.params = aam, model, params or LiveParams()
+        self.features = ForceFeatures(aam, meta, source)
+        self.rng = rng or np.random.default_rng(0)
+        self._good: FitResult | None = None
+        self._residuals: deque[float] = deque(maxlen=self.params.history)
+        self._index = 0
+
+    @property
+    def typical_residual(self) -> float:
+        """Median residual of the recent good frames (NaN before the first)."""
+        return float(np.median(self._residuals)) if self._residuals else float("nan")
+
+    def _register(self, image: np.ndarray) -> tuple[FitResult, str]:
+        p, typical = self.params, self.typical_residual
+        if self._good is not None:
+            r = fit(self.aam, image, self._good.landmarks, p.fit)
+            if r.converged and (not np.isfinite(typical) or r.residual <= p.jump_factor * typical):
+                return r, TRACKED
+            a = initialise(self.aam, image, rng=self.rng, params=_init_params(p.fit))
+            return (a, REINITIALISED) if a.residual < r.residual else (r, TRACKED)
+        return initialise(self.aam, image, rng=self.rng, params=_init_params(p.fit)), REINITIALISED
+
+    def step(self, image: np.ndarray, t_s: float) -> FrameForce:
+        """Register ``image`` (RGB, ``(H, W, 3)``) taken at ``t_s`` and predict its force."""
+        p = self.params
+        result, quality = self._register(image)
+        typical = self.typical_residual
+        h, w = image.shape[:2]
+        reason = frame_reason(result.landmarks, (w, h), p.frame_tolerance_px)
+        if reason:
+            quality = OUT_OF_FRAME
+        elif not result.converged or (np.isfinite(typical) and result.residual > p.lost_factor * typical):
+            quality, reason = LOST, (f"no fit: residual {result.residual:.3g}" +
+                                     (f" against a typical {typical:.3g}" if np.isfinite(typical) else "")
+                                     + ("" if result.converged else ", not converged"))
+        force = np.full(3, np.nan)
+        if quality in GOOD:
+            force = np.asarray(self.model.predict(self.features(image, result)), np.float64).reshape(3)
+            self._good = result
+            self._residuals.append(float(result.residual))
+        out = FrameForce(self._index, float(t_s), force, float(result.residual), quality,
+                         np.asarray(result.landmarks, np.float64), reason)
+        self._index += 1
+        return out
+
+
+def _init_params(fit_params: FitParams):
+    from fingernail.aam.initialisation import InitParams
+
+    return InitParams(fit_params=fit_params)
