@@ -20,6 +20,8 @@ rule registration_error:
 
 
 rule validate_model:
+    wildcard_constraints:
+        variant=STANDARD,
     input:
         unpack(get_validation_inputs),
     output:
@@ -36,6 +38,18 @@ rule validate_model:
         benchmark_file("validate_model", "_{model}_{variant}")
     script:
         "../scripts/validate_model.py"
+
+
+# Every other registration keeps its validation; its models fitted on all images (≈ 2.4 MB each
+# at the default scale, nothing reads them) are temporary (`--notemp` keeps them). The
+# standard registration's fitted models stay: they are the data set's calibration, for
+# fingernail-predict.
+use rule validate_model as validate_compared_model with:
+    wildcard_constraints:
+        variant=COMPARED_PATTERN,
+    output:
+        validation=res("validation/{model}/{variant}.parquet"),
+        model=temp(res("models/{model}/{variant}.npz")),
 
 
 rule validate_reduced:

@@ -105,12 +105,16 @@ def test_save_load_round_trip(model, tmp_path, data):
     assert np.array_equal(m2.triangles, model.triangles)
     assert np.array_equal(m2.shape.components, model.shape.components)
     for a, b in zip(model.levels, m2.levels):
-        assert np.array_equal(a.regression, b.regression)
-        assert np.array_equal(a.texture.components, b.texture.components)
+        # kept in float32 (what the search uses), float64 again once loaded
+        assert b.regression.dtype == np.float64
+        assert np.array_equal(b.regression, a.regression.astype(np.float32))
+        assert np.array_equal(b.texture.components, a.texture.components.astype(np.float32))
+        assert np.array_equal(b.reg32, a.reg32) and np.array_equal(b.tex_comp32, a.tex_comp32)
         assert np.array_equal(a.frame.pixels, b.frame.pixels)
         assert a.r == b.r and a.residual_ref == b.residual_ref
     img = data[0][1]
     init = data[1][1].points
+    # the search reads only the float32 copies: a loaded model fits exactly as the built one
     r1, r2 = fit(model, data[0][0], init), fit(m2, data[0][0], init)
     assert np.array_equal(r1.landmarks, r2.landmarks) and r1.residual == r2.residual
     _ = img

@@ -71,6 +71,12 @@ def _pca_from(prefix: str, a: dict[str, np.ndarray]) -> PCAModel:
                     variances=a[f"{prefix}_variances"], total_variance=float(a[f"{prefix}_total"]))
 
 
+STORED_FLOAT32 = ("/regression", "/gbar", "/texture_mean", "/texture_components")
+"""Per-level arrays a model file keeps in float32 (half the file): the search reads them only
+through its float32 copies (``Level.reg32`` …), so a fit from a loaded model is unchanged;
+they are float64 again once loaded."""
+
+
 @dataclass
 class Level:
     """Texture, appearance and search models of one pyramid level (0 = full resolution)."""
@@ -183,7 +189,7 @@ class AAM:
         }
         a |= _pca_arrays("shape", self.shape)
         for l, lv in enumerate(self.levels):
-            a |= lv.arrays(l)
+            a |= {k: (v.astype(np.float32) if k.endswith(STORED_FLOAT32) else v) for k, v in lv.arrays(l).items()}
         write_npz(path, compressed=False, **a)
 
     @classmethod
@@ -200,7 +206,7 @@ class AAM:
             raise DataError(p, "AAM model file is missing")
         try:
             with np.load(p, allow_pickle=False) as z:
-                a = {k: z[k] for k in z.files}
+                a = {k: (z[k].astype(np.float64) if k.endswith(STORED_FLOAT32) else z[k]) for k in z.files}
         except (OSError, ValueError) as exc:
             raise DataError(p, f"not a readable NPZ file ({exc})") from None
         if "format_version" not in a:
