@@ -119,7 +119,9 @@ def test_dry_run_on_fixture_data(tmp_path):
     # by default all ten variants and the methods, EigenNail on each; no oracle without truth
     from fingernail import vocab
     others = 9 + len(vocab.REGISTRATION_METHODS) - 1
-    assert re.search(rf"^validate_model\s+{2 * (len(MODELS) + others)}$", out, re.M)
+    # every model on the standard registration; the compared ones by the rule with temporary models
+    assert re.search(rf"^validate_model\s+{2 * len(MODELS)}$", out, re.M)
+    assert re.search(rf"^validate_compared_model\s+{2 * others}$", out, re.M)
     assert "registration/oracle.parquet" not in out and "registration/canny.parquet" in out
     assert re.search(r"^register_images\s+20$", out, re.M)
     for rule in ("validate_reduced", "compute_observability", "time_models", "draw_contributions"):
