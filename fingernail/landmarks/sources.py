@@ -47,8 +47,20 @@ class AnnotationsNeeded(DataError):
             + ". Write one JSON file per image, annotations/<image number>.json, as " + example
             + " — finger: an open polyline (at least 4 points) around the outside edge of the finger;"
             " nail: a closed loop (at least 4 points, first point not repeated) along the nail edge"
-            " inside the free margin.",
+            " inside the free margin. `fingernail-annotate %s` opens these images in the browser." % session_dir,
         )
+
+
+NEEDED_FILE = "annotations_needed.json"
+"""In a data set's results directory: the images the workflow last stopped for, read by
+``fingernail-annotate`` for its default list."""
+
+
+def write_needed(results_dir: str | os.PathLike[str], images: Sequence[str], rule: str) -> Path:
+    """Record the images a rule stopped for (``{results_dir}/annotations_needed.json``)."""
+    path = Path(results_dir) / NEEDED_FILE
+    write_json(path, {"images": list(images), "rule": rule})
+    return path
 
 
 @dataclass

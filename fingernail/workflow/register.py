@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import logging
 from collections import Counter
+from contextlib import contextmanager
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
@@ -17,7 +18,8 @@ from fingernail.aam import AAM, build_aam
 from fingernail.io import DataError, Session, read_images, read_session
 from fingernail.io.atomic import write_parquet
 from fingernail.io.forces import read_forces
-from fingernail.landmarks.sources import AnnotationSource, read_used_annotations, write_used_annotations
+from fingernail.landmarks.sources import (AnnotationSource, AnnotationsNeeded, read_used_annotations,
+                                         write_needed, write_used_annotations)
 from fingernail.landmarks.table import finger_segments, landmark_points, smooth_landmarks_table
 from fingernail.registration.convert import convert_landmarks, oracle_landmarks
 from fingernail.registration.dataset import RegistrationParams, frame_reason, register_dataset
@@ -45,6 +47,19 @@ def select_training_images(forces_path: str, out_path: str, study_seed: int, ses
     return table
 
 
+@contextmanager
+def recording_needed(results_dir: Path, rule: str):
+    """On :class:`AnnotationsNeeded`, record its images in ``annotations_needed.json`` of the
+    data set (``fingernail-annotate``'s default list) before the error stops the rule."""
+    try:
+        yield
+    except AnnotationsNeeded as exc:
+        path = write_needed(results_dir, exc.images, rule)
+        log.error("the images to annotate are listed in %s; fingernail-annotate %s opens them", path,
+                  Path(exc.path).parent)
+        raise
+
+
 def annotate_training_images(session_dir: str, training_path: str, truth_dir: str | None, out_dir: str,
                              allow_simulated: bool, study_seed: int) -> dict[str, str]:
     """Rule annotate_training: the clicks of every training image, with their source.
@@ -56,7 +71,8 @@ def annotate_training_images(session_dir: str, training_path: str, truth_dir: st
     training = pd.read_parquet(training_path)
     numbers = [in_view_member(training, int(k), src.in_view, src.session.image_path)
                for k in training.loc[training["chosen"], "image"].astype(int)]
-    src.require(numbers)
+    with recording_needed(Path(training_path).parent, "annotate_training"):
+        src.require(numbers)
     sources = write_used_annotations(out_dir, {k: src.get(k) for k in numbers})
     log.info("annotations of %d training images; sources: %s", len(sources), dict(Counter(sources.values())))
     return sources
@@ -155,10 +171,11 @@ def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam
     params = RegistrationParams(max_passes=max_passes, jump_factor=jump_factor, frame_tolerance_px=frame_tolerance_px,
                                 group_method=group_method)
     rng = derive_rng(study_seed, str(session.id), "register", variant)
-    result = register_dataset(images, forces[list(FORCE_COLUMNS)].to_numpy(), training, build, annotate, params,
-                              rng, progress=progress, where=f"{session.id} {variant}",
-                              names=[session.image_path(k).name for k in numbers],
-                              annotatable=lambda i: src.in_view(numbers[i]))
+    with recording_needed(Path(forces_path).parent, f"register_images ({variant}, refinement §3.4.6)"):
+        result = register_dataset(images, forces[list(FORCE_COLUMNS)].to_numpy(), training, build, annotate,
+                                  params, rng, progress=progress, where=f"{session.id} {variant}",
+                                  names=[session.image_path(k).name for k in numbers],
+                                  annotatable=lambda i: src.in_view(numbers[i]))
     table = result.to_frame(numbers)
     table.insert(1, "n_finger", result.model.n_finger)
     if result.added:
