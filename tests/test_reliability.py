@@ -24,6 +24,8 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "scripts" / "tools"))
 import compare_artefacts  # noqa: E402
 
+from fingernail.landmarks.sources import NEEDED_FILE  # noqa: E402
+
 PROFILE = REPO / "profiles" / "default"
 SEED = 11                  # the shared clean run's study seed (the mini config's is 7)
 OTHER_SEEDS = (23,)        # a further seed that must complete at the shipped framing (and 11, 31)
@@ -257,6 +259,9 @@ def test_recorded_sessions_name_the_images_to_annotate_then_complete_without_tru
         assert f"{(session / 'annotations').as_posix()}: " in line and "Traceback" not in out
         asked.append(line.split("need hand-clicked contours: ")[1].split(". Write one")[0].split(", "))
         assert all(re.fullmatch(r"\d{6}\.png", name) for name in asked[-1]), line
+        # the same list is left for fingernail-annotate's default
+        needed = json.loads((tmp_path / "results" / "S01" / "index_white" / NEEDED_FILE).read_text())
+        assert needed["images"] == asked[-1], needed
         for name in asked[-1]:
             a, _ = clicker.get(int(name[:6]))
             write_annotation(annotation_path(tmp_path / session, image_name(int(name[:6]))), a)
