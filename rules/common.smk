@@ -52,6 +52,14 @@ wildcard_constraints:
     comparison="|".join(COMPARISON_BY_NAME),
 
 
+def by_attempt(base):
+    """A resource (``mem_mb``, ``runtime`` in minutes) that doubles with each attempt: with
+    ``retries: 1`` (profiles/slurm) a job killed for memory or time runs again with twice both.
+    The bases are the default study's measured peaks and times with headroom (README, "Running
+    on a SLURM cluster")."""
+    return lambda wildcards, attempt: base * 2 ** (attempt - 1)
+
+
 def raw(name=""):
     """A file of the session's raw data: data/raw/{subject}/{finger}_{led}/<name>."""
     return f"{DATA}/raw/{SID}/{name}".rstrip("/")

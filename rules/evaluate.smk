@@ -11,6 +11,9 @@ rule registration_error:
         truth_dir=get_truth_dir,
         kernel=config["analysis"]["registration_error"],
         interpolation=config["analysis"]["conversion_interpolation"],
+    resources:
+        mem_mb=by_attempt(2500),
+        runtime=by_attempt(15),
     log:
         log_file("registration_error", "_{variant}"),
     benchmark:
@@ -32,6 +35,9 @@ rule validate_model:
         session=SID,
         validation=config["analysis"]["validation"],
         settings=get_model_settings(),
+    resources:
+        mem_mb=by_attempt(3500),
+        runtime=by_attempt(30),
     log:
         log_file("validate_model", "_{model}_{variant}"),
     benchmark:
@@ -63,6 +69,9 @@ rule validate_reduced:
         session=SID,
         removed=config["analysis"]["reduction"]["removed_fractions"],
         validation=config["analysis"]["validation"],
+    resources:
+        mem_mb=by_attempt(1000),
+        runtime=by_attempt(15),
     log:
         log_file("validate_reduced", "_{variant}"),
     benchmark:
@@ -99,6 +108,9 @@ rule time_models:
         seed=config["study"]["seed"],
         session=SID,
         timing=config["analysis"]["timing"],
+    resources:
+        mem_mb=by_attempt(1500),
+        runtime=by_attempt(10),
     log:
         log_file("time_models", "_{variant}"),
     benchmark:

@@ -7,6 +7,9 @@ rule ingest_logs:
         logs=get_session_logs,
     output:
         log=res("log.parquet"),
+    resources:
+        mem_mb=by_attempt(1000),
+        runtime=by_attempt(10),
     log:
         log_file("ingest_logs"),
     benchmark:
@@ -22,6 +25,9 @@ rule decode_forces:
         log=res("log.parquet"),
     output:
         forces=res("forces.parquet"),
+    resources:
+        mem_mb=by_attempt(1000),
+        runtime=by_attempt(10),
     log:
         log_file("decode_forces"),
     benchmark:

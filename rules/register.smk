@@ -60,6 +60,9 @@ rule build_aam:
         landmarks=res("landmarks/{variant}.parquet"),
     output:
         aam=res("aam/{variant}.npz"),
+    resources:
+        mem_mb=by_attempt(1000),
+        runtime=by_attempt(10),
     log:
         log_file("build_aam", "_{variant}"),
     benchmark:
@@ -96,6 +99,9 @@ rule register_images:
         seed=config["study"]["seed"],
         registration=config["analysis"]["registration"],
         smoothing=config["analysis"]["smoothing"],
+    resources:
+        mem_mb=by_attempt(2000),
+        runtime=by_attempt(20),
     log:
         log_file("register_images", "_{variant}"),
     benchmark:
@@ -118,6 +124,9 @@ rule register_prior_method:
         seed=config["study"]["seed"],
         settings=config["analysis"]["prior_methods"],
         frame_tolerance_px=config["analysis"]["registration"]["frame_tolerance_px"],
+    resources:
+        mem_mb=by_attempt(1000),
+        runtime=by_attempt(20),
     log:
         log_file("register_prior_method", "_{method}"),
     benchmark:
@@ -153,6 +162,9 @@ rule register_oracle:
     params:
         truth_dir=get_truth_dir,
         frame_tolerance_px=config["analysis"]["registration"]["frame_tolerance_px"],
+    resources:
+        mem_mb=by_attempt(1000),
+        runtime=by_attempt(20),
     log:
         log_file("register_oracle", "_oracle"),
     benchmark:
@@ -172,6 +184,9 @@ rule extract_textures:
         forces=res("forces.parquet"),
     output:
         textures=temp(res("textures/{variant}.npz")),
+    resources:
+        mem_mb=by_attempt(1500),
+        runtime=by_attempt(15),
     log:
         log_file("extract_textures", "_{variant}"),
     benchmark:

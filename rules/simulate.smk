@@ -18,6 +18,9 @@ if SIMULATE:
         params:
             seed=config["study"]["seed"],
             identification=RIG.get("identification", {}),
+        resources:
+            mem_mb=by_attempt(1500),
+            runtime=by_attempt(30),
         log:
             "logs/identify_rig/rig.log",
         benchmark:
@@ -37,6 +40,9 @@ if SIMULATE:
         params:
             seed=config["study"]["seed"],
             simulation=config.get("simulation", {}),
+        resources:
+            mem_mb=by_attempt(1500),
+            runtime=by_attempt(15),
         log:
             log_file("simulate_session"),
         benchmark:

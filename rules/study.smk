@@ -29,6 +29,9 @@ rule summarize_study:
         models=MODEL_NAMES,
         registrations={r: {"sessions": [str(s) for s in registration_sessions(r)], "models": models_for(r)}
                        for r in registrations()},
+    resources:
+        mem_mb=by_attempt(2000),
+        runtime=by_attempt(20),
     log:
         "logs/summarize_study/study.log",
     script:
@@ -60,6 +63,9 @@ rule compute_statistics:
         sessions=[str(s) for s in SESSIONS],
         comparisons=[c.name for c in COMPARISONS],
         study_name=config["study"]["name"],
+    resources:
+        mem_mb=by_attempt(2000),
+        runtime=by_attempt(20),
     log:
         "logs/compute_statistics/study.log",
     script:

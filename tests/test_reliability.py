@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -50,17 +51,19 @@ TIMED = ("/timing/", "study/timing.parquet")
 between runs."""
 
 
-def command(work: Path, config: Path, *extra: str) -> list[str]:
+def command(work: Path, config: Path, *extra: str, profile: Path = PROFILE) -> list[str]:
     # the README's command, pointed at a working directory; the workflow profile is named
     # explicitly because Snakemake looks for it relative to the current directory (the
     # target goes before --configfile, which takes several values)
+    cores = ["-j2"] if profile == PROFILE else []  # the SLURM profile sets its own job count
     return [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(work),
-            "--workflow-profile", str(PROFILE), SUMMARY, "--configfile", str(config), "-j2", *extra]
+            "--workflow-profile", str(profile), SUMMARY, "--configfile", str(config), *cores, *extra]
 
 
-def run(work: Path, config: Path, *extra: str, env: dict | None = None, timeout: float = 900) -> str:
-    r = subprocess.run(command(work, config, *extra), capture_output=True, text=True, timeout=timeout,
-                       env={**os.environ, **(env or {})})
+def run(work: Path, config: Path, *extra: str, env: dict | None = None, timeout: float = 900,
+        profile: Path = PROFILE) -> str:
+    r = subprocess.run(command(work, config, *extra, profile=profile), capture_output=True, text=True,
+                       timeout=timeout, env={**os.environ, **(env or {})})
     out = r.stdout + r.stderr
     assert r.returncode == 0, out[-6000:]
     return out
@@ -154,16 +157,40 @@ def test_a_finger_leaving_a_too_tight_frame_is_set_aside_counted_and_named(tmp_p
     assert f"{len(aside)} of {len(reg)} image(s) set aside" in log
 
 
+SLURM_PROFILE = REPO / "profiles" / "slurm"
+# a one-node test cluster answers at once: poll it every 2 s instead of the profile's 10 s (40 s
+# before the first check), which suit a shared cluster's scheduler
+SLURM_POLLING = ("--slurm-init-seconds-before-status-checks", "2", "--seconds-between-status-checks", "2")
+
+
+@pytest.fixture(scope="module")
+def slurm_cluster():
+    """A single-node SLURM cluster on this machine, started (and installed if need be) by the
+    project's own script, stopped afterwards."""
+    start = subprocess.run(["bash", str(REPO / "scripts" / "slurm" / "start_cluster.sh")], capture_output=True,
+                           text=True, timeout=900)
+    assert start.returncode == 0, start.stdout + start.stderr
+    yield start.stdout.strip().splitlines()[-1]
+    subprocess.run(["bash", str(REPO / "scripts" / "slurm" / "stop_cluster.sh")], capture_output=True, timeout=120)
+
+
 @pytest.mark.slow
-def test_two_clean_runs_give_the_same_bytes_even_compiling_numba_twice_at_once(clean_run, tmp_path):
-    """The second run compiles the numba kernels afresh into an empty cache with -j2 (two
-    simulate_session jobs at once); it must neither fail nor change a byte."""
+def test_a_second_clean_run_on_slurm_gives_the_same_bytes_even_compiling_numba_twice_at_once(
+        clean_run, slurm_cluster, tmp_path):
+    """The second run goes through SLURM (profiles/slurm: every rule a SLURM job, with its
+    declared threads, memory and run time) and compiles the numba kernels afresh into an empty
+    cache, two simulate_session jobs at once on the node's two CPUs; it must neither fail nor
+    change a byte of the local run's artefacts."""
     work = tmp_path / "again"
     work.mkdir()
     cache = tmp_path / "numba_cache"
-    out = run(work, tiny_config(work / "tiny.yaml", SEED), env={"NUMBA_CACHE_DIR": str(cache)})
+    out = run(work, tiny_config(work / "tiny.yaml", SEED), *SLURM_POLLING, env={"NUMBA_CACHE_DIR": str(cache)},
+              profile=SLURM_PROFILE, timeout=1200)
     assert any(cache.rglob("*.nbi")), "the fresh numba cache was not used"
-    assert "simulate_session" in out
+    submitted = re.findall(r"Job \d+ has been submitted with SLURM jobid (\d+) \(log: .*/rule_(\w+)/", out)
+    rules = {rule for _, rule in submitted}
+    assert {"simulate_session", "register_images", "validate_model", "summarize_study"} <= rules, out[-3000:]
+    assert "Executing locally" not in out
     first, second = manifest(clean_run), manifest(work)
     assert sorted(first) == sorted(second)
     differ = sorted(p for p in first if first[p] != second[p])
