@@ -63,6 +63,25 @@ def test_gram_shortcut_equals_plain_fit(n, d, keep, seed):
     np.testing.assert_allclose(fast, plain, rtol=1e-6, atol=1e-6 * (1 + np.abs(plain).max()))
 
 
+@settings(max_examples=20, deadline=None)
+@given(st.integers(8, 300), st.integers(5, 200), st.floats(0.8, 0.999), st.integers(0, 2**32 - 1))
+def test_fit_from_the_validation_gram_equals_the_plain_fit(n, d, keep, seed):
+    rng = np.random.default_rng(seed)
+    x = (100 + rng.normal(size=(n, 4)) @ rng.normal(size=(4, d)) * 5
+         + rng.normal(size=(n, d))).astype(np.float16)
+    f = rng.normal(size=(n, 3)) + x[:, :3].astype(float) * 0.01
+    fac = EigenNail(variance_kept=keep)
+    fast = fac.fit_prepared(fac.prepare(x), x, f)
+    plain = fac.fit(x, f)
+    assert fast.n_components == plain.n_components
+    scale = 1 + np.abs(plain.predict(x)).max()
+    np.testing.assert_allclose(fast.predict(x), plain.predict(x), rtol=1e-6, atol=1e-7 * scale)
+    for key in ("fx", "fy", "fz"):
+        p = plain.maps()[key]
+        np.testing.assert_allclose(fast.maps()[key], p, rtol=1e-6, atol=1e-7 * (1 + np.abs(p).max()))
+    np.testing.assert_allclose(fast.mean, plain.mean, rtol=1e-12)
+
+
 def test_errors():
     with pytest.raises(ValueError, match=r"F must be \(5, 3\)"):
         EigenNail().fit(np.zeros((5, 4)), np.zeros((5, 2)))

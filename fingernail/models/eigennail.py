@@ -137,6 +137,40 @@ class EigenNail:
         return cls(variance_kept=float(a["variance_kept"]), pca=pca, coef=a["coef"], offset=a["offset"],
                    folded=folded)
 
+    def fit_prepared(self, gram: np.ndarray, x: np.ndarray, f: np.ndarray) -> "EigenNail":
+        """The fit on every row from the Gram matrix :meth:`prepare` made for the validation,
+        as the folded model :meth:`save` writes by default (no EigenNails: ``nail_space`` needs
+        :meth:`fit`). Equal to ``fit(x, f)`` up to rounding (tested) for one ``(d, n)·(n, 3)``
+        product instead of a second Gram matrix and the ``k × d`` EigenNails.
+
+        With ``G = X_c X_cᵀ = U (n−1)Λ Uᵀ`` the Nail-Space coordinates are ``w = U sqrt((n−1)Λ)``,
+        so eq. 4.4 gives ``Kᵀ = Uᵀ (F − F̄) / sqrt((n−1)Λ)``, ``F_0 = F̄``, and the folded maps are
+        ``Σ Kᵀ = X_cᵀ U Kᵀ / sqrt((n−1)Λ)`` and (eq. 4.10) ``Σ √Λ Kᵀ = X_cᵀ U Kᵀ / sqrt(n−1)``.
+        """
+        x, f = check_xf(x, f)
+        n = x.shape[0]
+        if gram.shape != (n, n):
+            raise ValueError(f"Gram matrix must be ({n}, {n}) for {n} rows, got {gram.shape}")
+        if n < 2:
+            raise ValueError(f"need at least 2 images, got {n}")
+        ev, u = np.linalg.eigh(gram / (n - 1))
+        ev, u = ev[::-1], u[:, ::-1]
+        total = float(np.clip(ev, 0, None).sum())
+        k = min(n_components_for(ev, self.variance_kept) if total > 0 else 0, n - 1)
+        lam = np.clip(ev[:k], 0, None)
+        ok = lam > (ev[0] if ev.size else 0.0) * 1e-12 * n  # round-off directions, as in fit_predict
+        u, lam = u[:, :k][:, ok], lam[ok]
+        scale = 1.0 / np.sqrt((n - 1) * lam)
+        offset = f.mean(axis=0)
+        coef = (u.T @ (f - offset)) * scale[:, None]
+        mean = x.mean(axis=0, dtype=np.float64)
+        a = np.column_stack([u @ (coef * scale[:, None]), u @ coef / np.sqrt(n - 1)])  # (n, 6)
+        maps = -np.outer(mean, a.sum(axis=0))  # X_cᵀ a = Xᵀ a − x̄ 1ᵀa, Xᵀ a by row blocks (float16 pixels)
+        for s in range(0, n, 128):
+            maps += x[s:s + 128].astype(np.float64).T @ a[s:s + 128]
+        folded = {"weights": maps[:, :3], "contribution": maps[:, 3:], "mean": mean, "variances": lam}
+        return replace(self, pca=None, coef=coef, offset=offset, folded=folded)
+
     def prepare(self, x: np.ndarray, f: np.ndarray | None = None) -> np.ndarray:
         """Gram matrix of all images (:func:`fingernail.models.gram.centred_gram`)."""
         return centred_gram(x)

@@ -162,10 +162,16 @@ def validate_model(model: str, variant: str, textures_path: str, out_path: str, 
                           aam_path=aam_path)
     make = functools.partial(spec.make, **model_settings(model, variance_kept, settings, feats.meta))
     splits = dataset_splits(study_seed, session_id, len(feats.x), n_splits, validation_fraction)
-    result = validate(make(), feats.x, feats.forces, splits, progress=progress, desc=f"validate {model}")
+    m = make()
+    # the validation shortcut's state (EigenNail, PLS: the Gram matrix) also serves the fit on all images
+    state = m.prepare(feats.x, feats.forces) if hasattr(m, "prepare") and hasattr(m, "fit_predict") else None
+    result = validate(m, feats.x, feats.forces, splits, progress=progress, desc=f"validate {model}", state=state)
     table = result.to_frame().drop(columns="image_index")
     table.insert(0, "image", feats.numbers)
-    fitted = make().fit(feats.x, feats.forces)
+    if state is not None and hasattr(m, "fit_prepared"):
+        fitted = m.fit_prepared(state, feats.x, feats.forces)
+    else:
+        fitted = make().fit(feats.x, feats.forces)
     fitted.save(model_path, meta=feats.meta | {"session": session_id, "registry_name": model})
     summary = {"model": model, "variant": variant, **result.summary(), "n_features": int(feats.x.shape[1]),
                **fitted_summary(fitted)}
