@@ -48,12 +48,16 @@ def test_is_pca_then_least_squares_with_offset():
     np.testing.assert_allclose(a.T @ (f - m.predict(x)), 0, atol=1e-6)
 
 
+def _low_rank_pixels(rng, n, d, dtype):
+    """Pixels with a large common offset, 4 strong modes and noise (as registered textures)."""
+    return (100 + rng.normal(size=(n, 4)) @ rng.normal(size=(4, d)) * 5 + rng.normal(size=(n, d))).astype(dtype)
+
+
 @settings(max_examples=20, deadline=None)
 @given(st.integers(8, 40), st.integers(5, 120), st.floats(0.8, 0.999), st.integers(0, 2**32 - 1))
 def test_gram_shortcut_equals_plain_fit(n, d, keep, seed):
     rng = np.random.default_rng(seed)
-    x = (100 + rng.normal(size=(n, 4)) @ rng.normal(size=(4, d)) * 5
-         + rng.normal(size=(n, d))).astype(np.float32)
+    x = _low_rank_pixels(rng, n, d, np.float32)
     f = rng.normal(size=(n, 3))
     test = np.sort(rng.choice(n, size=max(1, n // 4), replace=False))
     train = np.setdiff1d(np.arange(n), test)
@@ -67,8 +71,7 @@ def test_gram_shortcut_equals_plain_fit(n, d, keep, seed):
 @given(st.integers(8, 300), st.integers(5, 200), st.floats(0.8, 0.999), st.integers(0, 2**32 - 1))
 def test_fit_from_the_validation_gram_equals_the_plain_fit(n, d, keep, seed):
     rng = np.random.default_rng(seed)
-    x = (100 + rng.normal(size=(n, 4)) @ rng.normal(size=(4, d)) * 5
-         + rng.normal(size=(n, d))).astype(np.float16)
+    x = _low_rank_pixels(rng, n, d, np.float16)
     f = rng.normal(size=(n, 3)) + x[:, :3].astype(float) * 0.01
     fac = EigenNail(variance_kept=keep)
     fast = fac.fit_prepared(fac.prepare(x), x, f)
