@@ -158,9 +158,9 @@ def test_a_finger_leaving_a_too_tight_frame_is_set_aside_counted_and_named(tmp_p
 
 
 SLURM_PROFILE = REPO / "profiles" / "slurm"
-# a one-node test cluster answers at once: poll it every 2 s instead of the profile's 10 s (40 s
-# before the first check), which suit a shared cluster's scheduler
-SLURM_POLLING = ("--slurm-init-seconds-before-status-checks", "2", "--seconds-between-status-checks", "2")
+# a one-node test cluster answers at once: poll it every second instead of the profile's 10 s
+# (40 s before the first check), which suit a shared cluster's scheduler
+SLURM_POLLING = ("--slurm-init-seconds-before-status-checks", "1", "--seconds-between-status-checks", "1")
 
 
 @pytest.fixture(scope="module")
