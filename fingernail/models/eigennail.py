@@ -153,16 +153,7 @@ class EigenNail:
             raise ValueError(f"Gram matrix must be ({n}, {n}) for {n} rows, got {gram.shape}")
         if n < 2:
             raise ValueError(f"need at least 2 images, got {n}")
-        ev, u = np.linalg.eigh(gram / (n - 1))
-        ev, u = ev[::-1], u[:, ::-1]
-        total = float(np.clip(ev, 0, None).sum())
-        k = min(n_components_for(ev, self.variance_kept) if total > 0 else 0, n - 1)
-        lam = np.clip(ev[:k], 0, None)
-        ok = lam > (ev[0] if ev.size else 0.0) * 1e-12 * n  # round-off directions, as in fit_predict
-        u, lam = u[:, :k][:, ok], lam[ok]
-        scale = 1.0 / np.sqrt((n - 1) * lam)
-        offset = f.mean(axis=0)
-        coef = (u.T @ (f - offset)) * scale[:, None]
+        u, lam, scale, coef, offset = self._from_centred_gram(gram, f)
         mean = x.mean(axis=0, dtype=np.float64)
         a = np.column_stack([u @ (coef * scale[:, None]), u @ coef / np.sqrt(n - 1)])  # (n, 6)
         maps = -np.outer(mean, a.sum(axis=0))  # X_cᵀ a = Xᵀ a − x̄ 1ᵀa, Xᵀ a by row blocks (float16 pixels)
@@ -188,6 +179,14 @@ class EigenNail:
         if m < 2:
             raise ValueError(f"need at least 2 training images, got {m}")
         gc, kc = centre_gram_blocks(gram, train, test)
+        u, lam, scale, coef, offset = self._from_centred_gram(gc, f_train)
+        return ((kc.T @ u) * scale) @ coef + offset
+
+    def _from_centred_gram(self, gc: np.ndarray, f: np.ndarray
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """EigenNails and eq. 4.4 from the centred Gram matrix ``gc`` of ``m`` rows and their forces:
+        ``(U, Λ, 1/sqrt((m−1)Λ), Kᵀ, F_0)``."""
+        m = gc.shape[0]
         ev, u = np.linalg.eigh(gc / (m - 1))
         ev, u = ev[::-1], u[:, ::-1]
         total = float(np.clip(ev, 0, None).sum())
@@ -199,11 +198,10 @@ class EigenNail:
         ok = lam > (ev[0] if ev.size else 0.0) * 1e-12 * m
         u, lam = u[:, :k][:, ok], lam[ok]
         scale = 1.0 / np.sqrt((m - 1) * lam)
-        w_test = (kc.T @ u) * scale
         # the training coordinates w_T = U sqrt((m−1)Λ) have zero mean and orthogonal
         # columns, so the least squares of eq. 4.4 is closed-form: F_0 = mean F and
         # Kᵀ = (w_Tᵀ w_T)⁻¹ w_Tᵀ F = Uᵀ (F − F̄) / sqrt((m−1)Λ)
-        f_train = np.asarray(f_train, dtype=np.float64)
-        offset = f_train.mean(axis=0)
-        coef = (u.T @ (f_train - offset)) * scale[:, None]
-        return w_test @ coef + offset
+        f = np.asarray(f, dtype=np.float64)
+        offset = f.mean(axis=0)
+        coef = (u.T @ (f - offset)) * scale[:, None]
+        return u, lam, scale, coef, offset
