@@ -19,6 +19,15 @@ from fingernail.io import (  # noqa: E402
                            write_image, write_session, write_trajectory_log)
 from fingernail.io.session import REGION_ORDER_LENGTH  # noqa: E402
 
+
+
+def pytest_collection_modifyitems(config, items):
+    """Run the SLURM tests last: the cluster they start installs SLURM's commands, and from
+    then on every Snakemake start waits ≈ 10 s for a controller (the executor plugin asks
+    ``scontrol`` at import) unless one is running."""
+    items.sort(key=lambda item: item.get_closest_marker("slurm") is not None)   # stable
+
+
 ROWS_PER_TRAJECTORY = 40
 IMAGE_SIZE = (32, 24)  # (w, h)
 

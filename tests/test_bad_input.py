@@ -5,6 +5,7 @@ met it, and shows no traceback (a data error is the user's to fix, not a bug).""
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -145,14 +146,24 @@ GOOD_FINGER = [[2, 23], [2, 5], [16, 1], [30, 5], [30, 23]]          # the fixtu
 GOOD_NAIL = [[10, 8], [22, 8], [22, 16], [10, 16]]
 
 
+@pytest.fixture(scope="module")
+def trained_study(tmp_path_factory) -> Path:
+    """The fixture study run up to its training-image choice, once for every annotation case
+    (each case copies it: the workflow's run up to there is the same for all)."""
+    root = tmp_path_factory.mktemp("trained")
+    _study(root)
+    r = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(root),
+                        "results/S01/index_white/training.parquet", "-j1", "--configfile", str(root / "study.yaml")],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return root
+
+
 def _annotate(bad: dict | str | None = None, bad_image: int | None = None):
-    """Hand-clicked contours for every training image, one of them replaced by ``bad``."""
+    """Hand-clicked contours for every training image, one of them replaced by ``bad`` (the
+    study at ``root`` is a copy of :func:`trained_study`)."""
     def f(root: Path) -> None:
         import pandas as pd
-        r = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(root),
-                            "results/S01/index_white/training.parquet", "-j1", "--configfile", str(root / "study.yaml")],
-                           capture_output=True, text=True, timeout=300)
-        assert r.returncode == 0, r.stdout + r.stderr
         numbers = pd.read_parquet(root / "results/S01/index_white/training.parquet")["image"].tolist()
         d = root / SESSION / "annotations"
         d.mkdir(exist_ok=True)
@@ -220,9 +231,13 @@ CASES = [
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
-def test_bad_input_stops_with_one_clear_line(tmp_path, case):
+def test_bad_input_stops_with_one_clear_line(tmp_path, case, request):
     _, target, mutate, named, problem = case
-    cfg = _study(tmp_path)
+    if target == ANNOTATIONS_TARGET:
+        shutil.copytree(request.getfixturevalue("trained_study"), tmp_path, symlinks=True, dirs_exist_ok=True)
+        cfg = tmp_path / "study.yaml"
+    else:
+        cfg = _study(tmp_path)
     mutate(tmp_path)
     r = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(tmp_path), target,
                         "-j1", "--configfile", str(cfg)], capture_output=True, text=True, timeout=300)

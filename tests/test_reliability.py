@@ -76,7 +76,7 @@ def manifest(work: Path) -> dict[str, str]:
             if not any(t in path for t in TIMED)}
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")   # session: the SLURM test that reuses it runs last (conftest)
 def clean_run(tmp_path_factory):
     work = tmp_path_factory.mktemp("tiny_clean")
     run(work, tiny_config(work / "tiny.yaml", SEED))
@@ -175,6 +175,7 @@ def slurm_cluster():
 
 
 @pytest.mark.slow
+@pytest.mark.slurm
 def test_a_second_clean_run_on_slurm_gives_the_same_bytes_even_compiling_numba_twice_at_once(
         clean_run, slurm_cluster, tmp_path):
     """The second run goes through SLURM (profiles/slurm: every rule a SLURM job, with its
