@@ -245,7 +245,7 @@ def test_same_force_from_two_histories_differs_and_decays_with_the_slow_time_con
     assert abs(d3) < 0.02 * d1
     # without slow pooling both histories give the same colour once the fast lag settles
     still = replace(rest, slow_weight=np.zeros(2)), replace(hard, slow_weight=np.zeros(2))
-    assert abs(green(still[1], 2.0) - green(still[0], 2.0)) < 0.01
+    assert abs(green(still[1], 2.0) - green(still[0], 2.0)) < 0.02 * d1   # the fast lag's e^(-2 s/τ) remains
 
 
 @settings(max_examples=25, deadline=None, derandomize=True)

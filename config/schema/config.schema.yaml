@@ -59,6 +59,9 @@ properties:
       finger_motion:
         type: boolean
         default: true
+      colour:
+        enum: [fixed, spectral]
+        default: fixed
       rig:
         type: object
         additionalProperties: false

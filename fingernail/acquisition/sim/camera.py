@@ -50,6 +50,7 @@ import cv2
 import numpy as np
 from numba import njit
 
+from fingernail.acquisition.sim import optics
 from fingernail.acquisition.sim.perfusion import Perfusion
 from fingernail.acquisition.sim.framing import Framing, frame_aoi
 from fingernail.acquisition.sim.pose import FingerMotionParams, Pose, PoseParams, pose_matrix
@@ -260,7 +261,10 @@ def _static(subject: Subject, cam: CameraParams, led: str) -> dict:
     if st is not None:
         return st
     x0, y0, w, h = cam.window
-    led_rgb = cam.led_rgb(led) * np.float32(cam.exposure_dn)
+    spectral = subject.base_led is not None
+    # a grey reflector's RGB under the LED: from the spectra (spectral colour) or the fixed vectors
+    flat = (optics.led_rgb(led) if spectral else cam.led_rgb(led)).astype(np.float32)
+    led_rgb = flat * np.float32(cam.exposure_dn)
     illum = _illumination(subject, cam)
     rgb, cover = _restraint_layer(subject, cam)
     tex = np.random.default_rng(subject.restraint["texture_seed"] + 2).standard_normal(illum.shape).astype(np.float32)
@@ -269,24 +273,25 @@ def _static(subject: Subject, cam: CameraParams, led: str) -> dict:
     if cam.blur_sigma_px > 0:
         bg = cv2.GaussianBlur(bg, (0, 0), cam.blur_sigma_px)
     sl = (slice(y0, y0 + h), slice(x0, x0 + w))
-    lit = subject.base * led_rgb
+    exposure = np.float32(cam.exposure_dn)
+    lit = subject.base_led[led] * exposure if spectral else subject.base * led_rgb
     if cam.glare:
-        lit = lit + subject.glare[..., None] * np.float32(cam.exposure_dn) * cam.led_rgb(led)
+        lit = lit + subject.glare[..., None] * exposure * flat
     patch = np.dstack([lit, subject.alpha]).astype(np.float32)
     # 4-channel (alpha change 0) so each map is one in-place cv2.scaleAdd on a patch view
-    maps = [np.ascontiguousarray(np.dstack([cm.rgb * led_rgb, np.zeros(cm.rgb.shape[:2], np.float32)]))
+    maps = [np.ascontiguousarray(np.dstack([cm.rgb_led[led] * exposure if spectral else cm.rgb * led_rgb,
+                                            np.zeros(cm.rgb.shape[:2], np.float32)]))
             for cm in subject.colour_maps]
     # physiology (pulse, vasomotion): lit rest reflectance × perfused fraction × channel weight
     # per tissue group, and each colour map's blanching (fraction of blood it removes, −1..1)
     pulse_maps, blanch = [], []
     if subject.perfused is not None:
-        w_rgb = np.asarray(subject.physio.pulse_rgb, np.float32)
+        w_rgb = np.asarray(subject.pulse_rgb_led[led] if spectral else subject.physio.pulse_rgb, np.float32)
         for g in range(2):
             pm = lit * (subject.perfused[..., g:g + 1] * w_rgb)
             pulse_maps.append(np.ascontiguousarray(np.dstack([pm, np.zeros(pm.shape[:2], np.float32)])))
-        g_full = np.float32(subject.params.blanch_green_full)
         for cm in subject.colour_maps:
-            blanch.append(np.ascontiguousarray(np.clip(cm.rgb[..., 1] / g_full, -1.0, 1.0), np.float32))
+            blanch.append(np.ascontiguousarray(cm.blood, np.float32))
     bg_aoi = np.ascontiguousarray(bg[sl], dtype=np.float32)
     # noise level of the static background (see the module docstring on lighting drift)
     bg_sigma = np.sqrt(np.float32(cam.read_noise_dn ** 2) + np.float32(cam.shot_dn_per_e) * bg_aoi)

@@ -26,7 +26,7 @@ import numpy as np
 from fingernail.acquisition.sim.camera import CameraParams, render
 from fingernail.acquisition.sim.perfusion import Perfusion
 from fingernail.acquisition.sim.pose import Pose
-from fingernail.acquisition.sim.subject import make_subject
+from fingernail.acquisition.sim.subject import SubjectParams, make_subject
 from fingernail.io.atomic import write_figure
 from fingernail.io.images import write_image
 from fingernail.vocab import FINGERS, LEDS
@@ -45,7 +45,8 @@ def _crop(img: np.ndarray, centre: np.ndarray, half: int) -> np.ndarray:
     return pad[cy:cy + 2 * half, cx:cx + 2 * half]
 
 
-def make_gallery(out_dir: str | os.PathLike[str], seeds=(11, 12, 13), diff_range: float = 20.0) -> list[Path]:
+def make_gallery(out_dir: str | os.PathLike[str], seeds=(11, 12, 13), diff_range: float = 20.0,
+                 params: SubjectParams | None = None) -> list[Path]:
     """Render the gallery figures into ``out_dir``; return the written paths."""
     import matplotlib
     matplotlib.use("Agg")
@@ -61,7 +62,7 @@ def make_gallery(out_dir: str | os.PathLike[str], seeds=(11, 12, 13), diff_range
     fig, axes = plt.subplots(2 * len(sessions), ncol, figsize=(1.55 * ncol, 1.55 * 2 * len(sessions)),
                              gridspec_kw=dict(wspace=0.03, hspace=0.03))
     for i, (seed, finger, led) in enumerate(sessions):
-        subj = make_subject(seed, finger, camera=cam)
+        subj = make_subject(seed, finger, params, camera=cam)
         half = int(1.6 * subj.info["finger_half_width_px"])
         imgs = {}
         for name, f in FORCES.items():
@@ -86,7 +87,7 @@ def make_gallery(out_dir: str | os.PathLike[str], seeds=(11, 12, 13), diff_range
 
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
     for ax, (finger, led) in zip(axes, (("index", "white"), ("thumb", "green"))):
-        subj = make_subject(seeds[0], finger, camera=cam)
+        subj = make_subject(seeds[0], finger, params, camera=cam)
         img, truth = render(subj, np.zeros(3), Perfusion.initial(subj), Pose(), led, np.random.default_rng(5), cam)
         ax.imshow(img)
         ax.set_title(f"S{seeds[0]} {finger} {led}, full 1024×768 frame", fontsize=9)
@@ -97,7 +98,7 @@ def make_gallery(out_dir: str | os.PathLike[str], seeds=(11, 12, 13), diff_range
     for finger in FINGERS:
         row = []
         for seed in seeds:
-            subj = make_subject(seed, finger, camera=cam)
+            subj = make_subject(seed, finger, params, camera=cam)
             img, _ = render(subj, np.zeros(3), Perfusion.initial(subj), Pose(), "white", np.random.default_rng(6), cam)
             row.append(_crop(img, subj.ref_centre_xy, 200))
         tiles.append(np.hstack(row))
@@ -164,8 +165,12 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--diff-range", type=float, default=20.0, help="± DN of the difference rows")
     ap.add_argument("--physiology", action="store_true",
                     help="also write sim_physiology.png (20 s nail-green trace)")
+    ap.add_argument("--colour", choices=["fixed", "spectral"], default="fixed",
+                    help="colour model of the finger (config simulation.colour): the fixed RGB palette "
+                         "or the tissue optics per LED")
     a = ap.parse_args(argv)
-    for p in make_gallery(a.out, tuple(a.seeds), a.diff_range):
+    params = SubjectParams(spectral_colour=a.colour == "spectral")
+    for p in make_gallery(a.out, tuple(a.seeds), a.diff_range, params):
         print(p)
     if a.physiology:
         print(make_physiology_figure(a.out, seed=a.seeds[0]))

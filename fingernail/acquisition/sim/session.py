@@ -30,7 +30,7 @@ from fingernail.acquisition.sim.perfusion import Perfusion
 from fingernail.acquisition.sim.pose import FingerMotionParams, PoseParams, PoseProcess, compose, finger_motion_pose
 from fingernail.acquisition.sim.hardware import study_hardware
 from fingernail.acquisition.sim.rig import RigParams, SimRig
-from fingernail.acquisition.sim.subject import make_subject
+from fingernail.acquisition.sim.subject import SubjectParams, make_subject
 from fingernail.acquisition.trajectory import Capture, LaneResult, TrajectoryParams, run_trajectories
 from fingernail.io import SessionId, write_truth
 from fingernail.io.truth import TRUTH_COLUMNS
@@ -63,6 +63,7 @@ class SessionConfig:
     gap_s: float = 5.0                     # between trajectories
     forced_faults: tuple[tuple[int, int], ...] = ()   # (trajectory 1–27, target index)
     finger_motion: FingerMotionParams = field(default_factory=FingerMotionParams)
+    subject_params: SubjectParams = field(default_factory=SubjectParams)   # anatomy, colour, response
 
     @property
     def sid(self) -> SessionId:
@@ -93,7 +94,8 @@ class SimulatedCaptures:
     def __init__(self, cfg: SessionConfig, plan: SessionPlan, camera_params: CameraParams, truth_dir: Path) -> None:
         sid, seed = cfg.sid, cfg.study_seed
         self.plan, self.motion, self.truth_dir = plan, cfg.finger_motion, truth_dir
-        self.subject = make_subject(derive_seed(seed, sid.subject, "anatomy"), sid.finger, camera=camera_params)
+        self.subject = make_subject(derive_seed(seed, sid.subject, "anatomy"), sid.finger, cfg.subject_params,
+                                    camera=camera_params)
         self.perfusion = Perfusion.initial(self.subject)
         restraint = PoseParams(px_scale=camera_params.finger_scale)
         self.pose = PoseProcess(derive_rng(seed, str(sid), "pose"), restraint)

@@ -45,14 +45,16 @@ image −x.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
 
+from fingernail.acquisition.sim import optics
+from fingernail.acquisition.sim.optics import TissueOptics
 from fingernail.acquisition.sim.perfusion import Physiology, draw_physiology
-from fingernail.vocab import FINGERS
+from fingernail.vocab import FINGERS, LEDS
 
 if TYPE_CHECKING:  # pragma: no cover
     from fingernail.acquisition.sim.camera import CameraParams
@@ -141,6 +143,9 @@ class SubjectParams:
     slow_pooling: bool = True
     slow_tau_s_range: tuple[float, float] = (5.0, 30.0)    # fingertip pulp creep / interstitial fluid shift under held load
     slow_weight_range: tuple[float, float] = (0.08, 0.2)   # slow share of the blood displacement ("slightly" different colour)
+    # --- colour (issue 15): tissue optics (optics.py) or the fixed RGB palette -------
+    spectral_colour: bool = False        # True: tissue optics per LED (optics.py); False: the fixed RGB palette
+    optics: TissueOptics = field(default_factory=TissueOptics)
 
 
 @dataclass
@@ -154,7 +159,9 @@ class ColourMap:
     odd: bool                  # shear response 2 sigma - 1 instead of sigma - sigma(b)
     rows: slice
     cols: slice
-    rgb: np.ndarray            # (h, w, 3) float32 reflectance per unit response
+    rgb: np.ndarray            # (h, w, 3) float32 reflectance per unit response (white LED if spectral)
+    blood: np.ndarray | None = None   # (h, w) fraction of the resting blood removed per unit response
+    rgb_led: dict | None = None       # LED -> (h, w, 3) camera RGB per unit response (spectral colour)
 
     def response(self, f_eff: np.ndarray) -> float:
         """Response of this region to the lagged forces ``(2, 3)``."""
@@ -181,7 +188,7 @@ class Subject:
     px_per_mm: float
     origin: np.ndarray               # canonical coords of patch pixel (0, 0)
     alpha: np.ndarray                # (H, W) finger coverage
-    base: np.ndarray                 # (H, W, 3) reflectance at rest
+    base: np.ndarray                 # (H, W, 3) reflectance at rest (camera RGB under the white LED if spectral)
     glare: np.ndarray                # (H, W) specular highlight (used if camera.glare)
     colour_maps: list[ColourMap]
     disp: np.ndarray                 # (3, H, W, 2) displacement per unit of cx, cy, cz (px)
@@ -198,6 +205,8 @@ class Subject:
     perfused: np.ndarray | None = None  # (H, W, 2) perfused fraction of nail bed / skin (pulse, vasomotion)
     slow_tau_s: np.ndarray = field(default_factory=lambda: np.full(2, 10.0))  # (2,) slow pooling lag, s
     slow_weight: np.ndarray = field(default_factory=lambda: np.zeros(2))      # (2,) slow share κ
+    base_led: dict | None = None     # spectral colour: LED -> (H, W, 3) camera RGB at rest (LED included)
+    pulse_rgb_led: dict | None = None  # spectral colour: LED -> (3,) pulse weights per channel (green 1)
     cache: dict = field(default_factory=dict, repr=False)
 
     def __getstate__(self) -> dict:
@@ -290,6 +299,84 @@ def _seed_sequences(seed: int | np.random.SeedSequence, finger: str) -> tuple[np
     person = np.random.SeedSequence(ss.entropy, spawn_key=key + (0,))
     fing = np.random.SeedSequence(ss.entropy, spawn_key=key + (1 + FINGERS.index(finger),))
     return person, fing, ss.entropy, key
+
+
+# ----------------------------------------------------------------------------- palettes
+
+def _fixed_palette(melanin: float, blood: float, hue: np.ndarray, fm_gain: float) -> dict:
+    """The earlier RGB palette (linear reflectance; the camera multiplies by its LED vector)."""
+    light_skin = np.array([0.88, 0.67, 0.57])
+    dark_skin = np.array([0.46, 0.29, 0.20])
+    skin_rgb = (light_skin * (1 - melanin) + dark_skin * melanin) * (1 + 0.025 * hue)
+    return dict(
+        skin=skin_rgb,
+        bed=np.array([0.87, 0.63 - 0.08 * (blood - 1), 0.60 - 0.06 * (blood - 1)]) * (1 - 0.25 * melanin)
+        + 0.04 * (hue * np.array([1, 0.5, 0.5])),
+        lunula=np.array([0.90, 0.79, 0.76]) * (1 - 0.12 * melanin),
+        margin=np.array([0.88, 0.85, 0.77]) * fm_gain,
+        tip=skin_rgb * np.array([1.03, 0.94, 0.96]),   # hyponychium / fold skin, pinker
+        blotch=np.array([0.6, 1.0, 0.8]), knuckle=np.array([0.02, 0.07, 0.06]),
+        rim=np.array([0.0, 0.22, 0.25]), ody=np.array([0.55, 1.0, 1.1]),
+        freckle=np.array([0.55, 0.40, 0.32]) / np.array([0.8, 0.6, 0.5]) * 0.8,
+        red_mark=np.array([0.95, 0.55, 0.55]) / np.array([0.8, 0.6, 0.5]) * 0.8,
+        pale=np.array([1.12, 1.15, 1.15]), neutral=np.ones(3))
+
+
+def _blood_tint(t: TissueOptics, led: str, tone: float) -> np.ndarray:
+    """Relative darkening of skin per channel when its blood doubles (green = 1)."""
+    sp = optics.load_spectra()
+    rest = optics.camera_rgb(optics.skin_reflectance(sp, t, tone), led)
+    more = optics.camera_rgb(optics.skin_reflectance(sp, t, tone, blood_change=-1.0), led)
+    d = 1.0 - more / rest
+    return d / d[1]
+
+
+def _spectral_palette(t: TissueOptics, led: str, melanin: float, blood: float, hue: np.ndarray,
+                      fm_gain: float) -> dict:
+    """Camera RGB under ``led`` of every tissue of the finger, from :mod:`.optics`: skin of
+    tone ``melanin``, the nail bed with ``blood`` × its blood, lunula, free margin; the
+    blood-related shadings (blotches, knuckle, rim, onychodermal band) darken along the optics'
+    own blood tint, freckles are skin with more melanin, red marks skin with more blood."""
+    sp = optics.load_spectra()
+    rgb = lambda refl: optics.camera_rgb(refl, led)  # noqa: E731
+    skin = rgb(optics.skin_reflectance(sp, t, melanin))
+    cast = 1 + 0.025 * hue                   # a small individual colour cast
+    tint = _blood_tint(t, led, melanin)
+    return dict(
+        skin=skin * cast,
+        bed=rgb(optics.nail_reflectance(sp, t, blood)) * (1 + 0.03 * hue * np.array([1, 0.5, 0.5])),
+        lunula=rgb(optics.lunula_reflectance(sp, t)),
+        margin=rgb(optics.margin_reflectance(sp, t)) * fm_gain,
+        tip=rgb(optics.skin_reflectance(sp, t, melanin, blood_change=-0.3)) * cast,   # fold skin: more blood
+        blotch=tint, knuckle=0.07 * tint, rim=0.22 * tint, ody=tint,
+        freckle=rgb(optics.skin_reflectance(sp, t, min(melanin + 0.35, 1.0))) / skin,
+        red_mark=rgb(optics.skin_reflectance(sp, t, melanin, blood_change=-1.5)) / skin,
+        pale=rgb(optics.skin_reflectance(sp, t, melanin, blood_change=0.5)) / skin,   # dry skin, less blood
+        neutral=optics.led_rgb(led))          # a specular sheen has the LED's colour
+
+
+def _blood_secants(t: TissueOptics, led: str, tone: float, blood: float, beta: float,
+                   odd: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Camera RGB change (nail bed, skin) of a region that removes the fraction ``beta`` of the
+    resting blood at full response: the secant from rest (even responses, exact at 0 and full
+    response) or the chord from ``-beta`` to ``+beta`` (odd shear responses, either sign)."""
+    sp = optics.load_spectra()
+    beta = float(np.clip(beta, -2.0, 0.95))
+    nail = lambda c: optics.camera_rgb(optics.nail_reflectance(sp, t, blood, c), led)  # noqa: E731
+    skin = lambda c: optics.camera_rgb(optics.skin_reflectance(sp, t, tone, c), led)  # noqa: E731
+    if odd:
+        return (nail(beta) - nail(-beta)) / 2, (skin(beta) - skin(-beta)) / 2
+    return nail(beta) - nail(0.0), skin(beta) - skin(0.0)
+
+
+def _pulse_weights(t: TissueOptics, led: str, blood: float) -> np.ndarray:
+    """Relative change per channel of the nail bed for 5 % more blood (green = 1): the
+    photoplethysmogram's colour under ``led``."""
+    sp = optics.load_spectra()
+    rest = optics.camera_rgb(optics.nail_reflectance(sp, t, blood), led)
+    more = optics.camera_rgb(optics.nail_reflectance(sp, t, blood, -0.05), led)
+    d = 1.0 - more / rest
+    return d / d[1]
 
 
 # ----------------------------------------------------------------------------- builder
@@ -444,31 +531,18 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
     nail_plate_d = cv2.distanceTransform((a_plate < 0.5).astype(np.uint8), cv2.DIST_L2, 5).astype(np.float32)
     groove = 1.0 - 0.30 * np.exp(-nail_plate_d / (2.2 * sc + 0.8))    # shadow in the nail folds
 
-    # --- colours (linear reflectance) -----------------------------------------------
-    light_skin = np.array([0.88, 0.67, 0.57])
-    dark_skin = np.array([0.46, 0.29, 0.20])
-    skin_rgb = light_skin * (1 - melanin) + dark_skin * melanin
-    skin_rgb = skin_rgb * (1 + 0.025 * hue)
-    bed_rgb = np.array([0.87, 0.63 - 0.08 * (blood - 1), 0.60 - 0.06 * (blood - 1)]) * (1 - 0.25 * melanin) \
-        + 0.04 * (hue * np.array([1, 0.5, 0.5]))
-    lun_rgb = np.array([0.90, 0.79, 0.76]) * (1 - 0.12 * melanin)
-    fm_rgb = np.array([0.88, 0.85, 0.77]) * rf.uniform(0.88, 1.0)
-    tip_rgb = skin_rgb * np.array([1.03, 0.94, 0.96])   # hyponychium / fold skin, pinker
-
+    # --- textures and marks (drawn once; the colours below are per LED) -------------
+    fm_gain = rf.uniform(0.88, 1.0)
     tex_fine = _smooth_noise(rf, shape, 0.8 * sc + 0.3)
     tex_mid = _smooth_noise(rf, shape, 3.0 * sc + 0.5)
     tex_low = _smooth_noise(rf, shape, 14.0 * sc + 1.0)
     pores = (rf.random(shape) < 0.004).astype(np.float32)
     pores = cv2.GaussianBlur(pores, (0, 0), 0.9 * sc + 0.4) * 6.0
     lum_skin = 1.0 + 0.025 * tex_fine + 0.03 * tex_mid + 0.04 * tex_low - 0.15 * np.clip(pores, 0, 1)
-    blotch = 0.07 * np.clip(tex_low, 0, None)[..., None] * np.array([0.6, 1.0, 0.8], np.float32)  # redder patches
-    skin = (skin_rgb[None, None, :].astype(np.float32) * lum_skin[..., None]) * (1 - blotch)
-
-    # periungual skin: pinker near the nail and at the tip
+    blotchiness = 0.07 * np.clip(tex_low, 0, None)[..., None]       # patches with more blood
     near_nail = np.exp(-nail_plate_d / (0.15 * hw))[..., None]
     tipness = _smoothstep(-b_d + 0.02 * hw, y_tip, Y)[..., None]
-    skin = skin * (1 - 0.6 * near_nail - 0.5 * tipness * (1 - near_nail)) + \
-        tip_rgb.astype(np.float32) * (0.6 * near_nail + 0.5 * tipness * (1 - near_nail))
+    pinkness = 0.6 * near_nail + 0.5 * tipness * (1 - near_nail)     # periungual skin and tip
 
     # wrinkles: creases over the distal joint and fine cross-hatching (drawn 2× and blurred)
     k2 = 2
@@ -496,52 +570,40 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
     crease_f = cv2.resize(crease, (Wp, Hp), interpolation=cv2.INTER_AREA).astype(np.float32) / 255.0
     crease_f = cv2.GaussianBlur(crease_f, (0, 0), 0.6 * sc + 0.3) * (1 - a_plate)
     crease_f *= np.clip(0.65 + 0.35 * _smooth_noise(rf, shape, 6.0 * sc + 1.0), 0.2, 1.2)  # depth varies along a line
-    knuckle = _gauss(Y, y_joint, 0.35 * hw)[..., None] * np.array([0.02, 0.07, 0.06], np.float32)
-    skin = skin * (1 - knuckle)
+    knuckle = _gauss(Y, y_joint, 0.35 * hw)[..., None]
     # a crease is a dark fold with a lit ridge on its distal side (light from above-behind)
     ridge = np.roll(crease_f, -max(1, int(round(1.5 * sc))), axis=0) * (1 - crease_f)
-    skin = skin * (1 - 0.28 * crease_f[..., None] * np.array([0.8, 1.0, 1.0], np.float32) + 0.07 * ridge[..., None])
 
-    # marks: freckles / small scars
+    # marks: freckles (melanin) / small red scars (blood)
+    marks = []
     for i in range(n_marks):
         c0 = np.array([rf.uniform(-0.9 * hw, 0.9 * hw), rf.uniform(y_tip + 0.3 * hw, y_end + 0.5 * hw)])
         r0 = rf.uniform(1.5, 4.0) * sc + 0.6
         g = np.exp(-0.5 * ((X - c0[0]) ** 2 + (Y - c0[1]) ** 2) / r0 ** 2)[..., None]
-        col = np.array([0.55, 0.40, 0.32]) if rf.random() < 0.6 else np.array([0.95, 0.55, 0.55])
-        skin = skin * (1 - 0.5 * g) + (skin_rgb * col / np.array([0.8, 0.6, 0.5]) * 0.8).astype(np.float32) * 0.5 * g
+        marks.append((g, "freckle" if rf.random() < 0.6 else "red_mark"))
 
-    # nail: bed colour with longitudinal ridges, lunula, free margin, gloss
+    # nail: longitudinal ridges, onychodermal band, free margin, gloss
     ridges = _smooth_noise(rf, shape, (0.7 * sc + 0.3, 25 * sc + 2))
     bed_var = 1.0 + 0.018 * ridges + 0.015 * tex_mid + 0.015 * tex_low
     ln_ = np.where(Y < 0, -Y / b_d, -Y / b_p)    # -1 cuticle .. +1 onychodermal band
-    bed = bed_rgb[None, None, :].astype(np.float32) * bed_var[..., None]
     # onychodermal band: a narrow amber-grey line where the bed ends under the free margin;
     # it marks the distal nail contour even when pressing whitens the bed next to it
     d_nail_in = cv2.distanceTransform((a_nail > 0.5).astype(np.uint8), cv2.DIST_L2, 5).astype(np.float32)
     ody = np.exp(-np.maximum(d_nail_in - 0.5, 0) / (1.8 * sc + 0.6)) * _smoothstep(-0.2 * b_d, -0.6 * b_d, Y)
-    bed = bed * (1 - 0.3 * ody[..., None] * np.array([0.55, 1.0, 1.1], np.float32))
-    bed = bed * (1 - a_lun[..., None]) + lun_rgb.astype(np.float32) * a_lun[..., None]
     fmv = 1.0 + 0.015 * tex_fine + 0.012 * ridges
-    fm_col = fm_rgb[None, None, :].astype(np.float32) * fmv[..., None]
     gloss = 1.0 + 0.05 * np.exp(-0.5 * ((X / (0.5 * a_n)) ** 2 + ((Y + 0.1 * L_n) / (0.6 * L_n)) ** 2))
     nail_shade = (0.55 + 0.45 * nz ** 0.5) * gloss * (1.0 - 0.12 * np.clip(np.abs(X) / a_n, 0, 1) ** 4)  # plate curves into the folds
-    # the curved plate reflects the LED box as a soft neutral sheen along its lateral thirds
+    # the curved plate reflects the LED box as a soft sheen (the LED's colour) along its lateral thirds
     sheen = (0.035 * np.exp(-0.5 * ((np.abs(X) - 0.62 * a_n) / (0.16 * a_n)) ** 2)
              * _smoothstep(-b_d * 1.05, -0.3 * b_d, Y) * (1 - _smoothstep(0.3 * b_p, b_p, Y)))
-
     # subsurface scattering: towards the silhouette the light has travelled through more
     # blood-filled tissue, so the rim is redder as well as darker
-    rim = (1.0 - nz)[..., None] * np.array([0.0, 0.22, 0.25], np.float32)
-    skin_sh = skin * (shade * groove)[..., None] * (1 - rim)
+    rim = (1.0 - nz)[..., None]
     # soft sheen of the LED box on the dorsal skin ridge (mildly oily skin), patchy
     skin_sheen = (0.035 * np.exp(-0.5 * ((X - 0.1 * hw) / (0.3 * hw)) ** 2)
                   * np.clip(0.6 + 0.5 * tex_low, 0, 1.2) * (1 - near_nail[..., 0]))
-    skin_sh = skin_sh + skin_sheen[..., None]
-    nail_col = bed * nail_shade[..., None] + sheen[..., None]
-    fm_c = fm_col * nail_shade[..., None] + sheen[..., None]
-    base = skin_sh * (1 - a_plate)[..., None] + nail_col * a_nail[..., None] + fm_c * a_fm[..., None]
-    base = base + skin_sh * np.clip(a_plate - a_nail - a_fm, 0, 1)[..., None]  # plate beyond the finger
 
+    flap_f = shadow = None
     if hangnail:
         side = rf.choice([-1.0, 1.0])
         yh = rf.uniform(-0.1, 0.8) * b_p
@@ -555,16 +617,48 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
         flap_f = cv2.resize(flap, (Wp, Hp), interpolation=cv2.INTER_AREA).astype(np.float32) / 255.0
         flap_f *= 1 - a_nail                      # a torn skin sliver beside the nail, never on it
         shadow = np.roll(flap_f, int(round(1.5 * sc)) + 1, axis=0) * (1 - flap_f)
-        flap_rgb = np.clip(skin_rgb * np.array([1.12, 1.15, 1.15]), 0, 1).astype(np.float32)  # dry, paler skin
-        base = base * (1 - 0.25 * shadow[..., None])
-        base = base * (1 - flap_f[..., None]) + flap_rgb * flap_f[..., None]
 
-    base = np.clip(base, 0, 1).astype(np.float32)
+    def compose(pal: dict) -> np.ndarray:
+        """The rest reflectance (camera RGB) of the finger with the palette ``pal`` of one LED."""
+        f32 = lambda v: np.asarray(v, np.float32)  # noqa: E731
+        skin = (f32(pal["skin"]) * lum_skin[..., None]) * (1 - blotchiness * f32(pal["blotch"]))
+        skin = skin * (1 - pinkness) + f32(pal["tip"]) * pinkness
+        skin = skin * (1 - knuckle * f32(pal["knuckle"]))
+        skin = skin * (1 - 0.28 * crease_f[..., None] * np.array([0.8, 1.0, 1.0], np.float32) + 0.07 * ridge[..., None])
+        for g, kind in marks:
+            skin = skin * (1 - 0.5 * g) + f32(pal["skin"] * pal[kind]) * 0.5 * g
+        bed = f32(pal["bed"]) * bed_var[..., None]
+        bed = bed * (1 - 0.3 * ody[..., None] * f32(pal["ody"]))
+        bed = bed * (1 - a_lun[..., None]) + f32(pal["lunula"]) * a_lun[..., None]
+        fm_col = f32(pal["margin"]) * fmv[..., None]
+        neutral = f32(pal["neutral"])
+        skin_sh = skin * (shade * groove)[..., None] * (1 - rim * f32(pal["rim"])) + skin_sheen[..., None] * neutral
+        nail_col = bed * nail_shade[..., None] + sheen[..., None] * neutral
+        fm_c = fm_col * nail_shade[..., None] + sheen[..., None] * neutral
+        out = skin_sh * (1 - a_plate)[..., None] + nail_col * a_nail[..., None] + fm_c * a_fm[..., None]
+        out = out + skin_sh * np.clip(a_plate - a_nail - a_fm, 0, 1)[..., None]  # plate beyond the finger
+        if flap_f is not None:
+            out = out * (1 - 0.25 * shadow[..., None])
+            out = out * (1 - flap_f[..., None]) + np.clip(f32(pal["skin"] * pal["pale"]), 0, 1) * flap_f[..., None]
+        return np.clip(out, 0, 1).astype(np.float32)
+
+    # --- colours: from tissue optics per LED, or the fixed RGB palette ---------------
+    if P.spectral_colour:
+        palettes = {led: _spectral_palette(P.optics, led, melanin, blood, hue, fm_gain) for led in LEDS}
+        base_led = {led: compose(pal) for led, pal in palettes.items()}
+        base = base_led["white"]
+    else:
+        palettes = {"white": _fixed_palette(melanin, blood, hue, fm_gain)}
+        base, base_led = compose(palettes["white"]), None
     # perfused fraction for pulse and vasomotion: nail bed (less under the lunula), skin; the
     # free margin and anything beyond the finger carry no blood
     perf_nail = a_nail * (1 - (1 - P.lunula_perfusion_frac) * a_lun / 0.85)
     perf_skin = P.skin_perfusion_frac * a_f * np.clip(1 - a_plate, 0, 1)
     perfused = np.dstack([perf_nail, perf_skin]).astype(np.float32)
+    pulse_led = None
+    if P.spectral_colour:   # the pulse's colour follows from the optics of a little more blood
+        pulse_led = {led: _pulse_weights(P.optics, led, blood) for led in LEDS}
+        physio = replace(physio, pulse_rgb=pulse_led["white"])
 
     # --- glare (optional specular highlights on the nail plate and skin) -------------
     gx, gy = rf.normal(0, 0.25 * a_n), rf.normal(-0.1 * L_n, 0.15 * L_n)
@@ -616,9 +710,26 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
             continue
         r0, r1 = np.argmax(rr), len(rr) - np.argmax(rr[::-1])
         c0, c1 = np.argmax(cc), len(cc) - np.argmax(cc[::-1])
-        m = shp[r0:r1, c0:c1, None] * (rgb * gain() * (1 - 0.3 * melanin))[None, None, :]
+        sub, k_gain = shp[r0:r1, c0:c1], gain()
+        if P.spectral_colour:
+            # the region moves blood: β = its green amplitude / a full blanching's, the fraction
+            # of the resting blood removed at full response (negative: pooled in); the camera
+            # sees each tissue's optics of that change, nail bed under the plate, skin beside it
+            beta = float(rgb[1]) / P.blanch_green_full * k_gain
+            on_nail = a_nail[r0:r1, c0:c1, None]
+            rgb_led = {}
+            for led in LEDS:
+                d_nail, d_skin = _blood_secants(P.optics, led, melanin, blood, beta, odd)
+                rgb_led[led] = (sub[..., None] * (on_nail * d_nail + (1 - on_nail) * d_skin)).astype(np.float32)
+            m = rgb_led["white"]
+            blood_map = np.clip(sub * beta, -1.0, 1.0)
+        else:
+            m = (sub[..., None] * (rgb * k_gain * (1 - 0.3 * melanin))[None, None, :]).astype(np.float32)
+            rgb_led = None
+            blood_map = np.clip(m[..., 1] / P.blanch_green_full, -1.0, 1.0)
         colour_maps.append(ColourMap(name, grp, np.asarray(w, float), float(b), odd,
-                                     slice(int(r0), int(r1)), slice(int(c0), int(c1)), m.astype(np.float32)))
+                                     slice(int(r0), int(r1)), slice(int(c0), int(c1)), m,
+                                     blood=blood_map.astype(np.float32), rgb_led=rgb_led))
 
     # --- displacement fields (fig 3.11; distal flattening under Fz) -----------------
     Sx = 1.0 - _smoothstep(a_n * 1.05, hw * 0.97, np.abs(X))
@@ -660,4 +771,4 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
         shift_px_per_N=shift, widen_px_at_6N=float(widen), finger_contour=finger_c, nail_contour=nail_c,
         ref_centre_xy=centre, ref_angle_rad=float(angle), tau_s=np.array([tau_nail, tau_skin]),
         restraint=restraint, info=info, physio=physio, perfused=perfused,
-        slow_tau_s=slow_tau, slow_weight=slow_w)
+        slow_tau_s=slow_tau, slow_weight=slow_w, base_led=base_led, pulse_rgb_led=pulse_led)
