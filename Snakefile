@@ -20,12 +20,19 @@ include: "rules/ingest.smk"
 include: "rules/register.smk"
 include: "rules/evaluate.smk"
 include: "rules/study.smk"
+include: "rules/sensitivity.smk"
 
 
 rule all:
     input:
         get_all_targets(),
     default_target: True
+
+
+# `snakemake -j2 sensitivity`: which physics limits force prediction (rules/sensitivity.smk)
+rule sensitivity:
+    input:
+        rules.summarize_sensitivity.output,
 
 
 # `snakemake -j2 subject_S03` recomputes one subject (all its fingers and LEDs) alone.

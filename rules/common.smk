@@ -52,6 +52,28 @@ wildcard_constraints:
     comparison="|".join(COMPARISON_BY_NAME),
 
 
+def sensitivity_datasets():
+    """The data sets of the `sensitivity` target: configured, or the study's first two subjects'
+    first finger and LED."""
+    given = config["sensitivity"].get("datasets")
+    if given:
+        return given
+    study_cfg = config["study"]
+    return [f"{s}/{study_cfg['fingers'][0]}_{study_cfg['leds'][0]}" for s in study_cfg["subjects"][:2]]
+
+
+def magnitude_label(m):
+    """A magnitude as it appears in file names: 0, 0.5, 1, 2."""
+    return f"{float(m):g}"
+
+
+def get_sensitivity_points(wildcards=None):
+    """Every (effect, magnitude) point of the `sensitivity` target."""
+    s = config["sensitivity"]
+    return [f"{RESULTS}/sensitivity/points/{e}_{magnitude_label(m)}.parquet"
+            for e in s["effects"] for m in s["magnitudes"]]
+
+
 def by_attempt(base):
     """A resource (``mem_mb``, ``runtime`` in minutes) that doubles with each attempt: with
     ``retries: 1`` (profiles/slurm) a job killed for memory or time runs again with twice both.

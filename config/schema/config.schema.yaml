@@ -45,6 +45,34 @@ properties:
   results_dir:
     type: string
     default: results
+  sensitivity:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: the `sensitivity` target (simulated studies only); not part of `all`
+    properties:
+      effects:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items:
+          enum: [cardiac_pulse, vasomotion, slow_pooling, finger_motion, lighting_drift, sensor_noise, glare,
+                 response_variability]
+        default: [cardiac_pulse, vasomotion, slow_pooling, finger_motion, lighting_drift, sensor_noise, glare,
+                  response_variability]
+      magnitudes:
+        type: array
+        minItems: 2
+        uniqueItems: true
+        items: {type: number, minimum: 0}
+        default: [0, 0.5, 1, 2]
+      datasets:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {type: string, pattern: "^S[0-9]{2,3}/(index|thumb)_(white|green)$"}
+        description: data sets simulated for every point (default the study's first two subjects' first finger and LED)
+      n_splits: {type: integer, minimum: 2, default: 100}
   simulation:
     type: object
     additionalProperties: false

@@ -96,8 +96,9 @@ class CameraParams:
         Per-channel illumination × channel sensitivity of the two LED boxes.
     background_reflectance :
         The dark cloth behind the finger.
-    glare :
-        Add specular highlights (off by default; for robustness tests).
+    glare, glare_gain :
+        Add specular highlights (off by default; for robustness tests), ``glare_gain`` × their
+        drawn strength.
     framing :
         If set, the AOI is not ``aoi`` but the window the experimenter frames around the
         finger's reachable motion (:func:`.framing.frame_aoi`), chosen per session by
@@ -122,6 +123,7 @@ class CameraParams:
     green_led_rgb: tuple[float, float, float] = (0.05, 1.0, 0.14)
     background_reflectance: float = 0.025
     glare: bool = False
+    glare_gain: float = 1.0
     framing: Framing | None = None
 
     @classmethod
@@ -256,7 +258,7 @@ def _static(subject: Subject, cam: CameraParams, led: str) -> dict:
     """Per (subject, camera, LED) cache of the AOI background, restraint and lit patch."""
     key = (cam.frame_width, cam.frame_height, cam.window, led, cam.exposure_dn, cam.vignetting,
            cam.illum_gradient, cam.white_led_rgb, cam.green_led_rgb, cam.background_reflectance,
-           cam.blur_sigma_px, cam.glare, cam.read_noise_dn, cam.shot_dn_per_e)
+           cam.blur_sigma_px, cam.glare, cam.glare_gain, cam.read_noise_dn, cam.shot_dn_per_e)
     st = subject.cache.get(key)
     if st is not None:
         return st
@@ -276,7 +278,7 @@ def _static(subject: Subject, cam: CameraParams, led: str) -> dict:
     exposure = np.float32(cam.exposure_dn)
     lit = subject.base_led[led] * exposure if spectral else subject.base * led_rgb
     if cam.glare:
-        lit = lit + subject.glare[..., None] * exposure * flat
+        lit = lit + subject.glare[..., None] * (exposure * np.float32(cam.glare_gain)) * flat
     patch = np.dstack([lit, subject.alpha]).astype(np.float32)
     # 4-channel (alpha change 0) so each map is one in-place cv2.scaleAdd on a patch view
     maps = [np.ascontiguousarray(np.dstack([cm.rgb_led[led] * exposure if spectral else cm.rgb * led_rgb,

@@ -116,12 +116,15 @@ class FingerMotionParams:
         finger by ``D / (D − dz)``. The dissertation does not state it; 150 mm is the
         distance at which a C-mount lens of 25 mm focal length frames the ≈75 mm field of
         its 1024 px image (13.6 px/mm).
+    scale :
+        Multiplies the displacement the camera sees (1 = the rig's; the sensitivity study's knob).
     """
 
     enabled: bool = True
     mcp_lever_mm: float = 80.0
     nail_to_tip_mm: float = 8.0
     camera_distance_mm: float = 150.0
+    scale: float = 1.0
 
 
 def finger_motion_pose(displacement_m: np.ndarray, px_per_mm: float, ref_angle_rad: float,
@@ -142,7 +145,7 @@ def finger_motion_pose(displacement_m: np.ndarray, px_per_mm: float, ref_angle_r
         :class:`FingerMotionParams`; defaults if ``None``.
     """
     p = params or FingerMotionParams()
-    d_mm = 1e3 * np.asarray(displacement_m, float)
+    d_mm = 1e3 * p.scale * np.asarray(displacement_m, float)
     if not p.enabled or not np.all(np.isfinite(d_mm)):
         return Pose()
     # a lateral tip displacement about a pivot proximal to the nail turns the finger's

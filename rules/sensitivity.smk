@@ -1,0 +1,40 @@
+# Which physics limits force prediction (issue 15): EigenNail on oracle-registered sessions
+# simulated with one nuisance effect scaled, all else nominal. `snakemake -j2 sensitivity`;
+# not part of `all` (it simulates its own sessions: effects × magnitudes × data sets).
+
+
+rule compute_sensitivity:
+    output:
+        points=f"{RESULTS}/sensitivity/points/{{effect}}_{{magnitude}}.parquet",
+    params:
+        datasets=sensitivity_datasets(),
+        seed=config["study"]["seed"],
+        simulation=config.get("simulation", {}),
+        n_splits=config["sensitivity"]["n_splits"],
+    wildcard_constraints:
+        effect="[a-z_]+",
+        magnitude=r"[0-9]+(\.[0-9]+)?",
+    resources:
+        mem_mb=by_attempt(2000),
+        runtime=by_attempt(60),
+    log:
+        "logs/compute_sensitivity/{effect}_{magnitude}.log",
+    benchmark:
+        "benchmarks/compute_sensitivity/{effect}_{magnitude}.tsv"
+    script:
+        "../scripts/compute_sensitivity.py"
+
+
+rule summarize_sensitivity:
+    input:
+        points=get_sensitivity_points(),
+    output:
+        table=f"{RESULTS}/sensitivity/sensitivity.parquet",
+        ranking=report(f"{RESULTS}/sensitivity/ranking.csv", caption="report/sensitivity.rst",
+                       category="Simulation", subcategory="Sensitivity"),
+        figure=report(f"{RESULTS}/sensitivity/figures/sensitivity.png", caption="report/sensitivity.rst",
+                      category="Simulation", subcategory="Sensitivity"),
+    log:
+        "logs/summarize_sensitivity/sensitivity.log",
+    script:
+        "../scripts/summarize_sensitivity.py"
