@@ -57,9 +57,9 @@ properties:
         uniqueItems: true
         items:
           enum: [cardiac_pulse, vasomotion, slow_pooling, finger_motion, lighting_drift, sensor_noise, glare,
-                 response_variability]
+                 placement, response_variability]
         default: [cardiac_pulse, vasomotion, slow_pooling, finger_motion, lighting_drift, sensor_noise, glare,
-                  response_variability]
+                  placement, response_variability]
       magnitudes:
         type: array
         minItems: 2
@@ -90,6 +90,9 @@ properties:
       colour:
         enum: [fixed, spectral]
         default: fixed
+      placement:
+        type: boolean
+        default: false
       rig:
         type: object
         additionalProperties: false

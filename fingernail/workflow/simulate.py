@@ -11,6 +11,7 @@ from fingernail.acquisition.session import SessionSummary
 from fingernail.acquisition.sim.camera import CameraParams
 from fingernail.acquisition.sim.pose import FingerMotionParams
 from fingernail.acquisition.sim.session import SessionConfig, run_session
+from fingernail.acquisition.sim.placement import PlacementParams
 from fingernail.acquisition.sim.subject import SubjectParams
 
 log = logging.getLogger("fingernail")
@@ -36,7 +37,8 @@ def session_config(subject: str, finger: str, led: str, study_seed: int,
                          grid_density=simulation.get("grid_density", "full"),
                          camera=CameraParams.from_config(simulation.get("camera", {})),
                          finger_motion=FingerMotionParams(enabled=bool(simulation.get("finger_motion", True))),
-                         subject_params=SubjectParams(spectral_colour=simulation.get("colour", "fixed") == "spectral"))
+                         subject_params=SubjectParams(spectral_colour=simulation.get("colour", "fixed") == "spectral"),
+                         placement=PlacementParams(enabled=bool(simulation.get("placement", False))))
 
 
 def simulate_session(subject: str, finger: str, led: str, study_seed: int, simulation: Mapping[str, Any],

@@ -53,6 +53,7 @@ from numba import njit
 from fingernail.acquisition.sim import optics
 from fingernail.acquisition.sim.perfusion import Perfusion
 from fingernail.acquisition.sim.framing import Framing, frame_aoi
+from fingernail.acquisition.sim.placement import Placement
 from fingernail.acquisition.sim.pose import FingerMotionParams, Pose, PoseParams, pose_matrix
 from fingernail.acquisition.sim.subject import Subject
 from fingernail.vocab import LEDS
@@ -408,8 +409,19 @@ def _expose(img, bg, bg_sigma, noise, region, ry0, rx0, gs, ss, kg, read2, top):
             img[y, i] = min(max(np.rint(bg[y, i] * gs + bg_sigma[y, i] * noise[y, i] * ss), zero), top)
 
 
+def _placed(cm, dx: int, dy: int, shape: tuple[int, int], arr: np.ndarray) -> tuple[slice, slice, np.ndarray]:
+    """The slices of colour map ``cm`` moved by ``(dx, dy)`` patch px, and ``arr`` (the map's
+    array) cropped to what stays inside the patch."""
+    r0, r1, c0, c1 = cm.rows.start + dy, cm.rows.stop + dy, cm.cols.start + dx, cm.cols.stop + dx
+    R0, R1, C0, C1 = max(r0, 0), min(r1, shape[0]), max(c0, 0), min(c1, shape[1])
+    if (R0, R1, C0, C1) == (r0, r1, c0, c1):
+        return slice(r0, r1), slice(c0, c1), arr
+    return slice(R0, R1), slice(C0, C1), np.ascontiguousarray(arr[R0 - r0:R1 - r0, C0 - c0:C1 - c0])
+
+
 def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Pose, led: str,
-           rng: np.random.Generator, camera: CameraParams, t_s: float = 0.0) -> tuple[np.ndarray, RenderTruth]:
+           rng: np.random.Generator, camera: CameraParams, t_s: float = 0.0,
+           placement: Placement | None = None) -> tuple[np.ndarray, RenderTruth]:
     """Render one frame.
 
     Parameters
@@ -431,6 +443,10 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Po
     t_s :
         Session time, s: drives the slow lighting drift and the subject's cardiac pulse and
         vasomotion (deterministic in ``t_s``; see :class:`.perfusion.Physiology`).
+    placement :
+        How the finger was placed for this trajectory (:mod:`.placement`): the colour maps
+        move with the contact point, the nail sideways with the roll (through the deformation
+        field, so the truth follows). The seat's pose change is the caller's, in ``pose``.
 
     Returns
     -------
@@ -455,12 +471,15 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Po
     # volume taken proportional to local blood volume, so pooled regions pulse up to 2× more)
     feff = perfusion.colour_force_N if hasattr(perfusion, "colour_force_N") else perfusion.force_eff_N
     resp = [cm.response(feff) for cm in subject.colour_maps]
+    dx, dy = placement.pattern_shift_px if placement is not None else (0, 0)
+    shape = subject.patch_shape
     v = subject.physio.blood_signal(t_s) if st["pulse_maps"] else np.zeros(2)
     if np.any(v != 0.0):
         remain = np.ones(subject.patch_shape, np.float32)     # 1 − Σ s_k blanch_k
         for cm, fr, s in zip(subject.colour_maps, st["blanch"], resp):
             if s != 0.0:
-                view = remain[cm.rows, cm.cols]
+                rows, cols, fr = _placed(cm, dx, dy, shape, fr)
+                view = remain[rows, cols]
                 cv2.scaleAdd(fr, -float(s), view, dst=view)
         patch = np.empty_like(st["patch"])
         _add_pulse(patch, st["patch"], st["pulse_maps"][0], st["pulse_maps"][1], np.float32(-v[0]),
@@ -469,11 +488,14 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Po
         patch = st["patch"].copy()
     for cm, m, s in zip(subject.colour_maps, st["maps"], resp):
         if s != 0.0:
-            view = patch[cm.rows, cm.cols]
+            rows, cols, m = _placed(cm, dx, dy, shape, m)
+            view = patch[rows, cols]
             cv2.scaleAdd(m, float(s), view, dst=view)
 
     # (ii) geometry: deformation field and pose, one remap
     c = subject.displacement_coefficients(f).astype(np.float32)
+    if placement is not None:
+        c[0] += np.float32(placement.nail_shift_px)    # disp[0] moves the nail sideways, 1 px per unit
     dfield = c[0] * subject.disp[0]
     dfield += c[1] * subject.disp[1]
     if c[2] != 0.0:

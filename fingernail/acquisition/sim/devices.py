@@ -35,17 +35,17 @@ class SimCamera:
         self._scene = None
         self.last_truth = None
 
-    def set_scene(self, force_N: np.ndarray, perfusion, pose) -> None:
-        self._scene = (np.asarray(force_N, float), perfusion, pose)
+    def set_scene(self, force_N: np.ndarray, perfusion, pose, placement=None) -> None:
+        self._scene = (np.asarray(force_N, float), perfusion, pose, placement)
 
     def capture(self, t_s: float) -> np.ndarray:
         if self._scene is None:
             raise RuntimeError("SimCamera.capture before set_scene")
         if not self.led.on:
             raise RuntimeError("the LED box is off")
-        force, perfusion, pose = self._scene
+        force, perfusion, pose, placement = self._scene
         image, self.last_truth = render(self.subject, force, perfusion, pose, self.led.colour, self.rng,
-                                        self.params, t_s=t_s)
+                                        self.params, t_s=t_s, placement=placement)
         return image
 
     def settings(self) -> dict:

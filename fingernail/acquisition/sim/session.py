@@ -30,6 +30,7 @@ from fingernail.acquisition.sim.perfusion import Perfusion
 from fingernail.acquisition.sim.pose import FingerMotionParams, PoseParams, PoseProcess, compose, finger_motion_pose
 from fingernail.acquisition.sim.hardware import study_hardware
 from fingernail.acquisition.sim.rig import RigParams, SimRig
+from fingernail.acquisition.sim.placement import Placement, PlacementParams, draw_placement
 from fingernail.acquisition.sim.subject import SubjectParams, make_subject
 from fingernail.acquisition.trajectory import Capture, LaneResult, TrajectoryParams, run_trajectories
 from fingernail.io import SessionId, write_truth
@@ -64,6 +65,7 @@ class SessionConfig:
     forced_faults: tuple[tuple[int, int], ...] = ()   # (trajectory 1–27, target index)
     finger_motion: FingerMotionParams = field(default_factory=FingerMotionParams)
     subject_params: SubjectParams = field(default_factory=SubjectParams)   # anatomy, colour, response
+    placement: PlacementParams = field(default_factory=PlacementParams)   # re-placement per trajectory
 
     @property
     def sid(self) -> SessionId:
@@ -99,6 +101,9 @@ class SimulatedCaptures:
         self.perfusion = Perfusion.initial(self.subject)
         restraint = PoseParams(px_scale=camera_params.finger_scale)
         self.pose = PoseProcess(derive_rng(seed, str(sid), "pose"), restraint)
+        self.placement_params = cfg.placement
+        self.placement_rng = derive_rng(seed, str(sid), "placement")
+        self.placement = Placement()
         # with ``aoi: auto`` the experimenter frames the AOI around this finger's reach
         camera_params = camera_params.framed_for(self.subject, cfg.finger_motion, restraint)
         self.camera = SimCamera(self.subject, camera_params, SimLedBox(sid.led), derive_rng(seed, str(sid), "render"))
@@ -115,6 +120,10 @@ class SimulatedCaptures:
         # hemodynamics rest until the trajectory starts (the pad is unloaded between trajectories)
         self.perfusion = self.perfusion.advance(np.zeros(3), max(start_s - self.t_prev, 0.0))
         self.t_prev = start_s
+        # the finger was lifted: it lands a little elsewhere (the first trajectory is the reference)
+        if trajectory > 1:
+            self.placement = draw_placement(self.placement_rng, self.placement_params, self.subject.px_per_mm,
+                                            self.subject.ref_angle_rad)
         self.lane, self.start, self.last_row = lane, start_s, 0
 
     def image(self, trajectory: int, number: int, capture: Capture) -> np.ndarray:
@@ -134,8 +143,8 @@ class SimulatedCaptures:
         drift, jumped = self.pose.step(max(t_abs - self.t_last_image, 0.0))
         self.t_last_image = t_abs
         moved = finger_motion_pose(cap.finger_m, self.subject.px_per_mm, self.subject.ref_angle_rad, self.motion)
-        pose = compose(moved, drift)
-        self.camera.set_scene(cap.exact_N, self.perfusion, pose)
+        pose = compose(compose(moved, self.placement.seat), drift)
+        self.camera.set_scene(cap.exact_N, self.perfusion, pose, self.placement)
         image = self.camera.capture(t_abs)
         truth = self.camera.last_truth
         region = self.plan.regions[trajectory - 1]
@@ -146,7 +155,9 @@ class SimulatedCaptures:
                           "finger_y_mm": 1e3 * cap.finger_m[1], "finger_z_mm": 1e3 * cap.finger_m[2],
                           "settled": cap.settled, "trajectory": trajectory, "region": region,
                           "target_fx_N": target[0], "target_fy_N": target[1], "target_fz_N": target[2],
-                          "t_s": t_abs})
+                          "t_s": t_abs, "placement_roll_deg": self.placement.roll_deg,
+                          "placement_contact_x_mm": self.placement.contact_mm[0],
+                          "placement_contact_y_mm": self.placement.contact_mm[1]})
         self.fingers.append(truth.finger)
         self.nails.append(truth.nail)
         return image
