@@ -261,3 +261,29 @@ def test_perfusion_is_split_invariant_and_bounded_by_its_inputs(pooling, n, cut,
     # every filter output is a convex combination of its start state and the inputs
     cf = whole.colour_force_N
     assert np.all(cf >= trace.min(axis=0) - 1e-9) and np.all(cf <= trace.max(axis=0) + 1e-9)
+
+
+def test_session_drift_whitens_the_nail_slowly_and_changes_nothing_else():
+    """Cold-induced vasoconstriction over the session: the nail's green rises by the drawn
+    amplitude, 63 % of the way after one time constant; the anatomy, pulse and vasomotion draws
+    are those of the subject without it."""
+    drifting = make_subject(8, "index", replace(STILL, session_drift=True), camera=QUIET16)
+    still = make_subject(8, "index", STILL, camera=QUIET16)
+    ph = drifting.physio
+    assert 0.01 <= ph.drift_amp <= 0.04 and 900 <= ph.drift_tau_s <= 2700
+    assert still.physio.drift_amp == 0.0
+    for name in ("heart_rate_hz", "pulse_phase_rad", "hrv_amp", "vaso_amp", "vaso_freq_hz", "vaso_phase_rad"):
+        assert np.array_equal(getattr(ph, name), getattr(still.physio, name)), name
+    assert np.array_equal(drifting.base, still.base)
+    assert ph.drift(0.0) == 0.0 and ph.drift(ph.drift_tau_s) == pytest.approx(-ph.drift_amp * (1 - np.exp(-1)))
+    m = nail_mask(drifting, QUIET16)
+
+    def green(t_s):
+        img, _ = render(drifting, np.zeros(3), Perfusion.initial(drifting), Pose(), "white",
+                        np.random.default_rng(0), QUIET16, t_s=t_s)
+        return img[..., 1][m].astype(float).mean()
+
+    g0, g_tau, g_end = green(0.0), green(ph.drift_tau_s), green(20 * ph.drift_tau_s)
+    # v = −a: green × (1 + a · perfused fraction) where blood remains (the perfused nail bed ≈ 1)
+    assert g_end / g0 - 1 == pytest.approx(ph.drift_amp, rel=0.25)
+    assert (g_tau - g0) / (g_end - g0) == pytest.approx(1 - np.exp(-1), abs=0.03)

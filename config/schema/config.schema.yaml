@@ -57,9 +57,9 @@ properties:
         uniqueItems: true
         items:
           enum: [cardiac_pulse, vasomotion, slow_pooling, finger_motion, lighting_drift, sensor_noise, glare,
-                 placement, response_variability]
+                 placement, session_drift, response_variability]
         default: [cardiac_pulse, vasomotion, slow_pooling, finger_motion, lighting_drift, sensor_noise, glare,
-                  placement, response_variability]
+                  placement, session_drift, response_variability]
       magnitudes:
         type: array
         minItems: 2
@@ -91,6 +91,9 @@ properties:
         enum: [fixed, spectral]
         default: fixed
       placement:
+        type: boolean
+        default: false
+      session_drift:
         type: boolean
         default: false
       rig:

@@ -63,6 +63,12 @@ def _glare(cfg: SessionConfig, m: float) -> SessionConfig:
     return _camera(cfg, glare=m > 0, glare_gain=m)
 
 
+def _session_drift(cfg: SessionConfig, m: float) -> SessionConfig:
+    # nominal: the drift on (off in the default simulation)
+    p = cfg.subject_params
+    return _subject(cfg, session_drift=m > 0, session_drift_range=_scaled(p.session_drift_range, m))
+
+
 def _placement(cfg: SessionConfig, m: float) -> SessionConfig:
     # nominal: a new placement at every trajectory (off in the default simulation)
     return replace(cfg, placement=replace(cfg.placement, enabled=m > 0, scale=m))
@@ -94,6 +100,8 @@ EFFECTS: dict[str, Effect] = {e.name: e for e in (
     Effect("lighting_drift", "slow LED drift (0.8 % and 0.5 % over 700 s and 2300 s)", _lighting_drift),
     Effect("sensor_noise", "read (1.2 DN) and shot noise of the camera", _sensor_noise),
     Effect("glare", "specular highlights of the LED box on the nail plate and skin (off by default)", _glare),
+    Effect("session_drift", "session-long vasoconstriction as the fingertip cools (1–4 % in green, "
+           "τ 15–45 min); off by default", _session_drift),
     Effect("placement", "re-placing the finger at every trajectory: contact point (1–1.5 mm), roll (3°), "
            "seat in the restraint (0.5 mm, 1.5°); off by default", _placement),
     Effect("response_variability", "each pixel's response to the other two force directions (0.06 per N SD)",

@@ -85,6 +85,9 @@ class Physiology:
     vaso_amp, vaso_freq_hz, vaso_phase_rad :
         ``(2, n)`` vasomotion components per tissue group (nail, skin): amplitude (relative
         green reflectance), frequency (0.01–0.1 Hz) and phase.
+    drift_amp, drift_tau_s :
+        Session-long drift: the blood the tissue loses as the fingertip cools and its vessels
+        constrict, ``−drift_amp (1 − exp(−t/τ))`` in relative green reflectance (0 = off).
     """
 
     heart_rate_hz: float = 1.2
@@ -97,6 +100,8 @@ class Physiology:
     vaso_amp: np.ndarray = field(default_factory=lambda: np.zeros((2, 3)))
     vaso_freq_hz: np.ndarray = field(default_factory=lambda: np.full((2, 3), 0.03))
     vaso_phase_rad: np.ndarray = field(default_factory=lambda: np.zeros((2, 3)))
+    drift_amp: float = 0.0
+    drift_tau_s: float = 1800.0
 
     def cardiac_phase(self, t_s: np.ndarray | float) -> np.ndarray:
         """Cardiac phase (rad), the integral of the modulated heart rate (exact)."""
@@ -122,9 +127,14 @@ class Physiology:
             + np.asarray(self.vaso_phase_rad, float)[..., None]
         return (a * np.sin(ph)).sum(axis=1).reshape((2,) + t.shape)
 
+    def drift(self, t_s: np.ndarray | float) -> np.ndarray:
+        """Session-long vasoconstriction (less blood < 0), relative green reflectance."""
+        t = np.asarray(t_s, float)
+        return -self.drift_amp * (1.0 - np.exp(-np.maximum(t, 0.0) / self.drift_tau_s))
+
     def blood_signal(self, t_s: float) -> np.ndarray:
         """``(2,)`` total physiological signal ``v(t)`` of the nail and skin groups."""
-        return float(self.pulse(t_s)) + self.vasomotion(float(t_s))
+        return float(self.pulse(t_s)) + float(self.drift(t_s)) + self.vasomotion(float(t_s))
 
 
 def draw_physiology(rng: np.random.Generator, params) -> Physiology:
@@ -147,11 +157,14 @@ def draw_physiology(rng: np.random.Generator, params) -> Physiology:
     share = rng.dirichlet(np.ones(n), 2)                       # power split between components
     rms = rng.uniform(*P.vasomotion_rms_range, 2) * np.array([1.0, P.vasomotion_skin_ratio])
     vamp = np.sqrt(2.0 * share) * rms[:, None]                 # Σ a²/2 = rms²
+    drift_amp = rng.uniform(*P.session_drift_range)            # drawn last: earlier draws unchanged
+    drift_tau = rng.uniform(*P.session_drift_tau_s_range)
     return Physiology(
         heart_rate_hz=float(hr), hrv_amp=hrv_amp, hrv_freq_hz=hrv_freq, hrv_phase_rad=hrv_phase,
         pulse_phase_rad=float(phase0), pulse_ptp=float(ptp) if P.cardiac_pulse else 0.0,
         pulse_rgb=np.asarray(P.pulse_rgb, float),
-        vaso_amp=vamp if P.vasomotion else np.zeros((2, n)), vaso_freq_hz=vfreq, vaso_phase_rad=vphase)
+        vaso_amp=vamp if P.vasomotion else np.zeros((2, n)), vaso_freq_hz=vfreq, vaso_phase_rad=vphase,
+        drift_amp=float(drift_amp) if P.session_drift else 0.0, drift_tau_s=float(drift_tau))
 
 
 # ----------------------------------------------------------------------------- state

@@ -143,6 +143,13 @@ class SubjectParams:
     slow_pooling: bool = True
     slow_tau_s_range: tuple[float, float] = (5.0, 30.0)    # fingertip pulp creep / interstitial fluid shift under held load
     slow_weight_range: tuple[float, float] = (0.08, 0.2)   # slow share of the blood displacement ("slightly" different colour)
+    # session-long drift (issue 15, opt-in): in a 22–24 °C lab the resting fingertip cools over
+    # the first tens of minutes and its arteriovenous anastomoses constrict (cold-induced
+    # vasoconstriction): a few to ~10 % less blood, i.e. 1–4 % more green reflectance (a few ×
+    # the vasomotion RMS), approached with a 15–45 min time constant
+    session_drift: bool = False
+    session_drift_range: tuple[float, float] = (0.01, 0.04)
+    session_drift_tau_s_range: tuple[float, float] = (900.0, 2700.0)
     # --- colour (issue 15): tissue optics (optics.py) or the fixed RGB palette -------
     spectral_colour: bool = False        # True: tissue optics per LED (optics.py); False: the fixed RGB palette
     optics: TissueOptics = field(default_factory=TissueOptics)
