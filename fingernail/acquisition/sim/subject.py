@@ -150,6 +150,13 @@ class SubjectParams:
     session_drift: bool = False
     session_drift_range: tuple[float, float] = (0.01, 0.04)
     session_drift_tau_s_range: tuple[float, float] = (900.0, 2700.0)
+    # specular highlights (camera.glare): the nail plate as a smooth, doubly curved keratin
+    # mirror (n = 1.55) under the LED box; the box's geometry is the rig's (§3.3: above and behind)
+    nail_transverse_radius_frac_range: tuple[float, float] = (0.5, 0.75)   # × nail width (≈5–8 mm, index)
+    nail_longitudinal_radius_mm_range: tuple[float, float] = (15.0, 30.0)  # the plate is flatter along the finger
+    plate_roughness_deg: float = 3.0      # microfacet slope spread of a healthy plate: softens the highlight's edge
+    led_elevation_deg: float = 30.0       # the LED box's direction from the camera axis, towards proximal
+    led_half_angle_deg: float = 11.0      # half the angle the box subtends at the nail (≈60 mm at 150 mm)
     # --- colour (issue 15): tissue optics (optics.py) or the fixed RGB palette -------
     spectral_colour: bool = False        # True: tissue optics per LED (optics.py); False: the fixed RGB palette
     optics: TissueOptics = field(default_factory=TissueOptics)
@@ -196,7 +203,7 @@ class Subject:
     origin: np.ndarray               # canonical coords of patch pixel (0, 0)
     alpha: np.ndarray                # (H, W) finger coverage
     base: np.ndarray                 # (H, W, 3) reflectance at rest (camera RGB under the white LED if spectral)
-    glare: np.ndarray                # (H, W) specular highlight (used if camera.glare)
+    glare: np.ndarray                # (H, W) specular highlight, × white reflectance (used if camera.glare)
     colour_maps: list[ColourMap]
     disp: np.ndarray                 # (3, H, W, 2) displacement per unit of cx, cy, cz (px)
     shift_px_per_N: np.ndarray       # (2,) lateral, longitudinal nail shift
@@ -306,6 +313,35 @@ def _seed_sequences(seed: int | np.random.SeedSequence, finger: str) -> tuple[np
     person = np.random.SeedSequence(ss.entropy, spawn_key=key + (0,))
     fing = np.random.SeedSequence(ss.entropy, spawn_key=key + (1 + FINGERS.index(finger),))
     return person, fing, ss.entropy, key
+
+
+# ----------------------------------------------------------------------------- specular
+
+def specular_highlight(x_mm: np.ndarray, y_mm: np.ndarray, r_trans_mm: float, r_long_mm: float,
+                       P: SubjectParams) -> np.ndarray:
+    """Radiance of the LED box mirrored in the nail plate, relative to a perfect white diffuser
+    under the same box (the units of the rest reflectance).
+
+    The plate ``h = −x²/(2 R_x) − y²/(2 R_y)`` (canonical mm from the nail centre, +y proximal)
+    has the normal ``n ∝ (x/R_x, y/R_y, 1)``; the camera looks down ``z``, the box lies at
+    ``led_elevation_deg`` from it towards proximal. The box shows where ``n`` is within half
+    the box's half-angle of the half vector (reflection doubles angles), the edge softened by
+    the plate's microfacets. There the radiance is the Fresnel reflectance ``F0 = ((n−1)/(n+1))²``
+    of the box's radiance ``L``, while a white diffuser returns ``L Ω cos θ / π``: the ratio is
+    ``F0 π / (Ω cos θ)`` (> 1: a highlight saturates the 8-bit image, as on real nails).
+    """
+    from scipy.special import erf
+
+    nx, ny = np.asarray(x_mm) / r_trans_mm, np.asarray(y_mm) / r_long_mm
+    norm = np.sqrt(nx * nx + ny * ny + 1.0)
+    half = np.deg2rad(P.led_elevation_deg) / 2
+    cos_dev = (ny * np.sin(half) + np.cos(half)) / norm          # n · h
+    dev = np.arccos(np.clip(cos_dev, -1.0, 1.0))
+    beta = np.deg2rad(P.led_half_angle_deg)
+    edge = 0.5 * (1.0 + erf((beta / 2 - dev) / (np.sqrt(2.0) * np.deg2rad(P.plate_roughness_deg) / 2)))
+    f0 = ((1.55 - 1.0) / (1.55 + 1.0)) ** 2
+    omega = np.pi * beta ** 2
+    return f0 * np.pi / (omega * np.cos(np.deg2rad(P.led_elevation_deg))) * edge
 
 
 # ----------------------------------------------------------------------------- palettes
@@ -667,11 +703,10 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
         pulse_led = {led: _pulse_weights(P.optics, led, blood) for led in LEDS}
         physio = replace(physio, pulse_rgb=pulse_led["white"])
 
-    # --- glare (optional specular highlights on the nail plate and skin) -------------
-    gx, gy = rf.normal(0, 0.25 * a_n), rf.normal(-0.1 * L_n, 0.15 * L_n)
-    glare = 0.9 * np.exp(-0.5 * (((X - gx) / (0.35 * a_n)) ** 2 + ((Y - gy) / (0.12 * L_n)) ** 2)) * a_plate
-    glare += 0.25 * np.exp(-0.5 * (((X - 0.5 * hw) / (0.1 * hw)) ** 2 + ((Y - b_p - 0.6 * hw) / (0.5 * hw)) ** 2)) * a_f
-    glare = glare.astype(np.float32)
+    # --- glare (optional): the LED box mirrored in the curved nail plate ---------------
+    r_trans = rf.uniform(*P.nail_transverse_radius_frac_range) * 2 * a_n / ppm     # mm
+    r_long = rf.uniform(*P.nail_longitudinal_radius_mm_range)
+    glare = (specular_highlight(X / ppm, Y / ppm, r_trans, r_long, P) * a_plate).astype(np.float32)
 
     # --- colour response maps (figs 2.23, 2.24, 3.13, 4.4) ---------------------------
     an = X / a_n
