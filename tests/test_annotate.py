@@ -262,9 +262,12 @@ def browser():
 
 
 def _wait(driver, condition, what, timeout=30):
+    from selenium.common.exceptions import StaleElementReferenceException
     from selenium.webdriver.support.ui import WebDriverWait
 
-    return WebDriverWait(driver, timeout).until(lambda d: condition(d), message=what)
+    # the page re-renders its list and messages: an element read mid-render is asked again
+    return WebDriverWait(driver, timeout, ignored_exceptions=(StaleElementReferenceException,)).until(
+        lambda d: condition(d), message=what)
 
 
 def _page_point(driver, x: float, y: float) -> tuple[int, int]:
@@ -374,8 +377,9 @@ def test_annotate_in_the_browser_and_the_workflow_accepts_it(browser, recorded, 
         _keys(browser, Keys.ARROW_LEFT)
         _wait(browser, lambda d: view.get_attribute("data-image") == "000001.png", "← goes back")
         assert len(_draft(browser)["nail"]) == len(a.nail)
-        items = browser.find_elements(By.CSS_SELECTOR, "#images li.annotated")
-        assert [li.get_attribute("data-name") for li in items] == ["000001.png"]
+        _wait(browser, lambda d: [li.get_attribute("data-name") for li in
+                                  d.find_elements(By.CSS_SELECTOR, "#images li.annotated")] == ["000001.png"],
+              "the list marks the saved image, and only it")
     finally:
         served.close()
 
