@@ -102,28 +102,37 @@ def rank_effects(points: pd.DataFrame) -> pd.DataFrame:
 
 
 def draw_sensitivity(points: pd.DataFrame, out_png: str | Path) -> Path:
-    """EigenNail RMS against each effect's magnitude, one line per effect (mean over data
-    sets, the data sets' spread as a band)."""
+    """EigenNail RMS against each effect's magnitude, one line per effect: the mean over data
+    sets (left), and the change from each data set's nominal simulation (right, the data sets'
+    own level taken out, so the effects' slopes compare)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from fingernail.io.atomic import write_figure
 
-    fig, ax = plt.subplots(figsize=(7.0, 4.5))
-    for effect, g in points.groupby("effect"):
-        s = g.groupby("magnitude")["rms_overall_N"].agg(["mean", "min", "max"])
-        line, = ax.plot(s.index, s["mean"], marker="o", label=effect)
-        if g["dataset"].nunique() > 1:
-            ax.fill_between(s.index, s["min"], s["max"], color=line.get_color(), alpha=0.15, lw=0)
-    ax.set_xlabel("effect magnitude (× nominal; 0 = off)")
+    fig, (ax, ax_d) = plt.subplots(1, 2, figsize=(11.0, 4.6))
+    colours = plt.get_cmap("tab10")
+    for k, (effect, g) in enumerate(points.groupby("effect")):
+        c = colours(k % 10)
+        mean = g.groupby("magnitude")["rms_overall_N"].mean()
+        ax.plot(mean.index, mean.to_numpy(), marker="o", color=c, label=effect)
+        nominal = g[g["magnitude"] == 1.0].set_index("dataset")["rms_overall_N"]
+        if len(nominal):
+            d = g.assign(change=g["rms_overall_N"] - g["dataset"].map(nominal)).groupby("magnitude")["change"]
+            ax_d.plot(d.mean().index, 1e3 * d.mean().to_numpy(), marker="o", color=c, label=effect)
     ax.set_ylabel("EigenNail RMS error, N (oracle registration)")
-    ax.set_title(f"Which physics limits force prediction ({points['dataset'].nunique()} data set(s))")
-    ax.grid(alpha=0.3)
+    ax.set_title(f"mean over {points['dataset'].nunique()} data set(s)")
+    ax_d.set_ylabel("change from the nominal simulation, mN")
+    ax_d.axhline(0.0, color="0.5", lw=0.8)
+    ax_d.set_title("per data set, then averaged")
+    for a in (ax, ax_d):
+        a.set_xlabel("effect magnitude (× nominal; 0 = off)")
+        a.grid(alpha=0.3)
     ax.legend(fontsize=8, ncol=2)
+    fig.suptitle("Which physics limits force prediction")
     out = Path(out_png)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_figure(out, fig, dpi=120)
     plt.close(fig)
     return out
-
