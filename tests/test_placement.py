@@ -94,3 +94,18 @@ def test_a_session_draws_one_placement_per_trajectory(tmp_path):
     assert (table.loc[table["trajectory"] == 1, "placement_roll_deg"] == 0).all()   # the reference
     assert per.first().iloc[1:].nunique() == len(per) - 1    # a new one for every later trajectory
     assert np.std(per.first().iloc[1:]) == pytest.approx(3.0, rel=0.5)
+
+
+@pytest.mark.parametrize("shift", [(0, -15), (9, 4), (-3000, 0), (0, 3000)])
+def test_a_pattern_moved_partly_or_wholly_off_the_patch_renders(index, shift):
+    """What a shift moves beyond the patch is dropped, never wrapped or an error; a pattern
+    moved wholly off it leaves the rest colour (with the pulse and vasomotion running)."""
+    subj = make_subject(5, "index", camera=CAM)           # physiology on: the pulse's blanch maps move too
+    press = np.array([0.0, 0.0, -6.0])
+    img, t = render(subj, press, Perfusion.settled(subj, press), Pose(), "white", np.random.default_rng(0), CAM,
+                    t_s=3.0, placement=Placement(pattern_shift_px=shift))
+    assert img.shape == (CAM.frame_height, CAM.frame_width, 3) and np.isfinite(t.nail).all()
+    if max(abs(v) for v in shift) > 1000:
+        rest, _ = render(subj, press, Perfusion.initial(subj), Pose(), "white", np.random.default_rng(0), CAM,
+                         t_s=3.0)
+        assert np.array_equal(img, rest)

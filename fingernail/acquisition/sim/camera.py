@@ -409,13 +409,16 @@ def _expose(img, bg, bg_sigma, noise, region, ry0, rx0, gs, ss, kg, read2, top):
             img[y, i] = min(max(np.rint(bg[y, i] * gs + bg_sigma[y, i] * noise[y, i] * ss), zero), top)
 
 
-def _placed(cm, dx: int, dy: int, shape: tuple[int, int], arr: np.ndarray) -> tuple[slice, slice, np.ndarray]:
+def _placed(cm, dx: int, dy: int, shape: tuple[int, int],
+            arr: np.ndarray) -> tuple[slice, slice, np.ndarray] | None:
     """The slices of colour map ``cm`` moved by ``(dx, dy)`` patch px, and ``arr`` (the map's
-    array) cropped to what stays inside the patch."""
+    array) cropped to what stays inside the patch; None if nothing does."""
     r0, r1, c0, c1 = cm.rows.start + dy, cm.rows.stop + dy, cm.cols.start + dx, cm.cols.stop + dx
     R0, R1, C0, C1 = max(r0, 0), min(r1, shape[0]), max(c0, 0), min(c1, shape[1])
     if (R0, R1, C0, C1) == (r0, r1, c0, c1):
         return slice(r0, r1), slice(c0, c1), arr
+    if R1 <= R0 or C1 <= C0:
+        return None
     return slice(R0, R1), slice(C0, C1), np.ascontiguousarray(arr[R0 - r0:R1 - r0, C0 - c0:C1 - c0])
 
 
@@ -477,8 +480,9 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Po
     if np.any(v != 0.0):
         remain = np.ones(subject.patch_shape, np.float32)     # 1 − Σ s_k blanch_k
         for cm, fr, s in zip(subject.colour_maps, st["blanch"], resp):
-            if s != 0.0:
-                rows, cols, fr = _placed(cm, dx, dy, shape, fr)
+            placed = _placed(cm, dx, dy, shape, fr) if s != 0.0 else None
+            if placed is not None:
+                rows, cols, fr = placed
                 view = remain[rows, cols]
                 cv2.scaleAdd(fr, -float(s), view, dst=view)
         patch = np.empty_like(st["patch"])
@@ -487,8 +491,9 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Po
     else:
         patch = st["patch"].copy()
     for cm, m, s in zip(subject.colour_maps, st["maps"], resp):
-        if s != 0.0:
-            rows, cols, m = _placed(cm, dx, dy, shape, m)
+        placed = _placed(cm, dx, dy, shape, m) if s != 0.0 else None
+        if placed is not None:
+            rows, cols, m = placed
             view = patch[rows, cols]
             cv2.scaleAdd(m, float(s), view, dst=view)
 
