@@ -166,6 +166,9 @@ properties:
           bits:
             enum: [8, 16]
             default: 8
+          glare:
+            type: boolean
+            default: false
   analysis:
     type: object
     additionalProperties: false

@@ -132,8 +132,8 @@ class CameraParams:
         """From the configuration's ``simulation.camera`` mapping (``frame_width``,
         ``frame_height``, ``aoi`` as ``[x0, y0, w, h]``, ``"auto"`` (framed around the
         finger's reach, ``framing_reach_mm``) or absent for the full frame, ``finger_scale``,
-        ``bits``); everything else keeps its default."""
-        convert = {"frame_width": int, "frame_height": int, "finger_scale": float, "bits": int}
+        ``bits``, ``glare``); everything else keeps its default."""
+        convert = {"frame_width": int, "frame_height": int, "finger_scale": float, "bits": int, "glare": bool}
         known = [*convert, "aoi", "framing_reach_mm"]
         unknown = sorted(set(cfg) - set(known))
         if unknown:
