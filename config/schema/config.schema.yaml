@@ -93,6 +93,9 @@ properties:
       placement:
         type: boolean
         default: false
+      blanching:
+        enum: [drawn, contact]
+        default: drawn
       session_drift:
         type: boolean
         default: false

@@ -38,7 +38,8 @@ def session_config(subject: str, finger: str, led: str, study_seed: int,
                          camera=CameraParams.from_config(simulation.get("camera", {})),
                          finger_motion=FingerMotionParams(enabled=bool(simulation.get("finger_motion", True))),
                          subject_params=SubjectParams(spectral_colour=simulation.get("colour", "fixed") == "spectral",
-                                                      session_drift=bool(simulation.get("session_drift", False))),
+                                                      session_drift=bool(simulation.get("session_drift", False)),
+                                                      blanching=simulation.get("blanching", "drawn")),
                          placement=PlacementParams(enabled=bool(simulation.get("placement", False))))
 
 

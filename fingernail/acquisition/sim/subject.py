@@ -52,6 +52,7 @@ import cv2
 import numpy as np
 
 from fingernail.acquisition.sim import optics
+from fingernail.acquisition.sim.mechanics import ContactBasis, ContactParams, contact_basis
 from fingernail.acquisition.sim.optics import TissueOptics
 from fingernail.acquisition.sim.perfusion import Physiology, draw_physiology
 from fingernail.vocab import FINGERS, LEDS
@@ -157,6 +158,10 @@ class SubjectParams:
     plate_roughness_deg: float = 3.0      # microfacet slope spread of a healthy plate: softens the highlight's edge
     led_elevation_deg: float = 30.0       # the LED box's direction from the camera axis, towards proximal
     led_half_angle_deg: float = 11.0      # half the angle the box subtends at the nail (≈60 mm at 150 mm)
+    # --- blanching (issue 15): drawn maps, or the pad's contact mechanics (mechanics.py) ---
+    blanching: str = "drawn"             # "contact": the blood moved follows the pad's pressure on the plate
+    # (with "contact" the drawn maps' response settings and cross-axis weights above do not apply)
+    contact: ContactParams = field(default_factory=ContactParams)
     # --- colour (issue 15): tissue optics (optics.py) or the fixed RGB palette -------
     spectral_colour: bool = False        # True: tissue optics per LED (optics.py); False: the fixed RGB palette
     optics: TissueOptics = field(default_factory=TissueOptics)
@@ -176,9 +181,13 @@ class ColourMap:
     rgb: np.ndarray            # (h, w, 3) float32 reflectance per unit response (white LED if spectral)
     blood: np.ndarray | None = None   # (h, w) fraction of the resting blood removed per unit response
     rgb_led: dict | None = None       # LED -> (h, w, 3) camera RGB per unit response (spectral colour)
+    basis: ContactBasis | None = None  # contact blanching: the response is this component's weight
+    component: int = 0
 
     def response(self, f_eff: np.ndarray) -> float:
         """Response of this region to the lagged forces ``(2, 3)``."""
+        if self.basis is not None:
+            return float(self.basis.weights(f_eff[self.group])[self.component])
         z = float(self.weights_per_N @ f_eff[self.group]) + self.bias
         if self.odd:
             return 2.0 / (1.0 + np.exp(-z)) - 1.0
@@ -422,6 +431,51 @@ def _pulse_weights(t: TissueOptics, led: str, blood: float) -> np.ndarray:
     return d / d[1]
 
 
+# ----------------------------------------------------------------------------- contact maps
+
+def _contact_maps(P: SubjectParams, X: np.ndarray, Y: np.ndarray, ppm: float, y_tip: float, y_end: float,
+                  hw: float, a_nail: np.ndarray, tissue_blood: np.ndarray, melanin: float,
+                  blood: float) -> list[ColourMap]:
+    """Colour maps of the contact blanching: the principal components of its field over the
+    distal finger, one map per component and tissue (nail bed: the nail's lag; skin: the
+    skin's), each weighted by the field's interpolated weight at the tissue's lagged force."""
+    rows = np.flatnonzero((Y[:, 0] >= y_tip - 2.0) & (Y[:, 0] <= min(y_end, -y_tip)))
+    cols = np.flatnonzero(np.abs(X[0]) <= hw + 2.0)
+    rs, cs = slice(int(rows[0]), int(rows[-1]) + 1), slice(int(cols[0]), int(cols[-1]) + 1)
+    # the field varies over millimetres (3-mm spreads): computed every 0.25 mm, then resampled
+    step = max(1, int(round(0.25 * ppm)))
+    x_mm, y_mm = X[rs, cs][::step, ::step] / ppm, Y[rs, cs][::step, ::step] / ppm
+    centre = np.array([0.0, y_tip / ppm + P.contact.contact_from_tip_mm])
+    coarse = contact_basis(x_mm, y_mm, ppm / step, centre, tissue_blood[rs, cs][::step, ::step], P.contact,
+                           y_tip / ppm)
+    shape = (rs.stop - rs.start, cs.stop - cs.start)
+    # resample each map onto the patch pixels (coarse sample k sits on patch pixel k · step)
+    yy, xx = np.mgrid[0:shape[0], 0:shape[1]].astype(np.float32) / np.float32(step)
+    full = np.stack([cv2.remap(m, xx, yy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE) for m in coarse.maps])
+    full *= (tissue_blood[rs, cs] > 1e-3)        # no blood, no change (the resampling blurs the edge)
+    basis = replace(coarse, maps=full)
+    on_nail = a_nail[rs, cs, None]
+    if P.spectral_colour:
+        per_unit = {led: _blood_secants(P.optics, led, melanin, blood, 0.95, False) for led in LEDS}
+        per_unit = {led: (dn / 0.95, ds / 0.95) for led, (dn, ds) in per_unit.items()}
+    else:   # the drawn nail-distal and skin-distal maps' colour of a full blanching
+        fade = 1 - 0.3 * melanin
+        per_unit = {"white": (np.array([0.04, 0.13, 0.085]) / (0.13 / P.blanch_green_full) * fade,
+                              np.array([0.045, 0.12, 0.085]) / (0.12 / P.blanch_green_full) * fade)}
+    maps = []
+    for j, field_j in enumerate(basis.maps):
+        for group, tissue in ((0, on_nail[..., 0]), (1, 1.0 - on_nail[..., 0])):
+            part = (field_j * tissue).astype(np.float32)
+            if not np.any(np.abs(part) > 1e-6):
+                continue
+            rgb_led = {led: (part[..., None] * (on_nail * dn + (1 - on_nail) * ds)).astype(np.float32)
+                       for led, (dn, ds) in per_unit.items()}
+            maps.append(ColourMap(f"contact_{'nail' if group == 0 else 'skin'}_{j}", group, np.zeros(3), 0.0,
+                                  False, rs, cs, rgb_led["white"], blood=np.clip(part, -1.0, 1.0),
+                                  rgb_led=rgb_led if P.spectral_colour else None, basis=basis, component=j))
+    return maps
+
+
 # ----------------------------------------------------------------------------- builder
 
 def make_subject(seed: int | np.random.SeedSequence, finger: str,
@@ -448,6 +502,8 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
     if finger not in FINGERS:
         raise ValueError(f"finger must be one of {FINGERS}, got {finger!r}")
     P = params or SubjectParams()
+    if P.blanching not in ("drawn", "contact"):
+        raise ValueError(f"blanching must be 'drawn' or 'contact', got {P.blanching!r}")
     cam = camera or CameraParams()
     person_ss, finger_ss, entropy, key = _seed_sequences(seed, finger)
     rp = np.random.default_rng(person_ss)   # person-level draws (fixed order!)
@@ -772,6 +828,11 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
         colour_maps.append(ColourMap(name, grp, np.asarray(w, float), float(b), odd,
                                      slice(int(r0), int(r1)), slice(int(c0), int(c1)), m,
                                      blood=blood_map.astype(np.float32), rgb_led=rgb_led))
+    if P.blanching == "contact":
+        # the drawn maps' draws above keep every later draw the same; their maps give way to
+        # the field of the pad's contact (mechanics.py)
+        tissue_blood = perf_nail + perf_skin / max(P.skin_perfusion_frac, 1e-6)
+        colour_maps = _contact_maps(P, X, Y, ppm, y_tip, y_end, hw, a_nail, tissue_blood, melanin, blood)
 
     # --- displacement fields (fig 3.11; distal flattening under Fz) -----------------
     Sx = 1.0 - _smoothstep(a_n * 1.05, hw * 0.97, np.abs(X))
