@@ -168,8 +168,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--colour", choices=["fixed", "spectral"], default="fixed",
                     help="colour model of the finger (config simulation.colour): the fixed RGB palette "
                          "or the tissue optics per LED")
+    ap.add_argument("--blanching", choices=["drawn", "contact"], default="drawn",
+                    help="where the force moves blood (config simulation.blanching): drawn maps or the pad's "
+                         "contact mechanics")
     a = ap.parse_args(argv)
-    params = SubjectParams(spectral_colour=a.colour == "spectral")
+    params = SubjectParams(spectral_colour=a.colour == "spectral", blanching=a.blanching)
     for p in make_gallery(a.out, tuple(a.seeds), a.diff_range, params):
         print(p)
     if a.physiology:
