@@ -1,7 +1,8 @@
 """Benchmark: median time of one 1024×768 render on one core.
 
 ``--colour spectral`` renders the tissue-optics finger, ``--placement`` with a new placement
-per frame, ``--glare`` with the specular highlights. Last line: ``render_ms_median=<ms> ...``.
+per frame, ``--glare`` with the specular highlights, ``--blanching contact`` the contact
+mechanics' blanching. Last line: ``render_ms_median=<ms> ...``.
 """
 
 from __future__ import annotations
@@ -22,10 +23,12 @@ from fingernail.acquisition.sim import (CameraParams, Perfusion, Pose, SubjectPa
 from fingernail.acquisition.sim.placement import PlacementParams, draw_placement  # noqa: E402
 
 
-def main(n: int = 40, colour: str = "fixed", placement: bool = False, glare: bool = False) -> None:
+def main(n: int = 40, colour: str = "fixed", placement: bool = False, glare: bool = False,
+         blanching: str = "drawn") -> None:
     cv2.setNumThreads(1)
     cam = CameraParams(glare=glare)
-    subj = make_subject(7, "index", SubjectParams(spectral_colour=colour == "spectral"), camera=cam)
+    subj = make_subject(7, "index", SubjectParams(spectral_colour=colour == "spectral", blanching=blanching),
+                        camera=cam)
     places = PlacementParams(enabled=placement)
     rng = np.random.default_rng(1)
     forces = rng.uniform([-3, -3, -8], [3, 3, 0], (n, 3))
@@ -41,7 +44,7 @@ def main(n: int = 40, colour: str = "fixed", placement: bool = False, glare: boo
         times.append(time.perf_counter() - t0)
     ms = 1e3 * np.array(times)
     print(f"frames={n} size={cam.frame_width}x{cam.frame_height} threads=1 colour={colour} "
-          f"placement={placement} glare={glare}")
+          f"placement={placement} glare={glare} blanching={blanching}")
     print(f"render_ms_median={np.median(ms):.2f} render_ms_p90={np.percentile(ms, 90):.2f}")
 
 
@@ -51,5 +54,6 @@ if __name__ == "__main__":
     ap.add_argument("--colour", choices=["fixed", "spectral"], default="fixed", help="the finger's colour model")
     ap.add_argument("--placement", action="store_true", help="a new placement for every frame")
     ap.add_argument("--glare", action="store_true", help="specular highlights on")
+    ap.add_argument("--blanching", choices=["drawn", "contact"], default="drawn", help="where the force moves blood")
     a = ap.parse_args()
-    main(a.frames, a.colour, a.placement, a.glare)
+    main(a.frames, a.colour, a.placement, a.glare, a.blanching)
