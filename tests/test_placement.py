@@ -38,9 +38,9 @@ def test_placements_are_drawn_with_the_stated_spreads_and_off_means_none():
     for d in draws[:20]:
         assert d.nail_shift_px == pytest.approx(6.0 * np.sin(np.deg2rad(d.roll_deg)) * 13.6)
         assert d.pattern_shift_px == (round(0.5 * d.contact_mm[0] * 13.6), round(-0.5 * d.contact_mm[1] * 13.6))
-    twice = [draw_placement(np.random.default_rng(1), replace(p, scale=2.0), 13.6, 0.0) for _ in range(1)]
+    twice = draw_placement(np.random.default_rng(1), replace(p, scale=2.0), 13.6, 0.0)
     once = draw_placement(np.random.default_rng(1), p, 13.6, 0.0)
-    assert twice[0].roll_deg == pytest.approx(2 * once.roll_deg)
+    assert twice.roll_deg == pytest.approx(2 * once.roll_deg)
 
 
 def test_a_roll_moves_the_nail_over_the_outline_and_the_truth_with_it(index):

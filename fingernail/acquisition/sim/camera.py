@@ -55,7 +55,7 @@ from fingernail.acquisition.sim.perfusion import Perfusion
 from fingernail.acquisition.sim.framing import Framing, frame_aoi
 from fingernail.acquisition.sim.placement import Placement
 from fingernail.acquisition.sim.pose import FingerMotionParams, Pose, PoseParams, pose_matrix
-from fingernail.acquisition.sim.subject import Subject
+from fingernail.acquisition.sim.subject import Subject, responses
 from fingernail.vocab import LEDS
 
 NOISE_BANK_PAD = 1 << 17
@@ -473,7 +473,7 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Po
     # force-response maps have blanched it (remaining blood b = 1 − Σ s_k blanch_k; pulsatile
     # volume taken proportional to local blood volume, so pooled regions pulse up to 2× more)
     feff = perfusion.colour_force_N if hasattr(perfusion, "colour_force_N") else perfusion.force_eff_N
-    resp = [cm.response(feff) for cm in subject.colour_maps]
+    resp = responses(subject.colour_maps, feff)
     dx, dy = placement.pattern_shift_px if placement is not None else (0, 0)
     shape = subject.patch_shape
     v = subject.physio.blood_signal(t_s) if st["pulse_maps"] else np.zeros(2)

@@ -23,8 +23,12 @@ def _subject(cfg: SessionConfig, **changes) -> SessionConfig:
     return replace(cfg, subject_params=replace(cfg.subject_params, **changes))
 
 
+def _cam(cfg: SessionConfig):
+    return cfg.camera if cfg.camera is not None else default_camera()
+
+
 def _camera(cfg: SessionConfig, **changes) -> SessionConfig:
-    return replace(cfg, camera=replace(cfg.camera if cfg.camera is not None else default_camera(), **changes))
+    return replace(cfg, camera=replace(_cam(cfg), **changes))
 
 
 def _cardiac_pulse(cfg: SessionConfig, m: float) -> SessionConfig:
@@ -48,13 +52,12 @@ def _finger_motion(cfg: SessionConfig, m: float) -> SessionConfig:
 
 
 def _lighting_drift(cfg: SessionConfig, m: float) -> SessionConfig:
-    cam = cfg.camera if cfg.camera is not None else default_camera()
-    return _camera(cfg, drift_amplitude=_scaled(cam.drift_amplitude, m))
+    return _camera(cfg, drift_amplitude=_scaled(_cam(cfg).drift_amplitude, m))
 
 
 def _sensor_noise(cfg: SessionConfig, m: float) -> SessionConfig:
     # m scales both noise standard deviations: read noise σ, and the shot noise's √(K · signal)
-    cam = cfg.camera if cfg.camera is not None else default_camera()
+    cam = _cam(cfg)
     return _camera(cfg, read_noise_dn=cam.read_noise_dn * m, shot_dn_per_e=cam.shot_dn_per_e * m * m)
 
 

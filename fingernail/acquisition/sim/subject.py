@@ -64,6 +64,9 @@ PX_PER_MM_PAPER = 13.6  # ≈22 mm field across the 300 px finger region of §3.
 N_FINGER_POINTS = 400   # dense truth contours have a fixed length (contours.npz is (n, m, 2))
 N_NAIL_POINTS = 320
 SUPERSAMPLE = 4         # masks are drawn 4× finer and area-averaged (sub-pixel edges)
+# fixed palette: reflectance change at full response of the pressed distal nail bed and tip skin
+NAIL_DISTAL_RGB = np.array([0.04, 0.13, 0.085], np.float32)
+SKIN_DISTAL_RGB = np.array([0.045, 0.12, 0.085], np.float32)
 
 
 @dataclass(frozen=True)
@@ -187,11 +190,27 @@ class ColourMap:
     def response(self, f_eff: np.ndarray) -> float:
         """Response of this region to the lagged forces ``(2, 3)``."""
         if self.basis is not None:
-            return float(self.basis.weights(f_eff[self.group])[self.component])
+            return float(self.basis.weights(f_eff[self.group])[self.component])   # see responses()
         z = float(self.weights_per_N @ f_eff[self.group]) + self.bias
         if self.odd:
             return 2.0 / (1.0 + np.exp(-z)) - 1.0
         return 1.0 / (1.0 + np.exp(-z)) - 1.0 / (1.0 + np.exp(-self.bias))
+
+
+def responses(maps: list[ColourMap], f_eff: np.ndarray) -> list[float]:
+    """Every map's :meth:`ColourMap.response`; the contact basis's weights are interpolated
+    once per basis and tissue group, not once per component map."""
+    weights: dict[tuple[int, int], np.ndarray] = {}
+    out = []
+    for cm in maps:
+        if cm.basis is None:
+            out.append(cm.response(f_eff))
+            continue
+        key = (id(cm.basis), cm.group)
+        if key not in weights:
+            weights[key] = cm.basis.weights(f_eff[cm.group])
+        out.append(float(weights[key][cm.component]))
+    return out
 
 
 @dataclass
@@ -374,13 +393,17 @@ def _fixed_palette(melanin: float, blood: float, hue: np.ndarray, fm_gain: float
         pale=np.array([1.12, 1.15, 1.15]), neutral=np.ones(3))
 
 
+def _darkening(rest_rgb: np.ndarray, more_rgb: np.ndarray) -> np.ndarray:
+    """Relative darkening per channel from ``rest_rgb`` to ``more_rgb`` (more blood), green = 1."""
+    d = 1.0 - more_rgb / rest_rgb
+    return d / d[1]
+
+
 def _blood_tint(t: TissueOptics, led: str, tone: float) -> np.ndarray:
     """Relative darkening of skin per channel when its blood doubles (green = 1)."""
     sp = optics.load_spectra()
-    rest = optics.camera_rgb(optics.skin_reflectance(sp, t, tone), led)
-    more = optics.camera_rgb(optics.skin_reflectance(sp, t, tone, blood_change=-1.0), led)
-    d = 1.0 - more / rest
-    return d / d[1]
+    return _darkening(optics.camera_rgb(optics.skin_reflectance(sp, t, tone), led),
+                      optics.camera_rgb(optics.skin_reflectance(sp, t, tone, blood_change=-1.0), led))
 
 
 def _spectral_palette(t: TissueOptics, led: str, melanin: float, blood: float, hue: np.ndarray,
@@ -425,10 +448,8 @@ def _pulse_weights(t: TissueOptics, led: str, blood: float) -> np.ndarray:
     """Relative change per channel of the nail bed for 5 % more blood (green = 1): the
     photoplethysmogram's colour under ``led``."""
     sp = optics.load_spectra()
-    rest = optics.camera_rgb(optics.nail_reflectance(sp, t, blood), led)
-    more = optics.camera_rgb(optics.nail_reflectance(sp, t, blood, -0.05), led)
-    d = 1.0 - more / rest
-    return d / d[1]
+    return _darkening(optics.camera_rgb(optics.nail_reflectance(sp, t, blood), led),
+                      optics.camera_rgb(optics.nail_reflectance(sp, t, blood, -0.05), led))
 
 
 # ----------------------------------------------------------------------------- contact maps
@@ -460,8 +481,8 @@ def _contact_maps(P: SubjectParams, X: np.ndarray, Y: np.ndarray, ppm: float, y_
         per_unit = {led: (dn / 0.95, ds / 0.95) for led, (dn, ds) in per_unit.items()}
     else:   # the drawn nail-distal and skin-distal maps' colour of a full blanching
         fade = 1 - 0.3 * melanin
-        per_unit = {"white": (np.array([0.04, 0.13, 0.085]) / (0.13 / P.blanch_green_full) * fade,
-                              np.array([0.045, 0.12, 0.085]) / (0.12 / P.blanch_green_full) * fade)}
+        per_unit = {"white": (NAIL_DISTAL_RGB / (NAIL_DISTAL_RGB[1] / P.blanch_green_full) * fade,
+                              SKIN_DISTAL_RGB / (SKIN_DISTAL_RGB[1] / P.blanch_green_full) * fade)}
     maps = []
     for j, field_j in enumerate(basis.maps):
         for group, tissue in ((0, on_nail[..., 0]), (1, 1.0 - on_nail[..., 0])):
@@ -783,13 +804,13 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
     maps_spec = [
         # name, group, weights, bias, odd, shape, rgb
         ("z_nail_distal", 0, cross(2, nz_w), nz_b, False,
-         nail_in * _gauss(ln_, 0.6 + rf.normal(0, 0.05), 0.2) * (1 - 0.35 * an ** 2) * (1 - ody), green_heavy(0.04, 0.13, 0.085)),
+         nail_in * _gauss(ln_, 0.6 + rf.normal(0, 0.05), 0.2) * (1 - 0.35 * an ** 2) * (1 - ody), NAIL_DISTAL_RGB),
         ("z_nail_proximal", 0, cross(2, nz_w), nz_b, False,
          nail_in * _gauss(ln_, -0.55, 0.35) * (1 - a_lun), green_heavy(0.005, -0.07, -0.035)),
         ("z_skin_sides", 1, cross(2, sk_w), sk_b, False, side_skin, green_heavy(0.0, -0.07, -0.045)),
         ("z_skin_distal", 1, cross(2, sk_w), sk_b, False,
          skin_out * _smoothstep(-b_d - 0.3 * fm, -b_d - fm - 0.15 * gap, Y) * np.exp(-0.5 * (X / (0.75 * hw)) ** 2),
-         green_heavy(0.045, 0.12, 0.085)),
+         SKIN_DISTAL_RGB),
         ("z_skin_proximal", 1, cross(2, sk_w), sk_b, False,
          skin_out * _gauss(Y, b_p + 0.3 * hw, 0.3 * hw) * np.exp(-0.5 * (X / (0.8 * hw)) ** 2),
          green_heavy(0.01, -0.05, -0.03)),
