@@ -68,8 +68,12 @@ def magnitude_label(m):
 
 
 def get_sensitivity_points(wildcards=None):
-    """Every (effect, magnitude) point of the `sensitivity` target."""
+    """Every (effect, magnitude) point of the `sensitivity` target (each effect checked against
+    the simulation's blanching model)."""
+    from fingernail.acquisition.sim.effects import check_effects
+
     s = config["sensitivity"]
+    check_effects(s["effects"], config.get("simulation", {}).get("blanching", "contact"))
     return [f"{RESULTS}/sensitivity/points/{e}_{magnitude_label(m)}.parquet"
             for e in s["effects"] for m in s["magnitudes"]]
 

@@ -27,7 +27,7 @@ rule compute_sensitivity:
 
 rule summarize_sensitivity:
     input:
-        points=get_sensitivity_points(),
+        points=get_sensitivity_points,
     output:
         table=f"{RESULTS}/sensitivity/sensitivity.parquet",
         ranking=report(f"{RESULTS}/sensitivity/ranking.csv", caption="report/sensitivity.rst",

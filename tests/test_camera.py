@@ -16,13 +16,17 @@ from fingernail.acquisition.sim.camera import patch_to_aoi
 
 SCALE = 0.5
 CAM = CameraParams(frame_width=512, frame_height=384, finger_scale=SCALE)
+# no noise, lighting drift or specular highlights: the colour the tissue gives back
 QUIET = CameraParams(frame_width=512, frame_height=384, finger_scale=SCALE, read_noise_dn=0.0,
-                     shot_dn_per_e=0.0, drift_amplitude=(0.0, 0.0))
+                     shot_dn_per_e=0.0, drift_amplitude=(0.0, 0.0), glare=False)
 
 
-# these tests isolate the force response: no cardiac pulse, vasomotion or slow pooling
-# (tests/test_camera_physiology.py covers those)
-STILL = SubjectParams(cardiac_pulse=False, vasomotion=False, slow_pooling=False)
+# these tests isolate the force response: no cardiac pulse, vasomotion, slow pooling or session
+# drift (tests/test_camera_physiology.py covers those). They check the drawn maps' regions (the
+# dissertation's figures, simulation.blanching: drawn); the default contact mechanics' pattern
+# is tested in tests/test_mechanics.py
+STILL = SubjectParams(cardiac_pulse=False, vasomotion=False, slow_pooling=False, session_drift=False,
+                      blanching="drawn")
 
 
 # every phenomenon holds for both colour models (simulation.colour): the fixed RGB palette and
@@ -403,7 +407,8 @@ def test_finger_motion_moves_the_nail_with_the_finger(index, thumb):
 
 # ----------------------------------------------------------------------------- optics options
 
-def test_glare_is_off_by_default_and_adds_highlights(index):
+def test_glare_is_on_by_default_and_adds_highlights(index):
+    assert CameraParams().glare
     img, t = shot(index)
     g, _ = shot(index, cam=CameraParams(**{**QUIET.__dict__, "glare": True}))
     m = poly_mask(t.nail, img.shape[:2])
@@ -440,7 +445,7 @@ def test_truth_follows_the_image_for_any_force_and_pose(index, fx, fy, fz, tx, t
     # stronger blanching one drawn force and pose put the nail's 90th-percentile edge offset
     # (where the image's gradient peaks, a colour matter) at 1.1 px
     if index.params.spectral_colour:
-        index = make_subject(5, "index", params=STILL, camera=CAM)
+        index = make_subject(5, "index", params=replace(STILL, spectral_colour=False), camera=CAM)
     img, t = shot(index, (fx, fy, fz), Pose(tx, ty, th, sc))
     for pts, closed in ((t.nail, True), (t.finger, False)):
         off = np.abs(edge_offsets(img, pts, closed))

@@ -18,11 +18,13 @@ SCALE = 0.5
 CAM = CameraParams(frame_width=512, frame_height=384, finger_scale=SCALE)
 QUIET16 = CameraParams(frame_width=512, frame_height=384, finger_scale=SCALE, read_noise_dn=0.0,
                        shot_dn_per_e=0.0, drift_amplitude=(0.0, 0.0), bits=16)
-ALL = SubjectParams()
-PULSE_ONLY = SubjectParams(vasomotion=False, slow_pooling=False)
-VASO_ONLY = SubjectParams(cardiac_pulse=False, slow_pooling=False)
-SLOW_ONLY = SubjectParams(cardiac_pulse=False, vasomotion=False)
-STILL = SubjectParams(cardiac_pulse=False, vasomotion=False, slow_pooling=False)
+# the physiology on the drawn maps' named regions, one effect at a time (session drift has its
+# own test below; the contact mechanics' pattern is tested in tests/test_mechanics.py)
+ALL = SubjectParams(blanching="drawn", session_drift=False)
+PULSE_ONLY = replace(ALL, vasomotion=False, slow_pooling=False)
+VASO_ONLY = replace(ALL, cardiac_pulse=False, slow_pooling=False)
+SLOW_ONLY = replace(ALL, cardiac_pulse=False, vasomotion=False)
+STILL = replace(ALL, cardiac_pulse=False, vasomotion=False, slow_pooling=False)
 
 
 def nail_mask(subj, cam, erode=3):

@@ -4,11 +4,14 @@ pattern."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from fingernail.acquisition.sim import CameraParams, Perfusion, Pose, SubjectParams, make_subject, render
-from fingernail.acquisition.sim.mechanics import ContactParams, blood_change, contact_basis, contact_pressure_kPa
+from fingernail.acquisition.sim.mechanics import (ContactParams, ContactSpread, blood_change, contact_basis,
+                                                  contact_pressure_kPa)
 
 P = ContactParams()
 STEP = 0.1
@@ -96,3 +99,23 @@ def test_pressing_whitens_the_distal_nail_and_shear_the_side_it_pushes():
     right, left = inside & (xs > 0.5 * (lo[0] + hi[0])), inside & (xs < 0.5 * (lo[0] + hi[0]))
     plus = green([3.0, 0.0, -4.0])[0] - rest
     assert plus[right & distal].mean() > plus[left & distal].mean()            # +Fx whitens the +x half
+
+
+def test_people_differ_in_their_pads_and_a_person_keeps_one_pad_on_both_fingers():
+    """Each person's contact constants are drawn (ContactSpread): they differ between people,
+    the thumb's pad is the index's scaled by the wider finger, and the draws leave the rest of
+    the subject (anatomy, rest colour) as it is."""
+    cam = CameraParams(frame_width=256, frame_height=192, finger_scale=0.3)
+    P = SubjectParams(cardiac_pulse=False, vasomotion=False)
+    people = [make_subject(s, "index", P, camera=cam).info["contact"] for s in range(6)]
+    moduli = [c["pad_modulus_kPa"] for c in people]
+    assert len(set(np.round(moduli, 6))) == 6 and max(moduli) / min(moduli) > 1.3
+    index, thumb = (make_subject(3, f, P, camera=cam) for f in ("index", "thumb"))
+    ci, ct = index.info["contact"], thumb.info["contact"]
+    assert ci["pad_modulus_kPa"] == ct["pad_modulus_kPa"] and ci["capillary_closing_kPa"] == ct["capillary_closing_kPa"]
+    widths = thumb.info["finger_width_mm"] / index.info["finger_width_mm"]
+    assert ct["pad_radius_mm"] / ci["pad_radius_mm"] == pytest.approx(widths)
+    nominal = make_subject(3, "index", replace(P, contact_spread=ContactSpread(scale=0.0)), camera=cam)
+    assert nominal.info["contact"]["pad_modulus_kPa"] == ContactParams().pad_modulus_kPa
+    np.testing.assert_array_equal(nominal.base, index.base)
+    np.testing.assert_array_equal(nominal.finger_contour, index.finger_contour)

@@ -133,6 +133,6 @@ def test_the_subject_has_a_palette_per_led_and_the_fixed_palette_keeps_the_anato
 
 def test_the_configuration_chooses_the_colour_model():
     from fingernail.workflow.simulate import session_config
-    fixed = session_config("S01", "index", "white", 1, {})
-    spectral = session_config("S01", "index", "white", 1, {"colour": "spectral"})
+    fixed = session_config("S01", "index", "white", 1, {"colour": "fixed"})
+    spectral = session_config("S01", "index", "white", 1, {})          # the default
     assert not fixed.subject_params.spectral_colour and spectral.subject_params.spectral_colour

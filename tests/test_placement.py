@@ -28,7 +28,8 @@ def shot(subj, f=(0.0, 0.0, 0.0), placement=None):
 
 
 def test_placements_are_drawn_with_the_stated_spreads_and_off_means_none():
-    assert draw_placement(np.random.default_rng(0), PlacementParams(), 13.6, 0.0) == Placement()
+    assert draw_placement(np.random.default_rng(0), PlacementParams(enabled=False), 13.6, 0.0) == Placement()
+    assert PlacementParams().enabled                       # re-placement is the default
     rng = np.random.default_rng(1)
     p = PlacementParams(enabled=True)
     draws = [draw_placement(rng, p, 13.6, 0.0) for _ in range(4000)]

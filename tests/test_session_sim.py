@@ -126,12 +126,14 @@ def test_the_finger_moves_in_the_image_as_the_subject_moves_it(mini):
     table, _ = read_truth(root / "truth" / "S02" / "thumb_green")
     assert {"finger_x_mm", "finger_y_mm", "finger_z_mm"} <= set(table.columns)
     assert table[["finger_x_mm", "finger_y_mm"]].abs().max().max() > 0.1   # the subject moves
-    # thumb points left: distal (y) motion shows as −x in the image, lateral (x) as −y
+    # thumb points left: distal (y) motion shows as −x in the image, lateral (x) as −y; within
+    # a trajectory (one placement: the finger's seat in the restraint is constant)
     ppm = 13.6 * CAM.finger_scale
-    r = np.corrcoef(table["finger_y_mm"], -table["tx_px"])[0, 1]
+    within = table[["finger_y_mm", "tx_px"]] - table.groupby("trajectory")[["finger_y_mm", "tx_px"]].transform("mean")
+    r = np.corrcoef(within["finger_y_mm"], -within["tx_px"])[0, 1]
     assert r > 0.9
-    resid = table["tx_px"] + ppm * table["finger_y_mm"]
-    assert resid.std() < 0.5 * (ppm * table["finger_y_mm"]).std()
+    resid = within["tx_px"] + ppm * within["finger_y_mm"]
+    assert resid.std() < 0.5 * (ppm * within["finger_y_mm"]).std()
 
 
 def test_the_rig_alone_runs_the_recorded_session(mini):

@@ -58,8 +58,9 @@ properties:
         items:
           enum: [cardiac_pulse, vasomotion, slow_pooling, finger_motion, lighting_drift, sensor_noise, glare,
                  placement, session_drift, response_variability]
+        # response_variability: drawn blanching only (checked in rules/common.smk)
         default: [cardiac_pulse, vasomotion, slow_pooling, finger_motion, lighting_drift, sensor_noise, glare,
-                  placement, session_drift, response_variability]
+                  placement, session_drift]
       magnitudes:
         type: array
         minItems: 2
@@ -89,16 +90,16 @@ properties:
         default: true
       colour:
         enum: [fixed, spectral]
-        default: fixed
+        default: spectral
       placement:
         type: boolean
-        default: false
+        default: true
       blanching:
         enum: [drawn, contact]
-        default: drawn
+        default: contact
       session_drift:
         type: boolean
-        default: false
+        default: true
       rig:
         type: object
         additionalProperties: false
@@ -171,7 +172,7 @@ properties:
             default: 8
           glare:
             type: boolean
-            default: false
+            default: true
   analysis:
     type: object
     additionalProperties: false

@@ -37,10 +37,10 @@ def session_config(subject: str, finger: str, led: str, study_seed: int,
                          grid_density=simulation.get("grid_density", "full"),
                          camera=CameraParams.from_config(simulation.get("camera", {})),
                          finger_motion=FingerMotionParams(enabled=bool(simulation.get("finger_motion", True))),
-                         subject_params=SubjectParams(spectral_colour=simulation.get("colour", "fixed") == "spectral",
-                                                      session_drift=bool(simulation.get("session_drift", False)),
-                                                      blanching=simulation.get("blanching", "drawn")),
-                         placement=PlacementParams(enabled=bool(simulation.get("placement", False))))
+                         subject_params=SubjectParams(spectral_colour=simulation.get("colour", "spectral") == "spectral",
+                                                      session_drift=bool(simulation.get("session_drift", True)),
+                                                      blanching=simulation.get("blanching", "contact")),
+                         placement=PlacementParams(enabled=bool(simulation.get("placement", True))))
 
 
 def simulate_session(subject: str, finger: str, led: str, study_seed: int, simulation: Mapping[str, Any],

@@ -1,8 +1,8 @@
 """Benchmark: median time of one 1024×768 render on one core.
 
-``--colour spectral`` renders the tissue-optics finger, ``--placement`` with a new placement
-per frame, ``--glare`` with the specular highlights, ``--blanching contact`` the contact
-mechanics' blanching. Last line: ``render_ms_median=<ms> ...``.
+The default camera (tissue optics, contact blanching, specular highlights); ``--colour fixed``,
+``--blanching drawn`` and ``--no-glare`` give the earlier camera's settings, ``--placement`` a new
+placement per frame. Last line: ``render_ms_median=<ms> ...``.
 """
 
 from __future__ import annotations
@@ -23,8 +23,8 @@ from fingernail.acquisition.sim import (CameraParams, Perfusion, Pose, SubjectPa
 from fingernail.acquisition.sim.placement import PlacementParams, draw_placement  # noqa: E402
 
 
-def main(n: int = 40, colour: str = "fixed", placement: bool = False, glare: bool = False,
-         blanching: str = "drawn") -> None:
+def main(n: int = 40, colour: str = "spectral", placement: bool = False, glare: bool = True,
+         blanching: str = "contact") -> None:
     cv2.setNumThreads(1)
     cam = CameraParams(glare=glare)
     subj = make_subject(7, "index", SubjectParams(spectral_colour=colour == "spectral", blanching=blanching),
@@ -51,9 +51,10 @@ def main(n: int = 40, colour: str = "fixed", placement: bool = False, glare: boo
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description="Median time of one simulated-camera render on one core.")
     ap.add_argument("--frames", type=int, default=40, help="frames timed")
-    ap.add_argument("--colour", choices=["fixed", "spectral"], default="fixed", help="the finger's colour model")
+    ap.add_argument("--colour", choices=["fixed", "spectral"], default="spectral", help="the finger's colour model")
     ap.add_argument("--placement", action="store_true", help="a new placement for every frame")
-    ap.add_argument("--glare", action="store_true", help="specular highlights on")
-    ap.add_argument("--blanching", choices=["drawn", "contact"], default="drawn", help="where the force moves blood")
+    ap.add_argument("--glare", action=argparse.BooleanOptionalAction, default=True,
+                    help="specular highlights (on by default)")
+    ap.add_argument("--blanching", choices=["drawn", "contact"], default="contact", help="where the force moves blood")
     a = ap.parse_args()
     main(a.frames, a.colour, a.placement, a.glare, a.blanching)

@@ -98,8 +98,8 @@ class CameraParams:
     background_reflectance :
         The dark cloth behind the finger.
     glare, glare_gain :
-        Add specular highlights (off by default; for robustness tests), ``glare_gain`` × their
-        drawn strength.
+        Add the specular highlights of the LED box in the curved nail plate (on by default;
+        ``Subject.glare``), ``glare_gain`` × their physical strength.
     framing :
         If set, the AOI is not ``aoi`` but the window the experimenter frames around the
         finger's reachable motion (:func:`.framing.frame_aoi`), chosen per session by
@@ -123,7 +123,7 @@ class CameraParams:
     white_led_rgb: tuple[float, float, float] = (1.0, 1.0, 1.0)
     green_led_rgb: tuple[float, float, float] = (0.05, 1.0, 0.14)
     background_reflectance: float = 0.025
-    glare: bool = False
+    glare: bool = True
     glare_gain: float = 1.0
     framing: Framing | None = None
 

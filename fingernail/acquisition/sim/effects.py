@@ -62,18 +62,18 @@ def _sensor_noise(cfg: SessionConfig, m: float) -> SessionConfig:
 
 
 def _glare(cfg: SessionConfig, m: float) -> SessionConfig:
-    # nominal: the specular highlights on (they are off in the default camera)
+    # nominal: the specular highlights as the default camera has them
     return _camera(cfg, glare=m > 0, glare_gain=m)
 
 
 def _session_drift(cfg: SessionConfig, m: float) -> SessionConfig:
-    # nominal: the drift on (off in the default simulation)
+    # nominal: the drift on, as in the default simulation
     p = cfg.subject_params
     return _subject(cfg, session_drift=m > 0, session_drift_range=_scaled(p.session_drift_range, m))
 
 
 def _placement(cfg: SessionConfig, m: float) -> SessionConfig:
-    # nominal: a new placement at every trajectory (off in the default simulation)
+    # nominal: a new placement at every trajectory, as in the default simulation
     return replace(cfg, placement=replace(cfg.placement, enabled=m > 0, scale=m))
 
 
@@ -90,6 +90,11 @@ class Effect:
     name: str
     description: str
     apply: Callable[[SessionConfig, float], SessionConfig]
+    blanching: tuple[str, ...] = ("drawn", "contact")   # the blanching models it has a meaning in
+
+    def applies(self, cfg: SessionConfig) -> bool:
+        """Whether the effect exists in ``cfg``'s simulation (its knob changes something)."""
+        return cfg.subject_params.blanching in self.blanching
 
 
 EFFECTS: dict[str, Effect] = {e.name: e for e in (
@@ -102,13 +107,14 @@ EFFECTS: dict[str, Effect] = {e.name: e for e in (
            _finger_motion),
     Effect("lighting_drift", "slow LED drift (0.8 % and 0.5 % over 700 s and 2300 s)", _lighting_drift),
     Effect("sensor_noise", "read (1.2 DN) and shot noise of the camera", _sensor_noise),
-    Effect("glare", "specular highlights of the LED box on the nail plate and skin (off by default)", _glare),
+    Effect("glare", "specular highlights of the LED box mirrored in the curved nail plate", _glare),
     Effect("session_drift", "session-long vasoconstriction as the fingertip cools (1–4 % in green, "
-           "τ 15–45 min); off by default", _session_drift),
+           "τ 15–45 min)", _session_drift),
     Effect("placement", "re-placing the finger at every trajectory: contact point (1–1.5 mm), roll (3°), "
-           "seat in the restraint (0.5 mm, 1.5°); off by default", _placement),
-    Effect("response_variability", "each pixel's response to the other two force directions (0.06 per N SD)",
-           _response_variability),
+           "seat in the restraint (0.5 mm, 1.5°)", _placement),
+    # with contact blanching the cross-axis response follows from the mechanics: no knob
+    Effect("response_variability", "each drawn map pixel's response to the other two force directions "
+           "(0.06 per N SD; drawn blanching only)", _response_variability, blanching=("drawn",)),
 )}
 
 
@@ -118,4 +124,19 @@ def apply_effect(cfg: SessionConfig, effect: str, magnitude: float) -> SessionCo
         raise ValueError(f"unknown effect {effect!r}; known: {sorted(EFFECTS)}")
     if not magnitude >= 0:
         raise ValueError(f"effect magnitude must be ≥ 0, got {magnitude!r}")
+    if not EFFECTS[effect].applies(cfg):
+        raise ValueError(f"effect {effect!r} has no meaning with simulation.blanching: "
+                         f"{cfg.subject_params.blanching} (only with {' or '.join(EFFECTS[effect].blanching)})")
     return EFFECTS[effect].apply(cfg, float(magnitude))
+
+
+def check_effects(effects: list[str], blanching: str) -> None:
+    """Raise a ValueError naming every effect of ``effects`` that is unknown or has no meaning
+    with the configured ``simulation.blanching``."""
+    unknown = [e for e in effects if e not in EFFECTS]
+    if unknown:
+        raise ValueError(f"sensitivity.effects: unknown {unknown}; known: {sorted(EFFECTS)}")
+    idle = [e for e in effects if blanching not in EFFECTS[e].blanching]
+    if idle:
+        raise ValueError(f"sensitivity.effects: {idle} have no meaning with simulation.blanching: {blanching} "
+                         f"(remove them, or simulate with the blanching they need)")

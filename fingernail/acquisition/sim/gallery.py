@@ -46,8 +46,9 @@ def _crop(img: np.ndarray, centre: np.ndarray, half: int) -> np.ndarray:
 
 
 def make_gallery(out_dir: str | os.PathLike[str], seeds=(11, 12, 13), diff_range: float = 20.0,
-                 params: SubjectParams | None = None) -> list[Path]:
-    """Render the gallery figures into ``out_dir``; return the written paths."""
+                 params: SubjectParams | None = None, glare: bool = True) -> list[Path]:
+    """Render the gallery figures into ``out_dir``; return the written paths (``glare``: the
+    camera's specular highlights)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -55,7 +56,7 @@ def make_gallery(out_dir: str | os.PathLike[str], seeds=(11, 12, 13), diff_range
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    cam = CameraParams()
+    cam = CameraParams(glare=glare)
     cmap = LinearSegmentedColormap.from_list("gy", ["#1a7a1a", "#000000", "#f2e21b"])
     sessions = [(s, f, led) for s in seeds for f in FINGERS for led in LEDS]
     ncol = len(FORCES)
@@ -165,15 +166,17 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--diff-range", type=float, default=20.0, help="± DN of the difference rows")
     ap.add_argument("--physiology", action="store_true",
                     help="also write sim_physiology.png (20 s nail-green trace)")
-    ap.add_argument("--colour", choices=["fixed", "spectral"], default="fixed",
-                    help="colour model of the finger (config simulation.colour): the fixed RGB palette "
-                         "or the tissue optics per LED")
-    ap.add_argument("--blanching", choices=["drawn", "contact"], default="drawn",
-                    help="where the force moves blood (config simulation.blanching): drawn maps or the pad's "
-                         "contact mechanics")
+    ap.add_argument("--colour", choices=["fixed", "spectral"], default="spectral",
+                    help="colour model of the finger (config simulation.colour): the tissue optics per LED "
+                         "(default) or the fixed RGB palette")
+    ap.add_argument("--blanching", choices=["drawn", "contact"], default="contact",
+                    help="where the force moves blood (config simulation.blanching): the pad's contact "
+                         "mechanics (default) or maps drawn after the dissertation's figures")
+    ap.add_argument("--glare", action=argparse.BooleanOptionalAction, default=True,
+                    help="specular highlights of the LED box on the nail (config simulation.camera.glare)")
     a = ap.parse_args(argv)
     params = SubjectParams(spectral_colour=a.colour == "spectral", blanching=a.blanching)
-    for p in make_gallery(a.out, tuple(a.seeds), a.diff_range, params):
+    for p in make_gallery(a.out, tuple(a.seeds), a.diff_range, params, glare=a.glare):
         print(p)
     if a.physiology:
         print(make_physiology_figure(a.out, seed=a.seeds[0]))

@@ -1,4 +1,4 @@
-"""Blanching from contact mechanics (issue 15, opt-in: ``simulation.blanching: contact``).
+"""Blanching from contact mechanics (issue 15; the default, ``simulation.blanching: contact``).
 
 Instead of drawn maps, the blood the force moves follows from the pad's contact with the plate:
 
@@ -27,6 +27,11 @@ Instead of drawn maps, the blood the force moves follows from the pad's contact 
    exponential profile of length ``pool_length_mm`` (4 mm), so the proximal nail bed and fold
    redden while the rest leaves through the veins.
 
+People differ (:class:`ContactSpread`, :func:`draw_contact`): each person's pad radius scales
+with the finger's width, and the pulp's stiffness, where the pad meets the plate, the tangential
+stiffness, the transmitted share and the capillary pressure are drawn around the nominal values
+above, from a stream of the person's seed of their own (the other anatomy draws are unchanged).
+
 The camera needs the field as a few maps times force-dependent weights: :func:`contact_basis`
 evaluates it on a grid of lagged forces and keeps the principal components (the rest of the
 render is unchanged: each component is a colour map whose response is interpolated in that grid).
@@ -34,7 +39,7 @@ render is unchanged: each component is a colour map whose response is interpolat
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -60,6 +65,51 @@ class ContactParams:
     grid_fy_N: tuple[float, ...] = (-4.0, -2.5, -1.2, 0.0, 1.2, 2.5, 4.0)
     grid_fn_N: tuple[float, ...] = (0.0, 0.5, 1.0, 2.0, 3.0, 4.5, 6.0, 8.0, 10.0, 12.0)
     components: int = 12
+
+
+@dataclass(frozen=True)
+class ContactSpread:
+    """Between-person spread of the contact constants: a constant ``c`` becomes
+    ``c · exp(N(0, sd))`` (log-normal: each stays positive), the contact's distance from the tip
+    ``+ N(0, sd_mm)``. ``scale`` multiplies every spread (0: everyone has the nominal pad).
+
+    Sources of the spreads: fingertip pulp stiffness differs about two-fold between adults
+    (Serina et al. 1997; Pawluk & Howe 1999: force–displacement curves of the pad), so the
+    modulus ``sd`` is 0.3; the pad's curvature follows the finger's width (``pad_radius_mm`` is
+    for a 15.5-mm index finger) with a residual 10 %; where people touch a plate with the pad
+    varies by about a millimetre; the tangential stiffness of the pulp varies like its modulus
+    (0.25); the transmitted share is a modelling choice (0.25, wide); capillary pressure at the
+    arteriolar end varies by about 20 % between people (Landis 1930; 30–40 mmHg in later
+    capillaroscopy).
+    """
+
+    scale: float = 1.0
+    pad_radius_sd: float = 0.10
+    pad_modulus_sd: float = 0.3
+    contact_from_tip_sd_mm: float = 1.0
+    tangential_stiffness_sd: float = 0.25
+    transmission_sd: float = 0.25
+    capillary_closing_sd: float = 0.2
+    reference_width_mm: float = 15.5
+
+
+def draw_contact(rng: np.random.Generator, nominal: ContactParams, spread: ContactSpread,
+                 finger_width_mm: float) -> ContactParams:
+    """One person's finger's contact constants: ``nominal`` scaled by the finger's width and
+    drawn with ``spread`` (always six draws from ``rng``, in a fixed order, whatever the scale)."""
+    z = rng.normal(0.0, 1.0, 6) * spread.scale
+    transmission = nominal.transmission * np.exp(z[4] * spread.transmission_sd)
+    return replace(
+        nominal,
+        pad_radius_mm=float(nominal.pad_radius_mm * finger_width_mm / spread.reference_width_mm
+                            * np.exp(z[0] * spread.pad_radius_sd)),
+        pad_modulus_kPa=float(nominal.pad_modulus_kPa * np.exp(z[1] * spread.pad_modulus_sd)),
+        contact_from_tip_mm=float(max(nominal.contact_from_tip_mm + z[2] * spread.contact_from_tip_sd_mm,
+                                      nominal.bone_tip_from_tip_mm)),
+        tangential_stiffness_N_per_mm=float(nominal.tangential_stiffness_N_per_mm
+                                            * np.exp(z[3] * spread.tangential_stiffness_sd)),
+        transmission=float(min(transmission, 0.9)),
+        capillary_closing_kPa=float(nominal.capillary_closing_kPa * np.exp(z[5] * spread.capillary_closing_sd)))
 
 
 def contact_pressure_kPa(x_mm: np.ndarray, y_mm: np.ndarray, force_N: np.ndarray, centre_mm: np.ndarray,

@@ -37,7 +37,7 @@ class PlacementParams:
     ``scale`` multiplies every spread (the sensitivity study's knob).
     """
 
-    enabled: bool = False
+    enabled: bool = True
     scale: float = 1.0
     contact_sd_mm: tuple[float, float] = (1.0, 1.5)    # across (x), along (y) the finger
     pattern_follow: float = 0.5

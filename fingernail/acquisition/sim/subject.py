@@ -45,14 +45,15 @@ image −x.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
 
 from fingernail.acquisition.sim import optics
-from fingernail.acquisition.sim.mechanics import ContactBasis, ContactParams, contact_basis
+from fingernail.acquisition.sim.mechanics import (ContactBasis, ContactParams, ContactSpread, contact_basis,
+                                                  draw_contact)
 from fingernail.acquisition.sim.optics import TissueOptics
 from fingernail.acquisition.sim.perfusion import Physiology, draw_physiology
 from fingernail.vocab import FINGERS, LEDS
@@ -147,11 +148,11 @@ class SubjectParams:
     slow_pooling: bool = True
     slow_tau_s_range: tuple[float, float] = (5.0, 30.0)    # fingertip pulp creep / interstitial fluid shift under held load
     slow_weight_range: tuple[float, float] = (0.08, 0.2)   # slow share of the blood displacement ("slightly" different colour)
-    # session-long drift (issue 15, opt-in): in a 22–24 °C lab the resting fingertip cools over
+    # session-long drift (issue 15): in a 22–24 °C lab the resting fingertip cools over
     # the first tens of minutes and its arteriovenous anastomoses constrict (cold-induced
     # vasoconstriction): a few to ~10 % less blood, i.e. 1–4 % more green reflectance (a few ×
     # the vasomotion RMS), approached with a 15–45 min time constant
-    session_drift: bool = False
+    session_drift: bool = True
     session_drift_range: tuple[float, float] = (0.01, 0.04)
     session_drift_tau_s_range: tuple[float, float] = (900.0, 2700.0)
     # specular highlights (camera.glare): the nail plate as a smooth, doubly curved keratin
@@ -162,11 +163,12 @@ class SubjectParams:
     led_elevation_deg: float = 30.0       # the LED box's direction from the camera axis, towards proximal
     led_half_angle_deg: float = 11.0      # half the angle the box subtends at the nail (≈60 mm at 150 mm)
     # --- blanching (issue 15): drawn maps, or the pad's contact mechanics (mechanics.py) ---
-    blanching: str = "drawn"             # "contact": the blood moved follows the pad's pressure on the plate
+    blanching: str = "contact"           # the blood moved follows the pad's pressure on the plate; "drawn": maps drawn after fig. 4.x
     # (with "contact" the drawn maps' response settings and cross-axis weights above do not apply)
-    contact: ContactParams = field(default_factory=ContactParams)
+    contact: ContactParams = field(default_factory=ContactParams)          # the nominal pad
+    contact_spread: ContactSpread = field(default_factory=ContactSpread)   # how people's pads differ
     # --- colour (issue 15): tissue optics (optics.py) or the fixed RGB palette -------
-    spectral_colour: bool = False        # True: tissue optics per LED (optics.py); False: the fixed RGB palette
+    spectral_colour: bool = True         # True: tissue optics per LED (optics.py); False: the fixed RGB palette
     optics: TissueOptics = field(default_factory=TissueOptics)
 
 
@@ -454,9 +456,9 @@ def _pulse_weights(t: TissueOptics, led: str, blood: float) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- contact maps
 
-def _contact_maps(P: SubjectParams, X: np.ndarray, Y: np.ndarray, ppm: float, y_tip: float, y_end: float,
-                  hw: float, a_nail: np.ndarray, tissue_blood: np.ndarray, melanin: float,
-                  blood: float) -> list[ColourMap]:
+def _contact_maps(P: SubjectParams, contact: ContactParams, X: np.ndarray, Y: np.ndarray, ppm: float,
+                  y_tip: float, y_end: float, hw: float, a_nail: np.ndarray, tissue_blood: np.ndarray,
+                  melanin: float, blood: float) -> list[ColourMap]:
     """Colour maps of the contact blanching: the principal components of its field over the
     distal finger, one map per component and tissue (nail bed: the nail's lag; skin: the
     skin's), each weighted by the field's interpolated weight at the tissue's lagged force."""
@@ -466,8 +468,8 @@ def _contact_maps(P: SubjectParams, X: np.ndarray, Y: np.ndarray, ppm: float, y_
     # the field varies over millimetres (3-mm spreads): computed every 0.25 mm, then resampled
     step = max(1, int(round(0.25 * ppm)))
     x_mm, y_mm = X[rs, cs][::step, ::step] / ppm, Y[rs, cs][::step, ::step] / ppm
-    centre = np.array([0.0, y_tip / ppm + P.contact.contact_from_tip_mm])
-    coarse = contact_basis(x_mm, y_mm, ppm / step, centre, tissue_blood[rs, cs][::step, ::step], P.contact,
+    centre = np.array([0.0, y_tip / ppm + contact.contact_from_tip_mm])
+    coarse = contact_basis(x_mm, y_mm, ppm / step, centre, tissue_blood[rs, cs][::step, ::step], contact,
                            y_tip / ppm)
     shape = (rs.stop - rs.start, cs.stop - cs.start)
     # resample each map onto the patch pixels (coarse sample k sits on patch pixel k · step)
@@ -853,7 +855,11 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
         # the drawn maps' draws above keep every later draw the same; their maps give way to
         # the field of the pad's contact (mechanics.py)
         tissue_blood = perf_nail + perf_skin / max(P.skin_perfusion_frac, 1e-6)
-        colour_maps = _contact_maps(P, X, Y, ppm, y_tip, y_end, hw, a_nail, tissue_blood, melanin, blood)
+        # this person's pad, from a stream of the person's seed of its own (other draws unchanged)
+        rc = np.random.default_rng(np.random.SeedSequence(person_ss.entropy,
+                                                          spawn_key=tuple(person_ss.spawn_key) + (8,)))
+        contact = draw_contact(rc, P.contact, P.contact_spread, width_mm)
+        colour_maps = _contact_maps(P, contact, X, Y, ppm, y_tip, y_end, hw, a_nail, tissue_blood, melanin, blood)
 
     # --- displacement fields (fig 3.11; distal flattening under Fz) -----------------
     Sx = 1.0 - _smoothstep(a_n * 1.05, hw * 0.97, np.abs(X))
@@ -888,6 +894,8 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
                 free_margin_px=float(fm), lunula=bool(lunula), melanin=float(melanin), hangnail=bool(hangnail),
                 n_wrinkles=n_wr, n_marks=n_marks, squareness=float(p_side), tip_y=float(y_tip),
                 nail_half_lengths=(float(b_d), float(b_p)), finger_half_width_px=float(hw))
+    if P.blanching == "contact":
+        info["contact"] = asdict(contact)
     return Subject(
         seed_entropy=int(entropy), seed_key=key, finger=finger, params=P,
         frame_size=(W, H), finger_scale=float(cam.finger_scale), px_per_mm=float(ppm), origin=origin,
