@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fingernail.aam import (AAM, CHANNELS, FORMAT_VERSION, AAMParams, FitParams, Pose,
+from fingernail.aam import (AAM, CHANNELS, FORMAT_VERSION, AAMParams, Pose,
                             build_aam, fit, initialise, sample_texture)
 from fingernail.aam.appearance import shape_weight
 from fingernail.aam.shape import similarity_fit

@@ -290,7 +290,6 @@ def test_noise_matches_configured_level(index):
     a, _ = shot(index, cam=CAM, seed=1)
     b, _ = shot(index, cam=CAM, seed=2)
     d = a.astype(float) - b
-    gain = CAM.lighting_gain(0.0)
     I = clean.astype(float)
     for lo, hi in ((0, 20), (40, 90), (90, 150), (150, 256)):
         m = (I >= lo) & (I < hi) & (I > 3) & (I < 250)

@@ -1,6 +1,5 @@
 """A complete simulated mini session, read back through the data contract."""
 
-import json
 
 import numpy as np
 import pandas as pd
@@ -106,7 +105,7 @@ def test_logs_metadata_and_rest_breaks(mini):
 
 def test_same_seed_same_bytes(mini, tmp_path):
     root, s = mini
-    s2 = run_session(_cfg(), tmp_path / "raw", tmp_path / "truth")
+    run_session(_cfg(), tmp_path / "raw", tmp_path / "truth")
     a, b = root / "raw" / "S02" / "thumb_green", tmp_path / "raw" / "S02" / "thumb_green"
     assert (a / "session.json").read_bytes() == (b / "session.json").read_bytes()
     for name in ("logs/traj_05.txt", "images/000010.png", "images/000100.png"):

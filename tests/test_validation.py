@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, strategies as st
 
 from fingernail.models import EigenNail
 from fingernail.evaluation.validation import repeated_random_splits, validate

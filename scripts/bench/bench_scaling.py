@@ -66,7 +66,7 @@ def run_point(cfg: dict, workdir: Path, cores: int) -> dict:
     workdir.mkdir(parents=True)
     (workdir / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
     cmd = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(workdir),
-           "--configfile", str(workdir / "config.yaml"), "-j", str(cores), "--quiet", "all"]
+           "--configfile", str(workdir / "config.yaml"), "-j", str(cores), "all", "--quiet"]
     t0 = time.perf_counter()
     with open(workdir / "snakemake.log", "w") as log:
         rc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, cwd=workdir).returncode
