@@ -85,7 +85,7 @@ def draw(table: pd.DataFrame, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(6, 4.2))
     for (size, rows), colour in zip(table.groupby("frame", sort=False), plt.cm.tab10.colors):
         rows = rows.sort_values("datasets")
-        ax.plot(rows["datasets"], rows["wall_s"] / 60, "o", color=colour, label=size)
+        ax.plot(rows["datasets"], rows["wall_s"] / 60, "o", color=colour)
         slope, intercept = linear_fit(rows["datasets"], rows["wall_s"])
         x = np.array([0, rows["datasets"].max()])
         ax.plot(x, (intercept + slope * x) / 60, "-", color=colour, lw=1,
@@ -96,7 +96,8 @@ def draw(table: pd.DataFrame, path: Path) -> None:
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    ax.set_title(f"Study time on {int(table['cores'].iloc[0])} cores", fontsize=10)
+    ax.set_title(f"Study time from clean on {int(table['cores'].iloc[0])} cores (points: measured; "
+                 f"lines: least squares)", fontsize=9)
     fig.tight_layout()
     tmp = path.with_suffix(".tmp.png")
     fig.savefig(tmp, dpi=120)
