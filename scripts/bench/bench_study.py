@@ -7,6 +7,13 @@ time, the slowest job and the largest peak memory (``max_rss``). Then the size o
 ``log.parquet``, or ``study``, ``controller``) and of ``RUN_DIR/data``.
 
     python scripts/bench/bench_study.py RUN_DIR
+    python scripts/bench/bench_study.py RUN_DIR --estimate config/paper.yaml
+
+``--estimate CONFIG`` also prices another configuration from this run: the jobs per rule of
+CONFIG's dry run (``snakemake -n``) × this run's mean time per job of that rule, summed and
+divided by ``--cores``. Rules this run did not benchmark are named; rules without a
+``benchmark:`` directive (small ones) are not counted. The per-job cost carries over as
+measured: a configuration with larger frames or more images per data set costs more.
 
 Last line: ``rules_s=… max_rss_mb=… max_rss_rule=… results_mb=… data_mb=…`` (``rules_s``
 sums the benchmarked jobs' wall time, i.e. the CPU-slot time of the run, not its elapsed
@@ -63,10 +70,42 @@ def folder_mb(path: Path) -> float:
     return sum(f.stat().st_size for f in path.rglob("*") if f.is_file()) / 1e6 if path.is_dir() else 0.0
 
 
+def dry_run_jobs(config: Path) -> pd.Series:
+    """Jobs per rule of ``config``'s study from clean (``snakemake -n`` in an empty directory)."""
+    import re
+    import subprocess
+    import tempfile
+
+    repo = Path(__file__).resolve().parents[2]
+    with tempfile.TemporaryDirectory() as empty:
+        r = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(repo / "Snakefile"), "-d", empty,
+                            "--configfile", str(config.resolve()), "-n", "--quiet", "rules"],
+                           capture_output=True, text=True)
+    if r.returncode != 0:
+        raise SystemExit(f"{config}: the dry run failed:\n{r.stdout[-2000:]}{r.stderr[-2000:]}")
+    stats = r.stdout[r.stdout.index("Job stats:"):] if "Job stats:" in r.stdout else ""
+    rows = re.findall(r"^([a-z_]+)\s+(\d+)$", stats, re.M)
+    return pd.Series({rule: int(n) for rule, n in rows if rule not in ("total", "all")}, dtype="int64")
+
+
+def estimate(jobs: pd.DataFrame, counts: pd.Series, cores: int) -> tuple[pd.DataFrame, list[str]]:
+    """Per rule of ``counts``: jobs × this run's mean seconds per job; and the rules with a count
+    but no measurement here."""
+    mean = jobs.groupby("rule")["s"].mean()
+    known = counts[counts.index.isin(mean.index)]
+    table = pd.DataFrame({"jobs": known, "mean_s": mean[known.index], "sum_s": known * mean[known.index]})
+    return table.sort_values("sum_s", ascending=False), sorted(set(counts.index) - set(mean.index))
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description="Time and peak memory of a finished study by rule (from its "
                                             "benchmarks/), and the size of its results/ by artefact.")
     p.add_argument("run_dir", type=Path, help="the study's working directory (holds benchmarks/, results/, data/)")
+    p.add_argument("--estimate", type=Path, metavar="CONFIG",
+                   help="also estimate CONFIG's study time from this run's time per job of each rule")
+    p.add_argument("--cores", type=int, default=2, help="cores the estimate divides by (default 2)")
+    p.add_argument("--more", type=Path, nargs="+", default=[], metavar="RUN_DIR",
+                   help="with --estimate: other runs whose benchmarks price the rules RUN_DIR lacks")
     args = p.parse_args(argv)
     jobs = benchmarks(args.run_dir)
     if jobs.empty:
@@ -79,9 +118,22 @@ def main(argv: list[str] | None = None) -> int:
     print("\nresults/ by artefact [MB]:")
     print((disk / 1e6).round(1).to_string())
     worst = jobs.loc[jobs["max_rss_mb"].idxmax()]
+    extra = ""
+    if args.estimate is not None:
+        measured = jobs
+        for other in args.more:
+            more = benchmarks(other)
+            measured = pd.concat([measured, more[~more["rule"].isin(measured["rule"])]], ignore_index=True)
+        table, unmeasured = estimate(measured, dry_run_jobs(args.estimate), args.cores)
+        print(f"\nestimate for {args.estimate} from this run's time per job:")
+        print(table.round({"mean_s": 2, "sum_s": 0}).to_string())
+        if unmeasured:
+            print(f"not measured in this run (not counted): {', '.join(unmeasured)}")
+        total = float(table["sum_s"].sum())
+        extra = f" estimate_job_s={total:.0f} estimate_wall_h={total / args.cores / 3600:.2f}"
     print(f"rules_s={jobs['s'].sum():.1f} max_rss_mb={worst['max_rss_mb']:.0f} "
           f"max_rss_rule={worst['rule']}/{worst['job']} results_mb={disk.sum() / 1e6:.1f} "
-          f"data_mb={folder_mb(args.run_dir / 'data'):.1f}")
+          f"data_mb={folder_mb(args.run_dir / 'data'):.1f}{extra}")
     return 0
 
 
