@@ -88,7 +88,7 @@ def dry_run_jobs(config: Path) -> pd.Series:
     return pd.Series({rule: int(n) for rule, n in rows if rule not in ("total", "all")}, dtype="int64")
 
 
-def estimate(jobs: pd.DataFrame, counts: pd.Series, cores: int) -> tuple[pd.DataFrame, list[str]]:
+def estimate(jobs: pd.DataFrame, counts: pd.Series) -> tuple[pd.DataFrame, list[str]]:
     """Per rule of ``counts``: jobs × this run's mean seconds per job; and the rules with a count
     but no measurement here."""
     mean = jobs.groupby("rule")["s"].mean()
@@ -124,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
         for other in args.more:
             more = benchmarks(other)
             measured = pd.concat([measured, more[~more["rule"].isin(measured["rule"])]], ignore_index=True)
-        table, unmeasured = estimate(measured, dry_run_jobs(args.estimate), args.cores)
+        table, unmeasured = estimate(measured, dry_run_jobs(args.estimate))
         print(f"\nestimate for {args.estimate} from this run's time per job:")
         print(table.round({"mean_s": 2, "sum_s": 0}).to_string())
         if unmeasured:
