@@ -88,10 +88,18 @@ def dry_run_jobs(config: Path) -> pd.Series:
     return pd.Series({rule: int(n) for rule, n in rows if rule not in ("total", "all")}, dtype="int64")
 
 
+# rules declared with `use rule A as B` write their benchmarks under A's name
+SHARED_BENCHMARKS = {"validate_compared_model": "validate_model", "extract_compared_textures": "extract_textures",
+                     "build_variant_aam": "build_aam"}
+
+
 def estimate(jobs: pd.DataFrame, counts: pd.Series) -> tuple[pd.DataFrame, list[str]]:
-    """Per rule of ``counts``: jobs × this run's mean seconds per job; and the rules with a count
-    but no measurement here."""
-    mean = jobs.groupby("rule")["s"].mean()
+    """Per rule of ``counts``: jobs × this run's mean seconds per job (of the rule whose
+    benchmark files it shares, :data:`SHARED_BENCHMARKS`); and the rules with a count but no
+    measurement here."""
+    per_rule = jobs.groupby("rule")["s"].mean()
+    mean = pd.Series({rule: per_rule[SHARED_BENCHMARKS.get(rule, rule)] for rule in counts.index
+                      if SHARED_BENCHMARKS.get(rule, rule) in per_rule.index}, dtype=float)
     known = counts[counts.index.isin(mean.index)]
     table = pd.DataFrame({"jobs": known, "mean_s": mean[known.index], "sum_s": known * mean[known.index]})
     return table.sort_values("sum_s", ascending=False), sorted(set(counts.index) - set(mean.index))
