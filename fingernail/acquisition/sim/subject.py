@@ -163,7 +163,7 @@ class SubjectParams:
     led_elevation_deg: float = 30.0       # the LED box's direction from the camera axis, towards proximal
     led_half_angle_deg: float = 11.0      # half the angle the box subtends at the nail (≈60 mm at 150 mm)
     # --- blanching (issue 15): drawn maps, or the pad's contact mechanics (mechanics.py) ---
-    blanching: str = "contact"           # the blood moved follows the pad's pressure on the plate; "drawn": maps drawn after fig. 4.x
+    blanching: str = "contact"           # the blood follows the pad's pressure on the plate; "drawn": maps after the result figures
     # (with "contact" the drawn maps' response settings and cross-axis weights above do not apply)
     contact: ContactParams = field(default_factory=ContactParams)          # the nominal pad
     contact_spread: ContactSpread = field(default_factory=ContactSpread)   # how people's pads differ
