@@ -27,6 +27,11 @@ def rig_params(simulation: Mapping[str, Any], identification: str | None = None)
     return rig_params_for(rig.get("compensation", "nominal"), rig.get("gains", "table_2_2"), ident)
 
 
+# keys missing from ``simulation`` keep the simulator's own defaults (the schema's are the same)
+SUBJECT = SubjectParams()
+_COLOUR = {True: "spectral", False: "fixed"}
+
+
 def session_config(subject: str, finger: str, led: str, study_seed: int,
                    simulation: Mapping[str, Any], identification: str | None = None) -> SessionConfig:
     """The session's :class:`SessionConfig` from the configuration's ``simulation`` mapping."""
@@ -37,10 +42,11 @@ def session_config(subject: str, finger: str, led: str, study_seed: int,
                          grid_density=simulation.get("grid_density", "full"),
                          camera=CameraParams.from_config(simulation.get("camera", {})),
                          finger_motion=FingerMotionParams(enabled=bool(simulation.get("finger_motion", True))),
-                         subject_params=SubjectParams(spectral_colour=simulation.get("colour", "spectral") == "spectral",
-                                                      session_drift=bool(simulation.get("session_drift", True)),
-                                                      blanching=simulation.get("blanching", "contact")),
-                         placement=PlacementParams(enabled=bool(simulation.get("placement", True))))
+                         subject_params=SubjectParams(
+                             spectral_colour=simulation.get("colour", _COLOUR[SUBJECT.spectral_colour]) == "spectral",
+                             session_drift=bool(simulation.get("session_drift", SUBJECT.session_drift)),
+                             blanching=simulation.get("blanching", SUBJECT.blanching)),
+                         placement=PlacementParams(enabled=bool(simulation.get("placement", PlacementParams().enabled))))
 
 
 def simulate_session(subject: str, finger: str, led: str, study_seed: int, simulation: Mapping[str, Any],

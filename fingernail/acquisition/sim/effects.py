@@ -94,7 +94,11 @@ class Effect:
 
     def applies(self, cfg: SessionConfig) -> bool:
         """Whether the effect exists in ``cfg``'s simulation (its knob changes something)."""
-        return cfg.subject_params.blanching in self.blanching
+        return self.applies_to(cfg.subject_params.blanching)
+
+    def applies_to(self, blanching: str) -> bool:
+        """Whether the effect exists under the blanching model ``blanching``."""
+        return blanching in self.blanching
 
 
 EFFECTS: dict[str, Effect] = {e.name: e for e in (
@@ -136,7 +140,7 @@ def check_effects(effects: list[str], blanching: str) -> None:
     unknown = [e for e in effects if e not in EFFECTS]
     if unknown:
         raise ValueError(f"sensitivity.effects: unknown {unknown}; known: {sorted(EFFECTS)}")
-    idle = [e for e in effects if blanching not in EFFECTS[e].blanching]
+    idle = [e for e in effects if not EFFECTS[e].applies_to(blanching)]
     if idle:
         raise ValueError(f"sensitivity.effects: {idle} have no meaning with simulation.blanching: {blanching} "
                          f"(remove them, or simulate with the blanching they need)")

@@ -345,6 +345,11 @@ def _seed_sequences(seed: int | np.random.SeedSequence, finger: str) -> tuple[np
     return person, fing, ss.entropy, key
 
 
+def _person_stream(person_ss: np.random.SeedSequence, k: int) -> np.random.Generator:
+    """Stream ``k`` of the person's seed: draws of its own, leaving the person's other draws as they are."""
+    return np.random.default_rng(np.random.SeedSequence(person_ss.entropy, spawn_key=tuple(person_ss.spawn_key) + (k,)))
+
+
 # ----------------------------------------------------------------------------- specular
 
 def specular_highlight(x_mm: np.ndarray, y_mm: np.ndarray, r_trans_mm: float, r_long_mm: float,
@@ -547,7 +552,7 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
     gain_person = np.exp(rp.normal(0.0, P.response_gain_sd * 0.6))
 
     # physiology from its own stream of the person's seed: anatomy draws are unchanged
-    rph = np.random.default_rng(np.random.SeedSequence(person_ss.entropy, spawn_key=tuple(person_ss.spawn_key) + (7,)))
+    rph = _person_stream(person_ss, 7)
     physio = draw_physiology(rph, P)
     slow_tau = rph.uniform(*P.slow_tau_s_range)
     slow_tau = np.array([slow_tau, slow_tau * rph.uniform(0.8, 1.25)])
@@ -856,8 +861,7 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
         # the field of the pad's contact (mechanics.py)
         tissue_blood = perf_nail + perf_skin / max(P.skin_perfusion_frac, 1e-6)
         # this person's pad, from a stream of the person's seed of its own (other draws unchanged)
-        rc = np.random.default_rng(np.random.SeedSequence(person_ss.entropy,
-                                                          spawn_key=tuple(person_ss.spawn_key) + (8,)))
+        rc = _person_stream(person_ss, 8)
         contact = draw_contact(rc, P.contact, P.contact_spread, width_mm)
         colour_maps = _contact_maps(P, contact, X, Y, ppm, y_tip, y_end, hw, a_nail, tissue_blood, melanin, blood)
 
