@@ -40,3 +40,36 @@ def test_png_bytes_rejects_what_png_cannot_hold_and_accepts_either_byte_order():
     for arr in (img, img.astype(">u2")):
         back = cv2.imdecode(np.frombuffer(png_bytes(arr), np.uint8), cv2.IMREAD_UNCHANGED)[:, :, ::-1]
         np.testing.assert_array_equal(back, img)
+
+
+@pytest.mark.parametrize("dtype, top", [(np.uint8, 256), (np.uint16, 65536)])
+def test_own_pngs_decode_as_opencv_decodes_them(dtype, top):
+    """The fast reader of the project's own PNGs gives OpenCV's pixels; PNGs of another
+    form (OpenCV's own writer: other row filters, several chunks) are left to OpenCV."""
+    import cv2
+
+    from fingernail.io.images import decode_own_png, png_bytes
+
+    img = np.random.default_rng(1).integers(0, top, (41, 67, 3)).astype(dtype)
+    img[10:20] = img[10]                                   # some rows equal: zero "up" differences
+    ours = png_bytes(img)
+    ref = cv2.imdecode(np.frombuffer(ours, np.uint8), cv2.IMREAD_UNCHANGED)[:, :, ::-1]
+    fast = decode_own_png(ours)
+    assert fast.dtype == dtype and np.array_equal(fast, ref) and np.array_equal(fast, img)
+    ok, theirs = cv2.imencode(".png", np.ascontiguousarray(img[:, :, ::-1]))
+    assert decode_own_png(theirs.tobytes()) is None
+
+
+def test_a_damaged_own_png_is_named_and_explained(tmp_path):
+    img = np.random.default_rng(2).integers(0, 256, (30, 40, 3)).astype(np.uint8)
+    write_image(tmp_path / "000004.png", img)
+    data = bytearray((tmp_path / "000004.png").read_bytes())
+    data[60:70] = b"\x00" * 10                             # inside the compressed stream
+    (tmp_path / "000005.png").write_bytes(bytes(data))
+    with pytest.raises(DataError, match="000005.png: image cannot be decoded .*inflate"):
+        read_image(tmp_path / "000005.png")
+    data = bytearray((tmp_path / "000004.png").read_bytes())
+    data[18] ^= 0xFF                                       # the header's width
+    (tmp_path / "000006.png").write_bytes(bytes(data))
+    with pytest.raises(DataError, match="000006.png: image cannot be decoded .*CRC"):
+        read_image(tmp_path / "000006.png")

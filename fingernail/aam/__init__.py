@@ -34,7 +34,10 @@ Model building and fitting (``fingernail.aam``)::
         # Landmarks carry n_finger/finger_segments themselves (plain arrays need n_finger).
     FitParams(max_iter=7, steps=(1.0, 0.5, 0.25), levels=None, min_level_pixels=50,
               residual_tol=0.0, residual_tol_ref=0.0, min_improvement=0.05,
-              min_step_px=0.3, converged_factor=3.0)
+              min_step_px=0.3, converged_factor=3.0, max_pixels=None, crop_margin=0.5)
+        # max_pixels: search each level on a lattice of about that many reference pixels
+        # (subset.py; None = every pixel, the dissertation); crop_margin: build the pyramid
+        # of the image around the initial shape only (None = the whole image)
     fit(model: AAM, image: np.ndarray, init: np.ndarray | Pose,
         params: FitParams = FitParams()) -> FitResult
         # init = initial landmarks (n, 2) (e.g. the previous image's result), or a Pose
@@ -52,13 +55,14 @@ Model building and fitting (``fingernail.aam``)::
         # centred at the origin with the training shapes' mean size, so (tx, ty) is the
         # shape centroid and scale ≈ 1.
     InitParams(level=None, min_pixels=150, rotations=(-0.2, -0.1, 0, 0.1, 0.2),
-               scales=(0.9, 1.0, 1.1), candidates=3, fit_params=FitParams())
+               scales=(0.9, 1.0, 1.1), candidates=3, fit_params=FitParams(), rank_level=1)
     initialise(model: AAM, image: np.ndarray, rng: np.random.Generator | None = None,
                params: InitParams = InitParams()) -> FitResult
         # automatic initialisation, no manual pose: exhaustive search over translations ×
         # rotations × scales at a coarse level, scored by the masked zero-mean normalised
         # correlation with the mean texture (cv2.matchTemplate); the best few separated
-        # placements are refined by ``fit`` and the lowest residual wins.
+        # placements are refined by ``fit`` down to rank_level, and the one of lowest
+        # residual there on to full resolution (rank_level=0: each to full resolution).
     sample_texture(model: AAM, image: np.ndarray, landmarks: (n, 2), normalise: bool = False,
                    level: int = 0) -> np.ndarray (float64, C · model.n_pixels)
         # warp to the mean shape; pixels raster-scanned (row-major over the reference

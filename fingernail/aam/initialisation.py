@@ -5,18 +5,19 @@ over the image × a few rotations × a few scales, each placement scored by the 
 normalised correlation of the image with the mean texture over the mesh (what the
 photometric normalisation B.31–B.33 leaves of the texture residual; computed for all
 translations at once by ``cv2.matchTemplate``); the best few well-separated placements are
-refined by :func:`fit` and the lowest final residual wins.
+searched down to ``InitParams.rank_level`` and the one of lowest residual there is searched on
+to full resolution (``rank_level = 0``: every candidate to full resolution, lowest final residual).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
 
 from fingernail.aam.model import AAM
-from fingernail.aam.search import FitParams, FitResult, Pose, fit, pyramid
+from fingernail.aam.search import FitParams, FitResult, Pose, _fit, fit, pyramid, search_levels
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,9 @@ class InitParams:
         How many of the best, mutually separated placements are refined by ``fit``.
     fit_params
         Settings of the refining searches.
+    rank_level
+        Pyramid level at which the refined candidates are compared; only the best goes on to
+        the finer levels (0 = every candidate searched to full resolution).
     """
 
     level: int | None = None
@@ -46,6 +50,7 @@ class InitParams:
     scales: tuple[float, ...] = (0.9, 1.0, 1.1)
     candidates: int = 3
     fit_params: FitParams = FitParams()
+    rank_level: int = 1
 
 
 def _level(model: AAM, p: InitParams) -> int:
@@ -144,9 +149,18 @@ def initialise(model: AAM, image: np.ndarray, rng: np.random.Generator | None = 
             chosen.append(p)
         if len(chosen) >= params.candidates:
             break
+    levels = search_levels(model, params.fit_params)
+    coarse, fine = (tuple(l for l in levels if l >= params.rank_level),
+                    tuple(l for l in levels if l < params.rank_level))
+    if not coarse or not fine:
+        coarse, fine = levels, ()
     best = None
     for p in chosen:
-        res = fit(model, image, Pose(p[0], p[1], p[2], p[3]), params.fit_params)
+        res = _fit(model, image, Pose(p[0], p[1], p[2], p[3]),
+                   replace(params.fit_params, levels=coarse), report_full=not fine)
         if best is None or res.residual < best.residual:
             best = res
-    return best
+    if not fine:
+        return best
+    res = fit(model, image, best.landmarks, replace(params.fit_params, levels=fine))
+    return replace(res, iterations=best.iterations + res.iterations)

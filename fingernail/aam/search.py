@@ -22,6 +22,7 @@ import numpy as np
 
 from fingernail.aam.model import AAM, Level
 from fingernail.aam.shape import apply_similarity, compose, invert, similarity_fit
+from fingernail.aam.subset import SubsetLevel, lattice_step, subset_level
 from fingernail.aam.texture import to_channels
 from fingernail.aam.texture import normalise as _photometric
 
@@ -80,6 +81,17 @@ class FitParams:
     converged_factor
         ``converged`` rule: final relative residual ≤ converged_factor × the model's median
         leave-one-out residual of the training images at full resolution.
+    max_pixels
+        Search a level on a regular lattice of about this many of its reference pixels when
+        it has more (:func:`search_subset`); None = every pixel (the dissertation). The
+        reported residual, ``c`` and ``b_g`` are always those of every pixel at full
+        resolution.
+    crop_margin
+        Build the search's pyramid only of the part of the image around the initial shape:
+        its bounding box grown by this × its larger side (:func:`crop_box`), which a search
+        that converges never leaves; None = the whole image. Inside the crop every pixel
+        and pyramid level is the whole image's, so only a search that wanders farther
+        than that sees a different (empty) image there.
     """
 
     max_iter: int = 7
@@ -91,6 +103,12 @@ class FitParams:
     min_improvement: float = 0.05
     min_step_px: float = 0.3
     converged_factor: float = 3.0
+    max_pixels: int | None = None
+    crop_margin: float | None = 0.5
+
+    def __post_init__(self) -> None:
+        if self.max_pixels is not None and self.max_pixels < 1:
+            raise ValueError(f"max_pixels must be a positive number of pixels or None, got {self.max_pixels}")
 
 
 @dataclass(frozen=True)
@@ -194,6 +212,15 @@ class _LevelCache:
         t = self.A[:-1].astype(np.float64)
         self.G = t @ t.T
         self.tex_proj_mean = lv.tex_comp32.astype(np.float64) @ lv.tex_mean32
+        if isinstance(lv, SubsetLevel):
+            # [1, c]·these = the model texture's g·gbar and mean, on the lattice and the frame
+            full = _cache(model, lv.parent)
+            tf = full.A[:-1].astype(np.float64)
+            self.lattice_dot = t @ lv.gbar32.astype(np.float64)
+            self.lattice_mean = t.sum(axis=1) / lv.n_real
+            self.lattice_gbar_sum = float(lv.gbar32.astype(np.float64).sum())
+            self.frame_dot = tf @ lv.parent.gbar32.astype(np.float64)
+            self.frame_mean = tf.sum(axis=1) / lv.parent.n_real
 
 
 def _cache(model: AAM, lv: Level) -> _LevelCache:
@@ -212,8 +239,9 @@ class _Evaluator:
     the Gram matrix. Residuals live in two reused buffers (see :meth:`residual`).
     """
 
-    def __init__(self, model: AAM, level: int, img_l: np.ndarray) -> None:
-        self.model, self.level, self.lv, self.img = model, level, model.levels[level], img_l
+    def __init__(self, model: AAM, level: int, img_l: np.ndarray, lv: Level | None = None) -> None:
+        self.model, self.level, self.img = model, level, img_l
+        self.lv = model.levels[level] if lv is None else lv   # or a lattice of it (subset.py)
         self.scale = 0.5 ** level
         self.cache = _cache(model, self.lv)
         f = self.lv.frame
@@ -277,6 +305,23 @@ class _Evaluator:
         uc = np.concatenate([[1.0], c])
         return r, float(uc @ self.cache.G @ uc)
 
+    def _photometric(self, dot: float, total: float, c: np.ndarray | None) -> tuple[float, float]:
+        """α, β of B.31–B.33 from a sample's g·gbar and Σg (on a lattice: estimated through
+        the model texture at ``c``, None = the mean appearance; see subset.py)."""
+        mean = total / self.lv.n_real
+        if not isinstance(self.lv, SubsetLevel):
+            return dot, mean
+        k = self.cache
+        uc = np.zeros(len(k.lattice_dot))
+        uc[0] = 1.0
+        if c is not None:
+            uc[1:] = c
+        tau, mu, sig = float(uc @ k.lattice_dot), float(uc @ k.lattice_mean), k.lattice_gbar_sum
+        den = tau - mu * sig
+        a = (dot - sig * mean) / den if den != 0 else 0.0
+        b = mean - a * mu
+        return a * float(uc @ k.frame_dot), a * float(uc @ k.frame_mean) + b
+
     def residual(self, c: np.ndarray, q: np.ndarray, keep: np.ndarray | None = None
                  ) -> tuple[np.ndarray, float]:
         """Residual ``g_image − g_model`` (pixel-major, float32) and |g_model|². The
@@ -286,8 +331,9 @@ class _Evaluator:
         u[0] = 1.0
         u[1:] = c
         g = self._sample_coords(u, self.cache.B, q)
-        alpha, total = self.cache.W[:2] @ g
-        return self._finish(g, c, float(alpha), float(total) / self.lv.n_real, keep)
+        dot, total = self.cache.W[:2] @ g
+        alpha, beta = self._photometric(float(dot), float(total), c)
+        return self._finish(g, c, alpha, beta, keep)
 
     def start(self, b_s: np.ndarray, q: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray, float]:
@@ -297,10 +343,12 @@ class _Evaluator:
         lv = self.lv
         g = self.sample(b_s, q)
         w = (self.cache.W @ g).astype(np.float64)
-        alpha, beta = w[0], w[1] / lv.n_real
+        alpha, beta = self._photometric(w[0], w[1], None)
         inv = 1.0 / alpha if alpha != 0 else 1.0
         # b_g = P·(g − β)/α − P·mean, P·1 = the texture modes' sums (W rows 2:)
         b_g = (w[2:] - beta * self._mode_sums()) * inv - self.cache.tex_proj_mean
+        if isinstance(lv, SubsetLevel):   # lattice modes are not orthonormal: least squares
+            b_g = lv.projection @ b_g
         c = c_from(lv, b_s, b_g)
         r, gm2 = self._finish(g, c, alpha, beta)
         return c, r, gm2
@@ -374,6 +422,43 @@ def search_level(ev: _Evaluator, c: np.ndarray, q: np.ndarray, params: FitParams
     return c, q, rel, its
 
 
+def search_levels(model: AAM, params: FitParams) -> tuple[int, ...]:
+    """The pyramid levels a search visits, coarsest first (``FitParams.levels``)."""
+    if params.levels is None:
+        levels = tuple(l for l in range(len(model.levels) - 1, -1, -1)
+                       if l == 0 or model.levels[l].frame.n_pixels >= params.min_level_pixels)
+    else:
+        levels = tuple(params.levels)
+    if not levels or any(not 0 <= l < len(model.levels) for l in levels):
+        raise ValueError(f"levels must lie in 0..{len(model.levels) - 1}, got {levels}")
+    return levels
+
+
+def crop_box(landmarks: np.ndarray, image_hw: tuple[int, int], n_levels: int, margin: float
+             ) -> tuple[int, int, int, int] | None:
+    """The part ``(x0, y0, x1, y1)`` of an image that a search from ``landmarks`` works in:
+    their bounding box grown on every side by ``margin`` × its larger side (at least
+    4 · 2^(n_levels − 1) px, beyond which the crop's own pyramid borders do not reach), its
+    origin on the coarsest level's pixel grid so that every level of the crop's pyramid is
+    the whole image's, cut. None when that is (nearly) the whole image."""
+    h, w = image_hw
+    lm = np.asarray(landmarks, np.float64)
+    if not np.all(np.isfinite(lm)):
+        return None
+    lo, hi = lm.min(axis=0), lm.max(axis=0)
+    g = 2 ** (n_levels - 1)
+    grow = max(margin * float(np.max(hi - lo)), 4.0 * g)
+    x0 = max(0, int(np.floor((lo[0] - grow) / g)) * g)
+    y0 = max(0, int(np.floor((lo[1] - grow) / g)) * g)
+    x1 = min(w, int(np.ceil(hi[0] + grow)) + 1)
+    y1 = min(h, int(np.ceil(hi[1] + grow)) + 1)
+    if x1 - x0 < 2 * g or y1 - y0 < 2 * g:      # the shape lies (almost) wholly off the image
+        return None
+    if (x1 - x0) * (y1 - y0) > 0.8 * w * h:
+        return None
+    return x0, y0, x1, y1
+
+
 def fit(model: AAM, image: np.ndarray, init: np.ndarray | Pose,
         params: FitParams = FitParams()) -> FitResult:
     """Fit the model to an image by the multi-resolution regression search.
@@ -397,35 +482,53 @@ def fit(model: AAM, image: np.ndarray, init: np.ndarray | Pose,
         ``params.converged_factor`` times the model's median leave-one-out training
         residual (``Level.residual_ref`` at full resolution).
     """
-    if params.levels is None:
-        levels = tuple(l for l in range(len(model.levels) - 1, -1, -1)
-                       if l == 0 or model.levels[l].frame.n_pixels >= params.min_level_pixels)
-    else:
-        levels = tuple(params.levels)
-    if not levels or any(not 0 <= l < len(model.levels) for l in levels):
-        raise ValueError(f"levels must lie in 0..{len(model.levels) - 1}, got {levels}")
-    pyr = search_pyramid(model, image, max(levels) + 1)
+    return _fit(model, image, init, params, report_full=True)
+
+
+def _fit(model: AAM, image: np.ndarray, init: np.ndarray | Pose, params: FitParams,
+         report_full: bool) -> FitResult:
+    """:func:`fit`; with ``report_full`` False a search that ends above level 0 reports the
+    relative residual of its last level (cheaper, for ranking candidates at that level)."""
+    levels = search_levels(model, params)
     if isinstance(init, Pose):
         q, b_s = init.as_q(), np.zeros(model.shape.n_components)
+        lm_init = apply_similarity(q, model.mean_shape)
     else:
-        init = np.asarray(init, np.float64)
-        if init.shape != (model.n_landmarks, 2):
-            raise ValueError(f"init landmarks must be ({model.n_landmarks}, 2), got {init.shape}")
-        q, b_s = params_from_landmarks(model, init)
+        lm_init = np.asarray(init, np.float64)
+        if lm_init.shape != (model.n_landmarks, 2):
+            raise ValueError(f"init landmarks must be ({model.n_landmarks}, 2), got {lm_init.shape}")
+        q, b_s = params_from_landmarks(model, lm_init)
+    n_pyr = max(levels) + 1
+    box = None if params.crop_margin is None else \
+        crop_box(lm_init, np.shape(image)[:2], len(model.levels), params.crop_margin)
+    shift = np.zeros(4)
+    if box is not None:   # search within the crop; translations in its coordinates
+        x0, y0, x1, y1 = box
+        image = np.asarray(image)[y0:y1, x0:x1]
+        shift[2:] = x0, y0
+    q = q - shift
+    pyr = search_pyramid(model, image, n_pyr)
     its: list[int] = []
     rel = np.inf
     c = None
+    subset = False
     for l in levels:
-        ev = _Evaluator(model, l, pyr[l])
+        lv = model.levels[l]
+        slv = subset_level(lv, lattice_step(lv.frame.n_pixels, params.max_pixels))
+        subset = slv is not lv
+        ev = _Evaluator(model, l, pyr[l], slv)
         c, r0, gm0 = ev.start(b_s, q)
         c, q, rel, n_it = search_level(ev, c, q, params, (r0, gm0))
-        b_s, _ = split_c(model, model.levels[l], c)
+        b_s, _ = split_c(model, lv, c)
         its.append(n_it)
     last = levels[-1]
     lv = model.levels[last]
-    if last != 0:  # report the residual at full resolution
+    if last != 0 and report_full:  # report the residual at full resolution
         c0, r, gm = _Evaluator(model, 0, pyr[0]).start(b_s, q)
         rel, lv, c = _rel(r, gm), model.levels[0], c0
+    elif subset:   # the residual of the searched parameters on every pixel of the level
+        rel = _rel(*_Evaluator(model, last, pyr[last]).residual(c, q))
+    q = q + shift
     b_s, b_g = split_c(model, lv, c)
     lm = apply_similarity(q, shape_from_bs(model, b_s))
     conv = bool(np.isfinite(rel) and rel <= params.converged_factor * model.levels[0].residual_ref)

@@ -97,6 +97,9 @@ def main() -> None:
     ap.add_argument("--max-iter", type=int, default=FitParams().max_iter)
     ap.add_argument("--min-step-px", type=float, default=FitParams().min_step_px)
     ap.add_argument("--residual-tol-ref", type=float, default=FitParams().residual_tol_ref)
+    ap.add_argument("--max-pixels", type=int, default=FitParams().max_pixels,
+                    help="search each level on a lattice of about this many pixels (default: "
+                         "FitParams' default; 0 = every pixel, the dissertation)")
     args = ap.parse_args()
     cv2.setNumThreads(1)
     if args.quick:
@@ -110,7 +113,8 @@ def main() -> None:
     train, test = data[:n_train], data[n_train:]
     clicks = [simulate_annotation(t, rng, f"{i + 1:06d}.png") for i, (_, t) in enumerate(train)]
     params = FitParams(min_improvement=args.min_improvement, max_iter=args.max_iter,
-                       min_step_px=args.min_step_px, residual_tol_ref=args.residual_tol_ref)
+                       min_step_px=args.min_step_px, residual_tol_ref=args.residual_tol_ref,
+                       max_pixels=args.max_pixels or None)
     if not args.clicks_only:
         # the search alone: trained on landmarks smoothed from the true dense contours
         exact = [smooth_landmarks(t.finger, t.nail, args.points) for _, t in train]
@@ -187,6 +191,7 @@ def evaluate(label, lms, train, test, args, params, rng, do_init, final=False) -
         print(f"fit_ms_median={np.median(seq_ms):.2f} "
               f"landmark_rms_px_median={np.median(seq_err):.3f} "
               f"converged_pct={100 * np.mean(seq_conv):.1f} pixels={model.n_pixels} "
+              f"max_pixels={params.max_pixels} "
               f"interpolation={args.interpolation} click_sigma_px={args.click_sigma_px}")
 
 

@@ -1,0 +1,144 @@
+"""The search's speed-ups beyond the dissertation: a lattice of reference pixels
+(FitParams.max_pixels, fingernail.aam.subset), the pyramid of a crop around the initial shape
+(FitParams.crop_margin) and ranking the initialisation's candidates at a coarse level
+(InitParams.rank_level). Each must give what the plain search gives."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from dataclasses import replace
+
+from fingernail.aam import FitParams, InitParams, fit, initialise
+from fingernail.aam.search import _Evaluator, crop_box, params_from_landmarks, search_pyramid
+from fingernail.aam.subset import lattice, lattice_step, subset_level
+from test_aam import displaced_pose, held_out, model, data  # noqa: F401  (module fixtures)
+from test_aam_synthetic import clicks_from, landmark_rms, render_finger, smooth_landmarks
+
+
+@settings(max_examples=40, deadline=None)
+@given(w=st.integers(20, 120), h=st.integers(20, 120), k=st.integers(1, 20))
+def test_lattice_keeps_one_pixel_in_k_spread_over_the_frame(w, h, k):
+    yy, xx = np.mgrid[0:h, 0:w]
+    px = np.column_stack([xx.ravel(), yy.ravel()])
+    keep = lattice(px, k)
+    assert len(np.unique(keep)) == len(keep)
+    assert abs(len(keep) - w * h / k) <= (w + h)           # one in k, up to the frame's edges
+    # every pixel has a lattice pixel within the lattice's spacing: no holes, no stripes
+    kp = px[keep]
+    d = np.min(np.abs(px[:, None, 0] - kp[None, :, 0]) + np.abs(px[:, None, 1] - kp[None, :, 1]), axis=1) \
+        if len(px) * len(kp) < 4e6 else np.zeros(1)
+    assert d.max() <= k
+
+
+def test_lattice_step():
+    assert lattice_step(48_000, None) == 1
+    assert lattice_step(48_000, 60_000) == 1
+    assert lattice_step(48_000, 12_000) == 4
+    with pytest.raises(ValueError, match="max_pixels"):
+        FitParams(max_pixels=0)
+
+
+def test_the_stored_regression_gives_back_its_jacobian(model):
+    """J = Rᵀ(RRᵀ)⁻¹ recovers the Jacobian R was the pseudo-inverse of: pinv(J) = R."""
+    reg = model.levels[0].regression
+    jac = reg.T @ np.linalg.inv(reg @ reg.T)
+    np.testing.assert_allclose(np.linalg.pinv(jac), reg, atol=1e-8 * np.abs(reg).max())
+
+
+@pytest.mark.parametrize("k", [2, 4, 9])
+def test_the_lattice_residual_is_the_full_residual_on_the_lattice(model, data, k):
+    """At a training image's own parameters, the lattice's normalisation estimates the frame's:
+    the lattice residual is close to the full-frame residual at the lattice pixels, its
+    relative size is the same, and the texture parameters of a sample are recovered."""
+    imgs, lms, _ = data
+    lv = model.levels[0]
+    slv = subset_level(lv, k)
+    assert slv is subset_level(lv, k)                       # built once per level and step
+    pyr = search_pyramid(model, imgs[2], 1)
+    q, b_s = params_from_landmarks(model, lms[2].points)
+    full, sub = _Evaluator(model, 0, pyr[0]), _Evaluator(model, 0, pyr[0], slv)
+    c_full, _, _ = full.start(b_s, q)
+    c_sub, _, _ = sub.start(b_s, q)
+    np.testing.assert_allclose(c_sub, c_full, atol=0.05 * np.sqrt(lv.appearance.variances).max())
+    r_full, gm_full = full.residual(c_full, q)
+    r_sub, gm_sub = sub.residual(c_full, q)
+    at_lattice = r_full.reshape(-1, lv.n_channels_internal)[lattice(lv.frame.pixels, k)].ravel()
+    # a residual of noise alone (the image is a training image): the lattice's normalisation
+    # moves it by a few per cent of its own size
+    assert np.sqrt(np.mean((r_sub - at_lattice) ** 2)) <= 0.1 * np.sqrt(np.mean(at_lattice ** 2))
+    assert np.sqrt(r_sub @ r_sub / gm_sub) == pytest.approx(np.sqrt(r_full @ r_full / gm_full), rel=0.15)
+
+
+def test_the_lattice_search_is_as_accurate_and_reports_every_pixel(model):
+    """Searched on about a quarter of its pixels, the model returns from the displacement as
+    well as on every pixel; the residual it reports is that of every pixel at the result."""
+    rng = np.random.default_rng(11)
+    full, lat = FitParams(), FitParams(max_pixels=model.n_pixels // 4)
+    e_full, e_lat = [], []
+    for img, f, nc in held_out(6, seed=12):
+        true_lm = smooth_landmarks(*clicks_from(f, nc)).points
+        p0 = displaced_pose(model, true_lm, rng, px=4.0)
+        a, b = fit(model, img, p0, full), fit(model, img, p0, lat)
+        e_full.append(landmark_rms(a.landmarks, 30, f, nc))
+        e_lat.append(landmark_rms(b.landmarks, 30, f, nc))
+        assert b.converged
+        # the reported residual: every pixel, at the searched parameters
+        ev = _Evaluator(model, 0, search_pyramid(model, img, 1)[0])
+        r, gm2 = ev.residual(b.c, b.pose.as_q())
+        assert b.residual == pytest.approx(np.sqrt(r @ r / gm2), rel=1e-5)
+    assert np.median(e_lat) <= max(0.5, 1.2 * np.median(e_full))
+
+
+
+@settings(max_examples=60, deadline=None)
+@given(x=st.floats(-50, 400), y=st.floats(-50, 300), size=st.floats(5, 150), margin=st.floats(0, 1),
+       levels=st.integers(1, 5))
+def test_crop_box_holds_the_grown_shape_on_the_coarsest_grid(x, y, size, margin, levels):
+    h, w = 300, 400
+    lm = np.array([[x, y], [x + size, y + 0.6 * size], [x + 0.3 * size, y + size]])
+    box = crop_box(lm, (h, w), levels, margin)
+    if box is None:
+        return
+    x0, y0, x1, y1 = box
+    g = 2 ** (levels - 1)
+    assert x0 % g == 0 and y0 % g == 0 and 0 <= x0 < x1 <= w and 0 <= y0 < y1 <= h
+    grow = max(margin * size, 4 * g)
+    assert x0 <= max(0, x - grow) and y0 <= max(0, y - grow)
+    assert x1 >= min(w, x + size + grow) and y1 >= min(h, y + size + grow)
+    assert (x1 - x0) * (y1 - y0) <= 0.8 * w * h
+
+
+def test_a_search_in_the_crop_is_the_search_in_the_whole_image(model):
+    """A small finger in a large image: the crop's search gives the whole image's result."""
+    rng = np.random.default_rng(5)
+    whole, cropped = FitParams(crop_margin=None), FitParams(crop_margin=0.5)
+    for _ in range(3):
+        h, w = 400, 520
+        pose = (rng.uniform(80, 440), rng.uniform(60, 300), rng.uniform(-0.08, 0.08), rng.uniform(0.95, 1.05))
+        img, f, nc = render_finger(h, w, pose, 22.0, (1.0, -1.0), 0.3, rng)
+        true_lm = smooth_landmarks(*clicks_from(f, nc)).points
+        assert crop_box(true_lm, (h, w), len(model.levels), 0.5) is not None
+        p0 = displaced_pose(model, true_lm, rng, px=4.0)
+        a, b = fit(model, img, p0, whole), fit(model, img, p0, cropped)
+        np.testing.assert_allclose(b.landmarks, a.landmarks, atol=1e-3)
+        assert b.residual == pytest.approx(a.residual, rel=1e-4)
+        assert b.iterations == a.iterations and b.converged == a.converged
+
+
+@pytest.mark.parametrize("rank_level", [0, 1])
+def test_initialise_ranks_candidates_at_a_coarse_level(model, rank_level):
+    """Whether the candidates are compared at level 1 or each searched to full resolution,
+    the finger is found, and the result reports every level's iterations."""
+    rng = np.random.default_rng(3)
+    params = replace(InitParams(), rank_level=rank_level)
+    for _ in range(3):
+        h, w = 220, 300
+        pose = (rng.uniform(40, 260), rng.uniform(30, 120), rng.uniform(-0.08, 0.08), rng.uniform(0.95, 1.05))
+        img, f, nc = render_finger(h, w, pose, 22.0, (1.0, -1.0), 0.3, rng)
+        res = initialise(model, img, params=params)
+        assert landmark_rms(res.landmarks, 30, f, nc) < 0.5
+        assert res.converged and len(res.iterations) == len(model.levels) - 1
