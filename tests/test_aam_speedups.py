@@ -15,8 +15,20 @@ from dataclasses import replace
 from fingernail.aam import FitParams, InitParams, fit, initialise
 from fingernail.aam.search import _Evaluator, crop_box, params_from_landmarks, search_pyramid
 from fingernail.aam.subset import lattice, lattice_step, subset_level
-from test_aam import displaced_pose, held_out, model, data  # noqa: F401  (module fixtures)
-from test_aam_synthetic import clicks_from, landmark_rms, render_finger, smooth_landmarks
+from fingernail.aam import build_aam
+from test_aam import displaced_pose, held_out
+from test_aam_synthetic import clicks_from, landmark_rms, render_finger, smooth_landmarks, training_set
+
+
+@pytest.fixture(scope="module")
+def data():
+    return training_set(8, 150, 130, seed=0, R=22.0)
+
+
+@pytest.fixture(scope="module")
+def model(data):
+    imgs, lms, _ = data
+    return build_aam(imgs, lms, "rgb")
 
 
 @settings(max_examples=40, deadline=None)

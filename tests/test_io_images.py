@@ -73,3 +73,20 @@ def test_a_damaged_own_png_is_named_and_explained(tmp_path):
     (tmp_path / "000006.png").write_bytes(bytes(data))
     with pytest.raises(DataError, match="000006.png: image cannot be decoded .*CRC"):
         read_image(tmp_path / "000006.png")
+
+
+def test_prefetched_images_are_the_session_images_and_a_bad_one_is_named(fixture_session):
+    from fingernail.io import read_images
+    from fingernail.io.images import PrefetchedImages
+
+    numbers = list(range(1, 21))
+    plain = read_images(fixture_session, numbers)
+    with PrefetchedImages(fixture_session, numbers) as pre:
+        assert len(pre) == 20
+        assert all(np.array_equal(a, b) for a, b in zip(pre, plain))
+        assert np.array_equal(pre[5:7][1], plain[6])
+    fixture_session.image_path(12).write_bytes(b"not a png")
+    with PrefetchedImages(fixture_session, numbers) as pre:
+        assert np.array_equal(pre[10], plain[10])        # the images before it are unaffected
+        with pytest.raises(DataError, match="000012.png: image cannot be decoded"):
+            pre[11]

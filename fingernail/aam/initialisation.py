@@ -28,7 +28,8 @@ class InitParams:
     ----------
     level
         Pyramid level of the coarse search; None = the coarsest level whose reference
-        frame has at least ``min_pixels`` pixels.
+        frame has at least ``min_pixels`` pixels, down to two levels below the model's own
+        (:func:`search_level`).
     min_pixels
         See ``level``.
     rotations
@@ -53,15 +54,45 @@ class InitParams:
     rank_level: int = 1
 
 
-def _level(model: AAM, p: InitParams) -> int:
+MAX_EXTRA_LEVELS = 2
+"""How many levels below the model's coarsest the coarse search may go (see :func:`search_level`)."""
+
+
+def search_level(model: AAM, p: InitParams) -> int:
+    """Pyramid level of the coarse search (``InitParams.level``, or the coarsest level whose
+    mesh has at least ``min_pixels`` pixels).
+
+    The search may go up to :data:`MAX_EXTRA_LEVELS` below the model's own coarsest level:
+    its template is then that level's mean texture halved again per level (a mesh of a
+    quarter the pixels per level), as if the model had been built with more levels.
+    """
+    top = len(model.levels) - 1
     if p.level is not None:
-        if not 0 <= p.level < len(model.levels):
-            raise ValueError(f"init level must lie in 0..{len(model.levels) - 1}")
+        if not 0 <= p.level <= top + MAX_EXTRA_LEVELS:
+            raise ValueError(f"init level must lie in 0..{top + MAX_EXTRA_LEVELS}")
         return p.level
-    for l in range(len(model.levels) - 1, -1, -1):
-        if model.levels[l].frame.n_pixels >= p.min_pixels:
+    for l in range(top + MAX_EXTRA_LEVELS, -1, -1):
+        n = model.levels[min(l, top)].frame.n_pixels / 4 ** max(0, l - top)
+        if n >= p.min_pixels:
             return l
     return 0
+
+
+def _template(model: AAM, level: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean texture and mask images of the mesh at ``level`` (pyramid-halved below the model's
+    coarsest level) and the frame position of the model origin there."""
+    top = len(model.levels) - 1
+    lt = min(level, top)
+    lv = model.levels[lt]
+    tex = model.texture_image(lv.texture.mean, lt).astype(np.float32)
+    msk = model.texture_image(np.ones(len(lv.texture.mean)), lt).astype(np.float32)
+    offset = lv.frame.shape[0] - model.mean_shape[0] * 0.5 ** lt  # frame px = model·sc + offset
+    for _ in range(level - lt):
+        tex, msk = cv2.pyrDown(tex), cv2.pyrDown(msk)
+        tex = tex if tex.ndim == 3 else tex[:, :, None]
+        msk = msk if msk.ndim == 3 else msk[:, :, None]
+        offset = offset / 2.0            # pyrDown's pixel i is the finer level's 2i
+    return tex, (msk > 0.999).astype(np.float32), offset
 
 
 def coarse_scores(model: AAM, image: np.ndarray, level: int, params: InitParams,
@@ -80,14 +111,12 @@ def coarse_scores(model: AAM, image: np.ndarray, level: int, params: InitParams,
     frame (:func:`fingernail.registration.dataset.frame_reason`). ``rng`` is accepted for
     interface stability; the search is exhaustive and deterministic.
     """
-    lv = model.levels[level]
     img = pyramid(model, image, level + 1)[level]
     h, w = img.shape[:2]
     sc = 0.5 ** level
-    offset = lv.frame.shape[0] - model.mean_shape[0] * sc  # frame px = model·sc + offset
-    tex = model.texture_image(lv.texture.mean, level).astype(np.float32)
-    msk = model.texture_image(np.ones(len(lv.texture.mean)), level).astype(np.float32)
-    rel = lv.frame.pixels - offset            # mesh pixels about the model origin (level px)
+    tex, msk, offset = _template(model, level)
+    ys, xs = np.nonzero(msk[:, :, 0])
+    rel = np.column_stack([xs, ys]) - offset   # mesh pixels about the model origin (level px)
     poses, scores = [], []
     for th in params.rotations:
         for s in params.scales:
@@ -117,6 +146,20 @@ def coarse_scores(model: AAM, image: np.ndarray, level: int, params: InitParams,
     return np.concatenate(poses), np.concatenate(scores)
 
 
+def separated_best(poses: np.ndarray, scores: np.ndarray, k: int, sep: float) -> np.ndarray:
+    """Indices of up to ``k`` placements, best score first, each farther than ``sep`` (level-0
+    px) in translation from every better one chosen (ties keep the earlier placement)."""
+    order = np.argsort(scores, kind="stable")
+    xy = poses[order, :2]
+    free = np.ones(len(order), bool)
+    chosen: list[int] = []
+    while len(chosen) < k and free.any():
+        j = int(np.argmax(free))                         # the best placement still free
+        chosen.append(int(order[j]))
+        free &= np.hypot(*(xy - xy[j]).T) > sep
+    return np.array(chosen, int)
+
+
 def initialise(model: AAM, image: np.ndarray, rng: np.random.Generator | None = None,
                params: InitParams = InitParams()) -> FitResult:
     """Find the finger in a whole image and fit the model there.
@@ -138,17 +181,10 @@ def initialise(model: AAM, image: np.ndarray, rng: np.random.Generator | None = 
     FitResult
         The best refined fit; its ``landmarks`` / ``pose`` start a sequential search.
     """
-    level = _level(model, params)
+    level = search_level(model, params)
     poses, scores = coarse_scores(model, image, level, params, rng)
-    order = np.argsort(scores, kind="stable")
     sep = 0.25 * model.size / np.sqrt(model.n_landmarks)  # ≈ a quarter of the shape radius
-    chosen: list[np.ndarray] = []
-    for i in order:
-        p = poses[i]
-        if all(np.hypot(*(p[:2] - c[:2])) > sep for c in chosen):
-            chosen.append(p)
-        if len(chosen) >= params.candidates:
-            break
+    chosen = poses[separated_best(poses, scores, params.candidates, sep)]
     levels = search_levels(model, params.fit_params)
     coarse, fine = (tuple(l for l in levels if l >= params.rank_level),
                     tuple(l for l in levels if l < params.rank_level))

@@ -68,6 +68,37 @@ def read_images(session: "Session", numbers: Sequence[int], workers: int = 2) ->
         return list(pool.map(lambda k: read_image(session.image_path(int(k))), numbers))
 
 
+class PrefetchedImages(Sequence):
+    """Images ``numbers`` of ``session``, decoded in background threads in that order while
+    the caller already works on the first: item ``i`` waits only for its own image. A file
+    that cannot be read raises its :class:`DataError` when its item is asked for.
+
+    Use as a context manager (or call :meth:`close`) so that no decoding outlives its use.
+    """
+
+    def __init__(self, session: "Session", numbers: Sequence[int], workers: int = 2) -> None:
+        self._pool = ThreadPoolExecutor(max_workers=max(1, workers), thread_name_prefix="decode")
+        self._futures = [self._pool.submit(read_image, session.image_path(int(k))) for k in numbers]
+
+    def __len__(self) -> int:
+        return len(self._futures)
+
+    def __getitem__(self, i):  # type: ignore[override]
+        if isinstance(i, slice):
+            return [f.result() for f in self._futures[i]]
+        return self._futures[i].result()
+
+    def close(self) -> None:
+        """Stop decoding what has not started (decoded images stay available)."""
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def __enter__(self) -> "PrefetchedImages":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
 def png_bytes(rgb: np.ndarray) -> bytes:
     """A lossless PNG of an RGB ``uint8``/``uint16`` image: "up" row filter, Huffman-only deflate.
 

@@ -16,6 +16,7 @@ from tqdm import tqdm
 
 from fingernail.aam import AAM, build_aam
 from fingernail.io import DataError, Session, read_images, read_session
+from fingernail.io.images import PrefetchedImages
 from fingernail.io.atomic import write_parquet
 from fingernail.io.forces import read_forces
 from fingernail.landmarks.sources import (AnnotationSource, AnnotationsNeeded, read_used_annotations,
@@ -148,13 +149,28 @@ def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam
     v = Variant.parse(variant)
     forces = read_forces(forces_path)
     numbers = forces["image"].astype(int).tolist()
-    images = read_images(session, numbers)
+    images = PrefetchedImages(session, numbers)   # the search starts on the first image decoded
+    try:
+        return _register(session, session_dir, v, forces, numbers, images, landmarks_path, aam_path,
+                         truth_dir, forces_path, out_path, variant, study_seed, allow_simulated, RegistrationParams(
+                             max_passes=max_passes, jump_factor=jump_factor, frame_tolerance_px=frame_tolerance_px,
+                             group_method=group_method), interpolation, snap_radius_px, progress)
+    finally:
+        images.close()
+
+
+def _register(session: Session, session_dir: str, v: Variant, forces: pd.DataFrame, numbers: list[int],
+              images: PrefetchedImages, landmarks_path: str, aam_path: str, truth_dir: str | None,
+              forces_path: str, out_path: str, variant: str,
+              study_seed: int, allow_simulated: bool, params: RegistrationParams, interpolation: str,
+              snap_radius_px: float, progress: bool) -> pd.DataFrame:
+    """The body of :func:`register_images`, on images still being decoded."""
     landmarks = pd.read_parquet(landmarks_path)
     index_of = {k: i for i, k in enumerate(numbers)}
     initial = AAM.load(aam_path)
     src = AnnotationSource.for_session(session_dir, truth_dir, allow_simulated, study_seed)
     extra: list[pd.DataFrame] = []
-    by_number = dict(zip(numbers, images))
+    by_number = _ImagesByNumber(images, index_of)
 
     def annotate(index: int) -> None:
         a, source = src.get(numbers[index])
@@ -168,8 +184,6 @@ def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam
         return _build(session, pd.concat([landmarks, *extra], ignore_index=True), v.channel, by_number)
 
     training = [index_of[int(k)] for k in landmarks["image"]]
-    params = RegistrationParams(max_passes=max_passes, jump_factor=jump_factor, frame_tolerance_px=frame_tolerance_px,
-                                group_method=group_method)
     rng = derive_rng(study_seed, str(session.id), "register", variant)
     with recording_needed(Path(forces_path).parent, f"register_images ({variant}, refinement §3.4.6)"):
         result = register_dataset(images, forces[list(FORCE_COLUMNS)].to_numpy(), training, build, annotate,
@@ -187,6 +201,22 @@ def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam
     log_set_aside(table, f"{session.id} {variant}")
     write_parquet(out_path, table)
     return table
+
+
+class _ImagesByNumber(Mapping):
+    """Images by image number, each waited for only when asked for."""
+
+    def __init__(self, images: Sequence[np.ndarray], index_of: dict[int, int]) -> None:
+        self._images, self._index_of = images, index_of
+
+    def __getitem__(self, k: int) -> np.ndarray:
+        return self._images[self._index_of[int(k)]]
+
+    def __iter__(self):
+        return iter(self._index_of)
+
+    def __len__(self) -> int:
+        return len(self._index_of)
 
 
 def log_set_aside(table: pd.DataFrame, what: str) -> None:
