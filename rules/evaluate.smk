@@ -108,6 +108,7 @@ rule time_models:
         seed=config["study"]["seed"],
         session=SID,
         timing=config["analysis"]["timing"],
+        max_search_pixels=config["analysis"]["registration"]["max_search_pixels"],
     resources:
         mem_mb=by_attempt(1500),
         runtime=by_attempt(10),

@@ -8,4 +8,5 @@ with rule_logging(sm.log[0]):
     i = sm.input
     models = {k[len("model_"):]: v for k, v in i.items() if k.startswith("model_")}
     time_models(models, i.textures, sm.output.timing, sm.params.seed, sm.params.session, sm.wildcards.variant,
-                registration_path=i.registration, aam_path=i.aam, session_dir=i.session, **sm.params.timing)
+                registration_path=i.registration, aam_path=i.aam, session_dir=i.session,
+                max_search_pixels=sm.params.max_search_pixels, **sm.params.timing)

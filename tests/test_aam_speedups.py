@@ -85,11 +85,14 @@ def test_the_lattice_residual_is_the_full_residual_on_the_lattice(model, data, k
     assert np.sqrt(r_sub @ r_sub / gm_sub) == pytest.approx(np.sqrt(r_full @ r_full / gm_full), rel=0.15)
 
 
-def test_the_lattice_search_is_as_accurate_and_reports_every_pixel(model):
+def test_the_lattice_search_is_as_accurate_and_its_residual_estimates_every_pixels(model):
     """Searched on about a quarter of its pixels, the model returns from the displacement as
-    well as on every pixel; the residual it reports is that of every pixel at the result."""
+    well as on every pixel; the residual it reports (the lattice's) estimates every pixel's at
+    the same parameters (within 20 % on these clean images, where the residual is almost all
+    the model's own error; ±3 % on the simulated camera's at paper scale) and decides
+    convergence alike."""
     rng = np.random.default_rng(11)
-    full, lat = FitParams(), FitParams(max_pixels=model.n_pixels // 4)
+    full, lat = FitParams(max_pixels=None), FitParams(max_pixels=model.n_pixels // 4)
     e_full, e_lat = [], []
     for img, f, nc in held_out(6, seed=12):
         true_lm = smooth_landmarks(*clicks_from(f, nc)).points
@@ -98,10 +101,11 @@ def test_the_lattice_search_is_as_accurate_and_reports_every_pixel(model):
         e_full.append(landmark_rms(a.landmarks, 30, f, nc))
         e_lat.append(landmark_rms(b.landmarks, 30, f, nc))
         assert b.converged
-        # the reported residual: every pixel, at the searched parameters
         ev = _Evaluator(model, 0, search_pyramid(model, img, 1)[0])
         r, gm2 = ev.residual(b.c, b.pose.as_q())
-        assert b.residual == pytest.approx(np.sqrt(r @ r / gm2), rel=1e-5)
+        every = np.sqrt(r @ r / gm2)
+        assert b.residual == pytest.approx(every, rel=0.2)
+        assert b.converged == (every <= FitParams().converged_factor * model.levels[0].residual_ref)
     assert np.median(e_lat) <= max(0.5, 1.2 * np.median(e_full))
 
 

@@ -29,7 +29,7 @@ def fake_search(monkeypatch):
     def fake_fit(model, image, init, params):
         return _result(image < 6 or any(t >= 6 for t in model.training))
 
-    def fake_init(model, image, rng=None):
+    def fake_init(model, image, rng=None, params=None):
         calls["init"] += 1
         return _result(image < 6 or any(t >= 6 for t in model.training), residual=0.2)
 
@@ -70,7 +70,7 @@ def test_jump_triggers_automatic_initialisation(monkeypatch):
     """A search from the previous result with a residual far above the typical one is
     retried from the automatic initialisation, and the better result is kept."""
     monkeypatch.setattr(reg, "fit", lambda model, image, init, params: _result(True, 5.0 if image == 3 else 0.1))
-    monkeypatch.setattr(reg, "initialise", lambda model, image, rng=None: _result(True, 0.12))
+    monkeypatch.setattr(reg, "initialise", lambda model, image, rng=None, params=None: _result(True, 0.12))
     fits = reg.register_sequence(FakeModel(()), list(range(6)), range(6), RegistrationParams(),
                                  np.random.default_rng(0), progress=False)
     assert [fits[i].start for i in range(6)] == ["auto", "previous", "previous", "auto", "previous", "previous"]
@@ -93,7 +93,7 @@ def test_an_image_whose_finger_leaves_the_frame_is_set_aside_with_its_reason(mon
         return FitResult(landmarks(k), Pose(0, 0), np.zeros(1), np.zeros(1), np.zeros(1), 0.1, (1,), k != 5)
 
     monkeypatch.setattr(reg, "fit", fake_fit)
-    monkeypatch.setattr(reg, "initialise", lambda model, image, rng=None: fake_fit(model, image, None, None))
+    monkeypatch.setattr(reg, "initialise", lambda model, image, rng=None, params=None: fake_fit(model, image, None, None))
     annotated = []
     out = register_dataset(images, np.zeros((8, 3)), [0], lambda t: FakeModel(tuple(t)), annotated.append,
                            RegistrationParams(max_passes=3), np.random.default_rng(0), progress=False)

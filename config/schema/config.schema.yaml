@@ -280,6 +280,10 @@ properties:
           group_method:
             enum: [all, force, runs]
             default: all
+          max_search_pixels:
+            type: [integer, "null"]
+            minimum: 1
+            default: 6000
       registration_error:
         type: object
         additionalProperties: false

@@ -34,7 +34,7 @@ Model building and fitting (``fingernail.aam``)::
         # Landmarks carry n_finger/finger_segments themselves (plain arrays need n_finger).
     FitParams(max_iter=7, steps=(1.0, 0.5, 0.25), levels=None, min_level_pixels=50,
               residual_tol=0.0, residual_tol_ref=0.0, min_improvement=0.05,
-              min_step_px=0.3, converged_factor=3.0, max_pixels=None, crop_margin=0.5)
+              min_step_px=0.3, converged_factor=3.0, max_pixels=6000, crop_margin=0.5)
         # max_pixels: search each level on a lattice of about that many reference pixels
         # (subset.py; None = every pixel, the dissertation); crop_margin: build the pyramid
         # of the image around the initial shape only (None = the whole image)
@@ -55,7 +55,7 @@ Model building and fitting (``fingernail.aam``)::
         # centred at the origin with the training shapes' mean size, so (tx, ty) is the
         # shape centroid and scale ≈ 1.
     InitParams(level=None, min_pixels=150, rotations=(-0.2, -0.1, 0, 0.1, 0.2),
-               scales=(0.9, 1.0, 1.1), candidates=3, fit_params=FitParams(), rank_level=1)
+               scales=(0.9, 1.0, 1.1), candidates=3, fit_params=FitParams(), rank_level=2)
     initialise(model: AAM, image: np.ndarray, rng: np.random.Generator | None = None,
                params: InitParams = InitParams()) -> FitResult
         # automatic initialisation, no manual pose: exhaustive search over translations ×

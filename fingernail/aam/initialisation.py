@@ -18,6 +18,7 @@ import numpy as np
 
 from fingernail.aam.model import AAM
 from fingernail.aam.search import FitParams, FitResult, Pose, _fit, fit, pyramid, search_levels
+from fingernail.aam.texture import to_channels
 
 
 @dataclass(frozen=True)
@@ -51,7 +52,7 @@ class InitParams:
     scales: tuple[float, ...] = (0.9, 1.0, 1.1)
     candidates: int = 3
     fit_params: FitParams = FitParams()
-    rank_level: int = 1
+    rank_level: int = 2
 
 
 MAX_EXTRA_LEVELS = 2
@@ -95,6 +96,49 @@ def _template(model: AAM, level: int) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return tex, (msk > 0.999).astype(np.float32), offset
 
 
+def _placements(model: AAM, level: int, params: InitParams) -> list[tuple]:
+    """The coarse search's templates, one per rotation × scale: ``(theta, scale, texture,
+    mask, lo)``, the texture and mask of the mesh's bounding box drawn at that rotation and
+    scale (the model origin at ``−lo`` in the template). They depend on the model alone, so
+    they are drawn once per model, level and set of rotations and scales."""
+    key = (level, tuple(params.rotations), tuple(params.scales))
+    cache = model.__dict__.setdefault("_init_templates", {})
+    if key in cache:
+        return cache[key]
+    tex, msk, offset = _template(model, level)
+    ys, xs = np.nonzero(msk[:, :, 0])
+    rel = np.column_stack([xs, ys]) - offset   # mesh pixels about the model origin (level px)
+    out = []
+    for th in params.rotations:
+        for s in params.scales:
+            c, sn = s * np.cos(th), s * np.sin(th)
+            a = np.array([[c, -sn], [sn, c]])
+            q = rel @ a.T
+            lo = np.floor(q.min(0)) - 2.0
+            sx, sy = (int(v) for v in np.ceil(q.max(0)) + 3.0 - lo)
+            # frame px p -> template px: sR(p − offset) − lo (the model origin sits at −lo)
+            aff = np.hstack([a, (-lo - a @ offset)[:, None]])
+            t_img = cv2.warpAffine(tex, aff, (sx, sy), flags=cv2.INTER_LINEAR)
+            t_msk = cv2.warpAffine(msk, aff, (sx, sy), flags=cv2.INTER_LINEAR)
+            if t_img.ndim == 2:
+                t_img, t_msk = t_img[:, :, None], t_msk[:, :, None]
+            out.append((th, s, t_img, (t_msk > 0.999).astype(np.float32), lo))
+    cache[key] = out
+    return out
+
+
+def _coarse_image(model: AAM, image: np.ndarray, level: int) -> np.ndarray:
+    """The image at ``level`` in the model's channels: halved in its own integer type (four
+    times less memory to stream than float32; the rounding is far below the coarse search's
+    resolution), converted once small."""
+    img = np.asarray(image)
+    if img.dtype not in (np.uint8, np.uint16):
+        return pyramid(model, image, level + 1)[level]
+    for _ in range(level):
+        img = cv2.pyrDown(img)
+    return to_channels(img, model.channel)
+
+
 def coarse_scores(model: AAM, image: np.ndarray, level: int, params: InitParams,
                   rng: np.random.Generator | None = None
                   ) -> tuple[np.ndarray, np.ndarray]:
@@ -111,35 +155,19 @@ def coarse_scores(model: AAM, image: np.ndarray, level: int, params: InitParams,
     frame (:func:`fingernail.registration.dataset.frame_reason`). ``rng`` is accepted for
     interface stability; the search is exhaustive and deterministic.
     """
-    img = pyramid(model, image, level + 1)[level]
+    img = _coarse_image(model, image, level)
     h, w = img.shape[:2]
     sc = 0.5 ** level
-    tex, msk, offset = _template(model, level)
-    ys, xs = np.nonzero(msk[:, :, 0])
-    rel = np.column_stack([xs, ys]) - offset   # mesh pixels about the model origin (level px)
     poses, scores = [], []
-    for th in params.rotations:
-        for s in params.scales:
-            c, sn = s * np.cos(th), s * np.sin(th)
-            a = np.array([[c, -sn], [sn, c]])
-            q = rel @ a.T
-            lo = np.floor(q.min(0)) - 2.0
-            sx, sy = (int(v) for v in np.ceil(q.max(0)) + 3.0 - lo)
-            if sx > w or sy > h:
-                continue
-            # frame px p -> template px: sR(p − offset) − lo (the model origin sits at −lo)
-            aff = np.hstack([a, (-lo - a @ offset)[:, None]])
-            t_img = cv2.warpAffine(tex, aff, (sx, sy), flags=cv2.INTER_LINEAR)
-            t_msk = cv2.warpAffine(msk, aff, (sx, sy), flags=cv2.INTER_LINEAR)
-            if t_img.ndim == 2:
-                t_img, t_msk = t_img[:, :, None], t_msk[:, :, None]
-            t_msk = (t_msk > 0.999).astype(np.float32)
-            res = cv2.matchTemplate(img, t_img, cv2.TM_CCOEFF_NORMED, mask=t_msk)
-            res = np.nan_to_num(res, nan=-1.0, posinf=-1.0, neginf=-1.0)
-            ys, xs = np.mgrid[0:res.shape[0], 0:res.shape[1]]
-            t = np.column_stack([xs.ravel() - lo[0], ys.ravel() - lo[1]]) / sc
-            poses.append(np.column_stack([t, np.full((len(t), 2), (th, s))]))
-            scores.append(1.0 - res.ravel())
+    for th, s, t_img, t_msk, lo in _placements(model, level, params):
+        if t_img.shape[1] > w or t_img.shape[0] > h:
+            continue
+        res = cv2.matchTemplate(img, t_img, cv2.TM_CCOEFF_NORMED, mask=t_msk)
+        res = np.nan_to_num(res, nan=-1.0, posinf=-1.0, neginf=-1.0)
+        ys, xs = np.mgrid[0:res.shape[0], 0:res.shape[1]]
+        t = np.column_stack([xs.ravel() - lo[0], ys.ravel() - lo[1]]) / sc
+        poses.append(np.column_stack([t, np.full((len(t), 2), (th, s))]))
+        scores.append(1.0 - res.ravel())
     if not poses:
         centre = np.array([[(w - 1) / 2, (h - 1) / 2]]) / sc     # the model's origin at the image centre
         return np.column_stack([centre, [[0.0, 1.0]]]), np.ones(1)

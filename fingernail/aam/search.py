@@ -83,9 +83,13 @@ class FitParams:
         leave-one-out residual of the training images at full resolution.
     max_pixels
         Search a level on a regular lattice of about this many of its reference pixels when
-        it has more (:func:`search_subset`); None = every pixel (the dissertation). The
-        reported residual, ``c`` and ``b_g`` are always those of every pixel at full
-        resolution.
+        it has more (:mod:`fingernail.aam.subset`); None = every pixel (the dissertation).
+        The reported residual is then the lattice's (an estimate of every pixel's: the
+        ratio of two sums over the same regular sample of the frame; evaluating every pixel
+        once more would cost a third of the whole search). The default searches the
+        paper-scale model's full-resolution level (49 k pixels) on every 8th pixel and the
+        next (12 k) on every 2nd, with the same landmark error against truth and the same
+        convergence (``bench_aam.py``, three seeds).
     crop_margin
         Build the search's pyramid only of the part of the image around the initial shape:
         its bounding box grown by this × its larger side (:func:`crop_box`), which a search
@@ -103,7 +107,7 @@ class FitParams:
     min_improvement: float = 0.05
     min_step_px: float = 0.3
     converged_factor: float = 3.0
-    max_pixels: int | None = None
+    max_pixels: int | None = 6000
     crop_margin: float | None = 0.5
 
     def __post_init__(self) -> None:
@@ -116,8 +120,8 @@ class FitResult:
     """Outcome of a search.
 
     ``residual`` is the relative residual |g_image − g_model| / |g_model| of the normalised
-    textures at full resolution; ``iterations`` counts accepted iterations per searched
-    level, coarsest first.
+    textures at full resolution (on the search's lattice of pixels, ``FitParams.max_pixels``);
+    ``iterations`` counts accepted iterations per searched level, coarsest first.
     """
 
     landmarks: np.ndarray
@@ -511,11 +515,9 @@ def _fit(model: AAM, image: np.ndarray, init: np.ndarray | Pose, params: FitPara
     its: list[int] = []
     rel = np.inf
     c = None
-    subset = False
     for l in levels:
         lv = model.levels[l]
         slv = subset_level(lv, lattice_step(lv.frame.n_pixels, params.max_pixels))
-        subset = slv is not lv
         ev = _Evaluator(model, l, pyr[l], slv)
         c, r0, gm0 = ev.start(b_s, q)
         c, q, rel, n_it = search_level(ev, c, q, params, (r0, gm0))
@@ -526,8 +528,6 @@ def _fit(model: AAM, image: np.ndarray, init: np.ndarray | Pose, params: FitPara
     if last != 0 and report_full:  # report the residual at full resolution
         c0, r, gm = _Evaluator(model, 0, pyr[0]).start(b_s, q)
         rel, lv, c = _rel(r, gm), model.levels[0], c0
-    elif subset:   # the residual of the searched parameters on every pixel of the level
-        rel = _rel(*_Evaluator(model, last, pyr[last]).residual(c, q))
     q = q + shift
     b_s, b_g = split_c(model, lv, c)
     lm = apply_similarity(q, shape_from_bs(model, b_s))

@@ -235,7 +235,8 @@ def compute_observability(textures_path: str, out_path: str, study_seed: int, se
 def time_models(model_paths: Mapping[str, str], textures_path: str, out_path: str, study_seed: int,
                 session_id: str, variant: str, *, registration_path: str | None = None,
                 aam_path: str | None = None, session_dir: str | None = None, n_images: int = 100,
-                registration: bool = True) -> pd.DataFrame:
+                registration: bool = True, max_search_pixels: int | None = FitParams().max_pixels
+                ) -> pd.DataFrame:
     """Rule time_models: per-image prediction time of every saved model (§3.7), one core.
 
     The same ``n_images`` random images (seeded) for every model; each predicted alone from
@@ -262,7 +263,7 @@ def time_models(model_paths: Mapping[str, str], textures_path: str, out_path: st
         pos = np.array([order[int(k)] for k in numbers[rows_idx]])
         images = read_images(session, numbers[rows_idx].tolist())
         starts = lms[np.maximum(pos - 1, 0)]          # the previous image's result, as in tracking
-        reg_time = time_each(lambda i: fit(aam, images[i], starts[i], FitParams()), range(len(pos)))
+        reg_time = time_each(lambda i: fit(aam, images[i], starts[i], FitParams(max_pixels=max_search_pixels)), range(len(pos)))
         out.append({"model": "registration", "variant": variant, "features": "image", "n_features": aam.n_pixels,
                     **reg_time.row("predict")})
     pixels: dict[str, np.ndarray] = {}   # the timed images' registered pixels, per channel

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from fingernail.aam import AAM, build_aam
+from fingernail.aam import AAM, FitParams, build_aam
 from fingernail.io import DataError, Session, read_images, read_session
 from fingernail.io.images import PrefetchedImages
 from fingernail.io.atomic import write_parquet
@@ -143,8 +143,12 @@ def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam
                     truth_dir: str | None, out_path: str, variant: str, study_seed: int,
                     allow_simulated: bool, max_passes: int = 3, jump_factor: float = 1.5,
                     frame_tolerance_px: float = 1.0, group_method: str = "all", interpolation: str = "linear",
-                    snap_radius_px: float = 0.0, progress: bool = True) -> pd.DataFrame:
-    """Rule register: every image in capture order, with the refinement loop of §3.4.6."""
+                    snap_radius_px: float = 0.0, progress: bool = True,
+                    max_search_pixels: int | None = FitParams().max_pixels) -> pd.DataFrame:
+    """Rule register: every image in capture order, with the refinement loop of §3.4.6.
+
+    ``max_search_pixels``: each pyramid level is searched on a lattice of about that many
+    reference pixels (:attr:`fingernail.aam.FitParams.max_pixels`; None = every pixel)."""
     session = read_session(session_dir)
     v = Variant.parse(variant)
     forces = read_forces(forces_path)
@@ -154,7 +158,7 @@ def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam
         return _register(session, session_dir, v, forces, numbers, images, landmarks_path, aam_path,
                          truth_dir, forces_path, out_path, variant, study_seed, allow_simulated, RegistrationParams(
                              max_passes=max_passes, jump_factor=jump_factor, frame_tolerance_px=frame_tolerance_px,
-                             group_method=group_method), interpolation, snap_radius_px, progress)
+                             group_method=group_method, fit=FitParams(max_pixels=max_search_pixels)), interpolation, snap_radius_px, progress)
     finally:
         images.close()
 
