@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from dataclasses import replace
 
-from fingernail.aam import FitParams, InitParams, fit, initialise
+from fingernail.aam import FitParams, InitParams, SearchImage, fit, initialise
 from fingernail.aam.search import _Evaluator, crop_box, params_from_landmarks, search_pyramid
 from fingernail.aam.subset import lattice, lattice_step, subset_level
 from fingernail.aam import build_aam
@@ -158,3 +158,20 @@ def test_initialise_ranks_candidates_at_a_coarse_level(model, rank_level):
         res = initialise(model, img, params=params)
         assert landmark_rms(res.landmarks, 30, f, nc) < 0.5
         assert res.converged and len(res.iterations) == len(model.levels) - 1
+
+
+def test_a_search_image_builds_its_pyramid_once_for_every_search(model):
+    """Searches on a SearchImage give the whole image's results, and share one pyramid."""
+    rng = np.random.default_rng(8)
+    img, f, nc = render_finger(220, 300, (150, 80, 0.05, 1.0), 22.0, (1.0, -1.0), 0.3, rng)
+    true_lm = smooth_landmarks(*clicks_from(f, nc)).points
+    si = SearchImage(img)
+    p0 = displaced_pose(model, true_lm, rng, px=4.0)
+    a = fit(model, img, p0, FitParams(crop_margin=None))
+    b = fit(model, si, p0)
+    pyr = si.pyramid(model, len(model.levels))
+    np.testing.assert_array_equal(b.landmarks, a.landmarks)
+    assert b.residual == a.residual
+    c = initialise(model, si)
+    assert si.pyramid(model, len(model.levels))[0] is pyr[0]
+    assert landmark_rms(c.landmarks, 30, f, nc) < 0.5

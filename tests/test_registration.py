@@ -31,6 +31,7 @@ def fake_search(monkeypatch):
 
     def fake_init(model, image, rng=None, params=None):
         calls["init"] += 1
+        image = getattr(image, "image", image)   # the registration passes a SearchImage
         return _result(image < 6 or any(t >= 6 for t in model.training), residual=0.2)
 
     monkeypatch.setattr(reg, "fit", fake_fit)
@@ -93,7 +94,7 @@ def test_an_image_whose_finger_leaves_the_frame_is_set_aside_with_its_reason(mon
         return FitResult(landmarks(k), Pose(0, 0), np.zeros(1), np.zeros(1), np.zeros(1), 0.1, (1,), k != 5)
 
     monkeypatch.setattr(reg, "fit", fake_fit)
-    monkeypatch.setattr(reg, "initialise", lambda model, image, rng=None, params=None: fake_fit(model, image, None, None))
+    monkeypatch.setattr(reg, "initialise", lambda model, image, rng=None, params=None: fake_fit(model, getattr(image, "image", image), None, None))
     annotated = []
     out = register_dataset(images, np.zeros((8, 3)), [0], lambda t: FakeModel(tuple(t)), annotated.append,
                            RegistrationParams(max_passes=3), np.random.default_rng(0), progress=False)

@@ -34,14 +34,15 @@ Model building and fitting (``fingernail.aam``)::
         # Landmarks carry n_finger/finger_segments themselves (plain arrays need n_finger).
     FitParams(max_iter=7, steps=(1.0, 0.5, 0.25), levels=None, min_level_pixels=50,
               residual_tol=0.0, residual_tol_ref=0.0, min_improvement=0.05,
-              min_step_px=0.3, converged_factor=3.0, max_pixels=6000, crop_margin=0.5)
+              min_step_px=0.3, converged_factor=3.0, max_pixels=6000, crop_margin=0.2)
         # max_pixels: search each level on a lattice of about that many reference pixels
         # (subset.py; None = every pixel, the dissertation); crop_margin: build the pyramid
         # of the image around the initial shape only (None = the whole image)
     fit(model: AAM, image: np.ndarray, init: np.ndarray | Pose,
         params: FitParams = FitParams()) -> FitResult
         # init = initial landmarks (n, 2) (e.g. the previous image's result), or a Pose
-        # applied to the mean shape.
+        # applied to the mean shape; image may be a SearchImage(image), whose pyramid is
+        # built once and reused by every later search on it.
     FitResult(landmarks: (n, 2), pose: Pose, b_s, b_g, c, residual: float,
               iterations: tuple[int, ...],   # accepted iterations per searched level,
                                              # coarsest first
@@ -81,7 +82,7 @@ Model building and fitting (``fingernail.aam``)::
 from fingernail.aam.build import build_aam
 from fingernail.aam.initialisation import InitParams, initialise
 from fingernail.aam.model import AAM, AAMParams, FORMAT_VERSION
-from fingernail.aam.search import FitParams, FitResult, Pose, fit, sample_texture
+from fingernail.aam.search import FitParams, FitResult, Pose, SearchImage, fit, sample_texture
 from fingernail.aam.texture import CHANNELS
-__all__ = ["AAM", "AAMParams", "CHANNELS", "FORMAT_VERSION", "FitParams", "FitResult", "InitParams", "initialise",
+__all__ = ["AAM", "AAMParams", "CHANNELS", "FORMAT_VERSION", "FitParams", "FitResult", "InitParams", "SearchImage", "initialise",
            "Pose", "build_aam", "fit", "sample_texture"]

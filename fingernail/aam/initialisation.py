@@ -17,7 +17,8 @@ import cv2
 import numpy as np
 
 from fingernail.aam.model import AAM
-from fingernail.aam.search import FitParams, FitResult, Pose, _fit, fit, pyramid, search_levels
+from fingernail.aam.search import (FitParams, FitResult, Pose, SearchImage, _fit, fit, pyramid,
+                                   search_levels)
 from fingernail.aam.texture import to_channels
 
 
@@ -188,7 +189,7 @@ def separated_best(poses: np.ndarray, scores: np.ndarray, k: int, sep: float) ->
     return np.array(chosen, int)
 
 
-def initialise(model: AAM, image: np.ndarray, rng: np.random.Generator | None = None,
+def initialise(model: AAM, image: np.ndarray | SearchImage, rng: np.random.Generator | None = None,
                params: InitParams = InitParams()) -> FitResult:
     """Find the finger in a whole image and fit the model there.
 
@@ -197,7 +198,7 @@ def initialise(model: AAM, image: np.ndarray, rng: np.random.Generator | None = 
     model
         A built AAM.
     image
-        The whole image (e.g. the area of interest).
+        The whole image (e.g. the area of interest), or a :class:`SearchImage` of it.
     rng
         Accepted for interface stability; the coarse search is exhaustive and
         deterministic, so it is not used.
@@ -210,7 +211,8 @@ def initialise(model: AAM, image: np.ndarray, rng: np.random.Generator | None = 
         The best refined fit; its ``landmarks`` / ``pose`` start a sequential search.
     """
     level = search_level(model, params)
-    poses, scores = coarse_scores(model, image, level, params, rng)
+    image = image if isinstance(image, SearchImage) else SearchImage(image)   # one pyramid for every search
+    poses, scores = coarse_scores(model, image.image, level, params, rng)
     sep = 0.25 * model.size / np.sqrt(model.n_landmarks)  # ≈ a quarter of the shape radius
     chosen = poses[separated_best(poses, scores, params.candidates, sep)]
     levels = search_levels(model, params.fit_params)

@@ -108,7 +108,7 @@ class FitParams:
     min_step_px: float = 0.3
     converged_factor: float = 3.0
     max_pixels: int | None = 6000
-    crop_margin: float | None = 0.5
+    crop_margin: float | None = 0.2
 
     def __post_init__(self) -> None:
         if self.max_pixels is not None and self.max_pixels < 1:
@@ -159,6 +159,32 @@ def search_pyramid(model: AAM, image: np.ndarray, n_levels: int | None = None
     else:
         img = to_channels(image, model.channel)
     return _pyramid_from(img, model, n_levels)
+
+
+class SearchImage:
+    """An image with its search pyramid, built on first use and kept for every later search
+    on the same image (the automatic initialisation's several refining searches share it).
+
+    Pass it to :func:`fit` or :func:`fingernail.aam.initialise` in place of the array.
+    """
+
+    def __init__(self, image: np.ndarray) -> None:
+        self.image = np.asarray(image)
+        self._pyramids: dict[str, list[np.ndarray]] = {}
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return self.image.shape
+
+    def pyramid(self, model: AAM, n_levels: int) -> list[np.ndarray]:
+        """The first ``n_levels`` levels of :func:`search_pyramid` for ``model``'s channels."""
+        p = self._pyramids.get(model.channel)
+        if p is None:
+            p = self._pyramids[model.channel] = search_pyramid(model, self.image, n_levels)
+        while len(p) < n_levels:
+            d = cv2.pyrDown(p[-1])
+            p.append(d if d.ndim == 3 else d[:, :, None])
+        return p[:n_levels]
 
 
 def shape_from_bs(model: AAM, b_s: np.ndarray) -> np.ndarray:
@@ -472,7 +498,8 @@ def fit(model: AAM, image: np.ndarray, init: np.ndarray | Pose,
     model
         A built :class:`AAM`.
     image
-        ``(H, W, 3)`` RGB (or ``(H, W)`` gray for single-channel models).
+        ``(H, W, 3)`` RGB (or ``(H, W)`` gray for single-channel models), or a
+        :class:`SearchImage` of it (whose pyramid later searches reuse).
     init
         Initial landmarks ``(n, 2)`` (e.g. the previous image's fit), or a :class:`Pose`
         of the mean shape.
@@ -503,15 +530,18 @@ def _fit(model: AAM, image: np.ndarray, init: np.ndarray | Pose, params: FitPara
             raise ValueError(f"init landmarks must be ({model.n_landmarks}, 2), got {lm_init.shape}")
         q, b_s = params_from_landmarks(model, lm_init)
     n_pyr = max(levels) + 1
-    box = None if params.crop_margin is None else \
-        crop_box(lm_init, np.shape(image)[:2], len(model.levels), params.crop_margin)
     shift = np.zeros(4)
-    if box is not None:   # search within the crop; translations in its coordinates
-        x0, y0, x1, y1 = box
-        image = np.asarray(image)[y0:y1, x0:x1]
-        shift[2:] = x0, y0
+    if isinstance(image, SearchImage):   # its pyramid is built once, for the whole image
+        pyr = image.pyramid(model, n_pyr)
+    else:
+        box = None if params.crop_margin is None else \
+            crop_box(lm_init, np.shape(image)[:2], len(model.levels), params.crop_margin)
+        if box is not None:   # search within the crop; translations in its coordinates
+            x0, y0, x1, y1 = box
+            image = np.asarray(image)[y0:y1, x0:x1]
+            shift[2:] = x0, y0
+        pyr = search_pyramid(model, image, n_pyr)
     q = q - shift
-    pyr = search_pyramid(model, image, n_pyr)
     its: list[int] = []
     rel = np.inf
     c = None

@@ -29,6 +29,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from fingernail.aam import AAM, FitParams, FitResult, InitParams, fit, initialise
+from fingernail.aam.search import SearchImage
 from fingernail.registration.training import group_images
 
 START_AUTO = "auto"
@@ -122,7 +123,7 @@ def _fit_image(model: AAM, image: np.ndarray, previous: FitResult | None, typica
         r = fit(model, image, previous.landmarks, params.fit)
         if r.converged and (not np.isfinite(typical) or r.residual <= params.jump_factor * typical):
             return r, START_PREVIOUS
-        a = initialise(model, image, rng=rng, params=InitParams(fit_params=params.fit))
+        a = initialise(model, SearchImage(image), rng=rng, params=InitParams(fit_params=params.fit))
         return (a, START_AUTO) if a.residual < r.residual else (r, START_PREVIOUS)
     return initialise(model, image, rng=rng, params=InitParams(fit_params=params.fit)), START_AUTO
 
