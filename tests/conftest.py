@@ -25,7 +25,7 @@ def pytest_collection_modifyitems(config, items):
     """Run the SLURM tests last: the cluster they start installs SLURM's commands, and from
     then on every Snakemake start waits ≈ 10 s for a controller (the executor plugin asks
     ``scontrol`` at import) unless one is running."""
-    items.sort(key=lambda item: item.get_closest_marker("slurm") is not None)   # stable
+    items.sort(key=lambda item: item.get_closest_marker("slurm") is not None)   # stable (when run in one process)
 
 
 ROWS_PER_TRAJECTORY = 40

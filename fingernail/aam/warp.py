@@ -13,7 +13,6 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 import scipy.sparse as sp
-from scipy.spatial import Delaunay
 
 from fingernail.landmarks.contours import point_in_polygon
 
@@ -25,6 +24,8 @@ def _centroids_inside(points: np.ndarray, tri: np.ndarray, poly: np.ndarray) -> 
 def _region(shape: np.ndarray, ring: np.ndarray) -> np.ndarray:
     """Delaunay triangles of the points ``ring`` (indices, in polygon order) whose
     centroids lie inside that polygon, as indices into ``shape``."""
+    from scipy.spatial import Delaunay   # here, not at import: every workflow job imports the AAM (≈ 0.2 s)
+
     pts = shape[ring]
     tri = Delaunay(pts).simplices
     return ring[tri[_centroids_inside(pts, tri, pts)]]
@@ -46,6 +47,8 @@ def triangulate(shape: np.ndarray, n_finger: int,
     shape = np.asarray(shape, dtype=np.float64)
     n = len(shape)
     nail_idx = np.arange(n_finger, n)
+    from scipy.spatial import Delaunay   # here, not at import: every workflow job imports the AAM (≈ 0.2 s)
+
     tri = Delaunay(shape).simplices
     nail_poly = shape[nail_idx]
     if finger_segments is not None and len(finger_segments) > 1:

@@ -34,7 +34,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import make_smoothing_spline, splev, splprep
 
 from fingernail.vocab import POINT_VARIANTS
 
@@ -147,6 +146,8 @@ def spline_resample(pts: np.ndarray, n: int, closed: bool, smoothing: float = 0.
     ring = np.vstack([pts, pts[:1]]) if closed else pts
     u = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(ring, axis=0).T))])
     k = min(3, len(pts) - 1)
+    from scipy.interpolate import splev, splprep   # here, not at import (≈ 0.15 s per workflow job)
+
     tck, _ = splprep(ring.T, u=u, k=k, s=smoothing, per=int(closed), quiet=1)
     dense = np.column_stack(splev(np.linspace(0.0, u[-1], SPLINE_OVERSAMPLE * n + 1), tck))
     if closed:
@@ -180,6 +181,8 @@ def penalised_resample(pts: np.ndarray, n: int, closed: bool) -> np.ndarray:
     axes = np.linalg.eigh(np.cov((pts - centre).T))[1]
     local = (pts - centre) @ axes
     t = np.linspace(0.0, length, SPLINE_OVERSAMPLE * n + 1)
+    from scipy.interpolate import make_smoothing_spline   # here, not at import (≈ 0.15 s per job)
+
     dense = np.column_stack([make_smoothing_spline(u, local[:, d])(t) for d in (0, 1)])
     dense = dense @ axes.T + centre
     if closed:

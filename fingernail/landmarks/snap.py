@@ -33,7 +33,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 
 @dataclass(frozen=True)
@@ -125,6 +124,8 @@ def snap_contour(image: np.ndarray, points: np.ndarray, closed: bool,
     prof = prof.reshape(len(pts), len(off), -1).astype(np.float64)
     g = np.sqrt((np.gradient(prof, params.step_px, axis=1) ** 2).sum(-1))  # (n, K)
     # pixel-period ripples of a quantised image are not edges: smooth the profile (σ 0.5 px)
+    from scipy.ndimage import gaussian_filter1d   # here, not at import (≈ 0.1 s per workflow job)
+
     g = gaussian_filter1d(g, 0.5 / params.step_px, axis=1, mode="nearest")
     peak = g.max(1, keepdims=True)
     typical = float(np.median(peak))
