@@ -22,10 +22,10 @@ from fingernail.io.session import REGION_ORDER_LENGTH  # noqa: E402
 
 
 def pytest_collection_modifyitems(config, items):
-    """Run the SLURM tests last: the cluster they start installs SLURM's commands, and from
-    then on every Snakemake start waits ≈ 10 s for a controller (the executor plugin asks
-    ``scontrol`` at import) unless one is running."""
-    items.sort(key=lambda item: item.get_closest_marker("slurm") is not None)   # stable (when run in one process)
+    """Run the SLURM tests last in their process: the cluster they start installs SLURM's
+    commands, and while they exist without a controller every Snakemake start waits ≈ 10 s
+    (the executor plugin asks ``scontrol`` at import); the test removes what it installed."""
+    items.sort(key=lambda item: item.get_closest_marker("slurm") is not None)   # stable
 
 
 ROWS_PER_TRAJECTORY = 40

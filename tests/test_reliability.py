@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -163,15 +164,25 @@ SLURM_PROFILE = REPO / "profiles" / "slurm"
 SLURM_POLLING = ("--slurm-init-seconds-before-status-checks", "1", "--seconds-between-status-checks", "1")
 
 
+SLURM_PACKAGES = ("slurm-wlm", "slurm-client", "slurmctld", "slurmd", "munge")
+
+
 @pytest.fixture(scope="module")
 def slurm_cluster():
     """A single-node SLURM cluster on this machine, started (and installed if need be) by the
-    project's own script, stopped afterwards."""
+    project's own script, stopped afterwards. Packages the script installed are removed again:
+    with SLURM's commands present but no controller, every Snakemake start waits ≈ 10 s, and the
+    suite's other process goes on starting Snakemake."""
+    installed_before = shutil.which("sbatch") is not None
     start = subprocess.run(["bash", str(REPO / "scripts" / "slurm" / "start_cluster.sh")], capture_output=True,
                            text=True, timeout=900)
     assert start.returncode == 0, start.stdout + start.stderr
     yield start.stdout.strip().splitlines()[-1]
     subprocess.run(["bash", str(REPO / "scripts" / "slurm" / "stop_cluster.sh")], capture_output=True, timeout=120)
+    if not installed_before:
+        sudo = [] if os.geteuid() == 0 else ["sudo"]
+        subprocess.run([*sudo, "apt-get", "remove", "-y", "-qq", *SLURM_PACKAGES], capture_output=True, timeout=300,
+                       env={**os.environ, "DEBIAN_FRONTEND": "noninteractive"})
 
 
 @pytest.mark.slow
