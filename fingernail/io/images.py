@@ -42,7 +42,8 @@ def read_image(path: str | os.PathLike[str]) -> np.ndarray:
     """Read an RGB PNG exactly as stored (8- or 16-bit); raise DataError if unreadable.
 
     The PNGs this project writes (:func:`png_bytes`) are decoded by :func:`decode_own_png`
-    (about twice as fast as OpenCV's reader); any other PNG by OpenCV.
+    (about 25 % faster than OpenCV's reader: 5.1 against 6.9 ms for a 440×592 frame, most of
+    it the inflate); any other PNG by OpenCV.
     """
     p = Path(path)
     if not p.is_file():
