@@ -150,6 +150,12 @@ def get_session_images(wildcards):
     return raw("images").format(**wildcards)
 
 
+def get_decoded_images(wildcards):
+    """``{"decoded": …}``, the data set's images decoded once (rule decode_images), when
+    ``analysis.decode_once`` is on; else nothing (each job decodes the PNGs itself)."""
+    return {"decoded": res("decoded").format(**wildcards)} if config["analysis"]["decode_once"] else {}
+
+
 def get_truth_dir(wildcards):
     """The session's truth directory when it has (or will have) one, else ''."""
     d = truth("").rstrip("/").format(**wildcards)
@@ -200,7 +206,7 @@ def get_regerror_inputs(wildcards):
     if vocab.is_variant(wildcards.variant) and wildcards.variant != STANDARD_MODEL:
         files.update(standard_registration=res(f"registration/{STANDARD_MODEL}.parquet").format(**wildcards),
                      session=get_session_json(wildcards), images=get_session_images(wildcards),
-                     aam=res("aam/{variant}.npz").format(**wildcards))
+                     aam=res("aam/{variant}.npz").format(**wildcards), **get_decoded_images(wildcards))
     return files
 
 
@@ -217,7 +223,7 @@ def get_validation_inputs(wildcards):
     if features == "fixed_crop":
         frame = vocab.frame_variant(wildcards.variant)
         files.update(images=get_session_images(wildcards), forces=res("forces.parquet").format(**wildcards),
-                     landmarks=res(f"landmarks/{frame}.parquet").format(**wildcards))
+                     landmarks=res(f"landmarks/{frame}.parquet").format(**wildcards), **get_decoded_images(wildcards))
     return files
 
 

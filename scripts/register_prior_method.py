@@ -7,4 +7,4 @@ sm = snakemake  # noqa: F821 (snakemake is injected by Snakemake)
 with rule_logging(sm.log[0]):
     register_by_prior_method(sm.wildcards.method, sm.input.session, sm.input.forces, sm.input.landmarks,
                              sm.output.registration, sm.params.seed, sm.params.settings,
-                             frame_tolerance_px=sm.params.frame_tolerance_px)
+                             frame_tolerance_px=sm.params.frame_tolerance_px, decoded_dir=sm.input.get("decoded"))

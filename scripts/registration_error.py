@@ -10,4 +10,4 @@ with rule_logging(sm.log[0]):
                                **sm.params.kernel, registration=sm.wildcards.variant,
                                standard_registration_path=i.get("standard_registration"),
                                session_dir=i.get("session"), aam_path=i.get("aam"),
-                               interpolation=sm.params.interpolation)
+                               interpolation=sm.params.interpolation, decoded_dir=i.get("decoded"))

@@ -9,4 +9,5 @@ with rule_logging(sm.log[0]):
     validate_model(sm.wildcards.model, sm.wildcards.variant, i.textures, sm.output.validation, sm.output.model,
                    sm.params.seed, sm.params.session, registration_path=i.get("registration"),
                    session_dir=i.get("session"), forces_path=i.get("forces"), landmarks_path=i.get("landmarks"),
-                   aam_path=i.get("aam"), settings=sm.params.settings, **sm.params.validation)
+                   aam_path=i.get("aam"), settings=sm.params.settings, decoded_dir=i.get("decoded"),
+                   **sm.params.validation)

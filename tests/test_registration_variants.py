@@ -14,7 +14,7 @@ from fingernail.io import DataError
 from fingernail.registration.convert import convert_landmarks, oracle_landmarks
 from fingernail.registration.error import landmark_error_vs_truth
 from fingernail.registration.prior import (PriorParams, PriorRegistration, apply_matrix, blob_pose, finger_mask,
-                                           register_prior, similarity_between, template_index)
+                                           gray_255, register_prior, similarity_between, template_index)
 from fingernail.study.registrations import (oracle_gap, registration_group, registration_label, registration_order,
                                             registration_row, registrations_table)
 
@@ -75,6 +75,42 @@ def test_blob_pose_similarity_recovers_a_known_motion(scale, theta, tx, ty):
     est = similarity_between(t, blob_pose(moved, t.angle_rad))
     pts = np.array([[150.0, 80.0], [170.0, 160.0], [160.0, 120.0]])
     np.testing.assert_allclose(apply_matrix(est, pts), apply_matrix(m, pts), atol=1.0)
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2 ** 31 - 1), bits=st.sampled_from([8, 16]))
+def test_gray_255_is_the_channel_mean_on_the_8_bit_scale(seed, bits):
+    rng = np.random.default_rng(seed)
+    top = 2 ** bits - 1
+    img = rng.integers(0, top + 1, (37, 23, 3)).astype(np.uint8 if bits == 8 else np.uint16)
+    expected = img.astype(np.float64).mean(axis=2) * 255.0 / top
+    g = gray_255(img, float(top))
+    assert g.dtype == np.float32 and g.shape == (37, 23)
+    np.testing.assert_allclose(g, expected, rtol=1e-6, atol=1e-5)
+    if bits == 8:   # integer means are exact: the Otsu threshold sees the same 8-bit levels
+        whole = img.astype(np.int64).sum(axis=2) % 3 == 0
+        np.testing.assert_array_equal(g[whole], expected[whole])
+
+
+@settings(max_examples=20, deadline=None)
+@given(cx=st.floats(40, 80), cy=st.floats(40, 80), a=st.integers(5, 30), b=st.integers(3, 30),
+       angle=st.floats(0, 180))
+def test_blob_pose_equals_the_pixel_coordinates_mean_and_covariance(cx, cy, a, b, angle):
+    mask = np.zeros((120, 120), np.uint8)
+    cv2.ellipse(mask, (int(cx), int(cy)), (a, b), angle, 0, 360, 1, -1)
+    ys, xs = np.nonzero(mask)
+    pts = np.column_stack([xs, ys]).astype(np.float64)
+    evals = np.linalg.eigvalsh(np.cov(pts.T))
+    pose = blob_pose(mask > 0)
+    np.testing.assert_allclose(pose.centroid, pts.mean(axis=0), atol=1e-9)
+    np.testing.assert_allclose(pose.width_px, np.sqrt(evals[0]), rtol=1e-9)
+
+
+def test_blob_pose_of_a_tiny_mask_fails_readably():
+    mask = np.zeros((10, 10), bool)
+    mask[3, 3:5] = True
+    with pytest.raises(ValueError, match="fewer than 3 pixels"):
+        blob_pose(mask)
 
 
 def test_finger_mask_keeps_the_largest_component_and_fails_readably():

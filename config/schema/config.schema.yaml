@@ -239,6 +239,9 @@ properties:
       simulated_annotator:
         type: boolean
         default: true
+      decode_once:
+        type: boolean
+        default: true
       smoothing:
         type: object
         additionalProperties: false

@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 
 from fingernail.aam.model import AAM
-from fingernail.aam.search import (FitParams, FitResult, Pose, SearchImage, _fit, fit, pyramid,
+from fingernail.aam.search import (FitParams, FitResult, Pose, SearchImage, _fit, fit, halve, pyramid,
                                    search_levels)
 from fingernail.aam.texture import to_channels
 
@@ -90,9 +90,7 @@ def _template(model: AAM, level: int) -> tuple[np.ndarray, np.ndarray, np.ndarra
     msk = model.texture_image(np.ones(len(lv.texture.mean)), lt).astype(np.float32)
     offset = lv.frame.shape[0] - model.mean_shape[0] * 0.5 ** lt  # frame px = model·sc + offset
     for _ in range(level - lt):
-        tex, msk = cv2.pyrDown(tex), cv2.pyrDown(msk)
-        tex = tex if tex.ndim == 3 else tex[:, :, None]
-        msk = msk if msk.ndim == 3 else msk[:, :, None]
+        tex, msk = halve(tex), halve(msk)
         offset = offset / 2.0            # pyrDown's pixel i is the finer level's 2i
     return tex, (msk > 0.999).astype(np.float32), offset
 
@@ -103,7 +101,7 @@ def _placements(model: AAM, level: int, params: InitParams) -> list[tuple]:
     scale (the model origin at ``−lo`` in the template). They depend on the model alone, so
     they are drawn once per model, level and set of rotations and scales."""
     key = (level, tuple(params.rotations), tuple(params.scales))
-    cache = model.__dict__.setdefault("_init_templates", {})
+    cache = model.cache.setdefault("init_templates", {})
     if key in cache:
         return cache[key]
     tex, msk, offset = _template(model, level)

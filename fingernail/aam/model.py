@@ -88,6 +88,9 @@ class Level:
     appearance: PCAModel      # PCA of c = [r b_s; b_g]
     regression: np.ndarray    # (k_c + 4, m·C): correction = regression @ residual
     residual_ref: float       # median leave-one-out relative residual of training images
+    # search-time data derived from the fields above, made when first needed and never saved
+    # (the level on a pixel lattice by step: fingernail.aam.subset.subset_level)
+    cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         # float32 copies for the search's inner loop in its "internal" layout: pixel-major
@@ -139,6 +142,9 @@ class AAM:
     shape: PCAModel
     size: float
     levels: list[Level] = field(default_factory=list)
+    # search-time data derived from the model, made when first needed and never saved
+    # (the coarse search's templates: fingernail.aam.initialisation._placements)
+    cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def n_landmarks(self) -> int:

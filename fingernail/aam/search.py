@@ -139,12 +139,18 @@ def pyramid(model: AAM, image: np.ndarray, n_levels: int | None = None) -> list[
     return _pyramid_from(to_channels(image, model.channel), model, n_levels)
 
 
+def halve(img: np.ndarray) -> np.ndarray:
+    """One Gaussian pyramid step, ``(H, W, C)`` kept ``(⌈H/2⌉, ⌈W/2⌉, C)`` (OpenCV drops a
+    single channel axis)."""
+    d = cv2.pyrDown(img)
+    return d if d.ndim == 3 else d[:, :, None]
+
+
 def _pyramid_from(img: np.ndarray, model: AAM, n_levels: int | None) -> list[np.ndarray]:
     n = len(model.levels) if n_levels is None else n_levels
     out = [img]
     for _ in range(1, n):
-        d = cv2.pyrDown(out[-1])
-        out.append(d if d.ndim == 3 else d[:, :, None])
+        out.append(halve(out[-1]))
     return out
 
 
@@ -182,8 +188,7 @@ class SearchImage:
         if p is None:
             p = self._pyramids[model.channel] = search_pyramid(model, self.image, n_levels)
         while len(p) < n_levels:
-            d = cv2.pyrDown(p[-1])
-            p.append(d if d.ndim == 3 else d[:, :, None])
+            p.append(halve(p[-1]))
         return p[:n_levels]
 
 

@@ -68,7 +68,7 @@ def subset_level(lv: Level, k: int) -> Level:
     Computed once per level and step and kept on the level."""
     if k <= 1:
         return lv
-    cache = lv.__dict__.setdefault("_subsets", {})
+    cache = lv.cache.setdefault("subsets", {})
     if k not in cache:
         cache[k] = _make_subset(lv, k)
     return cache[k]

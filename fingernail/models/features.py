@@ -9,7 +9,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from fingernail.io import read_images, read_session
+from fingernail.io import read_session
+from fingernail.io.decoded import image_reader
 from fingernail.io.forces import read_forces
 from fingernail.landmarks.table import landmark_points
 from fingernail.models.fixed_crop import block_factor, crop_pixels, fixed_crop_box
@@ -90,12 +91,13 @@ class Features:
 def load_features(spec: "ModelSpec", variant: str, textures_path: str, *, registration_path: str | None = None,
                   session_dir: str | None = None, forces_path: str | None = None,
                   landmarks_path: str | None = None, aam_path: str | None = None,
-                  textures: dict[str, np.ndarray] | None = None) -> Features:
+                  textures: dict[str, np.ndarray] | None = None, decoded_dir: str | None = None) -> Features:
     """The features of ``spec`` for one data set and variant, from the workflow's artefacts.
 
     ``registered`` and ``aam_parameters`` rows follow the textures' image order;
     ``fixed_crop`` rows the forces table's. Missing inputs raise ValueError naming them.
-    ``textures`` is the already loaded textures artefact, if the caller has it.
+    ``textures`` is the already loaded textures artefact, if the caller has it; ``decoded_dir``
+    the session's images decoded once (:mod:`fingernail.io.decoded`), for fixed crops.
     """
     needs = {"aam_parameters": {"registration_path": registration_path},
              "fixed_crop": {"session_dir": session_dir, "forces_path": forces_path,
@@ -141,7 +143,7 @@ def load_features(spec: "ModelSpec", variant: str, textures_path: str, *, regist
         lms = np.concatenate(landmark_points(pd.read_parquet(landmarks_path)))
         w, h = session.image_size
         box = fixed_crop_box(lms, (h, w, 3))
-        x = fixed_crop_features(lambda ks: read_images(session, ks), numbers, session.image_size, lms,
+        x = fixed_crop_features(image_reader(session, decoded_dir), numbers, session.image_size, lms,
                                 int(tex["n_pixels"]), spec.channel)
         meta.update(channel=spec.channel, crop_box=np.array([box.x0, box.y0, box.x1, box.y1]),
                     crop_block=block_factor(box, int(tex["n_pixels"])),

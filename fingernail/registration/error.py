@@ -27,7 +27,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 from scipy import sparse
-from scipy.spatial import cKDTree
 
 from fingernail.io.errors import DataError
 
@@ -95,6 +94,8 @@ def kernel_weights(forces: np.ndarray, kernel_width_N: float = KERNEL_WIDTH_N,
         raise ValueError("forces contain non-finite values")
     if not (kernel_width_N > 0 and cutoff_N >= 0):
         raise ValueError(f"need K > 0 and d_c >= 0, got K={kernel_width_N}, d_c={cutoff_N}")
+    from scipy.spatial import cKDTree   # here: importing it costs every workflow job ≈ 0.15 s
+
     n = f.shape[0]
     pairs = cKDTree(f).query_pairs(r=cutoff_N, output_type="ndarray")  # i < j, d <= r
     if pairs.size:

@@ -112,8 +112,10 @@ IDENTITY = np.hstack([np.eye(2), np.zeros((2, 1))])
 def gray_255(image: np.ndarray, full_scale: float = 255.0) -> np.ndarray:
     """The image's channel mean as float32 on the 0–255 scale (8- or 16-bit input)."""
     img = np.asarray(image)
-    g = img[:, :, :3].mean(axis=2) if img.ndim == 3 else img
-    return (g * (255.0 / float(full_scale))).astype(np.float32)
+    if img.ndim == 3:   # exact integer sums in float32 (one pass), then one division
+        s = cv2.transform(img[:, :, :3].astype(np.float32), np.ones((1, 3)))
+        return s / np.float32(3.0 * float(full_scale) / 255.0)
+    return (img * (255.0 / float(full_scale))).astype(np.float32)
 
 
 def smoothed(gray: np.ndarray, sigma_px: float) -> np.ndarray:
@@ -152,12 +154,13 @@ def blob_pose(mask: np.ndarray, reference_angle_rad: float | None = None) -> Blo
     The major axis has two directions; the one nearer ``reference_angle_rad`` is taken (a
     finger cannot turn round between frames), else the one pointing to +y.
     """
-    ys, xs = np.nonzero(mask)
-    if xs.size < 3:
+    m = cv2.moments(np.asarray(mask, np.uint8), binaryImage=True)   # one pass, in float64
+    n = m["m00"]
+    if n < 3:
         raise ValueError("mask has fewer than 3 pixels")
-    pts = np.column_stack([xs, ys]).astype(np.float64)
-    c = pts.mean(axis=0)
-    evals, evecs = np.linalg.eigh(np.cov((pts - c).T))
+    c = np.array([m["m10"], m["m01"]]) / n
+    cov = np.array([[m["mu20"], m["mu11"]], [m["mu11"], m["mu02"]]]) / (n - 1)   # np.cov's n − 1
+    evals, evecs = np.linalg.eigh(cov)
     major = evecs[:, 1]
     angle = float(np.arctan2(major[1], major[0]))
     ref = np.pi / 2 if reference_angle_rad is None else reference_angle_rad

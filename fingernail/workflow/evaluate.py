@@ -17,6 +17,7 @@ from fingernail.evaluation.reduction import fraction_label, reduced_subsets
 from fingernail.evaluation.timing import median_ci, time_each, time_predictions
 from fingernail.evaluation.validation import dataset_splits, validate
 from fingernail.io import DataError, read_images, read_session
+from fingernail.io.decoded import image_reader
 from fingernail.io.atomic import write_parquet
 from fingernail.landmarks.table import landmark_points
 from fingernail.models import get_model, load_fitted_model
@@ -32,13 +33,14 @@ log = logging.getLogger("fingernail")
 
 
 def standard_way_textures(registration: str, standard_registration_path: str, session_dir: str, aam_path: str,
-                          interpolation: str = "linear", images: np.ndarray | None = None
-                          ) -> tuple[np.ndarray, np.ndarray]:
+                          interpolation: str = "linear", images: np.ndarray | None = None,
+                          decoded_dir: str | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The dissertation's registration error input for a variant (§3.6.1–3.6.3): the
     standard model's registered contours converted into the variant's frame (re-smoothed to
     its point set, or as they are when the points agree) and the images sampled there in the
     variant's channel. Returns the textures and the image numbers (``images``, in that order,
-    if given: the variant's registered images)."""
+    if given: the variant's registered images). Images from ``decoded_dir`` when given, else
+    the PNGs."""
     v = Variant.parse(registration)
     reg = pd.read_parquet(standard_registration_path, columns=["image", "landmarks", "n_finger"])
     if images is not None:
@@ -58,7 +60,7 @@ def standard_way_textures(registration: str, standard_registration_path: str, se
                         ", ".join(str(k) for k in np.asarray(numbers)[~ok][:20]))
     model = AAM.load(aam_path)
     session = read_session(session_dir)
-    return sample_textures(model, lambda ks: read_images(session, ks), numbers, lm, channel=v.channel), \
+    return sample_textures(model, image_reader(session, decoded_dir), numbers, lm, channel=v.channel), \
         np.asarray(numbers)
 
 
@@ -66,7 +68,7 @@ def compute_registration_error(textures_path: str, registration_path: str, out_p
                                kernel_width_N: float = 0.25, cutoff_N: float = 0.5, *,
                                registration: str | None = None, standard_registration_path: str | None = None,
                                session_dir: str | None = None, aam_path: str | None = None,
-                               interpolation: str = "linear") -> dict[str, Any]:
+                               interpolation: str = "linear", decoded_dir: str | None = None) -> dict[str, Any]:
     """Rule registration_error (eqs 3.8–3.9), plus landmark error vs truth when simulated.
 
     ``regerror_rms`` is the registration's own kernel error, on its registered textures in the
@@ -75,7 +77,7 @@ def compute_registration_error(textures_path: str, registration_path: str, out_p
     ``aam_path``, ``regerror_standard_rms`` is the error as the dissertation computes it
     (:func:`standard_way_textures`). The summary also counts failed (``converged = False``)
     images and, for simulated sessions, gives the landmark error's median, 90th percentile
-    and maximum.
+    and maximum. ``decoded_dir``: the images decoded once, for the standard way (else the PNGs).
     """
     tex = load_textures(textures_path)
     channel = registration_channel(registration) if registration else str(tex["channel"])
@@ -99,7 +101,7 @@ def compute_registration_error(textures_path: str, registration_path: str, out_p
         if not (session_dir and aam_path and registration):
             raise ValueError("the standard-way registration error needs registration, session_dir and aam_path")
         xs, numbers = standard_way_textures(registration, standard_registration_path, session_dir, aam_path,
-                                            interpolation, images=tex["image"])
+                                            interpolation, images=tex["image"], decoded_dir=decoded_dir)
         if not np.array_equal(numbers, tex["image"]):
             raise DataError(standard_registration_path, f"images differ from those of {textures_path}")
         std = registration_error(xs.astype(np.float32), tex["forces"], kernel_width_N=kernel_width_N,
@@ -146,7 +148,7 @@ def validate_model(model: str, variant: str, textures_path: str, out_path: str, 
                    landmarks_path: str | None = None, aam_path: str | None = None, n_splits: int = 100,
                    validation_fraction: float = 0.25,
                    variance_kept: float = 0.99, settings: Mapping[str, Mapping[str, Any]] | None = None,
-                   progress: bool = True) -> dict[str, Any]:
+                   progress: bool = True, decoded_dir: str | None = None) -> dict[str, Any]:
     """Rule validate_model: ``model`` over repeated random splits (§4.5.1.2), and fitted on all images.
 
     Every model of a data set is validated on the same splits (:func:`dataset_splits`, seeded
@@ -159,7 +161,7 @@ def validate_model(model: str, variant: str, textures_path: str, out_path: str, 
     spec = get_model(model)
     feats = load_features(spec, variant, textures_path, registration_path=registration_path,
                           session_dir=session_dir, forces_path=forces_path, landmarks_path=landmarks_path,
-                          aam_path=aam_path)
+                          aam_path=aam_path, decoded_dir=decoded_dir)
     make = functools.partial(spec.make, **model_settings(model, variance_kept, settings, feats.meta))
     splits = dataset_splits(study_seed, session_id, len(feats.x), n_splits, validation_fraction)
     m = make()

@@ -16,7 +16,7 @@ from tqdm import tqdm
 
 from fingernail.aam import AAM, FitParams, build_aam
 from fingernail.io import DataError, Session, read_images, read_session
-from fingernail.io.images import PrefetchedImages
+from fingernail.io.decoded import image_reader, image_sequence
 from fingernail.io.atomic import write_parquet
 from fingernail.io.forces import read_forces
 from fingernail.landmarks.sources import (AnnotationSource, AnnotationsNeeded, read_used_annotations,
@@ -144,67 +144,58 @@ def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam
                     allow_simulated: bool, max_passes: int = 3, jump_factor: float = 1.5,
                     frame_tolerance_px: float = 1.0, group_method: str = "all", interpolation: str = "linear",
                     snap_radius_px: float = 0.0, progress: bool = True,
-                    max_search_pixels: int | None = FitParams().max_pixels) -> pd.DataFrame:
+                    max_search_pixels: int | None = FitParams().max_pixels,
+                    decoded_dir: str | None = None) -> pd.DataFrame:
     """Rule register: every image in capture order, with the refinement loop of §3.4.6.
 
     ``max_search_pixels``: each pyramid level is searched on a lattice of about that many
-    reference pixels (:attr:`fingernail.aam.FitParams.max_pixels`; None = every pixel)."""
+    reference pixels (:attr:`fingernail.aam.FitParams.max_pixels`; None = every pixel).
+    ``decoded_dir``: the images decoded once (:mod:`fingernail.io.decoded`), else the PNGs."""
     session = read_session(session_dir)
     v = Variant.parse(variant)
     forces = read_forces(forces_path)
     numbers = forces["image"].astype(int).tolist()
-    images = PrefetchedImages(session, numbers)   # the search starts on the first image decoded
-    try:
-        return _register(session, session_dir, v, forces, numbers, images, landmarks_path, aam_path,
-                         truth_dir, forces_path, out_path, variant, study_seed, allow_simulated, RegistrationParams(
-                             max_passes=max_passes, jump_factor=jump_factor, frame_tolerance_px=frame_tolerance_px,
-                             group_method=group_method, fit=FitParams(max_pixels=max_search_pixels)), interpolation, snap_radius_px, progress)
-    finally:
-        images.close()
+    params = RegistrationParams(max_passes=max_passes, jump_factor=jump_factor,
+                                frame_tolerance_px=frame_tolerance_px, group_method=group_method,
+                                fit=FitParams(max_pixels=max_search_pixels))
+    # from PNGs, the search starts on the first image decoded; the rest decode while it runs
+    with image_sequence(session, numbers, decoded_dir) as images:
+        landmarks = pd.read_parquet(landmarks_path)
+        index_of = {k: i for i, k in enumerate(numbers)}
+        initial = AAM.load(aam_path)
+        src = AnnotationSource.for_session(session_dir, truth_dir, allow_simulated, study_seed)
+        extra: list[pd.DataFrame] = []
+        by_number = _ImagesByNumber(images, index_of)
 
+        def annotate(index: int) -> None:
+            a, source = src.get(numbers[index])
+            log.info("refinement: image %s annotated (%s) and added to the training set", a.image, source)
+            extra.append(smooth_landmarks_table({numbers[index]: a}, v.points, interpolation,
+                                                {numbers[index]: images[index]}, snap_radius_px))
 
-def _register(session: Session, session_dir: str, v: Variant, forces: pd.DataFrame, numbers: list[int],
-              images: PrefetchedImages, landmarks_path: str, aam_path: str, truth_dir: str | None,
-              forces_path: str, out_path: str, variant: str,
-              study_seed: int, allow_simulated: bool, params: RegistrationParams, interpolation: str,
-              snap_radius_px: float, progress: bool) -> pd.DataFrame:
-    """The body of :func:`register_images`, on images still being decoded."""
-    landmarks = pd.read_parquet(landmarks_path)
-    index_of = {k: i for i, k in enumerate(numbers)}
-    initial = AAM.load(aam_path)
-    src = AnnotationSource.for_session(session_dir, truth_dir, allow_simulated, study_seed)
-    extra: list[pd.DataFrame] = []
-    by_number = _ImagesByNumber(images, index_of)
+        def build(train: list[int]) -> AAM:
+            if not extra:
+                return initial
+            return _build(session, pd.concat([landmarks, *extra], ignore_index=True), v.channel, by_number)
 
-    def annotate(index: int) -> None:
-        a, source = src.get(numbers[index])
-        log.info("refinement: image %s annotated (%s) and added to the training set", a.image, source)
-        extra.append(smooth_landmarks_table({numbers[index]: a}, v.points, interpolation,
-                                            {numbers[index]: images[index]}, snap_radius_px))
-
-    def build(train: list[int]) -> AAM:
-        if not extra:
-            return initial
-        return _build(session, pd.concat([landmarks, *extra], ignore_index=True), v.channel, by_number)
-
-    training = [index_of[int(k)] for k in landmarks["image"]]
-    rng = derive_rng(study_seed, str(session.id), "register", variant)
-    with recording_needed(Path(forces_path).parent, f"register_images ({variant}, refinement §3.4.6)"):
-        result = register_dataset(images, forces[list(FORCE_COLUMNS)].to_numpy(), training, build, annotate,
-                                  params, rng, progress=progress, where=f"{session.id} {variant}",
-                                  names=[session.image_path(k).name for k in numbers],
-                                  annotatable=lambda i: src.in_view(numbers[i]))
-    table = result.to_frame(numbers)
-    table.insert(1, "n_finger", result.model.n_finger)
-    if result.added:
-        log.info("%d image(s) joined the training set during refinement: %s", len(result.added),
-                 ", ".join(session.image_path(numbers[i]).name for i in sorted(result.added)))
-    log.info("%s %s: %d images registered in %d pass(es); %d from automatic initialisation",
-             session.id, variant, len(table) - len(result.set_aside), int(table["registration_pass"].max()),
-             int((table["start"] == "auto").sum()))
-    log_set_aside(table, f"{session.id} {variant}")
-    write_parquet(out_path, table)
-    return table
+        training = [index_of[int(k)] for k in landmarks["image"]]
+        rng = derive_rng(study_seed, str(session.id), "register", variant)
+        with recording_needed(Path(forces_path).parent, f"register_images ({variant}, refinement §3.4.6)"):
+            result = register_dataset(images, forces[list(FORCE_COLUMNS)].to_numpy(), training, build, annotate,
+                                      params, rng, progress=progress, where=f"{session.id} {variant}",
+                                      names=[session.image_path(k).name for k in numbers],
+                                      annotatable=lambda i: src.in_view(numbers[i]))
+        table = result.to_frame(numbers)
+        table.insert(1, "n_finger", result.model.n_finger)
+        if result.added:
+            log.info("%d image(s) joined the training set during refinement: %s", len(result.added),
+                     ", ".join(session.image_path(numbers[i]).name for i in sorted(result.added)))
+        log.info("%s %s: %d images registered in %d pass(es); %d from automatic initialisation",
+                 session.id, variant, len(table) - len(result.set_aside), int(table["registration_pass"].max()),
+                 int((table["start"] == "auto").sum()))
+        log_set_aside(table, f"{session.id} {variant}")
+        write_parquet(out_path, table)
+        return table
 
 
 class _ImagesByNumber(Mapping):
@@ -277,11 +268,13 @@ def method_table(numbers: Sequence[int], landmarks: np.ndarray, n_finger: int, m
 
 def register_by_prior_method(method: str, session_dir: str, forces_path: str, landmarks_path: str,
                              out_path: str, study_seed: int, params: Mapping | None = None,
-                             progress: bool = True, frame_tolerance_px: float = 1.0) -> pd.DataFrame:
+                             progress: bool = True, frame_tolerance_px: float = 1.0,
+                             decoded_dir: str | None = None) -> pd.DataFrame:
     """Rule register_prior_method (§3.2.1): every image by a method from before the AAM.
 
     The template is the annotated training image nearest zero force; its standard
     landmarks (``landmarks_path``) are carried to every image by the method's similarity.
+    Images from ``decoded_dir`` (:mod:`fingernail.io.decoded`) when given, else the PNGs.
     """
     session = read_session(session_dir)
     forces = read_forces(forces_path)
@@ -293,10 +286,11 @@ def register_by_prior_method(method: str, session_dir: str, forces_path: str, la
     template_lm = landmark_points(landmarks)[annotated.index(numbers[t])]
     full_scale = float(2 ** session.bits - 1)
     seeds = derive_rng(study_seed, str(session.id), "register", method).integers(0, 2 ** 31 - 1, len(numbers))
-    chunks = (read_images(session, numbers[c:c + 64]) for c in range(0, len(numbers), 64))
+    read = image_reader(session, decoded_dir)
+    chunks = (read(numbers[c:c + 64]) for c in range(0, len(numbers), 64))
     with tqdm(total=len(numbers), desc=f"register {method}", unit="img", disable=not progress,
               mininterval=1.0) as bar:
-        fits = register_prior(method, chunks, read_images(session, [numbers[t]])[0], template_lm, seeds,
+        fits = register_prior(method, chunks, read([numbers[t]])[0], template_lm, seeds,
                               PriorParams(**(params or {})), full_scale, progress=bar.update)
     lm = np.stack(landmark_points(fits, "landmarks"))
     table = method_table(numbers, lm, int(landmarks["n_finger"].iloc[0]), method, fits["converged"].to_numpy(),
@@ -355,9 +349,10 @@ def register_oracle(forces_path: str, truth_dir: str, out_path: str, points: str
 
 
 def extract_textures(session_dir: str, registration_path: str, aam_path: str, forces_path: str,
-                     out_path: str, registration: str | None = None) -> None:
+                     out_path: str, registration: str | None = None, decoded_dir: str | None = None) -> None:
     """Rule extract_textures: registered RGB pixels (images × pixels per channel) + forces, in
-    the frame (mean shape, triangulation) of ``aam_path``, the registration's frame AAM."""
+    the frame (mean shape, triangulation) of ``aam_path``, the registration's frame AAM.
+    Images from ``decoded_dir`` (:mod:`fingernail.io.decoded`) when given, else the PNGs."""
     session = read_session(session_dir)
     model = AAM.load(aam_path)
     reg = pd.read_parquet(registration_path)
@@ -373,7 +368,7 @@ def extract_textures(session_dir: str, registration_path: str, aam_path: str, fo
         want = f" ({frame_variant(registration)} frame)" if registration else ""
         raise DataError(registration_path, f"{landmarks.shape[1]} landmarks per image, but the frame AAM "
                         f"{aam_path}{want} has {model.n_landmarks}")
-    x = sample_textures(model, lambda ks: read_images(session, ks), numbers, landmarks)
+    x = sample_textures(model, image_reader(session, decoded_dir), numbers, landmarks)
     write_textures(out_path, x, numbers, forces[list(FORCE_COLUMNS)].to_numpy(np.float64), model)
     log.info("%s: RGB textures of %d images, %d pixels each, written to %s", session.id, len(numbers), x.shape[1],
              out_path)
