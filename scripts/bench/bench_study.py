@@ -9,9 +9,11 @@ time, the slowest job and the largest peak memory (``max_rss``). Then the size o
     python scripts/bench/bench_study.py RUN_DIR
     python scripts/bench/bench_study.py RUN_DIR --estimate config/paper.yaml
 
-``--estimate CONFIG`` also prices another configuration from this run: the jobs per rule of
-CONFIG's dry run (``snakemake -n``) × this run's mean time per job of that rule, summed and
-divided by ``--cores``. Rules this run did not benchmark are named; rules without a
+``--estimate CONFIG`` also prices another configuration from this run: every job of CONFIG's
+dry run (``snakemake -n``) at this run's mean time of the same kind of job (its benchmark file
+without the data set: ``validate_model/…_lsm_75_rgb``, the LSM on the standard registration,
+is priced by LSM jobs, not by the rule's mean over its models), or of its rule when this run
+has no job of that kind; summed and divided by ``--cores``. Rules this run did not benchmark are named; rules without a
 ``benchmark:`` directive (small ones) are not counted. The per-job cost carries over as
 measured: a configuration with larger frames or more images per data set costs more.
 
@@ -23,6 +25,7 @@ time; rules without a benchmark are not counted).
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from collections import defaultdict
 from pathlib import Path
@@ -70,39 +73,46 @@ def folder_mb(path: Path) -> float:
     return sum(f.stat().st_size for f in path.rglob("*") if f.is_file()) / 1e6 if path.is_dir() else 0.0
 
 
-def dry_run_jobs(config: Path) -> pd.Series:
-    """Jobs per rule of ``config``'s study from clean (``snakemake -n`` in an empty directory)."""
-    import re
+def job_kind(rule: str, job: str) -> str:
+    """``rule/suffix`` of a benchmark file ``{subject}/{finger}_{led}{suffix}.tsv`` (the kind of
+    job, whatever the data set), or ``rule/job`` for a study-level file."""
+    m = re.match(r"^[^/]+/[^_/]+_[^_/]+(.*)\.tsv$", job)
+    return f"{rule}/{m.group(1)}" if m else f"{rule}/{job}"
+
+
+def dry_run_jobs(config: Path) -> pd.DataFrame:
+    """Every benchmarked job of ``config``'s study from clean (``snakemake -n`` in an empty
+    directory): ``rule`` (the benchmark's directory) and ``kind`` (:func:`job_kind`)."""
     import subprocess
     import tempfile
 
     repo = Path(__file__).resolve().parents[2]
     with tempfile.TemporaryDirectory() as empty:
         r = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(repo / "Snakefile"), "-d", empty,
-                            "--configfile", str(config.resolve()), "-n", "--quiet", "rules"],
+                            "--configfile", str(config.resolve()), "-n"],
                            capture_output=True, text=True)
     if r.returncode != 0:
         raise SystemExit(f"{config}: the dry run failed:\n{r.stdout[-2000:]}{r.stderr[-2000:]}")
-    stats = r.stdout[r.stdout.index("Job stats:"):] if "Job stats:" in r.stdout else ""
-    rows = re.findall(r"^([a-z_]+)\s+(\d+)$", stats, re.M)
-    return pd.Series({rule: int(n) for rule, n in rows if rule not in ("total", "all")}, dtype="int64")
+    files = re.findall(r"^\s*benchmark: benchmarks/([a-z_]+)/(\S+)$", r.stdout + r.stderr, re.M)
+    return pd.DataFrame({"rule": [f[0] for f in files], "kind": [job_kind(*f) for f in files]},
+                        columns=["rule", "kind"])
 
 
-# rules declared with `use rule A as B` write their benchmarks under A's name
-SHARED_BENCHMARKS = {"validate_compared_model": "validate_model", "extract_compared_textures": "extract_textures",
-                     "build_variant_aam": "build_aam"}
-
-
-def estimate(jobs: pd.DataFrame, counts: pd.Series) -> tuple[pd.DataFrame, list[str]]:
-    """Per rule of ``counts``: jobs × this run's mean seconds per job (of the rule whose
-    benchmark files it shares, :data:`SHARED_BENCHMARKS`); and the rules with a count but no
+def estimate(jobs: pd.DataFrame, planned: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
+    """Per benchmark directory (a rule, with the rules ``use rule … with`` made of it) of the
+    ``planned`` jobs (:func:`dry_run_jobs`): ``jobs``, ``sum_s`` (each job at this run's mean of
+    its kind, else of its rule) and ``mean_s``; and the rules with planned jobs but no
     measurement here."""
+    kinds = jobs.assign(kind=[job_kind(r, j) for r, j in zip(jobs["rule"], jobs["job"])])
+    per_kind = kinds.groupby("kind")["s"].mean()
     per_rule = jobs.groupby("rule")["s"].mean()
-    mean = pd.Series({rule: per_rule[SHARED_BENCHMARKS.get(rule, rule)] for rule in counts.index
-                      if SHARED_BENCHMARKS.get(rule, rule) in per_rule.index}, dtype=float)
-    known = counts[counts.index.isin(mean.index)]
-    table = pd.DataFrame({"jobs": known, "mean_s": mean[known.index], "sum_s": known * mean[known.index]})
-    return table.sort_values("sum_s", ascending=False), sorted(set(counts.index) - set(mean.index))
+    s = planned["kind"].map(per_kind).fillna(planned["rule"].map(per_rule))
+    priced = planned.assign(s=s)[s.notna()]
+    g = priced.groupby("rule")["s"]
+    table = pd.DataFrame({"jobs": g.size(), "sum_s": g.sum()})
+    table["mean_s"] = table["sum_s"] / table["jobs"]
+    return (table[["jobs", "mean_s", "sum_s"]].sort_values("sum_s", ascending=False),
+            sorted(set(planned["rule"]) - set(per_rule.index)))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,53 @@
+"""scripts/bench/bench_study.py: where a run's time goes, and the estimate of another configuration."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def bench():
+    spec = importlib.util.spec_from_file_location("bench_study", REPO / "scripts" / "bench" / "bench_study.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_a_job_kind_is_its_benchmark_file_without_the_data_set(bench):
+    assert bench.job_kind("validate_model", "S01/index_white_lsm_75_rgb.tsv") == "validate_model/_lsm_75_rgb"
+    assert bench.job_kind("validate_model", "S03/thumb_green_lsm_75_rgb.tsv") == "validate_model/_lsm_75_rgb"
+    assert bench.job_kind("decode_forces", "S02/thumb_white.tsv") == "decode_forces/"
+    assert bench.job_kind("characterize_controller", "controller.tsv") == "characterize_controller/controller.tsv"
+
+
+def write_benchmark(root: Path, rule: str, job: str, seconds: float) -> None:
+    f = root / "benchmarks" / rule / job
+    f.parent.mkdir(parents=True, exist_ok=True)
+    f.write_text("s\th:m:s\tmax_rss\n" f"{seconds}\t0:00:01\t100.0\n")
+
+
+def test_the_estimate_prices_each_job_by_its_kind_then_by_its_rule(bench, tmp_path):
+    write_benchmark(tmp_path, "validate_model", "S01/index_white_lsm_75_rgb.tsv", 100.0)
+    write_benchmark(tmp_path, "validate_model", "S01/index_white_eigennail_75_rgb.tsv", 8.0)
+    write_benchmark(tmp_path, "validate_model", "S01/index_white_eigennail_rigid.tsv", 10.0)
+    write_benchmark(tmp_path, "decode_forces", "S01/index_white.tsv", 3.0)
+    jobs = bench.benchmarks(tmp_path)
+    assert len(jobs) == 4 and set(jobs["rule"]) == {"validate_model", "decode_forces"}
+    planned = pd.DataFrame({"rule": ["validate_model"] * 4 + ["decode_forces", "build_aam"],
+                            "kind": ["validate_model/_lsm_75_rgb", "validate_model/_lsm_75_rgb",
+                                     "validate_model/_eigennail_rigid",
+                                     "validate_model/_pls_75_rgb",          # no such job measured: the rule's mean
+                                     "decode_forces/", "build_aam/_75_rgb"]})
+    table, unmeasured = bench.estimate(jobs, planned)
+    rule_mean = (100.0 + 8.0 + 10.0) / 3
+    assert table.loc["validate_model", "jobs"] == 4
+    assert table.loc["validate_model", "sum_s"] == pytest.approx(100 + 100 + 10 + rule_mean)
+    assert table.loc["decode_forces", "sum_s"] == pytest.approx(3.0)
+    assert unmeasured == ["build_aam"]
+    assert "build_aam" not in table.index
