@@ -150,12 +150,6 @@ def get_session_images(wildcards):
     return raw("images").format(**wildcards)
 
 
-def get_decoded_images(wildcards):
-    """``{"decoded": …}``, the data set's images decoded once (rule decode_images), when
-    ``analysis.decode_once`` is on; else nothing (each job decodes the PNGs itself)."""
-    return {"decoded": res("decoded").format(**wildcards)} if config["analysis"]["decode_once"] else {}
-
-
 def get_truth_dir(wildcards):
     """The session's truth directory when it has (or will have) one, else ''."""
     d = truth("").rstrip("/").format(**wildcards)
@@ -206,7 +200,7 @@ def get_regerror_inputs(wildcards):
     if vocab.is_variant(wildcards.variant) and wildcards.variant != STANDARD_MODEL:
         files.update(standard_registration=res(f"registration/{STANDARD_MODEL}.parquet").format(**wildcards),
                      session=get_session_json(wildcards), images=get_session_images(wildcards),
-                     aam=res("aam/{variant}.npz").format(**wildcards), **get_decoded_images(wildcards))
+                     aam=res("aam/{variant}.npz").format(**wildcards))
     return files
 
 
@@ -223,7 +217,7 @@ def get_validation_inputs(wildcards):
     if features == "fixed_crop":
         frame = vocab.frame_variant(wildcards.variant)
         files.update(images=get_session_images(wildcards), forces=res("forces.parquet").format(**wildcards),
-                     landmarks=res(f"landmarks/{frame}.parquet").format(**wildcards), **get_decoded_images(wildcards))
+                     landmarks=res(f"landmarks/{frame}.parquet").format(**wildcards))
     return files
 
 
@@ -336,3 +330,13 @@ def get_all_targets(subject=None):
     if subject is None:
         files += [study(name) for name in SUMMARY_FILES] + statistics_targets()
     return files
+
+
+# Each data set's images decoded once (fingernail/io/decoded.py: a cache outside the graph,
+# made by the first job that reads them all, at most a few kept at a time) are deleted when
+# the run has succeeded.
+onsuccess:
+    if config["analysis"]["decode_once"]:
+        from fingernail.io.decoded import remove_copies
+
+        remove_copies(RESULTS)

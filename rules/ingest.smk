@@ -1,4 +1,4 @@
-# Ingest: the rig's ASCII logs, the force pixel of every image, and every image decoded once.
+# Ingest: the rig's ASCII logs and the force pixel of every image.
 
 
 rule ingest_logs:
@@ -35,25 +35,3 @@ rule decode_forces:
     threads: 2
     script:
         "../scripts/decode_forces.py"
-
-
-# The images decoded once for the ≈ 35 jobs per data set that read them all (≈ 0.63 GB per
-# data set at the default scale), deleted once the last of them has run; `--notemp` keeps
-# them. With analysis.decode_once false no job asks for them.
-rule decode_images:
-    input:
-        session=get_session_json,
-        images=get_session_images,
-        forces=res("forces.parquet"),
-    output:
-        decoded=temp(directory(res("decoded"))),
-    resources:
-        mem_mb=by_attempt(500),
-        runtime=by_attempt(10),
-    log:
-        log_file("decode_images"),
-    benchmark:
-        benchmark_file("decode_images")
-    threads: 2
-    script:
-        "../scripts/decode_images.py"

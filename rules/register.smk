@@ -85,7 +85,6 @@ rule register_images:
     wildcard_constraints:
         variant=vocab.variant_pattern(),
     input:
-        unpack(get_decoded_images),
         session=get_session_json,
         images=get_session_images,
         forces=res("forces.parquet"),
@@ -113,7 +112,6 @@ rule register_images:
 
 rule register_prior_method:
     input:
-        unpack(get_decoded_images),
         session=get_session_json,
         images=get_session_images,
         forces=res("forces.parquet"),
@@ -179,7 +177,6 @@ rule extract_textures:
     wildcard_constraints:
         variant=STANDARD,
     input:
-        unpack(get_decoded_images),
         session=get_session_json,
         images=get_session_images,
         registration=res("registration/{variant}.parquet"),

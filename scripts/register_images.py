@@ -1,5 +1,6 @@
 """Snakemake script of rule register_images."""
 
+from fingernail.io.decoded import copy_dir_of
 from fingernail.workflow.register import register_images
 from fingernail.workflow.rulelog import rule_logging
 
@@ -8,4 +9,4 @@ with rule_logging(sm.log[0]):
     register_images(sm.input.session, sm.input.forces, sm.input.landmarks, sm.input.aam,
                     sm.params.truth_dir or None, sm.output.registration, sm.wildcards.variant, sm.params.seed,
                     sm.params.allow_simulated, **sm.params.registration, **sm.params.smoothing,
-                    decoded_dir=sm.input.get("decoded"))
+                    decoded_dir=copy_dir_of(sm.config, sm.wildcards))

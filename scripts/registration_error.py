@@ -1,5 +1,6 @@
 """Snakemake script of rule registration_error."""
 
+from fingernail.io.decoded import copy_dir_of
 from fingernail.workflow.evaluate import compute_registration_error
 from fingernail.workflow.rulelog import rule_logging
 
@@ -10,4 +11,4 @@ with rule_logging(sm.log[0]):
                                **sm.params.kernel, registration=sm.wildcards.variant,
                                standard_registration_path=i.get("standard_registration"),
                                session_dir=i.get("session"), aam_path=i.get("aam"),
-                               interpolation=sm.params.interpolation, decoded_dir=i.get("decoded"))
+                               interpolation=sm.params.interpolation, decoded_dir=copy_dir_of(sm.config, sm.wildcards))

@@ -51,3 +51,36 @@ def test_the_estimate_prices_each_job_by_its_kind_then_by_its_rule(bench, tmp_pa
     assert table.loc["decode_forces", "sum_s"] == pytest.approx(3.0)
     assert unmeasured == ["build_aam"]
     assert "build_aam" not in table.index
+
+
+# two jobs as Snakemake 9 prints them in a dry run (`snakemake -n`), and one without a benchmark
+DRY_RUN = """
+[Sun Dec 20 16:58:27 2026]
+rule decode_forces:
+    input: data/raw/S01/index_white/session.json, data/raw/S01/index_white/images, results/S01/index_white/log.parquet
+    output: results/S01/index_white/forces.parquet
+    log: logs/decode_forces/S01/index_white.log
+    jobid: 7
+    benchmark: benchmarks/decode_forces/S01/index_white.tsv
+    reason: Forced execution
+    wildcards: subject=S01, finger=index, led=white
+    resources: tmpdir=/tmp
+
+[Sun Dec 20 16:58:27 2026]
+rule validate_compared_model:
+    output: results/S02/thumb_green/validation/eigennail/rigid.parquet
+    log: logs/validate_model/S02/thumb_green_eigennail_rigid.log
+    jobid: 81
+    benchmark: benchmarks/validate_model/S02/thumb_green_eigennail_rigid.tsv
+
+[Sun Dec 20 16:58:27 2026]
+rule select_training:
+    output: results/S01/index_white/training.parquet
+    jobid: 9
+"""
+
+
+def test_the_dry_run_gives_each_benchmarked_job_its_kind(bench):
+    planned = bench.parse_dry_run(DRY_RUN)
+    assert planned.to_dict("list") == {"rule": ["decode_forces", "validate_model"],
+                                       "kind": ["decode_forces/", "validate_model/_eigennail_rigid"]}

@@ -104,6 +104,11 @@ def test_blob_pose_equals_the_pixel_coordinates_mean_and_covariance(cx, cy, a, b
     pose = blob_pose(mask > 0)
     np.testing.assert_allclose(pose.centroid, pts.mean(axis=0), atol=1e-9)
     np.testing.assert_allclose(pose.width_px, np.sqrt(evals[0]), rtol=1e-9)
+    if abs(a - b) >= 3:   # a clear major axis: its direction, the one nearer +y
+        major = np.linalg.eigh(np.cov(pts.T))[1][:, 1]
+        if major[1] < 0:
+            major = -major
+        assert np.cos(pose.angle_rad - np.arctan2(major[1], major[0])) > 1 - 1e-9
 
 
 def test_blob_pose_of_a_tiny_mask_fails_readably():

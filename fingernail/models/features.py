@@ -97,7 +97,7 @@ def load_features(spec: "ModelSpec", variant: str, textures_path: str, *, regist
     ``registered`` and ``aam_parameters`` rows follow the textures' image order;
     ``fixed_crop`` rows the forces table's. Missing inputs raise ValueError naming them.
     ``textures`` is the already loaded textures artefact, if the caller has it; ``decoded_dir``
-    the session's images decoded once (:mod:`fingernail.io.decoded`), for fixed crops.
+    the session's decoded copy (:mod:`fingernail.io.decoded`, made if missing), for fixed crops.
     """
     needs = {"aam_parameters": {"registration_path": registration_path},
              "fixed_crop": {"session_dir": session_dir, "forces_path": forces_path,

@@ -39,8 +39,8 @@ def standard_way_textures(registration: str, standard_registration_path: str, se
     standard model's registered contours converted into the variant's frame (re-smoothed to
     its point set, or as they are when the points agree) and the images sampled there in the
     variant's channel. Returns the textures and the image numbers (``images``, in that order,
-    if given: the variant's registered images). Images from ``decoded_dir`` when given, else
-    the PNGs."""
+    if given: the variant's registered images). Images from the decoded copy ``decoded_dir``
+    when given, else the PNGs."""
     v = Variant.parse(registration)
     reg = pd.read_parquet(standard_registration_path, columns=["image", "landmarks", "n_finger"])
     if images is not None:
@@ -77,7 +77,7 @@ def compute_registration_error(textures_path: str, registration_path: str, out_p
     ``aam_path``, ``regerror_standard_rms`` is the error as the dissertation computes it
     (:func:`standard_way_textures`). The summary also counts failed (``converged = False``)
     images and, for simulated sessions, gives the landmark error's median, 90th percentile
-    and maximum. ``decoded_dir``: the images decoded once, for the standard way (else the PNGs).
+    and maximum. ``decoded_dir``: the session's decoded copy, for the standard way (else the PNGs).
     """
     tex = load_textures(textures_path)
     channel = registration_channel(registration) if registration else str(tex["channel"])

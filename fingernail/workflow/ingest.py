@@ -1,5 +1,4 @@
-"""Rule functions of ``rules/ingest.smk``: the rig's logs, the force pixel of every image, and
-every image decoded once for the rules that read them all."""
+"""Rule functions of ``rules/ingest.smk``: the rig's logs and the force pixel of every image."""
 
 from __future__ import annotations
 
@@ -7,12 +6,10 @@ import logging
 
 import pyarrow as pa
 import pyarrow.parquet as pq
-from tqdm import tqdm
 
 from fingernail.io import read_session
 from fingernail.io.atomic import write_parquet
-from fingernail.io.decoded import decoded_size, write_decoded
-from fingernail.io.forces import DecodeResult, decode_session_forces, read_forces
+from fingernail.io.forces import DecodeResult, decode_session_forces
 from fingernail.io.logs import ingest_logs
 
 log = logging.getLogger("fingernail")
@@ -38,14 +35,3 @@ def decode_forces(session_dir: str, log_path: str, out_path: str, workers: int =
         flagged = result.table.loc[result.table["mismatch"], "file"].tolist()
         log.warning("flagged images: %s", ", ".join(flagged))
     return result
-
-
-def decode_images(session_dir: str, forces_path: str, out_dir: str, progress: bool = True) -> None:
-    """Rule decode_images: every image of the forces table, in its order, decoded once into
-    ``out_dir`` (:func:`fingernail.io.decoded.write_decoded`) for the rules that read them all."""
-    session = read_session(session_dir)
-    numbers = read_forces(forces_path)["image"].astype(int).tolist()
-    with tqdm(total=len(numbers), desc="decode images", unit="img", disable=not progress, mininterval=1.0) as bar:
-        write_decoded(session, numbers, out_dir, progress=bar.update)
-    log.info("%s: %d images decoded into %s (%.2f GiB)", session.id, len(numbers), out_dir,
-             decoded_size(session, len(numbers)) / 2 ** 30)

@@ -150,7 +150,8 @@ def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam
 
     ``max_search_pixels``: each pyramid level is searched on a lattice of about that many
     reference pixels (:attr:`fingernail.aam.FitParams.max_pixels`; None = every pixel).
-    ``decoded_dir``: the images decoded once (:mod:`fingernail.io.decoded`), else the PNGs."""
+    ``decoded_dir``: the session's decoded copy (:mod:`fingernail.io.decoded`, made if missing),
+    else (or without disk space for it) the PNGs."""
     session = read_session(session_dir)
     v = Variant.parse(variant)
     forces = read_forces(forces_path)
@@ -274,7 +275,8 @@ def register_by_prior_method(method: str, session_dir: str, forces_path: str, la
 
     The template is the annotated training image nearest zero force; its standard
     landmarks (``landmarks_path``) are carried to every image by the method's similarity.
-    Images from ``decoded_dir`` (:mod:`fingernail.io.decoded`) when given, else the PNGs.
+    Images from the decoded copy ``decoded_dir`` (:mod:`fingernail.io.decoded`, made if missing)
+    when given, else the PNGs.
     """
     session = read_session(session_dir)
     forces = read_forces(forces_path)
@@ -352,7 +354,8 @@ def extract_textures(session_dir: str, registration_path: str, aam_path: str, fo
                      out_path: str, registration: str | None = None, decoded_dir: str | None = None) -> None:
     """Rule extract_textures: registered RGB pixels (images × pixels per channel) + forces, in
     the frame (mean shape, triangulation) of ``aam_path``, the registration's frame AAM.
-    Images from ``decoded_dir`` (:mod:`fingernail.io.decoded`) when given, else the PNGs."""
+    Images from the decoded copy ``decoded_dir`` (:mod:`fingernail.io.decoded`, made if missing)
+    when given, else the PNGs."""
     session = read_session(session_dir)
     model = AAM.load(aam_path)
     reg = pd.read_parquet(registration_path)

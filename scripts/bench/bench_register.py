@@ -3,7 +3,7 @@
 Runs :func:`fingernail.workflow.register.register_images` on a finished run's data set (its
 session, decoded forces, training landmarks and AAM) with the configuration's registration and
 smoothing settings, and times it, wall clock. As in the workflow, the images come from the data
-set's decoded copy when ``analysis.decode_once`` is on (rule decode_images; written here first,
+set's decoded copy when ``analysis.decode_once`` is on (:mod:`fingernail.io.decoded`; written here first,
 timed as ``decode_s``, and not included in ``register_s``: the workflow writes it once for ≈ 35
 jobs); with ``--png`` or ``decode_once: false`` from the PNGs, decoded in the rule's two threads
 beside the search (included in ``register_s``; ``decode_s`` is then an untimed warm-up read of the

@@ -93,7 +93,12 @@ def dry_run_jobs(config: Path) -> pd.DataFrame:
                            capture_output=True, text=True)
     if r.returncode != 0:
         raise SystemExit(f"{config}: the dry run failed:\n{r.stdout[-2000:]}{r.stderr[-2000:]}")
-    files = re.findall(r"^\s*benchmark: benchmarks/([a-z_]+)/(\S+)$", r.stdout + r.stderr, re.M)
+    return parse_dry_run(r.stdout + r.stderr)
+
+
+def parse_dry_run(text: str) -> pd.DataFrame:
+    """``rule`` and ``kind`` of every job of a dry run's output with a ``benchmark:`` line."""
+    files = re.findall(r"^\s*benchmark: benchmarks/([a-z_]+)/(\S+)$", text, re.M)
     return pd.DataFrame({"rule": [f[0] for f in files], "kind": [job_kind(*f) for f in files]},
                         columns=["rule", "kind"])
 
