@@ -166,3 +166,29 @@ def test_the_copy_of_a_rule_comes_from_the_configuration():
     w = {"subject": "S02", "finger": "thumb", "led": "green"}
     assert copy_dir_of({"results_dir": "res", "analysis": {"decode_once": True}}, w) == "res/S02/thumb_green/decoded"
     assert copy_dir_of({"results_dir": "res", "analysis": {"decode_once": False}}, w) is None
+
+
+def test_jobs_starting_together_decode_the_session_once(fixture_session, tmp_path, monkeypatch):
+    import threading
+
+    writes = []
+    real = dec.write_decoded
+
+    def counted(*args, **kwargs):
+        writes.append(1)
+        time.sleep(0.2)                          # the other job arrives while this one writes
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(dec, "write_decoded", counted)
+    copy = copy_of(tmp_path)
+    got = []
+    jobs = [threading.Thread(target=lambda: got.append(open_copy(fixture_session, [1, 2], copy))) for _ in range(2)]
+    for j in jobs:
+        j.start()
+    for j in jobs:
+        j.join()
+    assert len(writes) == 1
+    assert all(isinstance(g, DecodedImages) for g in got)
+    assert (copy.parent / ".decoded-lock").exists()
+    remove_copies(tmp_path / "results")
+    assert not (copy.parent / ".decoded-lock").exists() and not copy.exists()

@@ -20,6 +20,7 @@ workflow deletes them all when a run succeeds. Readers take single images with
 
 from __future__ import annotations
 
+import fcntl
 import logging
 import os
 import shutil
@@ -270,20 +271,26 @@ def open_copy(session: "Session", numbers: Sequence[int], copy_dir: str | os.Pat
     space, logged), so that the caller decodes the PNGs itself. A PNG that cannot be read
     raises its DataError, as decoding it directly would."""
     copy = Path(copy_dir)
-    if not _usable(copy, session, numbers):
-        try:
-            t0 = time.perf_counter()
-            every = session_numbers(session)
-            write_decoded(session, every, copy)
-            log.info("%s: %d images decoded into %s in %.1f s (for the jobs that read them all)",
-                     session.id, len(every), copy, time.perf_counter() - t0)
-        except DiskSpaceError as exc:
-            log.warning("%s; decoding the PNGs in this job instead", exc)
-            return None
-        _evict(copy)
-        if not _usable(copy, session, numbers):   # e.g. a PNG changed while it was decoded
-            log.warning("%s does not match the session's PNGs; decoding them in this job instead", copy)
-            return None
+    copy.parent.mkdir(parents=True, exist_ok=True)
+    # one writer per copy: a job that finds another writing waits for its copy instead of
+    # decoding the same PNGs beside it (where the file system has no locks, both write; the
+    # second rename fails and its copy is dropped)
+    with open(copy.parent / f".{COPY_NAME}-lock", "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not _usable(copy, session, numbers):
+            try:
+                t0 = time.perf_counter()
+                every = session_numbers(session)
+                write_decoded(session, every, copy)
+                log.info("%s: %d images decoded into %s in %.1f s (for the jobs that read them all)",
+                         session.id, len(every), copy, time.perf_counter() - t0)
+            except DiskSpaceError as exc:
+                log.warning("%s; decoding the PNGs in this job instead", exc)
+                return None
+            _evict(copy)
+            if not _usable(copy, session, numbers):   # e.g. a PNG changed while it was decoded
+                log.warning("%s does not match the session's PNGs; decoding them in this job instead", copy)
+                return None
     os.utime(copy)                                # recently used: evicted last
     return DecodedImages(copy, numbers)
 
@@ -319,6 +326,8 @@ def remove_copies(results_dir: str | os.PathLike[str]) -> int:
         n += 1
     for p in Path(results_dir).glob(f"*/*/.{COPY_NAME}.*"):
         shutil.rmtree(p, ignore_errors=True)
+    for p in Path(results_dir).glob(f"*/*/.{COPY_NAME}-lock"):
+        p.unlink(missing_ok=True)
     return n
 
 
