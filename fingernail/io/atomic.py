@@ -16,13 +16,15 @@ from typing import Any
 import numpy as np
 
 
-def _umask_mode() -> int:
+def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
-    return 0o666 & ~mask
+    return mask
 
 
-_FILE_MODE = _umask_mode()
+_FILE_MODE = 0o666 & ~_umask()
+DIR_MODE = 0o777 & ~_umask()
+"""A new directory's mode under the process's umask (``tempfile.mkdtemp`` makes 0700)."""
 
 
 @contextlib.contextmanager

@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from fingernail.io.atomic import DIR_MODE
 from fingernail.io.errors import DataError
 from fingernail.io.images import IMAGE_NAME_DIGITS, PrefetchedImages, image_number, read_images
 
@@ -127,9 +128,7 @@ def write_decoded(session: "Session", numbers: Sequence[int], out_dir: str | os.
                     progress(len(chunk))
         np.save(tmp / NUMBERS_FILE, np.asarray(numbers, np.int64))
         np.save(tmp / STAMPS_FILE, stamps)
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o777 & ~mask)          # mkdtemp's 0700 → the usual permissions
+        os.chmod(tmp, DIR_MODE)               # mkdtemp's 0700 → the usual permissions
         if out.exists() and not _usable(out, session, numbers):
             shutil.rmtree(out, ignore_errors=True)   # a stale or damaged copy
         try:
@@ -340,10 +339,7 @@ def image_reader(session: "Session", copy_dir: str | os.PathLike[str] | None = N
         every = session_numbers(session)
         copy = open_copy(session, every, copy_dir)
         if copy is not None:
-            def read(numbers: Sequence[int]) -> list[np.ndarray]:
-                return copy.read(numbers)
-            read.close = copy.close  # type: ignore[attr-defined]
-            return read
+            return copy.read
     return lambda numbers: read_images(session, numbers)
 
 
