@@ -2,7 +2,11 @@
 # Thin on purpose: configuration, validation, the rule files and the final targets.
 from snakemake.utils import min_version, validate
 
+from fingernail.threads import one_blas_thread
+
 min_version("8.0")
+# every job runs on one core (fingernail/threads.py); set before any job imports NumPy
+one_blas_thread()
 
 
 configfile: "config/config.yaml"

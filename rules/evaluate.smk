@@ -1,12 +1,12 @@
 # Evaluation per data set: registration error, and every configured force model validated
-# over repeated random splits on every configured variant.
+# over repeated random splits on every configured registration.
 
 
-rule registration_error:
+rule compute_registration_error:
     input:
         unpack(get_regerror_inputs),
     output:
-        regerror=res("regerror/{variant}.parquet"),
+        regerror=res("regerror/{registration}.parquet"),
     params:
         truth_dir=get_truth_dir,
         kernel=config["analysis"]["registration_error"],
@@ -15,21 +15,21 @@ rule registration_error:
         mem_mb=by_attempt(2500),
         runtime=by_attempt(15),
     log:
-        log_file("registration_error", "_{variant}"),
+        log_file("compute_registration_error", "_{registration}"),
     benchmark:
-        benchmark_file("registration_error", "_{variant}")
+        benchmark_file("compute_registration_error", "_{registration}")
     script:
-        "../scripts/registration_error.py"
+        "../scripts/compute_registration_error.py"
 
 
 rule validate_model:
     wildcard_constraints:
-        variant=STANDARD,
+        registration=STANDARD,
     input:
         unpack(get_validation_inputs),
     output:
-        validation=res("validation/{model}/{variant}.parquet"),
-        model=res("models/{model}/{variant}.npz"),
+        validation=res("validation/{model}/{registration}.parquet"),
+        model=res("models/{model}/{registration}.npz"),
     params:
         seed=config["study"]["seed"],
         session=SID,
@@ -39,9 +39,9 @@ rule validate_model:
         mem_mb=by_attempt(3500),
         runtime=by_attempt(30),
     log:
-        log_file("validate_model", "_{model}_{variant}"),
+        log_file("validate_model", "_{model}_{registration}"),
     benchmark:
-        benchmark_file("validate_model", "_{model}_{variant}")
+        benchmark_file("validate_model", "_{model}_{registration}")
     script:
         "../scripts/validate_model.py"
 
@@ -52,18 +52,18 @@ rule validate_model:
 # fingernail-predict.
 use rule validate_model as validate_compared_model with:
     wildcard_constraints:
-        variant=COMPARED_PATTERN,
+        registration=PLAN.compared_pattern,
     output:
-        validation=res("validation/{model}/{variant}.parquet"),
-        model=temp(res("models/{model}/{variant}.npz")),
+        validation=res("validation/{model}/{registration}.parquet"),
+        model=temp(res("models/{model}/{registration}.npz")),
 
 
 rule validate_reduced:
     input:
-        textures=res("textures/{variant}.npz"),
+        textures=res("textures/{registration}.npz"),
         session=get_session_json,
     output:
-        reduction=res("reduction/{variant}.parquet"),
+        reduction=res("reduction/{registration}.parquet"),
     params:
         seed=config["study"]["seed"],
         session=SID,
@@ -73,28 +73,31 @@ rule validate_reduced:
         mem_mb=by_attempt(1000),
         runtime=by_attempt(15),
     log:
-        log_file("validate_reduced", "_{variant}"),
+        log_file("validate_reduced", "_{registration}"),
     benchmark:
-        benchmark_file("validate_reduced", "_{variant}")
+        benchmark_file("validate_reduced", "_{registration}")
     script:
         "../scripts/validate_reduced.py"
 
 
 rule compute_observability:
     input:
-        textures=res("textures/{variant}.npz"),
+        textures=res("textures/{registration}.npz"),
         session=get_session_json,
     output:
-        observability=res("observability/{variant}.parquet"),
+        observability=res("observability/{registration}.parquet"),
     params:
         seed=config["study"]["seed"],
         session=SID,
         removed=config["analysis"]["reduction"]["removed_fractions"],
         matrix=config["analysis"]["observability"]["matrix"],
+    resources:
+        mem_mb=by_attempt(1000),
+        runtime=by_attempt(10),
     log:
-        log_file("compute_observability", "_{variant}"),
+        log_file("compute_observability", "_{registration}"),
     benchmark:
-        benchmark_file("compute_observability", "_{variant}")
+        benchmark_file("compute_observability", "_{registration}")
     script:
         "../scripts/compute_observability.py"
 
@@ -103,7 +106,7 @@ rule time_models:
     input:
         unpack(get_timing_inputs),
     output:
-        timing=res("timing/{variant}.parquet"),
+        timing=res("timing/{registration}.parquet"),
     params:
         seed=config["study"]["seed"],
         session=SID,
@@ -113,9 +116,9 @@ rule time_models:
         mem_mb=by_attempt(1500),
         runtime=by_attempt(10),
     log:
-        log_file("time_models", "_{variant}"),
+        log_file("time_models", "_{registration}"),
     benchmark:
-        benchmark_file("time_models", "_{variant}")
+        benchmark_file("time_models", "_{registration}")
     script:
         "../scripts/time_models.py"
 
@@ -124,15 +127,18 @@ rule draw_contributions:
     input:
         unpack(get_contribution_inputs),
     output:
-        figure=report(res("figures/contributions_{variant}.png"), caption="report/contributions.rst",
+        figure=report(res("figures/contributions_{registration}.png"), caption="report/contributions.rst",
                       category="Chapter 4", subcategory="Contribution maps",
-                      labels={"data set": "{subject}/{finger}_{led}", "registration": "{variant}"}),
+                      labels={"data set": "{subject}/{finger}_{led}", "registration": "{registration}"}),
     params:
         session=SID,
+    resources:
+        mem_mb=by_attempt(1500),
+        runtime=by_attempt(10),
     log:
-        log_file("draw_contributions", "_{variant}"),
+        log_file("draw_contributions", "_{registration}"),
     benchmark:
-        benchmark_file("draw_contributions", "_{variant}")
+        benchmark_file("draw_contributions", "_{registration}")
     script:
         "../scripts/draw_contributions.py"
 
@@ -144,8 +150,13 @@ rule compute_tracking:
         tracking=res("tracking.parquet"),
     params:
         tracking=config["analysis"]["tracking"],
+    resources:
+        mem_mb=by_attempt(1500),
+        runtime=by_attempt(10),
     log:
         log_file("compute_tracking"),
+    benchmark:
+        benchmark_file("compute_tracking")
     script:
         "../scripts/compute_tracking.py"
 
@@ -163,6 +174,9 @@ rule draw_aam_diagnostics:
            for key, label in AAM_DIAGNOSTICS.items()},
     params:
         seed=config["study"]["seed"],
+    resources:
+        mem_mb=by_attempt(1500),
+        runtime=by_attempt(10),
     log:
         log_file("draw_aam_diagnostics", "_{variant}"),
     benchmark:

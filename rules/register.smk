@@ -12,8 +12,13 @@ rule select_training:
         seed=config["study"]["seed"],
         session=SID,
         core_shear_N=config["analysis"]["training"]["core_shear_N"],
+    resources:
+        mem_mb=by_attempt(1000),
+        runtime=by_attempt(10),
     log:
         log_file("select_training"),
+    benchmark:
+        benchmark_file("select_training")
     script:
         "../scripts/select_training.py"
 
@@ -29,15 +34,18 @@ rule annotate_training:
         truth_dir=get_truth_dir,
         allow_simulated=config["analysis"]["simulated_annotator"],
         seed=config["study"]["seed"],
+    resources:
+        mem_mb=by_attempt(1000),
+        runtime=by_attempt(10),
     log:
         log_file("annotate_training"),
+    benchmark:
+        benchmark_file("annotate_training")
     script:
         "../scripts/annotate_training.py"
 
 
 rule smooth_contours:
-    wildcard_constraints:
-        variant=vocab.variant_pattern(),
     input:
         session=get_session_json,
         images=get_session_images,
@@ -46,8 +54,13 @@ rule smooth_contours:
         landmarks=res("landmarks/{variant}.parquet"),
     params:
         smoothing=config["analysis"]["smoothing"],
+    resources:
+        mem_mb=by_attempt(1000),
+        runtime=by_attempt(10),
     log:
         log_file("smooth_contours", "_{variant}"),
+    benchmark:
+        benchmark_file("smooth_contours", "_{variant}")
     script:
         "../scripts/smooth_contours.py"
 
@@ -76,14 +89,12 @@ rule build_aam:
 # registration, textures and registration error are written (`--notemp` keeps them).
 use rule build_aam as build_variant_aam with:
     wildcard_constraints:
-        variant=rf"(?!{STANDARD}\b){vocab.variant_pattern()}",
+        variant=PLAN.compared_variant_pattern,
     output:
         aam=temp(res("aam/{variant}.npz")),
 
 
 rule register_images:
-    wildcard_constraints:
-        variant=vocab.variant_pattern(),
     input:
         session=get_session_json,
         images=get_session_images,
@@ -144,6 +155,9 @@ rule convert_registration:
     params:
         interpolation=config["analysis"]["conversion_interpolation"],
         frame_tolerance_px=config["analysis"]["registration"]["frame_tolerance_px"],
+    resources:
+        mem_mb=by_attempt(1000),
+        runtime=by_attempt(10),
     log:
         log_file("convert_registration", "_convert_sides"),
     benchmark:
@@ -175,22 +189,22 @@ rule register_oracle:
 
 rule extract_textures:
     wildcard_constraints:
-        variant=STANDARD,
+        registration=STANDARD,
     input:
         session=get_session_json,
         images=get_session_images,
-        registration=res("registration/{variant}.parquet"),
+        registration=res("registration/{registration}.parquet"),
         aam=get_frame_aam,
         forces=res("forces.parquet"),
     output:
-        textures=temp(res("textures/{variant}.npz")),
+        textures=temp(res("textures/{registration}.npz")),
     resources:
         mem_mb=by_attempt(1500),
         runtime=by_attempt(15),
     log:
-        log_file("extract_textures", "_{variant}"),
+        log_file("extract_textures", "_{registration}"),
     benchmark:
-        benchmark_file("extract_textures", "_{variant}")
+        benchmark_file("extract_textures", "_{registration}")
     script:
         "../scripts/extract_textures.py"
 
@@ -202,6 +216,6 @@ rule extract_textures:
 # re-extracts it from its registration.
 use rule extract_textures as extract_compared_textures with:
     wildcard_constraints:
-        variant=COMPARED_PATTERN,
+        registration=PLAN.compared_pattern,
     output:
-        textures=temp(res("textures/{variant}.npz")),
+        textures=temp(res("textures/{registration}.npz")),

@@ -1,5 +1,5 @@
-# Which physics limits force prediction (issue 15): EigenNail on oracle-registered sessions
-# simulated with one nuisance effect scaled, all else nominal. `snakemake -j2 sensitivity`;
+# Which physics of the simulated camera limits force prediction: EigenNail on oracle-registered
+# sessions simulated with one nuisance effect scaled, all else nominal. `snakemake -j2 sensitivity`;
 # not part of `all` (it simulates its own sessions: effects × magnitudes × data sets).
 
 
@@ -7,7 +7,7 @@ rule compute_sensitivity:
     output:
         points=f"{RESULTS}/sensitivity/points/{{effect}}_{{magnitude}}.parquet",
     params:
-        datasets=sensitivity_datasets(),
+        datasets=PLAN.sensitivity_datasets(),
         seed=config["study"]["seed"],
         simulation=config.get("simulation", {}),
         n_splits=config["sensitivity"]["n_splits"],
@@ -34,7 +34,12 @@ rule summarize_sensitivity:
                        category="Simulation", subcategory="Sensitivity"),
         figure=report(f"{RESULTS}/sensitivity/figures/sensitivity.png", caption="report/sensitivity.rst",
                       category="Simulation", subcategory="Sensitivity"),
+    resources:
+        mem_mb=by_attempt(1000),
+        runtime=by_attempt(10),
     log:
         "logs/summarize_sensitivity/sensitivity.log",
+    benchmark:
+        "benchmarks/summarize_sensitivity/sensitivity.tsv"
     script:
         "../scripts/summarize_sensitivity.py"

@@ -17,7 +17,7 @@ if SIMULATE:
                           category="Chapter 2", subcategory="Rig identification"),
         params:
             seed=config["study"]["seed"],
-            identification=RIG.get("identification", {}),
+            identification=PLAN.rig.get("identification", {}),
         resources:
             mem_mb=by_attempt(1500),
             runtime=by_attempt(30),

@@ -25,10 +25,9 @@ rule summarize_study:
         figure_registrations=report(study("figures/registrations.png"), caption="report/registrations.rst",
                                     category="Chapter 3", subcategory="Registrations compared"),
     params:
-        sessions=[str(s) for s in SESSIONS],
-        models=MODEL_NAMES,
-        registrations={r: {"sessions": [str(s) for s in registration_sessions(r)], "models": models_for(r)}
-                       for r in registrations()},
+        sessions=[str(s) for s in PLAN.sessions],
+        models=list(PLAN.models),
+        registrations=get_registration_summary_params(),
     resources:
         mem_mb=by_attempt(2000),
         runtime=by_attempt(20),
@@ -46,7 +45,7 @@ rule compute_statistics:
         reduction=study("reduction.parquet"),
         observability=study("observability.parquet"),
         timing=study("timing.parquet"),
-        tracking=session_targets(res("tracking.parquet")),
+        tracking=get_tracking_files,
         controller=[f"{RESULTS}/controller/characterisation.csv"] if SIMULATE else [],
     output:
         table=study("table.parquet"),
@@ -60,8 +59,8 @@ rule compute_statistics:
         findings=report(study("findings.md"), caption="report/findings.rst", category="Study"),
         reference=report(study("reference.csv"), caption="report/reference.rst", category="Study"),
     params:
-        sessions=[str(s) for s in SESSIONS],
-        comparisons=[c.name for c in COMPARISONS],
+        sessions=[str(s) for s in PLAN.sessions],
+        comparisons=[c.name for c in PLAN.comparisons()],
         study_name=config["study"]["name"],
     resources:
         mem_mb=by_attempt(2000),
@@ -80,7 +79,10 @@ rule draw_comparison:
                       category="Chapter {chapter}", subcategory="Comparisons",
                       labels={"comparison": "{comparison}"}),
     params:
-        comparison=lambda w: comparison_caption(w.comparison),
+        comparison=get_comparison_caption,
+    resources:
+        mem_mb=by_attempt(1000),
+        runtime=by_attempt(10),
     log:
         "logs/draw_comparison/{chapter}_{comparison}.log",
     script:
@@ -100,6 +102,9 @@ rule characterize_controller:
     params:
         seed=config["study"]["seed"],
         simulation=config.get("simulation", {}),
+    resources:
+        mem_mb=by_attempt(1500),
+        runtime=by_attempt(30),
     log:
         "logs/characterize_controller/controller.log",
     benchmark:

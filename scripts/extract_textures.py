@@ -7,4 +7,4 @@ from fingernail.workflow.rulelog import rule_logging
 sm = snakemake  # noqa: F821 (snakemake is injected by Snakemake)
 with rule_logging(sm.log[0]):
     extract_textures(sm.input.session, sm.input.registration, sm.input.aam, sm.input.forces,
-                     sm.output.textures, sm.wildcards.variant, decoded_dir=copy_dir_of(sm.config, sm.wildcards))
+                     sm.output.textures, sm.wildcards.registration, decoded_dir=copy_dir_of(sm.config, sm.wildcards))

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import os
 
 # one BLAS thread per process: the suite runs on 2 cores and multithreaded BLAS in small
 # problems mostly contends (it must be set before numpy is imported)
-for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+from fingernail.threads import one_blas_thread  # noqa: E402  (before NumPy: one core per process)
+
+one_blas_thread()
 
 from pathlib import Path  # noqa: E402
 

@@ -24,7 +24,7 @@ from fingernail.io import (DataError, Session, SessionId, encode_force, image_na
                            write_image, write_session)
 from fingernail.io.atomic import write_parquet
 from fingernail.landmarks.sources import NEEDED_FILE, AnnotationsNeeded
-from fingernail.workflow.register import annotate_training_images, smooth_contours
+from fingernail.workflow.register import annotate_training, smooth_contours
 
 W, H = 512, 384
 CAM = CameraParams(frame_width=W, frame_height=H, finger_scale=1.0)
@@ -142,7 +142,7 @@ def test_the_workflow_records_the_images_it_stops_for(recorded, session_copy, tm
     results.mkdir(parents=True)
     shutil.copy(recorded["results"] / "training.parquet", results)
     with pytest.raises(AnnotationsNeeded, match="fingernail-annotate"):
-        annotate_training_images(str(session_copy), str(results / "training.parquet"), None,
+        annotate_training(str(session_copy), str(results / "training.parquet"), None,
                                  str(results / "annotations"), allow_simulated=False, study_seed=0)
     assert json.loads((results / NEEDED_FILE).read_text()) == {"images": ["000001.png"],
                                                                "rule": "annotate_training"}
@@ -395,7 +395,7 @@ def test_annotate_in_the_browser_and_the_workflow_accepts_it(browser, recorded, 
     results.mkdir()
     write_parquet(results / "training.parquet", pd.DataFrame(
         {"image": [1], "image_index": [0], "group": [0], "chosen": [True]}))
-    sources = annotate_training_images(str(session_copy), str(results / "training.parquet"), None,
+    sources = annotate_training(str(session_copy), str(results / "training.parquet"), None,
                                        str(results / "annotations"), allow_simulated=False, study_seed=0)
     assert sources == {"000001.png": "session"}
     table = smooth_contours(str(results / "annotations"), "75_rgb", str(results / "landmarks.parquet"),

@@ -125,11 +125,11 @@ def test_missing_metadata(tmp_path):
 
 def test_bad_log_writes_nothing(tmp_path, fixture_session):
     """The ingest rule writes its parquet only after every log has parsed."""
-    from fingernail.workflow.ingest import ingest_session_logs
+    from fingernail.workflow.ingest import ingest_logs
 
     bad = fixture_session.log_paths()[5]
     bad.write_text(bad.read_text()[:-30])
     out = tmp_path / "log.parquet"
     with pytest.raises(DataError, match="traj_06.txt"):
-        ingest_session_logs(fixture_session.path, out)
+        ingest_logs(fixture_session.path, out)
     assert not out.exists() and not list(tmp_path.glob(".log.parquet*"))

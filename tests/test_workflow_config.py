@@ -63,7 +63,8 @@ def test_schema_and_wildcards_speak_the_one_vocabulary():
     # the workflow's wildcard constraints are built from the same module
     common = (REPO / "rules" / "common.smk").read_text()
     for line in ("subject=vocab.SUBJECT_PATTERN", 'finger="|".join(vocab.FINGERS)', 'led="|".join(vocab.LEDS)',
-                 "variant=vocab.registration_pattern()", 'model="|".join(MODELS)'):
+                 "variant=vocab.variant_pattern()", "registration=vocab.registration_pattern()",
+                 'model="|".join(MODELS)'):
         assert line in common
 
 

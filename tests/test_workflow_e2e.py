@@ -206,11 +206,11 @@ def test_every_variant_and_method_runs_through_its_stages(mini_run, tmp_path, na
         register.smooth_contours(str(res / "annotations"), name, str(out / "landmarks.parquet"),
                                  "smoothing_spline", 6.0, str(raw))
         aam = out / "aam.npz"
-        register.build_model(str(raw), str(out / "landmarks.parquet"), name, str(aam))
+        register.build_aam(str(raw), str(out / "landmarks.parquet"), name, str(aam))
         register.register_images(str(raw), str(res / "forces.parquet"), str(out / "landmarks.parquet"), str(aam),
                                  str(truth), str(out / "reg.parquet"), name, 7, True, progress=False)
     elif name in vocab.PRIOR_METHODS:
-        register.register_by_prior_method(name, str(raw), str(res / "forces.parquet"),
+        register.register_prior_method(name, str(raw), str(res / "forces.parquet"),
                                           str(res / "landmarks" / "75_rgb.parquet"), str(out / "reg.parquet"), 7,
                                           progress=False)
     elif name == "convert_sides":
@@ -218,7 +218,7 @@ def test_every_variant_and_method_runs_through_its_stages(mini_run, tmp_path, na
             register.smooth_contours(str(res / "annotations"), "sides_rgb", str(out / "lm_sides.parquet"),
                                      "smoothing_spline", 6.0, str(raw))
             aam = out / "aam.npz"
-            register.build_model(str(raw), str(out / "lm_sides.parquet"), "sides_rgb", str(aam))
+            register.build_aam(str(raw), str(out / "lm_sides.parquet"), "sides_rgb", str(aam))
         register.convert_registration(str(std_reg), str(out / "reg.parquet"))
     else:
         register.register_oracle(str(res / "forces.parquet"), str(truth), str(out / "reg.parquet"))

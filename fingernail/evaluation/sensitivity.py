@@ -41,7 +41,7 @@ def run_point(effect: str, magnitude: float, sid: SessionId, study_seed: int, si
     from fingernail.acquisition.sim.session import run_session
     from fingernail.landmarks.table import landmark_points
     from fingernail.workflow.evaluate import validate_model
-    from fingernail.workflow.ingest import decode_forces, ingest_session_logs
+    from fingernail.workflow.ingest import decode_forces, ingest_logs
     from fingernail.workflow.register import extract_textures, frame_size_of, register_oracle
     from fingernail.workflow.simulate import session_config
 
@@ -53,7 +53,7 @@ def run_point(effect: str, magnitude: float, sid: SessionId, study_seed: int, si
         session_dir = work / "raw" / sid.subject / sid.dataset
         session = read_session(session_dir)
         paths = {k: str(work / f"{k}.parquet") for k in ("log", "forces", "oracle", "validation")}
-        ingest_session_logs(str(session_dir), paths["log"])
+        ingest_logs(str(session_dir), paths["log"])
         decode_forces(str(session_dir), paths["log"], paths["forces"], workers=1)
         reg = register_oracle(paths["forces"], str(work / "truth" / sid.subject / sid.dataset), paths["oracle"],
                               frame_size=frame_size_of(session))

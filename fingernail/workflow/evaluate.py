@@ -142,7 +142,7 @@ def fitted_summary(model: Any) -> dict[str, float]:
     return out
 
 
-def validate_model(model: str, variant: str, textures_path: str, out_path: str, model_path: str,
+def validate_model(model: str, registration: str, textures_path: str, out_path: str, model_path: str,
                    study_seed: int, session_id: str, *, registration_path: str | None = None,
                    session_dir: str | None = None, forces_path: str | None = None,
                    landmarks_path: str | None = None, aam_path: str | None = None, n_splits: int = 100,
@@ -156,10 +156,10 @@ def validate_model(model: str, variant: str, textures_path: str, out_path: str, 
     image. Features by the model's registry entry (:func:`fingernail.models.features.load_features`).
     The model fitted on every image is saved to ``model_path`` with what it needs to predict
     from a new frame. The summary (kept in the Parquet metadata) carries ``model``,
-    ``variant``, the RMS figures, ``n_features`` and what the full fit kept.
+    ``variant`` (the registration's name), the RMS figures, ``n_features`` and what the full fit kept.
     """
     spec = get_model(model)
-    feats = load_features(spec, variant, textures_path, registration_path=registration_path,
+    feats = load_features(spec, registration, textures_path, registration_path=registration_path,
                           session_dir=session_dir, forces_path=forces_path, landmarks_path=landmarks_path,
                           aam_path=aam_path, decoded_dir=decoded_dir)
     make = functools.partial(spec.make, **model_settings(model, variance_kept, settings, feats.meta))
@@ -175,12 +175,12 @@ def validate_model(model: str, variant: str, textures_path: str, out_path: str, 
     else:
         fitted = make().fit(feats.x, feats.forces)
     fitted.save(model_path, meta=feats.meta | {"session": session_id, "registry_name": model})
-    summary = {"model": model, "variant": variant, **result.summary(), "n_features": int(feats.x.shape[1]),
+    summary = {"model": model, "variant": registration, **result.summary(), "n_features": int(feats.x.shape[1]),
                **fitted_summary(fitted)}
     if "n_projected" in feats.meta:
         summary["n_projected"] = feats.meta["n_projected"]
     write_parquet(out_path, table, summary=summary)
-    log.info("%s (%s, %s): %s", spec.label, session_id, variant, summary)
+    log.info("%s (%s, %s): %s", spec.label, session_id, registration, summary)
     return summary
 
 
@@ -235,28 +235,28 @@ def compute_observability(textures_path: str, out_path: str, study_seed: int, se
 
 
 def time_models(model_paths: Mapping[str, str], textures_path: str, out_path: str, study_seed: int,
-                session_id: str, variant: str, *, registration_path: str | None = None,
+                session_id: str, registration: str, *, registration_path: str | None = None,
                 aam_path: str | None = None, session_dir: str | None = None, n_images: int = 100,
-                registration: bool = True, max_search_pixels: int | None = FitParams().max_pixels
+                with_registration: bool = True, max_search_pixels: int | None = FitParams().max_pixels
                 ) -> pd.DataFrame:
     """Rule time_models: per-image prediction time of every saved model (§3.7), one core.
 
     The same ``n_images`` random images (seeded) for every model; each predicted alone from
     its features (registered pixels, AAM parameters, or the fixed crop cut from the frame
-    with the box stored in the model file). With ``registration``, also the AAM search of
+    with the box stored in the model file). With ``with_registration``, also the AAM search of
     each image from the previous image's registered landmarks (the tracking the registration
     does), reported as the row ``model = "registration"``, and per registered-image model the
     registration + prediction time of the same images (``with_registration_ms_*``).
     """
     tex = load_textures(textures_path)
     numbers = np.asarray(tex["image"], np.int64)
-    rng = derive_rng(study_seed, session_id, "timing", variant)
+    rng = derive_rng(study_seed, session_id, "timing", registration)
     rows_idx = np.sort(rng.choice(numbers.size, size=min(n_images, numbers.size), replace=False))
     session = read_session(session_dir) if session_dir else None
     reg = pd.read_parquet(registration_path) if registration_path else None
     out = []
     reg_time = None
-    if registration:
+    if with_registration:
         if aam_path is None or session is None or reg is None:
             raise ValueError("registration timing needs the AAM, the session and the registration table")
         aam = AAM.load(aam_path)
@@ -266,7 +266,7 @@ def time_models(model_paths: Mapping[str, str], textures_path: str, out_path: st
         images = read_images(session, numbers[rows_idx].tolist())
         starts = lms[np.maximum(pos - 1, 0)]          # the previous image's result, as in tracking
         reg_time = time_each(lambda i: fit(aam, images[i], starts[i], FitParams(max_pixels=max_search_pixels)), range(len(pos)))
-        out.append({"model": "registration", "variant": variant, "features": "image", "n_features": aam.n_pixels,
+        out.append({"model": "registration", "variant": registration, "features": "image", "n_features": aam.n_pixels,
                     **reg_time.row("predict")})
     pixels: dict[str, np.ndarray] = {}   # the timed images' registered pixels, per channel
     for name, path in model_paths.items():
@@ -277,7 +277,7 @@ def time_models(model_paths: Mapping[str, str], textures_path: str, out_path: st
                 pixels[spec.channel] = registered_pixels(tex, spec.channel)[rows_idx]
             x = pixels[spec.channel]
         elif spec.features == "aam_parameters":
-            x = load_features(spec, variant, textures_path, registration_path=registration_path,
+            x = load_features(spec, registration, textures_path, registration_path=registration_path,
                               aam_path=aam_path, textures=tex).x[rows_idx]
         else:
             if session is None:
@@ -288,7 +288,7 @@ def time_models(model_paths: Mapping[str, str], textures_path: str, out_path: st
             if x.shape[1] != int(meta["n_features"]):
                 raise ValueError(f"{path}: the crop gives {x.shape[1]} pixels, the model has {meta['n_features']}")
         t = time_predictions(model.predict, x, range(len(rows_idx)))
-        row = {"model": name, "variant": variant, "features": spec.features, "n_features": x.shape[1],
+        row = {"model": name, "variant": registration, "features": spec.features, "n_features": x.shape[1],
                **t.row("predict")}
         if reg_time is not None and spec.features != "fixed_crop":
             # registration + prediction of the same images, image by image
@@ -297,13 +297,13 @@ def time_models(model_paths: Mapping[str, str], textures_path: str, out_path: st
                        with_registration_ms_ci_high=hi)
         out.append(row)
     table = pd.DataFrame(out)
-    write_parquet(out_path, table, summary={"session": session_id, "variant": variant})
-    log.info("%s %s timing:\n%s", session_id, variant, table.to_string())
+    write_parquet(out_path, table, summary={"session": session_id, "variant": registration})
+    log.info("%s %s timing:\n%s", session_id, registration, table.to_string())
     return table
 
 
 def draw_contributions(model_paths: Mapping[str, str], aam_path: str, out_path: str, session_id: str,
-                       variant: str) -> None:
+                       registration: str) -> None:
     """Rule draw_contributions: the contribution maps of EigenNail, the LSM and the Texture
     Parameters Model (those configured) in the mean shape (eq. 4.10, figs 4.15–4.20)."""
     # matplotlib only here: the module's other rules (the many validation jobs) start faster
@@ -321,4 +321,4 @@ def draw_contributions(model_paths: Mapping[str, str], aam_path: str, out_path: 
         elif name == "texture_params":
             rows.append(("Texture Parameters", texture_model_maps(aam, model.coef, "green"),
                          "mean texture (normalised)"))
-    figure_contributions(aam, rows, out_path, title=f"{session_id} {variant}: contribution of each pixel to force")
+    figure_contributions(aam, rows, out_path, title=f"{session_id} {registration}: contribution of each pixel to force")

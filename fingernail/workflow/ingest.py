@@ -10,15 +10,15 @@ import pyarrow.parquet as pq
 from fingernail.io import read_session
 from fingernail.io.atomic import write_parquet
 from fingernail.io.forces import DecodeResult, decode_session_forces
-from fingernail.io.logs import ingest_logs
+from fingernail.io import logs as trajectory_logs
 
 log = logging.getLogger("fingernail")
 
 
-def ingest_session_logs(session_dir: str, out_path: str) -> pa.Table:
+def ingest_logs(session_dir: str, out_path: str) -> pa.Table:
     """Rule ingest_logs: a session's 27 ASCII trajectory logs -> one typed table, ``log.parquet``."""
     session = read_session(session_dir)
-    table = ingest_logs(session.log_paths())
+    table = trajectory_logs.ingest_logs(session.log_paths())
     write_parquet(out_path, table)
     log.info("%s: %d rows from %d logs", session.id, table.num_rows, len(session.log_paths()))
     return table

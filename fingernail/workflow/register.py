@@ -14,7 +14,8 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from fingernail.aam import AAM, FitParams, build_aam
+from fingernail.aam import AAM, FitParams
+from fingernail.aam import build_aam as build_appearance_model
 from fingernail.io import DataError, Session, read_images, read_session
 from fingernail.io.decoded import image_reader, image_sequence
 from fingernail.io.atomic import write_parquet
@@ -26,7 +27,7 @@ from fingernail.registration.convert import convert_landmarks, oracle_landmarks
 from fingernail.registration.dataset import RegistrationParams, frame_reason, register_dataset
 from fingernail.registration.prior import PriorParams, register_prior, template_index
 from fingernail.registration.textures import sample_textures, write_textures
-from fingernail.registration.training import select_training
+from fingernail.registration import training as training_selection
 from fingernail.io.truth import read_truth
 from fingernail.seeds import derive_rng
 from fingernail.vocab import FORCE_COLUMNS, Variant, frame_variant
@@ -34,12 +35,13 @@ from fingernail.vocab import FORCE_COLUMNS, Variant, frame_variant
 log = logging.getLogger("fingernail")
 
 
-def select_training_images(forces_path: str, out_path: str, study_seed: int, session_id: str,
+def select_training(forces_path: str, out_path: str, study_seed: int, session_id: str,
                            core_shear_N: float = 0.5) -> pd.DataFrame:
     """Rule select_training (§3.4.1): force-space groups and one random image per group."""
     forces = read_forces(forces_path)
     rng = derive_rng(study_seed, session_id, "select_training")
-    table = select_training(forces[list(FORCE_COLUMNS)].to_numpy(), rng, core_shear_N=core_shear_N)
+    table = training_selection.select_training(forces[list(FORCE_COLUMNS)].to_numpy(), rng,
+                                               core_shear_N=core_shear_N)
     table.insert(0, "image", forces["image"].to_numpy()[table["image_index"].to_numpy()])
     write_parquet(out_path, table)
     chosen = table.loc[table["chosen"]]
@@ -61,7 +63,7 @@ def recording_needed(results_dir: Path, rule: str):
         raise
 
 
-def annotate_training_images(session_dir: str, training_path: str, truth_dir: str | None, out_dir: str,
+def annotate_training(session_dir: str, training_path: str, truth_dir: str | None, out_dir: str,
                              allow_simulated: bool, study_seed: int) -> dict[str, str]:
     """Rule annotate_training: the clicks of every training image, with their source.
 
@@ -125,11 +127,12 @@ def _build(session: Session, landmarks: pd.DataFrame, channel: str,
     """The AAM of the landmarks table's images (read from the session unless given)."""
     numbers = landmarks["image"].astype(int).tolist()
     imgs = [images[k] for k in numbers] if images is not None else read_images(session, numbers)
-    return build_aam(imgs, landmark_points(landmarks), channel=channel,
-                     n_finger=int(landmarks["n_finger"].iloc[0]), finger_segments=finger_segments(landmarks))
+    return build_appearance_model(imgs, landmark_points(landmarks), channel=channel,
+                                  n_finger=int(landmarks["n_finger"].iloc[0]),
+                                  finger_segments=finger_segments(landmarks))
 
 
-def build_model(session_dir: str, landmarks_path: str, variant: str, out_path: str) -> AAM:
+def build_aam(session_dir: str, landmarks_path: str, variant: str, out_path: str) -> AAM:
     """Rule build_aam: shape, texture, appearance and search models from the training images."""
     landmarks = pd.read_parquet(landmarks_path)
     model = _build(read_session(session_dir), landmarks, Variant.parse(variant).channel)
@@ -267,7 +270,7 @@ def method_table(numbers: Sequence[int], landmarks: np.ndarray, n_finger: int, m
     return table
 
 
-def register_by_prior_method(method: str, session_dir: str, forces_path: str, landmarks_path: str,
+def register_prior_method(method: str, session_dir: str, forces_path: str, landmarks_path: str,
                              out_path: str, study_seed: int, params: Mapping | None = None,
                              progress: bool = True, frame_tolerance_px: float = 1.0,
                              decoded_dir: str | None = None) -> pd.DataFrame:

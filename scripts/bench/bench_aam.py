@@ -30,9 +30,9 @@ from __future__ import annotations
 
 import os
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-os.environ.setdefault("MKL_NUM_THREADS", "1")
+from fingernail.threads import one_blas_thread  # noqa: E402  (before NumPy: one core per process)
+
+one_blas_thread()
 
 import argparse  # noqa: E402
 from dataclasses import replace  # noqa: E402

@@ -16,8 +16,9 @@ from __future__ import annotations
 
 import os
 
-for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+from fingernail.threads import one_blas_thread  # noqa: E402  (before NumPy: one core per process)
+
+one_blas_thread()
 
 import argparse  # noqa: E402
 import sys  # noqa: E402

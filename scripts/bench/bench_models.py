@@ -9,10 +9,10 @@ otherwise a synthetic one of ``--images`` × ``--pixels`` whose pixels are sigmo
 Run with one BLAS thread: ``OPENBLAS_NUM_THREADS=1 python scripts/bench/bench_models.py``.
 """
 import argparse
-import os
 
-for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_v, "1")
+from fingernail.threads import one_blas_thread  # noqa: E402  (before NumPy: one core per process)
+
+one_blas_thread()
 
 import time  # noqa: E402
 

@@ -20,8 +20,9 @@ from __future__ import annotations
 
 import os
 
-for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_v, "1")
+from fingernail.threads import one_blas_thread  # noqa: E402  (before NumPy: one core per process)
+
+one_blas_thread()
 
 import argparse  # noqa: E402
 import tempfile  # noqa: E402

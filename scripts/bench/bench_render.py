@@ -7,10 +7,10 @@ placement per frame. Last line: ``render_ms_median=<ms> ...``.
 
 from __future__ import annotations
 
-import os
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+from fingernail.threads import one_blas_thread  # noqa: E402  (before NumPy: one core per process)
+
+one_blas_thread()
 
 import argparse  # noqa: E402
 import time  # noqa: E402

@@ -23,8 +23,9 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_v, "1")
+from fingernail.threads import one_blas_thread  # noqa: E402  (before NumPy: one core per process)
+
+one_blas_thread()
 
 import cv2  # noqa: E402
 

@@ -1,0 +1,241 @@
+"""The study's design: which data sets, registrations and models a configuration runs, and
+which artefacts make up the study.
+
+The workflow's ``rules/common.smk`` builds one :class:`StudyPlan` from the configuration and
+keeps only Snakemake's input functions; every decision about *what* is computed lives here,
+where it is tested without Snakemake (``tests/test_plan.py``).
+
+Paths are the data contract's (``docs/architecture.md``): ``{data}/raw/{subject}/{finger}_{led}/``,
+``{results}/{subject}/{finger}_{led}/…`` and ``{results}/study/…``.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from fingernail import vocab
+from fingernail.io.paths import SessionId
+
+SID = "{subject}/{finger}_{led}"
+"""The session part of every per-data-set path pattern."""
+
+SUMMARY_FILES = ("summary.parquet", "models.parquet", "reduction.parquet", "observability.parquet",
+                 "timing.parquet", "registrations.parquet", "registrations.csv", "oracle_gap.parquet",
+                 "figures/force_rms.png", "figures/models.png", "figures/reduction.png",
+                 "figures/observability.png", "figures/registrations.png")
+"""What ``summarize_study`` writes into ``results/study/``."""
+
+STATISTICS_FILES = ("table.parquet", "table.csv", "statistics/groups.csv", "statistics/anova.csv",
+                    "statistics/tukey.csv", "findings.md", "reference.csv")
+"""What ``compute_statistics`` writes into ``results/study/`` (besides the comparison figures)."""
+
+AAM_DIAGNOSTICS = {"shape_modes": "shape modes", "texture_modes": "texture modes", "spectra": "eigenvalue spectra",
+                   "registered": "registered sample"}
+"""The AAM diagnostics figures of a data set (§3.4.3–3.4.5), key → label."""
+
+CONTRIBUTION_MODELS = ("eigennail", "lsm", "texture_params")
+"""Models whose contribution maps are drawn when configured (eq. 4.10, figs 4.15–4.20)."""
+
+NOMINAL_RIG = ("nominal", "table_2_2")
+"""The simulated rig's compensation and gains that need no identification run first."""
+
+
+@dataclass(frozen=True)
+class StudyPlan:
+    """What one configuration computes.
+
+    Attributes
+    ----------
+    sessions
+        Every data set of the study, subject × finger × LED in the configuration's order.
+    variants, methods
+        The AAM variants (``analysis.variants``) and the registrations without an AAM of their
+        own (``analysis.registration_methods``).
+    models, variant_models
+        Force models validated on the standard registration, and on every other one.
+    simulate
+        Whether the workflow simulates the sessions (``data_source: simulate``).
+    data_dir, results_dir
+        Roots of ``raw/`` + ``truth/`` and of the artefacts.
+    rig
+        ``simulation.rig`` (compensation and gains of the simulated rig).
+    sensitivity
+        ``sensitivity`` (the target that scales one nuisance effect at a time).
+    has_truth_dir
+        Whether a recorded session has a truth directory (the oracle needs one); a simulated
+        study always has truth. Replaced in tests.
+    """
+
+    sessions: tuple[SessionId, ...]
+    variants: tuple[str, ...]
+    methods: tuple[str, ...]
+    models: tuple[str, ...]
+    variant_models: tuple[str, ...]
+    simulate: bool
+    data_dir: str = "data"
+    results_dir: str = "results"
+    rig: Mapping[str, Any] = field(default_factory=dict)
+    sensitivity: Mapping[str, Any] = field(default_factory=dict)
+    has_truth_dir: Callable[[str], bool] = field(default=os.path.isdir, compare=False, repr=False)
+
+    @classmethod
+    def from_config(cls, config: Mapping[str, Any]) -> "StudyPlan":
+        """The plan of a validated configuration (``config/schema/config.schema.yaml``)."""
+        study, analysis = config["study"], config["analysis"]
+        return cls(
+            sessions=tuple(SessionId(s, f, led) for s in study["subjects"] for f in study["fingers"]
+                           for led in study["leds"]),
+            variants=tuple(analysis["variants"]), methods=tuple(analysis["registration_methods"]),
+            models=tuple(analysis["models"]), variant_models=tuple(analysis["variant_models"]),
+            simulate=config["data_source"] == "simulate", data_dir=config["data_dir"],
+            results_dir=config["results_dir"], rig=dict(config.get("simulation", {}).get("rig", {})),
+            sensitivity=dict(config.get("sensitivity", {})))
+
+    # -- registrations and models ------------------------------------------------------------
+
+    @property
+    def standard(self) -> str:
+        """The registration the study summary is made for: the standard 75-point RGB model when
+        it is configured, else the first variant."""
+        std = str(vocab.STANDARD_VARIANT)
+        return std if std in self.variants else self.variants[0]
+
+    @property
+    def compared_pattern(self) -> str:
+        """Regular expression of every registration name but :attr:`standard` (the compared
+        registrations, whose textures, AAMs and fitted models are temporary)."""
+        return rf"(?!{self.standard}\b){vocab.registration_pattern()}"
+
+    @property
+    def compared_variant_pattern(self) -> str:
+        """Regular expression of every AAM variant but :attr:`standard`."""
+        return rf"(?!{self.standard}\b){vocab.variant_pattern()}"
+
+    def registrations(self) -> list[str]:
+        """The study's registrations: the variants, then the methods."""
+        return list(self.variants) + list(self.methods)
+
+    def models_for(self, registration: str) -> list[str]:
+        """Force models validated on a registration: every configured model on the standard,
+        ``analysis.variant_models`` on the others — without AAM-parameter models on
+        registrations that have no AAM parameters (the prior methods, Convert Sides, the
+        oracle)."""
+        from fingernail.models import get_model
+
+        if registration == self.standard:
+            return list(self.models)
+        return [m for m in self.variant_models
+                if vocab.is_variant(registration) or get_model(m).features != "aam_parameters"]
+
+    def has_truth(self, session: SessionId) -> bool:
+        """Whether the session has (or, simulated, will have) ground truth."""
+        return self.simulate or self.has_truth_dir(f"{self.data_dir}/truth/{session}")
+
+    def registration_sessions(self, registration: str) -> list[SessionId]:
+        """The data sets a registration runs on: all, but the oracle only where there is truth."""
+        return [s for s in self.sessions if registration != "oracle" or self.has_truth(s)]
+
+    def registrations_of(self, session: SessionId) -> list[str]:
+        """The registrations that run on one data set."""
+        return [r for r in self.registrations() if session in self.registration_sessions(r)]
+
+    @property
+    def contribution_models(self) -> list[str]:
+        """Configured models whose contribution maps are drawn."""
+        return [m for m in CONTRIBUTION_MODELS if m in self.models]
+
+    def comparisons(self) -> list:
+        """The comparisons of chapters 2–4 this configuration can make
+        (:func:`fingernail.study.comparisons.available`)."""
+        from fingernail.study.comparisons import available
+
+        return available(self.registrations(), list(self.models), list(self.variant_models))
+
+    # -- the simulated rig and the sensitivity target ------------------------------------------
+
+    @property
+    def uses_identification(self) -> bool:
+        """Whether the simulated rig runs with the identified compensator or tuned gains, so that
+        the rig must be identified before any session is simulated."""
+        chosen = (self.rig.get("compensation", NOMINAL_RIG[0]), self.rig.get("gains", NOMINAL_RIG[1]))
+        return self.simulate and chosen != NOMINAL_RIG
+
+    def sensitivity_datasets(self) -> list[str]:
+        """The data sets of the ``sensitivity`` target: configured, or the study's first two
+        subjects' first finger and LED."""
+        given = self.sensitivity.get("datasets")
+        if given:
+            return list(given)
+        subjects = list(dict.fromkeys(s.subject for s in self.sessions))
+        first = self.sessions[0]
+        return [f"{s}/{first.finger}_{first.led}" for s in subjects[:2]]
+
+    # -- paths ------------------------------------------------------------------------------
+
+    def raw(self, name: str = "") -> str:
+        """A file of the session's raw data: ``{data}/raw/{subject}/{finger}_{led}/<name>``."""
+        return f"{self.data_dir}/raw/{SID}/{name}".rstrip("/")
+
+    def truth(self, name: str) -> str:
+        """A file of the session's ground truth (simulated sessions only)."""
+        return f"{self.data_dir}/truth/{SID}/{name}"
+
+    def res(self, name: str) -> str:
+        """An artefact of the session: ``{results}/{subject}/{finger}_{led}/<name>``."""
+        return f"{self.results_dir}/{SID}/{name}"
+
+    def study(self, name: str) -> str:
+        """An artefact of the whole study: ``{results}/study/<name>``."""
+        return f"{self.results_dir}/study/{name}"
+
+    def for_sessions(self, pattern: str, subject: str | None = None,
+                     sessions: Sequence[SessionId] | None = None, **fixed: str) -> list[str]:
+        """``pattern`` (with the session's wildcards) filled in for every data set (or one
+        subject's, or ``sessions``); ``fixed`` fills further wildcards (``registration="75_rgb"``)."""
+        return [pattern.format(subject=s.subject, finger=s.finger, led=s.led, **fixed)
+                for s in (self.sessions if sessions is None else sessions)
+                if subject is None or s.subject == subject]
+
+    def comparison_figure(self, comparison) -> str:
+        return self.study(f"figures/chapter{comparison.chapter}/{comparison.name}.png")
+
+    def statistics_targets(self) -> list[str]:
+        """The study's statistics: tables, findings, a figure per comparison and, with the
+        simulated rig, the controller characterisation."""
+        files = [self.study(n) for n in STATISTICS_FILES]
+        files += [self.comparison_figure(c) for c in self.comparisons()]
+        if self.simulate:
+            files.append(f"{self.results_dir}/controller/characterisation.csv")
+        return files
+
+    def final_targets(self, subject: str | None = None) -> list[str]:
+        """Every final artefact of the study, or of one subject (without the study summary).
+
+        Every registration gets its registration error and its models' validation; reduction,
+        observability, timing, the contribution maps and the AAM diagnostics are made for the
+        standard registration.
+        """
+        files = self.for_sessions(self.res("log.parquet"), subject)
+        files += self.for_sessions(self.res("tracking.parquet"), subject)
+        for r in self.registrations():
+            for s in self.registration_sessions(r):
+                if subject is not None and s.subject != subject:
+                    continue
+                w = dict(subject=s.subject, finger=s.finger, led=s.led, registration=r)
+                files.append(self.res("regerror/{registration}.parquet").format(**w))
+                files += [self.res("validation/{model}/{registration}.parquet").format(**w, model=m)
+                          for m in self.models_for(r)]
+        std = self.standard
+        for name in ("reduction", "observability", "timing"):
+            files += self.for_sessions(self.res(f"{name}/{{registration}}.parquet"), subject, registration=std)
+        if self.contribution_models:
+            files += self.for_sessions(self.res("figures/contributions_{registration}.png"), subject,
+                                       registration=std)
+        for key in AAM_DIAGNOSTICS:
+            files += self.for_sessions(self.res(f"figures/aam_{{variant}}_{key}.png"), subject, variant=std)
+        if subject is None:
+            files += [self.study(name) for name in SUMMARY_FILES] + self.statistics_targets()
+        return files

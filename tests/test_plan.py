@@ -1,0 +1,107 @@
+"""The study's design (fingernail.workflow.plan): which data sets, registrations and models a
+configuration runs, and which artefacts make up the study."""
+
+import re
+
+import pytest
+import yaml
+
+from fingernail import vocab
+from fingernail.io import SessionId
+from fingernail.models import MODELS, get_model
+from fingernail.workflow.plan import StudyPlan
+
+from test_workflow_config import REPO
+
+
+def _config(**analysis):
+    cfg = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+    cfg["analysis"].update(analysis)
+    cfg.setdefault("simulation", {})
+    return cfg
+
+
+def test_sessions_follow_the_configuration_order():
+    plan = StudyPlan.from_config(_config())
+    assert len(plan.sessions) == 4 * 2 * 2
+    assert plan.sessions[0] == SessionId("S01", "index", "white")
+    assert plan.sessions[1] == SessionId("S01", "index", "green")
+    assert plan.sessions[-1] == SessionId("S04", "thumb", "green")
+
+
+def test_standard_gets_every_model_and_methods_no_aam_parameter_models():
+    aam_models = [m for m in MODELS if get_model(m).features == "aam_parameters"]
+    assert aam_models, "the registry has parameter models"
+    plan = StudyPlan.from_config(_config(variant_models=list(MODELS)))
+    assert plan.standard == "75_rgb"
+    assert plan.models_for("75_rgb") == list(plan.models)
+    assert plan.models_for("50_rgb") == list(MODELS)          # a variant has AAM parameters
+    for method in vocab.REGISTRATION_METHODS:
+        got = plan.models_for(method)
+        assert not set(got) & set(aam_models) and set(got) == set(MODELS) - set(aam_models)
+
+
+def test_standard_is_the_first_variant_without_the_75_point_model():
+    plan = StudyPlan.from_config(_config(variants=["50_rgb", "sides_rgb"]))
+    assert plan.standard == "50_rgb"
+    assert re.fullmatch(plan.compared_pattern, "sides_rgb") and re.fullmatch(plan.compared_pattern, "oracle")
+    assert not re.fullmatch(plan.compared_pattern, "50_rgb")
+    assert re.fullmatch(plan.compared_variant_pattern, "75_rgb")
+    assert not re.fullmatch(plan.compared_variant_pattern, "oracle")
+
+
+def test_oracle_only_where_there_is_truth():
+    cfg = _config()
+    cfg["data_source"] = "recorded"
+    with_truth = {"data/truth/S02/thumb_white"}
+    plan = StudyPlan.from_config(cfg)
+    plan = StudyPlan(**{**plan.__dict__, "has_truth_dir": lambda d: d in with_truth})
+    assert plan.registration_sessions("oracle") == [SessionId("S02", "thumb", "white")]
+    assert plan.registration_sessions("75_rgb") == list(plan.sessions)
+    assert "oracle" not in plan.registrations_of(SessionId("S01", "index", "white"))
+    targets = plan.final_targets()
+    assert [t for t in targets if "oracle" in t and "/study/" not in t] == [
+        "results/S02/thumb_white/regerror/oracle.parquet", "results/S02/thumb_white/validation/eigennail/oracle.parquet"]
+    # recorded data: no controller characterisation of a simulated rig
+    assert "results/controller/characterisation.csv" not in targets
+
+
+def test_final_targets_of_one_subject_leave_the_study_out():
+    plan = StudyPlan.from_config(_config())
+    one = plan.final_targets("S03")
+    assert one and all(t.startswith("results/S03/") for t in one)
+    everything = plan.final_targets()
+    assert set(one) < set(everything)
+    assert "results/study/summary.parquet" in everything and "results/study/findings.md" in everything
+    # every registration's error and validation for every data set
+    n_regs = len(plan.registrations())
+    assert sum("/regerror/" in t for t in everything) == n_regs * len(plan.sessions)
+    assert sum("/validation/" in t for t in everything) == len(plan.sessions) * sum(
+        len(plan.models_for(r)) for r in plan.registrations())
+    assert len(everything) == len(set(everything))
+
+
+@pytest.mark.parametrize("rig, needed", [({}, False), ({"compensation": "identified"}, True),
+                                         ({"gains": "tuned"}, True),
+                                         ({"compensation": "nominal", "gains": "table_2_2"}, False)])
+def test_rig_identification_only_when_the_rig_needs_it(rig, needed):
+    cfg = _config()
+    cfg["simulation"]["rig"] = rig
+    assert StudyPlan.from_config(cfg).uses_identification is needed
+    cfg["data_source"] = "recorded"
+    assert StudyPlan.from_config(cfg).uses_identification is False
+
+
+def test_sensitivity_data_sets_default_to_two_subjects_first_finger_and_led():
+    cfg = _config()
+    cfg["study"]["fingers"], cfg["study"]["leds"] = ["thumb", "index"], ["green", "white"]
+    assert StudyPlan.from_config(cfg).sensitivity_datasets() == ["S01/thumb_green", "S02/thumb_green"]
+    cfg["sensitivity"] = {"datasets": ["S04/index_white"]}
+    assert StudyPlan.from_config(cfg).sensitivity_datasets() == ["S04/index_white"]
+
+
+def test_contribution_maps_for_the_configured_mapped_models():
+    assert StudyPlan.from_config(_config()).contribution_models == ["eigennail", "lsm", "texture_params"]
+    plan = StudyPlan.from_config(_config(models=["eigennail", "pls"]))
+    assert plan.contribution_models == ["eigennail"]
+    assert not any("contributions" in t for t in StudyPlan.from_config(_config(models=["pls"])).final_targets())
