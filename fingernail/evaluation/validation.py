@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from tqdm.auto import tqdm
+from fingernail.progress import progress as progress_bar
 
 from fingernail.models.base import ForceModel
 from fingernail.seeds import derive_rng
@@ -204,7 +204,7 @@ def validate(
         state = model.prepare(x, f)
     err_sum = np.zeros((n, 3))
     split_rms = np.empty((splits.shape[0], 3))
-    for s, val_mask in enumerate(tqdm(splits, desc=desc, disable=not progress, leave=False)):
+    for s, val_mask in enumerate(progress_bar(splits, desc=desc, unit="split", disable=not progress, leave=False)):
         test = np.flatnonzero(val_mask)
         train = np.flatnonzero(~val_mask)
         if shortcut:

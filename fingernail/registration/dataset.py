@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
-from tqdm import tqdm
+from fingernail.progress import progress as progress_bar
 
 from fingernail.aam import AAM, FitParams, FitResult, InitParams, fit, initialise
 from fingernail.aam.search import SearchImage
@@ -151,8 +151,7 @@ def register_sequence(
     previous: FitResult | None = None
     last_index = None
     starts = starts or {}
-    for i in tqdm(indices, desc=f"register pass {registration_pass}", unit="img", disable=not progress,
-                  mininterval=1.0):
+    for i in progress_bar(indices, desc=f"register pass {registration_pass}", unit="img", disable=not progress):
         if last_index is None or i != last_index + 1:
             previous = starts.get(i - 1)
         typical = float(np.median(residuals)) if residuals else np.nan

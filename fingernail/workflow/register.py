@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from tqdm import tqdm
 
 from fingernail.aam import AAM, FitParams
 from fingernail.aam import build_aam as build_appearance_model
@@ -22,6 +21,7 @@ from fingernail.io.atomic import write_parquet
 from fingernail.io.forces import read_forces
 from fingernail.landmarks.sources import (AnnotationSource, AnnotationsNeeded, read_used_annotations,
                                          write_needed, write_used_annotations)
+from fingernail.progress import progress as progress_bar
 from fingernail.landmarks.table import finger_segments, landmark_points, smooth_landmarks_table
 from fingernail.registration.convert import convert_landmarks, oracle_landmarks
 from fingernail.registration.dataset import RegistrationParams, frame_reason, register_dataset
@@ -293,8 +293,7 @@ def register_prior_method(method: str, session_dir: str, forces_path: str, landm
     seeds = derive_rng(study_seed, str(session.id), "register", method).integers(0, 2 ** 31 - 1, len(numbers))
     read = image_reader(session, decoded_dir)
     chunks = (read(numbers[c:c + 64]) for c in range(0, len(numbers), 64))
-    with tqdm(total=len(numbers), desc=f"register {method}", unit="img", disable=not progress,
-              mininterval=1.0) as bar:
+    with progress_bar(total=len(numbers), desc=f"register {method}", unit="img", disable=not progress) as bar:
         fits = register_prior(method, chunks, read([numbers[t]])[0], template_lm, seeds,
                               PriorParams(**(params or {})), full_scale, progress=bar.update)
     lm = np.stack(landmark_points(fits, "landmarks"))

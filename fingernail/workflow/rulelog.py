@@ -11,27 +11,34 @@ from pathlib import Path
 
 @contextlib.contextmanager
 def rule_logging(log_path: str | None, name: str = "fingernail") -> Iterator[logging.Logger]:
-    """Log to the rule's log file (and stderr); record a failure there.
+    """Log to the rule's log file, warnings and errors also to stderr; record a failure there.
 
     Used as ``with rule_logging(snakemake.log[0]) as log: ...`` in every script, so a
-    failing rule leaves the reason in ``logs/{rule}/...log``. Bad input
+    failing rule leaves the reason in ``logs/{rule}/...log``. The terminal, shared by the jobs
+    Snakemake runs side by side, keeps Snakemake's job lines and the jobs' warnings; the jobs'
+    progress (:func:`fingernail.progress.progress`) goes to their own logs. Bad input
     (:class:`~fingernail.io.errors.DataError`) is the user's to fix, not a bug: it is logged as
     the one line ``file[, line N | , image I]: problem`` and the rule exits with status 1,
     without a traceback. Any other exception keeps its traceback.
     """
     from fingernail.io.errors import DataError
+    from fingernail.progress import log_progress_to
 
     logger = logging.getLogger(name)
     logger.setLevel(logging.INFO)
     logger.handlers.clear()
     fmt = logging.Formatter("%(asctime)s %(levelname)s %(message)s")
-    handlers: list[logging.Handler] = [logging.StreamHandler(sys.stderr)]
+    terminal = logging.StreamHandler(sys.stderr)
+    terminal.setLevel(logging.WARNING if log_path else logging.INFO)
+    handlers: list[logging.Handler] = [terminal]
     if log_path:
         Path(log_path).parent.mkdir(parents=True, exist_ok=True)
         handlers.append(logging.FileHandler(log_path, mode="w", encoding="utf-8"))
     for h in handlers:
         h.setFormatter(fmt)
         logger.addHandler(h)
+    if log_path:
+        log_progress_to(logger)
     try:
         yield logger
     except DataError as exc:
@@ -41,6 +48,7 @@ def rule_logging(log_path: str | None, name: str = "fingernail") -> Iterator[log
         logger.exception("rule failed")
         raise
     finally:
+        log_progress_to(None)
         for h in handlers:
             h.close()
         logger.handlers.clear()

@@ -31,7 +31,7 @@ def coverage_study(out_dir: str | Path, n_seeds: int = 20, n_poses: int = 120, d
     Writes ``coverage.csv`` (those rows), ``coverage_summary.csv`` (per parameter: fraction covered,
     mean standardised error and its spread) and ``coverage.png``.
     """
-    from tqdm import tqdm
+    from fingernail.progress import progress as tqdm
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -64,7 +64,7 @@ def run_kinematic(servo, camera, poses: np.ndarray, phi0: np.ndarray = TABLE_A1,
                   intrinsics: CameraIntrinsics = CameraIntrinsics(), corner_params: CornerParams = CornerParams(),
                   truth: np.ndarray | None = None, keep_views: int = 2, progress: bool = False) -> KinematicExperiment:
     """Hold each pose, photograph the tape, find its corners, calibrate."""
-    from tqdm import tqdm
+    from fingernail.progress import progress as tqdm
 
     measured = np.empty((len(poses), 6))
     uv = np.full((len(poses), 4, 2), np.nan)

@@ -138,7 +138,7 @@ def tracking_test(gains: Gains, plant: RigSetup, params: TuningParams = TuningPa
 def tune_gains(plant: RigSetup, start: Gains = TABLE_2_2, params: TuningParams = TuningParams(),
                progress: bool = False) -> TuningResult:
     """Minimise :func:`step_cost` over the PIVF force gains (and the θx/θy gains if asked)."""
-    from tqdm import tqdm
+    from fingernail.progress import progress as tqdm
 
     x0 = np.log(_vector(start, params.tune_angles))
     history: list[float] = []
