@@ -114,6 +114,30 @@ def _rewrite_image(n: int, change):
     return f
 
 
+def _empty_image(root: Path) -> None:
+    (root / _image(8)).write_bytes(b"")
+
+
+def _huge_image(root: Path) -> None:
+    """A header declaring 60000×60000 px, with a text chunk so that OpenCV reads it (its own
+    assertion on the size used to end the run with a traceback)."""
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(data, zlib.crc32(kind)))
+
+    p = root / _image(9)
+    data = p.read_bytes()
+    p.write_bytes(data[:8] + chunk(b"IHDR", struct.pack(">IIBBBBB", 60000, 60000, 8, 2, 0, 0, 0))
+                  + chunk(b"tEXt", b"Comment\0damaged") + data[33:])
+
+
+def _jpeg_image(root: Path) -> None:
+    p = root / _image(10)
+    p.write_bytes(cv2.imencode(".jpg", cv2.imread(str(p), cv2.IMREAD_UNCHANGED))[1].tobytes())
+
+
 def _extra_image(root: Path) -> None:
     src = root / _image(1)
     (root / _image(28)).write_bytes(src.read_bytes())
@@ -126,6 +150,12 @@ def _edit_session(change):
         change(d)
         p.write_text(json.dumps(d))
     return f
+
+
+def _huge_number(root: Path) -> None:
+    p = root / SESSION / "session.json"
+    d = json.loads(p.read_text())
+    p.write_text(json.dumps(d).replace(f'"n_images": {d["n_images"]}', '"n_images": ' + "9" * 5000))
 
 
 def _region_order(d):
@@ -190,11 +220,17 @@ CASES = [
      "header"),
     ("time not increasing", LOG_TARGET, _edit_log(14, _time_backwards), "logs/traj_14.txt, line", "does not increase"),
     ("empty log file", LOG_TARGET, _empty_log, "logs/traj_09.txt", "empty"),
+    ("log region out of range", LOG_TARGET,
+     _edit_log(16, lambda lines, first: [("# region: 300" if l.startswith("# region:") else l) for l in lines]),
+     "logs/traj_16.txt", "'region' must be 1–9"),
     # Snakemake itself meets this one, before any rule runs: its message names the file on the next line
     ("missing trajectory file", LOG_TARGET, lambda r: (r / SESSION / "logs" / "traj_15.txt").unlink(),
      "logs/traj_15.txt", "Missing input files"),
     ("truncated PNG", FORCES_TARGET, _truncate_png, "images/000003.png", "cannot be decoded"),
     ("not a PNG", FORCES_TARGET, _not_png, "images/000004.png", "cannot be decoded"),
+    ("empty image file", FORCES_TARGET, _empty_image, "images/000008.png", "image file is empty"),
+    ("image declaring a huge size", FORCES_TARGET, _huge_image, "images/000009.png", "declares 60000×60000 px"),
+    ("JPEG named .png", FORCES_TARGET, _jpeg_image, "images/000010.png", "a JPEG file, not a PNG"),
     ("image of the wrong size", FORCES_TARGET, _rewrite_image(5, lambda im: im[:-2]), "images/000005.png",
      "session.json says"),
     ("image of the wrong bit depth", FORCES_TARGET, _rewrite_image(6, lambda im: im.astype(np.uint16) * 257),
@@ -208,9 +244,12 @@ CASES = [
     ("unknown finger", LOG_TARGET, _edit_session(lambda d: d.__setitem__("finger", "middle")), "session.json",
      "middle"),
     ("region order malformed", LOG_TARGET, _edit_session(_region_order), "session.json", "region"),
+    ("session.json with a 5000-digit number", LOG_TARGET, _huge_number, "session.json", "more than 4300 digits"),
     ("annotation malformed JSON", ANNOTATIONS_TARGET, _annotate('{"image": "0000'), "annotations/0000", "JSON"),
     ("annotation with too few points", ANNOTATIONS_TARGET, _annotate({"finger": GOOD_FINGER[:3], "nail": GOOD_NAIL}),
      "annotations/0000", "at least 4"),
+    ("annotation with a coordinate beyond float", ANNOTATIONS_TARGET,
+     _annotate({"finger": [[10 ** 400, 23]] + GOOD_FINGER[1:], "nail": GOOD_NAIL}), "annotations/0000", "too large"),
     ("annotation with a self-intersecting nail", ANNOTATIONS_TARGET,
      _annotate({"finger": GOOD_FINGER, "nail": [[10, 8], [22, 16], [22, 8], [10, 16]]}), "annotations/0000",
      "intersects itself"),

@@ -90,3 +90,56 @@ def test_prefetched_images_are_the_session_images_and_a_bad_one_is_named(fixture
         assert np.array_equal(pre[10], plain[10])        # the images before it are unaffected
         with pytest.raises(DataError, match="000012.png: image cannot be decoded"):
             pre[11]
+
+
+def _chunk(kind: bytes, data: bytes) -> bytes:
+    import struct
+    import zlib
+
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(data, zlib.crc32(kind)))
+
+
+def _header(w: int, h: int, depth: int = 8, colour: int = 2) -> bytes:
+    import struct
+
+    return _chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, depth, colour, 0, 0, 0))
+
+
+def _damaged_pngs() -> dict[str, tuple[bytes, str]]:
+    """Damaged images, each with the words its DataError must hold. OpenCV raised its own
+    assertion for the empty file and the huge declared size (a traceback in the workflow),
+    and decoded the JPEG; the fast decoder returned the pixels of a file cut inside its
+    closing chunk and an empty array for a zero width."""
+    import cv2
+
+    from fingernail.io.images import png_bytes
+
+    img = np.random.default_rng(3).integers(0, 256, (12, 16, 3)).astype(np.uint8)
+    own = png_bytes(img)
+    sig, idat_on = own[:8], own[33:]                       # the signature; the chunks after IHDR
+    return {
+        "empty file": (b"", "image file is empty"),
+        "huge declared size, OpenCV's path": (sig + _header(60000, 60000) + _chunk(b"tEXt", b"k\0v") + idat_on,
+                                              "declares 60000×60000 px"),
+        "huge declared size, own path": (sig + _header(60000, 60000) + idat_on, "expected for 60000×60000"),
+        "JPEG named .png": (cv2.imencode(".jpg", img)[1].tobytes(), "a JPEG file, not a PNG"),
+        "random bytes": (bytes(range(7, 250)), "not a PNG"),
+        "16-bit grey": (cv2.imencode(".png", img[..., 0].astype(np.uint16) * 257)[1].tobytes(), "3-channel"),
+        "RGBA": (cv2.imencode(".png", np.dstack([img, img[..., :1]]))[1].tobytes(), "3-channel"),
+        "8-bit data declared 16-bit": (sig + _header(16, 12, depth=16) + idat_on, "bytes of image data"),
+        "zero width": (sig + _header(0, 12) + idat_on, "declares 0×12 px"),
+        "cut inside the closing chunk": (own[:-2], "ends inside its last chunk"),
+        "stream that does not inflate": (sig + own[8:33] + _chunk(b"IDAT", b"\x78\x01garbage") + own[-12:],
+                                         "do not inflate"),
+    }
+
+
+@pytest.mark.parametrize("case", list(_damaged_pngs()))
+def test_damaged_images_raise_one_line_naming_the_file(tmp_path, case):
+    data, words = _damaged_pngs()[case]
+    (tmp_path / "000009.png").write_bytes(data)
+    with pytest.raises(DataError) as info:
+        read_image(tmp_path / "000009.png")
+    message = str(info.value)
+    assert message.startswith(f"{tmp_path / '000009.png'}: ") and words in message, message
+    assert len(message.splitlines()) == 1 and "OpenCV(" not in message, message

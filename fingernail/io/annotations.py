@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from fingernail.io.atomic import write_json
-from fingernail.io.errors import DataError, read_json_object
-from fingernail.io.images import image_number
+from fingernail.io.errors import DataError, read_json_object, shown
+from fingernail.io.images import IMAGE_NAME_DIGITS, image_number
 
 MIN_POINTS = 4
 
@@ -52,13 +52,25 @@ def write_annotation(path: str | os.PathLike[str], a: Annotation) -> None:
     write_json(path, a.to_json())
 
 
+def _is_number(v: object) -> bool:
+    # bool is an int in Python, and NumPy would read "1.5" as a number: neither is a coordinate
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
 def _points(raw: object, key: str, path: Path) -> np.ndarray:
+    if not (isinstance(raw, list) and all(isinstance(p, list) for p in raw)):
+        raise DataError(path, f"{key!r} must be a list of [x, y] pairs")
+    lengths = {len(p) for p in raw}
+    if lengths - {2}:
+        raise DataError(path, f"{key!r} must be a list of [x, y] pairs, got points of "
+                        f"{' and '.join(map(str, sorted(lengths)))} coordinates")
+    if not all(_is_number(v) for p in raw for v in p):
+        raise DataError(path, f"{key!r} must hold numbers only")
     try:
-        pts = np.asarray(raw, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise DataError(path, f"{key!r} must be a list of [x, y] pairs") from None
-    if pts.ndim != 2 or pts.shape[1] != 2:
-        raise DataError(path, f"{key!r} must be a list of [x, y] pairs, got shape {pts.shape}")
+        pts = np.array(raw, dtype=np.float64).reshape(-1, 2)
+    except OverflowError:
+        # a JSON integer of hundreds of digits has no float
+        raise DataError(path, f"{key!r} contains a coordinate too large for a number") from None
     if not np.all(np.isfinite(pts)):
         raise DataError(path, f"{key!r} contains non-finite coordinates")
     if len(pts) < MIN_POINTS:
@@ -67,7 +79,15 @@ def _points(raw: object, key: str, path: Path) -> np.ndarray:
 
 
 def read_annotation(path: str | os.PathLike[str]) -> Annotation:
-    """Read and validate one annotation file."""
+    """Read and validate one annotation file.
+
+    Raises
+    ------
+    DataError
+        Naming the file: missing or unreadable, not UTF-8 JSON, a key missing, ``image`` not
+        an image name, ``annotator`` not a string, or a contour that is not a list of at
+        least :data:`MIN_POINTS` ``[x, y]`` pairs of finite numbers.
+    """
     p = Path(path)
     raw = read_json_object(p, "annotation file")
     for key in ("image", "finger", "nail", "annotator"):
@@ -75,7 +95,12 @@ def read_annotation(path: str | os.PathLike[str]) -> Annotation:
             raise DataError(p, f"missing key {key!r}")
     if not isinstance(raw["image"], str) or not isinstance(raw["annotator"], str):
         raise DataError(p, "'image' and 'annotator' must be strings")
-    image_number(raw["image"])  # validates the name
+    try:
+        image_number(raw["image"])
+    except DataError:
+        # image_number's error names the image, but it is this file that is wrong
+        raise DataError(p, f"'image' must be an image name of the form "
+                        f"{'0' * (IMAGE_NAME_DIGITS - 1)}1.png, got {shown(raw['image'])}") from None
     return Annotation(
         image=raw["image"],
         finger=_points(raw["finger"], "finger", p),

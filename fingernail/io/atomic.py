@@ -1,6 +1,7 @@
 """Atomic file writes: a temporary file in the target directory, then ``os.replace``.
 
-An interrupted run leaves either the old file or none, never half a file.
+An interrupted run leaves either the old file or none, never half a file. The Parquet
+readers beside them turn a damaged file into a :class:`~fingernail.io.errors.DataError`.
 """
 
 from __future__ import annotations
@@ -11,9 +12,12 @@ import os
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
 
 
 def _umask() -> int:
@@ -106,6 +110,22 @@ def read_parquet_summary(path: str | os.PathLike[str]) -> dict:
 
     meta = pq.read_schema(path).metadata or {}
     return json.loads(meta[SUMMARY_KEY]) if SUMMARY_KEY in meta else {}
+
+
+def read_parquet_file(path: str | os.PathLike[str], what: str) -> pd.DataFrame:
+    """``pd.read_parquet(path)``; DataError naming the file if it is missing or not readable
+    Parquet (``what`` names it in the messages, e.g. "truth table")."""
+    import pandas as pd
+
+    from fingernail.io.errors import DataError, unreadable
+
+    p = Path(path)
+    if not p.is_file():
+        raise DataError(p, f"{what} is missing")
+    try:
+        return pd.read_parquet(p)
+    except Exception as exc:  # noqa: BLE001 - whatever pyarrow raises on these bytes, the file is bad
+        raise unreadable(p, f"{what} is not a readable Parquet file", exc) from None
 
 
 def write_figure(path: str | os.PathLike[str], fig: Any, dpi: int = 110, tight: bool = True) -> None:

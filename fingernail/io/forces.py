@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
+from fingernail.io.atomic import read_parquet_file
 from fingernail.io.codec import codec_step, decode_force
 from fingernail.io.errors import DataError
 from fingernail.io.images import read_image
@@ -28,8 +29,9 @@ LOG_FORCE_COLUMNS = ("fs_x_N", "fs_y_N", "fs_z_N")
 
 
 def read_forces(path: str | os.PathLike[str]) -> pd.DataFrame:
-    """``forces.parquet`` of the decode stage; DataError naming the file if a column is missing."""
-    table = pd.read_parquet(path)
+    """``forces.parquet`` of the decode stage; DataError naming the file if it is missing or
+    unreadable or a column is missing."""
+    table = read_parquet_file(path, "forces table")
     missing = [c for c in ("image", *FORCE_COLUMNS) if c not in table.columns]
     if missing:
         raise DataError(path, f"forces table lacks column(s) {missing}")

@@ -15,7 +15,7 @@ import numpy as np
 from zlib_ng import zlib_ng
 
 from fingernail.io.atomic import write_bytes
-from fingernail.io.errors import DataError
+from fingernail.io.errors import DataError, read_file_bytes, unreadable
 
 if TYPE_CHECKING:  # pragma: no cover
     from fingernail.io.session import Session
@@ -38,29 +38,62 @@ def image_number(name: str | os.PathLike[str]) -> int:
     return int(stem)
 
 
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+_IEND = b"\x00\x00\x00\x00IEND\xaeB`\x82"
+"""The closing chunk of every PNG: length 0, type, and its (constant) CRC."""
+# what some other formats a damaged or mislabelled file may hold begin with, to name them
+_OTHER_FORMATS = ((b"\xff\xd8\xff", "a JPEG"), (b"BM", "a BMP"), (b"II*\x00", "a TIFF"), (b"MM\x00*", "a TIFF"),
+                  (b"GIF8", "a GIF"))
+
+
 def read_image(path: str | os.PathLike[str]) -> np.ndarray:
     """Read an RGB PNG exactly as stored (8- or 16-bit); raise DataError if unreadable.
 
     The PNGs this project writes (:func:`png_bytes`) are decoded by :func:`decode_own_png`
     (about 25 % faster than OpenCV's reader: 5.1 against 6.9 ms for a 440×592 frame, most of
     it the inflate); any other PNG by OpenCV.
+
+    Raises
+    ------
+    DataError
+        Naming the file, whatever is wrong with it: missing, unreadable, empty, not a PNG,
+        damaged (truncated, bad header, data that do not inflate or do not fill the image,
+        a size OpenCV refuses), or not a 3-channel image.
     """
     p = Path(path)
-    if not p.is_file():
-        raise DataError(p, "image file is missing")
-    data = p.read_bytes()
+    data = read_file_bytes(p, "image file")
+    if not data:
+        raise DataError(p, "image file is empty")
+    if not data.startswith(PNG_SIGNATURE):
+        # checked here because OpenCV decodes any format it knows whatever the file's name,
+        # and a JPEG's lossy pixels would corrupt the force pixel without an error
+        kind = next((name for magic, name in _OTHER_FORMATS if data.startswith(magic)), None)
+        raise DataError(p, "image cannot be decoded (" + (f"{kind} file, not a PNG" if kind else
+                                                           "not a PNG: no PNG signature") + ")")
     try:
         own = decode_own_png(data)
     except ValueError as exc:
         raise DataError(p, f"image cannot be decoded ({exc})") from None
     if own is not None:
         return own
-    bgr = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+    try:
+        bgr = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+    except Exception as exc:  # noqa: BLE001 - whatever OpenCV raises on these bytes, the file is bad
+        size = _declared_size(data)
+        raise unreadable(p, "image cannot be decoded" + (f"; its header declares {size[0]}×{size[1]} px"
+                                                          if size else ""), exc) from None
     if bgr is None:
         raise DataError(p, "image cannot be decoded (corrupt or not a PNG)")
     if bgr.ndim != 3 or bgr.shape[2] != 3:
         raise DataError(p, f"expected a 3-channel RGB image, got shape {bgr.shape}")
     return np.ascontiguousarray(bgr[:, :, ::-1])
+
+
+def _declared_size(data: bytes) -> tuple[int, int] | None:
+    """``(width, height)`` from a PNG's header, if it has one, for error messages."""
+    if len(data) < 24 or data[12:16] != b"IHDR":
+        return None
+    return struct.unpack(">II", data[16:24])
 
 
 def read_images(session: "Session", numbers: Sequence[int], workers: int = 2) -> list[np.ndarray]:
@@ -131,9 +164,10 @@ def decode_own_png(data: bytes) -> np.ndarray | None:
     ------
     ValueError
         The file has that form's header but its data are damaged (bad CRC of the header,
-        a stream that does not inflate, or the wrong number of bytes).
+        zero width or height, a stream that does not inflate, the wrong number of bytes, or
+        a file cut short inside its closing chunk).
     """
-    if len(data) < 57 or data[:8] != b"\x89PNG\r\n\x1a\n" or data[12:16] != b"IHDR":
+    if len(data) < 57 or data[:8] != PNG_SIGNATURE or data[12:16] != b"IHDR":
         return None
     (n_ihdr,) = struct.unpack(">I", data[8:12])
     if n_ihdr != 13:
@@ -144,10 +178,17 @@ def decode_own_png(data: bytes) -> np.ndarray | None:
         return None
     if struct.unpack(">I", data[29:33])[0] != zlib.crc32(ihdr, zlib.crc32(b"IHDR")):
         raise ValueError("the header's CRC is wrong")
+    if w == 0 or h == 0:
+        # the PNG standard forbids it, and an empty array would pass for an image
+        raise ValueError(f"the header declares {w}×{h} px; an image has at least one pixel")
     (n_idat,) = struct.unpack(">I", data[33:37])
     end = 41 + n_idat
-    if data[37:41] != b"IDAT" or data[end + 4:end + 12] != b"\x00\x00\x00\x00IEND":
+    if data[37:41] != b"IDAT" or data[end + 4:end + 12] != _IEND[:8]:
         return None                        # several IDAT chunks or ancillary chunks: not ours
+    if data[end + 12:end + 16] != _IEND[8:]:
+        # the pixels are all there, but a file cut short anywhere is damaged (OpenCV, which
+        # reads the other PNGs, rejects such a file too)
+        raise ValueError("the file ends inside its last chunk: truncated")
     try:
         raw = zlib_ng.decompress(data[41:end])
     except zlib_ng.error as exc:

@@ -8,8 +8,8 @@ from pathlib import Path
 from typing import Any
 
 from fingernail.io.atomic import write_json
-from fingernail.io.errors import DataError, read_json_object
-from fingernail.io.images import image_name
+from fingernail.io.errors import DataError, read_json_object, shown
+from fingernail.io.images import IMAGE_NAME_DIGITS, image_name
 from fingernail.io.logs import trajectory_log_name
 from fingernail.io.paths import SessionId
 from fingernail.vocab import FINGERS, GRID_TYPES, LEDS, N_REGIONS, REGION_ORDER_LENGTH, VISITS_PER_REGION
@@ -96,6 +96,10 @@ _REQUIRED: dict[str, type | tuple[type, ...]] = {
 }
 
 
+MAX_IMAGES = 10 ** IMAGE_NAME_DIGITS - 1
+"""The most images a session can have: ``999999.png`` is the last image name."""
+
+
 def validate_region_order(order: str) -> None:
     """Raise ValueError unless ``order`` has each region 1–9 exactly three times."""
     if len(order) != REGION_ORDER_LENGTH or not order.isdigit():
@@ -109,22 +113,28 @@ def check_session(s: Session, where: str | os.PathLike[str] | None = None) -> No
     """Validate field values; raise DataError naming ``where``."""
     problems = []
     if s.finger not in FINGERS:
-        problems.append(f"finger {s.finger!r} not in {FINGERS}")
+        problems.append(f"finger {shown(s.finger)} not in {FINGERS}")
     if s.led not in LEDS:
-        problems.append(f"led {s.led!r} not in {LEDS}")
+        problems.append(f"led {shown(s.led)} not in {LEDS}")
     if s.grid not in GRID_TYPES:
-        problems.append(f"grid {s.grid!r} not in {GRID_TYPES}")
+        problems.append(f"grid {shown(s.grid)} not in {GRID_TYPES}")
     if s.bits not in (8, 16):
         problems.append(f"bits must be 8 or 16, got {s.bits}")
     if s.n_images < 0:
         problems.append(f"n_images is negative ({s.n_images})")
+    elif s.n_images > MAX_IMAGES:
+        problems.append(f"n_images must be at most {MAX_IMAGES}: image names have {IMAGE_NAME_DIGITS} digits")
     try:
         validate_region_order(s.region_order)
     except ValueError as exc:
         problems.append(str(exc))
     aoi = s.camera.get("aoi")
-    if not (isinstance(aoi, list) and len(aoi) == 4 and all(isinstance(v, int) for v in aoi)):
+    # bool is an int in Python; a true/false in the file is no pixel count
+    if not (isinstance(aoi, list) and len(aoi) == 4 and all(isinstance(v, int) and not isinstance(v, bool)
+                                                            for v in aoi)):
         problems.append("camera.aoi must be [x0, y0, width, height] in integer pixels")
+    elif aoi[0] < 0 or aoi[1] < 0 or aoi[2] < 1 or aoi[3] < 1:
+        problems.append("camera.aoi must have x0, y0 >= 0 and a width and height of at least 1 px")
     try:
         SessionId(s.subject, s.finger, s.led)
     except ValueError as exc:
@@ -149,7 +159,8 @@ def read_session(session_dir: str | os.PathLike[str]) -> Session:
     Raises
     ------
     DataError
-        If the file is missing, not JSON, lacks a key, has a key of the wrong type or an
+        If the file is missing or unreadable, not UTF-8 JSON (or JSON with a repeated key, a
+        number too long or nesting too deep), lacks a key, has a key of the wrong type or an
         invalid value, or sits in a directory that does not match its subject/finger/led.
     """
     p = Path(session_dir)
