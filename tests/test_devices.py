@@ -18,7 +18,7 @@ from fingernail.acquisition.sim.contact import ContactParams
 from fingernail.acquisition.sim.human import subject_traits
 from fingernail.acquisition.sim.rig import SimRig
 from fingernail.acquisition.trajectory import TrajectoryParams, run_trajectories
-from fingernail.io import SessionId, read_session
+from fingernail.io import EVENT_CODES, SessionId, read_session
 from fingernail.io.forces import decode_session_forces
 from fingernail.io.logs import ingest_logs
 
@@ -134,6 +134,48 @@ class IdealRig:
 
     def settings(self):
         return {"model": "ideal"}
+
+
+class PoisonRig(IdealRig):
+    """The ideal rig, except that the flotor leaves the workspace on any tick whose desired
+    Fx exceeds ``limit_N`` (the run then stops after that tick, as the protocol says)."""
+
+    limit_N = 2.0
+
+    def run(self, desired_N, driven, desired_angles_rad=None):
+        block = super().run(desired_N, driven, desired_angles_rad)
+        out = (desired_N[:, 0, :] > self.limit_N) & driven
+        if not out.any():
+            return block
+        m = int(np.argmax(out.any(axis=1))) + 1
+        return TickBlock(block.pose[:m], block.command[:m], block.wrench[:m], out[:m], block.saturated[:m])
+
+
+def test_a_target_that_keeps_faulting_is_skipped_and_the_lane_goes_on():
+    params = TrajectoryParams(max_retries=3)
+    targets = [np.array([[0.0, 0.5, -1.0], [3.0, 0.0, -2.0], [0.5, 1.0, -1.5]])]
+    rng = np.random.default_rng(4)
+    resets = np.random.default_rng(4).uniform(*params.reset_s, params.max_retries + 1)
+    rig = PoisonRig()
+    (lane,) = run_trajectories(rig, targets, params, rng)
+    kinds = [f["kind"] for f in lane.faults]
+    assert kinds == ["workspace"] * (params.max_retries + 1) + ["target_skipped"]
+    assert {f["target"] for f in lane.faults} == {1} and not any(f["simulated"] for f in lane.faults)
+    assert lane.skipped == [1]
+    assert [c.target for c in lane.captures] == [0, 2]          # the lane went on after the skip
+    assert rig.placements == 1 + params.max_retries + 1          # the start, then once per fault
+    # each fault drew one reset time, in order, and the lane's clock jumped by it
+    np.testing.assert_array_equal(rng.uniform(*params.reset_s, 3),
+                                  np.random.default_rng(4).uniform(*params.reset_s, params.max_retries + 4)[-3:])
+    t = lane.log["t_s"]
+    jumps = np.diff(t)[np.diff(t) > 1.0] - rig.dt_s
+    np.testing.assert_allclose(jumps, resets, atol=1e-9)
+    # the skip is recorded when the lane resumes, after the last fault's reset
+    assert lane.faults[-1]["t_s"] == pytest.approx(lane.faults[-2]["t_s"] + resets[-1], abs=1e-3)
+    events = lane.log["event"]
+    for name in ("reset", "resume"):
+        assert np.count_nonzero(events == EVENT_CODES[name]) == params.max_retries + 1
+    assert np.count_nonzero(events == EVENT_CODES["fault_workspace"]) == params.max_retries + 1
 
 
 class GreyCamera:

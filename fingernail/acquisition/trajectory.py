@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from fingernail.acquisition.devices import FaultInjection, ForceRig
+from fingernail.acquisition.devices import FaultInjection, ForceRig, TickBlock
 from fingernail.io import EVENT_CODES
 from fingernail.io.codec import FORCE_SPAN_N
 
@@ -114,6 +114,276 @@ _NCOL = 28  # t, pose 6, cmd 6, meas 6, fd 3, active, event, exact 3, pad
 CHUNK_ROWS = 1000  # log rows buffered per lane before they are moved to the lanes' lists
 
 
+@dataclass(frozen=True)
+class _Lanes:
+    """Every lane's state during a run. Frozen: the fields stay the same arrays, which the
+    runner and the compiled bookkeeping (:func:`_horizon`, :func:`_record`) change in place."""
+
+    targets: list[np.ndarray]     # per lane, the capped (n_b, 3) targets
+    forced: dict[int, set[int]]   # per lane, the target indices still to be knocked
+    rest: np.ndarray              # (3,) the preload the plate rests at between targets and after a reset
+    idx: np.ndarray               # (B,) current target
+    f_from: np.ndarray            # (3, B) start of the current ramp
+    f_to: np.ndarray              # (3, B) the current target (end of the ramp)
+    # (7, B): the clocks (time in the ramp, on the current target, lane time), then ramp
+    # time, tolerance, settled time, last slip; rows 0–2 advance together
+    traj: np.ndarray
+    ending: np.ndarray            # (B,) ramping down after the last target
+    active: np.ndarray            # (B,)
+    pending: np.ndarray           # (B,) int64, 2: next row is "reset", 1: next row is "resume"
+    retries: np.ndarray           # (B,) faults on the current target
+    smooth: np.ndarray            # (3, B) settle filter of the measured force
+    flags: np.ndarray             # (3, B) bool: ready, done_end, fault of the last tick
+    meas: np.ndarray              # (3, B) measured force of the last tick
+    results: list[LaneResult]
+
+    phase = property(lambda self: self.traj[0])
+    since_start = property(lambda self: self.traj[1])
+    t_local = property(lambda self: self.traj[2])
+    ramp_T = property(lambda self: self.traj[3])
+    tol = property(lambda self: self.traj[4])
+    settled_for = property(lambda self: self.traj[5])
+    last_slip = property(lambda self: self.traj[6])
+
+
+@dataclass(frozen=True)
+class _Log:
+    """The recording buffer of the current chunk and every lane's finished chunks."""
+
+    buf: np.ndarray                  # (CHUNK_ROWS, _NCOL, B)
+    chunks: list[list[np.ndarray]]   # per lane, the rows moved out of ``buf`` so far
+
+    def flush(self, nk: int) -> None:
+        """Move the active lanes' rows among the first ``nk`` of ``buf`` to their chunks."""
+        for b in range(self.buf.shape[2]):
+            a = self.buf[:nk, 22, b] > 0
+            if a.any():
+                self.chunks[b].append(self.buf[:nk, :, b][a].copy())
+
+
+def _settle_need_s(p: TrajectoryParams) -> float:
+    """Seconds a lane must have been settled before it captures: the force window plus the
+    wait for the coloration."""
+    return p.force_window_s + p.coloration_wait_s
+
+
+def _start_lanes(rig: ForceRig, targets: list[np.ndarray], p: TrajectoryParams,
+                 forced_faults: dict[int, set[int]] | None) -> _Lanes:
+    """Check the arguments, cap the targets, rest the finger on the plate and set every
+    lane to ramp from the preload to its first target after the lead-in.
+
+    Parameters
+    ----------
+    rig, targets, forced_faults
+        As :func:`run_trajectories`.
+    p
+        Timing and recovery parameters.
+
+    Returns
+    -------
+    _Lanes
+
+    Raises
+    ------
+    ValueError
+        Not one target list per lane, or forced faults for a rig that cannot inject them.
+    """
+    B = rig.n_lanes
+    if len(targets) != B:
+        raise ValueError(f"{len(targets)} target lists for {B} lanes")
+    if forced_faults and not isinstance(rig, FaultInjection):
+        raise ValueError(f"forced faults need a rig that can inject them; {type(rig).__name__} cannot")
+    tg = [cap_targets(np.asarray(t, float).reshape(-1, 3), p.target_margin_N, p.contact_preload_N)
+          for t in targets]
+    rest = np.array([0.0, 0.0, -p.contact_preload_N])
+    rig.place_finger(np.ones(B, bool), p.contact_preload_N)  # the finger rests on the levitated plate
+    n_t = np.array([len(t) for t in tg])
+    f_to = np.array([t[0] if len(t) else rest for t in tg]).T.copy()
+    lanes = _Lanes(targets=tg, forced={b: set(s) for b, s in (forced_faults or {}).items()}, rest=rest,
+                   idx=np.zeros(B, int), f_from=np.repeat(rest[:, None], B, 1), f_to=f_to,
+                   traj=np.zeros((7, B)), ending=n_t == 0, active=np.ones(B, bool),
+                   pending=np.zeros(B, np.int64), retries=np.zeros(B, int),
+                   smooth=np.repeat(rest[:, None], B, 1), flags=np.zeros((3, B), bool), meas=np.zeros((3, B)),
+                   results=[LaneResult({}, None, dt_s=rig.dt_s) for _ in range(B)])
+    lanes.phase[:] = -p.lead_in_s
+    lanes.ramp_T[:] = np.maximum(p.ramp_s, np.abs(f_to).max(0) / p.max_ramp_N_per_s)
+    lanes.tol[:] = np.maximum(p.settle_abs_N, p.settle_rel * np.abs(f_to).max(0))
+    lanes.last_slip[:] = -np.inf
+    return lanes
+
+
+def _timing(p: TrajectoryParams, dt: float) -> np.ndarray:
+    """The constants the compiled bookkeeping takes, as one float array: settle filter
+    weight, settle need, timeout, encodable span, end hold, tick, event codes reset/resume."""
+    alpha = dt / max(p.settle_filter_s, dt)
+    return np.array([alpha, _settle_need_s(p), p.target_timeout_s, FORCE_SPAN_N, p.end_hold_s, dt,
+                     EVENT_CODES["reset"], EVENT_CODES["resume"]], float)
+
+
+def _run_block(rig: ForceRig, lanes: _Lanes, tp: np.ndarray, buf: np.ndarray, k: int,
+               limit: int) -> tuple[TickBlock, bool]:
+    """Hand the rig the reference up to the next possible event and record what it reports.
+
+    Parameters
+    ----------
+    rig
+        The rig.
+    lanes
+        The lanes' state, advanced in place.
+    tp
+        :func:`_timing`.
+    buf
+        The recording buffer; the block's rows go to ``k …``.
+    k
+        First free row of ``buf``.
+    limit
+        Most ticks the block may have (room in ``buf``, the tick limit).
+
+    Returns
+    -------
+    block, event
+        What the rig reported, and whether its last tick has an event (capture, end, fault)
+        for the caller to handle.
+    """
+    B = rig.n_lanes
+    n = _horizon(lanes.traj, tp, lanes.active, lanes.ending, limit)
+    desired = np.empty((n, 3, B))
+    _reference(desired, lanes.phase, lanes.ramp_T, lanes.f_from, lanes.f_to, rig.dt_s)
+    block = rig.run(desired, lanes.active)
+    m = block.n_ticks
+    # a real rig knows neither the exact force nor slips: zeros keep the compiled recorder's types
+    event = _record(block.pose, block.command, block.wrench,
+                    block.contact_force if block.contact_force is not None else np.zeros((m, 3, B)),
+                    block.slipping if block.slipping is not None else np.zeros((m, B), bool),
+                    desired, m, buf, k, lanes.traj, tp, lanes.smooth, lanes.f_to, lanes.active, lanes.ending,
+                    lanes.pending, lanes.flags, lanes.meas, block.out_of_workspace, block.saturated)
+    return block, event
+
+
+def _take_captures(rig: ForceRig, lanes: _Lanes, block: TickBlock, log: _Log, k: int, p: TrajectoryParams,
+                   on_capture: Callable[[int, Capture], None] | None) -> int:
+    """Capture on every lane that is ready on the block's last tick and did not fault; an
+    injected knock takes the place of its capture.
+
+    Parameters
+    ----------
+    rig
+        The rig (knocked for injected faults).
+    lanes
+        The lanes' state, advanced in place (captured lanes move on to their next target).
+    block
+        The block just recorded.
+    log
+        The recording buffer; the block's last tick is row ``k − 1``.
+    k
+        Rows of the current chunk used.
+    p
+        Timing parameters (a capture settled for less than :func:`_settle_need_s` is
+        flagged unsettled, a timed-out target).
+    on_capture
+        As :func:`run_trajectories`.
+
+    Returns
+    -------
+    int
+        Images taken.
+    """
+    ready, _, fault = lanes.flags
+    row = log.buf[k - 1]
+    need = _settle_need_s(p)
+    taken = 0
+    for b in np.flatnonzero(ready & ~fault):
+        j = int(lanes.idx[b])
+        if j in lanes.forced.get(b, ()):  # injected knock: the capture does not happen
+            lanes.forced[b].discard(j)
+            rig.knock(int(b))
+            lanes.settled_for[b] = 0.0
+            continue
+        moved = block.finger_displacement[:, b].copy() if block.finger_displacement is not None else np.zeros(3)
+        cap = Capture(_row_index(log.chunks[b], k - 1, b, log.buf), j, float(lanes.t_local[b]), lanes.meas[:, b].copy(),
+                      row[24:27, b].copy(), bool(lanes.settled_for[b] >= need), moved)
+        lanes.results[b].captures.append(cap)
+        if on_capture is not None:
+            on_capture(int(b), cap)
+        taken += 1
+        lanes.retries[b] = 0
+        _advance(lanes, b, p)
+    return taken
+
+
+def _recover_faults(rig: ForceRig, lanes: _Lanes, saturated: np.ndarray, row: np.ndarray, p: TrajectoryParams,
+                    rng: np.random.Generator, simulated: bool) -> None:
+    """Log and recover every lane that faulted on the block's last tick: re-levitate and
+    restart (a drawn reset time), skip the target after too many faults, then ramp from the
+    preload to the target again.
+
+    Parameters
+    ----------
+    rig
+        The rig (the faulted lanes' fingers are placed again).
+    lanes
+        The lanes' state, advanced in place.
+    saturated
+        ``(B,)`` the sensor saturated on the last tick (that fault's kind).
+    row
+        ``(_NCOL, B)`` the last tick's log row (its event code is set here).
+    p
+        Timing and recovery parameters.
+    rng
+        Draws one reset duration per faulted lane, in lane order.
+    simulated
+        Whether the rig reported exact forces (recorded with each fault).
+    """
+    fault = lanes.flags[2]
+    for b in np.flatnonzero(fault):
+        kind = ("sensor_saturation" if saturated[b] else
+                "slip" if lanes.t_local[b] - lanes.last_slip[b] <= p.slip_memory_s else "workspace")
+        row[23, b] = EVENT_CODES["fault_" + kind]
+        lanes.results[b].faults.append({"kind": kind, "t_s": round(float(lanes.t_local[b]), 3),
+                                        "target": int(lanes.idx[b]), "simulated": simulated})
+        rig.place_finger(np.arange(rig.n_lanes) == b, p.contact_preload_N)
+        reset_s = float(rng.uniform(*p.reset_s))
+        lanes.t_local[b] += reset_s
+        lanes.pending[b] = 2
+        lanes.retries[b] += 1
+        lanes.last_slip[b] = -np.inf
+        if not lanes.ending[b] and lanes.retries[b] > p.max_retries:
+            lanes.results[b].skipped.append(int(lanes.idx[b]))
+            lanes.results[b].faults.append({"kind": "target_skipped", "t_s": round(float(lanes.t_local[b]), 3),
+                                            "target": int(lanes.idx[b]), "simulated": simulated})
+            lanes.retries[b] = 0
+            _advance(lanes, b, p)
+        # resume: ramp from the preload (the flotor was just re-levitated) to the target
+        lanes.f_from[:, b] = lanes.rest
+        lanes.ramp_T[b] = max(p.ramp_s, np.abs(lanes.f_to[:, b]).max() / p.max_ramp_N_per_s)
+        lanes.phase[b] = -p.lead_in_s
+        lanes.settled_for[b] = 0.0
+        lanes.since_start[b] = 0.0
+
+
+def _lane_results(lanes: _Lanes, log: _Log, exact_known: bool) -> list[LaneResult]:
+    """Every lane's result with its log columns (and exact forces, when the rig knew them).
+
+    Parameters
+    ----------
+    lanes
+        The finished lanes.
+    log
+        The recording buffer, flushed.
+    exact_known
+        Whether every block reported the exact contact force.
+
+    Returns
+    -------
+    list of LaneResult
+    """
+    for b, result in enumerate(lanes.results):
+        data = np.concatenate(log.chunks[b]) if log.chunks[b] else np.zeros((0, _NCOL))
+        result.log = _log_columns(data)
+        result.exact_force = data[:, 24:27] if exact_known else None
+    return lanes.results
+
+
 def run_trajectories(rig: ForceRig, targets: list[np.ndarray], params: TrajectoryParams,
                      rng: np.random.Generator, forced_faults: dict[int, set[int]] | None = None,
                      max_ticks: int = 10_000_000, progress: Callable[[int], None] | None = None,
@@ -151,128 +421,32 @@ def run_trajectories(rig: ForceRig, targets: list[np.ndarray], params: Trajector
     -------
     list of LaneResult
     """
-    B = rig.n_lanes
-    if len(targets) != B:
-        raise ValueError(f"{len(targets)} target lists for {B} lanes")
-    if forced_faults and not isinstance(rig, FaultInjection):
-        raise ValueError(f"forced faults need a rig that can inject them; {type(rig).__name__} cannot")
-    dt = rig.dt_s
-    tg = [cap_targets(np.asarray(t, float).reshape(-1, 3), params.target_margin_N, params.contact_preload_N)
-          for t in targets]
-    rest = np.array([0.0, 0.0, -params.contact_preload_N])
-    rig.place_finger(np.ones(B, bool), params.contact_preload_N)  # the finger rests on the levitated plate
-    n_t = np.array([len(t) for t in tg])
-    forced = {b: set(s) for b, s in (forced_faults or {}).items()}
-    p = params
-    idx = np.zeros(B, int)
-    f_from = np.repeat(rest[:, None], B, 1)
-    f_to = np.array([t[0] if len(t) else rest for t in tg]).T.copy()
-    # per-lane timing state, advanced in place by the compiled bookkeeping: the clocks (time in
-    # the ramp, on the current target, lane time), then ramp time, tolerance, settled time, last slip
-    traj = np.zeros((7, B))
-    phase, since_start, t_local, ramp_T, tol, settled_for, last_slip = traj
-    phase[:] = -p.lead_in_s
-    ramp_T[:] = np.maximum(p.ramp_s, np.abs(f_to).max(0) / p.max_ramp_N_per_s)
-    tol[:] = np.maximum(p.settle_abs_N, p.settle_rel * np.abs(f_to).max(0))
-    last_slip[:] = -np.inf
-    ending = n_t == 0                  # ramping down after the last target
-    active = np.ones(B, bool)
-    pending = np.zeros(B, np.int64)    # 2: next row is "reset", 1: next row is "resume"
-    retries = np.zeros(B, int)
-    results = [LaneResult({}, None, dt_s=dt) for _ in range(B)]
-    rows: list[list[np.ndarray]] = [[] for _ in range(B)]
-    buf = np.zeros((CHUNK_ROWS, _NCOL, B))
-    k = 0
-    need = p.force_window_s + p.coloration_wait_s
-    alpha = dt / max(p.settle_filter_s, dt)
-    smooth = np.repeat(rest[:, None], B, 1)
-    flags = np.zeros((3, B), bool)
-    meas = np.zeros((3, B))
-    tp = np.array([alpha, need, p.target_timeout_s, FORCE_SPAN_N, p.end_hold_s, dt, EVENT_CODES["reset"],
-                   EVENT_CODES["resume"]], float)
-    total_captures = 0
+    lanes = _start_lanes(rig, targets, params, forced_faults)
+    tp = _timing(params, rig.dt_s)
+    log = _Log(np.zeros((CHUNK_ROWS, _NCOL, rig.n_lanes)), [[] for _ in range(rig.n_lanes)])
+    k = ticks = total_captures = 0   # rows of the current chunk, ticks run, images taken
     exact_known = True
-    ticks = 0
-
-    def flush(nk: int) -> None:
-        for b in range(B):
-            a = buf[:nk, 22, b] > 0
-            if a.any():
-                rows[b].append(buf[:nk, :, b][a].copy())
-
-    while active.any():
+    while lanes.active.any():
         if ticks >= max_ticks:
             raise RuntimeError(f"trajectories did not finish within {max_ticks} ticks")
-        n = _horizon(traj, tp, active, ending, min(CHUNK_ROWS - k, max_ticks - ticks))
-        desired = np.empty((n, 3, B))
-        _reference(desired, phase, ramp_T, f_from, f_to, dt)
-        block = rig.run(desired, active)
-        m = block.n_ticks
+        block, event = _run_block(rig, lanes, tp, log.buf, k, min(CHUNK_ROWS - k, max_ticks - ticks))
         exact_known = exact_known and block.contact_force is not None
-        event = _record(block.pose, block.command, block.wrench,
-                        block.contact_force if block.contact_force is not None else np.zeros((m, 3, B)),
-                        block.slipping if block.slipping is not None else np.zeros((m, B), bool),
-                        desired, m, buf, k, traj, tp, smooth, f_to, active, ending, pending, flags, meas,
-                        block.out_of_workspace, block.saturated)
-        ticks += m
-        k += m
+        ticks += block.n_ticks
+        k += block.n_ticks
         if event:
-            ready, done_end, fault = flags
-            row = buf[k - 1]
-            for b in np.flatnonzero(ready & ~fault):
-                j = int(idx[b])
-                if j in forced.get(b, ()):  # injected knock: the capture does not happen
-                    forced[b].discard(j)
-                    rig.knock(int(b))
-                    settled_for[b] = 0.0
-                    continue
-                moved = block.finger_displacement[:, b].copy() if block.finger_displacement is not None else np.zeros(3)
-                cap = Capture(_row_index(rows[b], k - 1, b, buf), j, float(t_local[b]), meas[:, b].copy(),
-                              row[24:27, b].copy(), bool(settled_for[b] >= need), moved)
-                results[b].captures.append(cap)
-                if on_capture is not None:
-                    on_capture(int(b), cap)
-                total_captures += 1
-                retries[b] = 0
-                _advance(b, tg, idx, f_from, f_to, ramp_T, phase, tol, settled_for, since_start, ending, p)
-            for b in np.flatnonzero(fault):
-                kind = ("sensor_saturation" if block.saturated[-1, b] else
-                        "slip" if t_local[b] - last_slip[b] <= p.slip_memory_s else "workspace")
-                row[23, b] = EVENT_CODES["fault_" + kind]
-                results[b].faults.append({"kind": kind, "t_s": round(float(t_local[b]), 3),
-                                          "target": int(idx[b]), "simulated": exact_known})
-                rig.place_finger(np.arange(B) == b, p.contact_preload_N)
-                reset_s = float(rng.uniform(*p.reset_s))
-                t_local[b] += reset_s
-                pending[b] = 2
-                retries[b] += 1
-                last_slip[b] = -np.inf
-                if not ending[b] and retries[b] > p.max_retries:
-                    results[b].skipped.append(int(idx[b]))
-                    results[b].faults.append({"kind": "target_skipped", "t_s": round(float(t_local[b]), 3),
-                                              "target": int(idx[b]), "simulated": exact_known})
-                    retries[b] = 0
-                    _advance(b, tg, idx, f_from, f_to, ramp_T, phase, tol, settled_for, since_start, ending, p)
-                # resume: ramp from the preload (the flotor was just re-levitated) to the target
-                f_from[:, b] = rest
-                ramp_T[b] = max(p.ramp_s, np.abs(f_to[:, b]).max() / p.max_ramp_N_per_s)
-                phase[b] = -p.lead_in_s
-                settled_for[b] = 0.0
-                since_start[b] = 0.0
-            for b in np.flatnonzero(done_end & ~fault):
-                active[b] = False
+            ready, done_end, fault = lanes.flags
+            total_captures += _take_captures(rig, lanes, block, log, k, params, on_capture)
+            _recover_faults(rig, lanes, block.saturated[-1], log.buf[k - 1], params, rng, exact_known)
+            lanes.active[done_end & ~fault] = False
             if progress is not None and ready.any():
                 progress(total_captures)
-            traj[0:3] += dt
+            # the compiled recorder stops before advancing the clocks of an event's tick
+            lanes.traj[0:3] += rig.dt_s
         if k == CHUNK_ROWS:
-            flush(k)
+            log.flush(k)
             k = 0
-    flush(k)
-    for b in range(B):
-        data = np.concatenate(rows[b]) if rows[b] else np.zeros((0, _NCOL))
-        results[b].log = _log_columns(data)
-        results[b].exact_force = data[:, 24:27] if exact_known else None
-    return results
+    log.flush(k)
+    return _lane_results(lanes, log, exact_known)
 
 
 @njit(cache=True)
@@ -385,21 +559,31 @@ def _row_index(chunks: list[np.ndarray], k: int, b: int, buf: np.ndarray) -> int
     return done + int(np.count_nonzero(buf[:k, 22, b] > 0))
 
 
-def _advance(b, tg, idx, f_from, f_to, ramp_T, phase, tol, settled_for, since_start, ending, p) -> None:
-    """Move lane ``b`` on to its next target (or to the final ramp down to zero)."""
-    idx[b] += 1
-    f_from[:, b] = f_to[:, b]
-    if idx[b] < len(tg[b]):
-        f_to[:, b] = tg[b][idx[b]]
+def _advance(lanes: _Lanes, b: int, p: TrajectoryParams) -> None:
+    """Move lane ``b`` on to its next target (or to the final ramp down to the preload).
+
+    Parameters
+    ----------
+    lanes
+        The lanes' state, changed in place.
+    b
+        The lane.
+    p
+        Ramp rate and settle tolerance.
+    """
+    lanes.idx[b] += 1
+    lanes.f_from[:, b] = lanes.f_to[:, b]
+    if lanes.idx[b] < len(lanes.targets[b]):
+        lanes.f_to[:, b] = lanes.targets[b][lanes.idx[b]]
     else:
-        f_to[:, b] = (0.0, 0.0, -p.contact_preload_N)
-        ending[b] = True
-    step = np.abs(f_to[:, b] - f_from[:, b]).max()
-    ramp_T[b] = max(p.ramp_s, step / p.max_ramp_N_per_s)
-    tol[b] = max(p.settle_abs_N, p.settle_rel * step)
-    phase[b] = 0.0
-    settled_for[b] = 0.0
-    since_start[b] = 0.0
+        lanes.f_to[:, b] = (0.0, 0.0, -p.contact_preload_N)
+        lanes.ending[b] = True
+    step = np.abs(lanes.f_to[:, b] - lanes.f_from[:, b]).max()
+    lanes.ramp_T[b] = max(p.ramp_s, step / p.max_ramp_N_per_s)
+    lanes.tol[b] = max(p.settle_abs_N, p.settle_rel * step)
+    lanes.phase[b] = 0.0
+    lanes.settled_for[b] = 0.0
+    lanes.since_start[b] = 0.0
 
 
 def _log_columns(data: np.ndarray) -> dict[str, np.ndarray]:

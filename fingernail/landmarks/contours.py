@@ -386,6 +386,272 @@ def check_clicks(finger_clicks: np.ndarray, nail_clicks: np.ndarray, size: tuple
         raise ContourError("nail lies outside the finger contour")
 
 
+@dataclass(frozen=True)
+class _Initial:
+    """Step 1: both contours at :data:`N_INITIAL` points, and the nail's centroid."""
+
+    finger: np.ndarray    # (51, 2) open, in click order
+    nail: np.ndarray      # (51, 2) closed, first point not repeated
+    centroid: np.ndarray  # (2,)
+
+
+@dataclass(frozen=True)
+class _NailAxis:
+    """Steps 3–4: where the finger axis through the nail centroid crosses the nail."""
+
+    loop: np.ndarray      # the nail loop starting at its most distal point
+    distal: np.ndarray    # (2,) most distal crossing
+    proximal: np.ndarray  # (2,) most proximal crossing
+    length: float         # L_n, distance between the two
+
+
+def _initial_contours(finger_clicks: np.ndarray, nail_clicks: np.ndarray, interpolation: str,
+                      click_sigma_px: float) -> _Initial:
+    """Step 1: resample both click sets to :data:`N_INITIAL` points and check the nail lies
+    inside the finger.
+
+    Parameters
+    ----------
+    finger_clicks, nail_clicks
+        Checked clicks (:func:`_check_clicks`).
+    interpolation
+        One of :data:`INTERPOLATIONS`.
+    click_sigma_px
+        Expected click scatter; ``"spline"`` spends ``m·click_sigma_px²`` of residuals on
+        ``m`` clicks.
+
+    Returns
+    -------
+    _Initial
+
+    Raises
+    ------
+    ContourError
+        A contour without length, or the nail centroid outside the finger.
+    """
+    finger = resample(finger_clicks, N_INITIAL, False, interpolation,
+                      len(finger_clicks) * click_sigma_px ** 2)
+    nail = resample(nail_clicks, N_INITIAL, True, interpolation,
+                    len(nail_clicks) * click_sigma_px ** 2)
+    centroid = nail.mean(axis=0)
+    # the finger contour is closed by the segment between its end points
+    if not point_in_polygon(centroid, finger)[0]:
+        raise ContourError("nail lies outside the finger contour")
+    return _Initial(finger, nail, centroid)
+
+
+def _same_sense(nail: np.ndarray, finger: np.ndarray) -> np.ndarray:
+    """The nail loop turned, if need be, to run in the finger contour's rotational sense.
+
+    Parameters
+    ----------
+    nail
+        ``(n, 2)`` closed loop.
+    finger
+        ``(m, 2)`` open contour, closed by the segment between its ends.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``nail``, or its reverse keeping the first point: annotators clicking the nail either
+        way round then give corresponding landmarks.
+    """
+    if np.sign(_signed_area(nail)) != np.sign(_signed_area(finger)):
+        return np.vstack([nail[:1], nail[1:][::-1]])
+    return nail
+
+
+def _nail_axis(nail: np.ndarray, centroid: np.ndarray, theta: float) -> _NailAxis:
+    """Steps 3–4: the nail's distal and proximal crossings of the finger axis (eq. 3.1),
+    the loop restarted at the distal one, and L_n.
+
+    Parameters
+    ----------
+    nail
+        ``(n, 2)`` closed loop in the finger's rotational sense.
+    centroid
+        The nail centroid the axis runs through.
+    theta
+        Finger angle θ_f.
+
+    Returns
+    -------
+    _NailAxis
+
+    Raises
+    ------
+    ContourError
+        The axis does not cross the nail on both sides of the centroid.
+    """
+    cross = zero_crossings(nail, centroid, theta, closed=True)
+    distal = [c for c in cross if c[1] > 0]
+    proximal = [c for c in cross if c[1] < 0]
+    if not distal or not proximal:
+        raise ContourError("the finger axis through the nail centroid does not cross the "
+                           "nail contour on both sides (no zero crossing)")
+    d_i, _, p_dist = max(distal, key=lambda c: c[1])
+    _, _, p_prox = min(proximal, key=lambda c: c[1])
+    loop = np.vstack([p_dist, nail[d_i + 1:], nail[: d_i + 1]])
+    return _NailAxis(loop, p_dist, p_prox, float(np.hypot(*(p_dist - p_prox))))
+
+
+def _fingertip(finger: np.ndarray, theta: float) -> np.ndarray:
+    """The most distal crossing of the finger contour by the finger axis through its mean.
+
+    Parameters
+    ----------
+    finger
+        ``(m, 2)`` open contour.
+    theta
+        Finger angle θ_f.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(2,)`` the fingertip point step 5 measures 1.5·L_n from.
+
+    Raises
+    ------
+    ContourError
+        The axis does not cross the contour distally.
+    """
+    fcross = zero_crossings(finger, finger.mean(axis=0), theta, closed=False)
+    tips = [c for c in fcross if c[1] > 0]
+    if not tips:
+        raise ContourError("the finger axis does not cross the finger contour distally")
+    return max(tips, key=lambda c: c[1])[2]
+
+
+def _across(finger: np.ndarray, origin: np.ndarray, theta: float,
+            message: str) -> tuple[tuple[int, float, np.ndarray], tuple[int, float, np.ndarray]]:
+    """The two outermost crossings of the finger contour by the line across the finger
+    (perpendicular to θ_f) through ``origin``.
+
+    Parameters
+    ----------
+    finger
+        ``(m, 2)`` open contour.
+    origin
+        A point of the line.
+    theta
+        Finger angle θ_f.
+    message
+        The error's message when the line does not cross both sides.
+
+    Returns
+    -------
+    right, left
+        The crossings ``(i, x_par, point)`` of :func:`zero_crossings` with the smallest and
+        the largest segment index ``i``: the first and the last clicked side.
+
+    Raises
+    ------
+    ContourError
+        Fewer than two crossings.
+    """
+    cr = zero_crossings(finger, origin, theta + np.pi / 2, closed=False)
+    if len(cr) < 2:
+        raise ContourError(message)
+    return min(cr, key=lambda c: c[0]), max(cr, key=lambda c: c[0])
+
+
+def _finger_sides(finger: np.ndarray, proximal: np.ndarray, centroid: np.ndarray,
+                  theta: float) -> tuple[np.ndarray, np.ndarray]:
+    """``"sides"`` (§3.6.3): the two finger sides between the lines across the finger
+    through the nail's proximal crossing and through its centroid.
+
+    Parameters
+    ----------
+    finger
+        ``(51, 2)`` open contour.
+    proximal, centroid
+        The nail's proximal axis crossing and its centroid.
+    theta
+        Finger angle θ_f.
+
+    Returns
+    -------
+    right, left
+        Polylines from the proximal line to the centroid line on the first clicked side,
+        and from the centroid line to the proximal line on the other.
+
+    Raises
+    ------
+    ContourError
+        A line across does not cross both sides.
+    """
+    message = "a line across the finger through the nail does not cross both finger sides"
+    (rp_i, _, rp), (lp_i, _, lp) = _across(finger, proximal, theta, message)
+    (rc_i, _, rc), (lc_i, _, lc) = _across(finger, centroid, theta, message)
+    right = np.vstack([rp, finger[rp_i + 1: rc_i + 1], rc])
+    left = np.vstack([lc, finger[lc_i + 1: lp_i + 1], lp])
+    return right, left
+
+
+def _cut_finger(finger: np.ndarray, tip: np.ndarray, length_n: float, theta: float) -> np.ndarray:
+    """Step 5 (eq. 3.2): the finger contour distal of the line across the finger 1.5·L_n
+    proximal of the fingertip.
+
+    Parameters
+    ----------
+    finger
+        ``(51, 2)`` open contour.
+    tip
+        The fingertip (:func:`_fingertip`).
+    length_n
+        L_n.
+    theta
+        Finger angle θ_f.
+
+    Returns
+    -------
+    numpy.ndarray
+        The kept part, from the crossing on the first clicked side to the one on the other.
+
+    Raises
+    ------
+    ContourError
+        The contour does not reach that line on both sides.
+    """
+    p_e = tip - 1.5 * length_n * np.array([np.cos(theta), np.sin(theta)])
+    (a_i, _, pa), (b_i, _, pb) = _across(
+        finger, p_e, theta, f"finger contour does not reach 1.5·L_n = {1.5 * length_n:.1f} px "
+        "proximal of the fingertip on both sides")
+    return np.vstack([pa, finger[a_i + 1: b_i + 1], pb])
+
+
+def _final_points(finger_parts: list[np.ndarray], counts: list[int], nail_loop: np.ndarray, n_nail: int,
+                  spline: bool) -> np.ndarray:
+    """Step 6: each finger polyline and the nail loop resampled to their landmark counts.
+
+    Parameters
+    ----------
+    finger_parts
+        Open finger polylines (the cut contour, or the two sides).
+    counts
+        Landmarks per polyline.
+    nail_loop
+        Closed nail loop starting at its most distal point.
+    n_nail
+        Nail landmarks.
+    spline
+        Whether the spline options are in use: then an interpolating spline (the 51-point
+        contours are already smooth), and the vertex next to each prepended/appended crossing
+        dropped where it would make the spline kink (:func:`_drop_near_ends`).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(sum(counts) + n_nail, 2)``: the finger polylines in order, then the nail.
+    """
+    final = "spline" if spline else "linear"
+    if spline:
+        finger_parts = [_drop_near_ends(p, False) for p in finger_parts]
+        nail_loop = _drop_near_ends(nail_loop, True)
+    return np.vstack([resample(p, n, False, final) for p, n in zip(finger_parts, counts, strict=True)]
+                     + [resample(nail_loop, n_nail, True, final)])
+
+
 def smooth_landmarks(finger_clicks: np.ndarray, nail_clicks: np.ndarray,
                      points: str = "75", interpolation: str = "linear",
                      click_sigma_px: float = CLICK_SIGMA_PX) -> Landmarks:
@@ -432,74 +698,19 @@ def smooth_landmarks(finger_clicks: np.ndarray, nail_clicks: np.ndarray,
     if _segments_intersect(nail_clicks):
         raise ContourError("nail contour intersects itself")
     nf, nn = variant_counts(points)
-
     spline = interpolation != "linear"
-    final = "spline" if spline else "linear"  # step 6 interpolates the smooth 51-point contours
-    finger = resample(finger_clicks, N_INITIAL, False, interpolation,  # step 1
-                      len(finger_clicks) * click_sigma_px ** 2)
-    nail = resample(nail_clicks, N_INITIAL, True, interpolation,
-                    len(nail_clicks) * click_sigma_px ** 2)
-    finger_poly = finger  # closed by the segment between its end points
-    centroid = nail.mean(axis=0)
-    if not point_in_polygon(centroid, finger_poly)[0]:
-        raise ContourError("nail lies outside the finger contour")
 
+    initial = _initial_contours(finger_clicks, nail_clicks, interpolation, click_sigma_px)  # step 1
+    finger = initial.finger
     theta = finger_angle(finger)  # step 2
-    v_f = np.array([np.cos(theta), np.sin(theta)])
-
-    # the nail runs in the same rotational sense as the finger contour (closed)
-    if np.sign(_signed_area(nail)) != np.sign(_signed_area(finger_poly)):
-        nail = np.vstack([nail[:1], nail[1:][::-1]])
-
-    cross = zero_crossings(nail, centroid, theta, closed=True)  # step 3, eq. 3.1
-    distal = [c for c in cross if c[1] > 0]
-    proximal = [c for c in cross if c[1] < 0]
-    if not distal or not proximal:
-        raise ContourError("the finger axis through the nail centroid does not cross the "
-                           "nail contour on both sides (no zero crossing)")
-    d_i, _, p_dist = max(distal, key=lambda c: c[1])
-    _, _, p_prox = min(proximal, key=lambda c: c[1])
-    nail_loop = np.vstack([p_dist, nail[d_i + 1:], nail[: d_i + 1]])
-    length_n = float(np.hypot(*(p_dist - p_prox)))  # step 4
-
-    fcross = zero_crossings(finger, finger.mean(axis=0), theta, closed=False)
-    tips = [c for c in fcross if c[1] > 0]
-    if not tips:
-        raise ContourError("the finger axis does not cross the finger contour distally")
-    p0 = max(tips, key=lambda c: c[1])[2]
-
+    nail = _nail_axis(_same_sense(initial.nail, finger), initial.centroid, theta)  # steps 3–4
+    # "sides" does not use the tip, but a contour the axis never crosses distally is an
+    # error for every variant
+    tip = _fingertip(finger, theta)
     if points == "sides":
-        segs = []
-        rights, lefts = [], []
-        for origin in (p_prox, centroid):
-            cr = zero_crossings(finger, origin, theta + np.pi / 2, closed=False)
-            if len(cr) < 2:
-                raise ContourError("a line across the finger through the nail does not "
-                                   "cross both finger sides")
-            rights.append(min(cr, key=lambda c: c[0]))
-            lefts.append(max(cr, key=lambda c: c[0]))
-        (rp_i, _, rp), (rc_i, _, rc) = rights  # proximal, centroid crossings, right side
-        (lp_i, _, lp), (lc_i, _, lc) = lefts
-        right = np.vstack([rp, finger[rp_i + 1: rc_i + 1], rc])
-        left = np.vstack([lc, finger[lc_i + 1: lp_i + 1], lp])
-        if spline:
-            right, left = _drop_near_ends(right, False), _drop_near_ends(left, False)
-            nail_loop = _drop_near_ends(nail_loop, True)
-        segs = [resample(right, SIDE_POINTS, False, final),
-                resample(left, SIDE_POINTS, False, final)]
-        pts = np.vstack(segs + [resample(nail_loop, nn, True, final)])
+        right, left = _finger_sides(finger, nail.proximal, initial.centroid, theta)
+        pts = _final_points([right, left], [SIDE_POINTS, SIDE_POINTS], nail.loop, nn, spline)
         return Landmarks(pts, nf, nn, points, ((0, SIDE_POINTS), (SIDE_POINTS, 2 * SIDE_POINTS)))
-
-    p_e = p0 - 1.5 * length_n * v_f  # step 5, eq. 3.2
-    ecross = zero_crossings(finger, p_e, theta + np.pi / 2, closed=False)
-    if len(ecross) < 2:
-        raise ContourError(f"finger contour does not reach 1.5·L_n = {1.5 * length_n:.1f} px "
-                           "proximal of the fingertip on both sides")
-    a_i, _, pa = min(ecross, key=lambda c: c[0])
-    b_i, _, pb = max(ecross, key=lambda c: c[0])
-    cut = np.vstack([pa, finger[a_i + 1: b_i + 1], pb])
-    if spline:
-        cut, nail_loop = _drop_near_ends(cut, False), _drop_near_ends(nail_loop, True)
-    pts = np.vstack([resample(cut, nf, False, final),  # step 6
-                     resample(nail_loop, nn, True, final)])
+    cut = _cut_finger(finger, tip, nail.length, theta)  # step 5
+    pts = _final_points([cut], [nf], nail.loop, nn, spline)  # step 6
     return Landmarks(pts, nf, nn, points, ((0, nf),))

@@ -422,6 +422,290 @@ def _placed(cm, dx: int, dy: int, shape: tuple[int, int],
     return slice(R0, R1), slice(C0, C1), np.ascontiguousarray(arr[R0 - r0:R1 - r0, C0 - c0:C1 - c0])
 
 
+@dataclass(frozen=True)
+class _FingerBox:
+    """Where the patch lands in the AOI for one pose: the affine and the box it covers."""
+
+    A: np.ndarray   # 2×3 patch px -> AOI px
+    x0: int         # the box [x0, x1) × [y0, y1), AOI px, clipped to the AOI (may be empty)
+    y0: int
+    x1: int
+    y1: int
+
+    @property
+    def empty(self) -> bool:
+        """Whether the patch misses the AOI altogether (nothing of the finger to draw)."""
+        return not (self.x1 > self.x0 and self.y1 > self.y0)
+
+
+def _checked_force(subject: Subject, force_N: np.ndarray, camera: CameraParams) -> np.ndarray:
+    """``force_N`` as a ``(3,)`` float array, after checking it and that ``camera`` suits ``subject``.
+
+    Parameters
+    ----------
+    subject, force_N, camera
+        As :func:`render`.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(3,)`` float64.
+
+    Raises
+    ------
+    ValueError
+        Not 3 finite numbers; a camera of another frame size or finger scale than the
+        subject's maps were built for; a bit depth other than 8 or 16.
+    """
+    f = np.asarray(force_N, float).reshape(-1)
+    if f.shape != (3,) or not np.all(np.isfinite(f)):
+        raise ValueError(f"force_N must be 3 finite numbers, got {force_N!r}")
+    if (camera.frame_width, camera.frame_height) != subject.frame_size or camera.finger_scale != subject.finger_scale:
+        raise ValueError("camera frame size / finger_scale differ from those the subject was built for; "
+                         "pass the same CameraParams to make_subject")
+    if camera.bits not in (8, 16):
+        raise ValueError(f"camera.bits must be 8 or 16, got {camera.bits}")
+    return f
+
+
+def _pulsed_patch(subject: Subject, st: dict, resp: list[float], blood: np.ndarray,
+                  shift: tuple[int, int]) -> np.ndarray:
+    """The lit patch with the physiological blood signal added where blood remains.
+
+    Parameters
+    ----------
+    subject
+        The subject.
+    st
+        Its :func:`_static` cache entry.
+    resp
+        Each colour map's response.
+    blood
+        ``(2,)`` blood signal of nail bed and skin at the render's time.
+    shift
+        ``(dx, dy)`` patch px the colour maps move with the contact point.
+
+    Returns
+    -------
+    numpy.ndarray
+        A fresh ``(Hp, Wp, 4)`` patch (the cached one is left alone).
+    """
+    if not np.any(blood != 0.0):
+        return st["patch"].copy()
+    dx, dy = shift
+    shape = subject.patch_shape
+    # pulsatile volume is taken proportional to the local blood volume, so blanched tissue
+    # pulses less and pooled tissue up to 2× more: remaining blood 1 − Σ s_k blanch_k
+    remain = np.ones(subject.patch_shape, np.float32)
+    for cm, fr, s in zip(subject.colour_maps, st["blanch"], resp):
+        placed = _placed(cm, dx, dy, shape, fr) if s != 0.0 else None
+        if placed is not None:
+            rows, cols, fr = placed
+            view = remain[rows, cols]
+            cv2.scaleAdd(fr, -float(s), view, dst=view)
+    patch = np.empty_like(st["patch"])
+    # more blood darkens the perfused tissue: the signal enters with a minus sign
+    _add_pulse(patch, st["patch"], st["pulse_maps"][0], st["pulse_maps"][1], np.float32(-blood[0]),
+               np.float32(-blood[1]), remain)
+    return patch
+
+
+def _add_colour_maps(patch: np.ndarray, subject: Subject, st: dict, resp: list[float],
+                     shift: tuple[int, int]) -> None:
+    """Add each colour map × its response to ``patch`` in place (the maps moved by ``shift``).
+
+    Parameters
+    ----------
+    patch
+        ``(Hp, Wp, 4)`` patch, changed in place.
+    subject
+        The subject.
+    st
+        Its :func:`_static` cache entry.
+    resp
+        Each colour map's response (maps of response 0 are skipped).
+    shift
+        ``(dx, dy)`` patch px the colour maps move with the contact point.
+    """
+    dx, dy = shift
+    shape = subject.patch_shape
+    for cm, m, s in zip(subject.colour_maps, st["maps"], resp):
+        placed = _placed(cm, dx, dy, shape, m) if s != 0.0 else None
+        if placed is not None:
+            rows, cols, m = placed
+            view = patch[rows, cols]
+            cv2.scaleAdd(m, float(s), view, dst=view)
+
+
+def _displacement(subject: Subject, force_N: np.ndarray, placement: Placement | None) -> np.ndarray:
+    """The force's deformation field of the patch, ``(Hp, Wp, 2)`` px.
+
+    Parameters
+    ----------
+    subject
+        The subject.
+    force_N
+        ``(3,)`` instantaneous force.
+    placement
+        The trajectory's placement; its roll moves the nail sideways.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(Hp, Wp, 2)`` float32 displacement ``D`` (the image samples the patch at ``p − D(p)``).
+    """
+    c = subject.displacement_coefficients(force_N).astype(np.float32)
+    if placement is not None:
+        c[0] += np.float32(placement.nail_shift_px)    # disp[0] moves the nail sideways, 1 px per unit
+    dfield = c[0] * subject.disp[0]
+    dfield += c[1] * subject.disp[1]
+    if c[2] != 0.0:   # no normal force, no flattening: skip a full-patch pass
+        dfield += c[2] * subject.disp[2]
+    return dfield
+
+
+def _finger_box(subject: Subject, pose: Pose, camera: CameraParams) -> _FingerBox:
+    """The patch → AOI affine for ``pose`` and the AOI box the patch can reach.
+
+    Parameters
+    ----------
+    subject, pose, camera
+        As :func:`render`.
+
+    Returns
+    -------
+    _FingerBox
+        The box holds the patch's corners (one pixel beyond it, so bilinear edges are kept).
+    """
+    _, _, w, h = camera.window
+    A = patch_to_aoi(subject, pose, camera)
+    Hp, Wp = subject.patch_shape
+    corners = _apply_affine(A, np.array([[-1, -1], [Wp, -1], [-1, Hp], [Wp, Hp]], float))
+    return _FingerBox(A, int(max(0, np.floor(corners[:, 0].min()))), int(max(0, np.floor(corners[:, 1].min()))),
+                      int(min(w, np.ceil(corners[:, 0].max()) + 1)), int(min(h, np.ceil(corners[:, 1].max()) + 1)))
+
+
+def _finger_region(patch: np.ndarray, dfield: np.ndarray, box: _FingerBox, st: dict,
+                   camera: CameraParams) -> np.ndarray:
+    """Steps (ii)–(iii) inside the finger's box: the patch resampled through the deformation
+    and the pose, composited over the background with the restraint on top.
+
+    Parameters
+    ----------
+    patch
+        ``(Hp, Wp, 4)`` coloured patch (RGB and coverage).
+    dfield
+        ``(Hp, Wp, 2)`` deformation (:func:`_displacement`).
+    box
+        Non-empty :class:`_FingerBox`.
+    st
+        The :func:`_static` cache entry.
+    camera
+        The camera (lens blur).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(y1 − y0, x1 − x0, 3)`` float32 signal (DN before gain and noise).
+    """
+    Ainv = cv2.invertAffineTransform(box.A)
+    rx0, ry0, rx1, ry1 = box.x0, box.y0, box.x1, box.y1
+    Mroi = Ainv.copy()
+    Mroi[:, 2] = Ainv[:, :2] @ np.array([rx0, ry0], float) + Ainv[:, 2]
+    # the displacement is looked up at the undeformed position A⁻¹q (one remap instead of
+    # inverting the deformation); the truth solves the same equation forwards (deform_points)
+    dw = cv2.warpAffine(dfield, Mroi, (rx1 - rx0, ry1 - ry0), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                        borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    gx = np.arange(rx1 - rx0, dtype=np.float32)[None, :]
+    gy = np.arange(ry1 - ry0, dtype=np.float32)[:, None]
+    mx = (np.float32(Mroi[0, 0]) * gx + np.float32(Mroi[0, 1]) * gy + np.float32(Mroi[0, 2])) - dw[..., 0]
+    my = (np.float32(Mroi[1, 0]) * gx + np.float32(Mroi[1, 1]) * gy + np.float32(Mroi[1, 2])) - dw[..., 1]
+    fg = cv2.remap(patch, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    region = np.empty((ry1 - ry0, rx1 - rx0, 3), np.float32)
+    _composite(region, fg, st["bg"], st["illum"], st["restraint_cover"], st["restraint_rgb"], ry0, rx0)
+    if camera.blur_sigma_px > 0:
+        region = cv2.GaussianBlur(region, (0, 0), camera.blur_sigma_px, borderType=cv2.BORDER_REPLICATE)
+    return region
+
+
+def _exposed(st: dict, region: np.ndarray | None, box: _FingerBox, gain: np.float32, rng: np.random.Generator,
+             camera: CameraParams) -> np.ndarray:
+    """Step (v): gain, signal-dependent noise from the bank, rounding and saturation of the AOI.
+
+    Parameters
+    ----------
+    st
+        The :func:`_static` cache entry (background and its noise level).
+    region
+        The finger box's signal (:func:`_finger_region`), or None if the box is empty.
+    box
+        Where ``region`` lies in the AOI.
+    gain
+        Lighting gain at the render's time.
+    rng
+        Draws the bank offset, then the sign (in this order: the simulator is seeded).
+    camera
+        Bits, read noise and conversion gain.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(h, w, 3)`` uint8 or uint16 image.
+    """
+    _, _, w, h = camera.window
+    n = h * w * 3
+    bank = _noise_bank(n)
+    off = int(rng.integers(0, NOISE_BANK_PAD))
+    sign = 1.0 if rng.random() < 0.5 else -1.0
+    scale = 257.0 if camera.bits == 16 else 1.0
+    noise = bank[off:off + n].reshape(h, w, 3)
+    noisy = camera.read_noise_dn > 0 or camera.shot_dn_per_e > 0
+    img = np.empty((h, w, 3), np.uint16 if camera.bits == 16 else np.uint8)
+    ry0, rx0 = box.y0, box.x0
+    if region is None:
+        region, ry0, rx0 = np.zeros((0, 0, 3), np.float32), 0, 0
+    flat = lambda x: x.reshape(x.shape[0], -1)  # noqa: E731  (rows of interleaved RGB)
+    # the static background uses its precomputed noise level; the finger's box is exact
+    _expose(flat(img), flat(st["bg"]), flat(st["bg_sigma"]), flat(noise), flat(region), ry0, rx0,
+            np.float32(float(gain) * scale), np.float32(sign * scale if noisy else 0.0),
+            np.float32(camera.shot_dn_per_e * gain), np.float32(camera.read_noise_dn ** 2),
+            np.float32(np.iinfo(img.dtype).max))
+    return img
+
+
+def _render_truth(subject: Subject, f: np.ndarray, pose: Pose, dfield: np.ndarray, box: _FingerBox,
+                  flags: dict, camera: CameraParams) -> RenderTruth:
+    """The truth of a render: the dense contours through the same deformation and pose.
+
+    Parameters
+    ----------
+    subject
+        The subject.
+    f
+        ``(3,)`` force rendered (copied into the truth).
+    pose
+        The pose rendered.
+    dfield
+        The deformation used for the image (:func:`_displacement`).
+    box
+        Its affine.
+    flags
+        LED, lighting gain, glare and blood signal; ``nail_in_aoi`` is added here.
+    camera
+        The camera (AOI size).
+
+    Returns
+    -------
+    RenderTruth
+    """
+    _, _, w, h = camera.window
+    m = len(subject.finger_contour)
+    both = _apply_affine(box.A, deform_points(np.vstack([subject.finger_contour, subject.nail_contour]), dfield))
+    fc, nc = both[:m], both[m:]
+    flags = {**flags, "nail_in_aoi": bool(np.all((nc >= 0) & (nc <= [w - 1, h - 1])))}
+    return RenderTruth(force_N=f.copy(), pose=pose, finger=fc, nail=nc, flags=flags)
+
+
 def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Pose, led: str,
            rng: np.random.Generator, camera: CameraParams, t_s: float = 0.0,
            placement: Placement | None = None) -> tuple[np.ndarray, RenderTruth]:
@@ -457,102 +741,28 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Po
         ``(h, w, 3)`` RGB of the AOI (uint8, or uint16 if ``camera.bits == 16``) and its
         :class:`RenderTruth`.
     """
-    f = np.asarray(force_N, float).reshape(-1)
-    if f.shape != (3,) or not np.all(np.isfinite(f)):
-        raise ValueError(f"force_N must be 3 finite numbers, got {force_N!r}")
-    if (camera.frame_width, camera.frame_height) != subject.frame_size or camera.finger_scale != subject.finger_scale:
-        raise ValueError("camera frame size / finger_scale differ from those the subject was built for; "
-                         "pass the same CameraParams to make_subject")
-    if camera.bits not in (8, 16):
-        raise ValueError(f"camera.bits must be 8 or 16, got {camera.bits}")
+    f = _checked_force(subject, force_N, camera)
     st = _static(subject, camera, led)
-    x0, y0, w, h = camera.window
 
-    # (i) colour: precomputed maps weighted by sigmoid responses of the lagged force, and the
-    # cardiac pulse + vasomotion: more blood darkens the perfused tissue, less so where the
-    # force-response maps have blanched it (remaining blood b = 1 − Σ s_k blanch_k; pulsatile
-    # volume taken proportional to local blood volume, so pooled regions pulse up to 2× more)
+    # (i) colour: the maps weighted by their responses to the lagged force, and the cardiac
+    # pulse + vasomotion, weaker where the force has blanched the tissue
     feff = perfusion.colour_force_N if hasattr(perfusion, "colour_force_N") else perfusion.force_eff_N
     resp = responses(subject.colour_maps, feff)
-    dx, dy = placement.pattern_shift_px if placement is not None else (0, 0)
-    shape = subject.patch_shape
-    v = subject.physio.blood_signal(t_s) if st["pulse_maps"] else np.zeros(2)
-    if np.any(v != 0.0):
-        remain = np.ones(subject.patch_shape, np.float32)     # 1 − Σ s_k blanch_k
-        for cm, fr, s in zip(subject.colour_maps, st["blanch"], resp):
-            placed = _placed(cm, dx, dy, shape, fr) if s != 0.0 else None
-            if placed is not None:
-                rows, cols, fr = placed
-                view = remain[rows, cols]
-                cv2.scaleAdd(fr, -float(s), view, dst=view)
-        patch = np.empty_like(st["patch"])
-        _add_pulse(patch, st["patch"], st["pulse_maps"][0], st["pulse_maps"][1], np.float32(-v[0]),
-                   np.float32(-v[1]), remain)
-    else:
-        patch = st["patch"].copy()
-    for cm, m, s in zip(subject.colour_maps, st["maps"], resp):
-        placed = _placed(cm, dx, dy, shape, m) if s != 0.0 else None
-        if placed is not None:
-            rows, cols, m = placed
-            view = patch[rows, cols]
-            cv2.scaleAdd(m, float(s), view, dst=view)
+    shift = placement.pattern_shift_px if placement is not None else (0, 0)
+    blood = subject.physio.blood_signal(t_s) if st["pulse_maps"] else np.zeros(2)
+    patch = _pulsed_patch(subject, st, resp, blood, shift)
+    _add_colour_maps(patch, subject, st, resp, shift)
 
-    # (ii) geometry: deformation field and pose, one remap
-    c = subject.displacement_coefficients(f).astype(np.float32)
-    if placement is not None:
-        c[0] += np.float32(placement.nail_shift_px)    # disp[0] moves the nail sideways, 1 px per unit
-    dfield = c[0] * subject.disp[0]
-    dfield += c[1] * subject.disp[1]
-    if c[2] != 0.0:
-        dfield += c[2] * subject.disp[2]
-    A = patch_to_aoi(subject, pose, camera)
-    Ainv = cv2.invertAffineTransform(A)
-    Hp, Wp = subject.patch_shape
-    corners = _apply_affine(A, np.array([[-1, -1], [Wp, -1], [-1, Hp], [Wp, Hp]], float))
-    rx0 = int(max(0, np.floor(corners[:, 0].min()))); rx1 = int(min(w, np.ceil(corners[:, 0].max()) + 1))
-    ry0 = int(max(0, np.floor(corners[:, 1].min()))); ry1 = int(min(h, np.ceil(corners[:, 1].max()) + 1))
-
+    # (ii) geometry: deformation field and pose, one remap; (iii) composite, restraint on top
+    dfield = _displacement(subject, f, placement)
+    box = _finger_box(subject, pose, camera)
     gain = np.float32(camera.lighting_gain(t_s))
-    region = None
-    if rx1 > rx0 and ry1 > ry0:
-        Mroi = Ainv.copy()
-        Mroi[:, 2] = Ainv[:, :2] @ np.array([rx0, ry0], float) + Ainv[:, 2]
-        dw = cv2.warpAffine(dfield, Mroi, (rx1 - rx0, ry1 - ry0), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                            borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-        gx = np.arange(rx1 - rx0, dtype=np.float32)[None, :]
-        gy = np.arange(ry1 - ry0, dtype=np.float32)[:, None]
-        mx = (np.float32(Mroi[0, 0]) * gx + np.float32(Mroi[0, 1]) * gy + np.float32(Mroi[0, 2])) - dw[..., 0]
-        my = (np.float32(Mroi[1, 0]) * gx + np.float32(Mroi[1, 1]) * gy + np.float32(Mroi[1, 2])) - dw[..., 1]
-        fg = cv2.remap(patch, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-        # (iii) composite over background, then the static restraint on top
-        region = np.empty((ry1 - ry0, rx1 - rx0, 3), np.float32)
-        _composite(region, fg, st["bg"], st["illum"], st["restraint_cover"], st["restraint_rgb"], ry0, rx0)
-        if camera.blur_sigma_px > 0:
-            region = cv2.GaussianBlur(region, (0, 0), camera.blur_sigma_px, borderType=cv2.BORDER_REPLICATE)
+    region = None if box.empty else _finger_region(patch, dfield, box, st, camera)
 
-    # (v) noise: signal-dependent Gaussian from the bank; gain, rounding and saturation in one
-    # pass. The static background uses its precomputed noise level; the finger's box is exact.
-    n = h * w * 3
-    bank = _noise_bank(n)
-    off = int(rng.integers(0, NOISE_BANK_PAD))
-    sign = 1.0 if rng.random() < 0.5 else -1.0
-    scale = 257.0 if camera.bits == 16 else 1.0
-    noise = bank[off:off + n].reshape(h, w, 3)
-    noisy = camera.read_noise_dn > 0 or camera.shot_dn_per_e > 0
-    img = np.empty((h, w, 3), np.uint16 if camera.bits == 16 else np.uint8)
-    if region is None:
-        region, ry0, rx0 = np.zeros((0, 0, 3), np.float32), 0, 0
-    flat = lambda x: x.reshape(x.shape[0], -1)  # noqa: E731  (rows of interleaved RGB)
-    _expose(flat(img), flat(st["bg"]), flat(st["bg_sigma"]), flat(noise), flat(region), ry0, rx0,
-            np.float32(float(gain) * scale), np.float32(sign * scale if noisy else 0.0),
-            np.float32(camera.shot_dn_per_e * gain), np.float32(camera.read_noise_dn ** 2),
-            np.float32(np.iinfo(img.dtype).max))
+    # (v) noise, gain, rounding and saturation in one pass
+    img = _exposed(st, region, box, gain, rng, camera)
 
     # truth: contours through the same deformation and pose
-    m = len(subject.finger_contour)
-    both = _apply_affine(A, deform_points(np.vstack([subject.finger_contour, subject.nail_contour]), dfield))
-    fc, nc = both[:m], both[m:]
     flags = {"led": led, "lighting_gain": float(gain), "glare": bool(camera.glare),
-             "blood_nail": float(v[0]), "blood_skin": float(v[1]),
-             "nail_in_aoi": bool(np.all((nc >= 0) & (nc <= [w - 1, h - 1])))}
-    return img, RenderTruth(force_N=f.copy(), pose=pose, finger=fc, nail=nc, flags=flags)
+             "blood_nail": float(blood[0]), "blood_skin": float(blood[1])}
+    return img, _render_truth(subject, f, pose, dfield, box, flags, camera)

@@ -156,7 +156,6 @@ class SimRig:
         self.controller = Controller(self.params.compensator_model, self.params.gains, DT_S, self.params.force_reading)
         self.subjects = SimSubjects(humans, fatigue, subj_rng, DT_S)
         self.contact_prm = contact_arrays(contacts)
-        self._base_mu = (self.contact_prm["mu_s"].copy(), self.contact_prm["mu_k"].copy())
         R_ff = finger_rotation(finger)
         self.finger = finger
         self.R_ff = R_ff                                   # data frame → flotor frame
@@ -265,11 +264,13 @@ class SimRig:
         self._adc_lsb = sen.params.adc_range_v / lsb
         self._Cq = CALIBRATION_A1 * lsb
         self._first_order = bool(b[2] == 0.0 and a[2] == 0.0)
-        self._mu_slip = np.minimum(self.contact_prm["mu_s"], self.contact_prm["mu_k"])
+        cp = self.contact_prm
+        mu_slip = np.minimum(cp["mu_s"], cp["mu_k"])
         # the compiled tick's inputs: the matrices' non-zeros, per-lane contact parameters, scalars
         self._mats = (*kernels.csr(self._G), *kernels.csr(self._Vx), *kernels.csr(self._Cq), *kernels.csr(self._Kc),
                       *kernels.csr(self._M), *kernels.csr(self._Kthd), np.ascontiguousarray(self._lim[:, 0]))
-        self._set_prm()
+        self._prm = np.stack([cp["k_f"], cp["b_f"], cp["k_t"], cp["b_t"], cp["mu_s"], cp["mu_k"], mu_slip,
+                              cp["d_stiff_m"]])
         fp, sp = fl.params, sen.params
         c1, a1, c2, a2 = (float(x) for x in self._filt)
         self._sens = (dt, c1, a1, c2, a2, self._first_order, float(self._adc_lsb), float(fl._r2),
@@ -280,11 +281,6 @@ class SimRig:
         self._meas, self._fd_rig = np.zeros((6, self.B)), np.zeros((3, self.B))
         self._zero_angles = np.zeros((1, 3, self.B))
         self._R = np.ascontiguousarray(self.R_ff, float)
-
-    def _set_prm(self) -> None:
-        c = self.contact_prm
-        self._prm = np.stack([c["k_f"], c["b_f"], c["k_t"], c["b_t"], c["mu_s"], c["mu_k"], self._mu_slip,
-                              c["d_stiff_m"]])
 
     # ------------------------------------------------------------------ ForceRig
     n_lanes = property(lambda self: self.B)
@@ -323,13 +319,6 @@ class SimRig:
     def pose(self) -> np.ndarray:
         """``(6, B)``: position [m] and angles [rad]."""
         return self.Z[0:6]
-
-    def set_friction_scale(self, mask: np.ndarray, scale: float) -> None:
-        """Scale the lanes' friction (fault injection); ``scale=1`` restores it."""
-        self.contact_prm["mu_s"][mask] = self._base_mu[0][mask] * scale
-        self.contact_prm["mu_k"][mask] = self._base_mu[1][mask] * scale
-        self._mu_slip = np.minimum(self.contact_prm["mu_s"], self.contact_prm["mu_k"])
-        self._set_prm()
 
     def knock(self, lane: int) -> None:
         """Fault injection (:class:`~fingernail.acquisition.devices.FaultInjection`): a 1.5 m/s

@@ -65,6 +65,7 @@ PX_PER_MM_PAPER = 13.6  # ≈22 mm field across the 300 px finger region of §3.
 N_FINGER_POINTS = 400   # dense truth contours have a fixed length (contours.npz is (n, m, 2))
 N_NAIL_POINTS = 320
 SUPERSAMPLE = 4         # masks are drawn 4× finer and area-averaged (sub-pixel edges)
+LINE_SUPERSAMPLE = 2    # creases and the hangnail are drawn 2× finer, then area-averaged
 # fixed palette: reflectance change at full response of the pressed distal nail bed and tip skin
 NAIL_DISTAL_RGB = np.array([0.04, 0.13, 0.085], np.float32)
 SKIN_DISTAL_RGB = np.array([0.045, 0.12, 0.085], np.float32)
@@ -148,7 +149,7 @@ class SubjectParams:
     slow_pooling: bool = True
     slow_tau_s_range: tuple[float, float] = (5.0, 30.0)    # fingertip pulp creep / interstitial fluid shift under held load
     slow_weight_range: tuple[float, float] = (0.08, 0.2)   # slow share of the blood displacement ("slightly" different colour)
-    # session-long drift (issue 15): in a 22–24 °C lab the resting fingertip cools over
+    # session-long drift: in a 22–24 °C lab the resting fingertip cools over
     # the first tens of minutes and its arteriovenous anastomoses constrict (cold-induced
     # vasoconstriction): a few to ~10 % less blood, i.e. 1–4 % more green reflectance (a few ×
     # the vasomotion RMS), approached with a 15–45 min time constant
@@ -162,12 +163,16 @@ class SubjectParams:
     plate_roughness_deg: float = 3.0      # microfacet slope spread of a healthy plate: softens the highlight's edge
     led_elevation_deg: float = 30.0       # the LED box's direction from the camera axis, towards proximal
     led_half_angle_deg: float = 11.0      # half the angle the box subtends at the nail (≈60 mm at 150 mm)
-    # --- blanching (issue 15): drawn maps, or the pad's contact mechanics (mechanics.py) ---
+    # --- blanching: the pad's contact mechanics (mechanics.py) or drawn maps -------------
+    # the contact makes where the nail whitens follow where and how hard the pad presses,
+    # shear included; the drawn maps only reproduce the published result figures
     blanching: str = "contact"           # the blood follows the pad's pressure on the plate; "drawn": maps after the result figures
     # (with "contact" the drawn maps' response settings and cross-axis weights above do not apply)
     contact: ContactParams = field(default_factory=ContactParams)          # the nominal pad
     contact_spread: ContactSpread = field(default_factory=ContactSpread)   # how people's pads differ
-    # --- colour (issue 15): tissue optics (optics.py) or the fixed RGB palette -------
+    # --- colour: tissue optics (optics.py) or the fixed RGB palette -------------------
+    # the optics give each LED's colours, and the colour of a blood change, from one set of
+    # tissue spectra; the fixed palette is one set of RGB colours the camera only tints per LED
     spectral_colour: bool = True         # True: tissue optics per LED (optics.py); False: the fixed RGB palette
     optics: TissueOptics = field(default_factory=TissueOptics)
 
@@ -504,6 +509,1030 @@ def _contact_maps(P: SubjectParams, contact: ContactParams, X: np.ndarray, Y: np
     return maps
 
 
+# ----------------------------------------------------------------------------- builder parts
+# Each part below draws from the finger's generator ``rf`` (or the person's ``rp``) in the
+# order make_subject calls them; the subject is seeded, so reordering any draw changes
+# every image.
+
+@dataclass(frozen=True)
+class _Person:
+    """Person-level draws, shared by the index finger and thumb of one seed."""
+
+    width_index_mm: float   # index finger width across the nail
+    thumb_ratio: float      # thumb width / index width
+    melanin: float          # skin tone, 0 light .. 1 dark
+    blood: float            # nail-bed redness
+    nail_frac: float        # nail width / finger width, before the finger's own spread
+    tau_nail: float         # hemodynamic lag of the nail bed, s
+    tau_skin: float         # and of the skin
+    hue: np.ndarray         # (3,) small individual colour cast
+    gain: float             # response gain shared by every region of this person
+
+
+@dataclass(frozen=True)
+class _Nuisance:
+    """Physiological nuisance of the person, from its own stream of the person's seed."""
+
+    physio: Physiology
+    slow_tau_s: np.ndarray    # (2,) slow pooling lag, nail and skin
+    slow_weight: np.ndarray   # (2,) slow share of the response (0 without slow pooling)
+
+
+@dataclass(frozen=True)
+class _Anatomy:
+    """Finger-level anatomy, canonical px (lengths at this finger scale)."""
+
+    width_mm: float    # finger width across the nail
+    hw: float          # finger half-width
+    taper: float       # widening per finger width proximally
+    a_n: float         # nail half-width
+    L_n: float         # nail-bed length, cuticle -> onychodermal band
+    p_side: float      # superellipse exponent of the proximal nail (squareness)
+    p_dist: float      # and of the flatter distal arc
+    b_d: float         # nail extent distal of its centre
+    b_p: float         # and proximal
+    gap: float         # onychodermal band -> fingertip outline
+    fm: float          # free-margin length
+    r_tip: float       # fingertip cap depth
+    p_tip: float       # fingertip cap exponent
+    lunula: bool
+    lunula_h: float    # lunula height
+    n_wrinkles: int    # knuckle creases
+    hangnail: bool
+    n_marks: int       # freckles and small scars
+    y_tip: float       # canonical y of the fingertip on the axis
+    y_cap: float       # where the straight sides begin
+    y_end: float       # proximal end of the truth finger contour
+
+
+@dataclass(frozen=True)
+class _Frame:
+    """Reference placement in the frame and the canonical patch's pixel grid."""
+
+    size: tuple[int, int]     # (W, H) frame px
+    centre: np.ndarray        # (2,) frame px of the nail centre at the reference placement
+    angle: float              # canonical -> frame rotation
+    y_max: float              # proximal extent of the patch, canonical px
+    margin: float             # patch margin around the finger
+    origin: np.ndarray        # (2,) canonical coords of patch pixel (0, 0)
+    shape: tuple[int, int]    # (Hp, Wp)
+    X: np.ndarray             # (Hp, Wp) canonical x of every patch pixel, float32
+    Y: np.ndarray             # (Hp, Wp) canonical y
+
+
+@dataclass(frozen=True)
+class _Masks:
+    """The outlines (canonical px) and their anti-aliased coverages on the patch."""
+
+    finger_open: np.ndarray   # (m, 2) open U from the −x proximal end round the tip
+    nail_poly: np.ndarray     # (k, 2) closed nail-bed outline
+    a_f: np.ndarray           # finger
+    a_nail: np.ndarray        # nail bed
+    a_plate: np.ndarray       # nail plate (bed and free margin)
+    a_fm: np.ndarray          # visible free margin
+    a_lun: np.ndarray         # lunula (0 without)
+
+
+@dataclass(frozen=True)
+class _Shading:
+    """Shading of the finger as a cylinder/dome lit from above-behind."""
+
+    nz: np.ndarray            # surface normal's z component
+    shade: np.ndarray         # diffuse shading
+    groove: np.ndarray        # shadow in the nail folds
+    plate_dist: np.ndarray    # distance to the nail plate, px
+    rim: np.ndarray           # (Hp, Wp, 1) how far light travels through tissue towards the silhouette
+
+
+@dataclass(frozen=True)
+class _Skin:
+    """Skin textures (drawn once; the colours are per LED) and the free margin's brightness."""
+
+    fm_gain: float            # free-margin brightness
+    tex_fine: np.ndarray      # unit-variance textures at three scales
+    tex_mid: np.ndarray
+    tex_low: np.ndarray
+    lum: np.ndarray           # skin luminance variation (textures and pores)
+    blotchiness: np.ndarray   # (Hp, Wp, 1) patches with more blood
+    near_nail: np.ndarray     # (Hp, Wp, 1) closeness to the nail plate
+    pinkness: np.ndarray      # (Hp, Wp, 1) periungual skin and tip
+    sheen: np.ndarray         # soft sheen of the LED box on the dorsal skin ridge
+
+
+@dataclass(frozen=True)
+class _Creases:
+    """Wrinkles over the distal joint and fine skin lines."""
+
+    crease: np.ndarray        # crease depth 0..1
+    knuckle: np.ndarray       # (Hp, Wp, 1) knuckle darkening profile
+    ridge: np.ndarray         # the lit ridge on each crease's distal side
+
+
+@dataclass(frozen=True)
+class _NailLook:
+    """The nail's appearance: ridges, onychodermal band, free margin, gloss."""
+
+    bed_var: np.ndarray       # nail-bed brightness variation (ridges, texture)
+    ln: np.ndarray            # normalised position along the nail, −1 cuticle .. +1 onychodermal band
+    ody: np.ndarray           # onychodermal band
+    fmv: np.ndarray           # free-margin brightness variation
+    shade: np.ndarray         # the plate's shading
+    sheen: np.ndarray         # the LED box's soft sheen along the plate's lateral thirds
+
+
+@dataclass(frozen=True)
+class _Hangnail:
+    """A torn skin sliver beside the nail and its shadow."""
+
+    flap: np.ndarray
+    shadow: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Layers:
+    """Everything :func:`_compose` combines with one LED's palette."""
+
+    masks: _Masks
+    shading: _Shading
+    skin: _Skin
+    creases: _Creases
+    marks: list[tuple[np.ndarray, str]]   # (Hp, Wp, 1) profile and palette key of each mark
+    nail: _NailLook
+    hangnail: _Hangnail | None
+
+
+@dataclass(frozen=True)
+class _Colours:
+    """Rest colour of the finger and the pulse's colour."""
+
+    base: np.ndarray              # (Hp, Wp, 3) rest reflectance (white LED if spectral)
+    base_led: dict | None         # spectral: LED -> (Hp, Wp, 3)
+    pulse_led: dict | None        # spectral: LED -> (3,) pulse weights
+    physio: Physiology            # with the optics' pulse colour if spectral
+
+
+@dataclass(frozen=True)
+class _Perfused:
+    """Perfused fraction of nail bed and skin (pulse, vasomotion, contact blanching)."""
+
+    nail: np.ndarray
+    skin: np.ndarray
+
+
+@dataclass(frozen=True)
+class _MapSpec:
+    """A drawn colour-response region before it is cropped and coloured."""
+
+    name: str
+    group: int               # 0 nail, 1 skin
+    weights: np.ndarray      # (3,) per N
+    bias: float
+    odd: bool                # shear response
+    shape: np.ndarray        # (Hp, Wp) spatial profile
+    rgb: np.ndarray          # (3,) reflectance change at full response (fixed palette)
+
+
+def _draw_person(rp: np.random.Generator, P: SubjectParams) -> _Person:
+    """Person-level draws (shared by index finger and thumb).
+
+    Parameters
+    ----------
+    rp
+        The person's generator.
+    P
+        Subject distribution.
+
+    Returns
+    -------
+    _Person
+    """
+    width_index_mm = rp.normal(*P.finger_width_mm_mean_sd)
+    thumb_ratio = rp.normal(*P.thumb_width_ratio_mean_sd)
+    melanin = rp.uniform(*P.melanin_range)
+    blood = rp.uniform(*P.blood_range)
+    nail_frac_person = rp.normal(*P.nail_width_frac_mean_sd)
+    tau_nail = rp.uniform(*P.tau_s_range)
+    tau_skin = float(np.clip(tau_nail * rp.uniform(1.0, 1.4), *P.tau_s_range))
+    hue = rp.normal(0.0, 1.0, 3)
+    gain_person = np.exp(rp.normal(0.0, P.response_gain_sd * 0.6))
+    return _Person(width_index_mm, thumb_ratio, melanin, blood, nail_frac_person, tau_nail, tau_skin, hue,
+                   gain_person)
+
+
+def _draw_nuisance(person_ss: np.random.SeedSequence, P: SubjectParams) -> _Nuisance:
+    """Physiology and slow pooling from stream 7 of the person's seed.
+
+    Parameters
+    ----------
+    person_ss
+        The person's seed sequence.
+    P
+        Subject distribution.
+
+    Returns
+    -------
+    _Nuisance
+        A stream of its own, so switching the nuisance on or off leaves the anatomy unchanged.
+    """
+    rph = _person_stream(person_ss, 7)
+    physio = draw_physiology(rph, P)
+    slow_tau = rph.uniform(*P.slow_tau_s_range)
+    slow_tau = np.array([slow_tau, slow_tau * rph.uniform(0.8, 1.25)])
+    slow_w = rph.uniform(*P.slow_weight_range, 2) * float(P.slow_pooling)
+    return _Nuisance(physio, slow_tau, slow_w)
+
+
+def _draw_anatomy(rf: np.random.Generator, P: SubjectParams, person: _Person, thumb: bool,
+                  ppm: float) -> _Anatomy:
+    """Finger-level anatomy: finger and nail proportions, lunula, wrinkle/hangnail/mark counts.
+
+    Parameters
+    ----------
+    rf
+        The finger's generator.
+    P
+        Subject distribution.
+    person
+        The person's draws (width, thumb ratio, nail proportion).
+    thumb
+        Whether the finger is the thumb.
+    ppm
+        Patch px per mm.
+
+    Returns
+    -------
+    _Anatomy
+    """
+    width_mm = person.width_index_mm * (person.thumb_ratio if thumb else 1.0) * np.exp(rf.normal(0, 0.02))
+    hw = 0.5 * width_mm * ppm
+    taper = rf.uniform(*P.finger_taper_range)
+    nail_frac = float(np.clip(person.nail_frac + rf.normal(0, 0.015), 0.52, 0.78))
+    a_n = nail_frac * hw
+    aspect = rf.normal(*(P.nail_aspect_thumb_mean_sd if thumb else P.nail_aspect_index_mean_sd))
+    L_n = float(np.clip(aspect, 0.65, 1.45)) * 2 * a_n
+    p_side = rf.uniform(*P.nail_squareness_range)
+    p_dist = rf.uniform(1.8, 2.6)                 # onychodermal band is a flatter arc
+    b_d = 0.5 * L_n * rf.uniform(0.85, 1.0)
+    b_p = L_n - b_d
+    gap = rf.uniform(*P.tip_gap_mm_range) * ppm
+    fm = min(rf.uniform(*P.free_margin_mm_range) * ppm, gap - 0.8 * ppm)
+    r_tip = hw * rf.uniform(0.85, 1.15)
+    p_tip = rf.uniform(2.0, 2.7)
+    lunula = rf.random() < (P.lunula_prob_thumb if thumb else P.lunula_prob_index)
+    lunula_h = rf.uniform(*P.lunula_frac_range) * L_n
+    n_wr = int(rf.integers(P.n_wrinkles_range[0], P.n_wrinkles_range[1] + 1))
+    hangnail = rf.random() < P.hangnail_prob
+    n_marks = int(rf.poisson(P.n_marks_mean))
+    y_tip = -(b_d + gap)
+    y_cap = y_tip + r_tip
+    y_end = b_p + rf.uniform(0.9, 1.3) * hw
+    return _Anatomy(width_mm, hw, taper, a_n, L_n, p_side, p_dist, b_d, b_p, gap, fm, r_tip, p_tip, lunula,
+                    lunula_h, n_wr, hangnail, n_marks, y_tip, y_cap, y_end)
+
+
+def _reference_frame(rf: np.random.Generator, P: SubjectParams, anat: _Anatomy, cam: "CameraParams",
+                     thumb: bool) -> _Frame:
+    """Where the finger sits in the frame at the reference placement, and the patch grid
+    that covers it out beyond the frame edge.
+
+    Parameters
+    ----------
+    rf
+        The finger's generator.
+    P
+        Subject distribution (placement spread).
+    anat
+        The finger's anatomy.
+    cam
+        Frame size and finger scale.
+    thumb
+        Whether the finger is the thumb (it points left, the index finger up).
+
+    Returns
+    -------
+    _Frame
+    """
+    hw, taper, y_tip, y_cap = anat.hw, anat.taper, anat.y_tip, anat.y_cap
+    sc = cam.finger_scale
+    W, H = cam.frame_width, cam.frame_height
+    off = rf.normal(0.0, 1.0, 2) * P.placement_offset_px * sc
+    # the nail sits slightly distal of the frame centre so the finger enters from the edge
+    centre = np.array([W / 2.0, H / 2.0]) + off + (np.array([-0.25 * hw, 0.0]) if thumb else np.array([0.0, -0.25 * hw]))
+    angle = (-np.pi / 2 if thumb else 0.0) + np.deg2rad(rf.normal(0.0, P.placement_angle_deg / 2))
+    # proximal extent: beyond the frame edge plus pose margin
+    far = (W - centre[0]) if thumb else (H - centre[1])
+    y_max = far / max(np.cos(angle if not thumb else angle + np.pi / 2), 0.5) + 40 * sc + hw * 0.3
+    margin = 14 * sc + 6
+    x_lim = hw * (1 + taper * (y_max - y_cap) / (2 * hw)) + margin
+    origin = np.array([np.floor(-x_lim), np.floor(y_tip - margin)])
+    Hp = int(np.ceil(y_max - origin[1])) + 1
+    Wp = int(np.ceil(x_lim - origin[0])) + 1
+    ys = np.arange(Hp, dtype=np.float32) + np.float32(origin[1])
+    xs = np.arange(Wp, dtype=np.float32) + np.float32(origin[0])
+    X, Y = np.meshgrid(xs, ys)
+    return _Frame((W, H), centre, angle, y_max, margin, origin, (Hp, Wp), X, Y)
+
+
+def _outlines(rf: np.random.Generator, anat: _Anatomy, frame: _Frame, sc: float) -> _Masks:
+    """Finger and nail outlines (canonical coords) and their coverages on the patch.
+
+    Parameters
+    ----------
+    rf
+        The finger's generator (outline wobble, trimmed-edge irregularity, lunula width).
+    anat
+        The finger's anatomy.
+    frame
+        The patch grid.
+    sc
+        Finger scale.
+
+    Returns
+    -------
+    _Masks
+    """
+    hw, taper, y_cap, y_end, r_tip, p_tip = anat.hw, anat.taper, anat.y_cap, anat.y_end, anat.r_tip, anat.p_tip
+    a_n, b_d, b_p, fm = anat.a_n, anat.b_d, anat.b_p, anat.fm
+    origin, shape, X = frame.origin, frame.shape, frame.X
+    wob_f = rf.normal(0, 1, 4)
+
+    def half_width(y):
+        yy = np.maximum(y - y_cap, 0.0)
+        w = hw * (1.0 + taper * yy / (2 * hw))
+        w = w + 0.012 * hw * (wob_f[0] * np.sin(yy / (1.7 * hw) + wob_f[1]) + wob_f[2] * np.sin(yy / (0.7 * hw) + wob_f[3]))
+        return w
+    phi = np.linspace(0.0, np.pi, 600)
+    cap = np.column_stack([
+        half_width(y_cap) * np.sign(np.cos(phi)) * np.abs(np.cos(phi)) ** (2 / p_tip),
+        y_cap - r_tip * np.abs(np.sin(phi)) ** (2 / p_tip)])  # from +x side round the tip to -x
+    ys_side = np.linspace(y_cap, y_end, 400)[1:]
+    left = np.column_stack([-half_width(ys_side), ys_side])[::-1]      # proximal -> cap
+    right = np.column_stack([half_width(ys_side), ys_side])            # cap -> proximal
+    finger_open = np.vstack([left, cap[::-1], right])                  # -x proximal, tip, +x proximal
+    ys_long = np.linspace(y_end, frame.y_max + frame.margin, 50)[1:]
+    mask_poly = np.vstack([np.column_stack([-half_width(ys_long[::-1]), ys_long[::-1]]), finger_open,
+                           np.column_stack([half_width(ys_long), ys_long])])
+    nail_poly = _superellipse(a_n, b_d, b_p, anat.p_dist, anat.p_side)
+    # nail sides of real nails are flatter than the ends: blend towards squareness
+    wob_n = rf.normal(0, 0.006, 3)
+    tt = np.arctan2(nail_poly[:, 1], nail_poly[:, 0])
+    nail_poly = nail_poly * (1.0 + wob_n[0] * np.sin(2 * tt) + wob_n[1] * np.sin(3 * tt + wob_n[2] * 100))[:, None]
+    # nail plate = bed + free margin: the white crescent beyond the onychodermal band is
+    # thickest on the axis and thins out towards the lateral folds; trimmed edge slightly irregular
+    plate_poly = nail_poly.copy()
+    irr = 1.0 + 0.05 * _smooth_noise(rf, (1, len(plate_poly)), (60, 0.1))[0]
+    e_thick = rf.uniform(0.35, 0.6)
+    thick = fm * np.clip(1.0 - (plate_poly[:, 0] / a_n) ** 4, 0, 1) ** e_thick * irr
+    plate_poly[:, 1] -= np.where(plate_poly[:, 1] < 0, thick, 0.0)
+    to_px = lambda p: p - origin  # noqa: E731  canonical -> patch px
+    a_f = _coverage([to_px(mask_poly)], shape)
+    # the lateral folds overlap the plate a little: soft but symmetric edge (the 50 % level stays on the contour)
+    a_nail = cv2.GaussianBlur(_coverage([to_px(nail_poly)], shape), (0, 0), 0.45 * sc + 0.25)
+    a_plate = np.maximum(_coverage([to_px(plate_poly)], shape), a_nail)
+    # where the crescent is thin it is translucent: the skin beneath shows through
+    thin = np.clip(fm * np.clip(1.0 - (X / a_n) ** 4, 0, 1) ** e_thick / (5.0 * sc + 1.0), 0, 1)
+    a_fm = np.clip(a_plate - a_nail, 0, 1) * a_f * thin
+    if anat.lunula:
+        lun = _superellipse(a_n * rf.uniform(0.6, 0.8), anat.lunula_h, anat.lunula_h, 2.0, 2.0)
+        lun[:, 1] += b_p
+        a_lun = 0.85 * cv2.GaussianBlur(_coverage([to_px(lun)], shape), (0, 0), 3.0 * sc + 0.5) * a_nail
+    else:
+        a_lun = np.zeros(shape, np.float32)
+    return _Masks(finger_open, nail_poly, a_f, a_nail, a_plate, a_fm, a_lun)
+
+
+def _shading(anat: _Anatomy, frame: _Frame, masks: _Masks, sc: float) -> _Shading:
+    """Shading of a cylinder/dome lit from above-behind, and the fold shadow of the plate.
+
+    Parameters
+    ----------
+    anat
+        The finger's anatomy (half-width = the dome's radius).
+    frame
+        The patch grid.
+    masks
+        Finger and plate coverage.
+    sc
+        Finger scale.
+
+    Returns
+    -------
+    _Shading
+    """
+    hw, Y = anat.hw, frame.Y
+    inside = (masks.a_f > 0.5).astype(np.uint8)
+    d_in = cv2.distanceTransform(inside, cv2.DIST_L2, 5).astype(np.float32)
+    R = hw
+    nz = np.sqrt(np.clip(d_in * (2 * R - d_in), 0, None)) / R
+    nz = np.clip(nz, 0, 1)
+    shade = 0.42 + 0.58 * nz ** 0.7
+    shade *= (1.0 + 0.05 * np.clip(Y / (3 * hw), -1, 1)).astype(np.float32)  # LED behind: brighter proximally
+    nail_plate_d = cv2.distanceTransform((masks.a_plate < 0.5).astype(np.uint8), cv2.DIST_L2, 5).astype(np.float32)
+    groove = 1.0 - 0.30 * np.exp(-nail_plate_d / (2.2 * sc + 0.8))    # shadow in the nail folds
+    # subsurface scattering: towards the silhouette the light has travelled through more
+    # blood-filled tissue, so the rim is redder as well as darker
+    rim = (1.0 - nz)[..., None]
+    return _Shading(nz, shade, groove, nail_plate_d, rim)
+
+
+def _skin_textures(rf: np.random.Generator, anat: _Anatomy, frame: _Frame, shading: _Shading,
+                   sc: float) -> _Skin:
+    """Skin textures and pores, blotches, pink periungual skin and tip, the skin's sheen.
+
+    Parameters
+    ----------
+    rf
+        The finger's generator (free-margin brightness first, then the textures and pores).
+    anat
+        The finger's anatomy.
+    frame
+        The patch grid.
+    shading
+        Distance to the nail plate.
+    sc
+        Finger scale.
+
+    Returns
+    -------
+    _Skin
+    """
+    hw, shape, X, Y = anat.hw, frame.shape, frame.X, frame.Y
+    fm_gain = rf.uniform(0.88, 1.0)
+    tex_fine = _smooth_noise(rf, shape, 0.8 * sc + 0.3)
+    tex_mid = _smooth_noise(rf, shape, 3.0 * sc + 0.5)
+    tex_low = _smooth_noise(rf, shape, 14.0 * sc + 1.0)
+    pores = (rf.random(shape) < 0.004).astype(np.float32)
+    pores = cv2.GaussianBlur(pores, (0, 0), 0.9 * sc + 0.4) * 6.0
+    lum_skin = 1.0 + 0.025 * tex_fine + 0.03 * tex_mid + 0.04 * tex_low - 0.15 * np.clip(pores, 0, 1)
+    blotchiness = 0.07 * np.clip(tex_low, 0, None)[..., None]       # patches with more blood
+    near_nail = np.exp(-shading.plate_dist / (0.15 * hw))[..., None]
+    tipness = _smoothstep(-anat.b_d + 0.02 * hw, anat.y_tip, Y)[..., None]
+    pinkness = 0.6 * near_nail + 0.5 * tipness * (1 - near_nail)     # periungual skin and tip
+    # soft sheen of the LED box on the dorsal skin ridge (mildly oily skin), patchy
+    skin_sheen = (0.035 * np.exp(-0.5 * ((X - 0.1 * hw) / (0.3 * hw)) ** 2)
+                  * np.clip(0.6 + 0.5 * tex_low, 0, 1.2) * (1 - near_nail[..., 0]))
+    return _Skin(fm_gain, tex_fine, tex_mid, tex_low, lum_skin, blotchiness, near_nail, pinkness, skin_sheen)
+
+
+def _creases(rf: np.random.Generator, anat: _Anatomy, frame: _Frame, masks: _Masks, sc: float) -> _Creases:
+    """Creases over the distal joint and fine cross-hatching, drawn 2× finer and blurred.
+
+    Parameters
+    ----------
+    rf
+        The finger's generator.
+    anat
+        The finger's anatomy (crease count, joint position).
+    frame
+        The patch grid.
+    masks
+        Plate coverage (no creases on the nail).
+    sc
+        Finger scale.
+
+    Returns
+    -------
+    _Creases
+    """
+    hw, b_p, n_wr, y_tip = anat.hw, anat.b_p, anat.n_wrinkles, anat.y_tip
+    origin, shape, Y = frame.origin, frame.shape, frame.Y
+    Hp, Wp = shape
+    k2 = LINE_SUPERSAMPLE
+    crease = np.zeros((Hp * k2, Wp * k2), np.uint8)
+    y_joint = b_p + rf.uniform(0.35, 0.75) * hw
+    for i in range(2 * n_wr):   # knuckle creases: wavy, of varying length, clustered at the joint
+        y0 = y_joint + rf.normal(0.0, 0.2 * hw)
+        bend = rf.uniform(-0.06, 0.14) * hw
+        half = hw * rf.uniform(0.25, 0.9)
+        xs_c = np.linspace(-half, half, 40) + rf.normal(0, 0.25 * hw)
+        yc = (y0 + bend * (xs_c / hw) ** 2 + 1.2 * sc * np.sin(xs_c / (rf.uniform(6, 16) * sc) + rf.uniform(0, 6))
+              + 0.6 * sc * np.sin(xs_c / (rf.uniform(2.5, 5) * sc) + rf.uniform(0, 6)))
+        pts = np.round((np.column_stack([xs_c, yc]) - origin + 0.5) * k2 * 16 - 8).astype(np.int32)
+        major = i < n_wr
+        cv2.polylines(crease, [pts], False, int(rf.uniform(140, 255) if major else rf.uniform(60, 140)),
+                      max(1, int(round(rf.uniform(1.5, 3.5 if major else 2.0) * sc))), cv2.LINE_AA, shift=4)
+    n_hatch = int(260 * (hw / 100.0) ** 2)
+    for _ in range(n_hatch):  # fine skin lines, mostly away from the nail
+        c0 = np.array([rf.uniform(-hw, hw), rf.uniform(y_tip + 0.2 * hw, frame.y_max)])
+        ang = rf.choice([0.6, -0.6, 0.05]) + rf.normal(0, 0.25)
+        ln = rf.uniform(6, 22) * sc
+        d = np.array([np.cos(ang), np.sin(ang)]) * ln / 2
+        pts = np.round((np.stack([c0 - d, c0 + d]) - origin + 0.5) * k2 * 16 - 8).astype(np.int32)
+        cv2.polylines(crease, [pts], False, int(rf.uniform(30, 90)), 1, cv2.LINE_AA, shift=4)
+    crease_f = cv2.resize(crease, (Wp, Hp), interpolation=cv2.INTER_AREA).astype(np.float32) / 255.0
+    crease_f = cv2.GaussianBlur(crease_f, (0, 0), 0.6 * sc + 0.3) * (1 - masks.a_plate)
+    crease_f *= np.clip(0.65 + 0.35 * _smooth_noise(rf, shape, 6.0 * sc + 1.0), 0.2, 1.2)  # depth varies along a line
+    knuckle = _gauss(Y, y_joint, 0.35 * hw)[..., None]
+    # a crease is a dark fold with a lit ridge on its distal side (light from above-behind)
+    ridge = np.roll(crease_f, -max(1, int(round(1.5 * sc))), axis=0) * (1 - crease_f)
+    return _Creases(crease_f, knuckle, ridge)
+
+
+def _marks(rf: np.random.Generator, anat: _Anatomy, frame: _Frame, sc: float) -> list[tuple[np.ndarray, str]]:
+    """Freckles (melanin) and small red scars (blood) on the skin.
+
+    Parameters
+    ----------
+    rf
+        The finger's generator.
+    anat
+        The finger's anatomy (mark count, extent).
+    frame
+        The patch grid.
+    sc
+        Finger scale.
+
+    Returns
+    -------
+    list of (profile, kind)
+        ``(Hp, Wp, 1)`` Gaussian profile and ``"freckle"`` or ``"red_mark"`` (a palette key).
+    """
+    hw, X, Y = anat.hw, frame.X, frame.Y
+    marks = []
+    for _ in range(anat.n_marks):
+        c0 = np.array([rf.uniform(-0.9 * hw, 0.9 * hw), rf.uniform(anat.y_tip + 0.3 * hw, anat.y_end + 0.5 * hw)])
+        r0 = rf.uniform(1.5, 4.0) * sc + 0.6
+        g = np.exp(-0.5 * ((X - c0[0]) ** 2 + (Y - c0[1]) ** 2) / r0 ** 2)[..., None]
+        marks.append((g, "freckle" if rf.random() < 0.6 else "red_mark"))
+    return marks
+
+
+def _nail_look(rf: np.random.Generator, anat: _Anatomy, frame: _Frame, masks: _Masks, shading: _Shading,
+               skin: _Skin, sc: float) -> _NailLook:
+    """The nail's longitudinal ridges, onychodermal band, free-margin texture, gloss and sheen.
+
+    Parameters
+    ----------
+    rf
+        The finger's generator (the ridges).
+    anat
+        The finger's anatomy.
+    frame
+        The patch grid.
+    masks
+        Nail-bed coverage.
+    shading
+        The dome's normal.
+    skin
+        The textures the nail bed shares with the skin.
+    sc
+        Finger scale.
+
+    Returns
+    -------
+    _NailLook
+    """
+    a_n, b_d, b_p, L_n = anat.a_n, anat.b_d, anat.b_p, anat.L_n
+    X, Y = frame.X, frame.Y
+    ridges = _smooth_noise(rf, frame.shape, (0.7 * sc + 0.3, 25 * sc + 2))
+    bed_var = 1.0 + 0.018 * ridges + 0.015 * skin.tex_mid + 0.015 * skin.tex_low
+    ln_ = np.where(Y < 0, -Y / b_d, -Y / b_p)    # -1 cuticle .. +1 onychodermal band
+    # onychodermal band: a narrow amber-grey line where the bed ends under the free margin;
+    # it marks the distal nail contour even when pressing whitens the bed next to it
+    d_nail_in = cv2.distanceTransform((masks.a_nail > 0.5).astype(np.uint8), cv2.DIST_L2, 5).astype(np.float32)
+    ody = np.exp(-np.maximum(d_nail_in - 0.5, 0) / (1.8 * sc + 0.6)) * _smoothstep(-0.2 * b_d, -0.6 * b_d, Y)
+    fmv = 1.0 + 0.015 * skin.tex_fine + 0.012 * ridges
+    gloss = 1.0 + 0.05 * np.exp(-0.5 * ((X / (0.5 * a_n)) ** 2 + ((Y + 0.1 * L_n) / (0.6 * L_n)) ** 2))
+    nail_shade = (0.55 + 0.45 * shading.nz ** 0.5) * gloss * (1.0 - 0.12 * np.clip(np.abs(X) / a_n, 0, 1) ** 4)  # plate curves into the folds
+    # the curved plate reflects the LED box as a soft sheen (the LED's colour) along its lateral thirds
+    sheen = (0.035 * np.exp(-0.5 * ((np.abs(X) - 0.62 * a_n) / (0.16 * a_n)) ** 2)
+             * _smoothstep(-b_d * 1.05, -0.3 * b_d, Y) * (1 - _smoothstep(0.3 * b_p, b_p, Y)))
+    return _NailLook(bed_var, ln_, ody, fmv, nail_shade, sheen)
+
+
+def _hangnail(rf: np.random.Generator, anat: _Anatomy, frame: _Frame, masks: _Masks,
+              sc: float) -> _Hangnail | None:
+    """A hangnail beside the nail if the anatomy has one (no draws otherwise).
+
+    Parameters
+    ----------
+    rf
+        The finger's generator.
+    anat
+        The finger's anatomy.
+    frame
+        The patch grid.
+    masks
+        Nail-bed coverage (the flap never lies on the nail).
+    sc
+        Finger scale.
+
+    Returns
+    -------
+    _Hangnail or None
+    """
+    if not anat.hangnail:
+        return None
+    Hp, Wp = frame.shape
+    origin, k2 = frame.origin, LINE_SUPERSAMPLE
+    side = rf.choice([-1.0, 1.0])
+    yh = rf.uniform(-0.1, 0.8) * anat.b_p
+    xh = side * (anat.a_n + rf.uniform(1.5, 3.5) * sc)
+    ang = side * rf.uniform(0.3, 0.8) + np.pi / 2
+    ln = rf.uniform(8, 16) * sc
+    d = np.array([np.cos(ang), np.sin(ang)]) * ln
+    flap = np.zeros((Hp * k2, Wp * k2), np.uint8)
+    pts = np.round((np.stack([[xh, yh], [xh + d[0], yh + d[1]]]) - origin + 0.5) * k2 * 16 - 8).astype(np.int32)
+    cv2.polylines(flap, [pts], False, 255, max(1, int(round(2.2 * sc))), cv2.LINE_AA, shift=4)
+    flap_f = cv2.resize(flap, (Wp, Hp), interpolation=cv2.INTER_AREA).astype(np.float32) / 255.0
+    flap_f *= 1 - masks.a_nail                      # a torn skin sliver beside the nail, never on it
+    shadow = np.roll(flap_f, int(round(1.5 * sc)) + 1, axis=0) * (1 - flap_f)
+    return _Hangnail(flap_f, shadow)
+
+
+def _compose(pal: dict, layers: _Layers) -> np.ndarray:
+    """The rest reflectance (camera RGB) of the finger with the palette ``pal`` of one LED.
+
+    Parameters
+    ----------
+    pal
+        One LED's palette (:func:`_spectral_palette` or :func:`_fixed_palette`).
+    layers
+        The finger's drawn layers.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(Hp, Wp, 3)`` float32 in 0..1.
+    """
+    m, sh, sk, cr, nl, hn = layers.masks, layers.shading, layers.skin, layers.creases, layers.nail, layers.hangnail
+    a_plate, a_nail, a_fm = m.a_plate, m.a_nail, m.a_fm
+    f32 = lambda v: np.asarray(v, np.float32)  # noqa: E731
+    skin = (f32(pal["skin"]) * sk.lum[..., None]) * (1 - sk.blotchiness * f32(pal["blotch"]))
+    skin = skin * (1 - sk.pinkness) + f32(pal["tip"]) * sk.pinkness
+    skin = skin * (1 - cr.knuckle * f32(pal["knuckle"]))
+    skin = skin * (1 - 0.28 * cr.crease[..., None] * np.array([0.8, 1.0, 1.0], np.float32) + 0.07 * cr.ridge[..., None])
+    for g, kind in layers.marks:
+        skin = skin * (1 - 0.5 * g) + f32(pal["skin"] * pal[kind]) * 0.5 * g
+    bed = f32(pal["bed"]) * nl.bed_var[..., None]
+    bed = bed * (1 - 0.3 * nl.ody[..., None] * f32(pal["ody"]))
+    bed = bed * (1 - m.a_lun[..., None]) + f32(pal["lunula"]) * m.a_lun[..., None]
+    fm_col = f32(pal["margin"]) * nl.fmv[..., None]
+    neutral = f32(pal["neutral"])
+    skin_sh = skin * (sh.shade * sh.groove)[..., None] * (1 - sh.rim * f32(pal["rim"])) + sk.sheen[..., None] * neutral
+    nail_col = bed * nl.shade[..., None] + nl.sheen[..., None] * neutral
+    fm_c = fm_col * nl.shade[..., None] + nl.sheen[..., None] * neutral
+    out = skin_sh * (1 - a_plate)[..., None] + nail_col * a_nail[..., None] + fm_c * a_fm[..., None]
+    out = out + skin_sh * np.clip(a_plate - a_nail - a_fm, 0, 1)[..., None]  # plate beyond the finger
+    if hn is not None:
+        out = out * (1 - 0.25 * hn.shadow[..., None])
+        out = out * (1 - hn.flap[..., None]) + np.clip(f32(pal["skin"] * pal["pale"]), 0, 1) * hn.flap[..., None]
+    return np.clip(out, 0, 1).astype(np.float32)
+
+
+def _rest_colours(P: SubjectParams, person: _Person, layers: _Layers, physio: Physiology) -> _Colours:
+    """The rest colour from tissue optics per LED (or the fixed RGB palette), and the
+    pulse's colour from the optics of a little more blood.
+
+    Parameters
+    ----------
+    P
+        Subject distribution (``spectral_colour``, the optics).
+    person
+        Skin tone, blood, colour cast.
+    layers
+        The finger's drawn layers (free-margin brightness in ``layers.skin``).
+    physio
+        The person's physiology (its pulse colour replaced if spectral).
+
+    Returns
+    -------
+    _Colours
+    """
+    melanin, blood, hue, fm_gain = person.melanin, person.blood, person.hue, layers.skin.fm_gain
+    if P.spectral_colour:
+        palettes = {led: _spectral_palette(P.optics, led, melanin, blood, hue, fm_gain) for led in LEDS}
+        base_led = {led: _compose(pal, layers) for led, pal in palettes.items()}
+        base = base_led["white"]
+    else:
+        palettes = {"white": _fixed_palette(melanin, blood, hue, fm_gain)}
+        base, base_led = _compose(palettes["white"], layers), None
+    pulse_led = None
+    if P.spectral_colour:
+        pulse_led = {led: _pulse_weights(P.optics, led, blood) for led in LEDS}
+        physio = replace(physio, pulse_rgb=pulse_led["white"])
+    return _Colours(base, base_led, pulse_led, physio)
+
+
+def _perfused(P: SubjectParams, masks: _Masks) -> _Perfused:
+    """Where blood is, for pulse, vasomotion and the contact's blanching.
+
+    Parameters
+    ----------
+    P
+        Subject distribution (the lunula's and the skin's perfusion fractions).
+    masks
+        Coverages.
+
+    Returns
+    -------
+    _Perfused
+        The nail bed (less under the lunula) and the skin; the free margin and anything
+        beyond the finger carry no blood.
+    """
+    perf_nail = masks.a_nail * (1 - (1 - P.lunula_perfusion_frac) * masks.a_lun / 0.85)
+    perf_skin = P.skin_perfusion_frac * masks.a_f * np.clip(1 - masks.a_plate, 0, 1)
+    return _Perfused(perf_nail, perf_skin)
+
+
+def _glare(rf: np.random.Generator, P: SubjectParams, anat: _Anatomy, frame: _Frame, masks: _Masks,
+           ppm: float) -> np.ndarray:
+    """The LED box mirrored in the curved nail plate (used if the camera adds glare).
+
+    Parameters
+    ----------
+    rf
+        The finger's generator (the plate's two radii of curvature; drawn whether or not
+        glare is rendered, so switching it leaves the other draws alone).
+    P
+        Subject distribution.
+    anat
+        The finger's anatomy.
+    frame
+        The patch grid.
+    masks
+        Plate coverage.
+    ppm
+        Patch px per mm.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(Hp, Wp)`` float32, relative to a white diffuser.
+    """
+    r_trans = rf.uniform(*P.nail_transverse_radius_frac_range) * 2 * anat.a_n / ppm     # mm
+    r_long = rf.uniform(*P.nail_longitudinal_radius_mm_range)
+    return (specular_highlight(frame.X / ppm, frame.Y / ppm, r_trans, r_long, P) * masks.a_plate).astype(np.float32)
+
+
+def _drawn_map_specs(rf: np.random.Generator, P: SubjectParams, anat: _Anatomy, frame: _Frame, masks: _Masks,
+                     nail: _NailLook) -> list[_MapSpec]:
+    """The drawn colour-response regions after the result figures (figs 2.23, 2.24, 3.13, 4.4).
+
+    Parameters
+    ----------
+    rf
+        The finger's generator (cross-axis weights, the distal band's position), drawn in
+        the order of the regions.
+    P
+        Subject distribution (response settings).
+    anat
+        The finger's anatomy.
+    frame
+        The patch grid.
+    masks
+        Coverages.
+    nail
+        Position along the nail and the onychodermal band.
+
+    Returns
+    -------
+    list of _MapSpec
+    """
+    a_n, b_d, b_p, fm, gap, hw = anat.a_n, anat.b_d, anat.b_p, anat.fm, anat.gap, anat.hw
+    X, Y, ln_, ody, a_lun = frame.X, frame.Y, nail.ln, nail.ody, masks.a_lun
+    an = X / a_n
+    nail_in = masks.a_nail
+    skin_out = masks.a_f * (1 - masks.a_plate)
+    bandwin = _smoothstep(-1.15, -0.9, ln_) * (1 - _smoothstep(1.0, 1.3, ln_))
+    green_heavy = lambda r, g, b: np.array([r, g, b], np.float32)  # noqa: E731
+
+    def cross(primary: int, w: float) -> np.ndarray:
+        v = rf.normal(0.0, P.cross_weight_sd_per_N, 3)
+        v[primary] = w
+        return v
+    nz_w, nz_b = -1.0 / P.nail_width_N, -P.nail_f50_N / P.nail_width_N
+    sk_w, sk_b = -1.0 / P.skin_width_N, -P.skin_f50_N / P.skin_width_N
+    shear = 1.0 / P.shear_width_N
+    side_skin = skin_out * np.exp(-0.5 * ((np.abs(X) - a_n) / (0.12 * hw)) ** 2) * bandwin
+    maps_spec = [
+        # name, group, weights, bias, odd, shape, rgb
+        ("z_nail_distal", 0, cross(2, nz_w), nz_b, False,
+         nail_in * _gauss(ln_, 0.6 + rf.normal(0, 0.05), 0.2) * (1 - 0.35 * an ** 2) * (1 - ody), NAIL_DISTAL_RGB),
+        ("z_nail_proximal", 0, cross(2, nz_w), nz_b, False,
+         nail_in * _gauss(ln_, -0.55, 0.35) * (1 - a_lun), green_heavy(0.005, -0.07, -0.035)),
+        ("z_skin_sides", 1, cross(2, sk_w), sk_b, False, side_skin, green_heavy(0.0, -0.07, -0.045)),
+        ("z_skin_distal", 1, cross(2, sk_w), sk_b, False,
+         skin_out * _smoothstep(-b_d - 0.3 * fm, -b_d - fm - 0.15 * gap, Y) * np.exp(-0.5 * (X / (0.75 * hw)) ** 2),
+         SKIN_DISTAL_RGB),
+        ("z_skin_proximal", 1, cross(2, sk_w), sk_b, False,
+         skin_out * _gauss(Y, b_p + 0.3 * hw, 0.3 * hw) * np.exp(-0.5 * (X / (0.8 * hw)) ** 2),
+         green_heavy(0.01, -0.05, -0.03)),
+        ("x_asymmetric", 0, cross(0, shear), 0.0, True,
+         nail_in * np.tanh(2.2 * an) * (0.6 + 0.4 * _gauss(ln_, 0.2, 0.7)) + 0.6 * side_skin * np.sign(X),
+         green_heavy(0.02, 0.08, 0.05)),
+        ("y_bands", 0, cross(1, shear), 0.0, True,
+         nail_in * (_gauss(ln_, 0.72, 0.14) - 0.8 * _gauss(ln_, 0.05, 0.22)) * (1 - ody), green_heavy(0.02, 0.08, 0.05)),
+    ]
+    return [_MapSpec(*spec) for spec in maps_spec]
+
+
+def _drawn_maps(rf: np.random.Generator, P: SubjectParams, person: _Person, masks: _Masks,
+                specs: list[_MapSpec]) -> list[ColourMap]:
+    """Each drawn region cropped to where it is non-zero and coloured, with its own gain.
+
+    Parameters
+    ----------
+    rf
+        The finger's generator (one gain per non-empty region, in order).
+    P
+        Subject distribution.
+    person
+        Skin tone, blood, the person's gain.
+    masks
+        Nail-bed coverage (which tissue's optics a region's blood change is seen through).
+    specs
+        :func:`_drawn_map_specs`.
+
+    Returns
+    -------
+    list of ColourMap
+    """
+    melanin, blood = person.melanin, person.blood
+    colour_maps = []
+    for spec in specs:
+        rgb, odd = spec.rgb, spec.odd
+        shp = spec.shape.astype(np.float32)
+        nzr = np.abs(shp) > 1e-3
+        rr, cc = np.any(nzr, axis=1), np.any(nzr, axis=0)
+        if not rr.any():
+            continue
+        r0, r1 = np.argmax(rr), len(rr) - np.argmax(rr[::-1])
+        c0, c1 = np.argmax(cc), len(cc) - np.argmax(cc[::-1])
+        sub, k_gain = shp[r0:r1, c0:c1], float(person.gain * np.exp(rf.normal(0.0, P.response_gain_sd)))
+        if P.spectral_colour:
+            # the region moves blood: β = its green amplitude / a full blanching's, the fraction
+            # of the resting blood removed at full response (negative: pooled in); the camera
+            # sees each tissue's optics of that change, nail bed under the plate, skin beside it
+            beta = float(rgb[1]) / P.blanch_green_full * k_gain
+            on_nail = masks.a_nail[r0:r1, c0:c1, None]
+            rgb_led = {}
+            for led in LEDS:
+                d_nail, d_skin = _blood_secants(P.optics, led, melanin, blood, beta, odd)
+                rgb_led[led] = (sub[..., None] * (on_nail * d_nail + (1 - on_nail) * d_skin)).astype(np.float32)
+            m = rgb_led["white"]
+            blood_map = np.clip(sub * beta, -1.0, 1.0)
+        else:
+            m = (sub[..., None] * (rgb * k_gain * (1 - 0.3 * melanin))[None, None, :]).astype(np.float32)
+            rgb_led = None
+            blood_map = np.clip(m[..., 1] / P.blanch_green_full, -1.0, 1.0)
+        colour_maps.append(ColourMap(spec.name, spec.group, np.asarray(spec.weights, float), float(spec.bias), odd,
+                                     slice(int(r0), int(r1)), slice(int(c0), int(c1)), m,
+                                     blood=blood_map.astype(np.float32), rgb_led=rgb_led))
+    return colour_maps
+
+
+def _contact_blanching(P: SubjectParams, person_ss: np.random.SeedSequence, person: _Person, anat: _Anatomy,
+                       frame: _Frame, masks: _Masks, perfused: _Perfused,
+                       ppm: float) -> tuple[ContactParams, list[ColourMap]]:
+    """This person's pad (stream 8 of the person's seed) and the colour maps of its contact.
+
+    Parameters
+    ----------
+    P
+        Subject distribution (nominal pad, spread between people).
+    person_ss
+        The person's seed sequence.
+    person
+        Skin tone and blood.
+    anat
+        The finger's anatomy.
+    frame
+        The patch grid.
+    masks
+        Nail-bed coverage.
+    perfused
+        Where blood is.
+    ppm
+        Patch px per mm.
+
+    Returns
+    -------
+    contact, maps
+        The drawn pad and the maps that take the drawn maps' place.
+    """
+    tissue_blood = perfused.nail + perfused.skin / max(P.skin_perfusion_frac, 1e-6)
+    # a stream of its own, so the pad leaves the person's other draws unchanged
+    rc = _person_stream(person_ss, 8)
+    contact = draw_contact(rc, P.contact, P.contact_spread, anat.width_mm)
+    maps = _contact_maps(P, contact, frame.X, frame.Y, ppm, anat.y_tip, anat.y_end, anat.hw, masks.a_nail,
+                         tissue_blood, person.melanin, person.blood)
+    return contact, maps
+
+
+def _displacement_fields(anat: _Anatomy, frame: _Frame) -> np.ndarray:
+    """The three displacement fields per unit of ``cx, cy, cz`` (fig 3.11; distal flattening under Fz).
+
+    Parameters
+    ----------
+    anat
+        The finger's anatomy.
+    frame
+        The patch grid.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(3, Hp, Wp, 2)`` float32: the nail and bone moving sideways and distally relative to
+        the finger edges, and the distal finger widening and lengthening.
+    """
+    a_n, b_d, b_p, fm, gap, hw, y_tip = anat.a_n, anat.b_d, anat.b_p, anat.fm, anat.gap, anat.hw, anat.y_tip
+    X, Y = frame.X, frame.Y
+    Hp, Wp = frame.shape
+    Sx = 1.0 - _smoothstep(a_n * 1.05, hw * 0.97, np.abs(X))
+    Sy = _smoothstep(y_tip, -b_d - fm - 0.1 * (gap - fm), Y) * (1.0 - _smoothstep(b_p + 0.1 * hw, b_p + 1.0 * hw, Y))
+    Wn = (Sx * Sy).astype(np.float32)
+    Tz = 1.0 - _smoothstep(-0.3 * b_d, b_p + 0.6 * hw, Y)
+    disp = np.zeros((3, Hp, Wp, 2), np.float32)
+    disp[0, ..., 0] = Wn                         # +x per unit cx
+    disp[1, ..., 1] = -Wn                        # distal (−y) per unit cy
+    disp[2, ..., 0] = np.sign(X) * _smoothstep(a_n * 0.9, hw, np.abs(X)) * Tz
+    disp[2, ..., 1] = -0.6 * (1.0 - _smoothstep(y_tip, -b_d - fm, Y)) * np.exp(-0.5 * (X / hw) ** 2)
+    return disp
+
+
+def _draw_nail_motion(rf: np.random.Generator, P: SubjectParams, sc: float) -> tuple[np.ndarray, float]:
+    """How far the nail moves per N and the distal finger widens at 6 N (fig 3.11).
+
+    Parameters
+    ----------
+    rf
+        The finger's generator.
+    P
+        Subject distribution.
+    sc
+        Finger scale.
+
+    Returns
+    -------
+    shift, widen
+        ``(2,)`` lateral and longitudinal nail shift, px per N, and the widening of each
+        side, px; floored, as a normal draw could otherwise give a nail that stays put or
+        moves against the load.
+    """
+    shift = np.array([max(0.2, rf.normal(*P.shift_x_px_per_N_mean_sd)),
+                      max(0.2, rf.normal(*P.shift_y_px_per_N_mean_sd))]) * sc
+    widen = max(0.5, rf.normal(*P.widen_px_at_6N_mean_sd)) * sc
+    return shift, widen
+
+
+def _draw_restraint(rf: np.random.Generator, anat: _Anatomy, sc: float) -> dict:
+    """The visible restraint: cradle walls beside the proximal finger and a strap across it.
+
+    Parameters
+    ----------
+    rf
+        The finger's generator.
+    anat
+        The finger's anatomy.
+    sc
+        Finger scale.
+
+    Returns
+    -------
+    dict
+        Geometry (canonical px, aligned with the reference finger) and grey level, and the
+        seed of the static textures of restraint and background (``camera._restraint_layer``).
+    """
+    hw, b_p, y_end = anat.hw, anat.b_p, anat.y_end
+    return {
+        "wall_gap_px": float(rf.uniform(18, 40) * sc),
+        "wall_width_px": float(rf.uniform(60, 90) * sc),
+        "wall_start_y": float(b_p + rf.uniform(0.2, 0.6) * hw),
+        "strap_y": float(y_end + rf.uniform(0.35, 0.6) * hw),
+        "strap_h": float(rf.uniform(45, 70) * sc),
+        "grey": float(rf.uniform(0.10, 0.16)),
+        "half_width_px": float(hw),
+        "texture_seed": int(rf.integers(2 ** 31)),   # static textures of restraint/background
+    }
+
+
+def _anatomy_info(anat: _Anatomy, person: _Person, contact: ContactParams | None) -> dict:
+    """The drawn anatomy for reports (``Subject.info``).
+
+    Parameters
+    ----------
+    anat
+        The finger's anatomy.
+    person
+        Skin tone.
+    contact
+        The pad, with contact blanching (None otherwise).
+
+    Returns
+    -------
+    dict
+    """
+    info = dict(finger_width_mm=float(anat.width_mm), nail_width_px=float(2 * anat.a_n),
+                nail_length_px=float(anat.L_n), free_margin_px=float(anat.fm), lunula=bool(anat.lunula),
+                melanin=float(person.melanin), hangnail=bool(anat.hangnail), n_wrinkles=anat.n_wrinkles,
+                n_marks=anat.n_marks, squareness=float(anat.p_side), tip_y=float(anat.y_tip),
+                nail_half_lengths=(float(anat.b_d), float(anat.b_p)), finger_half_width_px=float(anat.hw))
+    if contact is not None:
+        info["contact"] = asdict(contact)
+    return info
+
+
 # ----------------------------------------------------------------------------- builder
 
 def make_subject(seed: int | np.random.SeedSequence, finger: str,
@@ -534,377 +1563,45 @@ def make_subject(seed: int | np.random.SeedSequence, finger: str,
         raise ValueError(f"blanching must be 'drawn' or 'contact', got {P.blanching!r}")
     cam = camera or CameraParams()
     person_ss, finger_ss, entropy, key = _seed_sequences(seed, finger)
-    rp = np.random.default_rng(person_ss)   # person-level draws (fixed order!)
-    rf = np.random.default_rng(finger_ss)   # finger-level draws
+    rp = np.random.default_rng(person_ss)   # person-level draws
+    rf = np.random.default_rng(finger_ss)   # finger-level draws: the calls below keep their order
     ppm = PX_PER_MM_PAPER * cam.finger_scale
     sc = cam.finger_scale
-    thumb = finger == "thumb"
 
-    # --- person-level draws ---------------------------------------------------------
-    width_index_mm = rp.normal(*P.finger_width_mm_mean_sd)
-    thumb_ratio = rp.normal(*P.thumb_width_ratio_mean_sd)
-    melanin = rp.uniform(*P.melanin_range)
-    blood = rp.uniform(*P.blood_range)
-    nail_frac_person = rp.normal(*P.nail_width_frac_mean_sd)
-    tau_nail = rp.uniform(*P.tau_s_range)
-    tau_skin = float(np.clip(tau_nail * rp.uniform(1.0, 1.4), *P.tau_s_range))
-    hue = rp.normal(0.0, 1.0, 3)                  # small individual colour cast
-    gain_person = np.exp(rp.normal(0.0, P.response_gain_sd * 0.6))
-
-    # physiology from its own stream of the person's seed: anatomy draws are unchanged
-    rph = _person_stream(person_ss, 7)
-    physio = draw_physiology(rph, P)
-    slow_tau = rph.uniform(*P.slow_tau_s_range)
-    slow_tau = np.array([slow_tau, slow_tau * rph.uniform(0.8, 1.25)])
-    slow_w = rph.uniform(*P.slow_weight_range, 2) * float(P.slow_pooling)
-
-    # --- finger-level anatomy -------------------------------------------------------
-    width_mm = width_index_mm * (thumb_ratio if thumb else 1.0) * np.exp(rf.normal(0, 0.02))
-    hw = 0.5 * width_mm * ppm                    # finger half-width, px
-    taper = rf.uniform(*P.finger_taper_range)
-    nail_frac = float(np.clip(nail_frac_person + rf.normal(0, 0.015), 0.52, 0.78))
-    a_n = nail_frac * hw                          # nail half-width
-    aspect = rf.normal(*(P.nail_aspect_thumb_mean_sd if thumb else P.nail_aspect_index_mean_sd))
-    L_n = float(np.clip(aspect, 0.65, 1.45)) * 2 * a_n   # nail-bed length (cuticle -> band)
-    p_side = rf.uniform(*P.nail_squareness_range)
-    p_dist = rf.uniform(1.8, 2.6)                 # onychodermal band is a flatter arc
-    b_d = 0.5 * L_n * rf.uniform(0.85, 1.0)
-    b_p = L_n - b_d
-    gap = rf.uniform(*P.tip_gap_mm_range) * ppm   # band -> fingertip outline
-    fm = min(rf.uniform(*P.free_margin_mm_range) * ppm, gap - 0.8 * ppm)
-    r_tip = hw * rf.uniform(0.85, 1.15)
-    p_tip = rf.uniform(2.0, 2.7)
-    lunula = rf.random() < (P.lunula_prob_thumb if thumb else P.lunula_prob_index)
-    lunula_h = rf.uniform(*P.lunula_frac_range) * L_n
-    n_wr = int(rf.integers(P.n_wrinkles_range[0], P.n_wrinkles_range[1] + 1))
-    hangnail = rf.random() < P.hangnail_prob
-    n_marks = int(rf.poisson(P.n_marks_mean))
-    y_tip = -(b_d + gap)                          # canonical y of the fingertip on the axis
-    y_cap = y_tip + r_tip                         # where the straight sides begin
-    y_end = b_p + rf.uniform(0.9, 1.3) * hw       # proximal end of the truth finger contour
-
-    # --- reference placement (frame px) ---------------------------------------------
-    W, H = cam.frame_width, cam.frame_height
-    off = rf.normal(0.0, 1.0, 2) * P.placement_offset_px * sc
-    # the nail sits slightly distal of the frame centre so the finger enters from the edge
-    centre = np.array([W / 2.0, H / 2.0]) + off + (np.array([-0.25 * hw, 0.0]) if thumb else np.array([0.0, -0.25 * hw]))
-    angle = (-np.pi / 2 if thumb else 0.0) + np.deg2rad(rf.normal(0.0, P.placement_angle_deg / 2))
-    # proximal extent: beyond the frame edge plus pose margin
-    far = (W - centre[0]) if thumb else (H - centre[1])
-    y_max = far / max(np.cos(angle if not thumb else angle + np.pi / 2), 0.5) + 40 * sc + hw * 0.3
-    margin = 14 * sc + 6
-    x_lim = hw * (1 + taper * (y_max - y_cap) / (2 * hw)) + margin
-    origin = np.array([np.floor(-x_lim), np.floor(y_tip - margin)])
-    Hp = int(np.ceil(y_max - origin[1])) + 1
-    Wp = int(np.ceil(x_lim - origin[0])) + 1
-    shape = (Hp, Wp)
-    ys = np.arange(Hp, dtype=np.float32) + np.float32(origin[1])
-    xs = np.arange(Wp, dtype=np.float32) + np.float32(origin[0])
-    X, Y = np.meshgrid(xs, ys)
-
-    # --- outlines (canonical coords) ------------------------------------------------
-    wob_f = rf.normal(0, 1, 4)
-    def half_width(y):
-        yy = np.maximum(y - y_cap, 0.0)
-        w = hw * (1.0 + taper * yy / (2 * hw))
-        w = w + 0.012 * hw * (wob_f[0] * np.sin(yy / (1.7 * hw) + wob_f[1]) + wob_f[2] * np.sin(yy / (0.7 * hw) + wob_f[3]))
-        return w
-    phi = np.linspace(0.0, np.pi, 600)
-    cap = np.column_stack([
-        half_width(y_cap) * np.sign(np.cos(phi)) * np.abs(np.cos(phi)) ** (2 / p_tip),
-        y_cap - r_tip * np.abs(np.sin(phi)) ** (2 / p_tip)])  # from +x side round the tip to -x
-    ys_side = np.linspace(y_cap, y_end, 400)[1:]
-    left = np.column_stack([-half_width(ys_side), ys_side])[::-1]      # proximal -> cap
-    right = np.column_stack([half_width(ys_side), ys_side])            # cap -> proximal
-    finger_open = np.vstack([left, cap[::-1], right])                  # -x proximal, tip, +x proximal
-    ys_long = np.linspace(y_end, y_max + margin, 50)[1:]
-    mask_poly = np.vstack([np.column_stack([-half_width(ys_long[::-1]), ys_long[::-1]]), finger_open,
-                           np.column_stack([half_width(ys_long), ys_long])])
-    nail_poly = _superellipse(a_n, b_d, b_p, p_dist, p_side)
-    # nail sides of real nails are flatter than the ends: blend towards squareness
-    wob_n = rf.normal(0, 0.006, 3)
-    tt = np.arctan2(nail_poly[:, 1], nail_poly[:, 0])
-    nail_poly = nail_poly * (1.0 + wob_n[0] * np.sin(2 * tt) + wob_n[1] * np.sin(3 * tt + wob_n[2] * 100))[:, None]
-    # nail plate = bed + free margin: the white crescent beyond the onychodermal band is
-    # thickest on the axis and thins out towards the lateral folds; trimmed edge slightly irregular
-    plate_poly = nail_poly.copy()
-    irr = 1.0 + 0.05 * _smooth_noise(rf, (1, len(plate_poly)), (60, 0.1))[0]
-    e_thick = rf.uniform(0.35, 0.6)
-    thick = fm * np.clip(1.0 - (plate_poly[:, 0] / a_n) ** 4, 0, 1) ** e_thick * irr
-    plate_poly[:, 1] -= np.where(plate_poly[:, 1] < 0, thick, 0.0)
-    to_px = lambda p: p - origin  # canonical -> patch px
-    a_f = _coverage([to_px(mask_poly)], shape)
-    # the lateral folds overlap the plate a little: soft but symmetric edge (the 50 % level stays on the contour)
-    a_nail = cv2.GaussianBlur(_coverage([to_px(nail_poly)], shape), (0, 0), 0.45 * sc + 0.25)
-    a_plate = np.maximum(_coverage([to_px(plate_poly)], shape), a_nail)
-    # where the crescent is thin it is translucent: the skin beneath shows through
-    thin = np.clip(fm * np.clip(1.0 - (X / a_n) ** 4, 0, 1) ** e_thick / (5.0 * sc + 1.0), 0, 1)
-    a_fm = np.clip(a_plate - a_nail, 0, 1) * a_f * thin
-    if lunula:
-        lun = _superellipse(a_n * rf.uniform(0.6, 0.8), lunula_h, lunula_h, 2.0, 2.0)
-        lun[:, 1] += b_p
-        a_lun = 0.85 * cv2.GaussianBlur(_coverage([to_px(lun)], shape), (0, 0), 3.0 * sc + 0.5) * a_nail
-    else:
-        a_lun = np.zeros(shape, np.float32)
-
-    # --- shading: a cylinder/dome lit from above-behind -----------------------------
-    inside = (a_f > 0.5).astype(np.uint8)
-    d_in = cv2.distanceTransform(inside, cv2.DIST_L2, 5).astype(np.float32)
-    R = hw
-    nz = np.sqrt(np.clip(d_in * (2 * R - d_in), 0, None)) / R
-    nz = np.clip(nz, 0, 1)
-    shade = 0.42 + 0.58 * nz ** 0.7
-    shade *= (1.0 + 0.05 * np.clip(Y / (3 * hw), -1, 1)).astype(np.float32)  # LED behind: brighter proximally
-    nail_plate_d = cv2.distanceTransform((a_plate < 0.5).astype(np.uint8), cv2.DIST_L2, 5).astype(np.float32)
-    groove = 1.0 - 0.30 * np.exp(-nail_plate_d / (2.2 * sc + 0.8))    # shadow in the nail folds
-
-    # --- textures and marks (drawn once; the colours below are per LED) -------------
-    fm_gain = rf.uniform(0.88, 1.0)
-    tex_fine = _smooth_noise(rf, shape, 0.8 * sc + 0.3)
-    tex_mid = _smooth_noise(rf, shape, 3.0 * sc + 0.5)
-    tex_low = _smooth_noise(rf, shape, 14.0 * sc + 1.0)
-    pores = (rf.random(shape) < 0.004).astype(np.float32)
-    pores = cv2.GaussianBlur(pores, (0, 0), 0.9 * sc + 0.4) * 6.0
-    lum_skin = 1.0 + 0.025 * tex_fine + 0.03 * tex_mid + 0.04 * tex_low - 0.15 * np.clip(pores, 0, 1)
-    blotchiness = 0.07 * np.clip(tex_low, 0, None)[..., None]       # patches with more blood
-    near_nail = np.exp(-nail_plate_d / (0.15 * hw))[..., None]
-    tipness = _smoothstep(-b_d + 0.02 * hw, y_tip, Y)[..., None]
-    pinkness = 0.6 * near_nail + 0.5 * tipness * (1 - near_nail)     # periungual skin and tip
-
-    # wrinkles: creases over the distal joint and fine cross-hatching (drawn 2× and blurred)
-    k2 = 2
-    crease = np.zeros((Hp * k2, Wp * k2), np.uint8)
-    y_joint = b_p + rf.uniform(0.35, 0.75) * hw
-    for i in range(2 * n_wr):   # knuckle creases: wavy, of varying length, clustered at the joint
-        y0 = y_joint + rf.normal(0.0, 0.2 * hw)
-        bend = rf.uniform(-0.06, 0.14) * hw
-        half = hw * rf.uniform(0.25, 0.9)
-        xs_c = np.linspace(-half, half, 40) + rf.normal(0, 0.25 * hw)
-        yc = (y0 + bend * (xs_c / hw) ** 2 + 1.2 * sc * np.sin(xs_c / (rf.uniform(6, 16) * sc) + rf.uniform(0, 6))
-              + 0.6 * sc * np.sin(xs_c / (rf.uniform(2.5, 5) * sc) + rf.uniform(0, 6)))
-        pts = np.round((np.column_stack([xs_c, yc]) - origin + 0.5) * k2 * 16 - 8).astype(np.int32)
-        major = i < n_wr
-        cv2.polylines(crease, [pts], False, int(rf.uniform(140, 255) if major else rf.uniform(60, 140)),
-                      max(1, int(round(rf.uniform(1.5, 3.5 if major else 2.0) * sc))), cv2.LINE_AA, shift=4)
-    n_hatch = int(260 * (hw / 100.0) ** 2)
-    for i in range(n_hatch):  # fine skin lines, mostly away from the nail
-        c0 = np.array([rf.uniform(-hw, hw), rf.uniform(y_tip + 0.2 * hw, y_max)])
-        ang = rf.choice([0.6, -0.6, 0.05]) + rf.normal(0, 0.25)
-        ln = rf.uniform(6, 22) * sc
-        d = np.array([np.cos(ang), np.sin(ang)]) * ln / 2
-        pts = np.round((np.stack([c0 - d, c0 + d]) - origin + 0.5) * k2 * 16 - 8).astype(np.int32)
-        cv2.polylines(crease, [pts], False, int(rf.uniform(30, 90)), 1, cv2.LINE_AA, shift=4)
-    crease_f = cv2.resize(crease, (Wp, Hp), interpolation=cv2.INTER_AREA).astype(np.float32) / 255.0
-    crease_f = cv2.GaussianBlur(crease_f, (0, 0), 0.6 * sc + 0.3) * (1 - a_plate)
-    crease_f *= np.clip(0.65 + 0.35 * _smooth_noise(rf, shape, 6.0 * sc + 1.0), 0.2, 1.2)  # depth varies along a line
-    knuckle = _gauss(Y, y_joint, 0.35 * hw)[..., None]
-    # a crease is a dark fold with a lit ridge on its distal side (light from above-behind)
-    ridge = np.roll(crease_f, -max(1, int(round(1.5 * sc))), axis=0) * (1 - crease_f)
-
-    # marks: freckles (melanin) / small red scars (blood)
-    marks = []
-    for i in range(n_marks):
-        c0 = np.array([rf.uniform(-0.9 * hw, 0.9 * hw), rf.uniform(y_tip + 0.3 * hw, y_end + 0.5 * hw)])
-        r0 = rf.uniform(1.5, 4.0) * sc + 0.6
-        g = np.exp(-0.5 * ((X - c0[0]) ** 2 + (Y - c0[1]) ** 2) / r0 ** 2)[..., None]
-        marks.append((g, "freckle" if rf.random() < 0.6 else "red_mark"))
-
-    # nail: longitudinal ridges, onychodermal band, free margin, gloss
-    ridges = _smooth_noise(rf, shape, (0.7 * sc + 0.3, 25 * sc + 2))
-    bed_var = 1.0 + 0.018 * ridges + 0.015 * tex_mid + 0.015 * tex_low
-    ln_ = np.where(Y < 0, -Y / b_d, -Y / b_p)    # -1 cuticle .. +1 onychodermal band
-    # onychodermal band: a narrow amber-grey line where the bed ends under the free margin;
-    # it marks the distal nail contour even when pressing whitens the bed next to it
-    d_nail_in = cv2.distanceTransform((a_nail > 0.5).astype(np.uint8), cv2.DIST_L2, 5).astype(np.float32)
-    ody = np.exp(-np.maximum(d_nail_in - 0.5, 0) / (1.8 * sc + 0.6)) * _smoothstep(-0.2 * b_d, -0.6 * b_d, Y)
-    fmv = 1.0 + 0.015 * tex_fine + 0.012 * ridges
-    gloss = 1.0 + 0.05 * np.exp(-0.5 * ((X / (0.5 * a_n)) ** 2 + ((Y + 0.1 * L_n) / (0.6 * L_n)) ** 2))
-    nail_shade = (0.55 + 0.45 * nz ** 0.5) * gloss * (1.0 - 0.12 * np.clip(np.abs(X) / a_n, 0, 1) ** 4)  # plate curves into the folds
-    # the curved plate reflects the LED box as a soft sheen (the LED's colour) along its lateral thirds
-    sheen = (0.035 * np.exp(-0.5 * ((np.abs(X) - 0.62 * a_n) / (0.16 * a_n)) ** 2)
-             * _smoothstep(-b_d * 1.05, -0.3 * b_d, Y) * (1 - _smoothstep(0.3 * b_p, b_p, Y)))
-    # subsurface scattering: towards the silhouette the light has travelled through more
-    # blood-filled tissue, so the rim is redder as well as darker
-    rim = (1.0 - nz)[..., None]
-    # soft sheen of the LED box on the dorsal skin ridge (mildly oily skin), patchy
-    skin_sheen = (0.035 * np.exp(-0.5 * ((X - 0.1 * hw) / (0.3 * hw)) ** 2)
-                  * np.clip(0.6 + 0.5 * tex_low, 0, 1.2) * (1 - near_nail[..., 0]))
-
-    flap_f = shadow = None
-    if hangnail:
-        side = rf.choice([-1.0, 1.0])
-        yh = rf.uniform(-0.1, 0.8) * b_p
-        xh = side * (a_n + rf.uniform(1.5, 3.5) * sc)
-        ang = side * rf.uniform(0.3, 0.8) + np.pi / 2
-        ln = rf.uniform(8, 16) * sc
-        d = np.array([np.cos(ang), np.sin(ang)]) * ln
-        flap = np.zeros((Hp * k2, Wp * k2), np.uint8)
-        pts = np.round((np.stack([[xh, yh], [xh + d[0], yh + d[1]]]) - origin + 0.5) * k2 * 16 - 8).astype(np.int32)
-        cv2.polylines(flap, [pts], False, 255, max(1, int(round(2.2 * sc))), cv2.LINE_AA, shift=4)
-        flap_f = cv2.resize(flap, (Wp, Hp), interpolation=cv2.INTER_AREA).astype(np.float32) / 255.0
-        flap_f *= 1 - a_nail                      # a torn skin sliver beside the nail, never on it
-        shadow = np.roll(flap_f, int(round(1.5 * sc)) + 1, axis=0) * (1 - flap_f)
-
-    def compose(pal: dict) -> np.ndarray:
-        """The rest reflectance (camera RGB) of the finger with the palette ``pal`` of one LED."""
-        f32 = lambda v: np.asarray(v, np.float32)  # noqa: E731
-        skin = (f32(pal["skin"]) * lum_skin[..., None]) * (1 - blotchiness * f32(pal["blotch"]))
-        skin = skin * (1 - pinkness) + f32(pal["tip"]) * pinkness
-        skin = skin * (1 - knuckle * f32(pal["knuckle"]))
-        skin = skin * (1 - 0.28 * crease_f[..., None] * np.array([0.8, 1.0, 1.0], np.float32) + 0.07 * ridge[..., None])
-        for g, kind in marks:
-            skin = skin * (1 - 0.5 * g) + f32(pal["skin"] * pal[kind]) * 0.5 * g
-        bed = f32(pal["bed"]) * bed_var[..., None]
-        bed = bed * (1 - 0.3 * ody[..., None] * f32(pal["ody"]))
-        bed = bed * (1 - a_lun[..., None]) + f32(pal["lunula"]) * a_lun[..., None]
-        fm_col = f32(pal["margin"]) * fmv[..., None]
-        neutral = f32(pal["neutral"])
-        skin_sh = skin * (shade * groove)[..., None] * (1 - rim * f32(pal["rim"])) + skin_sheen[..., None] * neutral
-        nail_col = bed * nail_shade[..., None] + sheen[..., None] * neutral
-        fm_c = fm_col * nail_shade[..., None] + sheen[..., None] * neutral
-        out = skin_sh * (1 - a_plate)[..., None] + nail_col * a_nail[..., None] + fm_c * a_fm[..., None]
-        out = out + skin_sh * np.clip(a_plate - a_nail - a_fm, 0, 1)[..., None]  # plate beyond the finger
-        if flap_f is not None:
-            out = out * (1 - 0.25 * shadow[..., None])
-            out = out * (1 - flap_f[..., None]) + np.clip(f32(pal["skin"] * pal["pale"]), 0, 1) * flap_f[..., None]
-        return np.clip(out, 0, 1).astype(np.float32)
-
-    # --- colours: from tissue optics per LED, or the fixed RGB palette ---------------
-    if P.spectral_colour:
-        palettes = {led: _spectral_palette(P.optics, led, melanin, blood, hue, fm_gain) for led in LEDS}
-        base_led = {led: compose(pal) for led, pal in palettes.items()}
-        base = base_led["white"]
-    else:
-        palettes = {"white": _fixed_palette(melanin, blood, hue, fm_gain)}
-        base, base_led = compose(palettes["white"]), None
-    # perfused fraction for pulse and vasomotion: nail bed (less under the lunula), skin; the
-    # free margin and anything beyond the finger carry no blood
-    perf_nail = a_nail * (1 - (1 - P.lunula_perfusion_frac) * a_lun / 0.85)
-    perf_skin = P.skin_perfusion_frac * a_f * np.clip(1 - a_plate, 0, 1)
-    perfused = np.dstack([perf_nail, perf_skin]).astype(np.float32)
-    pulse_led = None
-    if P.spectral_colour:   # the pulse's colour follows from the optics of a little more blood
-        pulse_led = {led: _pulse_weights(P.optics, led, blood) for led in LEDS}
-        physio = replace(physio, pulse_rgb=pulse_led["white"])
-
-    # --- glare (optional): the LED box mirrored in the curved nail plate ---------------
-    r_trans = rf.uniform(*P.nail_transverse_radius_frac_range) * 2 * a_n / ppm     # mm
-    r_long = rf.uniform(*P.nail_longitudinal_radius_mm_range)
-    glare = (specular_highlight(X / ppm, Y / ppm, r_trans, r_long, P) * a_plate).astype(np.float32)
-
-    # --- colour response maps (figs 2.23, 2.24, 3.13, 4.4) ---------------------------
-    an = X / a_n
-    nail_in = a_nail
-    skin_out = a_f * (1 - a_plate)
-    bandwin = _smoothstep(-1.15, -0.9, ln_) * (1 - _smoothstep(1.0, 1.3, ln_))
-    green_heavy = lambda r, g, b: np.array([r, g, b], np.float32)
-    def gain():
-        return float(gain_person * np.exp(rf.normal(0.0, P.response_gain_sd)))
-    def cross(primary: int, w: float) -> np.ndarray:
-        v = rf.normal(0.0, P.cross_weight_sd_per_N, 3)
-        v[primary] = w
-        return v
-    nz_w, nz_b = -1.0 / P.nail_width_N, -P.nail_f50_N / P.nail_width_N
-    sk_w, sk_b = -1.0 / P.skin_width_N, -P.skin_f50_N / P.skin_width_N
-    shear = 1.0 / P.shear_width_N
-    side_skin = skin_out * np.exp(-0.5 * ((np.abs(X) - a_n) / (0.12 * hw)) ** 2) * bandwin
-    maps_spec = [
-        # name, group, weights, bias, odd, shape, rgb
-        ("z_nail_distal", 0, cross(2, nz_w), nz_b, False,
-         nail_in * _gauss(ln_, 0.6 + rf.normal(0, 0.05), 0.2) * (1 - 0.35 * an ** 2) * (1 - ody), NAIL_DISTAL_RGB),
-        ("z_nail_proximal", 0, cross(2, nz_w), nz_b, False,
-         nail_in * _gauss(ln_, -0.55, 0.35) * (1 - a_lun), green_heavy(0.005, -0.07, -0.035)),
-        ("z_skin_sides", 1, cross(2, sk_w), sk_b, False, side_skin, green_heavy(0.0, -0.07, -0.045)),
-        ("z_skin_distal", 1, cross(2, sk_w), sk_b, False,
-         skin_out * _smoothstep(-b_d - 0.3 * fm, -b_d - fm - 0.15 * gap, Y) * np.exp(-0.5 * (X / (0.75 * hw)) ** 2),
-         SKIN_DISTAL_RGB),
-        ("z_skin_proximal", 1, cross(2, sk_w), sk_b, False,
-         skin_out * _gauss(Y, b_p + 0.3 * hw, 0.3 * hw) * np.exp(-0.5 * (X / (0.8 * hw)) ** 2),
-         green_heavy(0.01, -0.05, -0.03)),
-        ("x_asymmetric", 0, cross(0, shear), 0.0, True,
-         nail_in * np.tanh(2.2 * an) * (0.6 + 0.4 * _gauss(ln_, 0.2, 0.7)) + 0.6 * side_skin * np.sign(X),
-         green_heavy(0.02, 0.08, 0.05)),
-        ("y_bands", 0, cross(1, shear), 0.0, True,
-         nail_in * (_gauss(ln_, 0.72, 0.14) - 0.8 * _gauss(ln_, 0.05, 0.22)) * (1 - ody), green_heavy(0.02, 0.08, 0.05)),
-    ]
-    colour_maps = []
-    for name, grp, w, b, odd, shp, rgb in maps_spec:
-        shp = shp.astype(np.float32)
-        nzr = np.abs(shp) > 1e-3
-        rr, cc = np.any(nzr, axis=1), np.any(nzr, axis=0)
-        if not rr.any():
-            continue
-        r0, r1 = np.argmax(rr), len(rr) - np.argmax(rr[::-1])
-        c0, c1 = np.argmax(cc), len(cc) - np.argmax(cc[::-1])
-        sub, k_gain = shp[r0:r1, c0:c1], gain()
-        if P.spectral_colour:
-            # the region moves blood: β = its green amplitude / a full blanching's, the fraction
-            # of the resting blood removed at full response (negative: pooled in); the camera
-            # sees each tissue's optics of that change, nail bed under the plate, skin beside it
-            beta = float(rgb[1]) / P.blanch_green_full * k_gain
-            on_nail = a_nail[r0:r1, c0:c1, None]
-            rgb_led = {}
-            for led in LEDS:
-                d_nail, d_skin = _blood_secants(P.optics, led, melanin, blood, beta, odd)
-                rgb_led[led] = (sub[..., None] * (on_nail * d_nail + (1 - on_nail) * d_skin)).astype(np.float32)
-            m = rgb_led["white"]
-            blood_map = np.clip(sub * beta, -1.0, 1.0)
-        else:
-            m = (sub[..., None] * (rgb * k_gain * (1 - 0.3 * melanin))[None, None, :]).astype(np.float32)
-            rgb_led = None
-            blood_map = np.clip(m[..., 1] / P.blanch_green_full, -1.0, 1.0)
-        colour_maps.append(ColourMap(name, grp, np.asarray(w, float), float(b), odd,
-                                     slice(int(r0), int(r1)), slice(int(c0), int(c1)), m,
-                                     blood=blood_map.astype(np.float32), rgb_led=rgb_led))
+    person = _draw_person(rp, P)
+    nuisance = _draw_nuisance(person_ss, P)
+    anat = _draw_anatomy(rf, P, person, finger == "thumb", ppm)
+    frame = _reference_frame(rf, P, anat, cam, finger == "thumb")
+    masks = _outlines(rf, anat, frame, sc)
+    shading = _shading(anat, frame, masks, sc)
+    # textures and marks (drawn once; the colours are per LED)
+    skin = _skin_textures(rf, anat, frame, shading, sc)
+    creases = _creases(rf, anat, frame, masks, sc)
+    marks = _marks(rf, anat, frame, sc)
+    nail = _nail_look(rf, anat, frame, masks, shading, skin, sc)
+    hangnail = _hangnail(rf, anat, frame, masks, sc)
+    colours = _rest_colours(P, person, _Layers(masks, shading, skin, creases, marks, nail, hangnail), nuisance.physio)
+    perfused = _perfused(P, masks)
+    glare = _glare(rf, P, anat, frame, masks, ppm)
+    # the drawn maps are drawn even for contact blanching, which keeps every later draw the same
+    colour_maps = _drawn_maps(rf, P, person, masks, _drawn_map_specs(rf, P, anat, frame, masks, nail))
+    contact = None
     if P.blanching == "contact":
-        # the drawn maps' draws above keep every later draw the same; their maps give way to
-        # the field of the pad's contact (mechanics.py)
-        tissue_blood = perf_nail + perf_skin / max(P.skin_perfusion_frac, 1e-6)
-        # this person's pad, from a stream of the person's seed of its own (other draws unchanged)
-        rc = _person_stream(person_ss, 8)
-        contact = draw_contact(rc, P.contact, P.contact_spread, width_mm)
-        colour_maps = _contact_maps(P, contact, X, Y, ppm, y_tip, y_end, hw, a_nail, tissue_blood, melanin, blood)
+        contact, colour_maps = _contact_blanching(P, person_ss, person, anat, frame, masks, perfused, ppm)
+    disp = _displacement_fields(anat, frame)
+    shift, widen = _draw_nail_motion(rf, P, sc)
+    restraint = _draw_restraint(rf, anat, sc)
 
-    # --- displacement fields (fig 3.11; distal flattening under Fz) -----------------
-    Sx = 1.0 - _smoothstep(a_n * 1.05, hw * 0.97, np.abs(X))
-    Sy = _smoothstep(y_tip, -b_d - fm - 0.1 * (gap - fm), Y) * (1.0 - _smoothstep(b_p + 0.1 * hw, b_p + 1.0 * hw, Y))
-    Wn = (Sx * Sy).astype(np.float32)
-    Tz = 1.0 - _smoothstep(-0.3 * b_d, b_p + 0.6 * hw, Y)
-    disp = np.zeros((3, Hp, Wp, 2), np.float32)
-    disp[0, ..., 0] = Wn                         # +x per unit cx
-    disp[1, ..., 1] = -Wn                        # distal (−y) per unit cy
-    disp[2, ..., 0] = np.sign(X) * _smoothstep(a_n * 0.9, hw, np.abs(X)) * Tz
-    disp[2, ..., 1] = -0.6 * (1.0 - _smoothstep(y_tip, -b_d - fm, Y)) * np.exp(-0.5 * (X / hw) ** 2)
-
-    shift = np.array([max(0.2, rf.normal(*P.shift_x_px_per_N_mean_sd)),
-                      max(0.2, rf.normal(*P.shift_y_px_per_N_mean_sd))]) * sc
-    widen = max(0.5, rf.normal(*P.widen_px_at_6N_mean_sd)) * sc
-
-    # --- restraint: cradle walls beside the proximal finger and a strap across it ----
-    restraint = {
-        "wall_gap_px": float(rf.uniform(18, 40) * sc),
-        "wall_width_px": float(rf.uniform(60, 90) * sc),
-        "wall_start_y": float(b_p + rf.uniform(0.2, 0.6) * hw),
-        "strap_y": float(y_end + rf.uniform(0.35, 0.6) * hw),
-        "strap_h": float(rf.uniform(45, 70) * sc),
-        "grey": float(rf.uniform(0.10, 0.16)),
-        "half_width_px": float(hw),
-        "texture_seed": int(rf.integers(2 ** 31)),   # static textures of restraint/background
-    }
-
-    finger_c = _resample_open(finger_open, N_FINGER_POINTS) - origin
-    nail_c = _resample_closed(nail_poly, N_NAIL_POINTS) - origin
-    info = dict(finger_width_mm=float(width_mm), nail_width_px=float(2 * a_n), nail_length_px=float(L_n),
-                free_margin_px=float(fm), lunula=bool(lunula), melanin=float(melanin), hangnail=bool(hangnail),
-                n_wrinkles=n_wr, n_marks=n_marks, squareness=float(p_side), tip_y=float(y_tip),
-                nail_half_lengths=(float(b_d), float(b_p)), finger_half_width_px=float(hw))
-    if P.blanching == "contact":
-        info["contact"] = asdict(contact)
     return Subject(
         seed_entropy=int(entropy), seed_key=key, finger=finger, params=P,
-        frame_size=(W, H), finger_scale=float(cam.finger_scale), px_per_mm=float(ppm), origin=origin,
-        alpha=a_f.astype(np.float32), base=base, glare=glare, colour_maps=colour_maps, disp=disp,
-        shift_px_per_N=shift, widen_px_at_6N=float(widen), finger_contour=finger_c, nail_contour=nail_c,
-        ref_centre_xy=centre, ref_angle_rad=float(angle), tau_s=np.array([tau_nail, tau_skin]),
-        restraint=restraint, info=info, physio=physio, perfused=perfused,
-        slow_tau_s=slow_tau, slow_weight=slow_w, base_led=base_led, pulse_rgb_led=pulse_led)
+        frame_size=frame.size, finger_scale=float(cam.finger_scale), px_per_mm=float(ppm), origin=frame.origin,
+        alpha=masks.a_f.astype(np.float32), base=colours.base, glare=glare, colour_maps=colour_maps, disp=disp,
+        shift_px_per_N=shift, widen_px_at_6N=float(widen),
+        finger_contour=_resample_open(masks.finger_open, N_FINGER_POINTS) - frame.origin,
+        nail_contour=_resample_closed(masks.nail_poly, N_NAIL_POINTS) - frame.origin,
+        ref_centre_xy=frame.centre, ref_angle_rad=float(frame.angle),
+        tau_s=np.array([person.tau_nail, person.tau_skin]), restraint=restraint,
+        info=_anatomy_info(anat, person, contact), physio=colours.physio,
+        perfused=np.dstack([perfused.nail, perfused.skin]).astype(np.float32),
+        slow_tau_s=nuisance.slow_tau_s, slow_weight=nuisance.slow_weight, base_led=colours.base_led,
+        pulse_rgb_led=colours.pulse_led)
