@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.spatial import cKDTree
 
 from dataclasses import replace
 
@@ -39,11 +40,14 @@ def test_lattice_keeps_one_pixel_in_k_spread_over_the_frame(w, h, k):
     keep = lattice(px, k)
     assert len(np.unique(keep)) == len(keep)
     assert abs(len(keep) - w * h / k) <= (w + h)           # one in k, up to the frame's edges
-    # every pixel has a lattice pixel within the lattice's spacing: no holes, no stripes
-    kp = px[keep]
-    d = np.min(np.abs(px[:, None, 0] - kp[None, :, 0]) + np.abs(px[:, None, 1] - kp[None, :, 1]), axis=1) \
-        if len(px) * len(kp) < 4e6 else np.zeros(1)
+    # every pixel of the frame has a lattice pixel within the lattice's spacing (city-block
+    # distance to the nearest kept pixel, from a k-d tree: exact, and fast for every frame)
+    d, _ = cKDTree(px[keep]).query(px, p=1)
     assert d.max() <= k
+    # spread evenly in both directions, no stripes: away from the frame's edges the nearest kept
+    # pixel is within ⌈√k⌉ (columns k apart leave pixels ⌊k/2⌋ away: farther for k ≥ 8)
+    inner = (px[:, 0] >= k) & (px[:, 0] < w - k) & (px[:, 1] >= k) & (px[:, 1] < h - k)
+    assert d[inner].max(initial=0) <= np.ceil(np.sqrt(k))
 
 
 def test_lattice_step():

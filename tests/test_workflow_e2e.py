@@ -14,6 +14,169 @@ from fingernail.io import discover_sessions, read_session
 
 
 REPO = Path(__file__).resolve().parents[1]
+DIRECTIONS = ("fx", "fy", "fz")
+EIGENNAIL_VS_MEAN = 0.6
+"""EigenNail's pooled validation RMS on each mini data set is at most this share of the mean
+predictor's on the same splits (measured: 0.17–0.42 over the 12 data sets; EigenNail fitted on
+shuffled forces: 1.09–1.21)."""
+EIGENNAIL_VS_MEAN_DIRECTION = 0.85
+"""… and in each direction at most this share (measured: Fx 0.21–0.63, Fy 0.26–0.71,
+Fz 0.07–0.18; shuffled forces 1.03–1.27): a model that predicts the normal force but not the
+shear (Fx, Fy ratios ≈ 1) misses it."""
+
+
+class MeanForce:
+    """The uninformative force model: it predicts the mean force of its training images,
+    whatever the pixels (the baseline every force model must beat)."""
+
+    def fit(self, x: np.ndarray, f: np.ndarray) -> "MeanForce":
+        """Keep the mean of the training forces ``f`` ``(n, 3)``; ``x`` is ignored."""
+        self.mean_ = np.asarray(f, dtype=np.float64).mean(axis=0)
+        return self
+
+    def predict(self, x: np.ndarray) -> np.ndarray:
+        """The training mean for each of the ``len(x)`` images, ``(len(x), 3)``."""
+        return np.tile(self.mean_, (len(x), 1))
+
+
+def mean_predictor_rms(run: Path, session_id: str, study_seed: int, model_file: str = "eigennail/75_rgb"):
+    """The mean predictor's validation RMS on a data set, computed as the workflow validates.
+
+    The same repeated random splits as every model of the data set (checked against the
+    held-out counts of ``model_file``'s validation), each split predicting the training mean,
+    the per-image errors averaged over the splits that held the image out and their RMS per
+    direction and pooled (:func:`fingernail.evaluation.validation.validate`).
+
+    Parameters
+    ----------
+    run
+        The study's working directory.
+    session_id
+        ``"{subject}/{finger}_{led}"``.
+    study_seed
+        The study seed (the splits' seed).
+    model_file
+        The validation whose splits are reproduced, ``{model}/{registration}``.
+
+    Returns
+    -------
+    tuple
+        ``(rms, forces)``: ``rms`` maps ``fx, fy, fz, overall`` to the RMS (N); ``forces`` is
+        the data set's ``(n, 3)`` measured forces in image order.
+    """
+    from fingernail.evaluation.validation import dataset_splits, validate
+
+    res = run / "results" / session_id
+    forces = pd.read_parquet(res / "forces.parquet")
+    f = forces[[f"{d}_N" for d in DIRECTIONS]].to_numpy(np.float64)
+    table = pd.read_parquet(res / "validation" / f"{model_file}.parquet")
+    assert table["image"].tolist() == forces["image"].tolist()
+    splits = dataset_splits(study_seed, session_id, len(f))
+    # the workflow's own splits, or the comparison would be of different held-out sets
+    np.testing.assert_array_equal(splits.sum(axis=0), table["held_out_count"].to_numpy())
+    result = validate(MeanForce(), np.zeros((len(f), 1)), f, splits, progress=False)
+    return dict(zip(DIRECTIONS, map(float, result.rms))) | {"overall": result.overall}, f
+
+
+def tab10(k: int) -> np.ndarray:
+    """Colour ``k`` of matplotlib's default cycle (``"Ck"``, tab10) as RGB in [0, 1]."""
+    from matplotlib import colors
+
+    return np.array(colors.to_rgb(f"C{k}"))
+
+
+def figure_pixels(path: Path) -> np.ndarray:
+    """A figure's RGB pixels, after checking that it is a plausible, drawn figure.
+
+    Decodes the PNG and checks its size (a few hundred to a few thousand pixels a side), that
+    it is not blank (mostly background, but with content: pixel variance, many colours).
+
+    Parameters
+    ----------
+    path
+        The PNG.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(h, w, 3)`` float RGB in [0, 1].
+    """
+    from matplotlib import image
+
+    img = image.imread(path)
+    assert img.ndim == 3 and img.shape[2] in (3, 4), (path, img.shape)
+    rgb = img[..., :3].astype(np.float64)
+    h, w = rgb.shape[:2]
+    assert 300 <= h <= 5000 and 300 <= w <= 5000, (path, rgb.shape)
+    white = (rgb > 0.98).all(axis=2).mean()
+    assert 0.3 < white < 0.98, (path, white)                    # a white page with something on it
+    assert rgb.std() > 0.05, path
+    rgb8 = (rgb * 255).round().astype(np.uint32)
+    assert len(np.unique(rgb8[..., 0] << 16 | rgb8[..., 1] << 8 | rgb8[..., 2])) >= 50, path   # colours
+    return rgb
+
+
+def colour_pixels(rgb: np.ndarray, colour, tol: float = 0.02) -> int:
+    """How many pixels of ``rgb`` are ``colour`` (RGB in [0, 1]) within ``tol`` per channel."""
+    c = np.asarray(colour, dtype=np.float64)
+    near = np.abs(rgb[..., 0] - c[0]) <= tol            # channel by channel: no (h, w, 3) temporaries
+    near &= np.abs(rgb[..., 1] - c[1]) <= tol
+    near &= np.abs(rgb[..., 2] - c[2]) <= tol
+    return int(near.sum())
+
+
+def cycle_colours(rgb: np.ndarray, min_pixels: int, alpha: float = 1.0) -> set[int]:
+    """Which colours ``Ck`` of the default cycle fill at least ``min_pixels`` pixels.
+
+    ``alpha`` < 1: the colour drawn translucent on white. ``C7`` (grey) is never reported:
+    anti-aliased black text on white makes its grey too.
+    """
+    return {k for k in range(10) if k != 7
+            and colour_pixels(rgb, alpha * tab10(k) + (1.0 - alpha)) >= min_pixels}
+
+
+def within(rgb: np.ndarray, frames: list[tuple[slice, slice]]) -> np.ndarray:
+    """``rgb`` with every pixel outside the ``frames`` (:func:`axes_frames`) made white: what the
+    axes draw, without the legends and titles around them."""
+    out = np.ones_like(rgb)
+    for b in frames:
+        out[b] = rgb[b]
+    return out
+
+
+def axes_frames(rgb: np.ndarray, min_side: int = 60) -> list[tuple[slice, slice]]:
+    """The boxes of the figure's axes, found by their black frames (spines).
+
+    Dark pixels are grouped 8-connected; a group is an axes frame if its box is at least
+    ``min_side`` pixels both ways and it holds the frame's four sides: at least two rows and two
+    columns dark over 85 % of the box (ticks stick out of the frame by a few pixels), and is
+    hollow (under 30 % of the box dark). Text, error bars, curves, colour bars (narrow) and the
+    dark parts of an image are not.
+
+    Parameters
+    ----------
+    rgb
+        ``(h, w, 3)`` float RGB in [0, 1].
+    min_side
+        Smallest width and height of a frame (pixels).
+
+    Returns
+    -------
+    list of tuple of slice
+        ``(rows, columns)`` of each frame, top to bottom and left to right.
+    """
+    from scipy import ndimage
+
+    labels, _ = ndimage.label(rgb.max(axis=2) < 0.3, structure=np.ones((3, 3)))
+    boxes = []
+    for k, b in enumerate(ndimage.find_objects(labels), start=1):
+        if b[0].stop - b[0].start < min_side or b[1].stop - b[1].start < min_side:
+            continue
+        own = labels[b] == k
+        sides = (own.mean(axis=1) > 0.85).sum() >= 2 and (own.mean(axis=0) > 0.85).sum() >= 2
+        if sides and own.mean() < 0.3:                      # hollow: a frame, not a dark patch
+            boxes.append(b)
+    return sorted(boxes, key=lambda b: (b[0].start, b[1].start))
 
 
 @pytest.fixture(scope="module")
@@ -67,11 +230,53 @@ def test_study_summary_has_a_row_per_dataset(mini_run):
     for col in ("eigennail_rms_fx_N", "eigennail_rms_fy_N", "eigennail_rms_fz_N", "eigennail_rms_overall_N",
                 "fixed_crop_rms_overall_N", "fixed_crop_minus_eigennail_N", "regerror_rms", "landmark_rms_median_px"):
         assert summary[col].notna().all(), col
-    # force prediction must beat predicting the mean force (an uninformative model)
-    assert (summary["eigennail_rms_overall_N"] < 1.5).all()
+    # force prediction must beat predicting the mean force (an uninformative model): on each
+    # data set, pooled and in each direction, EigenNail's validation RMS is a fraction of the
+    # mean predictor's on the same splits
+    seed = _mini_config()["study"]["seed"]
+    for row in summary.itertuples():
+        sid = f"{row.subject}/{row.finger}_{row.led}"
+        baseline, _ = mean_predictor_rms(mini_run, sid, seed)
+        ratio = {d: getattr(row, f"eigennail_rms_{d}_N") / baseline[d] for d in (*DIRECTIONS, "overall")}
+        assert ratio["overall"] <= EIGENNAIL_VS_MEAN, (sid, ratio)
+        assert max(ratio[d] for d in DIRECTIONS) <= EIGENNAIL_VS_MEAN_DIRECTION, (sid, ratio)
     assert (mini_run / "results" / "study" / "summary.csv").read_text().startswith("subject,finger,led")
-    png = (mini_run / "results" / "study" / "figures" / "force_rms.png").read_bytes()
-    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    # fig. 3.22: a panel per validated model, in each a bar per finger × LED group and direction
+    rgb = figure_pixels(mini_run / "results" / "study" / "figures" / "force_rms.png")
+    models = _mini_config()["analysis"]["models"]
+    frames = axes_frames(rgb)
+    assert len(frames) == len(models)
+    groups = len(summary[["finger", "led"]].drop_duplicates())
+    # each group's bars fill many pixels in every panel (the legend is outside them); no colour
+    # for a group that is not there
+    for b in frames:
+        shown = [colour_pixels(rgb[b], tab10(k)) for k in range(groups)]
+        assert min(shown) > 300, (b, shown)
+    assert colour_pixels(rgb, tab10(groups)) == 0
+
+
+def test_the_mean_predictor_and_a_model_of_shuffled_forces_miss_the_bound(mini_run):
+    """The bound of the summary test separates a model from no model: EigenNail fitted on a
+    data set's forces shuffled against its images (so its pixels carry no information on the
+    force) misses it, as the mean predictor does by construction."""
+    from fingernail.evaluation.validation import dataset_splits, validate
+    from fingernail.models import get_model
+    from fingernail.registration.textures import load_textures
+
+    seed, sid = _mini_config()["study"]["seed"], "S01/index_white"
+    baseline, f = mean_predictor_rms(mini_run, sid, seed)
+    tex = load_textures(mini_run / "results" / sid / "textures" / "75_rgb.npz", channel="green")
+    np.testing.assert_allclose(tex["forces"], f)
+    x = tex["textures"].astype(np.float32)
+    shuffled = f[np.random.default_rng(0).permutation(len(f))]
+    result = validate(get_model("eigennail").make(), x, shuffled, dataset_splits(seed, sid, len(f)), progress=False)
+    assert result.overall > EIGENNAIL_VS_MEAN * baseline["overall"], (result.overall, baseline)
+    assert all(r > EIGENNAIL_VS_MEAN_DIRECTION * baseline[d] for d, r in zip(DIRECTIONS, result.rms)), result.rms
+    # and on the true forces the same call gives the workflow's validation (the bound is on it)
+    true = validate(get_model("eigennail").make(), x, f, dataset_splits(seed, sid, len(f)), progress=False)
+    summary = pd.read_parquet(mini_run / "results" / "study" / "summary.parquet")
+    row = summary[(summary["subject"] == "S01") & (summary["finger"] == "index") & (summary["led"] == "white")]
+    assert true.overall == pytest.approx(float(row["eigennail_rms_overall_N"].iloc[0]), rel=1e-6)
 
 
 @pytest.mark.slow
@@ -125,10 +330,47 @@ def test_study_analyses_timing_reduction_observability_and_maps(mini_run):
         assert (kept == (full * (1 - frac)).round().astype(int)).all()
     obs = pd.read_parquet(study / "observability.parquet")
     assert len(obs) == len(red) and (obs["condition_number"] >= 1).all()
-    for name in ("models", "reduction", "observability"):
-        assert (study / "figures" / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    png = mini_run / "results" / "S01" / "index_white" / "figures" / "contributions_75_rgb.png"
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    cfg = _mini_config()["analysis"]
+    # fig. 4.14: one axes, a bar colour per validated model
+    rgb = figure_pixels(study / "figures" / "models.png")
+    frames = axes_frames(rgb)
+    assert len(frames) == 1
+    # bars inside the axes (the legend, outside, has every model's patch whatever the bars)
+    assert cycle_colours(within(rgb, frames), 300) == set(range(len(cfg["models"]))) - {7}
+    # figs 4.10–4.12: one axes, a curve per force direction and the pooled RMS
+    from fingernail.study.summary import DIRECTION_LABELS
+
+    rgb = figure_pixels(study / "figures" / "reduction.png")
+    frames = axes_frames(rgb)
+    assert len(frames) == 1
+    inside = rgb[frames[0]]
+    assert cycle_colours(inside, 100) == set(range(len(DIRECTION_LABELS))) - {7}
+    for k in range(len(DIRECTION_LABELS)):
+        # a curve across the sizes, not only its legend entry (inside the axes, ≈ 4 % of the width)
+        columns = np.flatnonzero((np.abs(inside - tab10(k)) <= 0.02).all(axis=2).any(axis=0))
+        assert columns.max() - columns.min() > 0.5 * inside.shape[1], k
+    # fig. 4.13: a panel each for O1–O4 and the condition number, a box colour per grid type
+    rgb = figure_pixels(study / "figures" / "observability.png")
+    frames = axes_frames(rgb)
+    assert len(frames) == 5
+    grids = obs["grid"].nunique() if "grid" in obs.columns else 1
+    assert cycle_colours(rgb, 50, alpha=0.6) == set(range(grids)) - {7}
+    for b in frames:                                  # every panel draws every grid's boxes
+        assert all(colour_pixels(rgb[b], 0.6 * tab10(k) + 0.4) > 100 for k in range(grids)), b
+    # figs 4.15–4.20: a row per model with maps, each the base image (grey) and a map per direction
+    rgb = figure_pixels(mini_run / "results" / "S01" / "index_white" / "figures" / "contributions_75_rgb.png")
+    rows = [m for m in ("eigennail", "lsm", "texture_params") if m in cfg["models"]]
+    frames = axes_frames(rgb)
+    assert len(frames) == 4 * len(rows)
+    left = min(b[1].start for b in frames)
+    for b in frames:
+        px = rgb[b][3:-3, 3:-3].reshape(-1, 3)       # inside the frame
+        coloured = (px.max(axis=1) - px.min(axis=1) > 0.15).mean()
+        if b[1].start < left + 20:                    # the mean pixels / offset: a grey image
+            grey = ((px.max(axis=1) - px.min(axis=1) < 0.03) & (px.min(axis=1) > 0.1) & (px.max(axis=1) < 0.95))
+            assert coloured < 1e-3 and grey.mean() > 0.05, (b, coloured, grey.mean())
+        else:                                         # a contribution map: green or yellow, not all black
+            assert coloured > 0.005, (b, coloured)
 
 
 def test_projected_shape_parameters_match_the_registrations(mini_run):
@@ -177,7 +419,17 @@ def test_the_configured_registrations_are_compared_in_the_study(mini_run):
     std = table[table["registration"] == "75_rgb"].set_index(["subject", "finger", "led"])
     np.testing.assert_allclose(std["eigennail_rms_overall_N"].sort_index(),
                                summary["eigennail_rms_overall_N"].sort_index())
-    assert (study / "figures" / "registrations.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # figs 3.18–3.25: three panels (registration error, landmark error, force RMS), a bar
+    # colour per group of registrations compared
+    from fingernail.study.registrations import GROUPS, registration_group
+
+    rgb = figure_pixels(study / "figures" / "registrations.png")
+    frames = axes_frames(rgb)
+    assert len(frames) == 3
+    present = {GROUPS.index(registration_group(n)) for n in names}
+    assert cycle_colours(rgb, 100) == present - {7}
+    for b in frames:                                  # each panel has a bar of every group
+        assert all(colour_pixels(rgb[b], tab10(k)) > 100 for k in present - {7}), b
     assert (study / "registrations.csv").read_text().startswith("subject,finger,led,registration")
 
 
@@ -265,7 +517,11 @@ def test_the_study_statistics_state_every_comparison(mini_run):
     anova = pd.read_csv(st / "statistics" / "anova.csv")
     for c in comps:
         assert f"**{c.title}**" in findings, c.name
-        assert (st / "figures" / f"chapter{c.chapter}" / f"{c.name}.png").stat().st_size > 10_000, c.name
+        # its panels, and in them bars of at least two levels (counted inside the axes: the
+        # legend above has a patch per level whatever the bars)
+        rgb = figure_pixels(st / "figures" / f"chapter{c.chapter}" / f"{c.name}.png")
+        frames = axes_frames(rgb)
+        assert len(frames) >= 1 and {0, 1} <= cycle_colours(within(rgb, frames), 300), c.name
     # with 3 subjects × 2 fingers × 2 LEDs every comparison of the mini study is tested
     assert set(anova["comparison"]) == {c.name for c in comps}
     tukey = pd.read_csv(st / "statistics" / "tukey.csv")
@@ -305,24 +561,101 @@ def test_the_report_builds_with_every_entry(mini_run, tmp_path):
     assert "EigenNail force RMS by LED" in html and "{{" not in html.split("<script", 1)[0]
 
 
+def simulate_another_session(subject: str, finger: str, led: str, grid: str, data_root: Path,
+                             visit: str = "visit 2"):
+    """Simulate the same person's finger under the same LED on the same rig again, on another day.
+
+    The mini study's session (``fingernail.workflow.simulate.session_config`` of
+    ``config/mini.yaml``, the grid type fixed to ``grid``), with every stream the simulator
+    derives from the session id re-keyed by ``visit``: a new calibration plan (region order),
+    new finger placements and pose drift, new rig and camera noise, new hemodynamics. What the
+    simulator derives from the subject or the study stays: the person (anatomy, colour, pad,
+    behaviour), the rig as built and the camera's framing of this finger.
+
+    Parameters
+    ----------
+    subject, finger, led
+        The data set.
+    grid
+        The calibration grid type (the first session's, so the forces span the same range).
+    data_root
+        Where ``raw/`` and ``truth/`` are written.
+    visit
+        The name that re-keys the session's seeds.
+
+    Returns
+    -------
+    Path
+        The new session's raw directory.
+    """
+    import fingernail.acquisition.session as acquisition_session
+    import fingernail.acquisition.sim.session as sim_session
+    from fingernail.seeds import derive_rng
+    from fingernail.workflow.simulate import session_config
+
+    cfg = _mini_config()
+    simulation = dict(cfg["simulation"], grid=grid)
+    sc = session_config(subject, finger, led, cfg["study"]["seed"], simulation)
+    sid = str(sc.sid)
+
+    def rekeyed(study_seed, *names):
+        # session streams are keyed by the session id first; the person's and the rig's are not
+        if names and names[0] == sid:
+            names = (f"{sid}/{visit}", *names[1:])
+        return derive_rng(study_seed, *names)
+
+    with pytest.MonkeyPatch.context() as mp:
+        # the simulator's only session-seeded calls (plan: grid and region order; the rest in
+        # sim.session); raising=True: a renamed one fails here instead of repeating the first visit
+        mp.setattr(acquisition_session, "derive_rng", rekeyed)
+        mp.setattr(sim_session, "derive_rng", rekeyed)
+        sim_session.run_session(sc, data_root / "raw", data_root / "truth")
+    return data_root / "raw" / subject / f"{finger}_{led}"
+
+
+LIVE_VS_MEAN = 0.85
+"""On a session the model has not seen, live force RMS (pooled) is at most this share of the
+mean predictor's on that session (measured on S01/index_white's second session: 0.72; over
+eight re-keyed sessions 0.47–0.72)."""
+LIVE_FZ_VS_MEAN = 0.4
+"""… and in Fz at most this share (measured 0.19; 0.14–0.22 over eight sessions). Fz is the
+direction that carries over to a new session: in Fx and Fy the live RMS is about the mean
+predictor's there (0.67–1.05 N and 0.82–1.26 N against 1.08 N), so no shear bound is set."""
+LIVE_VS_VALIDATION = 3.0
+"""… and at most this multiple of the data set's held-out validation RMS (measured 2.30;
+1.5–2.3 over eight sessions): a new session brings placements, drift and perfusion that no
+split of the first session holds out."""
+
+
 @pytest.mark.slow
-def test_live_prediction_from_a_video_tracks_the_pixel_forces_and_flags_a_lost_frame(mini_run, tmp_path):
-    """fingernail-predict on a lossless video of a session's images with a blank frame
-    inserted: the forces follow those encoded in pixel (1,1) within 1.5 × the data set's
-    validation error, the blank frame is flagged lost (no force) and the next one tracked."""
+def test_live_prediction_on_an_unseen_session_beats_the_mean_and_flags_a_lost_frame(mini_run, tmp_path):
+    """fingernail-predict with S01/index_white's saved AAM and EigenNail on a lossless video of
+    a second session of that person's finger (simulated with other session seeds: images the
+    model was never fitted on), with a blank frame inserted: the blank frame is flagged lost
+    (no force) and the next one tracked, and the live forces follow those the rig encoded in
+    pixel (1,1) better than predicting that session's own mean force could."""
     import cv2
 
     from fingernail.io.atomic import read_parquet_summary
+    from fingernail.io.codec import decode_force
+    from fingernail.io.images import read_image
 
     res = mini_run / "results" / "S01" / "index_white"
-    images = sorted((mini_run / "data" / "raw" / "S01" / "index_white" / "images").glob("*.png"))
-    first = cv2.imread(str(images[0]))
+    first = read_session(mini_run / "data" / "raw" / "S01" / "index_white")
+    raw = simulate_another_session("S01", "index", "white", first.grid, tmp_path / "visit2")
+    second = read_session(raw)
+    assert second.region_order != first.region_order               # another session indeed
+    images = sorted((raw / "images").glob("*.png"))
+    trained = sorted((mini_run / "data" / "raw" / "S01" / "index_white" / "images").glob("*.png"))
+    assert not any(np.array_equal(read_image(a), read_image(b)) for a, b in zip(images[:5], trained[:5]))
+    forces = np.stack([decode_force(read_image(p), second.bits) for p in images])
+    first_img = cv2.imread(str(images[0]))
     video = tmp_path / "session.avi"
-    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"FFV1"), 30, first.shape[1::-1])
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"FFV1"), 30, first_img.shape[1::-1])
     blank = 40
     for k, f in enumerate(images):
         if k == blank:
-            writer.write(np.zeros_like(first))
+            writer.write(np.zeros_like(first_img))
         writer.write(cv2.imread(str(f)))
     writer.release()
     out, overlay = tmp_path / "forces.parquet", tmp_path / "overlay.mp4"
@@ -337,10 +670,16 @@ def test_live_prediction_from_a_video_tracks_the_pixel_forces_and_flags_a_lost_f
     assert table.at[blank + 1, "quality"] in ("tracked", "reinitialised")
     kept = table.drop(index=blank).reset_index(drop=True)
     assert kept["quality"].isin(["tracked", "reinitialised"]).all()
-    truth = pd.read_parquet(res / "forces.parquet")[["fx_N", "fy_N", "fz_N"]].to_numpy()
-    rms = float(np.sqrt(np.mean((kept[["fx_N", "fy_N", "fz_N"]].to_numpy() - truth) ** 2)))
+    err = kept[["fx_N", "fy_N", "fz_N"]].to_numpy() - forces
+    rms, rms_fz = float(np.sqrt(np.mean(err ** 2))), float(np.sqrt(np.mean(err[:, 2] ** 2)))
+    # the best constant for this session: its own mean force (lower than the training mean's)
+    dev = forces - forces.mean(axis=0)
+    mean_rms, mean_fz = float(np.sqrt(np.mean(dev ** 2))), float(np.sqrt(np.mean(dev[:, 2] ** 2)))
     validation = read_parquet_summary(res / "validation" / "eigennail" / "75_rgb.parquet")["rms_overall_N"]
-    assert rms <= 1.5 * validation, (rms, validation)
+    figures = dict(rms=rms, mean_rms=mean_rms, rms_fz=rms_fz, mean_fz=mean_fz, validation=validation)
+    assert rms <= LIVE_VS_MEAN * mean_rms, figures
+    assert rms_fz <= LIVE_FZ_VS_MEAN * mean_fz, figures
+    assert rms <= LIVE_VS_VALIDATION * validation, figures
     cap = cv2.VideoCapture(str(overlay))
     assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == len(images) + 1
     cap.release()
