@@ -1,5 +1,5 @@
 """The search's speed-ups beyond the dissertation: a lattice of reference pixels
-(FitParams.max_pixels, fingernail.aam.subset), the pyramid of a crop around the initial shape
+(FitParams.max_pixels, fingernail.aam.lattice), the pyramid of a crop around the initial shape
 (FitParams.crop_margin) and ranking the initialisation's candidates at a coarse level
 (InitParams.rank_level). Each must give what the plain search gives."""
 
@@ -15,7 +15,7 @@ from dataclasses import replace
 
 from fingernail.aam import FitParams, InitParams, SearchImage, fit, initialise
 from fingernail.aam.search import _Evaluator, crop_box, params_from_landmarks, search_pyramid
-from fingernail.aam.subset import lattice, lattice_step, subset_level
+from fingernail.aam.lattice import lattice, lattice_step, lattice_level
 from fingernail.aam import build_aam
 from test_aam import displaced_pose, held_out
 from test_aam_synthetic import clicks_from, landmark_rms, render_finger, smooth_landmarks, training_set
@@ -72,8 +72,8 @@ def test_the_lattice_residual_is_the_full_residual_on_the_lattice(model, data, k
     relative size is the same, and the texture parameters of a sample are recovered."""
     imgs, lms, _ = data
     lv = model.levels[0]
-    slv = subset_level(lv, k)
-    assert slv is subset_level(lv, k)                       # built once per level and step
+    slv = lattice_level(lv, k)
+    assert slv is lattice_level(lv, k)                       # built once per level and step
     pyr = search_pyramid(model, imgs[2], 1)
     q, b_s = params_from_landmarks(model, lms[2].points)
     full, sub = _Evaluator(model, 0, pyr[0]), _Evaluator(model, 0, pyr[0], slv)

@@ -6,9 +6,9 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-import fingernail.registration.dataset as reg
+import fingernail.registration.sequential as reg
 from fingernail.aam import FitResult, Pose
-from fingernail.registration.dataset import RegistrationFailed, RegistrationParams, register_dataset
+from fingernail.registration.sequential import RegistrationFailed, RegistrationParams, register_dataset
 
 
 @dataclass

@@ -36,7 +36,7 @@ Model building and fitting (``fingernail.aam``)::
               residual_tol=0.0, residual_tol_ref=0.0, min_improvement=0.05,
               min_step_px=0.3, converged_factor=3.0, max_pixels=6000, crop_margin=0.2)
         # max_pixels: search each level on a lattice of about that many reference pixels
-        # (subset.py; None = every pixel, the dissertation); crop_margin: build the pyramid
+        # (lattice.py; None = every pixel, the dissertation); crop_margin: build the pyramid
         # of the image around the initial shape only (None = the whole image)
     fit(model: AAM, image: np.ndarray, init: np.ndarray | Pose,
         params: FitParams = FitParams()) -> FitResult

@@ -151,7 +151,7 @@ def coarse_scores(model: AAM, image: np.ndarray, level: int, params: InitParams,
     finger that only just fits the image can still be found. A rotation or scale whose mesh
     does not fit the image is skipped; if none fits, the finger cannot lie wholly in the image
     and the one candidate is the mean shape centred in it (score 1), whose fit then leaves the
-    frame (:func:`fingernail.registration.dataset.frame_reason`). ``rng`` is accepted for
+    frame (:func:`fingernail.registration.sequential.frame_reason`). ``rng`` is accepted for
     interface stability; the search is exhaustive and deterministic.
     """
     img = _coarse_image(model, image, level)

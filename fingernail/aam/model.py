@@ -89,7 +89,7 @@ class Level:
     regression: np.ndarray    # (k_c + 4, m·C): correction = regression @ residual
     residual_ref: float       # median leave-one-out relative residual of training images
     # search-time data derived from the fields above, made when first needed and never saved
-    # (the level on a pixel lattice by step: fingernail.aam.subset.subset_level)
+    # (the level on a pixel lattice by step: fingernail.aam.lattice.lattice_level)
     cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:

@@ -22,7 +22,7 @@ import numpy as np
 
 from fingernail.aam.model import AAM, Level
 from fingernail.aam.shape import apply_similarity, compose, invert, similarity_fit
-from fingernail.aam.subset import SubsetLevel, lattice_step, subset_level
+from fingernail.aam.lattice import LatticeLevel, lattice_step, lattice_level
 from fingernail.aam.texture import to_channels
 from fingernail.aam.texture import normalise as _photometric
 
@@ -83,7 +83,7 @@ class FitParams:
         leave-one-out residual of the training images at full resolution.
     max_pixels
         Search a level on a regular lattice of about this many of its reference pixels when
-        it has more (:mod:`fingernail.aam.subset`); None = every pixel (the dissertation).
+        it has more (:mod:`fingernail.aam.lattice`); None = every pixel (the dissertation).
         The reported residual is then the lattice's (an estimate of every pixel's: the
         ratio of two sums over the same regular sample of the frame; evaluating every pixel
         once more would cost a third of the whole search). The default searches the
@@ -247,7 +247,7 @@ class _LevelCache:
         t = self.A[:-1].astype(np.float64)
         self.G = t @ t.T
         self.tex_proj_mean = lv.tex_comp32.astype(np.float64) @ lv.tex_mean32
-        if isinstance(lv, SubsetLevel):
+        if isinstance(lv, LatticeLevel):
             # [1, c]·these = the model texture's g·gbar and mean, on the lattice and the frame
             full = _cache(model, lv.parent)
             tf = full.A[:-1].astype(np.float64)
@@ -276,7 +276,7 @@ class _Evaluator:
 
     def __init__(self, model: AAM, level: int, img_l: np.ndarray, lv: Level | None = None) -> None:
         self.model, self.level, self.img = model, level, img_l
-        self.lv = model.levels[level] if lv is None else lv   # or a lattice of it (subset.py)
+        self.lv = model.levels[level] if lv is None else lv   # or a lattice of it (lattice.py)
         self.scale = 0.5 ** level
         self.cache = _cache(model, self.lv)
         f = self.lv.frame
@@ -342,9 +342,9 @@ class _Evaluator:
 
     def _photometric(self, dot: float, total: float, c: np.ndarray | None) -> tuple[float, float]:
         """α, β of B.31–B.33 from a sample's g·gbar and Σg (on a lattice: estimated through
-        the model texture at ``c``, None = the mean appearance; see subset.py)."""
+        the model texture at ``c``, None = the mean appearance; see lattice.py)."""
         mean = total / self.lv.n_real
-        if not isinstance(self.lv, SubsetLevel):
+        if not isinstance(self.lv, LatticeLevel):
             return dot, mean
         k = self.cache
         uc = np.zeros(len(k.lattice_dot))
@@ -382,7 +382,7 @@ class _Evaluator:
         inv = 1.0 / alpha if alpha != 0 else 1.0
         # b_g = P·(g − β)/α − P·mean, P·1 = the texture modes' sums (W rows 2:)
         b_g = (w[2:] - beta * self._mode_sums()) * inv - self.cache.tex_proj_mean
-        if isinstance(lv, SubsetLevel):   # lattice modes are not orthonormal: least squares
+        if isinstance(lv, LatticeLevel):   # lattice modes are not orthonormal: least squares
             b_g = lv.projection @ b_g
         c = c_from(lv, b_s, b_g)
         r, gm2 = self._finish(g, c, alpha, beta)
@@ -552,7 +552,7 @@ def _fit(model: AAM, image: np.ndarray, init: np.ndarray | Pose, params: FitPara
     c = None
     for l in levels:
         lv = model.levels[l]
-        slv = subset_level(lv, lattice_step(lv.frame.n_pixels, params.max_pixels))
+        slv = lattice_level(lv, lattice_step(lv.frame.n_pixels, params.max_pixels))
         ev = _Evaluator(model, l, pyr[l], slv)
         c, r0, gm0 = ev.start(b_s, q)
         c, q, rel, n_it = search_level(ev, c, q, params, (r0, gm0))

@@ -3,7 +3,7 @@
 A calibrated data set gives the two parts: its AAM (``results/{s}/{f}_{led}/aam/{variant}.npz``)
 and a force model fitted on all its images (``models/{model}/{variant}.npz``). Each frame is
 searched from the last good fit, as the workflow's sequential registration does
-(:mod:`fingernail.registration.dataset`); when that search does not converge or its residual
+(:mod:`fingernail.registration.sequential`); when that search does not converge or its residual
 jumps above ``jump_factor`` × the running median, the frame is searched again from the
 automatic initialisation (:func:`fingernail.aam.initialise`) and the better fit is kept.
 
@@ -19,7 +19,7 @@ Each frame gets a quality flag:
     last good fit;
 ``out_of_frame``
     the fit reaches beyond the image (the finger partly outside the frame,
-    :func:`fingernail.registration.dataset.frame_reason`); the force is NaN.
+    :func:`fingernail.registration.sequential.frame_reason`); the force is NaN.
 
 The running median covers the last ``history`` good frames, so a slow change of lighting or
 perfusion moves it along.
@@ -36,7 +36,7 @@ import numpy as np
 from fingernail.aam import AAM, FitParams, FitResult, fit, initialise
 from fingernail.aam.texture import to_channels
 from fingernail.io.errors import DataError
-from fingernail.registration.dataset import frame_reason
+from fingernail.registration.sequential import frame_reason
 
 TRACKED, REINITIALISED, LOST, OUT_OF_FRAME = "tracked", "reinitialised", "lost", "out_of_frame"
 QUALITIES = (TRACKED, REINITIALISED, LOST, OUT_OF_FRAME)

@@ -24,7 +24,7 @@ from fingernail.landmarks.sources import (AnnotationSource, AnnotationsNeeded, r
 from fingernail.progress import progress as progress_bar
 from fingernail.landmarks.table import finger_segments, landmark_points, smooth_landmarks_table
 from fingernail.registration.convert import convert_landmarks, oracle_landmarks
-from fingernail.registration.dataset import RegistrationParams, frame_reason, register_dataset
+from fingernail.registration.sequential import RegistrationParams, frame_reason, register_dataset
 from fingernail.registration.prior import PriorParams, register_prior, template_index
 from fingernail.registration.textures import sample_textures, write_textures
 from fingernail.registration import training as training_selection
@@ -230,7 +230,7 @@ def log_set_aside(table: pd.DataFrame, what: str) -> None:
 def frame_check(table: pd.DataFrame, frame_size: tuple[int, int] | None, tolerance_px: float = 1.0,
                 inherited: pd.DataFrame | None = None) -> pd.DataFrame:
     """``table`` with ``set_aside`` / ``set_aside_reason``: images whose landmarks leave the
-    ``frame_size`` image (:func:`fingernail.registration.dataset.frame_reason`), and those
+    ``frame_size`` image (:func:`fingernail.registration.sequential.frame_reason`), and those
     set aside in ``inherited`` (the registration this one was derived from)."""
     reasons = [""] * len(table)
     if frame_size is not None:

@@ -16,7 +16,7 @@ sudden twitch (2 mm, :class:`~fingernail.acquisition.sim.human.HumanParams`). Me
 48 simulated sessions (8 study seeds × 3 subjects × both fingers) the finger's displacement
 at a capture stayed within 4.8 mm. Beyond the reach the finger may leave the frame; the
 registration then sets the image aside with its reason (§ "set aside" in
-:mod:`fingernail.registration.dataset`).
+:mod:`fingernail.registration.sequential`).
 
 The force deformation of the outline (≲ 1 mm) is covered by ``margin_mm``. The window is
 rounded outwards to multiples of ``step_px`` (machine-vision cameras set AOIs in steps of

@@ -45,7 +45,7 @@ def lattice_step(n_pixels: int, max_pixels: int | None) -> int:
     return max(1, int(round(n_pixels / max_pixels)))
 
 
-class SubsetLevel(Level):
+class LatticeLevel(Level):
     """A :class:`Level` restricted to lattice pixels (see the module docstring); ``gbar``,
     the texture model and the frame are the parent's at those pixels, ``regression`` the
     lattice's own.
@@ -63,7 +63,7 @@ class SubsetLevel(Level):
     projection: np.ndarray
 
 
-def subset_level(lv: Level, k: int) -> Level:
+def lattice_level(lv: Level, k: int) -> Level:
     """``lv`` searched on every k-th pixel (:func:`lattice`); ``lv`` itself for k = 1.
     Computed once per level and step and kept on the level."""
     if k <= 1:
@@ -87,7 +87,7 @@ def _make_subset(lv: Level, k: int) -> Level:
                        total_variance=lv.texture.total_variance)
     reg = np.asarray(lv.regression, np.float64)
     jac = reg.T @ np.linalg.inv(reg @ reg.T)            # J = Rᵀ(RRᵀ)⁻¹, (C·m, k_c + 4)
-    out = SubsetLevel(frame=frame, gbar=lv.gbar[cols], texture=texture, r=lv.r, appearance=lv.appearance,
+    out = LatticeLevel(frame=frame, gbar=lv.gbar[cols], texture=texture, r=lv.r, appearance=lv.appearance,
                       regression=np.linalg.pinv(jac[cols]), residual_ref=lv.residual_ref)
     out.parent = lv
     out.projection = np.linalg.inv(comp @ comp.T)
