@@ -14,7 +14,7 @@ from fingernail.landmarks.contours import smooth_landmarks
 from fingernail.aam.shape import similarity_fit
 from fingernail.acquisition.sim import (CameraParams, Perfusion, SubjectParams, make_subject, render,
                                         simulate_annotation)
-from fingernail.acquisition.sim import Pose as CamPose
+from fingernail.acquisition.sim import FingerPose as CamPose
 from test_aam_synthetic import landmark_rms
 
 SCALE = 0.4

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from fingernail.acquisition.sim import CameraParams, Perfusion, Pose, make_subject, render, simulate_annotation
+from fingernail.acquisition.sim import CameraParams, Perfusion, FingerPose, make_subject, render, simulate_annotation
 from fingernail.annotate import AnnotationServer, AnnotationWork, PreviewSettings, workflow_needs
 from fingernail.annotate.cli import main as annotate_main
 from fingernail.annotate.work import parse_image_list
@@ -53,7 +53,7 @@ def recorded(tmp_path_factory):
     truths = {}
     for k, f in enumerate(FORCES, start=1):
         f = np.asarray(f)
-        img, truth = render(subject, f, Perfusion.settled(subject, f), Pose(), "white",
+        img, truth = render(subject, f, Perfusion.settled(subject, f), FingerPose(), "white",
                             np.random.default_rng(k), CAM)
         write_image(d / "images" / image_name(k), encode_force(img, f, 8))
         truths[k] = truth

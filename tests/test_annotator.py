@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from fingernail.acquisition.sim import (AnnotationError, CameraParams, Perfusion, Pose, make_subject, render,
+from fingernail.acquisition.sim import (AnnotationError, CameraParams, Perfusion, FingerPose, make_subject, render,
                                         simulate_annotation)
 from fingernail.acquisition.sim.annotator import annotation_problem, click_density
 from fingernail.landmarks.contours import smooth_landmarks
@@ -23,7 +23,7 @@ PAPER_CAM = CameraParams(frame_width=512, frame_height=384, finger_scale=1.0)
 def _truth(cam, seed, finger="index", force=(1.0, 0.0, -3.0)):
     s = make_subject(seed, finger, camera=cam)
     f = np.asarray(force, float)
-    return render(s, f, Perfusion.settled(s, f), Pose(), "white", np.random.default_rng(seed), cam)[1]
+    return render(s, f, Perfusion.settled(s, f), FingerPose(), "white", np.random.default_rng(seed), cam)[1]
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from fingernail.acquisition.sim import (CameraParams, Perfusion, Pose, PoseParams, PoseProcess, RenderTruth,
+from fingernail.acquisition.sim import (CameraParams, Perfusion, FingerPose, PoseParams, PoseProcess, RenderTruth,
                                         SubjectParams, make_subject, render)
 from fingernail.acquisition.sim.camera import patch_to_aoi
 
@@ -41,20 +41,20 @@ def thumb(index):
     return make_subject(5, "thumb", params=index.params, camera=CAM)
 
 
-def shot(subj, f=(0.0, 0.0, 0.0), pose=Pose(), led="white", seed=0, cam=QUIET, settled=True):
+def shot(subj, f=(0.0, 0.0, 0.0), pose=FingerPose(), led="white", seed=0, cam=QUIET, settled=True):
     f = np.asarray(f, float)
     perf = Perfusion.settled(subj, f) if settled else Perfusion.initial(subj)
     return render(subj, f, perf, pose, led, np.random.default_rng(seed), cam)
 
 
 def region_mask(subj, name, cam=QUIET, thr=0.5):
-    """Pixels (AOI) where colour map ``name`` is above ``thr`` of its peak, at Pose()."""
+    """Pixels (AOI) where colour map ``name`` is above ``thr`` of its peak, at FingerPose()."""
     cm = next(c for c in subj.colour_maps if c.name == name)
     shp = np.zeros(subj.patch_shape, np.float32)
     shp[cm.rows, cm.cols] = np.abs(cm.rgb[..., 1])
     shp /= shp.max()
     _, _, w, h = cam.window
-    m = cv2.warpAffine(shp, patch_to_aoi(subj, Pose(), cam), (w, h), flags=cv2.INTER_NEAREST)
+    m = cv2.warpAffine(shp, patch_to_aoi(subj, FingerPose(), cam), (w, h), flags=cv2.INTER_NEAREST)
     return m > thr
 
 
@@ -156,7 +156,7 @@ def test_fy_gives_opposing_distal_and_middle_bands(index):
     cm = next(c for c in index.colour_maps if c.name == "y_bands")
     shp = np.zeros(index.patch_shape, np.float32)
     shp[cm.rows, cm.cols] = cm.rgb[..., 1]
-    w = cv2.warpAffine(shp, patch_to_aoi(index, Pose(), QUIET), a.shape[1::-1], flags=cv2.INTER_NEAREST)
+    w = cv2.warpAffine(shp, patch_to_aoi(index, FingerPose(), QUIET), a.shape[1::-1], flags=cv2.INTER_NEAREST)
     distal, middle = w > 0.5 * w.max(), w < 0.5 * w.min()
     b, _ = shot(index, (0, 3, 0))
     d = b[..., 1].astype(float) - a[..., 1]
@@ -189,7 +189,7 @@ def test_colour_lags_force_and_settles(index):
     rest = shot(index)[0][..., 1][band].mean()
     settled = shot(index, f)[0][..., 1][band].mean()
     early = Perfusion.initial(index).advance(np.tile(f, (50, 1)), 0.001)     # 50 ms at 1 kHz
-    img, _ = render(index, f, early, Pose(), "white", np.random.default_rng(0), QUIET)
+    img, _ = render(index, f, early, FingerPose(), "white", np.random.default_rng(0), QUIET)
     g_early = img[..., 1][band].mean()
     assert rest + 1 < g_early < settled - 1
 
@@ -271,9 +271,9 @@ def edge_offsets(img, pts, closed):
 
 
 @pytest.mark.parametrize("finger,force,pose", [
-    ("index", (0, 0, 0), Pose()),
-    ("index", (2.5, -2, -6), Pose(3.3, -2.1, 0.02, 1.015)),
-    ("thumb", (-2, 2.5, -4), Pose(-1.7, 2.6, -0.025, 0.985)),
+    ("index", (0, 0, 0), FingerPose()),
+    ("index", (2.5, -2, -6), FingerPose(3.3, -2.1, 0.02, 1.015)),
+    ("thumb", (-2, 2.5, -4), FingerPose(-1.7, 2.6, -0.025, 0.985)),
 ])
 def test_truth_contours_lie_on_rendered_edges(finger, force, pose, index, thumb):
     subj = index if finger == "index" else thumb
@@ -312,10 +312,10 @@ def test_same_seed_gives_byte_identical_image():
     for _ in range(2):
         s = make_subject(np.random.SeedSequence(42, spawn_key=(3,)), "thumb", camera=cam)
         imgs.append(render(s, np.array([1.0, -0.5, -3.0]), Perfusion.settled(s, [1, -0.5, -3]),
-                           Pose(1, 2, 0.01, 1.0), "white", np.random.default_rng(9), cam, t_s=12.0)[0])
+                           FingerPose(1, 2, 0.01, 1.0), "white", np.random.default_rng(9), cam, t_s=12.0)[0])
     assert digest(imgs[0]) == digest(imgs[1])
     other = render(s, np.array([1.0, -0.5, -3.0]), Perfusion.settled(s, [1, -0.5, -3]),
-                   Pose(1, 2, 0.01, 1.0), "white", np.random.default_rng(10), cam, t_s=12.0)[0]
+                   FingerPose(1, 2, 0.01, 1.0), "white", np.random.default_rng(10), cam, t_s=12.0)[0]
     assert digest(other) != digest(imgs[0])
 
 
@@ -325,7 +325,7 @@ def test_sixteen_distinct_subjects_and_index_thumb_same_person():
     keys = {(round(s.info["finger_width_mm"], 3), round(s.info["nail_length_px"], 3), round(s.info["melanin"], 4))
             for s in subs}
     assert len(keys) == 16
-    imgs = [render(s, np.zeros(3), Perfusion.initial(s), Pose(), "white", np.random.default_rng(0), cam)[0]
+    imgs = [render(s, np.zeros(3), Perfusion.initial(s), FingerPose(), "white", np.random.default_rng(0), cam)[0]
             for s in subs]
     assert len({digest(i) for i in imgs}) == 16
     a, b = (make_subject(np.random.SeedSequence(42, spawn_key=(k,)), "index", camera=cam) for k in (0, 1))
@@ -379,7 +379,7 @@ def test_pose_process_drifts_within_limits_and_jumps():
 
 def test_compose_equals_applying_both_poses(index):
     from fingernail.acquisition.sim.pose import compose, pose_matrix
-    a, b = Pose(3.0, -2.0, 0.03, 1.01), Pose(-1.5, 4.0, -0.01, 0.99)
+    a, b = FingerPose(3.0, -2.0, 0.03, 1.01), FingerPose(-1.5, 4.0, -0.01, 0.99)
     c = tuple(index.ref_centre_xy)
     pts = np.array([[10.0, 20.0], [300.0, -40.0], [c[0], c[1]]])
     apply = lambda m, p: p @ m[:, :2].T + m[:, 2]  # noqa: E731
@@ -401,7 +401,7 @@ def test_finger_motion_moves_the_nail_with_the_finger(index, thumb):
     # the thumb points left in the image: distal → image −x
     q = finger_motion_pose(np.array([0, 1e-3, 0]), thumb.px_per_mm, -np.pi / 2)
     assert q.tx_px == pytest.approx(-thumb.px_per_mm, rel=1e-6) and abs(q.ty_px) < 1e-6
-    assert finger_motion_pose(np.array([1e-3, 1e-3, 1e-3]), ppm, 0.0, FingerMotionParams(enabled=False)) == Pose()
+    assert finger_motion_pose(np.array([1e-3, 1e-3, 1e-3]), ppm, 0.0, FingerMotionParams(enabled=False)) == FingerPose()
 
 
 # ----------------------------------------------------------------------------- optics options
@@ -431,7 +431,7 @@ def test_vignetting_is_mild_and_lighting_scales_the_image(index):
     assert 0.7 < corners.min() / ill[h // 2, w // 2] < 0.97
     cam = CameraParams(**{**QUIET.__dict__, "drift_amplitude": (0.02, 0.0), "drift_period_s": (400.0, 1.0)})
     a, _ = shot(index, cam=cam)
-    b, _ = render(index, np.zeros(3), Perfusion.initial(index), Pose(), "white", np.random.default_rng(0), cam, t_s=100.0)
+    b, _ = render(index, np.zeros(3), Perfusion.initial(index), FingerPose(), "white", np.random.default_rng(0), cam, t_s=100.0)
     m = a[..., 1] > 60
     assert b[..., 1][m].mean() / a[..., 1][m].mean() == pytest.approx(1.02, abs=0.004)
 
@@ -445,7 +445,7 @@ def test_truth_follows_the_image_for_any_force_and_pose(index, fx, fy, fz, tx, t
     # (where the image's gradient peaks, a colour matter) at 1.1 px
     if index.params.spectral_colour:
         index = make_subject(5, "index", params=replace(STILL, spectral_colour=False), camera=CAM)
-    img, t = shot(index, (fx, fy, fz), Pose(tx, ty, th, sc))
+    img, t = shot(index, (fx, fy, fz), FingerPose(tx, ty, th, sc))
     for pts, closed in ((t.nail, True), (t.finger, False)):
         off = np.abs(edge_offsets(img, pts, closed))
         assert np.median(off) <= 0.5 and np.percentile(off, 90) <= 1.0

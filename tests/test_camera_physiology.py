@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from fingernail.acquisition.sim import CameraParams, Perfusion, Pose, SubjectParams, make_subject, render
+from fingernail.acquisition.sim import CameraParams, Perfusion, FingerPose, SubjectParams, make_subject, render
 from fingernail.acquisition.sim.camera import patch_to_aoi
 from fingernail.acquisition.sim.perfusion import pulse_waveform
 
@@ -28,7 +28,7 @@ STILL = replace(ALL, cardiac_pulse=False, vasomotion=False, slow_pooling=False)
 
 
 def nail_mask(subj, cam, erode=3):
-    img, t = render(subj, np.zeros(3), Perfusion.initial(subj), Pose(), "white", np.random.default_rng(0), cam)
+    img, t = render(subj, np.zeros(3), Perfusion.initial(subj), FingerPose(), "white", np.random.default_rng(0), cam)
     m = np.zeros(img.shape[:2], np.uint8)
     cv2.fillPoly(m, [np.round(t.nail * 16).astype(np.int32)], 1, shift=4)
     return cv2.erode(m, np.ones((2 * erode + 1, 2 * erode + 1), np.uint8)).astype(bool)
@@ -40,7 +40,7 @@ def region_mask(subj, name, cam, thr=0.5):
     shp[cm.rows, cm.cols] = np.abs(cm.rgb[..., 1])
     shp /= shp.max()
     _, _, w, h = cam.window
-    return cv2.warpAffine(shp, patch_to_aoi(subj, Pose(), cam), (w, h), flags=cv2.INTER_NEAREST) > thr
+    return cv2.warpAffine(shp, patch_to_aoi(subj, FingerPose(), cam), (w, h), flags=cv2.INTER_NEAREST) > thr
 
 
 def channel_means(subj, mask, times, f=(0.0, 0.0, 0.0), cam=CAM, seed=1):
@@ -49,7 +49,7 @@ def channel_means(subj, mask, times, f=(0.0, 0.0, 0.0), cam=CAM, seed=1):
     rng = np.random.default_rng(seed)
     out = np.empty((len(times), 3))
     for i, t in enumerate(times):
-        img, _ = render(subj, f, perf, Pose(), "white", rng, cam, t_s=float(t))
+        img, _ = render(subj, f, perf, FingerPose(), "white", rng, cam, t_s=float(t))
         out[i] = img[mask].reshape(-1, 3).mean(axis=0)
     return out
 
@@ -182,7 +182,7 @@ def test_switches_remove_the_effects_and_keep_the_anatomy():
     assert still.info == full.info and np.array_equal(still.base, full.base)
     assert still.physio.heart_rate_hz == full.physio.heart_rate_hz       # same draws, amplitudes zeroed
     assert np.all(still.slow_weight == 0) and np.all(full.slow_weight > 0)
-    shots = lambda s, t: render(s, np.zeros(3), Perfusion.initial(s), Pose(), "white", np.random.default_rng(0),
+    shots = lambda s, t: render(s, np.zeros(3), Perfusion.initial(s), FingerPose(), "white", np.random.default_rng(0),
                                 cam, t_s=t)[0]
     assert np.array_equal(shots(still, 0.0), shots(still, 37.3))
     assert not np.array_equal(shots(full, 0.0), shots(full, 37.3))
@@ -194,7 +194,7 @@ def test_same_seed_and_time_give_identical_images_with_physiology():
     for _ in range(2):
         s = make_subject(np.random.SeedSequence(42, spawn_key=(3,)), "index", camera=cam)
         p = Perfusion.initial(s).advance(np.tile([0.5, 0.0, -3.0], (300, 1)), 0.01)
-        img, t = render(s, np.array([0.5, 0.0, -3.0]), p, Pose(), "white", np.random.default_rng(9), cam, t_s=12.34)
+        img, t = render(s, np.array([0.5, 0.0, -3.0]), p, FingerPose(), "white", np.random.default_rng(9), cam, t_s=12.34)
         digests.append(hashlib.sha256(img.tobytes()).hexdigest())
     assert digests[0] == digests[1]
     assert t.flags["blood_nail"] == pytest.approx(float(s.physio.blood_signal(12.34)[0]))
@@ -236,7 +236,7 @@ def test_same_force_from_two_histories_differs_and_decays_with_the_slow_time_con
 
     def green(p, hold):
         p = p.advance(f, hold)
-        img, _ = render(pooling, f, p, Pose(), "white", np.random.default_rng(0), QUIET16)
+        img, _ = render(pooling, f, p, FingerPose(), "white", np.random.default_rng(0), QUIET16)
         return img[..., 1][band].astype(float).mean() / 257.0
 
     d1 = green(hard, 2.0) - green(rest, 2.0)          # fast lag long settled (≥ 5 τ_fast)
@@ -281,7 +281,7 @@ def test_session_drift_whitens_the_nail_slowly_and_changes_nothing_else():
     m = nail_mask(drifting, QUIET16)
 
     def green(t_s):
-        img, _ = render(drifting, np.zeros(3), Perfusion.initial(drifting), Pose(), "white",
+        img, _ = render(drifting, np.zeros(3), Perfusion.initial(drifting), FingerPose(), "white",
                         np.random.default_rng(0), QUIET16, t_s=t_s)
         return img[..., 1][m].astype(float).mean()
 

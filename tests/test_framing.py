@@ -10,12 +10,12 @@ from hypothesis import given, settings, strategies as st
 
 from fingernail.acquisition.sim import CameraParams, Perfusion, make_subject, render
 from fingernail.acquisition.sim.framing import Framing, frame_aoi
-from fingernail.acquisition.sim.pose import FingerMotionParams, PoseParams, compose, finger_motion_pose, Pose
+from fingernail.acquisition.sim.pose import FingerMotionParams, PoseParams, compose, finger_motion_pose, FingerPose
 
 SENSOR = dict(frame_width=512, frame_height=384, finger_scale=0.5, read_noise_dn=0.0, shot_dn_per_e=0.0)
 
 
-def truth_at(subject, cam: CameraParams, displacement_mm, restraint: Pose = Pose()):
+def truth_at(subject, cam: CameraParams, displacement_mm, restraint: FingerPose = FingerPose()):
     pose = compose(finger_motion_pose(1e-3 * np.asarray(displacement_mm, float), subject.px_per_mm,
                                       subject.ref_angle_rad), restraint)
     _, truth = render(subject, np.zeros(3), Perfusion.initial(subject), pose, "white", np.random.default_rng(0), cam)
@@ -37,7 +37,7 @@ def test_the_framed_aoi_keeps_the_finger_in_view_over_its_reach_and_no_further(f
     worst = PoseParams(px_scale=cam.finger_scale)
     t = worst.max_px * worst.px_scale
     for d in itertools.product((-4.0, 4.0), repeat=3):
-        for r in (Pose(t, -t, worst.max_rad, np.exp(worst.max_scale)), Pose(-t, t, -worst.max_rad, 1.0)):
+        for r in (FingerPose(t, -t, worst.max_rad, np.exp(worst.max_scale)), FingerPose(-t, t, -worst.max_rad, 1.0)):
             assert inside(truth_at(subject, framed, d, r), framed), (d, r)
     # the reach is what the framing keeps: twice as far along the finger, the tip leaves the frame
     distal = (0.0, 8.0, 0.0)

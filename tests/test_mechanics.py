@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.ndimage import gaussian_filter
 
-from fingernail.acquisition.sim import CameraParams, Perfusion, Pose, SubjectParams, make_subject, render
+from fingernail.acquisition.sim import CameraParams, Perfusion, FingerPose, SubjectParams, make_subject, render
 from fingernail.acquisition.sim.mechanics import (ContactParams, ContactSpread, blood_change, contact_basis,
                                                   contact_pressure_kPa)
 
@@ -241,7 +241,7 @@ def test_pressing_whitens_the_distal_nail_and_shear_the_side_it_pushes():
     def green(f):
         f = np.asarray(f, float)
         # the colour of the settled force without its deformation: the blanching alone
-        img, t = render(subj, np.zeros(3), Perfusion.settled(subj, f), Pose(), "white", np.random.default_rng(0), CAM)
+        img, t = render(subj, np.zeros(3), Perfusion.settled(subj, f), FingerPose(), "white", np.random.default_rng(0), CAM)
         return img[..., 1].astype(float), t
 
     rest, t = green([0, 0, 0])

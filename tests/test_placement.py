@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from fingernail.acquisition.sim import CameraParams, Perfusion, Pose, SubjectParams, make_subject, render
+from fingernail.acquisition.sim import CameraParams, Perfusion, FingerPose, SubjectParams, make_subject, render
 from fingernail.acquisition.sim.placement import Placement, PlacementParams, draw_placement
 
 CAM = CameraParams(frame_width=512, frame_height=384, finger_scale=0.5, read_noise_dn=0.0, shot_dn_per_e=0.0,
@@ -23,7 +23,7 @@ def index():
 
 def shot(subj, f=(0.0, 0.0, 0.0), placement=None):
     f = np.asarray(f, float)
-    return render(subj, f, Perfusion.settled(subj, f), Pose(), "white", np.random.default_rng(0), CAM,
+    return render(subj, f, Perfusion.settled(subj, f), FingerPose(), "white", np.random.default_rng(0), CAM,
                   placement=placement)
 
 
@@ -66,7 +66,7 @@ def test_the_colour_pattern_moves_with_the_contact_point(index):
     rest, _ = shot(index)
     # the colour of a settled 6 N press without its deformation: the pattern alone
     blanched = Perfusion.settled(index, np.array([0.0, 0.0, -6.0]))
-    base, moved = (render(index, np.zeros(3), blanched, Pose(), "white", np.random.default_rng(0), CAM,
+    base, moved = (render(index, np.zeros(3), blanched, FingerPose(), "white", np.random.default_rng(0), CAM,
                           placement=p)[0] for p in (None, Placement(pattern_shift_px=(0, -6))))
 
     def darkening_centroid(img):
@@ -103,10 +103,10 @@ def test_a_pattern_moved_partly_or_wholly_off_the_patch_renders(index, shift):
     moved wholly off it leaves the rest colour (with the pulse and vasomotion running)."""
     subj = make_subject(5, "index", camera=CAM)           # physiology on: the pulse's blanch maps move too
     press = np.array([0.0, 0.0, -6.0])
-    img, t = render(subj, press, Perfusion.settled(subj, press), Pose(), "white", np.random.default_rng(0), CAM,
+    img, t = render(subj, press, Perfusion.settled(subj, press), FingerPose(), "white", np.random.default_rng(0), CAM,
                     t_s=3.0, placement=Placement(pattern_shift_px=shift))
     assert img.shape == (CAM.frame_height, CAM.frame_width, 3) and np.isfinite(t.nail).all()
     if max(abs(v) for v in shift) > 1000:
-        rest, _ = render(subj, press, Perfusion.initial(subj), Pose(), "white", np.random.default_rng(0), CAM,
+        rest, _ = render(subj, press, Perfusion.initial(subj), FingerPose(), "white", np.random.default_rng(0), CAM,
                          t_s=3.0)
         assert np.array_equal(img, rest)

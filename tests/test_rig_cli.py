@@ -40,7 +40,7 @@ def test_sim_camera_and_led_box_implement_the_protocols():
     import numpy as np
     from fingernail.acquisition.devices import Camera, LedBox
     from fingernail.acquisition.sim.devices import SimCamera, SimLedBox
-    from fingernail.acquisition.sim import CameraParams, Perfusion, Pose, make_subject
+    from fingernail.acquisition.sim import CameraParams, Perfusion, FingerPose, make_subject
 
     cam = CameraParams(frame_width=160, frame_height=120, aoi=(0, 0, 160, 120), finger_scale=0.2)
     subject = make_subject(1, "index", camera=cam)
@@ -49,7 +49,7 @@ def test_sim_camera_and_led_box_implement_the_protocols():
     assert isinstance(c, Camera) and isinstance(led, LedBox)
     with pytest.raises(RuntimeError, match="set_scene"):
         c.capture(0.0)
-    c.set_scene(np.array([0.0, 0.0, -1.0]), Perfusion.initial(subject), Pose(0.0, 0.0, 0.0, 1.0))
+    c.set_scene(np.array([0.0, 0.0, -1.0]), Perfusion.initial(subject), FingerPose(0.0, 0.0, 0.0, 1.0))
     img = c.capture(0.0)
     assert img.shape == (120, 160, 3) and c.settings()["aoi"] == [0, 0, 160, 120]
     led.set_on(False)

@@ -134,10 +134,6 @@ class Frame:
         m[self.pixels[:, 1], self.pixels[:, 0]] = True
         return m
 
-    def source_coords(self, landmarks: np.ndarray) -> np.ndarray:
-        """``(m, 2)`` image coordinates of every reference pixel for ``landmarks``."""
-        return (self.matrix @ np.asarray(landmarks, dtype=np.float32))[: self.n_pixels]
-
     def sample(self, image: np.ndarray, landmarks: np.ndarray) -> np.ndarray:
         """Pixel values ``(m, C)`` (float32) of ``image`` warped from ``landmarks``: one
         sparse product for the source coordinates, one ``cv2.remap``."""

@@ -154,7 +154,7 @@ class AnnotationSource:
         return (int(aoi[2]), int(aoi[3])) if aoi else None
 
     def _truth_of(self, number: int):
-        from fingernail.acquisition.sim import Pose, RenderTruth
+        from fingernail.acquisition.sim import FingerPose, RenderTruth
 
         if self._truth is None:
             self._truth = read_truth(self.truth_dir)
@@ -165,7 +165,7 @@ class AnnotationSource:
         r = table.iloc[rows[0]]
         return RenderTruth(
             force_N=np.array([r["fx_N"], r["fy_N"], r["fz_N"]], dtype=np.float64),
-            pose=Pose(tx_px=float(r["tx_px"]), ty_px=float(r["ty_px"]), theta_rad=float(r["theta_rad"]),
+            pose=FingerPose(tx_px=float(r["tx_px"]), ty_px=float(r["ty_px"]), theta_rad=float(r["theta_rad"]),
                       scale=float(r["scale"])),
             finger=np.asarray(contours["finger"][rows[0]], np.float64),
             nail=np.asarray(contours["nail"][rows[0]], np.float64),

@@ -47,7 +47,7 @@ from fingernail.aam.shape import similarity_fit  # noqa: E402
 from fingernail.landmarks.contours import CLICK_SIGMA_PX, INTERPOLATIONS  # noqa: E402
 from fingernail.acquisition.sim import (CameraParams, Perfusion, make_subject,  # noqa: E402
                                         render, simulate_annotation)
-from fingernail.acquisition.sim import Pose as CamPose  # noqa: E402
+from fingernail.acquisition.sim import FingerPose as CamPose  # noqa: E402
 from fingernail.landmarks.snap import SnapParams, snap_landmarks  # noqa: E402
 from fingernail.registration.error import landmark_error_vs_truth  # noqa: E402
 

@@ -18,7 +18,7 @@ import time  # noqa: E402
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
-from fingernail.acquisition.sim import (CameraParams, Perfusion, Pose, SubjectParams, make_subject,  # noqa: E402
+from fingernail.acquisition.sim import (CameraParams, Perfusion, FingerPose, SubjectParams, make_subject,  # noqa: E402
                                         render)
 from fingernail.acquisition.sim.placement import PlacementParams, draw_placement  # noqa: E402
 
@@ -33,11 +33,11 @@ def main(n: int = 40, colour: str = "spectral", placement: bool = False, glare: 
     rng = np.random.default_rng(1)
     forces = rng.uniform([-3, -3, -8], [3, 3, 0], (n, 3))
     perf = Perfusion.initial(subj)
-    render(subj, forces[0], perf, Pose(), "white", rng, cam)  # warm-up: static caches, noise bank
+    render(subj, forces[0], perf, FingerPose(), "white", rng, cam)  # warm-up: static caches, noise bank
     times = []
     for i in range(n):
         perf = perf.advance(forces[i], 0.5)
-        pose = Pose(rng.normal(0, 2), rng.normal(0, 2), rng.normal(0, 0.01), 1 + rng.normal(0, 0.005))
+        pose = FingerPose(rng.normal(0, 2), rng.normal(0, 2), rng.normal(0, 0.01), 1 + rng.normal(0, 0.005))
         placed = draw_placement(rng, places, subj.px_per_mm, subj.ref_angle_rad)
         t0 = time.perf_counter()
         render(subj, forces[i], perf, pose, "white", rng, cam, t_s=0.5 * i, placement=placed)

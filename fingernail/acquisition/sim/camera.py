@@ -30,7 +30,7 @@ the static background's noise level is precomputed without the slow lighting dri
 
 Frames and sign conventions of force effects: see :mod:`.subject` (index up, thumb left;
 +Fx moves the nail and whitens its half towards canonical +x, +Fy moves it distally).
-Pose translations are image px: set ``PoseParams.px_scale = finger_scale``.
+FingerPose translations are image px: set ``PoseParams.px_scale = finger_scale``.
 
 Gallery: ``python -m fingernail.acquisition.sim.gallery --out results/figures/``.
 
@@ -54,7 +54,7 @@ from fingernail.acquisition.sim import optics
 from fingernail.acquisition.sim.perfusion import Perfusion
 from fingernail.acquisition.sim.framing import Framing, frame_aoi
 from fingernail.acquisition.sim.placement import Placement
-from fingernail.acquisition.sim.pose import FingerMotionParams, Pose, PoseParams, pose_matrix
+from fingernail.acquisition.sim.pose import FingerMotionParams, FingerPose, PoseParams, pose_matrix
 from fingernail.acquisition.sim.subject import Subject, responses
 from fingernail.vocab import LEDS
 
@@ -186,7 +186,7 @@ class RenderTruth:
     """
 
     force_N: np.ndarray
-    pose: Pose
+    pose: FingerPose
     finger: np.ndarray       # (m, 2) open contour
     nail: np.ndarray         # (k, 2) closed contour, first point not repeated
     flags: dict = field(default_factory=dict)
@@ -308,7 +308,7 @@ def _static(subject: Subject, cam: CameraParams, led: str) -> dict:
 
 # ----------------------------------------------------------------------------- geometry
 
-def patch_to_aoi(subject: Subject, pose: Pose, cam: CameraParams) -> np.ndarray:
+def patch_to_aoi(subject: Subject, pose: FingerPose, cam: CameraParams) -> np.ndarray:
     """2×3 affine from patch px to AOI px for ``pose``."""
     M0 = np.vstack([subject.canonical_to_frame(), [0, 0, 1]])
     Mp = np.vstack([pose_matrix(pose, tuple(subject.ref_centre_xy)), [0, 0, 1]])
@@ -564,7 +564,7 @@ def _displacement(subject: Subject, force_N: np.ndarray, placement: Placement | 
     return dfield
 
 
-def _finger_box(subject: Subject, pose: Pose, camera: CameraParams) -> _FingerBox:
+def _finger_box(subject: Subject, pose: FingerPose, camera: CameraParams) -> _FingerBox:
     """The patch → AOI affine for ``pose`` and the AOI box the patch can reach.
 
     Parameters
@@ -673,7 +673,7 @@ def _exposed(st: dict, region: np.ndarray | None, box: _FingerBox, gain: np.floa
     return img
 
 
-def _render_truth(subject: Subject, f: np.ndarray, pose: Pose, dfield: np.ndarray, box: _FingerBox,
+def _render_truth(subject: Subject, f: np.ndarray, pose: FingerPose, dfield: np.ndarray, box: _FingerBox,
                   flags: dict, camera: CameraParams) -> RenderTruth:
     """The truth of a render: the dense contours through the same deformation and pose.
 
@@ -706,7 +706,7 @@ def _render_truth(subject: Subject, f: np.ndarray, pose: Pose, dfield: np.ndarra
     return RenderTruth(force_N=f.copy(), pose=pose, finger=fc, nail=nc, flags=flags)
 
 
-def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Pose, led: str,
+def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: FingerPose, led: str,
            rng: np.random.Generator, camera: CameraParams, t_s: float = 0.0,
            placement: Placement | None = None) -> tuple[np.ndarray, RenderTruth]:
     """Render one frame.
@@ -720,7 +720,7 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Po
     perfusion :
         Lagged hemodynamic state (:class:`Perfusion`).
     pose :
-        Pose relative to the reference placement.
+        FingerPose relative to the reference placement.
     led :
         ``"white"`` or ``"green"``.
     rng :

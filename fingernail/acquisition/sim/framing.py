@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fingernail.acquisition.sim.pose import (FingerMotionParams, Pose, PoseParams, compose, finger_motion_pose,
+from fingernail.acquisition.sim.pose import (FingerMotionParams, FingerPose, PoseParams, compose, finger_motion_pose,
                                              pose_matrix)
 
 
@@ -72,7 +72,7 @@ class FramedAoi:
 
 
 def reach_poses(reach_mm: float, px_per_mm: float, ref_angle_rad: float, motion: FingerMotionParams,
-                restraint: PoseParams) -> list[Pose]:
+                restraint: PoseParams) -> list[FingerPose]:
     """Every corner of the reachable motion: displacements in ``{−r, 0, r}³`` composed with the
     restraint's extreme offsets (translations ±``max_px``, rotation ±``max_rad``, scale
     ``exp(±max_scale)``)."""
@@ -80,7 +80,7 @@ def reach_poses(reach_mm: float, px_per_mm: float, ref_angle_rad: float, motion:
     moved = [finger_motion_pose(np.array(d, float), px_per_mm, ref_angle_rad, motion)
              for d in itertools.product((-r, 0.0, r), repeat=3)]
     t = restraint.max_px * restraint.px_scale
-    drifts = [Pose(tx, ty, th, float(np.exp(ls)))
+    drifts = [FingerPose(tx, ty, th, float(np.exp(ls)))
               for tx, ty, th, ls in itertools.product((-t, t), (-t, t), (-restraint.max_rad, restraint.max_rad),
                                                        (-restraint.max_scale, restraint.max_scale))]
     return [compose(m, d) for m in moved for d in drifts]

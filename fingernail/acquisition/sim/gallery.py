@@ -25,7 +25,7 @@ import numpy as np
 
 from fingernail.acquisition.sim.camera import CameraParams, render
 from fingernail.acquisition.sim.perfusion import Perfusion
-from fingernail.acquisition.sim.pose import Pose
+from fingernail.acquisition.sim.pose import FingerPose
 from fingernail.acquisition.sim.subject import SubjectParams, make_subject
 from fingernail.io.atomic import write_figure
 from fingernail.io.images import write_image
@@ -67,7 +67,7 @@ def make_gallery(out_dir: str | os.PathLike[str], seeds=(11, 12, 13), diff_range
         half = int(1.6 * subj.info["finger_half_width_px"])
         imgs = {}
         for name, f in FORCES.items():
-            img, truth = render(subj, np.array(f), Perfusion.settled(subj, f), Pose(), led,
+            img, truth = render(subj, np.array(f), Perfusion.settled(subj, f), FingerPose(), led,
                                 np.random.default_rng(1000 + i), cam)
             imgs[name] = _crop(img, subj.ref_centre_xy, half)
         g0 = imgs["zero"][..., 1].astype(float)
@@ -89,7 +89,7 @@ def make_gallery(out_dir: str | os.PathLike[str], seeds=(11, 12, 13), diff_range
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
     for ax, (finger, led) in zip(axes, (("index", "white"), ("thumb", "green"))):
         subj = make_subject(seeds[0], finger, params, camera=cam)
-        img, truth = render(subj, np.zeros(3), Perfusion.initial(subj), Pose(), led, np.random.default_rng(5), cam)
+        img, truth = render(subj, np.zeros(3), Perfusion.initial(subj), FingerPose(), led, np.random.default_rng(5), cam)
         ax.imshow(img)
         ax.set_title(f"S{seeds[0]} {finger} {led}, full 1024×768 frame", fontsize=9)
         ax.set_xticks([]); ax.set_yticks([])
@@ -100,7 +100,7 @@ def make_gallery(out_dir: str | os.PathLike[str], seeds=(11, 12, 13), diff_range
         row = []
         for seed in seeds:
             subj = make_subject(seed, finger, params, camera=cam)
-            img, _ = render(subj, np.zeros(3), Perfusion.initial(subj), Pose(), "white", np.random.default_rng(6), cam)
+            img, _ = render(subj, np.zeros(3), Perfusion.initial(subj), FingerPose(), "white", np.random.default_rng(6), cam)
             row.append(_crop(img, subj.ref_centre_xy, 200))
         tiles.append(np.hstack(row))
     write_image(paths[2], np.vstack(tiles))
@@ -130,7 +130,7 @@ def make_physiology_figure(out_dir: str | os.PathLike[str], seed: int = 11, fing
     t = np.arange(int(round(duration_s * fps))) / fps
     green, blood, mask = np.empty(len(t)), np.empty(len(t)), None
     for i, ti in enumerate(t):
-        img, truth = render(subj, np.zeros(3), perf, Pose(), "white", rng, cam, t_s=float(ti))
+        img, truth = render(subj, np.zeros(3), perf, FingerPose(), "white", rng, cam, t_s=float(ti))
         if mask is None:  # pose is fixed, so the nail region is too
             mask = np.zeros(img.shape[:2], np.uint8)
             cv2.fillPoly(mask, [np.round(truth.nail).astype(np.int32)], 1)

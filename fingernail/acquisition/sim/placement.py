@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fingernail.acquisition.sim.pose import Pose
+from fingernail.acquisition.sim.pose import FingerPose
 
 
 @dataclass(frozen=True)
@@ -67,7 +67,7 @@ class Placement:
 
     pattern_shift_px: tuple[int, int] = (0, 0)
     nail_shift_px: float = 0.0
-    seat: Pose = Pose()
+    seat: FingerPose = FingerPose()
     roll_deg: float = 0.0
     pitch_deg: float = 0.0
     contact_mm: tuple[float, float] = (0.0, 0.0)
@@ -90,5 +90,5 @@ def draw_placement(rng: np.random.Generator, params: PlacementParams, px_per_mm:
     t = np.array([[c, -s], [s, c]]) @ seat_mm * px_per_mm
     return Placement(pattern_shift_px=(int(pattern[0]), int(pattern[1])),
                      nail_shift_px=float(params.nail_height_mm * np.sin(np.deg2rad(roll)) * px_per_mm),
-                     seat=Pose(float(t[0]), float(t[1]), seat_rad, 1.0), roll_deg=float(roll),
+                     seat=FingerPose(float(t[0]), float(t[1]), seat_rad, 1.0), roll_deg=float(roll),
                      pitch_deg=float(pitch), contact_mm=(float(contact[0]), float(contact[1])))

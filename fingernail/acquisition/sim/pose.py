@@ -1,6 +1,6 @@
 """Finger pose in the image: slow drift and occasional repositioning jumps.
 
-A :class:`Pose` is a similarity transform of the finger relative to the subject's
+A :class:`FingerPose` is a similarity transform of the finger relative to the subject's
 reference placement: rotate by ``theta_rad`` (positive clockwise in the y-down image
 frame, as in the dissertation) and scale by ``scale`` about the reference nail centre,
 then translate by ``(tx_px, ty_px)`` image pixels. Out-of-plane rotation is neglected:
@@ -31,8 +31,8 @@ import numpy as np
 
 
 @dataclass(frozen=True)
-class Pose:
-    """Similarity transform relative to the reference placement; ``Pose()`` is identity."""
+class FingerPose:
+    """Similarity transform relative to the reference placement; ``FingerPose()`` is identity."""
 
     tx_px: float = 0.0
     ty_px: float = 0.0
@@ -46,7 +46,7 @@ def rotation(theta_rad: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
-def pose_matrix(pose: Pose, centre_xy: tuple[float, float]) -> np.ndarray:
+def pose_matrix(pose: FingerPose, centre_xy: tuple[float, float]) -> np.ndarray:
     """2×3 affine matrix ``p' = c + s R(theta) (p - c) + t`` of ``pose`` about ``centre_xy``."""
     r = pose.scale * rotation(pose.theta_rad)
     cx = np.asarray(centre_xy, float)
@@ -89,10 +89,10 @@ class PoseParams:
     px_scale: float = 1.0
 
 
-def compose(outer: Pose, inner: Pose) -> Pose:
+def compose(outer: FingerPose, inner: FingerPose) -> FingerPose:
     """The pose of applying ``inner`` and then ``outer`` (both about the same centre), exactly."""
     t = outer.scale * rotation(outer.theta_rad) @ np.array([inner.tx_px, inner.ty_px])
-    return Pose(float(outer.tx_px + t[0]), float(outer.ty_px + t[1]),
+    return FingerPose(float(outer.tx_px + t[0]), float(outer.ty_px + t[1]),
                 float(outer.theta_rad + inner.theta_rad), float(outer.scale * inner.scale))
 
 
@@ -128,7 +128,7 @@ class FingerMotionParams:
 
 
 def finger_motion_pose(displacement_m: np.ndarray, px_per_mm: float, ref_angle_rad: float,
-                       params: FingerMotionParams | None = None) -> Pose:
+                       params: FingerMotionParams | None = None) -> FingerPose:
     """Image pose of a finger displaced by ``displacement_m`` from where it was placed.
 
     Parameters
@@ -147,7 +147,7 @@ def finger_motion_pose(displacement_m: np.ndarray, px_per_mm: float, ref_angle_r
     p = params or FingerMotionParams()
     d_mm = 1e3 * p.scale * np.asarray(displacement_m, float)
     if not p.enabled or not np.all(np.isfinite(d_mm)):
-        return Pose()
+        return FingerPose()
     # a lateral tip displacement about a pivot proximal to the nail turns the finger's
     # distal end towards +x: positive (clockwise, y down) in-plane rotation; the nail
     # centre, nearer the pivot, moves (L − a)/L as far laterally
@@ -157,11 +157,11 @@ def finger_motion_pose(displacement_m: np.ndarray, px_per_mm: float, ref_angle_r
     # Magnification is taken about the nail centre (the finger fills the middle of the view)
     t = rotation(ref_angle_rad) @ np.array([lateral, -d_mm[1]]) * px_per_mm
     scale = float(p.camera_distance_mm / (p.camera_distance_mm - d_mm[2]))
-    return Pose(float(t[0]), float(t[1]), theta, scale)
+    return FingerPose(float(t[0]), float(t[1]), theta, scale)
 
 
 class PoseProcess:
-    """Pose of the finger over a session.
+    """FingerPose of the finger over a session.
 
     Parameters
     ----------
@@ -186,12 +186,12 @@ class PoseProcess:
         self._base = np.zeros(4)
 
     @property
-    def pose(self) -> Pose:
+    def pose(self) -> FingerPose:
         """Current pose."""
         v = np.clip(self._base + self._drift, -self._lim, self._lim)
-        return Pose(float(v[0]), float(v[1]), float(v[2]), float(np.exp(v[3])))
+        return FingerPose(float(v[0]), float(v[1]), float(v[2]), float(np.exp(v[3])))
 
-    def step(self, dt_s: float) -> tuple[Pose, bool]:
+    def step(self, dt_s: float) -> tuple[FingerPose, bool]:
         """Advance by ``dt_s`` seconds; return the new pose and whether a jump occurred."""
         if dt_s < 0:
             raise ValueError(f"dt_s must be >= 0, got {dt_s}")

@@ -245,7 +245,7 @@ class Subject:
     widen_px_at_6N: float
     finger_contour: np.ndarray       # (m, 2) patch px, open U from one proximal end round the tip
     nail_contour: np.ndarray         # (k, 2) patch px, closed
-    ref_centre_xy: np.ndarray        # frame px of the nail centre at Pose()
+    ref_centre_xy: np.ndarray        # frame px of the nail centre at FingerPose()
     ref_angle_rad: float             # canonical -> frame rotation (clockwise positive)
     tau_s: np.ndarray                # (2,) nail, skin
     restraint: dict                  # geometry of the visible restraint (frame px)
