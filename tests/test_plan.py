@@ -58,7 +58,6 @@ def test_oracle_only_where_there_is_truth():
     plan = StudyPlan(**{**plan.__dict__, "has_truth_dir": lambda d: d in with_truth})
     assert plan.registration_sessions("oracle") == [SessionId("S02", "thumb", "white")]
     assert plan.registration_sessions("75_rgb") == list(plan.sessions)
-    assert "oracle" not in plan.registrations_of(SessionId("S01", "index", "white"))
     targets = plan.final_targets()
     assert [t for t in targets if "oracle" in t and "/study/" not in t] == [
         "results/S02/thumb_white/regerror/oracle.parquet", "results/S02/thumb_white/validation/eigennail/oracle.parquet"]

@@ -114,7 +114,6 @@ def test_frame_reason_names_each_edge_and_respects_the_tolerance():
     assert "1 of 3 landmarks beyond the left edge (up to 3.0 px)" in why
     assert "beyond the right edge (up to 9.0 px)" in why and "beyond the bottom edge (up to 7.0 px)" in why
     assert "top" not in why
-    np.testing.assert_allclose(reg.frame_excursion(out[None], size), [[3.0, 0.0, 9.0, 7.0]])
 
 
 def test_a_derived_registration_sets_aside_its_own_and_its_source_s_off_frame_images():

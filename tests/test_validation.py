@@ -63,7 +63,7 @@ def test_per_image_mean_error_known_values():
     np.testing.assert_allclose(r.mean_error[1], [2 / 3, 0, 0])
     assert np.isnan(r.mean_error[2:]).all()
     assert r.held_out_count.tolist() == [2, 1, 0, 0]
-    assert r.never_held_out.tolist() == [2, 3] and r.n_never_held_out == 2
+    assert np.flatnonzero(r.held_out_count == 0).tolist() == [2, 3] and r.n_never_held_out == 2
     np.testing.assert_allclose(r.rms, [np.sqrt((4 + 4 / 9) / 2), 0, 0])
     np.testing.assert_allclose(r.overall, np.sqrt((4 + 4 / 9) / 6))
     np.testing.assert_allclose(r.rms_magnitude, np.sqrt((4 + 4 / 9) / 2))

@@ -105,11 +105,6 @@ class ValidationResult:
     rms_magnitude: float
 
     @property
-    def never_held_out(self) -> np.ndarray:
-        """Indices of images no split held out."""
-        return np.flatnonzero(self.held_out_count == 0)
-
-    @property
     def n_never_held_out(self) -> int:
         return int((self.held_out_count == 0).sum())
 

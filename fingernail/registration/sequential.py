@@ -37,17 +37,6 @@ START_PREVIOUS = "previous"
 EDGES = ("left", "top", "right", "bottom")
 
 
-def frame_excursion(landmarks: np.ndarray, size: tuple[int, int]) -> np.ndarray:
-    """How far beyond the image each shape reaches [px]: ``(n, 4)`` (left, top, right, bottom),
-    0 where it stays inside; ``landmarks`` ``(n, L, 2)``, ``size`` ``(width, height)``, pixel
-    centres at ``0 … size − 1``."""
-    lm = np.asarray(landmarks, float)
-    w, h = size
-    out = np.stack([-lm[..., 0].min(-1), -lm[..., 1].min(-1), lm[..., 0].max(-1) - (w - 1),
-                    lm[..., 1].max(-1) - (h - 1)], axis=-1)
-    return np.maximum(out, 0.0)
-
-
 def frame_reason(landmarks: np.ndarray, size: tuple[int, int], tolerance_px: float = 1.0) -> str:
     """Why one shape ``(L, 2)`` is outside the frame (``""`` if it is not), e.g. ``"finger
     outside the frame: 9 of 75 landmarks beyond the top edge (up to 14.2 px)"``."""

@@ -138,10 +138,6 @@ class StudyPlan:
         """The data sets a registration runs on: all, but the oracle only where there is truth."""
         return [s for s in self.sessions if registration != "oracle" or self.has_truth(s)]
 
-    def registrations_of(self, session: SessionId) -> list[str]:
-        """The registrations that run on one data set."""
-        return [r for r in self.registrations() if session in self.registration_sessions(r)]
-
     @property
     def contribution_models(self) -> list[str]:
         """Configured models whose contribution maps are drawn."""
