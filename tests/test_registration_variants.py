@@ -259,3 +259,38 @@ def test_registrations_table_and_oracle_gap():
     assert gap.loc[0, "gap_fraction"] == pytest.approx(0.2)
     with pytest.raises(ValueError, match="repeated"):
         registrations_table(rows + rows[:1])
+
+
+def test_registrations_are_compared_on_the_images_none_of_them_set_aside(tmp_path):
+    from fingernail.io.atomic import write_parquet
+    from fingernail.study.registrations import common_images, validation_rms_over
+    from fingernail.workflow.study import RegistrationFiles, compare_registrations
+
+    images = np.arange(1, 7)
+    aam = pd.DataFrame({"image": images, "converged": True, "set_aside": [False, False, True, False, False, False]})
+    oracle = pd.DataFrame({"image": images, "converged": True, "set_aside": [False] * 5 + [True]})
+    np.testing.assert_array_equal(common_images([aam, oracle]), [1, 2, 4, 5])
+    # per-image errors: image 3 (set aside by the AAM) is the oracle's worst, image 6 the AAM's
+    errors = {"75_rgb": [0.1, 0.1, np.nan, 0.1, 0.1, 2.0], "oracle": [0.1, 0.1, 3.0, 0.1, 0.1, np.nan]}
+    files = {}
+    for name, table in (("75_rgb", aam), ("oracle", oracle)):
+        kept = ~table["set_aside"].to_numpy()
+        e = np.asarray(errors[name])[kept]
+        val = pd.DataFrame({"image": images[kept], "err_fx_N": e, "err_fy_N": e, "err_fz_N": e,
+                            "err_mag_N": e * np.sqrt(3), "held_out_count": 5})
+        write_parquet(tmp_path / f"val_{name}.parquet", val,
+                      summary={"rms_overall_N": float(np.sqrt(np.mean(e ** 2)))})   # over its own images
+        write_parquet(tmp_path / f"reg_{name}.parquet", table)
+        write_parquet(tmp_path / f"err_{name}.parquet", pd.DataFrame({"x": [0]}), summary={"regerror_rms": 1.0})
+        files[name] = RegistrationFiles(["S01/index_white"], [str(tmp_path / f"reg_{name}.parquet")],
+                                        [str(tmp_path / f"err_{name}.parquet")],
+                                        {"eigennail": [str(tmp_path / f"val_{name}.parquet")]})
+    out = {k: str(tmp_path / f"{k}.out") for k in ("registrations", "registrations_csv", "oracle_gap")}
+    out["figure_registrations"] = str(tmp_path / "registrations.png")
+    table = compare_registrations(files, out)
+    assert table["n_common"].tolist() == [4, 4]
+    # on the common images both registrations score 0.1 N: neither is charged for the other's exclusions
+    np.testing.assert_allclose(table["eigennail_rms_overall_N"], [0.1, 0.1])
+    gap = pd.read_parquet(out["oracle_gap"])
+    assert gap.loc[0, "gap_overall_N"] == pytest.approx(0.0, abs=1e-12)
+    assert validation_rms_over(pd.read_parquet(tmp_path / "val_oracle.parquet"), np.array([3]))["rms_fx_N"] == 3.0

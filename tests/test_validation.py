@@ -110,3 +110,21 @@ def test_validate_errors():
         validate(MeanModel(), x, f, np.zeros((2, 10), int), progress=False)
     with pytest.raises(ValueError, match="boolean"):
         validate(MeanModel(), x, f, np.zeros((2, 9), bool), progress=False)
+
+
+def test_kept_image_splits_hold_an_image_out_in_the_same_splits_whichever_registration_kept_it():
+    from fingernail.evaluation.validation import dataset_splits, kept_image_splits
+
+    full = dataset_splits(3, "S01/index_white", 40, 20, 0.25)
+    every = kept_image_splits(3, "S01/index_white", 40, np.arange(1, 41), 20, 0.25)
+    np.testing.assert_array_equal(every, full)            # nothing set aside: the data set's splits
+    kept_a = np.array([k for k in range(1, 41) if k not in (5, 17)])
+    kept_b = np.array([k for k in range(1, 41) if k not in (9,)])
+    a = kept_image_splits(3, "S01/index_white", 40, kept_a, 20, 0.25)
+    b = kept_image_splits(3, "S01/index_white", 40, kept_b, 20, 0.25)
+    both = np.intersect1d(kept_a, kept_b)
+    np.testing.assert_array_equal(a[:, np.searchsorted(kept_a, both)], b[:, np.searchsorted(kept_b, both)])
+    with pytest.raises(ValueError, match="within 1..40"):
+        kept_image_splits(3, "S01/index_white", 40, [0, 3], 20, 0.25)
+    with pytest.raises(ValueError, match="distinct"):
+        kept_image_splits(3, "S01/index_white", 40, [3, 3], 20, 0.25)

@@ -76,6 +76,23 @@ def dataset_splits(study_seed: int, session_id: str, n: int, n_splits: int = 100
     return repeated_random_splits(n, n_splits, validation_fraction, derive_rng(study_seed, session_id, tag))
 
 
+def kept_image_splits(study_seed: int, session_id: str, n_images: int, numbers: np.ndarray | list[int],
+                      n_splits: int = 100, validation_fraction: float = 0.25,
+                      tag: str = "validation_splits") -> np.ndarray:
+    """The data set's splits drawn over all its ``n_images`` images (numbered 1 … n in capture
+    order), restricted to the images ``numbers`` a registration kept.
+
+    Registrations of one data set may set aside different images (a finger outside the frame);
+    drawn this way, an image is held out by the same splits whichever registration it is
+    validated through, so that registrations are compared image for image on the images all of
+    them kept. With nothing set aside this is :func:`dataset_splits` of the data set.
+    """
+    cols = np.asarray(numbers, dtype=np.int64) - 1
+    if cols.size and (cols.min() < 0 or cols.max() >= n_images or np.unique(cols).size != cols.size):
+        raise ValueError(f"image numbers must be distinct and within 1..{n_images}")
+    return dataset_splits(study_seed, session_id, n_images, n_splits, validation_fraction, tag)[:, cols]
+
+
 @dataclass(frozen=True)
 class ValidationResult:
     """Outcome of :func:`validate` on one data set.

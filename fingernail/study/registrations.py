@@ -70,14 +70,43 @@ def registration_order(names: Iterable[str]) -> list[str]:
     return sorted(set(names), key=key)
 
 
+def common_images(registration_tables: Iterable[pd.DataFrame]) -> np.ndarray:
+    """The images of a data set that none of its registrations set aside (sorted numbers):
+    the registrations are compared on these."""
+    tables = list(registration_tables)
+    if not tables:
+        return np.zeros(0, np.int64)
+    every = set(tables[0]["image"].astype(int))
+    for t in tables:
+        aside = t["set_aside"].to_numpy(bool) if "set_aside" in t else np.zeros(len(t), bool)
+        every &= set(t.loc[~aside, "image"].astype(int))
+    return np.array(sorted(every), np.int64)
+
+
+def validation_rms_over(validation_table: pd.DataFrame, images: np.ndarray) -> dict[str, float]:
+    """A model's RMS validation error per direction and pooled (``rms_{fx,fy,fz,overall}_N``)
+    over the given images, from its per-image table (images no split held out left out, as
+    :mod:`fingernail.evaluation.validation` does)."""
+    sel = validation_table[validation_table["image"].isin(images) & (validation_table["held_out_count"] > 0)]
+    e = sel[["err_fx_N", "err_fy_N", "err_fz_N"]].to_numpy(np.float64)
+    if not len(e):
+        return {f"rms_{d}_N": float("nan") for d in DIRECTION_LABELS}
+    rms = np.sqrt(np.mean(e ** 2, axis=0))
+    return {"rms_fx_N": float(rms[0]), "rms_fy_N": float(rms[1]), "rms_fz_N": float(rms[2]),
+            "rms_overall_N": float(np.sqrt(np.mean(e ** 2)))}
+
+
 REGISTRATION_COLUMNS = ("n_images", "n_failed", "n_set_aside", "regerror_rms", "regerror_standard_rms", "landmark_rms_median_px",
                         "landmark_rms_p90_px")
 
 
 def registration_row(session_id: str, registration: str, registration_table: pd.DataFrame,
                      regerror_summary: Mapping[str, Any],
-                     validation_summaries: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
-    """One row: the data set, the registration, its error figures and each model's RMS.
+                     validation_summaries: Mapping[str, Mapping[str, Any]],
+                     n_common: int | None = None) -> dict[str, Any]:
+    """One row: the data set, the registration, its error figures and each model's RMS
+    (``validation_summaries``: over the ``n_common`` images every registration of the data set
+    kept, :func:`common_images`, when given).
 
     The standard model's ``regerror_standard_rms`` is its own error (it is the reference of
     the dissertation's computation); a method's is NaN (the dissertation defines none).
@@ -86,6 +115,8 @@ def registration_row(session_id: str, registration: str, registration_table: pd.
     row: dict[str, Any] = {"subject": s.subject, "finger": s.finger, "led": s.led, "registration": registration,
                            "group": registration_group(registration), "label": registration_label(registration),
                            "n_images": len(registration_table), **registration_counts(registration_table)}
+    if n_common is not None:
+        row["n_common"] = int(n_common)
     for k in REGISTRATION_COLUMNS[3:]:
         row[k] = float(regerror_summary.get(k, np.nan))
     if registration == str(STANDARD_VARIANT):

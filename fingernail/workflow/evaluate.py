@@ -15,7 +15,7 @@ from fingernail.aam import AAM, FitParams, fit
 from fingernail.evaluation.observability import grid_observability
 from fingernail.evaluation.reduction import fraction_label, reduced_subsets
 from fingernail.evaluation.timing import median_ci, time_each, time_predictions
-from fingernail.evaluation.validation import dataset_splits, validate
+from fingernail.evaluation.validation import dataset_splits, kept_image_splits, validate
 from fingernail.io import DataError, read_images, read_session
 from fingernail.io.decoded import image_reader
 from fingernail.io.atomic import write_parquet
@@ -142,6 +142,17 @@ def fitted_summary(model: Any) -> dict[str, float]:
     return out
 
 
+def _splits_of(numbers: np.ndarray, session_dir: str | None, study_seed: int, session_id: str, n_splits: int,
+               validation_fraction: float, tag: str = "validation_splits") -> np.ndarray:
+    """The validation splits of the images ``numbers`` a registration kept: drawn over all the
+    session's images when the session is known (:func:`kept_image_splits`, the same splits
+    for an image whichever registration kept it), else over ``numbers`` alone."""
+    if session_dir is None:
+        return dataset_splits(study_seed, session_id, len(numbers), n_splits, validation_fraction, tag=tag)
+    return kept_image_splits(study_seed, session_id, read_session(session_dir).n_images, numbers, n_splits,
+                             validation_fraction, tag=tag)
+
+
 def validate_model(model: str, registration: str, textures_path: str, out_path: str, model_path: str,
                    study_seed: int, session_id: str, *, registration_path: str | None = None,
                    session_dir: str | None = None, forces_path: str | None = None,
@@ -151,9 +162,9 @@ def validate_model(model: str, registration: str, textures_path: str, out_path: 
                    progress: bool = True, decoded_dir: str | None = None) -> dict[str, Any]:
     """Rule validate_model: ``model`` over repeated random splits (§4.5.1.2), and fitted on all images.
 
-    Every model of a data set is validated on the same splits (:func:`dataset_splits`, seeded
-    by the study seed and the session, not the model), so models are compared image for
-    image. Features by the model's registry entry (:func:`fingernail.models.features.load_features`).
+    Every model of a data set is validated on the same splits (seeded by the study seed and the
+    session, not the model, and drawn over all the session's images: :func:`_splits_of`), so
+    models and registrations are compared image for image. Features by the model's registry entry (:func:`fingernail.models.features.load_features`).
     The model fitted on every image is saved to ``model_path`` with what it needs to predict
     from a new frame. The summary (kept in the Parquet metadata) carries ``model``,
     ``variant`` (the registration's name), the RMS figures, ``n_features`` and what the full fit kept.
@@ -163,7 +174,7 @@ def validate_model(model: str, registration: str, textures_path: str, out_path: 
                           session_dir=session_dir, forces_path=forces_path, landmarks_path=landmarks_path,
                           aam_path=aam_path, decoded_dir=decoded_dir)
     make = functools.partial(spec.make, **model_settings(model, variance_kept, settings, feats.meta))
-    splits = dataset_splits(study_seed, session_id, len(feats.x), n_splits, validation_fraction)
+    splits = _splits_of(feats.numbers, session_dir, study_seed, session_id, n_splits, validation_fraction)
     m = make()
     # the validation shortcut's state (EigenNail, PLS: the Gram matrix) also serves the fit on all images
     state = m.prepare(feats.x, feats.forces) if hasattr(m, "prepare") and hasattr(m, "fit_predict") else None
@@ -201,9 +212,11 @@ def validate_reduced(textures_path: str, out_path: str, study_seed: int, session
     gram = model.prepare(feats.x)
     rows = []
     for fraction, keep in reduced_subsets(len(feats.x), removed_fractions, study_seed, session_id).items():
-        # the full set uses the validation's own splits, so its row equals validate_model's
-        tag = "validation_splits" if fraction == 0 else f"validation_splits/reduced/{fraction_label(fraction)}"
-        splits = dataset_splits(study_seed, session_id, keep.size, n_splits, validation_fraction, tag=tag)
+        if fraction == 0:   # the validation's own splits, so that this row equals validate_model's
+            splits = _splits_of(feats.numbers, session_dir, study_seed, session_id, n_splits, validation_fraction)
+        else:
+            splits = dataset_splits(study_seed, session_id, keep.size, n_splits, validation_fraction,
+                                    tag=f"validation_splits/reduced/{fraction_label(fraction)}")
         res = validate(model, feats.x[keep], feats.forces[keep], splits, progress=progress,
                        desc=f"reduced {fraction:.2f}", state=gram[np.ix_(keep, keep)])
         rows.append({"removed_fraction": fraction, "n_images": int(keep.size), **res.summary()})

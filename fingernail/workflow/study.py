@@ -13,7 +13,8 @@ from fingernail.io.atomic import read_parquet_summary, write_csv, write_parquet
 from fingernail.models import get_model
 from fingernail.study.figures import (figure_force_rms, figure_models, figure_observability, figure_reduction,
                                       figure_registrations)
-from fingernail.study.registrations import oracle_gap, registration_row, registrations_table
+from fingernail.study.registrations import (common_images, oracle_gap, registration_row, registrations_table,
+                                             validation_rms_over)
 from fingernail.study.summary import dataset_row, models_table, prefixed, stack_per_dataset, summarize
 
 log = logging.getLogger("fingernail")
@@ -31,13 +32,21 @@ class RegistrationFiles:
 
 def compare_registrations(registrations: Mapping[str, RegistrationFiles], outputs: Mapping[str, str],
                           model: str = "eigennail") -> pd.DataFrame:
-    """The registrations table, the AAM-vs-oracle gap and the comparison figure."""
+    """The registrations table, the AAM-vs-oracle gap and the comparison figure.
+
+    Every registration of a data set is scored on the same images: those none of them set
+    aside (``n_common``); its models' RMS figures are taken over those images from their
+    per-image validation errors (the validation's own figures, over every image the
+    registration kept, stay in its validation file)."""
+    tables = {(name, sid): pd.read_parquet(f.registration[i], columns=["image", "converged", "set_aside"])
+              for name, f in registrations.items() for i, sid in enumerate(f.session_ids)}
+    common = {sid: common_images([t for (_, s), t in tables.items() if s == sid]) for _, sid in tables}
     rows = []
     for name, f in registrations.items():
         for i, sid in enumerate(f.session_ids):
-            reg = pd.read_parquet(f.registration[i], columns=["image", "converged", "set_aside"])
-            vals = {m: read_parquet_summary(paths[i]) for m, paths in f.validation.items()}
-            rows.append(registration_row(sid, name, reg, read_parquet_summary(f.regerror[i]), vals))
+            vals = {m: validation_rms_over(pd.read_parquet(paths[i]), common[sid]) for m, paths in f.validation.items()}
+            rows.append(registration_row(sid, name, tables[name, sid], read_parquet_summary(f.regerror[i]), vals,
+                                         n_common=len(common[sid])))
     table = registrations_table(rows)
     write_parquet(outputs["registrations"], table)
     write_csv(outputs["registrations_csv"], table)
