@@ -374,12 +374,17 @@ def test_annotate_in_the_browser_and_the_workflow_accepts_it(browser, recorded, 
         _wait(browser, lambda d: view.get_attribute("data-image") == "000002.png"
               and view.get_attribute("data-ready") == "true", "n goes to the next image")
         assert _draft(browser)["finger"] == [] and _draft(browser)["active"] == "finger"
+        # "the finger is not wholly in this image" is an answer too: v saves it instead of clicks
+        _keys(browser, "v")
+        _wait(browser, lambda d: view.get_attribute("data-saved") == "000002.png", "not in view is saved")
+        assert "not wholly in view" in messages.text
         _keys(browser, Keys.ARROW_LEFT)
         _wait(browser, lambda d: view.get_attribute("data-image") == "000001.png", "← goes back")
         assert len(_draft(browser)["nail"]) == len(a.nail)
         _wait(browser, lambda d: [li.get_attribute("data-name") for li in
-                                  d.find_elements(By.CSS_SELECTOR, "#images li.annotated")] == ["000001.png"],
-              "the list marks the saved image, and only it")
+                                  d.find_elements(By.CSS_SELECTOR, "#images li.annotated")] == ["000001.png",
+                                                                                                 "000002.png"],
+              "the list marks the saved images, and only them")
     finally:
         served.close()
 
@@ -390,11 +395,14 @@ def test_annotate_in_the_browser_and_the_workflow_accepts_it(browser, recorded, 
     scale = 1.0 / 1.4  # the image is shown at ≈ 1.4–1.9 screen px per image px in this window
     assert np.abs(saved.finger - a.finger).max() < scale and np.abs(saved.nail - a.nail).max() < scale
 
-    # the workflow takes the page's annotation as the session's own and smooths it onto the edges
+    assert not read_annotation(session_copy / "annotations" / "000002.json").in_view
+
+    # the workflow takes the page's annotation as the session's own and smooths it onto the edges;
+    # its chosen training image 000002.png, not in view, is replaced by its group's other image
     results = tmp_path / "results"
     results.mkdir()
     write_parquet(results / "training.parquet", pd.DataFrame(
-        {"image": [1], "image_index": [0], "group": [0], "chosen": [True]}))
+        {"image": [1, 2], "image_index": [0, 1], "group": [0, 0], "chosen": [False, True]}))
     sources = annotate_training(str(session_copy), str(results / "training.parquet"), None,
                                        str(results / "annotations"), allow_simulated=False, study_seed=0)
     assert sources == {"000001.png": "session"}
@@ -402,3 +410,37 @@ def test_annotate_in_the_browser_and_the_workflow_accepts_it(browser, recorded, 
                             SETTINGS.interpolation, SETTINGS.snap_radius_px, str(session_copy))
     pts = np.asarray(table["points"].iloc[0]).reshape(-1, 2)
     assert np.median(_dist_to_polyline(pts[30:], truth.nail, True)) < 1.0
+
+
+def test_not_in_view_is_saved_as_an_annotation_and_the_workflow_asks_for_another(served, session_copy, tmp_path):
+    code, r = served.post("/api/not_in_view", {"image": "000002.png", "annotator": ""})
+    assert code == 200 and not r["ok"] and "enter your name" in r["messages"][0]["text"]
+    assert not (session_copy / "annotations" / "000002.json").exists()
+    code, r = served.post("/api/not_in_view", {"image": "000002.png", "annotator": "A. Person"})
+    assert code == 200 and r["ok"] and r["not_in_view"] and r["saved"].endswith("000002.json")
+    saved = json.loads((session_copy / "annotations" / "000002.json").read_text())
+    assert saved == {"image": "000002.png", "finger": [], "nail": [], "annotator": "A. Person", "in_view": False}
+    a = read_annotation(session_copy / "annotations" / "000002.json")
+    assert not a.in_view and a.finger.shape == (0, 2)
+    # the chosen image of group 1 is not in view: its group's other image is asked for instead
+    results = tmp_path / "results"
+    results.mkdir()
+    write_parquet(results / "training.parquet", pd.DataFrame(
+        {"image": [1, 2, 3], "image_index": [0, 1, 2], "group": [0, 1, 1], "chosen": [False, True, False]}))
+    with pytest.raises(AnnotationsNeeded) as exc:
+        annotate_training(str(session_copy), str(results / "training.parquet"), None, str(results / "annotations"),
+                          allow_simulated=False, study_seed=0)
+    assert exc.value.images == ["000003.png"] and '"in_view": false' in str(exc.value)
+
+
+@pytest.mark.parametrize("body, problem", [
+    ({"finger": [[1, 2]] * 4, "nail": [], "in_view": False}, "not in view ('in_view': false) but has clicked"),
+    ({"finger": [], "nail": [], "in_view": "no"}, "'in_view' must be true or false"),
+    ({"finger": [], "nail": []}, "'finger' has 0 points"),
+])
+def test_a_not_in_view_annotation_is_checked(tmp_path, body, problem):
+    path = tmp_path / "000004.json"
+    path.write_text(json.dumps({"image": "000004.png", "annotator": "A. Person", **body}))
+    with pytest.raises(DataError) as exc:
+        read_annotation(path)
+    assert str(exc.value).startswith(str(path)) and problem in str(exc.value)

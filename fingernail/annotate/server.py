@@ -7,7 +7,9 @@ Routes (all JSON but the page, its assets and the images):
 - ``GET /api/image/<NNNNNN.png>`` an offered image, as stored;
 - ``GET /api/annotation/<NNNNNN.png>`` its saved clicks, or ``null``;
 - ``POST /api/preview`` ``{image, finger, nail}`` -> checks and smoothed landmarks;
-- ``POST /api/save`` ``{image, finger, nail, annotator}`` -> writes ``annotations/NNNNNN.json``.
+- ``POST /api/save`` ``{image, finger, nail, annotator}`` -> writes ``annotations/NNNNNN.json``;
+- ``POST /api/not_in_view`` ``{image, annotator}`` -> writes it saying the finger is not wholly
+  in view (no contours).
 
 Only images offered by the :class:`~fingernail.annotate.work.AnnotationWork` are served or
 written; the server listens on the loopback interface unless told otherwise.
@@ -129,7 +131,7 @@ class _Handler(BaseHTTPRequestHandler):
 
     def do_POST(self) -> None:  # noqa: N802
         path = urlsplit(self.path).path
-        if path not in ("/api/preview", "/api/save"):
+        if path not in ("/api/preview", "/api/save", "/api/not_in_view"):
             self._error(HTTPStatus.NOT_FOUND, f"no such action: {path}")
             return
         length = int(self.headers.get("Content-Length") or 0)
@@ -152,7 +154,10 @@ class _Handler(BaseHTTPRequestHandler):
             if path == "/api/preview":
                 self._json(work.preview(name, body.get("finger"), body.get("nail")).to_json())
                 return
-            saved, preview = work.save(name, body.get("finger"), body.get("nail"), str(body.get("annotator", "")))
+            if path == "/api/not_in_view":
+                saved, preview = work.save_not_in_view(name, str(body.get("annotator", "")))
+            else:
+                saved, preview = work.save(name, body.get("finger"), body.get("nail"), str(body.get("annotator", "")))
         if preview.ok:
             log.info("saved %s", saved)
         self._json({**preview.to_json(), "saved": str(saved) if preview.ok else None})

@@ -151,15 +151,19 @@ class Preview:
     finger: np.ndarray | None = None  # smoothed (and snapped) finger landmarks
     nail: np.ndarray | None = None
     snap_rms_px: float = 0.0
+    not_in_view: bool = False   # the outcome saved: the finger is not wholly in view
 
     @property
     def ok(self) -> bool:
-        return self.finger is not None and not any(m.level == "error" for m in self.messages)
+        return (self.finger is not None or self.not_in_view) and not any(m.level == "error" for m in self.messages)
+
+
 
     def to_json(self) -> dict:
         pts = (lambda a: None if a is None else np.round(a, 3).tolist())
         return {"ok": self.ok, "messages": [m.to_json() for m in self.messages], "finger": pts(self.finger),
-                "nail": pts(self.nail), "snap_rms_px": round(float(self.snap_rms_px), 3)}
+                "nail": pts(self.nail), "snap_rms_px": round(float(self.snap_rms_px), 3),
+                "not_in_view": self.not_in_view}
 
 
 def _as_points(raw: object, name: str) -> np.ndarray:
@@ -296,4 +300,25 @@ class AnnotationWork:
         read_annotation(path)  # what the workflow will read back
         self.entry(name).annotated = True
         preview.messages.append(Message("info", f"saved {path.parent.name}/{path.name}"))
+        return path, preview
+
+    def save_not_in_view(self, name: str, annotator: str) -> tuple[Path, Preview]:
+        """Write ``annotations/NNNNNN.json`` saying the finger of image ``name`` is not wholly in
+        view (nothing clicked): the workflow then asks for another image in its place.
+
+        Returns the path and a preview holding the outcome's message; the file is not written
+        when the annotator is not named.
+        """
+        self.entry(name)
+        path = annotation_path(self.session.path, name)
+        preview = Preview()
+        if not annotator.strip():
+            preview.messages.append(Message("error", "enter your name as annotator before saving"))
+            return path, preview
+        write_annotation(path, Annotation.not_in_view(name, annotator.strip()))
+        read_annotation(path)  # what the workflow will read back
+        self.entry(name).annotated = True
+        preview.not_in_view = True
+        preview.messages.append(Message("info", f"saved {path.parent.name}/{path.name}: the finger is not wholly in "
+                                                "view; the workflow will ask for another image in its place"))
         return path, preview

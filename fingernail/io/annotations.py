@@ -3,6 +3,10 @@
 ``{"image": "000123.png", "finger": [[x, y], ...], "nail": [[x, y], ...], "annotator": "..."}``
 — finger is an open polyline around the outside edge of the finger, nail a closed loop
 along the nail edge inside the free margin (the first point is not repeated).
+
+An annotator who finds the finger not wholly inside the image says so instead of clicking:
+``{"image": "000123.png", "finger": [], "nail": [], "annotator": "...", "in_view": false}``.
+Such an image is never used for training; the workflow asks for another in its place.
 """
 
 from __future__ import annotations
@@ -28,18 +32,28 @@ class Annotation:
     finger: np.ndarray
     nail: np.ndarray
     annotator: str
+    in_view: bool = True
+    """False: the annotator saw the finger partly outside the image and clicked nothing."""
+
+    @classmethod
+    def not_in_view(cls, image: str, annotator: str) -> "Annotation":
+        """The outcome "the finger is not wholly in this image" (no contours)."""
+        return cls(image=image, finger=np.zeros((0, 2)), nail=np.zeros((0, 2)), annotator=annotator, in_view=False)
 
     @property
     def number(self) -> int:
         return image_number(self.image)
 
     def to_json(self) -> dict:
-        return {
+        out = {
             "image": self.image,
-            "finger": np.asarray(self.finger, float).round(3).tolist(),
-            "nail": np.asarray(self.nail, float).round(3).tolist(),
+            "finger": np.asarray(self.finger, float).reshape(-1, 2).round(3).tolist(),
+            "nail": np.asarray(self.nail, float).reshape(-1, 2).round(3).tolist(),
             "annotator": self.annotator,
         }
+        if not self.in_view:
+            out["in_view"] = False
+        return out
 
 
 def annotation_path(session_dir: str | os.PathLike[str], image: str) -> Path:
@@ -85,12 +99,16 @@ def read_annotation(path: str | os.PathLike[str]) -> Annotation:
     ------
     DataError
         Naming the file: missing or unreadable, not UTF-8 JSON, a key missing, ``image`` not
-        an image name, ``annotator`` not a string, or a contour that is not a list of at
-        least :data:`MIN_POINTS` ``[x, y]`` pairs of finite numbers.
+        an image name, ``annotator`` not a string, ``in_view`` not a boolean, or (the finger in
+        view) a contour that is not a list of at least :data:`MIN_POINTS` ``[x, y]`` pairs of
+        finite numbers; the finger not in view but contours clicked.
     """
     p = Path(path)
     raw = read_json_object(p, "annotation file")
-    for key in ("image", "finger", "nail", "annotator"):
+    in_view = raw.get("in_view", True)
+    if not isinstance(in_view, bool):
+        raise DataError(p, f"'in_view' must be true or false, got {shown(str(in_view))}")
+    for key in ("image", "annotator") + (("finger", "nail") if in_view else ()):
         if key not in raw:
             raise DataError(p, f"missing key {key!r}")
     if not isinstance(raw["image"], str) or not isinstance(raw["annotator"], str):
@@ -101,6 +119,11 @@ def read_annotation(path: str | os.PathLike[str]) -> Annotation:
         # image_number's error names the image, but it is this file that is wrong
         raise DataError(p, f"'image' must be an image name of the form "
                         f"{'0' * (IMAGE_NAME_DIGITS - 1)}1.png, got {shown(raw['image'])}") from None
+    if not in_view:
+        if raw.get("finger") or raw.get("nail"):
+            raise DataError(p, "says the finger is not in view ('in_view': false) but has clicked contours; "
+                            "keep one or the other")
+        return Annotation.not_in_view(raw["image"], raw["annotator"])
     return Annotation(
         image=raw["image"],
         finger=_points(raw["finger"], "finger", p),

@@ -17,15 +17,12 @@ import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
-import numpy as np
 
 from fingernail.io import (Annotation, DataError, Session, annotation_path, image_name, read_annotation,
                            read_annotations, read_session, write_annotation)
 from fingernail.io.atomic import write_json
-from fingernail.io.truth import read_truth
-from fingernail.seeds import derive_rng
 
 SOURCE_SESSION = "session"
 SOURCE_SIMULATED = "simulated"
@@ -47,7 +44,9 @@ class AnnotationsNeeded(DataError):
             + ". Write one JSON file per image, annotations/<image number>.json, as " + example
             + " — finger: an open polyline (at least 4 points) around the outside edge of the finger;"
             " nail: a closed loop (at least 4 points, first point not repeated) along the nail edge"
-            " inside the free margin. `fingernail-annotate %s` opens these images in the browser." % session_dir,
+            " inside the free margin. Where the finger is not wholly in the image, write"
+            ' {"image": ..., "finger": [], "nail": [], "annotator": ..., "in_view": false} instead and'
+            " another image is asked for. `fingernail-annotate %s` opens these images in the browser." % session_dir,
         )
 
 
@@ -65,34 +64,31 @@ def write_needed(results_dir: str | os.PathLike[str], images: Sequence[str], rul
 
 @dataclass
 class AnnotationSource:
-    """Supplies the clicks of any image of one session.
+    """Supplies the annotation of any image of one session: its clicks, or the annotator's
+    word that the finger is not wholly in view.
 
     Parameters
     ----------
     session
         The session (its ``annotations/`` are read once).
-    truth_dir
-        ``data/truth/...`` of a simulated session, or None.
-    allow_simulated
-        Whether the simulated annotator may click where the session has no annotation.
-    study_seed
-        Seeds the simulated annotator per image (stable whatever order images are asked in).
+    simulated
+        The simulated annotator of a simulated session
+        (:class:`fingernail.acquisition.sim.annotator.SimulatedAnnotator`), used for images the
+        session has no annotation of; None when there is none or it is not allowed. Nothing
+        else here looks at a session's ground truth.
     """
 
     session: Session
-    truth_dir: Path | None
-    allow_simulated: bool
-    study_seed: int
+    simulated: Any = None
 
     def __post_init__(self) -> None:
         assert self.session.path is not None
         self._own = read_annotations(self.session.path)
-        self._truth = None
         self._check_own()
 
     def _check_own(self) -> None:
-        """Every hand-clicked file is for an image of the session and passes the smoothing's
-        checks, else a :class:`DataError` naming the annotation file."""
+        """Every hand-made file is for an image of the session and its clicks pass the
+        smoothing's checks, else a :class:`DataError` naming the annotation file."""
         from fingernail.landmarks.contours import ContourError, check_clicks
 
         size = self._size()
@@ -100,6 +96,8 @@ class AnnotationSource:
             path = annotation_path(self.session.path, a.image)
             if not 1 <= number <= self.session.n_images:
                 raise DataError(path, f"annotates image {a.image}, but the session has images 1–{self.session.n_images}")
+            if not a.in_view:
+                continue
             try:
                 check_clicks(a.finger, a.nail, size)
             except ContourError as exc:
@@ -108,16 +106,24 @@ class AnnotationSource:
     @classmethod
     def for_session(cls, session_dir: str | os.PathLike[str], truth_dir: str | os.PathLike[str] | None,
                     allow_simulated: bool, study_seed: int) -> "AnnotationSource":
-        """The source of a session directory; ``truth_dir`` counts only if it exists."""
-        tdir = Path(truth_dir) if truth_dir and Path(truth_dir).is_dir() else None
-        return cls(read_session(session_dir), tdir, allow_simulated, study_seed)
+        """The source of a session directory: with ``allow_simulated``, a simulated session and
+        an existing ``truth_dir``, the simulated annotator clicks what has no annotation."""
+        session = read_session(session_dir)
+        simulated = None
+        if allow_simulated and session.simulated and truth_dir and Path(truth_dir).is_dir():
+            from fingernail.acquisition.sim.annotator import SimulatedAnnotator
+
+            aoi = (session.camera or {}).get("aoi")
+            simulated = SimulatedAnnotator(truth_dir, str(session.id), study_seed,
+                                           (int(aoi[2]), int(aoi[3])) if aoi else None)
+        return cls(session, simulated)
 
     @property
     def can_simulate(self) -> bool:
-        return bool(self.allow_simulated and self.session.simulated and self.truth_dir is not None)
+        return self.simulated is not None
 
     def missing(self, numbers: Sequence[int]) -> list[int]:
-        """Images among ``numbers`` that can get no clicks."""
+        """Images among ``numbers`` that can get no annotation."""
         if self.can_simulate:
             return []
         return [int(k) for k in numbers if int(k) not in self._own]
@@ -130,53 +136,27 @@ class AnnotationSource:
             raise AnnotationsNeeded(self.session.path, [image_name(k) for k in missing])
 
     def get(self, number: int) -> tuple[Annotation, str]:
-        """The clicks of image ``number`` and their source (``session`` or ``simulated``)."""
+        """The annotation of image ``number`` and its source (``session`` or ``simulated``);
+        it may say the finger is not in view (``Annotation.in_view``)."""
         number = int(number)
         if number in self._own:
             return self._own[number], SOURCE_SESSION
         self.require([number])
-        return self._simulate(number), SOURCE_SIMULATED
+        return self.simulated.annotate(number), SOURCE_SIMULATED
 
     def in_view(self, number: int) -> bool:
-        """Whether the whole finger of image ``number`` is in the image, as an annotator sees it:
-        hand clicks are (they were checked to lie inside); the simulated annotator looks at the
-        true contours."""
+        """Whether the finger of image ``number`` is wholly in the image, as its annotator
+        said; an image nobody has annotated yet counts as in view (its annotator is asked)."""
         number = int(number)
-        if number in self._own or not self.can_simulate:
-            return True
-        size = self._size()
-        a = self._truth_of(number)
-        pts = np.vstack([a.finger, a.nail])
-        return size is None or bool(np.all((pts >= 0) & (pts <= [size[0] - 1, size[1] - 1])))
+        if number in self._own:
+            return self._own[number].in_view
+        if self.can_simulate:
+            return self.simulated.in_view(number)
+        return True
 
     def _size(self) -> tuple[int, int] | None:
         aoi = (self.session.camera or {}).get("aoi")
         return (int(aoi[2]), int(aoi[3])) if aoi else None
-
-    def _truth_of(self, number: int):
-        from fingernail.acquisition.sim import FingerPose, RenderTruth
-
-        if self._truth is None:
-            self._truth = read_truth(self.truth_dir)
-        table, contours = self._truth
-        rows = np.flatnonzero(table["image"].to_numpy() == number)
-        if rows.size != 1:
-            raise DataError(Path(self.truth_dir) / "truth.parquet", f"no truth row for image {number}")
-        r = table.iloc[rows[0]]
-        return RenderTruth(
-            force_N=np.array([r["fx_N"], r["fy_N"], r["fz_N"]], dtype=np.float64),
-            pose=FingerPose(tx_px=float(r["tx_px"]), ty_px=float(r["ty_px"]), theta_rad=float(r["theta_rad"]),
-                      scale=float(r["scale"])),
-            finger=np.asarray(contours["finger"][rows[0]], np.float64),
-            nail=np.asarray(contours["nail"][rows[0]], np.float64),
-        )
-
-    def _simulate(self, number: int) -> Annotation:
-        from fingernail.acquisition.sim import simulate_annotation
-
-        truth = self._truth_of(number)
-        rng = derive_rng(self.study_seed, str(self.session.id), "simulated_annotator", str(number))
-        return simulate_annotation(truth, rng, image_name(number))
 
 
 def annotation_file(directory: str | os.PathLike[str], number: int) -> Path:

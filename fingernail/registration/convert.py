@@ -117,3 +117,25 @@ def oracle_landmarks(true_finger: Sequence[np.ndarray], true_nail: Sequence[np.n
         raise ValueError(f"{len(true_finger)} finger contours but {len(true_nail)} nail contours")
     names = [str(i) for i in range(len(true_finger))] if names is None else list(names)
     return _smooth_all(true_finger, true_nail, points, "linear", names)[:3]
+
+
+def oracle_from_truth(truth_dir: str, numbers: Sequence[int], points: str = "75"
+                      ) -> tuple[np.ndarray, int, tuple[tuple[int, int], ...]]:
+    """The oracle registration of images ``numbers``: their true contours, read from a simulated
+    session's truth directory, resampled like the standard landmarks (:func:`oracle_landmarks`).
+
+    Raises
+    ------
+    DataError
+        The truth lacks some of the images (naming the contours file).
+    """
+    import pandas as pd
+
+    from fingernail.io.truth import read_truth
+
+    _, contours = read_truth(truth_dir)
+    pos = pd.Index(contours["image"]).get_indexer(list(numbers))
+    if (pos < 0).any():
+        raise DataError(f"{truth_dir}/contours.npz", f"truth lacks {int((pos < 0).sum())} image(s) of the data set")
+    return oracle_landmarks(contours["finger"][pos], contours["nail"][pos], points,
+                            names=[f"{truth_dir}: image {k}" for k in numbers])

@@ -23,12 +23,11 @@ from fingernail.landmarks.sources import (AnnotationSource, AnnotationsNeeded, r
                                          write_needed, write_used_annotations)
 from fingernail.progress import progress as progress_bar
 from fingernail.landmarks.table import finger_segments, landmark_points, smooth_landmarks_table
-from fingernail.registration.convert import convert_landmarks, oracle_landmarks
+from fingernail.registration.convert import convert_landmarks, oracle_from_truth
 from fingernail.registration.sequential import RegistrationParams, frame_reason, register_dataset
 from fingernail.registration.prior import PriorParams, register_prior, template_index
 from fingernail.registration.textures import sample_textures, write_textures
 from fingernail.registration import training as training_selection
-from fingernail.io.truth import read_truth
 from fingernail.seeds import derive_rng
 from fingernail.vocab import FORCE_COLUMNS, Variant, frame_variant
 
@@ -173,6 +172,9 @@ def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam
 
         def annotate(index: int) -> None:
             a, source = src.get(numbers[index])
+            if not a.in_view:   # only images not known to be out of view are picked
+                raise DataError(session.image_path(numbers[index]), "its annotation says the finger is not wholly "
+                                "in view, so it cannot join the training set")
             log.info("refinement: image %s annotated (%s) and added to the training set", a.image, source)
             extra.append(smooth_landmarks_table({numbers[index]: a}, v.points, interpolation,
                                                 {numbers[index]: images[index]}, snap_radius_px))
@@ -339,12 +341,7 @@ def register_oracle(forces_path: str, truth_dir: str, out_path: str, points: str
     """Rule register_oracle: the true contours resampled like the standard landmarks (simulated
     only); images whose true contours leave the ``frame_size`` image are set aside."""
     numbers = read_forces(forces_path)["image"].astype(int).tolist()
-    _, contours = read_truth(truth_dir)
-    pos = pd.Index(contours["image"]).get_indexer(numbers)
-    if (pos < 0).any():
-        raise DataError(f"{truth_dir}/contours.npz", f"truth lacks {int((pos < 0).sum())} image(s) of the data set")
-    lm, n_finger, _ = oracle_landmarks(contours["finger"][pos], contours["nail"][pos], points,
-                                       names=[f"{truth_dir}: image {k}" for k in numbers])
+    lm, n_finger, _ = oracle_from_truth(truth_dir, numbers, points)
     table = frame_check(method_table(numbers, lm, n_finger, "oracle"), frame_size, frame_tolerance_px)
     log_set_aside(table, "oracle")
     write_parquet(out_path, table)

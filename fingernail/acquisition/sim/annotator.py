@@ -16,6 +16,8 @@ Behavioural model (how people click an outline, not tuned to any pipeline figure
 - **Start / ends.** The nail loop starts at a random point; the finger polyline starts and
   ends within 6 % of its length of the true open contour's ends (the lower part of the
   finger in the image).
+- **In view.** A person sees when part of the finger (its outline or nail) lies outside the
+  image and says so instead of clicking (the annotation's ``in_view: false``).
 - **Checking.** A person sees crossing lines and redoes them: an annotation with a
   self-intersecting contour, fewer than 4 points, a nail not inside the finger or a finger
   too short for the landmark cut (§3.4.2) is redrawn (at most ``MAX_ATTEMPTS`` times, then
@@ -23,6 +25,9 @@ Behavioural model (how people click an outline, not tuned to any pipeline figure
 """
 
 from __future__ import annotations
+
+import os
+from pathlib import Path
 
 import numpy as np
 
@@ -268,3 +273,75 @@ def simulate_annotation(truth, rng: np.random.Generator, image: str,
             return Annotation(image=image, finger=finger, nail=nail, annotator="simulated")
     raise AnnotationError(f"{image}: no valid simulated annotation in {MAX_ATTEMPTS} draws "
                           f"(last: {problem}); check the truth contours of this image")
+
+
+# ----------------------------------------------------------------------------- a session's annotator
+
+class SimulatedAnnotator:
+    """The simulated person who annotates the images of one simulated session, from its truth.
+
+    The only reader of a session's ground truth on the annotation path: the workflow's
+    annotation source asks it for the clicks of an image it has no hand-made annotation of,
+    and gets either clicked contours or the outcome "the finger is not wholly in view"
+    (:meth:`fingernail.io.Annotation.not_in_view`), as a person would give them.
+
+    Parameters
+    ----------
+    truth_dir
+        ``data/truth/{subject}/{finger}_{led}`` of the session.
+    session_id
+        ``S01/index_white``: seeds each image's clicks with ``study_seed``.
+    study_seed
+        The study seed (each image's clicks are drawn from their own stream, whatever the
+        order in which images are asked for).
+    image_size
+        ``(width, height)`` of the session's images (its camera AOI); None = no frame check.
+    """
+
+    def __init__(self, truth_dir: str | os.PathLike[str], session_id: str, study_seed: int,
+                 image_size: tuple[int, int] | None) -> None:
+        self.truth_dir, self.session_id = Path(truth_dir), str(session_id)
+        self.study_seed, self.image_size = int(study_seed), image_size
+        self._truth = None
+
+    def truth_of(self, number: int):
+        """:class:`~fingernail.acquisition.sim.camera.RenderTruth` of image ``number``."""
+        from fingernail.acquisition.sim.camera import RenderTruth
+        from fingernail.acquisition.sim.pose import FingerPose
+        from fingernail.io.errors import DataError
+        from fingernail.io.truth import read_truth
+
+        if self._truth is None:
+            self._truth = read_truth(self.truth_dir)
+        table, contours = self._truth
+        rows = np.flatnonzero(table["image"].to_numpy() == int(number))
+        if rows.size != 1:
+            raise DataError(self.truth_dir / "truth.parquet", f"no truth row for image {number}")
+        r = table.iloc[rows[0]]
+        return RenderTruth(
+            force_N=np.array([r["fx_N"], r["fy_N"], r["fz_N"]], dtype=np.float64),
+            pose=FingerPose(tx_px=float(r["tx_px"]), ty_px=float(r["ty_px"]), theta_rad=float(r["theta_rad"]),
+                            scale=float(r["scale"])),
+            finger=np.asarray(contours["finger"][rows[0]], np.float64),
+            nail=np.asarray(contours["nail"][rows[0]], np.float64),
+        )
+
+    def in_view(self, number: int) -> bool:
+        """Whether the whole finger outline and nail of image ``number`` lie inside the image."""
+        if self.image_size is None:
+            return True
+        truth = self.truth_of(number)
+        pts = np.vstack([truth.finger, truth.nail])
+        w, h = self.image_size
+        return bool(np.all((pts >= 0) & (pts <= [w - 1, h - 1])))
+
+    def annotate(self, number: int) -> Annotation:
+        """The annotation of image ``number``: its clicks, or "not in view"."""
+        from fingernail.io.images import image_name
+        from fingernail.seeds import derive_rng
+
+        name = image_name(int(number))
+        if not self.in_view(number):
+            return Annotation.not_in_view(name, "simulated")
+        rng = derive_rng(self.study_seed, self.session_id, "simulated_annotator", str(int(number)))
+        return simulate_annotation(self.truth_of(number), rng, name)

@@ -303,6 +303,27 @@ async function save() {
   showStatus();
 }
 
+async function saveNotInView() {
+  const e = current();
+  const d = draft();
+  const annotator = $("annotator").value.trim();
+  localStorage.setItem("fingernail.annotator", annotator);
+  clearTimeout(app.previewTimer);
+  ++app.previewSeq;
+  const res = await api("/api/not_in_view", { image: e.name, annotator });
+  d.preview = res;
+  d.messages = res.messages;
+  if (res.ok && res.saved) {
+    e.annotated = true;
+    d.finger = [];
+    d.nail = [];
+    d.dirty = false;
+    $("view").dataset.saved = e.name;
+  }
+  render();
+  showStatus();
+}
+
 // ------------------------------------------------------------------------------ navigation
 
 async function goTo(i) {
@@ -402,6 +423,7 @@ document.addEventListener("keydown", (e) => {
   let done = true;
   if ((ctrl && k.toLowerCase() === "z") || (!ctrl && k === "u")) undo();
   else if ((ctrl && k.toLowerCase() === "s") || (!ctrl && k === "s")) save();
+  else if (!ctrl && k === "v") saveNotInView();
   else if (k === "n" || k === "ArrowRight") goTo(app.index + 1);
   else if (k === "p" || k === "ArrowLeft") goTo(app.index - 1);
   else if (k === "Enter") finishContour();
@@ -426,6 +448,7 @@ $("fit").onclick = fit;
 $("zoom-in").onclick = () => zoomCentre(1.25);
 $("zoom-out").onclick = () => zoomCentre(0.8);
 $("save").onclick = save;
+$("not-in-view").onclick = saveNotInView;
 // buttons must not keep the focus: Enter or Space would press them again
 document.querySelectorAll("button").forEach((b) => b.addEventListener("mouseup", () => b.blur()));
 
