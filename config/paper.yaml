@@ -1,4 +1,7 @@
-# The dissertation's scale: 16 subjects, full 1024×768 frames, paper-scale finger.
+# The dissertation's scale and method as written: 16 subjects, full 1024×768 frames, paper-scale
+# finger; landmarks from the clicks by linear interpolation with no edge snapping (§3.4.2), every
+# reference pixel searched at every level (§3.4.6). The default study (config.yaml) differs in
+# the settings chosen beyond the dissertation (config/README.md says each one's faithful value).
 study:
   name: paper
   seed: 20140801
@@ -22,8 +25,10 @@ analysis:
   # force models validated on each variant (fingernail.models.MODELS)
   models: [eigennail, fixed_crop]
   simulated_annotator: true
-  # beyond the dissertation (faithful: interpolation linear, snap_radius_px 0): follow
-  # curves between sparse clicks and snap each landmark onto the clicked edge
+  # §3.4.2 as written: arc-length linear interpolation of the clicks, no edge snapping
   smoothing:
-    interpolation: smoothing_spline
-    snap_radius_px: 6
+    interpolation: linear
+    snap_radius_px: 0
+  registration:
+    # §3.4.6 as written: every reference pixel of every pyramid level
+    max_search_pixels: null
