@@ -131,3 +131,56 @@ def test_a_derived_registration_sets_aside_its_own_and_its_source_s_off_frame_im
     assert out["set_aside"].tolist() == [False, True, True]
     assert out["set_aside_reason"].iloc[1].startswith("finger outside the frame: 1 of 3 landmarks beyond the bottom")
     assert out["set_aside_reason"].iloc[2] == "finger outside the frame: from the source"
+
+
+@dataclass
+class FakeFramedModel(FakeModel):
+    channel: str = "rgb"
+
+    @property
+    def levels(self):
+        return [type("Level", (), {"frame": None})()]
+
+
+def test_kernel_rounds_add_the_worst_images_and_keep_a_round_only_if_the_kernel_error_falls(monkeypatch):
+    # images 15-19 register badly (high kernel error) until one of them is a training image
+    def fake_fit(model, image, init, params):
+        return _result(True, residual=0.1 if any(t >= 15 for t in model.training) else 0.5)
+
+    def fake_kernel_errors(fits, images, forces, frame, channel, off_frame):
+        per = np.array([f.result.residual * 10 if i >= 15 else 1.0 for i, f in sorted(fits.items())])
+        per[list(off_frame)] = np.nan
+        return float(np.nanmean(per)), per
+
+    monkeypatch.setattr(reg, "fit", fake_fit)
+    monkeypatch.setattr(reg, "initialise", lambda model, image, rng=None, params=None: fake_fit(model, image, None, None))
+    monkeypatch.setattr(reg, "kernel_errors", fake_kernel_errors)
+    images = list(range(20))
+    # two force-space groups: the core (0-9) and a shear wedge (10-19)
+    forces = np.array([[0.0, 0.0, -1.0]] * 10 + [[2.0, 0.0, -1.0]] * 10)
+    annotated = []
+    params = RegistrationParams(kernel_rounds=3, kernel_images=2)
+    out = register_dataset(images, forces, [0, 2], lambda t: FakeFramedModel(tuple(t)), annotated.append, params,
+                           np.random.default_rng(0), progress=False, annotatable=lambda i: i != 19)
+    # round 1: the worst image of each group, worst first: one of 15-18 (19 cannot be clicked), then the core's
+    assert len(annotated) == 4 and 15 <= annotated[0] <= 18 and annotated[1] < 10
+    # round 1 lowered the kernel error and is kept; round 2 did not and is dropped, so the rounds end
+    assert sorted(out.training) == sorted([0, 2] + annotated[:2])
+    assert out.added == {annotated[0]: 1, annotated[1]: 1}
+    assert {f.registration_pass for f in out.fits} == {2}
+    assert all(f.result.residual == 0.1 for f in out.fits)
+    # without kernel rounds: §3.4.6 as written, nothing added
+    annotated.clear()
+    out = register_dataset(images, forces, [0, 2], lambda t: FakeFramedModel(tuple(t)), annotated.append,
+                           RegistrationParams(), np.random.default_rng(0), progress=False)
+    assert annotated == [] and out.training == [0, 2]
+
+
+def test_registration_settings_come_from_the_configuration():
+    p = RegistrationParams.from_config({"max_search_pixels": None, "kernel_rounds": 2, "jump_factor": 2.0})
+    assert p.fit.max_pixels is None and p.kernel_rounds == 2 and p.jump_factor == 2.0 and p.max_passes == 3
+    assert RegistrationParams.from_config(None) == RegistrationParams()
+    with pytest.raises(ValueError, match="unknown registration settings"):
+        RegistrationParams.from_config({"kernel_round": 1})
+    with pytest.raises(ValueError, match="kernel_rounds must be"):
+        RegistrationParams(kernel_rounds=-1)

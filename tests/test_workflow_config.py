@@ -60,6 +60,11 @@ def test_schema_and_wildcards_speak_the_one_vocabulary():
     from fingernail.registration.prior import PriorParams
     prior = analysis["prior_methods"]["properties"]
     assert {k: v["default"] for k, v in prior.items()} == {f.name: f.default for f in fields(PriorParams)}
+    # the registration's defaults live in its dataclasses; the schema repeats them
+    from fingernail.registration.sequential import RegistrationParams
+    reg = analysis["registration"]["properties"]
+    assert set(reg) == set(RegistrationParams.CONFIG_KEYS)
+    assert RegistrationParams.from_config({k: v["default"] for k, v in reg.items()}) == RegistrationParams()
     # the workflow's wildcard constraints are built from the same module
     common = (REPO / "rules" / "common.smk").read_text()
     for line in ("subject=vocab.SUBJECT_PATTERN", 'finger="|".join(vocab.FINGERS)', 'led="|".join(vocab.LEDS)',

@@ -287,6 +287,16 @@ properties:
             type: [integer, "null"]
             minimum: 1
             default: 6000
+          kernel_rounds:
+            description: rounds of training images added where the kernel registration error is highest (0 = §3.4.6 as written)
+            type: integer
+            minimum: 0
+            default: 0
+          kernel_images:
+            description: training images added per kernel round
+            type: integer
+            minimum: 1
+            default: 6
       registration_error:
         type: object
         additionalProperties: false

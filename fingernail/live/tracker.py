@@ -2,10 +2,10 @@
 
 A calibrated data set gives the two parts: its AAM (``results/{s}/{f}_{led}/aam/{variant}.npz``)
 and a force model fitted on all its images (``models/{model}/{variant}.npz``). Each frame is
-searched from the last good fit, as the workflow's sequential registration does
-(:mod:`fingernail.registration.sequential`); when that search does not converge or its residual
-jumps above ``jump_factor`` × the running median, the frame is searched again from the
-automatic initialisation (:func:`fingernail.aam.initialise`) and the better fit is kept.
+registered as the workflow's sequential registration registers an image
+(:func:`fingernail.registration.sequential.fit_from_previous`): searched from the last good fit
+and, when that search does not converge or its residual jumps above ``jump_factor`` × the
+running median, searched again from the automatic initialisation, the better fit kept.
 
 Each frame gets a quality flag:
 
@@ -33,10 +33,10 @@ from typing import Any
 
 import numpy as np
 
-from fingernail.aam import AAM, FitParams, FitResult, fit, initialise
+from fingernail.aam import AAM, FitResult
 from fingernail.aam.texture import to_channels
 from fingernail.io.errors import DataError
-from fingernail.registration.sequential import frame_reason
+from fingernail.registration.sequential import RegistrationParams, fit_from_previous, frame_reason
 
 TRACKED, REINITIALISED, LOST, OUT_OF_FRAME = "tracked", "reinitialised", "lost", "out_of_frame"
 QUALITIES = (TRACKED, REINITIALISED, LOST, OUT_OF_FRAME)
@@ -45,13 +45,22 @@ GOOD = (TRACKED, REINITIALISED)
 
 @dataclass(frozen=True)
 class LiveParams:
-    """Settings of :class:`LivePredictor` (see the module docstring)."""
+    """Settings of :class:`LivePredictor` (see the module docstring).
 
-    fit: FitParams = field(default_factory=FitParams)
-    jump_factor: float = 1.5
+    Attributes
+    ----------
+    registration
+        How each frame is registered: the search, the jump rule and the frame tolerance of the
+        workflow's registration (:class:`~fingernail.registration.sequential.RegistrationParams`).
+    lost_factor
+        A fit whose residual exceeds this × the running median is ``lost``.
+    history
+        Good frames the running median covers.
+    """
+
+    registration: RegistrationParams = field(default_factory=RegistrationParams)
     lost_factor: float = 3.0
     history: int = 50
-    frame_tolerance_px: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -125,14 +134,9 @@ class LivePredictor:
         return float(np.median(self._residuals)) if self._residuals else float("nan")
 
     def _register(self, image: np.ndarray) -> tuple[FitResult, str]:
-        p, typical = self.params, self.typical_residual
-        if self._good is not None:
-            r = fit(self.aam, image, self._good.landmarks, p.fit)
-            if r.converged and (not np.isfinite(typical) or r.residual <= p.jump_factor * typical):
-                return r, TRACKED
-            a = initialise(self.aam, image, rng=self.rng, params=_init_params(p.fit))
-            return (a, REINITIALISED) if a.residual < r.residual else (r, TRACKED)
-        return initialise(self.aam, image, rng=self.rng, params=_init_params(p.fit)), REINITIALISED
+        result, reinitialised = fit_from_previous(self.aam, image, self._good, self.typical_residual,
+                                                  self.params.registration, self.rng)
+        return result, REINITIALISED if reinitialised else TRACKED
 
     def step(self, image: np.ndarray, t_s: float) -> FrameForce:
         """Register ``image`` (RGB, ``(H, W, 3)``) taken at ``t_s`` and predict its force."""
@@ -140,7 +144,7 @@ class LivePredictor:
         result, quality = self._register(image)
         typical = self.typical_residual
         h, w = image.shape[:2]
-        reason = frame_reason(result.landmarks, (w, h), p.frame_tolerance_px)
+        reason = frame_reason(result.landmarks, (w, h), p.registration.frame_tolerance_px)
         if reason:
             quality = OUT_OF_FRAME
         elif not result.converged or (np.isfinite(typical) and result.residual > p.lost_factor * typical):
@@ -157,8 +161,3 @@ class LivePredictor:
         self._index += 1
         return out
 
-
-def _init_params(fit_params: FitParams):
-    from fingernail.aam.initialisation import InitParams
-
-    return InitParams(fit_params=fit_params)

@@ -21,16 +21,20 @@ models and statistics leave it out and count it. No image is ever dropped silent
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import logging
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any, ClassVar
 
 import numpy as np
 import pandas as pd
-from fingernail.progress import progress as progress_bar
 
 from fingernail.aam import AAM, FitParams, FitResult, InitParams, fit, initialise
 from fingernail.aam.search import SearchImage
+from fingernail.progress import progress as progress_bar
 from fingernail.registration.training import group_images
+
+log = logging.getLogger("fingernail")
 
 START_AUTO = "auto"
 START_PREVIOUS = "previous"
@@ -87,6 +91,16 @@ class RegistrationParams:
         How set-aside images are grouped before one per group joins the training set
         (:func:`fingernail.registration.training.group_images`): ``"all"`` = one group, the literal
         reading of §3.4.6 (one image added per pass); ``"force"`` = force-space groups.
+    kernel_rounds
+        Beyond the dissertation: after the passes above, rounds of adding training images
+        where the registration is worst by a measure a lab has, the kernel registration error
+        (eqs 3.8–3.9, :func:`fingernail.registration.error.registration_error`). Each round
+        annotates ``kernel_images`` images of highest kernel error (the worst of each
+        force-space group, the groups in order of their worst), rebuilds the model and
+        registers every image again; the round is kept only if the data set's kernel error
+        falls, else the registration before it stands and the rounds end. 0 = §3.4.6 as written.
+    kernel_images
+        Training images added per kernel round.
     """
 
     fit: FitParams = field(default_factory=FitParams)
@@ -94,6 +108,30 @@ class RegistrationParams:
     max_passes: int = 3
     frame_tolerance_px: float = 1.0
     group_method: str = "all"
+    kernel_rounds: int = 0
+    kernel_images: int = 6
+
+    CONFIG_KEYS: ClassVar[tuple[str, ...]] = ("max_passes", "jump_factor", "frame_tolerance_px", "group_method", "max_search_pixels",
+                   "kernel_rounds", "kernel_images")
+    """The keys of the workflow's ``analysis.registration`` (``max_search_pixels`` is the search's
+    :attr:`FitParams.max_pixels`); their schema defaults are this class's (tested)."""
+
+    @classmethod
+    def from_config(cls, settings: "Mapping[str, Any] | RegistrationParams | None") -> "RegistrationParams":
+        """The settings of a configuration's ``analysis.registration`` (missing keys: defaults)."""
+        if isinstance(settings, RegistrationParams):
+            return settings
+        s = dict(settings or {})
+        unknown = set(s) - set(cls.CONFIG_KEYS)
+        if unknown:
+            raise ValueError(f"unknown registration settings {sorted(unknown)}; expected {cls.CONFIG_KEYS}")
+        fit_params = FitParams(max_pixels=s.pop("max_search_pixels")) if "max_search_pixels" in s else FitParams()
+        return cls(fit=fit_params, **s)
+
+    def __post_init__(self) -> None:
+        if self.kernel_rounds < 0 or self.kernel_images < 1:
+            raise ValueError(f"kernel_rounds must be >= 0 and kernel_images >= 1, got {self.kernel_rounds} and "
+                             f"{self.kernel_images}")
 
 
 @dataclass
@@ -106,15 +144,24 @@ class ImageFit:
     registration_pass: int
 
 
-def _fit_image(model: AAM, image: np.ndarray, previous: FitResult | None, typical: float,
-               params: RegistrationParams, rng: np.random.Generator) -> tuple[FitResult, str]:
+def fit_from_previous(model: AAM, image: np.ndarray, previous: FitResult | None, typical: float,
+                      params: RegistrationParams, rng: np.random.Generator) -> tuple[FitResult, bool]:
+    """One image of a sequence: searched from the previous image's result; when that search does
+    not converge or its residual jumps above ``params.jump_factor`` × ``typical`` (the running
+    median residual; NaN = none yet), searched again from the automatic initialisation, and
+    the better of the two kept. Without a previous result, from the automatic initialisation.
+
+    Returns the fit and whether it came from the automatic initialisation. The workflow's
+    registration and live prediction (:mod:`fingernail.live.tracker`) both register this way.
+    """
+    init = InitParams(fit_params=params.fit)
     if previous is not None:
         r = fit(model, image, previous.landmarks, params.fit)
         if r.converged and (not np.isfinite(typical) or r.residual <= params.jump_factor * typical):
-            return r, START_PREVIOUS
-        a = initialise(model, SearchImage(image), rng=rng, params=InitParams(fit_params=params.fit))
-        return (a, START_AUTO) if a.residual < r.residual else (r, START_PREVIOUS)
-    return initialise(model, image, rng=rng, params=InitParams(fit_params=params.fit)), START_AUTO
+            return r, False
+        a = initialise(model, SearchImage(image), rng=rng, params=init)
+        return (a, True) if a.residual < r.residual else (r, False)
+    return initialise(model, image, rng=rng, params=init), True
 
 
 def register_sequence(
@@ -144,8 +191,8 @@ def register_sequence(
         if last_index is None or i != last_index + 1:
             previous = starts.get(i - 1)
         typical = float(np.median(residuals)) if residuals else np.nan
-        result, start = _fit_image(model, images[i], previous, typical, params, rng)
-        out[i] = ImageFit(i, result, start, registration_pass)
+        result, reinitialised = fit_from_previous(model, images[i], previous, typical, params, rng)
+        out[i] = ImageFit(i, result, START_AUTO if reinitialised else START_PREVIOUS, registration_pass)
         if result.converged:
             residuals.append(result.residual)
             previous = result
@@ -272,4 +319,87 @@ def register_dataset(
     failed = sorted(i for i, f in fits.items() if not f.result.converged and i not in off_frame)
     if failed:
         raise RegistrationFailed([names[i] for i in failed] if names else failed, params.max_passes, where)
+    if params.kernel_rounds:
+        last_pass = max(f.registration_pass for f in fits.values())
+        frame = model.levels[0].frame      # every round's textures in the same reference frame
+        state = _KernelState(fits, train, dict(added), model, off_frame)
+        for k in range(1, params.kernel_rounds + 1):
+            state = _kernel_round(state, images, forces, frame, build, annotate, params, rng, last_pass + k,
+                                  annotatable, progress, size)
+            if state.stopped:
+                break
+        fits, train, added, model, off_frame = state.fits, state.training, state.added, state.model, state.off_frame
     return DatasetRegistration([fits[i] for i in range(n)], train, added, model, dict(sorted(off_frame.items())))
+
+
+@dataclass
+class _KernelState:
+    """A registration of the data set during the kernel rounds, with its kernel error."""
+
+    fits: dict[int, ImageFit]
+    training: list[int]
+    added: dict[int, int]
+    model: AAM
+    off_frame: dict[int, str]
+    kernel_error: float | None = None
+    per_image: np.ndarray | None = None
+    stopped: bool = False
+
+
+def kernel_errors(fits: dict[int, ImageFit], images: Sequence[np.ndarray], forces: np.ndarray, frame,
+                  channel: str, off_frame: dict[int, str]) -> tuple[float, np.ndarray]:
+    """The data set's kernel registration error (eqs 3.8–3.9) and each image's (NaN where
+    set aside or without a force neighbour), textures sampled in ``frame`` in ``channel``."""
+    from fingernail.aam.texture import to_channels
+    from fingernail.registration.error import registration_error
+
+    keep = [i for i in sorted(fits) if i not in off_frame]
+    tex = np.stack([frame.sample(to_channels(images[i], channel), fits[i].result.landmarks).T.ravel()
+                    for i in keep]).astype(np.float32)
+    full = 255.0 if np.asarray(images[keep[0]]).dtype == np.uint8 else 65535.0
+    err = registration_error(tex, np.asarray(forces, np.float64)[keep], intensity_max=full)
+    per = np.full(len(images), np.nan)
+    per[keep] = err.rms
+    return err.dataset_rms, per
+
+
+def _kernel_round(state: _KernelState, images: Sequence[np.ndarray], forces: np.ndarray, frame,
+                  build: Callable[[list[int]], AAM], annotate: Callable[[int], None], params: RegistrationParams,
+                  rng: np.random.Generator, registration_pass: int, annotatable: Callable[[int], bool] | None,
+                  progress: bool, size: tuple[int, int] | None) -> _KernelState:
+    """One kernel round (``RegistrationParams.kernel_rounds``): the new state if it lowers the
+    data set's kernel error, else ``state`` marked stopped."""
+    channel = state.model.channel
+    if state.kernel_error is None:
+        state.kernel_error, state.per_image = kernel_errors(state.fits, images, forces, frame, channel,
+                                                            state.off_frame)
+    per = state.per_image
+    candidates = [i for i in range(len(images)) if np.isfinite(per[i]) and i not in state.training
+                  and i not in state.off_frame and (annotatable is None or annotatable(i))]
+    if not candidates:
+        return _KernelState(**{**state.__dict__, "stopped": True})
+    # the worst image of each force-space group, the groups in order of their worst
+    groups = group_images(forces, candidates, method="force")
+    worst = []
+    for g in np.unique(groups):
+        members = np.asarray(candidates)[groups == g]
+        worst.append(int(members[np.argmax(per[members])]))
+    picks = sorted(worst, key=lambda i: -per[i])[: params.kernel_images]
+    for i in picks:
+        annotate(i)
+    train = state.training + picks
+    model = build(train)
+    fits = register_sequence(model, images, range(len(images)), params, rng, registration_pass, progress=progress)
+    off_frame = {}
+    if size is not None:
+        off_frame = {i: r for i, f in fits.items()
+                     if (r := frame_reason(f.result.landmarks, size, params.frame_tolerance_px))}
+    failed = any(not f.result.converged and i not in off_frame for i, f in fits.items())
+    error, per_new = kernel_errors(fits, images, forces, frame, channel, off_frame)
+    log.info("kernel round (pass %d): %d image(s) added (%s); kernel registration error %.4f -> %.4f%s",
+             registration_pass, len(picks), ", ".join(str(i) for i in picks), state.kernel_error, error,
+             "" if error < state.kernel_error and not failed else ": not kept, the rounds end")
+    if failed or not error < state.kernel_error:
+        return _KernelState(**{**state.__dict__, "stopped": True})
+    added = {**state.added, **{i: registration_pass - 1 for i in picks}}
+    return _KernelState(fits, train, added, model, off_frame, error, per_new)

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from fingernail.aam import AAM, FitParams
+from fingernail.aam import AAM
 from fingernail.aam import build_aam as build_appearance_model
 from fingernail.io import DataError, Session, read_images, read_session
 from fingernail.io.decoded import image_reader, image_sequence
@@ -143,24 +143,22 @@ def build_aam(session_dir: str, landmarks_path: str, variant: str, out_path: str
 
 def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam_path: str,
                     truth_dir: str | None, out_path: str, variant: str, study_seed: int,
-                    allow_simulated: bool, max_passes: int = 3, jump_factor: float = 1.5,
-                    frame_tolerance_px: float = 1.0, group_method: str = "all", interpolation: str = "linear",
-                    snap_radius_px: float = 0.0, progress: bool = True,
-                    max_search_pixels: int | None = FitParams().max_pixels,
+                    allow_simulated: bool, registration: Mapping | RegistrationParams | None = None,
+                    interpolation: str = "linear", snap_radius_px: float = 0.0, progress: bool = True,
                     decoded_dir: str | None = None) -> pd.DataFrame:
     """Rule register: every image in capture order, with the refinement loop of §3.4.6.
 
-    ``max_search_pixels``: each pyramid level is searched on a lattice of about that many
-    reference pixels (:attr:`fingernail.aam.FitParams.max_pixels`; None = every pixel).
-    ``decoded_dir``: the session's decoded copy (:mod:`fingernail.io.decoded`, made if missing),
-    else (or without disk space for it) the PNGs."""
+    ``registration``: the configuration's ``analysis.registration`` (or the
+    :class:`~fingernail.registration.sequential.RegistrationParams` themselves; None = their
+    defaults). ``interpolation`` and ``snap_radius_px`` smooth the clicks of images added to the
+    training set, as rule smooth_contours does. ``truth_dir``: a simulated session's truth, for
+    its simulated annotator only. ``decoded_dir``: the session's decoded copy
+    (:mod:`fingernail.io.decoded`, made if missing), else (or without disk space for it) the PNGs."""
     session = read_session(session_dir)
     v = Variant.parse(variant)
     forces = read_forces(forces_path)
     numbers = forces["image"].astype(int).tolist()
-    params = RegistrationParams(max_passes=max_passes, jump_factor=jump_factor,
-                                frame_tolerance_px=frame_tolerance_px, group_method=group_method,
-                                fit=FitParams(max_pixels=max_search_pixels))
+    params = RegistrationParams.from_config(registration)
     # from PNGs, the search starts on the first image decoded; the rest decode while it runs
     with image_sequence(session, numbers, decoded_dir) as images:
         landmarks = pd.read_parquet(landmarks_path)

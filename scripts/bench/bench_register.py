@@ -76,7 +76,7 @@ def main() -> None:
         table = register_images(str(raw), str(res / "forces.parquet"), str(res / "landmarks" / f"{a.variant}.parquet"),
                                 str(res / "aam" / f"{a.variant}.npz"), str(truth) if truth.is_dir() else None,
                                 str(Path(tmp) / "registration.parquet"), a.variant, cfg["study"]["seed"],
-                                an["simulated_annotator"], **an["registration"], **an["smoothing"], progress=False,
+                                an["simulated_annotator"], an["registration"], **an["smoothing"], progress=False,
                                 decoded_dir=str(decoded) if from_decoded else None)
         register_s = time.perf_counter() - t0
     n = len(table)

@@ -1,0 +1,58 @@
+"""Choosing registration settings by measures a lab has (fingernail.study.setting_choice)."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fingernail.registration.sequential import RegistrationParams
+from fingernail.study.setting_choice import RegistrationSettings, choice_table, kendall_tau, markdown_table
+
+
+def test_one_setting_changed_at_a_time():
+    base = RegistrationSettings("smoothing_spline", 6.0, RegistrationParams())
+    assert base.with_value("interpolation", "linear").interpolation == "linear"
+    assert base.with_value("snap_radius_px", 0.0).snap_radius_px == 0.0
+    assert base.with_value("max_search_pixels", None).registration.fit.max_pixels is None
+    assert base.with_value("kernel_rounds", 2).registration.kernel_rounds == 2
+    assert base.with_value("kernel_rounds", 0) == base
+    with pytest.raises(ValueError, match="unknown setting"):
+        base.with_value("snap", 3)
+
+
+def test_kendall_tau_of_agreeing_opposite_and_unrelated_orders():
+    assert kendall_tau([1, 2, 3], [10, 20, 30]) == pytest.approx(1.0)
+    assert kendall_tau([1, 2, 3], [3, 2, 1]) == pytest.approx(-1.0)
+    assert np.isnan(kendall_tau([1, np.nan], [1, 2]))
+
+
+def _results(kernel_follows_truth: bool) -> pd.DataFrame:
+    rows = []
+    rng = np.random.default_rng(0)
+    for d in ("S01/index_white", "S01/thumb_green", "S02/index_green"):
+        truth = {"0": 2.0, "3": 1.5, "6": 1.0}
+        for v, t in truth.items():
+            kernel = 10 + t + rng.normal(0, 0.01) if kernel_follows_truth else 10 - t
+            rows.append({"dataset": d, "setting": "snap_radius_px", "value": v, "kernel_error": kernel,
+                         "eigennail_rms_N": 0.1 + 0.01 * t, "landmark_median_px": t})
+    return pd.DataFrame(rows)
+
+
+def test_the_choice_by_a_lab_measure_is_compared_with_truths():
+    agree = choice_table(_results(True))
+    k = agree[agree["criterion"] == "kernel_error"].iloc[0]
+    assert k["chosen"] == "6" and k["chosen_by_truth"] == "6" and k["same_choice_share"] == 1.0
+    assert k["kendall_tau"] == pytest.approx(1.0) and k["n_datasets"] == 3
+    assert k["mean[0]"] > k["mean[6]"] and k["truth[6]"] == pytest.approx(1.0)
+    # a criterion that ranks the values against truth is shown to
+    disagree = choice_table(_results(False))
+    k = disagree[disagree["criterion"] == "kernel_error"].iloc[0]
+    assert k["chosen"] == "0" and k["chosen_by_truth"] == "6" and k["same_choice_share"] == 0.0
+    assert k["kendall_tau"] == pytest.approx(-1.0)
+    text = markdown_table(agree)
+    assert text.startswith("| setting | criterion |") and text.count("\n") == len(agree) + 2
+
+
+def test_without_truth_the_table_has_the_lab_measures_only():
+    r = _results(True).assign(landmark_median_px=np.nan)
+    table = choice_table(r)
+    assert "chosen_by_truth" not in table and set(table["criterion"]) == {"kernel_error", "eigennail_rms_N"}
