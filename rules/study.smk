@@ -22,6 +22,8 @@ rule summarize_study:
         registrations=study("registrations.parquet"),
         registrations_csv=study("registrations.csv"),
         oracle_gap=study("oracle_gap.parquet"),
+        outliers=report(study("outliers.csv"), caption="report/outliers.rst", category="Chapter 3",
+                        subcategory="Registrations compared"),
         figure_registrations=report(study("figures/registrations.png"), caption="report/registrations.rst",
                                     category="Chapter 3", subcategory="Registrations compared"),
     params:

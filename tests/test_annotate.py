@@ -444,3 +444,24 @@ def test_a_not_in_view_annotation_is_checked(tmp_path, body, problem):
     with pytest.raises(DataError) as exc:
         read_annotation(path)
     assert str(exc.value).startswith(str(path)) and problem in str(exc.value)
+
+
+def test_outlying_registrations_are_offered_and_clicked_images_join_the_training_set(recorded, session_copy,
+                                                                                       tmp_path):
+    results = tmp_path / "results"
+    (results / "regerror").mkdir(parents=True)
+    write_parquet(results / "training.parquet", pd.DataFrame(
+        {"image": [1, 2, 3], "image_index": [0, 1, 2], "group": [0, 1, 1], "chosen": [True, False, False]}))
+    write_parquet(results / "regerror" / "75_rgb.parquet", pd.DataFrame(
+        {"image": [1, 2, 3], "regerror_rms": [3.0, 9.0, 3.1], "outlier": [False, True, False],
+         "regerror_z": [0.0, 6.2, 0.3]}))
+    needs = workflow_needs(results)
+    assert set(needs) == {"000001.png", "000002.png"} and "outlier" in needs["000002.png"]
+    # the person clicks the outlier: on the next run it trains the model with the chosen image
+    a = recorded["clicks"][2]
+    from fingernail.io import write_annotation
+    write_annotation(session_copy / "annotations" / "000002.json", a)
+    write_annotation(session_copy / "annotations" / "000001.json", recorded["clicks"][1])
+    sources = annotate_training(str(session_copy), str(results / "training.parquet"), None,
+                                str(results / "annotations"), allow_simulated=False, study_seed=0)
+    assert sources == {"000001.png": "session", "000002.png": "session"}

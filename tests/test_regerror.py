@@ -142,3 +142,17 @@ def test_landmark_bad_shapes():
         landmark_error_vs_truth(np.zeros((2, 5, 2)), 2, np.zeros((2, 3, 2)), np.zeros((1, 3, 2)))
     with pytest.raises(ValueError, match=r"true_finger\[1\]"):
         landmark_error_vs_truth(np.zeros((2, 5, 2)), 2, [np.zeros((3, 2)), np.zeros((3,))], np.zeros((2, 3, 2)))
+
+
+def test_outlying_kernel_errors_by_the_modified_z_score():
+    from fingernail.registration.error import outlying
+
+    rms = np.array([10.0, 10.5, 9.5, 10.2, 9.8, 10.1, 9.9, 25.0, 2.0, np.nan])
+    flag, z = outlying(rms)
+    med = np.nanmedian(rms)
+    mad = np.nanmedian(np.abs(rms - med))
+    np.testing.assert_allclose(z[:9], 0.6745 * (rms[:9] - med) / mad)
+    assert flag.tolist() == [False] * 7 + [True, False, False]   # only the high side; NaN never
+    assert np.isnan(z[9])
+    assert not outlying(np.full(5, 3.0))[0].any()                  # no spread: nothing flagged
+    assert not outlying(np.array([1.0, 50.0]))[0].any()            # too few images to tell

@@ -25,6 +25,7 @@ from fingernail.io.images import image_number, read_image
 from fingernail.landmarks.contours import INTERPOLATIONS, ContourError, check_clicks, smooth_landmarks
 from fingernail.landmarks.snap import SnapParams, snap_landmarks
 from fingernail.landmarks.sources import NEEDED_FILE
+from fingernail.vocab import STANDARD_VARIANT
 
 @dataclass(frozen=True)
 class PreviewSettings:
@@ -85,8 +86,10 @@ def results_dir_of(session: Session, results_root: str | os.PathLike[str]) -> Pa
 
 def workflow_needs(results_dir: str | os.PathLike[str]) -> dict[str, str]:
     """Images the workflow asked for, name -> why: the chosen training images of
-    ``training.parquet`` (rule select_training, §3.4.1) and those of ``annotations_needed.json``
-    (e.g. an image the refinement of §3.4.6 added). Empty when neither file exists."""
+    ``training.parquet`` (rule select_training, §3.4.1), the standard registration's images whose
+    kernel registration error is an outlier (``regerror/75_rgb.parquet``: to correct, §3.5) and
+    those of ``annotations_needed.json`` (e.g. an image the refinement of §3.4.6 added). Empty
+    when none of the files exists."""
     d = Path(results_dir)
     out: dict[str, str] = {}
     training = d / "training.parquet"
@@ -94,6 +97,14 @@ def workflow_needs(results_dir: str | os.PathLike[str]) -> dict[str, str]:
         table = pd.read_parquet(training)
         for _, row in table.loc[table["chosen"]].iterrows():
             out[image_name(int(row["image"]))] = f"training image of force group {int(row['group'])}"
+    regerror = d / "regerror" / f"{STANDARD_VARIANT}.parquet"
+    if regerror.is_file():
+        err = pd.read_parquet(regerror)
+        if "outlier" in err:
+            for _, row in err.loc[err["outlier"]].iterrows():
+                out.setdefault(image_name(int(row["image"])),
+                               f"registration to correct: its kernel registration error is an outlier of the data "
+                               f"set (robust z {row['regerror_z']:.1f}); clicked, it joins the training set")
     needed = d / NEEDED_FILE
     if needed.is_file():
         try:

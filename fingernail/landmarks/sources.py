@@ -154,6 +154,10 @@ class AnnotationSource:
             return self.simulated.in_view(number)
         return True
 
+    def clicked(self) -> list[int]:
+        """The images the session's own annotations click (finger in view), ascending."""
+        return sorted(k for k, a in self._own.items() if a.in_view)
+
     def _size(self) -> tuple[int, int] | None:
         aoi = (self.session.camera or {}).get("aoi")
         return (int(aoi[2]), int(aoi[3])) if aoi else None

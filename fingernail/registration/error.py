@@ -176,6 +176,31 @@ def registration_error(
                              has_neighbour=has, dataset_rms=dataset_rms, mean_rms=mean_rms)
 
 
+OUTLIER_Z = 3.5
+"""An image's kernel registration error is an outlier of its data set above this robust z
+(Iglewicz & Hoaglin's modified z-score, 0.6745 (x − median) / MAD)."""
+
+
+def outlying(rms: np.ndarray, z: float = OUTLIER_Z) -> tuple[np.ndarray, np.ndarray]:
+    """Which images' kernel registration errors are outliers within their data set (§3.5: such
+    registrations "were investigated and corrected").
+
+    Returns ``(outlier, robust_z)``: the modified z-score of every image (NaN where the image
+    has no error) and whether it exceeds ``z`` on the high side — a registration much worse
+    than its data set's; unusually good ones are not flagged. With a median absolute deviation
+    of 0 no image is flagged.
+    """
+    x = np.asarray(rms, np.float64)
+    ok = np.isfinite(x)
+    score = np.full(x.shape, np.nan)
+    if ok.sum() >= 3:
+        med = np.median(x[ok])
+        mad = np.median(np.abs(x[ok] - med))
+        if mad > 0:
+            score[ok] = 0.6745 * (x[ok] - med) / mad
+    return np.nan_to_num(score, nan=-np.inf) > z, score
+
+
 # ---------------------------------------------------------------------------------------
 # landmark error against the true contours (simulated sessions only)
 

@@ -96,8 +96,8 @@ def validation_rms_over(validation_table: pd.DataFrame, images: np.ndarray) -> d
             "rms_overall_N": float(np.sqrt(np.mean(e ** 2)))}
 
 
-REGISTRATION_COLUMNS = ("n_images", "n_failed", "n_set_aside", "regerror_rms", "regerror_standard_rms", "landmark_rms_median_px",
-                        "landmark_rms_p90_px")
+REGISTRATION_COLUMNS = ("n_images", "n_failed", "n_set_aside", "regerror_rms", "regerror_standard_rms",
+                        "landmark_rms_median_px", "landmark_rms_p90_px", "n_outliers")
 
 
 def registration_row(session_id: str, registration: str, registration_table: pd.DataFrame,

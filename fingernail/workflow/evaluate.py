@@ -24,7 +24,7 @@ from fingernail.models import get_model, load_fitted_model
 from fingernail.models.features import load_features, registered_pixels
 from fingernail.models.fixed_crop import CropBox, crop_pixels
 from fingernail.seeds import derive_rng
-from fingernail.registration.error import landmark_error_vs_truth_dir, registration_error
+from fingernail.registration.error import OUTLIER_Z, landmark_error_vs_truth_dir, outlying, registration_error
 from fingernail.registration.convert import convert_landmarks
 from fingernail.registration.textures import load_textures, sample_textures, select_channel
 from fingernail.vocab import STANDARD_VARIANT, Variant, registration_channel
@@ -76,8 +76,9 @@ def compute_registration_error(textures_path: str, registration_path: str, out_p
     than the standard, given ``standard_registration_path``, ``session_dir`` and the variant's
     ``aam_path``, ``regerror_standard_rms`` is the error as the dissertation computes it
     (:func:`standard_way_textures`). The summary also counts failed (``converged = False``)
-    images and, for simulated sessions, gives the landmark error's median, 90th percentile
-    and maximum. ``decoded_dir``: the session's decoded copy, for the standard way (else the PNGs).
+    images and those whose kernel error is an outlier of the data set (``outlier``, ``regerror_z``,
+    ``n_outliers``: :func:`fingernail.registration.error.outlying`) and, for simulated sessions,
+    gives the landmark error's median, 90th percentile and maximum. ``decoded_dir``: the session's decoded copy, for the standard way (else the PNGs).
     """
     tex = load_textures(textures_path)
     channel = registration_channel(registration) if registration else str(tex["channel"])
@@ -85,13 +86,14 @@ def compute_registration_error(textures_path: str, registration_path: str, out_p
     err = registration_error(x.astype(np.float32), tex["forces"], kernel_width_N=kernel_width_N, cutoff_N=cutoff_N)
     table = err.to_frame().drop(columns="image_index")
     table.insert(0, "image", tex["image"])
+    table["outlier"], table["regerror_z"] = outlying(err.rms)
     reg = pd.read_parquet(registration_path)
     aside = reg["set_aside"].to_numpy(bool) if "set_aside" in reg else np.zeros(len(reg), bool)
     summary: dict[str, Any] = {"registration": registration or "", "regerror_channel": channel,
                                "regerror_rms": err.dataset_rms, "regerror_mean_rms": err.mean_rms,
                                "regerror_n_isolated": err.n_isolated,
                                "n_failed": int((~reg["converged"].astype(bool) & ~aside).sum()),
-                               "n_set_aside": int(aside.sum())}
+                               "n_set_aside": int(aside.sum()), "n_outliers": int(table["outlier"].sum())}
     # the textures hold the images the registration kept, in its order
     pos = pd.Index(reg["image"].astype(np.int64)).get_indexer(np.asarray(tex["image"], np.int64))
     if (pos < 0).any():
@@ -116,6 +118,12 @@ def compute_registration_error(textures_path: str, registration_path: str, out_p
                        landmark_rms_p90_px=float(np.nanpercentile(rms, 90)), landmark_rms_max_px=float(np.nanmax(rms)))
     write_parquet(out_path, table, summary=summary)
     log.info("registration error: %s", summary)
+    if summary["n_outliers"]:
+        out = table.loc[table["outlier"]].sort_values("regerror_z", ascending=False)
+        log.warning("%d image(s) whose kernel registration error is an outlier of the data set (robust z > %g), "
+                    "offered for correction by fingernail-annotate:\n%s", len(out), OUTLIER_Z,
+                    "\n".join(f"  {int(k):06d}.png: {e:.2f} (z {z:.1f})"
+                              for k, e, z in zip(out["image"], out["regerror_rms"], out["regerror_z"])))
     return summary
 
 

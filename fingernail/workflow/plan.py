@@ -23,7 +23,7 @@ SID = "{subject}/{finger}_{led}"
 """The session part of every per-data-set path pattern."""
 
 SUMMARY_FILES = ("summary.parquet", "models.parquet", "reduction.parquet", "observability.parquet",
-                 "timing.parquet", "registrations.parquet", "registrations.csv", "oracle_gap.parquet",
+                 "timing.parquet", "registrations.parquet", "registrations.csv", "oracle_gap.parquet", "outliers.csv",
                  "figures/force_rms.png", "figures/models.png", "figures/reduction.png",
                  "figures/observability.png", "figures/registrations.png")
 """What ``summarize_study`` writes into ``results/study/``."""

@@ -66,6 +66,10 @@ def annotate_training(session_dir: str, training_path: str, truth_dir: str | Non
                              allow_simulated: bool, study_seed: int) -> dict[str, str]:
     """Rule annotate_training: the clicks of every training image, with their source.
 
+    The training images are the chosen ones of ``training.parquet`` (an image whose finger is not
+    in view replaced by its group's nearest that is) and every other image the session's own
+    annotations click.
+
     Raises :class:`fingernail.landmarks.sources.AnnotationsNeeded` listing every image that
     needs annotating when clicks are missing and the simulated annotator is not allowed.
     """
@@ -73,6 +77,13 @@ def annotate_training(session_dir: str, training_path: str, truth_dir: str | Non
     training = pd.read_parquet(training_path)
     numbers = [in_view_member(training, int(k), src.in_view, src.session.image_path)
                for k in training.loc[training["chosen"], "image"].astype(int)]
+    # every other image the session's annotator clicked trains the model too (an image added by
+    # an earlier run's refinement, or a registration corrected by hand)
+    extra = [k for k in src.clicked() if k not in numbers]
+    if extra:
+        log.info("%d more hand-clicked image(s) of the session join the training set: %s", len(extra),
+                 ", ".join(f"{k:06d}.png" for k in extra))
+    numbers += extra
     with recording_needed(Path(training_path).parent, "annotate_training"):
         src.require(numbers)
     sources = write_used_annotations(out_dir, {k: src.get(k) for k in numbers})

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import pandas as pd
 
 from fingernail.io import read_session
+from fingernail.io.paths import SessionId
 from fingernail.io.atomic import read_parquet_summary, write_csv, write_parquet
 from fingernail.models import get_model
 from fingernail.study.figures import (figure_force_rms, figure_models, figure_observability, figure_reduction,
@@ -41,13 +42,19 @@ def compare_registrations(registrations: Mapping[str, RegistrationFiles], output
     tables = {(name, sid): pd.read_parquet(f.registration[i], columns=["image", "converged", "set_aside"])
               for name, f in registrations.items() for i, sid in enumerate(f.session_ids)}
     common = {sid: common_images([t for (_, s), t in tables.items() if s == sid]) for _, sid in tables}
-    rows = []
+    rows, outliers = [], []
     for name, f in registrations.items():
         for i, sid in enumerate(f.session_ids):
+            err = pd.read_parquet(f.regerror[i])
+            if "outlier" in err:
+                outliers.append(err.loc[err["outlier"], ["image", "regerror_rms", "regerror_z"]].assign(
+                    dataset=sid, registration=name))
             vals = {m: validation_rms_over(pd.read_parquet(paths[i]), common[sid]) for m, paths in f.validation.items()}
             rows.append(registration_row(sid, name, tables[name, sid], read_parquet_summary(f.regerror[i]), vals,
                                          n_common=len(common[sid])))
     table = registrations_table(rows)
+    if "outliers" in outputs:
+        write_csv(outputs["outliers"], outlier_list(outliers))
     write_parquet(outputs["registrations"], table)
     write_csv(outputs["registrations_csv"], table)
     gap = oracle_gap(table, model)
@@ -57,6 +64,22 @@ def compare_registrations(registrations: Mapping[str, RegistrationFiles], output
     if len(gap):
         log.info("%s force RMS, standard AAM vs oracle:\n%s", model, gap.to_string())
     return table
+
+
+def outlier_list(parts: Sequence[pd.DataFrame]) -> pd.DataFrame:
+    """Every image whose kernel registration error is an outlier of its data set, per
+    registration: ``subject, finger, led, registration, image, regerror_rms, regerror_z``,
+    worst first within each data set."""
+    cols = ["subject", "finger", "led", "registration", "image", "regerror_rms", "regerror_z"]
+    parts = [p for p in parts if len(p)]
+    if not parts:
+        return pd.DataFrame(columns=cols)
+    out = pd.concat(parts, ignore_index=True)
+    ids = out.pop("dataset").map(SessionId.parse)
+    out["subject"], out["finger"], out["led"] = ids.map(lambda s: s.subject), ids.map(lambda s: s.finger), \
+        ids.map(lambda s: s.led)
+    return out[cols].sort_values(["subject", "finger", "led", "registration", "regerror_z"],
+                                 ascending=[True, True, True, True, False], kind="stable").reset_index(drop=True)
 
 
 def summarize_study(session_ids: Sequence[str], registration: Sequence[str], regerror: Sequence[str],
@@ -75,8 +98,9 @@ def summarize_study(session_ids: Sequence[str], registration: Sequence[str], reg
     ``figure_reduction`` (figs 4.10–4.12), ``figure_observability`` (fig. 4.13).
     ``session_files`` (each data set's ``session.json``) add the calibration ``grid`` column.
     ``registrations`` (name → :class:`RegistrationFiles`) give the comparison of registrations:
-    ``registrations`` (+ ``registrations_csv``, data set × registration), ``oracle_gap`` and
-    the figure ``figure_registrations``.
+    ``registrations`` (+ ``registrations_csv``, data set × registration), ``oracle_gap``,
+    ``outliers`` (the images whose kernel error is an outlier of their data set) and the figure
+    ``figure_registrations``.
     """
     models = list(validation)
     rows = []
