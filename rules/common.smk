@@ -130,6 +130,19 @@ def get_validation_inputs(wildcards):
     return files
 
 
+def get_diagnostics_inputs(wildcards):
+    """The registration's textures and table, its frame's AAM, and (simulated) the truth and the
+    oracle's textures in the same frame."""
+    files = {"textures": res("textures/{registration}.npz").format(**wildcards),
+             "registration": res("registration/{registration}.parquet").format(**wildcards),
+             "aam": get_frame_aam(wildcards), "truth": get_truth_files(wildcards)}
+    session = SessionId(wildcards.subject, wildcards.finger, wildcards.led)
+    if "oracle" in PLAN.methods and session in PLAN.registration_sessions("oracle") and \
+            vocab.frame_variant("oracle") == vocab.frame_variant(wildcards.registration):
+        files["oracle_textures"] = res("textures/oracle.npz").format(**wildcards)
+    return files
+
+
 def get_model_settings():
     """Per-model settings from the configuration (analysis.lsm, analysis.pls)."""
     return {name: config["analysis"].get(name, {}) for name in ("lsm", "pls")}

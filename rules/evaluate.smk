@@ -183,3 +183,27 @@ rule draw_aam_diagnostics:
         benchmark_file("draw_aam_diagnostics", "_{variant}")
     script:
         "../scripts/draw_aam_diagnostics.py"
+
+
+rule diagnose_registration:
+    input:
+        unpack(get_diagnostics_inputs),
+    output:
+        table=res("diagnostics/{registration}.parquet"),
+        figure=report(res("figures/registration_diagnostics_{registration}.png"),
+                      caption="report/registration_diagnostics.rst", category="Chapter 3",
+                      subcategory="Registration diagnostics",
+                      labels={"data set": "{subject}/{finger}_{led}", "registration": "{registration}"}),
+    params:
+        truth_dir=get_truth_dir,
+        kernel=config["analysis"]["registration_error"],
+        title=lambda w: f"{w.subject}/{w.finger}_{w.led}: where the {w.registration} registration loses accuracy",
+    resources:
+        mem_mb=by_attempt(2500),
+        runtime=by_attempt(10),
+    log:
+        log_file("diagnose_registration", "_{registration}"),
+    benchmark:
+        benchmark_file("diagnose_registration", "_{registration}")
+    script:
+        "../scripts/diagnose_registration.py"

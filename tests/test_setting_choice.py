@@ -56,3 +56,4 @@ def test_without_truth_the_table_has_the_lab_measures_only():
     r = _results(True).assign(landmark_median_px=np.nan)
     table = choice_table(r)
     assert "chosen_by_truth" not in table and set(table["criterion"]) == {"kernel_error", "eigennail_rms_N"}
+

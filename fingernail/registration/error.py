@@ -53,6 +53,9 @@ class RegistrationError:
         RMS over all pixels of all evaluable images (``sqrt(nanmean(rms²))``).
     mean_rms
         Mean of the per-image values over evaluable images.
+    pixel_rms
+        ``(p,)`` per-pixel RMS difference over the evaluable images (0–255): where in the
+        reference frame the registration differs from its force neighbours.
     """
 
     rms: np.ndarray
@@ -61,6 +64,7 @@ class RegistrationError:
     has_neighbour: np.ndarray
     dataset_rms: float
     mean_rms: float
+    pixel_rms: np.ndarray | None = None
 
     @property
     def n_isolated(self) -> int:
@@ -160,20 +164,24 @@ def registration_error(
     wn = sparse.diags(inv) @ w
     wn = wn.astype(np.float32)
     sq = np.zeros(n, dtype=np.float64)
+    sq_pixel = np.zeros(p, dtype=np.float64)
     step = max(1, int(block_pixels))
     for c0 in range(0, p, step):  # blocks of pixels bound memory; the maths is matrix products
         blk = np.asarray(g[:, c0:c0 + step], dtype=np.float32)
         r = blk - wn @ blk
         sq += np.einsum("ij,ij->i", r, r, dtype=np.float64)
+        r = r[has]
+        sq_pixel[c0:c0 + step] = np.einsum("ij,ij->j", r, r, dtype=np.float64)
     scale = 255.0 / float(intensity_max)
     rms = np.where(has, np.sqrt(sq / p) * scale, np.nan)
+    pixel_rms = np.sqrt(sq_pixel / max(int(has.sum()), 1)) * scale if has.any() else np.full(p, np.nan)
     if has.any():
         dataset_rms = float(np.sqrt(np.mean(rms[has] ** 2)))
         mean_rms = float(np.mean(rms[has]))
     else:
         dataset_rms = mean_rms = float("nan")
     return RegistrationError(rms=rms, n_neighbours=nnb.astype(np.int64), weight_sum=wsum,
-                             has_neighbour=has, dataset_rms=dataset_rms, mean_rms=mean_rms)
+                             has_neighbour=has, dataset_rms=dataset_rms, mean_rms=mean_rms, pixel_rms=pixel_rms)
 
 
 OUTLIER_Z = 3.5
@@ -322,3 +330,34 @@ def landmark_error_vs_truth_dir(numbers: Sequence[int], fitted: np.ndarray, n_fi
     if (pos < 0).any():
         raise DataError(Path(truth_dir) / "contours.npz", "truth lacks some registered images")
     return landmark_error_vs_truth(fitted, n_finger, contours["finger"][pos], contours["nail"][pos])
+
+
+def signed_landmark_errors(fitted: np.ndarray, n_finger: int, true_finger: Sequence[np.ndarray],
+                           true_nail: Sequence[np.ndarray]) -> np.ndarray:
+    """Each landmark's signed distance (px) from its own true contour, ``(n_img, p)``: positive
+    outside (the nail loop, or the finger outline closed by the chord between its ends),
+    negative inside — which way a registration errs, region by region."""
+    from fingernail.landmarks.contours import point_in_polygon
+
+    pts = np.asarray(fitted, np.float64)
+    out = np.empty(pts.shape[:2])
+    for i in range(len(pts)):   # one image's contours at a time: their lengths differ
+        f = np.asarray(true_finger[i], np.float64)
+        n = np.asarray(true_nail[i], np.float64)
+        df = point_polyline_distance(pts[i:i + 1, :n_finger], f[None])[0]
+        dn = point_polyline_distance(pts[i:i + 1, n_finger:], np.vstack([n, n[:1]])[None])[0]
+        out[i, :n_finger] = np.where(point_in_polygon(pts[i, :n_finger], f), -df, df)
+        out[i, n_finger:] = np.where(point_in_polygon(pts[i, n_finger:], n), -dn, dn)
+    return out
+
+
+def signed_landmark_errors_dir(numbers: Sequence[int], fitted: np.ndarray, n_finger: int,
+                               truth_dir: str | os.PathLike[str]) -> np.ndarray:
+    """:func:`signed_landmark_errors` of images ``numbers`` against a simulated session's truth."""
+    from fingernail.io.truth import read_truth
+
+    _, contours = read_truth(truth_dir)
+    pos = pd.Index(contours["image"]).get_indexer(np.asarray(numbers))
+    if (pos < 0).any():
+        raise DataError(Path(truth_dir) / "contours.npz", "truth lacks some registered images")
+    return signed_landmark_errors(fitted, n_finger, contours["finger"][pos], contours["nail"][pos])

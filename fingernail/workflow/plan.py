@@ -211,8 +211,8 @@ class StudyPlan:
         """Every final artefact of the study, or of one subject (without the study summary).
 
         Every registration gets its registration error and its models' validation; reduction,
-        observability, timing, the contribution maps and the AAM diagnostics are made for the
-        standard registration.
+        observability, timing, the contribution maps, the AAM diagnostics and the registration
+        diagnostics are made for the standard registration.
         """
         files = self.for_sessions(self.res("log.parquet"), subject)
         files += self.for_sessions(self.res("tracking.parquet"), subject)
@@ -232,6 +232,8 @@ class StudyPlan:
                                        registration=std)
         for key in AAM_DIAGNOSTICS:
             files += self.for_sessions(self.res(f"figures/aam_{{variant}}_{key}.png"), subject, variant=std)
+        files += self.for_sessions(self.res("figures/registration_diagnostics_{registration}.png"), subject,
+                                   registration=std)
         if subject is None:
             files += [self.study(name) for name in SUMMARY_FILES] + self.statistics_targets()
         return files
