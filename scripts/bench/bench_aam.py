@@ -24,6 +24,8 @@ the contour interpolation of the click-derived landmarks; landmarks from the den
 (~1 px samples, where linear interpolation is exact) always use ``linear``.
 ``--snap-radius-px`` (0: off, the dissertation) snaps the click-derived landmarks onto the
 image edge (:mod:`fingernail.landmarks.snap`), as ``analysis.smoothing.snap_radius_px`` does.
+Both default to the ``analysis.smoothing`` of ``--config`` (the default study's configuration);
+``--interpolation linear --snap-radius-px 0`` is the dissertation's.
 """
 
 from __future__ import annotations
@@ -35,11 +37,13 @@ from fingernail.threads import one_blas_thread  # noqa: E402  (before NumPy: one
 one_blas_thread()
 
 import argparse  # noqa: E402
+from pathlib import Path  # noqa: E402
 from dataclasses import replace  # noqa: E402
 import time  # noqa: E402
 
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
+import yaml  # noqa: E402
 
 from fingernail.aam import AAMParams, FitParams, Pose, build_aam, fit, initialise  # noqa: E402
 from fingernail.landmarks.contours import smooth_landmarks  # noqa: E402
@@ -85,10 +89,13 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--appearance-weight", default=AAMParams().appearance_weight,
                     choices=("dissertation", "cootes"))
-    ap.add_argument("--interpolation", default="linear", choices=INTERPOLATIONS,
-                    help="contour interpolation of the click-derived landmarks")
-    ap.add_argument("--snap-radius-px", type=float, default=0.0,
-                    help="snap the click-derived landmarks onto the image edge within this radius (0: off)")
+    ap.add_argument("--config", default=str(Path(__file__).resolve().parents[2] / "config" / "config.yaml"),
+                    help="the configuration whose analysis.smoothing is the default of the next two")
+    ap.add_argument("--interpolation", default=None, choices=INTERPOLATIONS,
+                    help="contour interpolation of the click-derived landmarks (default: the configuration's)")
+    ap.add_argument("--snap-radius-px", type=float, default=None,
+                    help="snap the click-derived landmarks onto the image edge within this radius (0: off; "
+                         "default: the configuration's)")
     ap.add_argument("--click-sigma-px", type=float, default=CLICK_SIGMA_PX,
                     help="spline only: expected click scatter (smoothing s = m·σ²)")
     ap.add_argument("--clicks-only", action="store_true",
@@ -101,6 +108,11 @@ def main() -> None:
                     help="search each level on a lattice of about this many pixels (default: "
                          "FitParams' default; 0 = every pixel, the dissertation)")
     args = ap.parse_args()
+    smoothing = (yaml.safe_load(Path(args.config).read_text()).get("analysis") or {}).get("smoothing") or {}
+    if args.interpolation is None:
+        args.interpolation = smoothing.get("interpolation", "linear")
+    if args.snap_radius_px is None:
+        args.snap_radius_px = float(smoothing.get("snap_radius_px", 0.0))
     cv2.setNumThreads(1)
     if args.quick:
         camera = CameraParams(frame_width=256, frame_height=192, finger_scale=0.4)
@@ -192,7 +204,8 @@ def evaluate(label, lms, train, test, args, params, rng, do_init, final=False) -
               f"landmark_rms_px_median={np.median(seq_err):.3f} "
               f"converged_pct={100 * np.mean(seq_conv):.1f} pixels={model.n_pixels} "
               f"max_pixels={params.max_pixels} "
-              f"interpolation={args.interpolation} click_sigma_px={args.click_sigma_px}")
+              f"interpolation={args.interpolation} snap_radius_px={args.snap_radius_px:g} "
+              f"click_sigma_px={args.click_sigma_px}")
 
 
 def _true_pose(model, truth, points):
