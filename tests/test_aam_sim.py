@@ -12,7 +12,7 @@ import pytest
 from fingernail.aam import FitParams, Pose, build_aam, fit, initialise
 from fingernail.landmarks.contours import smooth_landmarks
 from fingernail.aam.shape import similarity_fit
-from fingernail.acquisition.sim import (CameraParams, Perfusion, SubjectParams, make_subject, render,
+from fingernail.acquisition.sim import (CameraParams, Perfusion, make_subject, render,
                                         simulate_annotation)
 from fingernail.acquisition.sim import FingerPose as CamPose
 from test_aam_synthetic import landmark_rms
@@ -50,21 +50,14 @@ def displaced(model, truth, rng):
 
 @pytest.fixture(scope="module")
 def index_data():
-    return session("index", 18, seed=4)
-
-
-@pytest.fixture(scope="module")
-def repeatable_index_data():
-    """The earlier, repeatable camera: fixed palette, drawn maps, no highlights."""
-    return session("index", 18, seed=4, params=SubjectParams(spectral_colour=False, blanching="drawn"),
-                   camera=replace(CAMERA, glare=False))
+    return session("index", 22, seed=4)
 
 
 def test_search_accuracy_truth_trained(index_data):
     """The search itself: trained on landmarks smoothed from the true contours, it
     returns from the displacement to within 1 px at paper scale (0.4 px here)."""
     data, rng = index_data
-    train, test = data[:8], data[8:]
+    train, test = data[:8], data[12:]
     model = build_aam([im for im, _ in train],
                       [smooth_landmarks(t.finger, t.nail) for _, t in train])
     e, conv = [], []
@@ -76,18 +69,24 @@ def test_search_accuracy_truth_trained(index_data):
     assert np.mean(conv) >= 0.98
 
 
-def test_search_accuracy_click_trained(repeatable_index_data):
-    """Trained on simulated clicks (smoothed), the fitted landmarks are no farther from
-    the truth than the training annotations themselves are, and all converge.
+def test_search_accuracy_click_trained(index_data):
+    """Trained on simulated clicks, smoothed and snapped as the default configuration does
+    (the snap radius scaled with the frame), the fitted landmarks are no farther from the truth
+    than the training annotations themselves are, and all converge — on the default camera, where
+    a pressed nail's whitened distal bed meets the free margin with little contrast, with 12
+    training images (8 are too few to hold the distal edge: some annotation draws then give a
+    median of 1.5 px against 0.8 px of annotation error)."""
+    from fingernail.landmarks.snap import SnapParams, snap_landmarks
 
-    On the repeatable camera: with the default camera's optics and contact blanching, a pressed
-    nail's whitened distal bed meets the free margin with little contrast, and 8 click-trained
-    images are too few to hold the edge (some annotation draws give a median of 2.6 px against
-    1.3 px of annotation error; a finding of issue 15, in its note)."""
-    data, rng = repeatable_index_data
-    train, test = data[:8], data[8:]
-    lms = [smooth_landmarks(*(lambda a: (a.finger, a.nail))(simulate_annotation(t, rng, "000001.png")))
-           for _, t in train]
+    data, _ = index_data
+    rng = np.random.default_rng(4)
+    train, test = data[:12], data[12:]
+    snap = SnapParams(radius_px=6.0 * SCALE)
+    lms = []
+    for img, t in train:
+        a = simulate_annotation(t, rng, "000001.png")
+        lm = smooth_landmarks(a.finger, a.nail, interpolation="smoothing_spline")
+        lms.append(replace(lm, points=snap_landmarks(img, lm.points, lm.n_finger, snap, lm.finger_segments)[0]))
     annot = np.median([landmark_rms(l.points, 30, t.finger, t.nail) for l, (_, t) in zip(lms, train)])
     model = build_aam([im for im, _ in train], lms)
     e, conv = [], []
