@@ -1,4 +1,4 @@
-"""Placement variability (issue 15): each trajectory's new placement moves the nail and the
+"""Placement variability (the finger re-placed at every trajectory): each trajectory's new placement moves the nail and the
 colour pattern as the geometry says, and the truth follows."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The sensitivity study (issue 15): each nuisance effect's magnitude knob, the ranking, and
+"""The sensitivity study (which physics of the simulated camera limits force prediction): each nuisance effect's magnitude knob, the ranking, and
 the workflow target on a tiny configuration."""
 
 from __future__ import annotations

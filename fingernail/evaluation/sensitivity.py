@@ -1,5 +1,5 @@
 """Which physics limits force prediction: EigenNail's validation error on sessions simulated
-with one nuisance effect scaled, all else nominal (issue 15; workflow target ``sensitivity``).
+with one nuisance effect scaled, all else nominal (workflow target ``sensitivity``).
 
 Each point (effect, magnitude, data set) simulates the session afresh with
 :func:`fingernail.acquisition.sim.effects.apply_effect`, registers every image with the

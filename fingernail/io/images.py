@@ -1,4 +1,6 @@
-"""Session images: RGB PNGs, 8- or 16-bit, read and written through OpenCV."""
+"""Session images: RGB PNGs, 8- or 16-bit. The project's own PNGs are read by a small decoder
+of the one layout its rig writes (zlib-ng inflate, the up filter undone by a running sum) and
+written Huffman-only with zlib-ng; any other PNG is read through OpenCV."""
 
 from __future__ import annotations
 

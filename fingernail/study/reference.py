@@ -7,9 +7,9 @@ a threshold, a seed or a model (tuning to them would make the comparison meaning
 
 How the values were read
 ------------------------
-Every number was copied by hand from ``/work/shared/reference/dissertation.txt`` (the
-text of the dissertation: its body, figure captions and appendix text; no value was read
-off a plotted bar). Each row names where it is printed in ``source`` (section, figure,
+Every number was copied by hand from the text of the dissertation (T. R. Grieve, University
+of Utah, 2014: its body, figure captions and appendix text; no value was read off a plotted
+bar). Each row names where it is printed in ``source`` (section, figure,
 table). Conventions:
 
 - ``value`` is the printed mean (or the printed bound, see below) and ``ci`` the printed

@@ -1,4 +1,4 @@
-"""Rules compute_sensitivity and summarize_sensitivity (the `sensitivity` target, issue 15):
+"""Rules compute_sensitivity and summarize_sensitivity (the `sensitivity` target):
 file handling around :mod:`fingernail.evaluation.sensitivity`."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The simulated finger camera's nuisance effects, each with one magnitude knob (issue 15's
+"""The simulated finger camera's nuisance effects, each with one magnitude knob (the
 sensitivity study: which physics limits force prediction).
 
 Every effect maps a session configuration and a magnitude ``m`` to a new configuration: ``m = 0``

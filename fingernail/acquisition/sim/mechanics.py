@@ -1,4 +1,4 @@
-"""Blanching from contact mechanics (issue 15; the default, ``simulation.blanching: contact``).
+"""Blanching from contact mechanics (the default, ``simulation.blanching: contact``).
 
 Instead of drawn maps, the blood the force moves follows from the pad's contact with the plate:
 

@@ -1,5 +1,5 @@
 """Tissue optics of the simulated finger: spectral reflectance from blood and melanin, and
-the camera RGB it gives under each LED (issue 15, spectral colour).
+the camera RGB it gives under each LED (``simulation.colour: spectral``, the default).
 
 The force changes blood volume and oxygenation under the nail and in the skin; this module
 turns that state into what the camera records. Everything is a pure function of tabulated or

@@ -1,4 +1,4 @@
-"""Placement variability (issue 15): at the start of every trajectory the subject lifts the
+"""Placement variability: at the start of every trajectory the subject lifts the
 finger and places it again on the plate and in the restraint, never quite where it was.
 
 What a new placement changes, with its nominal spread (standard deviations, drawn per
