@@ -34,8 +34,7 @@ wildcard_constraints:
 def by_attempt(base):
     """A resource (``mem_mb``, ``runtime`` in minutes) that doubles with each attempt: with
     ``retries: 1`` (profiles/slurm) a job killed for memory or time runs again with twice both.
-    The bases are the default study's measured peaks and times with headroom (README, "Running
-    on a SLURM cluster")."""
+    The bases are the default study's measured peaks and times with headroom (docs/slurm.md)."""
     return lambda wildcards, attempt: base * 2 ** (attempt - 1)
 
 

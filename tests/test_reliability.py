@@ -173,6 +173,11 @@ def slurm_cluster():
     project's own script, stopped afterwards. Packages the script installed are removed again:
     with SLURM's commands present but no controller, every Snakemake start waits ≈ 10 s, and the
     suite's other process goes on starting Snakemake."""
+    import importlib.util
+
+    assert importlib.util.find_spec("snakemake_executor_plugin_slurm") is not None, (
+        "the SLURM test needs the executor plugin: pip install -r requirements-slurm.lock (or -e '.[slurm]'), "
+        "as the README's test command does")
     installed_before = shutil.which("sbatch") is not None
     start = subprocess.run(["bash", str(REPO / "scripts" / "slurm" / "start_cluster.sh")], capture_output=True,
                            text=True, timeout=900)
