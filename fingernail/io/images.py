@@ -98,9 +98,30 @@ def _declared_size(data: bytes) -> tuple[int, int] | None:
     return struct.unpack(">II", data[16:24])
 
 
-def read_images(session: "Session", numbers: Sequence[int], workers: int = 2) -> list[np.ndarray]:
-    """Images ``numbers`` of ``session`` in that order (PNG decoding in threads: OpenCV releases the GIL)."""
-    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
+_THREADS = 2
+"""Threads this process may decode images in (see :func:`decode_with`)."""
+
+
+def decode_with(threads: int) -> None:
+    """Decode images in at most ``threads`` threads in this process: a workflow job sets the
+    threads its rule declares, so that two jobs side by side never use more cores than
+    Snakemake gave them (2 elsewhere: interactive use on this project's 2-core machine)."""
+    global _THREADS
+    _THREADS = max(1, int(threads))
+
+
+def decode_threads() -> int:
+    """The threads this process decodes images in (:func:`decode_with`)."""
+    return _THREADS
+
+
+def read_images(session: "Session", numbers: Sequence[int], workers: int | None = None) -> list[np.ndarray]:
+    """Images ``numbers`` of ``session`` in that order, decoded in ``workers`` threads (default
+    :func:`decode_threads`; OpenCV and zlib-ng release the GIL)."""
+    workers = decode_threads() if workers is None else max(1, workers)
+    if workers == 1:
+        return [read_image(session.image_path(int(k))) for k in numbers]
+    with ThreadPoolExecutor(max_workers=workers) as pool:
         return list(pool.map(lambda k: read_image(session.image_path(int(k))), numbers))
 
 
@@ -109,24 +130,33 @@ class PrefetchedImages(Sequence):
     the caller already works on the first: item ``i`` waits only for its own image. A file
     that cannot be read raises its :class:`DataError` when its item is asked for.
 
+    ``threads`` is the caller's whole budget (default :func:`decode_threads`): the caller's own
+    thread is one of them, so ``threads − 1`` decode in the background; with one thread each
+    image is decoded when it is asked for.
+
     Use as a context manager (or call :meth:`close`) so that no decoding outlives its use.
     """
 
-    def __init__(self, session: "Session", numbers: Sequence[int], workers: int = 2) -> None:
-        self._pool = ThreadPoolExecutor(max_workers=max(1, workers), thread_name_prefix="decode")
-        self._futures = [self._pool.submit(read_image, session.image_path(int(k))) for k in numbers]
+    def __init__(self, session: "Session", numbers: Sequence[int], threads: int | None = None) -> None:
+        background = (decode_threads() if threads is None else max(1, threads)) - 1
+        self._paths = [session.image_path(int(k)) for k in numbers]
+        self._pool = ThreadPoolExecutor(max_workers=background, thread_name_prefix="decode") if background else None
+        self._futures = [self._pool.submit(read_image, p) for p in self._paths] if self._pool else None
 
     def __len__(self) -> int:
-        return len(self._futures)
+        return len(self._paths)
 
     def __getitem__(self, i):  # type: ignore[override]
+        if self._futures is None:
+            return [read_image(p) for p in self._paths[i]] if isinstance(i, slice) else read_image(self._paths[i])
         if isinstance(i, slice):
             return [f.result() for f in self._futures[i]]
         return self._futures[i].result()
 
     def close(self) -> None:
         """Stop decoding what has not started (decoded images stay available)."""
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
 
     def __enter__(self) -> "PrefetchedImages":
         return self

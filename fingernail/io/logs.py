@@ -282,7 +282,9 @@ def ingest_logs(paths: list[str | os.PathLike[str]]) -> pa.Table:
         raise DataError(None, "no log files given")
     from concurrent.futures import ThreadPoolExecutor
 
-    # Arrow releases the GIL while parsing, so files are read two at a time as well.
-    with ThreadPoolExecutor(max_workers=min(4, len(paths))) as pool:
+    from fingernail.io.images import decode_threads
+
+    # Arrow releases the GIL while parsing: as many files at a time as the process has threads
+    with ThreadPoolExecutor(max_workers=min(decode_threads(), len(paths))) as pool:
         tables = list(pool.map(read_trajectory_log, paths))
     return pa.concat_tables(tables)

@@ -10,7 +10,7 @@ from pathlib import Path
 
 
 @contextlib.contextmanager
-def rule_logging(log_path: str | None, name: str = "fingernail") -> Iterator[logging.Logger]:
+def rule_logging(log_path: str | None, name: str = "fingernail", threads: int | None = 1) -> Iterator[logging.Logger]:
     """Log to the rule's log file, warnings and errors also to stderr; record a failure there.
 
     Used as ``with rule_logging(snakemake.log[0]) as log: ...`` in every script, so a
@@ -20,10 +20,17 @@ def rule_logging(log_path: str | None, name: str = "fingernail") -> Iterator[log
     (:class:`~fingernail.io.errors.DataError`) is the user's to fix, not a bug: it is logged as
     the one line ``file[, line N | , image I]: problem`` and the rule exits with status 1,
     without a traceback. Any other exception keeps its traceback.
+
+    ``threads``: the threads the rule declares (``snakemake.threads``); the job decodes images
+    in no more (:func:`fingernail.io.images.decode_with`). Every rule declares one unless its
+    script passes more.
     """
     from fingernail.io.errors import DataError
+    from fingernail.io.images import decode_with
     from fingernail.progress import log_progress_to
 
+    if threads is not None:
+        decode_with(threads)
     logger = logging.getLogger(name)
     logger.setLevel(logging.INFO)
     logger.handlers.clear()

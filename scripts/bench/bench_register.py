@@ -5,8 +5,9 @@ session, decoded forces, training landmarks and AAM) with the configuration's re
 smoothing settings, and times it, wall clock. As in the workflow, the images come from the data
 set's decoded copy when ``analysis.decode_once`` is on (:mod:`fingernail.io.decoded`; written here first,
 timed as ``decode_s``, and not included in ``register_s``: the workflow writes it once for ≈ 35
-jobs); with ``--png`` or ``decode_once: false`` from the PNGs, decoded in the rule's two threads
-beside the search (included in ``register_s``; ``decode_s`` is then an untimed warm-up read of the
+jobs); with ``--png`` or ``decode_once: false`` from the PNGs, decoded within the rule's thread budget
+(``--threads``, default 1 as the rule declares: each image decoded when the search asks for it;
+2: one thread decoding beside the search) (included in ``register_s``; ``decode_s`` is then an untimed warm-up read of the
 PNGs alone, the page cache as in a workflow).
 
     python scripts/bench/bench_register.py RUN_DIR [--dataset S01/index_white] [--variant 75_rgb]
@@ -49,7 +50,11 @@ def main() -> None:
                    help="configuration of the run (its analysis.registration and smoothing; default config/config.yaml)")
     p.add_argument("--png", action="store_true",
                    help="register from the PNGs even if the configuration decodes them once")
+    p.add_argument("--threads", type=int, default=1,
+                   help="the job's threads, as rule register_images declares them (default 1)")
     a = p.parse_args()
+    from fingernail.io.images import decode_with
+    decode_with(a.threads)
     cfg = yaml.safe_load(a.configfile.read_text())
     from snakemake.utils import validate  # the schema's defaults, as the workflow's Snakefile applies them
 
