@@ -284,44 +284,34 @@ async function preview() {
   if (current().name === name) { render(); showStatus(); }
 }
 
-async function save() {
+// saves the current image through the server: its clicks, or that the finger is not in view
+async function saveAs(path, body, onSaved) {
   const e = current();
   const d = draft();
   const annotator = $("annotator").value.trim();
   localStorage.setItem("fingernail.annotator", annotator);
   clearTimeout(app.previewTimer);
   ++app.previewSeq;
-  const res = await api("/api/save", { image: e.name, finger: d.finger, nail: d.nail, annotator });
+  const res = await api(path, { image: e.name, annotator, ...body });
   d.preview = res;
   d.messages = res.messages;
   if (res.ok && res.saved) {
     e.annotated = true;
     d.dirty = false;
+    if (onSaved) onSaved(d);
     $("view").dataset.saved = e.name;
   }
   render();
   showStatus();
 }
 
-async function saveNotInView() {
-  const e = current();
+function save() {
   const d = draft();
-  const annotator = $("annotator").value.trim();
-  localStorage.setItem("fingernail.annotator", annotator);
-  clearTimeout(app.previewTimer);
-  ++app.previewSeq;
-  const res = await api("/api/not_in_view", { image: e.name, annotator });
-  d.preview = res;
-  d.messages = res.messages;
-  if (res.ok && res.saved) {
-    e.annotated = true;
-    d.finger = [];
-    d.nail = [];
-    d.dirty = false;
-    $("view").dataset.saved = e.name;
-  }
-  render();
-  showStatus();
+  return saveAs("/api/save", { finger: d.finger, nail: d.nail });
+}
+
+function saveNotInView() {
+  return saveAs("/api/not_in_view", {}, (d) => { d.finger = []; d.nail = []; });
 }
 
 // ------------------------------------------------------------------------------ navigation
