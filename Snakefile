@@ -47,3 +47,13 @@ for _subject in config["study"]["subjects"]:
             f"subject_{_subject}"
         input:
             get_all_targets(subject=_subject),
+
+
+# Each data set's images decoded once (fingernail/io/decoded.py: a cache outside the graph,
+# made by the first job that reads them all, at most a few kept at a time) are deleted when
+# the run has succeeded.
+onsuccess:
+    if config["analysis"]["decode_once"]:
+        from fingernail.io.decoded import remove_copies
+
+        remove_copies(RESULTS)

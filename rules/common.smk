@@ -1,6 +1,6 @@
-# Input functions shared by the rule files, over the study's plan (fingernail/workflow/plan.py:
-# which data sets, registrations, models and final artefacts a configuration has). Paths follow
-# docs/architecture.md.
+# Input functions shared by the rules files, over the study's plan (fingernail/workflow/plan.py
+# says which data sets, registrations, models and final artefacts a configuration has). Paths
+# follow docs/architecture.md.
 from fingernail import vocab
 from fingernail.io.logs import trajectory_log_name
 from fingernail.io.paths import SessionId
@@ -210,13 +210,3 @@ def get_tracking_files(wildcards=None):
 def get_all_targets(subject=None):
     """Every final artefact of the study, or of one subject (fingernail.workflow.plan)."""
     return PLAN.final_targets(subject)
-
-
-# Each data set's images decoded once (fingernail/io/decoded.py: a cache outside the graph,
-# made by the first job that reads them all, at most a few kept at a time) are deleted when
-# the run has succeeded.
-onsuccess:
-    if config["analysis"]["decode_once"]:
-        from fingernail.io.decoded import remove_copies
-
-        remove_copies(RESULTS)
