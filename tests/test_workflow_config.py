@@ -183,3 +183,20 @@ def test_identify_rig_feeds_the_sessions_its_compensator_and_tuned_gains(tmp_pat
     for name in ("kinematic/parameters.csv", "inertial/parameters.csv", "tuning/tracking.csv", "tuning/gap.csv"):
         assert (tmp_path / "results/rig" / name).stat().st_size > 0
     assert "kinematic calibration:" in (tmp_path / "logs/identify_rig/rig.log").read_text()
+
+
+def test_the_paper_configuration_runs_the_dissertations_method_as_written():
+    """config/paper.yaml: every setting that goes beyond the dissertation at its faithful value
+    (the schema's defaults are the faithful ones; the default study departs from them)."""
+    from snakemake.utils import validate as fill_defaults
+
+    from fingernail.registration.sequential import RegistrationParams
+
+    paper = _load("paper.yaml")
+    fill_defaults(paper, SCHEMA)
+    an = paper["analysis"]
+    assert an["smoothing"] == {"interpolation": "linear", "snap_radius_px": 0}
+    reg = RegistrationParams.from_config(an["registration"])
+    assert reg.fit.max_pixels is None and reg.kernel_rounds == 0 and reg.group_method == "all"
+    default = _load("config.yaml")["analysis"]
+    assert default["smoothing"] != an["smoothing"]   # the default study goes beyond it
