@@ -54,3 +54,14 @@ def test_codec_error_is_a_data_error_naming_the_image():
         decode_force(np.zeros((2, 2, 3), np.uint16), 8, where="images/000007.png")
     with pytest.raises(CodecError, match="RGB"):
         encode_force(np.zeros((2, 2), np.uint8), [0, 0, 0])
+
+
+def test_data_errors_cross_a_process_pool_whole():
+    # a worker's bad-file error must reach the parent as the same one-line error
+    import pickle
+
+    for err in (DataError("data/raw/S01/index_white/img_0003.png", "truncated", image=3),
+                CodecError("a.png", "pixel (1,1) out of range", line=2)):
+        back = pickle.loads(pickle.dumps(err))
+        assert type(back) is type(err) and str(back) == str(err)
+        assert (back.path, back.problem, back.line, back.image) == (err.path, err.problem, err.line, err.image)

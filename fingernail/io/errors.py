@@ -65,6 +65,15 @@ class DataError(Exception):
             where += f", image {image}"
         super().__init__(one_line(f"{where}: {problem}"))
 
+    def __reduce__(self):
+        # rebuilt from its parts, so that it crosses a process pool (an error in a worker
+        # reaches the parent as the same one-line DataError, not as a broken pool)
+        return (_rebuild, (type(self), self.path, self.problem, self.line, self.image))
+
+
+def _rebuild(cls: type, path: str | None, problem: str, line: int | None, image: str | int | None) -> DataError:
+    return cls(path, problem, line=line, image=image)
+
 
 class CodecError(DataError):
     """A force cannot be encoded in, or decoded from, pixel (1,1)."""
