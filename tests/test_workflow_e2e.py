@@ -433,6 +433,55 @@ def test_the_configured_registrations_are_compared_in_the_study(mini_run):
     assert (study / "registrations.csv").read_text().startswith("subject,finger,led,registration")
 
 
+# The standard registration on the mini study's default (physical) camera, as measured when the
+# edge snapping, the spline smoothing and the outlier flags were settled: landmark medians
+# 1.20 px over data sets (worst 1.95 px) and EigenNail 1.42 × the oracle's error. The bounds
+# leave room for honest change (about 10 %) and are missed by the prior method (rigid: 1.82 px,
+# 1.72 ×) and by Convert Sides (1.92 ×) on the same data.
+STANDARD_LANDMARK_MEDIAN_PX = 1.35
+STANDARD_LANDMARK_WORST_PX = 2.25
+STANDARD_VS_ORACLE = 1.55
+
+
+@pytest.mark.slow
+def test_the_standard_registration_stays_as_close_to_truth_as_measured(mini_run):
+    study = mini_run / "results" / "study"
+    table = pd.read_parquet(study / "registrations.parquet").set_index(["subject", "finger", "led"])
+    std, oracle = table[table["registration"] == "75_rgb"], table[table["registration"] == "oracle"]
+    landmarks = std["landmark_rms_median_px"]
+    assert landmarks.median() <= STANDARD_LANDMARK_MEDIAN_PX and landmarks.max() <= STANDARD_LANDMARK_WORST_PX, \
+        landmarks.to_dict()
+    ratio = std["eigennail_rms_overall_N"].mean() / oracle["eigennail_rms_overall_N"].mean()
+    assert 1.0 <= ratio <= STANDARD_VS_ORACLE, ratio
+    # the study's gap table says the same
+    gap = pd.read_parquet(study / "oracle_gap.parquet")
+    assert gap["eigennail_rms_overall_N_aam"].mean() / gap["eigennail_rms_overall_N_oracle"].mean() == \
+        pytest.approx(ratio)
+
+
+@pytest.mark.slow
+def test_registration_diagnostics_and_outliers_are_written(mini_run):
+    res = mini_run / "results"
+    for session in discover_sessions(mini_run / "data" / "raw"):
+        sid = f"{session.subject}/{session.dataset}"
+        d = pd.read_parquet(res / sid / "diagnostics" / "75_rgb.parquet")
+        assert {"texture region", "contour region", "|Fz|", "shear direction"} <= set(d["by"]), sid
+        contour = d[(d["by"] == "contour region") & (d["measure"] == "signed_rms_px")]
+        assert {"nail distal", "nail side", "fingertip", "finger side"} <= set(contour["group"]), sid
+        assert np.isfinite(d["value"]).all() and (d["n"] > 0).all(), sid
+        # four panels: landmarks by contour region, kernel error by texture region, |Fz|, shear
+        assert len(axes_frames(figure_pixels(res / sid / "figures" / "registration_diagnostics_75_rgb.png"))) == 4
+    outliers = pd.read_csv(res / "study" / "outliers.csv")
+    assert list(outliers.columns) == ["subject", "finger", "led", "registration", "image", "regerror_rms",
+                                      "regerror_z"]
+    assert (outliers["regerror_z"] > 3.5).all()
+    # every flagged image of the standard registration is one its own table flags
+    for (subject, finger, led), rows in outliers[outliers["registration"] == "75_rgb"].groupby(
+            ["subject", "finger", "led"]):
+        err = pd.read_parquet(res / subject / f"{finger}_{led}" / "regerror" / "75_rgb.parquet")
+        assert set(rows["image"]) == set(err.loc[err["outlier"], "image"])
+
+
 ALL_REGISTRATIONS = ("50_rgb", "25_rgb", "15_rgb", "6_rgb", "75_gray", "75_red", "75_green", "75_blue", "sides_rgb",
                      "rigid", "harris", "canny", "convert_sides", "oracle")
 
@@ -550,7 +599,8 @@ def test_the_report_builds_with_every_entry(mini_run, tmp_path):
     cfg = _mini_config()["analysis"]
     expected = ["findings.md", "reference.csv", "table.csv", "anova.csv", "tukey.csv", "groups.csv",
                 "summary.csv", "force_rms.png", "models.png", "registrations.png", "characterisation.csv",
-                "steps.png", "bode_force.png", "contributions_75_rgb.png", "aam_75_rgb_shape_modes.png"]
+                "steps.png", "bode_force.png", "contributions_75_rgb.png", "aam_75_rgb_shape_modes.png",
+                "registration_diagnostics_75_rgb.png", "outliers.csv"]
     expected += [f"{c.name}.png" for c in available(cfg["variants"] + cfg["registration_methods"], cfg["models"],
                                                      cfg["variant_models"])]
     missing = [e for e in expected if e not in html]
