@@ -57,3 +57,17 @@ def test_without_truth_the_table_has_the_lab_measures_only():
     table = choice_table(r)
     assert "chosen_by_truth" not in table and set(table["criterion"]) == {"kernel_error", "eigennail_rms_N"}
 
+
+
+def test_a_choice_is_checked_against_truth_on_runs_it_was_not_made_on():
+    from fingernail.study.setting_choice import held_out_agreement
+
+    # chosen on a run where the kernel error follows truth; checked on one where it does and
+    # one where truth's order is the opposite
+    flipped = _results(True).assign(landmark_median_px=lambda r: 3.0 - r["landmark_median_px"])
+    table = held_out_agreement(_results(True), {"seed 1": _results(True), "seed 2": flipped})
+    k = table[table["criterion"] == "kernel_error"].iloc[0]
+    assert k["chosen"] == "6" and k["chosen_by_truth"] == "6"
+    assert k["truth[seed 1]"] == "6" and k["truth[seed 2]"] == "0" and k["truth_agrees"] == "1/2"
+    assert k["tau[seed 1]"] == pytest.approx(1.0) and k["tau[seed 2]"] == pytest.approx(-1.0)
+    assert k["mean_tau"] == pytest.approx(0.0)

@@ -264,6 +264,50 @@ def choice_table(results: pd.DataFrame, criteria: Sequence[str] = CRITERIA,
     return pd.DataFrame(rows)
 
 
+def held_out_agreement(choice_results: pd.DataFrame, check_results: Mapping[str, pd.DataFrame],
+                       criteria: Sequence[str] = CRITERIA, truth: str = TRUTH_CRITERION) -> pd.DataFrame:
+    """Per setting and lab criterion: the value the criterion chooses on the run the choice is
+    made on, and on each check run (other seeds, not used to choose) the value truth chooses
+    there, whether it is the chosen one, and the criterion's rank agreement with truth (mean
+    Kendall τ over the check run's data sets).
+
+    Parameters
+    ----------
+    choice_results
+        :func:`evaluate_setting` rows of the run the choice is made on.
+    check_results
+        Check run name (e.g. ``"seed 1"``) -> its rows.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``setting, criterion, chosen, chosen_by_truth`` (on the choice run), then per check run
+        ``truth[NAME]``, ``tau[NAME]``, and ``truth_agrees`` (check runs where truth chooses the
+        criterion's value) and ``mean_tau``.
+    """
+    chosen = choice_table(choice_results, criteria, truth)
+    checks = {name: choice_table(r, criteria, truth).set_index(["setting", "criterion"])
+              for name, r in check_results.items()}
+    rows = []
+    for row in chosen.itertuples(index=False):
+        out = {"setting": row.setting, "criterion": row.criterion, "values": row.values, "chosen": row.chosen,
+               "chosen_by_truth": getattr(row, "chosen_by_truth", float("nan"))}
+        agree, taus = 0, []
+        for name, table in checks.items():
+            key = (row.setting, row.criterion)
+            if key not in table.index or "chosen_by_truth" not in table:
+                out[f"truth[{name}]"], out[f"tau[{name}]"] = "", float("nan")
+                continue
+            check = table.loc[key]
+            out[f"truth[{name}]"], out[f"tau[{name}]"] = check["chosen_by_truth"], float(check["kendall_tau"])
+            agree += int(check["chosen_by_truth"] == row.chosen)
+            taus.append(float(check["kendall_tau"]))
+        out["truth_agrees"] = f"{agree}/{len(checks)}"
+        out["mean_tau"] = float(np.nanmean(taus)) if np.isfinite(taus).any() else float("nan")
+        rows.append(out)
+    return pd.DataFrame(rows)
+
+
 def load_dataset(run_dir: str, session_id: str, study_seed: int, variant: str = "75_rgb",
                  allow_simulated: bool = True, n_splits: int = 100, validation_fraction: float = 0.25) -> DataSet:
     """A data set of a workflow run (``data/raw`` and ``results/`` up to its training
