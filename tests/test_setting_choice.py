@@ -55,7 +55,8 @@ def test_the_choice_by_a_lab_measure_is_compared_with_truths():
 def test_without_truth_the_table_has_the_lab_measures_only():
     r = _results(True).assign(landmark_median_px=np.nan)
     table = choice_table(r)
-    assert "chosen_by_truth" not in table and set(table["criterion"]) == {"kernel_error", "eigennail_rms_N"}
+    assert "chosen_by_truth" not in table
+    assert set(table["criterion"]) == {"kernel_error", "eigennail_rms_N", "kernel_error+eigennail_rms_N"}
 
 
 
@@ -71,3 +72,18 @@ def test_a_choice_is_checked_against_truth_on_runs_it_was_not_made_on():
     assert k["truth[seed 1]"] == "6" and k["truth[seed 2]"] == "0" and k["truth_agrees"] == "1/2"
     assert k["tau[seed 1]"] == pytest.approx(1.0) and k["tau[seed 2]"] == pytest.approx(-1.0)
     assert k["mean_tau"] == pytest.approx(0.0)
+
+
+def test_the_combined_criterion_needs_both_measures_and_a_tie_keeps_the_dissertations_value():
+    from fingernail.study.setting_choice import COMBINED
+
+    # EigenNail prefers snapping, the kernel error does not: the two ranks tie, so the
+    # dissertation's value (no snap) stands
+    r = _results(False)
+    r = r[r["value"].isin(["0", "6"])]
+    assert choice_table(r).set_index("criterion").loc["eigennail_rms_N", "chosen"] == "6"
+    both = choice_table(r).set_index("criterion").loc[COMBINED]
+    assert both["chosen"] == "0" and np.isnan(both["kendall_tau"])
+    # where both measures agree, the combined criterion follows them
+    agree = choice_table(_results(True)).set_index("criterion").loc[COMBINED]
+    assert agree["chosen"] == "6" and agree["kendall_tau"] == pytest.approx(1.0)

@@ -232,12 +232,23 @@ def kendall_tau(a: Sequence[float], b: Sequence[float]) -> float:
     return float(tau) if np.isfinite(tau) else float("nan")
 
 
+COMBINED = "kernel_error+eigennail_rms_N"
+"""The lab's combined criterion: per data set the mean of the value's ranks by the kernel error
+and by EigenNail's validation RMS (a value must do well by both)."""
+
+FAITHFUL = {"interpolation": "linear", "snap_radius_px": "0", "max_search_pixels": "null", "kernel_rounds": "0"}
+"""The dissertation's value of each setting (§3.4.2, §3.4.6): where the lab's measures tie, the
+choice falls back to it."""
+
+
 def choice_table(results: pd.DataFrame, criteria: Sequence[str] = CRITERIA,
-                 truth: str = TRUTH_CRITERION) -> pd.DataFrame:
+                 truth: str = TRUTH_CRITERION, faithful: Mapping[str, str] = FAITHFUL) -> pd.DataFrame:
     """Per setting and lab criterion: the value it chooses (lowest mean rank over the data
-    sets), the value truth chooses, the share of data sets where the two choose alike, and the
-    mean Kendall τ between the criterion's ranking of the values and truth's (1 = the same
-    order, 0 = unrelated); plus each value's mean of every criterion."""
+    sets; a tie goes to the dissertation's value, ``faithful``), the value truth chooses, the
+    share of data sets where the two choose alike, and the mean Kendall τ between the
+    criterion's ranking of the values and truth's (1 = the same order, 0 = unrelated); plus
+    each value's mean of every criterion. With both lab criteria present, a row
+    :data:`COMBINED` ranks each value by the mean of its two ranks."""
     rows = []
     for setting, sel in results.groupby("setting", sort=False):
         values = list(dict.fromkeys(sel["value"]))
@@ -247,21 +258,30 @@ def choice_table(results: pd.DataFrame, criteria: Sequence[str] = CRITERIA,
               for c in (*criteria, truth)
               if c in sel}
         has_truth = truth in by and by[truth].notna().any().any()
-        for c in criteria:
-            ranks = by[c].rank(axis=1)
-            chosen = ranks.mean().idxmin()
+        ranks = {c: by[c].rank(axis=1) for c in criteria}
+        if len(criteria) == 2 and set(criteria) == set(CRITERIA):
+            ranks[COMBINED] = (ranks[criteria[0]] + ranks[criteria[1]]) / 2
+        for c, r in ranks.items():
+            chosen = _lowest(r.mean(), faithful.get(str(setting)))
             row = {"setting": setting, "criterion": c, "values": " | ".join(values), "chosen": chosen,
-                   "n_datasets": len(by[c]),
-                   **{f"mean[{v}]": float(by[c][v].mean()) for v in values}}
+                   "n_datasets": len(r),
+                   **({f"mean[{v}]": float(by[c][v].mean()) for v in values} if c in by else {})}
             if has_truth:
                 truth_ranks = by[truth].rank(axis=1)
-                row["chosen_by_truth"] = truth_ranks.mean().idxmin()
-                row["same_choice_share"] = float(np.mean(by[c].idxmin(axis=1) == by[truth].idxmin(axis=1)))
-                row["kendall_tau"] = float(np.nanmean([kendall_tau(by[c].loc[d], by[truth].loc[d])
-                                                       for d in by[c].index]))
+                row["chosen_by_truth"] = _lowest(truth_ranks.mean(), faithful.get(str(setting)))
+                row["same_choice_share"] = float(np.mean(r.idxmin(axis=1) == by[truth].idxmin(axis=1)))
+                taus = np.array([kendall_tau(r.loc[d], by[truth].loc[d]) for d in r.index])
+                # NaN where every data set's order is a tie (a criterion that cannot tell the values apart)
+                row["kendall_tau"] = float(np.nanmean(taus)) if np.isfinite(taus).any() else float("nan")
                 row.update({f"truth[{v}]": float(by[truth][v].mean()) for v in values})
             rows.append(row)
     return pd.DataFrame(rows)
+
+
+def _lowest(mean_ranks: pd.Series, faithful: str | None) -> str:
+    """The value of lowest mean rank; among tied values the dissertation's, if it is one."""
+    best = mean_ranks[np.isclose(mean_ranks, mean_ranks.min())]
+    return faithful if faithful in best.index else str(best.index[0])
 
 
 def held_out_agreement(choice_results: pd.DataFrame, check_results: Mapping[str, pd.DataFrame],
