@@ -33,8 +33,17 @@ analysis:
   # force models validated on each variant (fingernail.models.MODELS)
   models: [eigennail, lsm, shape_params, texture_params, appearance_params, pls, fixed_crop]
   simulated_annotator: true
-  # beyond the dissertation (faithful: interpolation linear, snap_radius_px 0): follow
-  # curves between sparse clicks and snap each landmark onto the clicked edge
+  # each registration setting chosen by the kernel registration error and EigenNail's
+  # validation error together, not by truth (docs/registration.md). Beyond the dissertation
+  # (faithful: interpolation linear, snap_radius_px 0): follow curves between sparse clicks
+  # and snap each landmark onto the clicked edge within 3 px
   smoothing:
     interpolation: smoothing_spline
-    snap_radius_px: 6
+    snap_radius_px: 3
+  registration:
+    # every reference pixel searched, as the dissertation does (§3.4.6): the lattice
+    # (max_search_pixels 6000) is faster but no better by either measure
+    max_search_pixels: null
+    # beyond §3.4.6: one round of training images added where the kernel error is highest
+    # (faithful: 0)
+    kernel_rounds: 1

@@ -54,6 +54,7 @@ from fingernail.acquisition.sim import (CameraParams, Perfusion, make_subject,  
 from fingernail.acquisition.sim import FingerPose as CamPose  # noqa: E402
 from fingernail.landmarks.snap import SnapParams, snap_landmarks  # noqa: E402
 from fingernail.registration.error import landmark_error_vs_truth  # noqa: E402
+from fingernail.registration.sequential import RegistrationParams  # noqa: E402
 
 
 def landmark_rms(lm: np.ndarray, n_finger: int, truth) -> float:
@@ -90,7 +91,8 @@ def main() -> None:
     ap.add_argument("--appearance-weight", default=AAMParams().appearance_weight,
                     choices=("dissertation", "cootes"))
     ap.add_argument("--config", default=str(Path(__file__).resolve().parents[2] / "config" / "config.yaml"),
-                    help="the configuration whose analysis.smoothing is the default of the next two")
+                    help="the configuration whose analysis.smoothing and search are the defaults of "
+                         "--interpolation, --snap-radius-px and --max-pixels")
     ap.add_argument("--interpolation", default=None, choices=INTERPOLATIONS,
                     help="contour interpolation of the click-derived landmarks (default: the configuration's)")
     ap.add_argument("--snap-radius-px", type=float, default=None,
@@ -104,11 +106,14 @@ def main() -> None:
     ap.add_argument("--max-iter", type=int, default=FitParams().max_iter)
     ap.add_argument("--min-step-px", type=float, default=FitParams().min_step_px)
     ap.add_argument("--residual-tol-ref", type=float, default=FitParams().residual_tol_ref)
-    ap.add_argument("--max-pixels", type=int, default=FitParams().max_pixels,
-                    help="search each level on a lattice of about this many pixels (default: "
-                         "FitParams' default; 0 = every pixel, the dissertation)")
+    ap.add_argument("--max-pixels", type=int, default=None,
+                    help="search each level on a lattice of about this many pixels (default: the "
+                         "configuration's analysis.registration.max_search_pixels; 0 = every pixel, the dissertation)")
     args = ap.parse_args()
-    smoothing = (yaml.safe_load(Path(args.config).read_text()).get("analysis") or {}).get("smoothing") or {}
+    analysis = yaml.safe_load(Path(args.config).read_text()).get("analysis") or {}
+    smoothing = analysis.get("smoothing") or {}
+    if args.max_pixels is None:
+        args.max_pixels = RegistrationParams.from_config(analysis.get("registration")).fit.max_pixels or 0
     if args.interpolation is None:
         args.interpolation = smoothing.get("interpolation", "linear")
     if args.snap_radius_px is None:
