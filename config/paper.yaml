@@ -32,3 +32,6 @@ analysis:
   registration:
     # §3.4.6 as written: every reference pixel of every pyramid level
     max_search_pixels: null
+    # §3.4.6 as written: no training images beyond the refinement's (set here, as the
+    # Snakefile reads config.yaml first and this file over it)
+    kernel_rounds: 0

@@ -192,7 +192,11 @@ def test_the_paper_configuration_runs_the_dissertations_method_as_written():
 
     from fingernail.registration.sequential import RegistrationParams
 
-    paper = _load("paper.yaml")
+    # as Snakemake reads it: the Snakefile's config.yaml first, paper.yaml over it
+    from snakemake.utils import update_config
+
+    paper = _load("config.yaml")
+    update_config(paper, _load("paper.yaml"))
     fill_defaults(paper, SCHEMA)
     an = paper["analysis"]
     assert an["smoothing"] == {"interpolation": "linear", "snap_radius_px": 0}
