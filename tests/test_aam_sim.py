@@ -5,9 +5,11 @@ dense true contour."""
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from fingernail.aam import FitParams, Pose, build_aam, fit, initialise
 from fingernail.landmarks.contours import smooth_landmarks
@@ -81,11 +83,12 @@ def test_search_accuracy_click_trained(index_data):
     data, _ = index_data
     rng = np.random.default_rng(4)
     train, test = data[:12], data[12:]
-    snap = SnapParams(radius_px=6.0 * SCALE)
+    default = yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "config.yaml").read_text())
+    snap = SnapParams(radius_px=float(default["analysis"]["smoothing"]["snap_radius_px"]) * SCALE)
     lms = []
     for img, t in train:
         a = simulate_annotation(t, rng, "000001.png")
-        lm = smooth_landmarks(a.finger, a.nail, interpolation="smoothing_spline")
+        lm = smooth_landmarks(a.finger, a.nail, interpolation=default["analysis"]["smoothing"]["interpolation"])
         lms.append(replace(lm, points=snap_landmarks(img, lm.points, lm.n_finger, snap, lm.finger_segments)[0]))
     annot = np.median([landmark_rms(l.points, 30, t.finger, t.nail) for l, (_, t) in zip(lms, train)])
     model = build_aam([im for im, _ in train], lms)
