@@ -70,6 +70,7 @@ def test_a_choice_is_checked_against_truth_on_runs_it_was_not_made_on():
     k = table[table["criterion"] == "kernel_error"].iloc[0]
     assert k["chosen"] == "6" and k["chosen_by_truth"] == "6"
     assert k["truth[seed 1]"] == "6" and k["truth[seed 2]"] == "0" and k["truth_agrees"] == "1/2"
+    assert k["lab[seed 1]"] == k["lab[seed 2]"] == "6"      # the lab's measure is the same on both
     assert k["tau[seed 1]"] == pytest.approx(1.0) and k["tau[seed 2]"] == pytest.approx(-1.0)
     assert k["mean_tau"] == pytest.approx(0.0)
 

@@ -302,7 +302,7 @@ def held_out_agreement(choice_results: pd.DataFrame, check_results: Mapping[str,
     -------
     pandas.DataFrame
         ``setting, criterion, chosen, chosen_by_truth`` (on the choice run), then per check run
-        ``truth[NAME]``, ``tau[NAME]``, and ``truth_agrees`` (check runs where truth chooses the
+        ``lab[NAME]`` (the criterion's own choice there), ``truth[NAME]``, ``tau[NAME]``, and ``truth_agrees`` (check runs where truth chooses the
         criterion's value) and ``mean_tau``.
     """
     chosen = choice_table(choice_results, criteria, truth)
@@ -316,10 +316,11 @@ def held_out_agreement(choice_results: pd.DataFrame, check_results: Mapping[str,
         for name, table in checks.items():
             key = (row.setting, row.criterion)
             if key not in table.index or "chosen_by_truth" not in table:
-                out[f"truth[{name}]"], out[f"tau[{name}]"] = "", float("nan")
+                out[f"lab[{name}]"], out[f"truth[{name}]"], out[f"tau[{name}]"] = "", "", float("nan")
                 continue
             check = table.loc[key]
-            out[f"truth[{name}]"], out[f"tau[{name}]"] = check["chosen_by_truth"], float(check["kendall_tau"])
+            out[f"lab[{name}]"], out[f"truth[{name}]"] = check["chosen"], check["chosen_by_truth"]
+            out[f"tau[{name}]"] = float(check["kendall_tau"])
             agree += int(check["chosen_by_truth"] == row.chosen)
             taus.append(float(check["kendall_tau"]))
         out["truth_agrees"] = f"{agree}/{len(checks)}"
