@@ -370,7 +370,8 @@ def test_study_analyses_timing_reduction_observability_and_maps(mini_run):
             grey = ((px.max(axis=1) - px.min(axis=1) < 0.03) & (px.min(axis=1) > 0.1) & (px.max(axis=1) < 0.95))
             assert coloured < 1e-3 and grey.mean() > 0.05, (b, coloured, grey.mean())
         else:                                         # a contribution map: green or yellow, not all black
-            assert coloured > 0.005, (b, coloured)
+            # (the LSM's row shows only the pixels it kept, a few per cent of the frame)
+            assert coloured > 0.0005, (b, coloured)
 
 
 def test_projected_shape_parameters_match_the_registrations(mini_run):
@@ -381,15 +382,24 @@ def test_projected_shape_parameters_match_the_registrations(mini_run):
     from fingernail.models.parameters import project_parameters
     from fingernail.registration.textures import load_textures
 
-    res = mini_run / "results" / "S02" / "thumb_green"
-    reg = pd.read_parquet(res / "registration" / "75_rgb.parquet").iloc[:15]
-    tex = load_textures(res / "textures" / "75_rgb.npz")
-    rows = [list(tex["image"]).index(k) for k in reg["image"]]
-    proj = project_parameters(AAM.load(res / "aam" / "75_rgb.npz"), np.stack(landmark_points(reg, "landmarks")),
-                              tex["textures"][rows])
-    b_s = np.stack(reg["b_s"])
-    np.testing.assert_allclose(proj["b_s"], b_s, atol=5e-3 * np.abs(b_s).max())  # float32 search
-    assert proj["b_g"].shape == np.stack(reg["b_g"]).shape and proj["c"].shape == np.stack(reg["c"]).shape
+    # (pass 1; a kept kernel round re-registers every image with a rebuilt model, whose
+    # parameters are then projected like the refinement's)
+    compared = 0
+    for session in discover_sessions(mini_run / "data" / "raw"):
+        res = mini_run / "results" / session.subject / session.dataset
+        reg = pd.read_parquet(res / "registration" / "75_rgb.parquet")
+        reg = reg[reg["registration_pass"] == 1].iloc[:15]
+        if reg.empty:
+            continue
+        tex = load_textures(res / "textures" / "75_rgb.npz")
+        rows = [list(tex["image"]).index(k) for k in reg["image"]]
+        proj = project_parameters(AAM.load(res / "aam" / "75_rgb.npz"), np.stack(landmark_points(reg, "landmarks")),
+                                  tex["textures"][rows])
+        b_s = np.stack(reg["b_s"])
+        np.testing.assert_allclose(proj["b_s"], b_s, atol=5e-3 * np.abs(b_s).max())  # float32 search
+        assert proj["b_g"].shape == np.stack(reg["b_g"]).shape and proj["c"].shape == np.stack(reg["c"]).shape
+        compared += len(reg)
+    assert compared >= 15
 
 
 def test_full_size_row_of_the_reduction_is_the_eigennail_validation(mini_run):
@@ -433,14 +443,15 @@ def test_the_configured_registrations_are_compared_in_the_study(mini_run):
     assert (study / "registrations.csv").read_text().startswith("subject,finger,led,registration")
 
 
-# The standard registration on the mini study's default (physical) camera, as measured when the
-# edge snapping, the spline smoothing and the outlier flags were settled: landmark medians
-# 1.20 px over data sets (worst 1.95 px) and EigenNail 1.42 × the oracle's error. The bounds
-# leave room for honest change (about 10 %) and are missed by the prior method (rigid: 1.82 px,
-# 1.72 ×) and by Convert Sides (1.92 ×) on the same data.
-STANDARD_LANDMARK_MEDIAN_PX = 1.35
-STANDARD_LANDMARK_WORST_PX = 2.25
-STANDARD_VS_ORACLE = 1.55
+# The standard registration on the mini study's default (physical) camera with the default's
+# settings (spline smoothing, 3 px edge snap, every pixel searched, one kernel round), as
+# measured when they were chosen: landmark medians 1.10 px over data sets (worst 1.69 px) and
+# EigenNail 1.47 × the oracle's error. The bounds leave room for honest change (about 10 %) and
+# are missed by the prior method (rigid: 1.90 px, worst 2.62 px, 1.71 ×) and by Convert Sides
+# (1.89 ×) on the same data.
+STANDARD_LANDMARK_MEDIAN_PX = 1.2
+STANDARD_LANDMARK_WORST_PX = 1.9
+STANDARD_VS_ORACLE = 1.6
 
 
 @pytest.mark.slow
