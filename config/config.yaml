@@ -44,6 +44,8 @@ analysis:
     # every reference pixel searched, as the dissertation does (§3.4.6): the lattice
     # (max_search_pixels 6000) is faster but no better by either measure
     max_search_pixels: null
-    # beyond §3.4.6: one round of training images added where the kernel error is highest
-    # (faithful: 0)
-    kernel_rounds: 1
+    # beyond §3.4.6, rounds of training images added where the kernel error is highest: the
+    # lab's measures favour one round (docs/registration.md), but with a person clicking, each
+    # rerun can pick new worst images and ask again (a recorded session still asked after four
+    # reruns), so it stays off, the dissertation's, until a round's picks are kept across reruns
+    kernel_rounds: 0
