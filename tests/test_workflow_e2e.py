@@ -444,14 +444,14 @@ def test_the_configured_registrations_are_compared_in_the_study(mini_run):
 
 
 # The standard registration on the mini study's default (physical) camera with the default's
-# settings (spline smoothing, 3 px edge snap, every pixel searched, one kernel round), as
-# measured when they were chosen: landmark medians 1.10 px over data sets (worst 1.69 px) and
-# EigenNail 1.47 × the oracle's error. The bounds leave room for honest change (about 10 %) and
-# are missed by the prior method (rigid: 1.90 px, worst 2.62 px, 1.71 ×) and by Convert Sides
-# (1.89 ×) on the same data.
-STANDARD_LANDMARK_MEDIAN_PX = 1.2
-STANDARD_LANDMARK_WORST_PX = 1.9
-STANDARD_VS_ORACLE = 1.6
+# settings (spline smoothing, 3 px edge snap, every pixel searched), as measured when they were
+# chosen: landmark medians 1.19 px over data sets (worst 1.79 px) and EigenNail 1.39 × the
+# oracle's error. The bounds leave room for honest change (about 10 %) and are missed by the
+# prior method (rigid: 1.90 px, worst 2.62 px, 1.71 ×) and by Convert Sides (1.85 ×) on the
+# same data.
+STANDARD_LANDMARK_MEDIAN_PX = 1.3
+STANDARD_LANDMARK_WORST_PX = 2.0
+STANDARD_VS_ORACLE = 1.53
 
 
 @pytest.mark.slow
