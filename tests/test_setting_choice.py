@@ -88,3 +88,14 @@ def test_the_combined_criterion_needs_both_measures_and_a_tie_keeps_the_disserta
     # where both measures agree, the combined criterion follows them
     agree = choice_table(_results(True)).set_index("criterion").loc[COMBINED]
     assert agree["chosen"] == "6" and agree["kendall_tau"] == pytest.approx(1.0)
+
+
+def test_results_read_back_with_every_value_label(tmp_path):
+    from fingernail.io.atomic import write_csv
+    from fingernail.study.setting_choice import read_results
+
+    rows = pd.DataFrame({"dataset": ["S01/index_white"] * 2, "setting": ["max_search_pixels"] * 2,
+                         "value": ["null", "6000"], "kernel_error": [1.0, np.nan]})
+    write_csv(tmp_path / "results.csv", rows)
+    back = read_results(tmp_path / "results.csv")
+    assert back["value"].tolist() == ["null", "6000"] and np.isnan(back["kernel_error"].iloc[1])

@@ -16,6 +16,7 @@ AAM), so the kernel errors and the force errors of different values compare pixe
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -219,6 +220,13 @@ def _label(value: Any) -> str:
     return "null" if value is None else f"{value:g}" if isinstance(value, float) else str(value)
 
 
+def read_results(path: str | os.PathLike[str]) -> pd.DataFrame:
+    """:func:`evaluate_setting` rows written as CSV, each value as its label (pandas reads the
+    label ``"null"`` as NaN; it is the only label that can be)."""
+    table = pd.read_csv(path, dtype={"value": str})
+    return table.assign(value=table["value"].fillna("null"))
+
+
 def kendall_tau(a: Sequence[float], b: Sequence[float]) -> float:
     """Kendall's τ-b of two scorings of the same items (NaN with fewer than two items or no
     comparable pair)."""
@@ -259,15 +267,15 @@ def choice_table(results: pd.DataFrame, criteria: Sequence[str] = CRITERIA,
               if c in sel}
         has_truth = truth in by and by[truth].notna().any().any()
         ranks = {c: by[c].rank(axis=1) for c in criteria}
-        if len(criteria) == 2 and set(criteria) == set(CRITERIA):
-            ranks[COMBINED] = (ranks[criteria[0]] + ranks[criteria[1]]) / 2
+        if set(criteria) == set(CRITERIA):
+            ranks[COMBINED] = sum(ranks[c] for c in CRITERIA) / len(CRITERIA)
+        truth_ranks = by[truth].rank(axis=1) if has_truth else None
         for c, r in ranks.items():
             chosen = _lowest(r.mean(), faithful.get(str(setting)))
             row = {"setting": setting, "criterion": c, "values": " | ".join(values), "chosen": chosen,
                    "n_datasets": len(r),
                    **({f"mean[{v}]": float(by[c][v].mean()) for v in values} if c in by else {})}
-            if has_truth:
-                truth_ranks = by[truth].rank(axis=1)
+            if truth_ranks is not None:
                 row["chosen_by_truth"] = _lowest(truth_ranks.mean(), faithful.get(str(setting)))
                 row["same_choice_share"] = float(np.mean(r.idxmin(axis=1) == by[truth].idxmin(axis=1)))
                 taus = np.array([kendall_tau(r.loc[d], by[truth].loc[d]) for d in r.index])
@@ -302,8 +310,8 @@ def held_out_agreement(choice_results: pd.DataFrame, check_results: Mapping[str,
     -------
     pandas.DataFrame
         ``setting, criterion, chosen, chosen_by_truth`` (on the choice run), then per check run
-        ``lab[NAME]`` (the criterion's own choice there), ``truth[NAME]``, ``tau[NAME]``, and ``truth_agrees`` (check runs where truth chooses the
-        criterion's value) and ``mean_tau``.
+        ``lab[NAME]`` (the criterion's own choice there), ``truth[NAME]``, ``tau[NAME]``; then
+        ``truth_agrees`` (check runs where truth chooses the criterion's value) and ``mean_tau``.
     """
     chosen = choice_table(choice_results, criteria, truth)
     checks = {name: choice_table(r, criteria, truth).set_index(["setting", "criterion"])

@@ -96,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     with ProcessPoolExecutor(max_workers=max(1, a.jobs)) as pool:
         tables = list(pool.map(one_dataset, [str(run)] * len(datasets), datasets, [config] * len(datasets),
                                [settings] * len(datasets)))
-    from fingernail.io.atomic import write_csv
+    from fingernail.io.atomic import write_csv, write_text
     from fingernail.study.setting_choice import choice_table, markdown_table
 
     results = pd.concat(tables, ignore_index=True)
@@ -105,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     write_csv(out / "results.csv", results)
     choices = choice_table(results)
     write_csv(out / "choices.csv", choices)
-    (out / "choices.md").write_text(markdown_table(choices))
+    write_text(out / "choices.md", markdown_table(choices))
     print(choices.to_string(index=False))
     return 0
 

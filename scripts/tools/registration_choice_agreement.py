@@ -19,18 +19,17 @@ from pathlib import Path
 
 import pandas as pd
 
-from fingernail.study.setting_choice import held_out_agreement, markdown_table
+from fingernail.study.setting_choice import held_out_agreement, markdown_table, read_results
 
 
-def read_results(paths: str) -> pd.DataFrame:
-    """The rows of one or more ``results.csv`` (comma-separated paths), values as text."""
+def read_runs(paths: str) -> pd.DataFrame:
+    """The rows of one or more ``results.csv`` (comma-separated paths)."""
     tables = []
     for path in paths.split(","):
         p = Path(path)
         if not p.is_file():
             raise SystemExit(f"{p}: no such results file (written by choose_registration_settings.py)")
-        table = pd.read_csv(p, dtype={"value": str})
-        tables.append(table.assign(value=table["value"].fillna("null")))  # max_search_pixels' "null" reads as NaN
+        tables.append(read_results(p))
     return pd.concat(tables, ignore_index=True)
 
 
@@ -48,14 +47,14 @@ def main(argv: list[str] | None = None) -> int:
         name, sep, files = item.partition("=")
         if not sep:
             p.error(f"--check expects NAME=FILE, got {item!r}")
-        checks[name.strip()] = read_results(files)
-    table = held_out_agreement(read_results(a.choice), checks)
+        checks[name.strip()] = read_runs(files)
+    table = held_out_agreement(read_runs(a.choice), checks)
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    from fingernail.io.atomic import write_csv
+    from fingernail.io.atomic import write_csv, write_text
 
     write_csv(out.with_suffix(".csv"), table)
-    out.write_text(markdown_table(table, digits=2))
+    write_text(out, markdown_table(table, digits=2))
     print(table.to_string(index=False))
     return 0
 
