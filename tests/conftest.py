@@ -9,6 +9,7 @@ from fingernail.threads import one_blas_thread  # noqa: E402  (before NumPy: one
 
 one_blas_thread()
 
+import os  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -77,3 +78,29 @@ def write_fixture_session(data_root: Path, sid: SessionId, seed: int = 0,
 @pytest.fixture
 def fixture_session(tmp_path: Path) -> Session:
     return write_fixture_session(tmp_path / "data", SessionId("S01", "index", "white"))
+
+
+# Debian's chromium driven by selenium: the annotation page's and the subject display's tests
+CHROMIUM, CHROMEDRIVER = "/usr/bin/chromium", "/usr/bin/chromedriver"
+
+
+@pytest.fixture
+def browser():
+    if os.environ.get("FINGERNAIL_SKIP_BROWSER") == "1":
+        pytest.skip("FINGERNAIL_SKIP_BROWSER=1")
+    assert Path(CHROMIUM).exists() and Path(CHROMEDRIVER).exists(), (
+        "the browser test needs Debian's chromium and chromium-driver (apt-get install chromium "
+        "chromium-driver; .ci/run installs them); FINGERNAIL_SKIP_BROWSER=1 skips it")
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = CHROMIUM
+    for flag in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                 "--disable-dev-shm-usage", "--window-size=1500,950"):
+        opts.add_argument(flag)
+    driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=opts)
+    driver.set_page_load_timeout(60)
+    yield driver
+    driver.quit()

@@ -5,7 +5,6 @@ by selenium): clicks, undo, moving a point, navigation, save, and the workflow a
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import threading
 import urllib.error
@@ -235,31 +234,6 @@ def test_cli_help_and_a_clear_error_for_a_bad_session(tmp_path, capsys):
 
 
 # ----------------------------------------------------------------------------- in a real browser
-
-CHROMIUM, CHROMEDRIVER = "/usr/bin/chromium", "/usr/bin/chromedriver"
-
-
-@pytest.fixture
-def browser():
-    if os.environ.get("FINGERNAIL_SKIP_BROWSER") == "1":
-        pytest.skip("FINGERNAIL_SKIP_BROWSER=1")
-    assert Path(CHROMIUM).exists() and Path(CHROMEDRIVER).exists(), (
-        "the browser test needs Debian's chromium and chromium-driver (apt-get install chromium "
-        "chromium-driver; .ci/run installs them); FINGERNAIL_SKIP_BROWSER=1 skips it")
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
-
-    opts = webdriver.ChromeOptions()
-    opts.binary_location = CHROMIUM
-    for flag in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                 "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                 "--disable-dev-shm-usage", "--window-size=1500,950"):
-        opts.add_argument(flag)
-    driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=opts)
-    driver.set_page_load_timeout(60)
-    yield driver
-    driver.quit()
-
 
 def _wait(driver, condition, what, timeout=30):
     from selenium.common.exceptions import StaleElementReferenceException

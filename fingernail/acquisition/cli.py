@@ -4,6 +4,7 @@ Subcommands::
 
     fingernail-rig grid --type cartesian|cylindrical [--density full|coarse]
     fingernail-rig session --subject S03 --finger index --led white [--grid cartesian] --seed N --out data/raw
+                           [--display [--speed 1] [--display-port PORT]]
     fingernail-rig characterize --out results/controller
     fingernail-rig identify kinematic|inertial|all|coverage --out DIR [--study-seed N]
     fingernail-rig tune --out DIR [--study-seed N]
@@ -52,8 +53,17 @@ def _session(args: argparse.Namespace) -> int:
                                                          "frame_height": args.frame_height, "aoi": aoi,
                                                          "framing_reach_mm": args.reach_mm,
                                                          "finger_scale": args.finger_scale, "bits": args.bits}),
-                        forced_faults=faults)
-    s = run_session(cfg, out, truth, overwrite=args.overwrite, progress=not args.quiet)
+                        forced_faults=faults, rest_s=args.rest_s, gap_s=args.gap_s)
+    if args.display:
+        from fingernail.display import DisplayFeed, SessionDisplay, serving
+
+        feed = DisplayFeed()
+        with serving(feed, port=args.display_port, open_browser=not args.no_browser) as server:
+            print(f"subject display: {server.url} (session time x{args.speed:g})", flush=True)
+            s = run_session(cfg, out, truth, overwrite=args.overwrite, progress=False,
+                            display=SessionDisplay(feed, speed=args.speed))
+    else:
+        s = run_session(cfg, out, truth, overwrite=args.overwrite, progress=not args.quiet)
     ses = s.session
     print(f"{ses.id}: {ses.n_images} images, grid {ses.grid}, region order {ses.region_order}, "
           f"{len(ses.faults)} fault(s)")
@@ -181,6 +191,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--bits", type=int, choices=(8, 16), default=8, help="image bit depth / force codec")
     s.add_argument("--force-fault", action="append", default=[], metavar="TRAJ:TARGET",
                    help="inject a workspace fault at target TARGET (0-based) of trajectory TRAJ (1–27); repeatable")
+    s.add_argument("--rest-s", type=float, default=120.0, help="rest after every 9 trajectories [s] (120)")
+    s.add_argument("--gap-s", type=float, default=5.0, help="pause between trajectories [s] (5)")
+    s.add_argument("--display", action="store_true",
+                   help="show the subject's display (fig. 2.4) as a live local web page and open it in the "
+                        "default browser; the trajectories then run one by one, paced by --speed")
+    s.add_argument("--display-port", type=int, default=0, metavar="PORT",
+                   help="with --display: the page's port on 127.0.0.1 (default: any free port)")
+    s.add_argument("--speed", type=float, default=1.0,
+                   help="with --display: session seconds per wall-clock second (1: real time)")
+    s.add_argument("--no-browser", action="store_true", help="with --display: print the page's address only")
     s.add_argument("--overwrite", action="store_true", help="replace an existing session")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_session)

@@ -23,9 +23,10 @@ from __future__ import annotations
 
 import shutil
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -37,6 +38,9 @@ from fingernail.io import (EVENT_CODES, LOG_COLUMNS, Session, SessionId, encode_
                            trajectory_log_name, write_image, write_session, write_trajectory_log)
 from fingernail.seeds import derive_rng
 from fingernail.vocab import GRID_TYPES, REGION_ORDER_LENGTH
+
+if TYPE_CHECKING:
+    from fingernail.display.feed import SessionDisplay
 
 REST_EVERY = 9
 """A rest break follows every 9 trajectories (§4.3.3)."""
@@ -178,7 +182,8 @@ def record_session(plan: SessionPlan, rig: ForceRig, camera: CaptureImages, raw:
                    trajectory: TrajectoryParams, resets_rng: np.random.Generator, start_time: str,
                    rest_s: float = 120.0, gap_s: float = 5.0, forced_faults: tuple[tuple[int, int], ...] = (),
                    rig_info: dict | None = None, simulated: bool = False, progress: bool = False,
-                   truth_dir: Path | None = None) -> SessionSummary:
+                   truth_dir: Path | None = None, display: SessionDisplay | None = None,
+                   before_trajectories: Callable[[int], None] | None = None) -> SessionSummary:
     """Run and write one session (see the module docstring); ``raw`` must be cleared first.
 
     Parameters
@@ -205,6 +210,13 @@ def record_session(plan: SessionPlan, rig: ForceRig, camera: CaptureImages, raw:
         Whether the session is simulated, and where its truth went (recorded in the summary).
     progress
         tqdm bars for the trajectories and the image pass.
+    display
+        The subject's display (§2.3.2): shows the flotor, the trajectory, each rest, gap and
+        fault as the session runs; it needs a one-lane rig (one trajectory at a time, as the
+        subject sees them), and the runner waits out the rests, gaps and resets on it.
+    before_trajectories
+        Called with the number (1–27) of the first trajectory of each group before it runs
+        (a simulated subject tires through the session, :meth:`SimRig.set_fatigue`).
     """
     t_wall0 = time.perf_counter()
     sid = plan.sid
@@ -212,19 +224,32 @@ def record_session(plan: SessionPlan, rig: ForceRig, camera: CaptureImages, raw:
     if REGION_ORDER_LENGTH % width:
         raise ValueError(f"a rig with {width} lanes cannot run the {REGION_ORDER_LENGTH} trajectories in equal groups")
     forced = forced_fault_lanes(plan, forced_faults)
+    if display is not None:
+        if width != 1:
+            raise ValueError(f"the subject's display follows one trajectory at a time: it needs a one-lane rig, "
+                             f"got {width} lanes")
+        display.start(str(sid), REGION_ORDER_LENGTH)
     pbar = None
     if progress:
         from tqdm import tqdm
         pbar = tqdm(total=sum(len(t) for t in plan.targets), desc=f"{sid} rig, 27 trajectories at 1 kHz", unit="img")
     lanes: list[LaneResult] = []
+    t_end = 0.0  # end of the previous trajectory on the session timeline (the display's clock)
     # the trajectories are independent: a rig with 27 lanes runs them side by side, a real rig one by one
     for first in range(0, REGION_ORDER_LENGTH, width):
+        if before_trajectories is not None:
+            before_trajectories(first + 1)
+        if display is not None:
+            t_end = _show_pause(display, first + 1, t_end, gap_s, rest_s)
+            display.begin_trajectory(first + 1, plan.regions[first], len(plan.targets[first]), t_end)
         done = pbar.n if pbar is not None else 0
         lanes += run_trajectories(
             rig, plan.targets[first:first + width], trajectory, resets_rng,
             {lane - first: t for lane, t in forced.items() if first <= lane < first + width},
             progress=None if pbar is None else (lambda n, done=done: pbar.update(done + n - pbar.n)),
-            on_capture=lambda lane, cap, first=first: camera.on_capture(first + lane, cap))
+            on_capture=lambda lane, cap, first=first: camera.on_capture(first + lane, cap),
+            observer=display, max_block_ticks=None if display is None else display.block_ticks)
+        t_end += lanes[-1].duration_s
     if pbar is not None:
         pbar.close()
     t_phys = time.perf_counter()
@@ -233,6 +258,7 @@ def record_session(plan: SessionPlan, rig: ForceRig, camera: CaptureImages, raw:
     active_s = sum(len(lane.log["t_s"]) for lane in lanes) * rig.dt_s
     bits = int(camera.settings()["bits"])
     regions = plan.regions
+    n_total = sum(len(lane.captures) for lane in lanes)
     number = 0
     wall_write = 0.0
     faults: list[dict] = []
@@ -252,6 +278,8 @@ def record_session(plan: SessionPlan, rig: ForceRig, camera: CaptureImages, raw:
             capture_col[cap.row] = number
             if bar is not None:
                 bar.update(1)
+            if display is not None:
+                display.images(number, n_total)
         if bar is not None:
             bar.close()
         rest_before = rest_s if (k - 1) % REST_EVERY == 0 and k > 1 else 0.0
@@ -271,8 +299,23 @@ def record_session(plan: SessionPlan, rig: ForceRig, camera: CaptureImages, raw:
              "simulated_s": round(simulated_s, 3), "unsettled_captures": int(unsettled), **(rig_info or {})},
         software_version=fingernail.__version__, start_time=start_time, faults=faults, simulated=simulated)
     write_session(raw, session)
+    if display is not None:
+        display.done(number, sum(f["kind"] != "target_skipped" for f in faults))
     return SessionSummary(session, raw, truth_dir, simulated_s, active_s, time.perf_counter() - t_wall0,
                           t_phys - t_wall0, t_render - t_phys, wall_write)
+
+
+def _show_pause(display: SessionDisplay, k: int, t_end: float, gap_s: float, rest_s: float) -> float:
+    """Before trajectory ``k``: the gap after the previous one and, after every
+    :data:`REST_EVERY`, the rest, counted down on the display; returns the start of ``k``
+    (as :func:`timeline` lays it out)."""
+    if k == 1:
+        return 0.0
+    display.wait("gap", gap_s, "Relax your finger: the next trajectory starts in a moment.")
+    if (k - 1) % REST_EVERY == 0:
+        display.wait("rest", rest_s, f"Rest: {REST_EVERY} trajectories done. Take your finger out of the "
+                                     f"restraint and relax it.")
+    return t_end + gap_s + (rest_s if (k - 1) % REST_EVERY == 0 else 0.0)
 
 
 def _write_log(raw: Path, sid: SessionId, k: int, region: int, visit: int, grid: str, start: float,

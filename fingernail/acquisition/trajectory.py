@@ -38,6 +38,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 from numba import njit
@@ -108,6 +109,21 @@ class LaneResult:
     @property
     def duration_s(self) -> float:
         return float(self.log["t_s"][-1]) + self.dt_s if len(self.log["t_s"]) else 0.0
+
+
+class TrajectoryObserver(Protocol):
+    """Follows the trajectories as they run (the subject's display,
+    :class:`fingernail.display.feed.SessionDisplay`)."""
+
+    def ticks(self, t_s: np.ndarray, pose: np.ndarray, target: np.ndarray, captured: np.ndarray) -> None:
+        """After every block: each lane's log time ``(B,)`` and pose ``(6, B)`` on its last
+        tick, its current target index ``(B,)`` and the images it has taken ``(B,)``."""
+
+    def capture(self, lane: int) -> None:
+        """``lane`` took an image."""
+
+    def fault(self, lane: int, kind: str, reset_s: float) -> None:
+        """``lane`` faulted (``kind`` as logged) and its rig resets for ``reset_s`` (it may wait that long)."""
 
 
 _NCOL = 28  # t, pose 6, cmd 6, meas 6, fd 3, active, event, exact 3, pad
@@ -261,7 +277,8 @@ def _run_block(rig: ForceRig, lanes: _Lanes, tp: np.ndarray, buf: np.ndarray, k:
 
 
 def _take_captures(rig: ForceRig, lanes: _Lanes, block: TickBlock, log: _Log, k: int, p: TrajectoryParams,
-                   on_capture: Callable[[int, Capture], None] | None) -> int:
+                   on_capture: Callable[[int, Capture], None] | None,
+                   observer: TrajectoryObserver | None = None) -> int:
     """Capture on every lane that is ready on the block's last tick and did not fault; an
     injected knock takes the place of its capture.
 
@@ -280,7 +297,7 @@ def _take_captures(rig: ForceRig, lanes: _Lanes, block: TickBlock, log: _Log, k:
     p
         Timing parameters (a capture settled for less than :func:`_settle_need_s` is
         flagged unsettled, a timed-out target).
-    on_capture
+    on_capture, observer
         As :func:`run_trajectories`.
 
     Returns
@@ -305,6 +322,8 @@ def _take_captures(rig: ForceRig, lanes: _Lanes, block: TickBlock, log: _Log, k:
         lanes.results[b].captures.append(cap)
         if on_capture is not None:
             on_capture(int(b), cap)
+        if observer is not None:
+            observer.capture(int(b))
         taken += 1
         lanes.retries[b] = 0
         _advance(lanes, b, p)
@@ -312,7 +331,7 @@ def _take_captures(rig: ForceRig, lanes: _Lanes, block: TickBlock, log: _Log, k:
 
 
 def _recover_faults(rig: ForceRig, lanes: _Lanes, saturated: np.ndarray, row: np.ndarray, p: TrajectoryParams,
-                    rng: np.random.Generator, simulated: bool) -> None:
+                    rng: np.random.Generator, simulated: bool, observer: TrajectoryObserver | None = None) -> None:
     """Log and recover every lane that faulted on the block's last tick: re-levitate and
     restart (a drawn reset time), skip the target after too many faults, then ramp from the
     preload to the target again.
@@ -333,6 +352,8 @@ def _recover_faults(rig: ForceRig, lanes: _Lanes, saturated: np.ndarray, row: np
         Draws one reset duration per faulted lane, in lane order.
     simulated
         Whether the rig reported exact forces (recorded with each fault).
+    observer
+        Told of each fault and its reset (as :func:`run_trajectories`).
     """
     fault = lanes.flags[2]
     for b in np.flatnonzero(fault):
@@ -343,6 +364,8 @@ def _recover_faults(rig: ForceRig, lanes: _Lanes, saturated: np.ndarray, row: np
                                         "target": int(lanes.idx[b]), "simulated": simulated})
         rig.place_finger(np.arange(rig.n_lanes) == b, p.contact_preload_N)
         reset_s = float(rng.uniform(*p.reset_s))
+        if observer is not None:
+            observer.fault(int(b), kind, reset_s)
         lanes.t_local[b] += reset_s
         lanes.pending[b] = 2
         lanes.retries[b] += 1
@@ -387,7 +410,9 @@ def _lane_results(lanes: _Lanes, log: _Log, exact_known: bool) -> list[LaneResul
 def run_trajectories(rig: ForceRig, targets: list[np.ndarray], params: TrajectoryParams,
                      rng: np.random.Generator, forced_faults: dict[int, set[int]] | None = None,
                      max_ticks: int = 10_000_000, progress: Callable[[int], None] | None = None,
-                     on_capture: Callable[[int, Capture], None] | None = None) -> list[LaneResult]:
+                     on_capture: Callable[[int, Capture], None] | None = None,
+                     observer: TrajectoryObserver | None = None,
+                     max_block_ticks: int | None = None) -> list[LaneResult]:
     """Run one trajectory per lane of ``rig`` through ``targets[b]`` (data frame, N).
 
     The rig is driven only through :class:`~fingernail.acquisition.devices.ForceRig`: the
@@ -416,6 +441,11 @@ def run_trajectories(rig: ForceRig, targets: list[np.ndarray], params: Trajector
     on_capture
         Optional callable ``on_capture(lane, capture)`` called at the tick of each capture
         (a live camera takes the image then).
+    observer
+        Told of every block's last tick, every capture and fault (the subject's display).
+    max_block_ticks
+        Longest block handed to the rig (a display needs the pose often); blocks only end
+        earlier, so the trajectories are the same whatever this is.
 
     Returns
     -------
@@ -429,14 +459,18 @@ def run_trajectories(rig: ForceRig, targets: list[np.ndarray], params: Trajector
     while lanes.active.any():
         if ticks >= max_ticks:
             raise RuntimeError(f"trajectories did not finish within {max_ticks} ticks")
-        block, event = _run_block(rig, lanes, tp, log.buf, k, min(CHUNK_ROWS - k, max_ticks - ticks))
+        limit = min(CHUNK_ROWS - k, max_ticks - ticks, max_block_ticks or CHUNK_ROWS)
+        block, event = _run_block(rig, lanes, tp, log.buf, k, limit)
         exact_known = exact_known and block.contact_force is not None
         ticks += block.n_ticks
         k += block.n_ticks
+        if observer is not None:
+            observer.ticks(log.buf[k - 1, 0], log.buf[k - 1, 1:7], lanes.idx,
+                           np.array([len(r.captures) for r in lanes.results]))
         if event:
             ready, done_end, fault = lanes.flags
-            total_captures += _take_captures(rig, lanes, block, log, k, params, on_capture)
-            _recover_faults(rig, lanes, block.saturated[-1], log.buf[k - 1], params, rng, exact_known)
+            total_captures += _take_captures(rig, lanes, block, log, k, params, on_capture, observer)
+            _recover_faults(rig, lanes, block.saturated[-1], log.buf[k - 1], params, rng, exact_known, observer)
             lanes.active[done_end & ~fault] = False
             if progress is not None and ready.any():
                 progress(total_captures)

@@ -1,13 +1,15 @@
-"""The simulated subject at the rig: keeps the flotor in the workspace by following the GUI.
+"""The simulated subject at the rig: keeps the flotor in the workspace by following the display.
 
 The restraint only guides the proximal phalanx; the subject must move the finger to keep
-the flotor near the workspace centre, watching the GUI's cross-hairs and circle (§2.3.2):
-a dead band of ±1 mm (the green circle) and a visual-motor reaction delay. The finger pad
-anchor (see :mod:`.contact`) moves with velocity
+the flotor near the workspace centre, watching the display's cross-hairs and circle
+(§2.3.2, :mod:`fingernail.display.view`): a dead band of ±1 mm (the green circle) and a
+visual-motor reaction delay. The finger pad anchor (see :mod:`.contact`) moves with velocity
 
-    v_a = −g·dz(p(t − τ_r)) + drift + tremor + twitches
+    v_a = −g·dz(r(t − τ_r)) + drift + tremor + twitches
 
-where ``dz`` removes the dead band. Fatigue (0 fresh … 1 tired) lowers the following gain
+where ``r`` is what the subject reads off the display (:func:`~fingernail.display.view.subject_reading`
+of the view the page draws for the flotor's position) and ``dz`` removes the dead band.
+Fatigue (0 fresh … 1 tired) lowers the following gain
 and raises drift, tremor and twitch rate over a session; rest breaks restore part of it.
 Per-subject traits (pad stiffness, friction) are drawn once from the subject's own seed so
 the same person keeps them across fingers and LEDs.
@@ -20,6 +22,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from fingernail.acquisition.sim.contact import ContactParams
+from fingernail.display.view import display_view, subject_reading
 
 
 @dataclass(frozen=True)
@@ -127,7 +130,8 @@ class SimSubjects:
             return self.v
         D = self.D
         self.history[self.k % D] = p
-        seen = self.history[(self.k - self.delay) % D, :, self._lanes].T
+        # the display as it was a reaction time ago, read the way a person reads it
+        seen = subject_reading(display_view(self.history[(self.k - self.delay) % D, :, self._lanes].T))
         self.k += 1
         off = np.sign(seen) * np.maximum(np.abs(seen) - self.dead, 0.0)
         v = -self.gain * off

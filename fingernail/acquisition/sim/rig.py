@@ -154,7 +154,8 @@ class SimRig:
         self.flotor = SimFlotor(B, true, act, DT_S)
         self.sensor = SimForceSensor(B, self.params.sensor, DT_S)
         self.controller = Controller(self.params.compensator_model, self.params.gains, DT_S, self.params.force_reading)
-        self.subjects = SimSubjects(humans, fatigue, subj_rng, DT_S)
+        self.humans = list(humans)
+        self.subjects = SimSubjects(self.humans, fatigue, subj_rng, DT_S)
         self.contact_prm = contact_arrays(contacts)
         R_ff = finger_rotation(finger)
         self.finger = finger
@@ -309,6 +310,15 @@ class SimRig:
         self.stuck[:, m] = 0.0
         self.slipping[m] = False
         self._W[self._IV, m] = 0.0                         # the subject's velocity (reset above)
+
+    def set_fatigue(self, fatigue: np.ndarray) -> None:
+        """The subjects' fatigue (0–1 per lane) from now on: a one-lane rig that runs a
+        session's trajectories one after another (shown live on the subject's display)
+        tires its subject as the session goes on, as the 27 lanes of a batch session differ."""
+        f = np.asarray(fatigue, float)
+        if f.shape != (self.B,):
+            raise ValueError(f"fatigue must be one value per lane ({self.B},), got shape {f.shape}")
+        self.subjects = SimSubjects(self.humans, f, self.subjects.rng, DT_S, self.subjects.every)
 
     @property
     def t_s(self) -> np.ndarray:

@@ -33,6 +33,7 @@ from fingernail.acquisition.sim.rig import RigParams, SimRig
 from fingernail.acquisition.sim.placement import Placement, PlacementParams, draw_placement
 from fingernail.acquisition.sim.subject import SubjectParams, make_subject
 from fingernail.acquisition.trajectory import Capture, LaneResult, TrajectoryParams, run_trajectories
+from fingernail.display.feed import SessionDisplay
 from fingernail.io import SessionId, write_truth
 from fingernail.io.truth import TRUTH_COLUMNS
 from fingernail.seeds import derive_rng, derive_seed
@@ -172,12 +173,16 @@ class SimulatedCaptures:
         return self.camera.settings()
 
 
-def _session_rig(cfg: SessionConfig):
+def _session_rig(cfg: SessionConfig, lanes: int = REGION_ORDER_LENGTH):
+    """The session's plan and simulated rig: 27 lanes run the trajectories side by side (lane
+    ``k`` tired as trajectory ``k + 1``); one lane runs them one by one, as a display shows them,
+    tired by :meth:`SimRig.set_fatigue` before each (its noise is drawn in another order, so its
+    numbers differ from the 27-lane session's of the same seed, not its statistics)."""
     sid, seed = cfg.sid, cfg.study_seed
     plan = plan_session(seed, sid, cfg.grid, cfg.grid_density)
     contact, human = subject_traits(derive_rng(seed, sid.subject, f"traits/{sid.finger}"), sid.finger)
-    fatigue = np.array([fatigue_at(k) for k in range(1, REGION_ORDER_LENGTH + 1)])
-    rig = SimRig(sid.finger, [contact] * REGION_ORDER_LENGTH, [human] * REGION_ORDER_LENGTH, fatigue,
+    fatigue = np.array([fatigue_at(k) for k in range(1, lanes + 1)])
+    rig = SimRig(sid.finger, [contact] * lanes, [human] * lanes, fatigue,
                  derive_rng(seed, str(sid), "rig"), cfg.rig, hardware=study_hardware(seed, cfg.rig))
     return plan, rig
 
@@ -197,7 +202,8 @@ def run_rig_only(cfg: SessionConfig) -> pd.DataFrame:
 
 
 def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path,
-                overwrite: bool = False, progress: bool = False) -> SessionSummary:
+                overwrite: bool = False, progress: bool = False,
+                display: SessionDisplay | None = None) -> SessionSummary:
     """Simulate one session and write it (see the module docstring).
 
     Parameters
@@ -210,12 +216,15 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
         Replace an existing session directory; otherwise an existing ``session.json`` is an error.
     progress
         Show tqdm bars (the rig's captures, then each trajectory's images).
+    display
+        Show the session on the subject's display (:mod:`fingernail.display`): the
+        trajectories then run one by one on a one-lane rig, paced as the display asks.
     """
     sid, seed = cfg.sid, cfg.study_seed
     raw = Path(raw_root) / sid.subject / sid.dataset
     tru = Path(truth_root) / sid.subject / sid.dataset
     clear_session_dir(raw, overwrite)
-    plan, rig = _session_rig(cfg)
+    plan, rig = _session_rig(cfg, REGION_ORDER_LENGTH if display is None else 1)
     camera = SimulatedCaptures(cfg, plan, cfg.camera if cfg.camera is not None else default_camera(), tru)
     finger_frame = ("data frame = sensor frame" if sid.finger == "index" else
                     "rig at 90°: data = R_y(+90°)ᵀ · sensor (data z = flotor +x)")
@@ -223,4 +232,6 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
                           resets_rng=derive_rng(seed, str(sid), "resets"), start_time=start_time(seed, sid),
                           rest_s=cfg.rest_s, gap_s=cfg.gap_s, forced_faults=cfg.forced_faults,
                           rig_info={"finger_frame": finger_frame, "study_seed": int(seed)}, simulated=True,
-                          progress=progress, truth_dir=tru)
+                          progress=progress, truth_dir=tru, display=display,
+                          before_trajectories=None if display is None else (
+                              lambda k: rig.set_fatigue(np.array([fatigue_at(k)]))))
