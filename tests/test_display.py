@@ -76,7 +76,7 @@ def test_fig_2_4_the_circle_shrinks_with_height_and_its_colour_says_which_way():
     p = np.array([[-3e-3, 0.0, 0.0, 2e-3, 0.0], [-4e-3, 0.0, 0.0, 0.0, 0.0], [4e-3, 0.5e-3, -1.5e-3, 0.0, 13e-3]])
     v = display_view(p)
     # the dissertation's example, near (−3, −4, +4) mm: red cross-hairs there, circle √(144 − 16) mm
-    assert v.as_dict(0) == {"x_mm": -3.0, "y_mm": -4.0, "radius_mm": pytest.approx(np.sqrt(128), abs=1e-4),
+    assert v.as_dict(0) == {"kind": "workspace", "x_mm": -3.0, "y_mm": -4.0, "radius_mm": pytest.approx(np.sqrt(128), abs=1e-4),
                             "colour": "red"}
     assert v.as_dict(1)["colour"] == "green" and v.as_dict(2)["colour"] == "magenta"
     assert v.as_dict(3)["radius_mm"] == 12.0          # level: the coloured circle on the white one
@@ -231,7 +231,7 @@ def test_the_server_streams_the_newest_frames_and_ends_with_the_session():
         display.begin_trajectory(1, 5, 3, 0.0)
         for i in range(200):                       # a rig publishing far faster than a screen refreshes
             display.ticks(np.array([i * 1e-3]), np.array([[1e-3], [2e-3], [3e-3], [0], [0], [0]]),
-                          np.array([0]), np.array([0]))
+                          np.zeros((3, 1)), np.zeros((3, 1)), np.array([0]), np.array([0]))
             time.sleep(1e-4)
         display.done(0, 0)
         listener.join(timeout=30)

@@ -105,6 +105,10 @@ properties:
         additionalProperties: false
         default: {}
         properties:
+          kind:
+            enum: [maglev, fixed_sensor]
+            default: maglev
+            description: maglev = the flotor under force control (chapter 2); fixed_sensor = the subject presses to targets on a fixed force sensor (§2.2.2); compensation and gains are the maglev's
           compensation:
             enum: [nominal, identified]
             default: nominal

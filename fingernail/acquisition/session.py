@@ -228,7 +228,7 @@ def record_session(plan: SessionPlan, rig: ForceRig, camera: CaptureImages, raw:
         if width != 1:
             raise ValueError(f"the subject's display follows one trajectory at a time: it needs a one-lane rig, "
                              f"got {width} lanes")
-        display.start(str(sid), REGION_ORDER_LENGTH)
+        display.start(str(sid), REGION_ORDER_LENGTH, rig.settings().get("kind", "maglev"))
     pbar = None
     if progress:
         from tqdm import tqdm

@@ -115,9 +115,11 @@ class TrajectoryObserver(Protocol):
     """Follows the trajectories as they run (the subject's display,
     :class:`fingernail.display.feed.SessionDisplay`)."""
 
-    def ticks(self, t_s: np.ndarray, pose: np.ndarray, target: np.ndarray, captured: np.ndarray) -> None:
-        """After every block: each lane's log time ``(B,)`` and pose ``(6, B)`` on its last
-        tick, its current target index ``(B,)`` and the images it has taken ``(B,)``."""
+    def ticks(self, t_s: np.ndarray, pose: np.ndarray, force: np.ndarray, desired: np.ndarray,
+              target: np.ndarray, captured: np.ndarray) -> None:
+        """After every block: each lane's log time ``(B,)``, pose ``(6, B)``, measured and desired
+        force ``(3, B)`` on its last tick, its current target index ``(B,)`` and the images it
+        has taken ``(B,)``."""
 
     def capture(self, lane: int) -> None:
         """``lane`` took an image."""
@@ -465,7 +467,8 @@ def run_trajectories(rig: ForceRig, targets: list[np.ndarray], params: Trajector
         ticks += block.n_ticks
         k += block.n_ticks
         if observer is not None:
-            observer.ticks(log.buf[k - 1, 0], log.buf[k - 1, 1:7], lanes.idx,
+            row = log.buf[k - 1]
+            observer.ticks(row[0], row[1:7], row[13:16], row[19:22], lanes.idx,
                            np.array([len(r.captures) for r in lanes.results]))
         if event:
             ready, done_end, fault = lanes.flags

@@ -16,7 +16,10 @@ from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
-from fingernail.display.view import display_view
+from fingernail.display.view import display_view, force_view
+
+RIG_VIEWS = ("maglev", "fixed_sensor")
+"""The rigs a display can show: the flotor in its workspace, or the force on a fixed sensor."""
 
 STATUSES = ("starting", "running", "gap", "rest", "fault", "reset", "images", "done")
 """What the session is doing: before the first trajectory, running one, the pause between two,
@@ -134,6 +137,7 @@ class SessionDisplay:
     speed: float | None = 1.0
     block_ticks: int = 20
     _frame: DisplayFrame = field(init=False)
+    rig: str = field(init=False, default="maglev")
     _start_s: float = field(init=False, default=0.0)
     _wall0: float | None = field(init=False, default=None)
 
@@ -166,9 +170,14 @@ class SessionDisplay:
 
     # ------------------------------------------------------------------ the session runner
 
-    def start(self, session: str, n_trajectories: int) -> None:
+    def start(self, session: str, n_trajectories: int, rig: str = "maglev") -> None:
+        """The session ``session`` starts on a rig of kind ``rig`` (:data:`RIG_VIEWS`)."""
+        if rig not in RIG_VIEWS:
+            raise ValueError(f"the display shows a rig of kind {RIG_VIEWS}, got {rig!r}")
+        self.rig = rig
         self._publish(session=session, status="starting", n_trajectories=n_trajectories,
-                      message="Rest your finger in the restraint; the session is about to start.")
+                      message="Rest your finger in the restraint; the session is about to start." if rig == "maglev"
+                      else "Rest your finger on the sensor; press to each target shown and hold it there.")
         self._pace(0.0)
 
     def wait(self, status: str, seconds: float, message: str = "") -> None:
@@ -202,14 +211,17 @@ class SessionDisplay:
 
     # ------------------------------------------------------------------ the trajectory runner
 
-    def ticks(self, t_s: np.ndarray, pose: np.ndarray, target: np.ndarray, captured: np.ndarray) -> None:
-        """The last tick of a block: lane-local log time ``(B,)``, pose ``(6, B)`` [m, rad], each
-        lane's target index and captures so far (the display shows lane 0)."""
+    def ticks(self, t_s: np.ndarray, pose: np.ndarray, force: np.ndarray, desired: np.ndarray,
+              target: np.ndarray, captured: np.ndarray) -> None:
+        """The last tick of a block: lane-local log time ``(B,)``, pose ``(6, B)`` [m, rad],
+        measured and desired force ``(3, B)`` [N], each lane's target index and captures so far
+        (the display shows lane 0)."""
         t = float(t_s[0])
         session_s = self._start_s + t
+        view = (display_view(pose[0:3, 0]).as_dict() if self.rig == "maglev"
+                else force_view(force[:, 0], desired[:, 0]))
         self._publish(status="running", session_s=session_s, log_t_s=t, countdown_s=0.0,
-                      target=int(min(target[0] + 1, self._frame.n_targets)),
-                      view=display_view(pose[0:3, 0]).as_dict(),
+                      target=int(min(target[0] + 1, self._frame.n_targets)), view=view,
                       position_mm=[round(float(v) * 1e3, 4) for v in pose[0:3, 0]],
                       message="" if self._frame.status == "running" else self._frame.message)
         self._pace(session_s)
@@ -221,7 +233,10 @@ class SessionDisplay:
         """A fault on ``lane``: shown, then the rig's reset counted down."""
         what = {"workspace": "the flotor left its workspace", "slip": "the finger slipped on the plate",
                 "sensor_saturation": "the force sensor saturated"}.get(kind, kind.replace("_", " "))
-        self._publish(status="fault", message=f"Fault: {what}. Lift your finger slightly; the flotor is "
-                                              f"re-levitating.")
-        self.wait("reset", reset_s, message=f"Recovering from the fault ({what}): the controller restarts, "
-                                            f"then the trajectory resumes.")
+        if self.rig == "maglev":
+            first, then = ("Lift your finger slightly; the flotor is re-levitating.",
+                           "the controller restarts, then the trajectory resumes.")
+        else:
+            first, then = ("Lift your finger off the sensor.", "the sensor is re-zeroed, then the trajectory resumes.")
+        self._publish(status="fault", message=f"Fault: {what}. {first}")
+        self.wait("reset", reset_s, message=f"Recovering from the fault ({what}): {then}")

@@ -1,5 +1,9 @@
 """What the subject's display draws (dissertation §2.3.2, fig. 2.4), and what a subject reads off it.
 
+Two rigs, two displays: the maglev's workspace (below), and the fixed force sensor's forces
+(:func:`force_view`: the target and the current force, normal as a bar and shear as a point
+in the friction cone).
+
 The display is a pure function of the flotor's position ``p = (x, y, z)``:
 
 - the white L-shaped cross-hairs at the workspace origin and the white circle of the
@@ -53,7 +57,7 @@ class DisplayView:
 
     def as_dict(self, index: int | tuple = ()) -> dict:
         """One view's drawing instructions in millimetres (what the page receives)."""
-        return {"x_mm": round(float(self.x_m[index]) * 1e3, 4), "y_mm": round(float(self.y_m[index]) * 1e3, 4),
+        return {"kind": "workspace", "x_mm": round(float(self.x_m[index]) * 1e3, 4), "y_mm": round(float(self.y_m[index]) * 1e3, 4),
                 "radius_mm": round(float(self.radius_m[index]) * 1e3, 4),
                 "colour": COLOURS[int(self.colour[index])]}
 
@@ -91,3 +95,22 @@ def subject_reading(view: DisplayView) -> np.ndarray:
     height = np.sqrt(np.maximum(WORKSPACE_RADIUS_M ** 2 - r * r, 0.0))
     sign = np.where(view.colour == RED, 1.0, np.where(view.colour == MAGENTA, -1.0, 0.0))
     return np.stack([np.asarray(view.x_m, float), np.asarray(view.y_m, float), sign * height])
+
+
+def force_view(measured_N: np.ndarray, target_N: np.ndarray, mu: float = 2.0 / 3.0) -> dict:
+    """What the fixed force sensor's display draws: the measured force and the target (data
+    frame, N; pressing is F_z < 0).
+
+    The normal force ``−F_z`` is a bar with the target's level marked; the shear ``(F_x, F_y)``
+    is a point in the plane of shear, with the target's point and the friction cone's section
+    ``μ · normal`` at the target's normal force (μ = 2/3, the calibration grid's, §2.5.1). A
+    subject reads the numbers as drawn: the simulated subject
+    (:class:`~fingernail.acquisition.sim.press.FixedSensorRig`) acts on the measured force and
+    the target exactly, a reaction time late.
+    """
+    f = np.asarray(measured_N, float).reshape(3)
+    t = np.asarray(target_N, float).reshape(3)
+    return {"kind": "force", "normal_N": round(float(-f[2]), 4), "target_normal_N": round(float(-t[2]), 4),
+            "shear_N": [round(float(f[0]), 4), round(float(f[1]), 4)],
+            "target_shear_N": [round(float(t[0]), 4), round(float(t[1]), 4)],
+            "cone_radius_N": round(float(mu * max(-t[2], 0.0)), 4)}

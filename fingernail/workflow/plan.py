@@ -157,7 +157,7 @@ class StudyPlan:
         """Whether the simulated rig runs with the identified compensator or tuned gains, so that
         the rig must be identified before any session is simulated."""
         chosen = (self.rig.get("compensation", NOMINAL_RIG[0]), self.rig.get("gains", NOMINAL_RIG[1]))
-        return self.simulate and chosen != NOMINAL_RIG
+        return self.simulate and self.rig.get("kind", "maglev") == "maglev" and chosen != NOMINAL_RIG
 
     def sensitivity_datasets(self) -> list[str]:
         """The data sets of the ``sensitivity`` target: configured, or the study's first two

@@ -46,7 +46,8 @@ def session_config(subject: str, finger: str, led: str, study_seed: int,
                              spectral_colour=simulation.get("colour", _COLOUR[SUBJECT.spectral_colour]) == "spectral",
                              session_drift=bool(simulation.get("session_drift", SUBJECT.session_drift)),
                              blanching=simulation.get("blanching", SUBJECT.blanching)),
-                         placement=PlacementParams(enabled=bool(simulation.get("placement", PlacementParams().enabled))))
+                         placement=PlacementParams(enabled=bool(simulation.get("placement", PlacementParams().enabled))),
+                         rig_kind=(simulation.get("rig", {}) or {}).get("kind", "maglev"))
 
 
 def simulate_session(subject: str, finger: str, led: str, study_seed: int, simulation: Mapping[str, Any],

@@ -15,18 +15,20 @@ rendered with its true contours, which go to ``{truth_root}/{subject}/{finger}_{
 from __future__ import annotations
 
 import datetime as _dt
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from fingernail.acquisition.session import (forced_fault_lanes, SessionPlan, SessionSummary, clear_session_dir, plan_session,
+from fingernail.acquisition.session import (REST_EVERY, forced_fault_lanes, SessionPlan, SessionSummary, clear_session_dir, plan_session,
                                             record_session)
 from fingernail.acquisition.sim.camera import CameraParams
 from fingernail.acquisition.sim.devices import SimCamera, SimLedBox
 from fingernail.acquisition.sim.human import fatigue_at, subject_traits
 from fingernail.acquisition.sim.perfusion import Perfusion
+from fingernail.acquisition.sim.press import PRESS_TRAJECTORY, FixedSensorRig, press_traits
 from fingernail.acquisition.sim.pose import FingerMotionParams, PoseParams, PoseProcess, compose, finger_motion_pose
 from fingernail.acquisition.sim.hardware import study_hardware
 from fingernail.acquisition.sim.rig import RigParams, SimRig
@@ -38,6 +40,9 @@ from fingernail.io import SessionId, write_truth
 from fingernail.io.truth import TRUTH_COLUMNS
 from fingernail.seeds import derive_rng, derive_seed
 from fingernail.vocab import REGION_ORDER_LENGTH
+
+RIG_KINDS = ("maglev", "fixed_sensor")
+"""The simulated rigs: the maglev flotor under force control, or a fixed force sensor the subject presses on."""
 
 PERFUSION_DT_S = 0.01
 """The force trace is handed to the hemodynamics in 10 ms means (their lag is ≥ 0.1 s)."""
@@ -67,10 +72,21 @@ class SessionConfig:
     finger_motion: FingerMotionParams = field(default_factory=FingerMotionParams)
     subject_params: SubjectParams = field(default_factory=SubjectParams)   # anatomy, colour, response
     placement: PlacementParams = field(default_factory=PlacementParams)   # re-placement per trajectory
+    rig_kind: str = "maglev"               # or "fixed_sensor": the subject presses to targets (.press)
+    press_trajectory: TrajectoryParams = PRESS_TRAJECTORY   # the fixed sensor's timing (a person's)
+
+    def __post_init__(self) -> None:
+        if self.rig_kind not in RIG_KINDS:
+            raise ValueError(f"rig_kind must be one of {RIG_KINDS}, got {self.rig_kind!r}")
 
     @property
     def sid(self) -> SessionId:
         return SessionId(self.subject, self.finger, self.led)
+
+    @property
+    def timing(self) -> TrajectoryParams:
+        """The trajectories' timing on this session's rig."""
+        return self.trajectory if self.rig_kind == "maglev" else self.press_trajectory
 
 
 def start_time(study_seed: int, sid: SessionId) -> str:
@@ -174,17 +190,37 @@ class SimulatedCaptures:
 
 
 def _session_rig(cfg: SessionConfig, lanes: int = REGION_ORDER_LENGTH):
-    """The session's plan and simulated rig: 27 lanes run the trajectories side by side (lane
-    ``k`` tired as trajectory ``k + 1``); one lane runs them one by one, as a display shows them,
-    tired by :meth:`SimRig.set_fatigue` before each (its noise is drawn in another order, so its
-    numbers differ from the 27-lane session's of the same seed, not its statistics)."""
+    """The session's plan and simulated rig.
+
+    The maglev rig: 27 lanes run the trajectories side by side (lane ``k`` tired as trajectory
+    ``k + 1``); one lane runs them one by one, as a display shows them, tired by
+    :meth:`SimRig.set_fatigue` before each (its noise is drawn in another order, so its numbers
+    differ from the 27-lane session's of the same seed, not its statistics). The fixed sensor
+    always has one lane: its subject's fatigue carries from one trajectory to the next.
+    """
     sid, seed = cfg.sid, cfg.study_seed
     plan = plan_session(seed, sid, cfg.grid, cfg.grid_density)
     contact, human = subject_traits(derive_rng(seed, sid.subject, f"traits/{sid.finger}"), sid.finger)
+    if cfg.rig_kind == "fixed_sensor":
+        person = press_traits(derive_rng(seed, sid.subject, f"press/{sid.finger}"), sid.finger, contact.mu_s)
+        return plan, FixedSensorRig(sid.finger, [person], derive_rng(seed, str(sid), "rig"), cfg.rig.sensor)
     fatigue = np.array([fatigue_at(k) for k in range(1, lanes + 1)])
     rig = SimRig(sid.finger, [contact] * lanes, [human] * lanes, fatigue,
                  derive_rng(seed, str(sid), "rig"), cfg.rig, hardware=study_hardware(seed, cfg.rig))
     return plan, rig
+
+
+def _between_trajectories(cfg: SessionConfig, rig) -> Callable[[int], None] | None:
+    """What the simulated subject does before trajectory ``k`` of a rig that runs them one by one:
+    tires as the session goes on (maglev), or recovers during the pause and rest (fixed sensor)."""
+    if isinstance(rig, FixedSensorRig):
+        def recover(k: int) -> None:
+            if k > 1:
+                rig.rest(cfg.gap_s + (cfg.rest_s if (k - 1) % REST_EVERY == 0 else 0.0))
+        return recover
+    if rig.n_lanes == 1:
+        return lambda k: rig.set_fatigue(np.array([fatigue_at(k)]))
+    return None
 
 
 def run_rig_only(cfg: SessionConfig) -> pd.DataFrame:
@@ -195,6 +231,8 @@ def run_rig_only(cfg: SessionConfig) -> pd.DataFrame:
     recorded session.
     """
     plan, rig = _session_rig(cfg)
+    if cfg.rig_kind != "maglev":
+        raise ValueError("run_rig_only runs the maglev rig's 27 trajectories side by side")
     lanes = run_trajectories(rig, plan.targets, cfg.trajectory, derive_rng(cfg.study_seed, str(cfg.sid), "resets"),
                              forced_fault_lanes(plan, cfg.forced_faults))
     return pd.concat([pd.DataFrame(lane.log).assign(trajectory=k + 1, n_faults=len(lane.faults))
@@ -225,13 +263,14 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
     tru = Path(truth_root) / sid.subject / sid.dataset
     clear_session_dir(raw, overwrite)
     plan, rig = _session_rig(cfg, REGION_ORDER_LENGTH if display is None else 1)
+    if cfg.forced_faults and cfg.rig_kind != "maglev":
+        raise ValueError("forced faults knock the maglev's flotor out of its workspace; a fixed sensor has none")
     camera = SimulatedCaptures(cfg, plan, cfg.camera if cfg.camera is not None else default_camera(), tru)
-    finger_frame = ("data frame = sensor frame" if sid.finger == "index" else
+    finger_frame = ("data frame = sensor frame" if sid.finger == "index" or cfg.rig_kind == "fixed_sensor" else
                     "rig at 90°: data = R_y(+90°)ᵀ · sensor (data z = flotor +x)")
-    return record_session(plan, rig, camera, raw, trajectory=cfg.trajectory,
+    return record_session(plan, rig, camera, raw, trajectory=cfg.timing,
                           resets_rng=derive_rng(seed, str(sid), "resets"), start_time=start_time(seed, sid),
                           rest_s=cfg.rest_s, gap_s=cfg.gap_s, forced_faults=cfg.forced_faults,
                           rig_info={"finger_frame": finger_frame, "study_seed": int(seed)}, simulated=True,
                           progress=progress, truth_dir=tru, display=display,
-                          before_trajectories=None if display is None else (
-                              lambda k: rig.set_fatigue(np.array([fatigue_at(k)]))))
+                          before_trajectories=_between_trajectories(cfg, rig))

@@ -38,9 +38,45 @@ function circle(rmm, colour, width) {
   ctx.stroke();
 }
 
+// ---------------------------------------------------------------- the fixed force sensor's display
+// shear plane on the left (the friction cone's section at the target's normal force, the target's
+// point, the current force's point), the normal force as a bar on the right with the target's level
+const SHEAR_SPAN_N = 6;            // the plane shows ±6 N of shear
+const NORMAL_SPAN_N = 8;           // the bar shows 0–8 N of normal force
+
+function drawForce(v) {
+  const side = canvas.height * 0.9, x0 = canvas.width * 0.05, y0 = canvas.height * 0.05;
+  const plane = side * 0.78, cx = x0 + plane / 2, cy = y0 + side / 2, k = plane / 2 / SHEAR_SPAN_N;
+  const toPlane = (sx, sy) => [cx + sx * k, cy - sy * k];
+  ctx.strokeStyle = "#555"; ctx.lineWidth = 1;
+  ctx.beginPath(); ctx.moveTo(cx - plane / 2, cy); ctx.lineTo(cx + plane / 2, cy);
+  ctx.moveTo(cx, cy - plane / 2); ctx.lineTo(cx, cy + plane / 2); ctx.stroke();
+  ctx.strokeStyle = "#ffffff"; ctx.lineWidth = 2;          // the friction cone at the target's normal force
+  ctx.beginPath(); ctx.arc(cx, cy, v.cone_radius_N * k, 0, 2 * Math.PI); ctx.stroke();
+  const [tx, ty] = toPlane(v.target_shear_N[0], v.target_shear_N[1]);
+  ctx.strokeStyle = "#ffff00"; ctx.lineWidth = 3;          // the target: a yellow cross
+  ctx.beginPath(); ctx.moveTo(tx - 12, ty); ctx.lineTo(tx + 12, ty); ctx.moveTo(tx, ty - 12); ctx.lineTo(tx, ty + 12);
+  ctx.stroke();
+  const [fx, fy] = toPlane(v.shear_N[0], v.shear_N[1]);
+  ctx.fillStyle = "#00ffff";                               // the current shear: a cyan dot
+  ctx.beginPath(); ctx.arc(fx, fy, 7, 0, 2 * Math.PI); ctx.fill();
+  const bx = x0 + plane + side * 0.1, bw = side * 0.1, kb = side / NORMAL_SPAN_N;
+  ctx.strokeStyle = "#ffffff"; ctx.lineWidth = 2; ctx.strokeRect(bx, y0, bw, side);
+  const level = Math.max(0, Math.min(v.normal_N, NORMAL_SPAN_N));
+  ctx.fillStyle = "#00ffff"; ctx.fillRect(bx + 2, y0 + side - level * kb, bw - 4, level * kb);
+  const ty2 = y0 + side - Math.max(0, Math.min(v.target_normal_N, NORMAL_SPAN_N)) * kb;
+  ctx.strokeStyle = "#ffff00"; ctx.lineWidth = 4;
+  ctx.beginPath(); ctx.moveTo(bx - 10, ty2); ctx.lineTo(bx + bw + 10, ty2); ctx.stroke();
+  window.fingernailDisplay.canvas = { shear: [fx, fy], target: [tx, ty], bar: [bx, y0, bw, side], crosshair: null };
+}
+
 function draw(frame) {
   ctx.fillStyle = "#000";
   ctx.fillRect(0, 0, canvas.width, canvas.height);
+  if (frame.view && frame.view.kind === "force") {
+    drawForce(frame.view);
+    return;
+  }
   circle(WORKSPACE_MM, "#ffffff", 2);
   lShape(0, 0, "#ffffff", 2);
   const v = frame.view;
@@ -68,8 +104,20 @@ function describe(frame) {
   text("region", frame.region || "–");
   text("target", frame.n_targets ? `${frame.target} of ${frame.n_targets}` : "–");
   text("images", frame.images);
-  const p = frame.position_mm;
-  text("position", p ? p.map((c) => (c >= 0 ? "+" : "") + c.toFixed(2)).join("  ") : "–");
+  const v = frame.view, p = frame.position_mm;
+  if (v) text("help", v.kind === "force"
+    ? "Bring the cyan dot onto the yellow cross and the cyan bar to the yellow line, and hold them there."
+    : "Keep the coloured cross-hairs on the white ones and the circle green: red means the flotor is too "
+      + "high, magenta too low.");
+  const signed = (c) => (c >= 0 ? "+" : "") + c.toFixed(2);
+  if (v && v.kind === "force") {
+    text("position-label", "force (N)");
+    text("position", `normal ${v.normal_N.toFixed(2)} (target ${v.target_normal_N.toFixed(2)}), shear `
+      + `${signed(v.shear_N[0])} ${signed(v.shear_N[1])}`);
+  } else {
+    text("position-label", "flotor (mm)");
+    text("position", p ? p.map(signed).join("  ") : "–");
+  }
   text("clock", frame.session_s.toFixed(1) + " s");
 }
 
