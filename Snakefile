@@ -25,6 +25,7 @@ include: "rules/register.smk"
 include: "rules/evaluate.smk"
 include: "rules/study.smk"
 include: "rules/sensitivity.smk"
+include: "rules/rigs.smk"
 
 
 rule all:
@@ -37,6 +38,12 @@ rule all:
 rule sensitivity:
     input:
         rules.summarize_sensitivity.output,
+
+
+# `snakemake -j2 compare_rigs`: the maglev rig against a fixed force sensor (rules/rigs.smk)
+rule compare_rigs:
+    input:
+        rules.summarize_rig_comparison.output,
 
 
 # `snakemake -j2 subject_S03` recomputes one subject (all its fingers and LEDs) alone.

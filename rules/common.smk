@@ -64,6 +64,11 @@ def get_sensitivity_points(wildcards=None):
             for e in s["effects"] for m in s["magnitudes"]]
 
 
+def get_rig_comparison_points(wildcards=None):
+    """Every data set's row of the `compare_rigs` target (the maglev and the fixed sensor)."""
+    return [f"{RESULTS}/rig_comparison/points/{d}.parquet" for d in PLAN.rig_comparison_datasets()]
+
+
 def get_rig_identification(wildcards=None):
     """``rig.json`` when the simulated rig runs with the identified compensator or tuned gains, else nothing."""
     return [RIG_IDENTIFICATION] if PLAN.uses_identification else []

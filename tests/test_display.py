@@ -325,3 +325,82 @@ def test_the_page_shows_a_live_session_as_the_logs_record_it(browser, tmp_path):
     assert faults, "the page never showed the fault's recovery"
     assert all(s["frame"]["trajectory"] == FAULT_TRAJECTORY for s in faults)
     assert any(s["message"].startswith(("Fault:", "Recovering from the fault")) for s in faults)
+
+
+# ----------------------------------------------------------------------------- the fixed force sensor's display
+
+def sensor_session() -> SessionConfig:
+    return SessionConfig("S02", "thumb", "white", 5, grid_density="coarse", camera=SMALL_CAMERA, rest_s=2.0,
+                         gap_s=0.2, rig_kind="fixed_sensor")
+
+
+def test_the_force_display_draws_the_logged_force_and_target(tmp_path):
+    display = RecordingDisplay(DisplayFeed(), speed=None)
+    summary = run_session(sensor_session(), tmp_path / "raw", tmp_path / "truth", display=display)
+    shown = [f for f in display.frames if f.status == "running" and f.view is not None]
+    assert shown and all(f.view["kind"] == "force" for f in shown)
+    assert display.frames[0].message.startswith("Rest your finger on the sensor")
+    for f in np.random.default_rng(1).choice(np.array(shown, dtype=object), 30, replace=False):
+        assert_shows_logged_force(f.to_json()["view"], logged_row(summary.raw_dir, f.trajectory, f.log_t_s))
+
+
+def assert_shows_logged_force(view: dict, row: dict) -> None:
+    """The force display at a tick: normal −F_z as the bar, shear as the point, the target's
+    too, the friction cone's section at the target's normal force (μ = 2/3)."""
+    assert view["normal_N"] == pytest.approx(-row["fs_z_N"], abs=1e-4)
+    assert view["shear_N"] == pytest.approx([row["fs_x_N"], row["fs_y_N"]], abs=1e-4)
+    assert view["target_normal_N"] == pytest.approx(-row["fd_z_N"], abs=1e-4)
+    assert view["target_shear_N"] == pytest.approx([row["fd_x_N"], row["fd_y_N"]], abs=1e-4)
+    assert view["cone_radius_N"] == pytest.approx(2 / 3 * max(-row["fd_z_N"], 0), abs=1e-3)
+
+
+SAMPLE_FORCE_PAGE = """
+const d = window.fingernailDisplay, f = d.frame, c = d.canvas;
+let dot = null, bar = null;
+if (f && f.view && f.view.kind === 'force' && c && c.shear) {
+  const g = document.getElementById('workspace').getContext('2d');
+  dot = Array.from(g.getImageData(Math.floor(c.shear[0]), Math.floor(c.shear[1]), 1, 1).data.slice(0, 3));
+  // the bar's fill just above its bottom edge: cyan once any normal force is shown
+  bar = Array.from(g.getImageData(Math.floor(c.bar[0] + c.bar[2] / 2), Math.floor(c.bar[1] + c.bar[3] - 3), 1, 1)
+                   .data.slice(0, 3));
+}
+return {frame: f, dot: dot, bar: bar, status: document.getElementById('status').textContent};
+"""
+
+
+def test_the_page_shows_a_live_fixed_sensor_session(browser, tmp_path):
+    """A fixed-sensor session paced ×80 in Chromium: the page's force numbers against the logs,
+    the current shear's cyan dot where the frame puts it, the bar filled."""
+    feed = DisplayFeed()
+    display = SessionDisplay(feed, speed=80.0)
+    result: dict = {}
+    with serving(feed) as server:
+        browser.get(server.url)
+
+        def run():
+            try:
+                result["summary"] = run_session(sensor_session(), tmp_path / "raw", tmp_path / "truth", display=display)
+            except BaseException as exc:  # noqa: BLE001 (re-raised in the test's thread)
+                result["error"] = exc
+
+        runner = threading.Thread(target=run)
+        runner.start()
+        samples = []
+        deadline = time.perf_counter() + 300
+        while runner.is_alive() and time.perf_counter() < deadline:
+            sample = browser.execute_script(SAMPLE_FORCE_PAGE)
+            if sample["frame"] is not None and (not samples or sample["frame"]["seq"] != samples[-1]["frame"]["seq"]):
+                samples.append(sample)
+            time.sleep(0.03)
+        runner.join(timeout=60)
+        if "error" in result:
+            raise result["error"]
+    summary = result["summary"]
+    running = [s for s in samples if s["frame"]["status"] == "running" and s["dot"] is not None]
+    assert len(running) >= 20, f"only {len(running)} live samples of the running session"
+    for s in running:
+        f = s["frame"]
+        assert_shows_logged_force(f["view"], logged_row(summary.raw_dir, f["trajectory"], f["log_t_s"]))
+        assert tuple(s["dot"]) == (0, 255, 255), s
+        if f["view"]["normal_N"] > 0.2:
+            assert tuple(s["bar"]) == (0, 255, 255), s

@@ -82,7 +82,9 @@ def test_final_targets_of_one_subject_leave_the_study_out():
 
 @pytest.mark.parametrize("rig, needed", [({}, False), ({"compensation": "identified"}, True),
                                          ({"gains": "tuned"}, True),
-                                         ({"compensation": "nominal", "gains": "table_2_2"}, False)])
+                                         ({"compensation": "nominal", "gains": "table_2_2"}, False),
+                                         # a fixed force sensor has no controller to identify
+                                         ({"kind": "fixed_sensor", "gains": "tuned"}, False)])
 def test_rig_identification_only_when_the_rig_needs_it(rig, needed):
     cfg = _config()
     cfg["simulation"]["rig"] = rig
@@ -97,6 +99,15 @@ def test_sensitivity_data_sets_default_to_two_subjects_first_finger_and_led():
     assert StudyPlan.from_config(cfg).sensitivity_datasets() == ["S01/thumb_green", "S02/thumb_green"]
     cfg["sensitivity"] = {"datasets": ["S04/index_white"]}
     assert StudyPlan.from_config(cfg).sensitivity_datasets() == ["S04/index_white"]
+
+
+def test_rig_comparison_data_sets_default_to_four_subjects_first_finger_and_led():
+    cfg = _config()
+    cfg["study"]["subjects"] = ["S01", "S02", "S03", "S04", "S05"]
+    cfg["study"]["fingers"], cfg["study"]["leds"] = ["thumb", "index"], ["white", "green"]
+    assert StudyPlan.from_config(cfg).rig_comparison_datasets() == [f"S0{i}/thumb_white" for i in range(1, 5)]
+    cfg["rig_comparison"] = {"datasets": ["S02/index_green", "S05/index_green"]}
+    assert StudyPlan.from_config(cfg).rig_comparison_datasets() == ["S02/index_green", "S05/index_green"]
 
 
 def test_contribution_maps_for_the_configured_mapped_models():

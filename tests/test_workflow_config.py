@@ -23,11 +23,22 @@ def _load(name):
     return yaml.safe_load((REPO / "config" / name).read_text())
 
 
-@pytest.mark.parametrize("name", ["config.yaml", "mini.yaml", "paper.yaml"])
+@pytest.mark.parametrize("name", ["config.yaml", "mini.yaml", "paper.yaml", "fixed_sensor.yaml"])
 def test_shipped_configs_validate(name):
     cfg = _load(name)
     validate(cfg, SCHEMA)
     assert cfg["data_source"] == "simulate"
+
+
+def test_the_fixed_sensor_study_has_four_subjects_on_the_fixed_sensor_in_its_own_directories():
+    from fingernail.acquisition.sim.session import RIG_KINDS
+
+    cfg = _load("fixed_sensor.yaml")
+    assert len(cfg["study"]["subjects"]) >= 4 and cfg["simulation"]["rig"]["kind"] == "fixed_sensor"
+    default = _load("config.yaml")
+    assert cfg["data_dir"] != default["data_dir"] and cfg["results_dir"] != default["results_dir"]
+    schema = yaml.safe_load(Path(SCHEMA).read_text())["properties"]
+    assert schema["simulation"]["properties"]["rig"]["properties"]["kind"]["enum"] == list(RIG_KINDS)
 
 
 def test_mini_has_groups_for_statistics():

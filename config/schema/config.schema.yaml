@@ -45,6 +45,19 @@ properties:
   results_dir:
     type: string
     default: results
+  rig_comparison:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: the `compare_rigs` target (simulated studies only; not part of `all`) — each data set on the maglev rig and on a fixed force sensor, same simulated people
+    properties:
+      datasets:
+        type: array
+        minItems: 2
+        uniqueItems: true
+        items: {type: string, pattern: "^S[0-9]{2,3}/(index|thumb)_(white|green)$"}
+        description: data sets compared (default the study's first four subjects' first finger and LED)
+      n_splits: {type: integer, minimum: 2, default: 100}
   sensitivity:
     type: object
     additionalProperties: false

@@ -28,6 +28,34 @@ log = logging.getLogger(__name__)
 FRAME_IMAGES = 12   # images whose true landmarks build the texture frame (mean shape, triangulation)
 
 
+def oracle_textures(session_dir: Path, truth_dir: Path, work: Path) -> tuple[Path, pd.DataFrame]:
+    """A simulated session's images registered by the ground-truth oracle and sampled in the frame
+    of an AAM built from :data:`FRAME_IMAGES` evenly spread images (the study's own functions).
+
+    Writes ``log``, ``forces``, ``oracle`` (Parquet), ``frame_aam.npz`` and ``textures.npz`` into
+    ``work``; returns the textures' path and the oracle registration's table.
+    """
+    from fingernail.aam import build_aam
+    from fingernail.landmarks.table import landmark_points
+    from fingernail.workflow.ingest import decode_forces, ingest_logs
+    from fingernail.workflow.register import extract_textures, frame_size_of, register_oracle
+
+    session = read_session(session_dir)
+    paths = {k: str(work / f"{k}.parquet") for k in ("log", "forces", "oracle")}
+    ingest_logs(str(session_dir), paths["log"])
+    decode_forces(str(session_dir), paths["log"], paths["forces"], workers=1)
+    reg = register_oracle(paths["forces"], str(truth_dir), paths["oracle"], frame_size=frame_size_of(session))
+    kept = reg[~reg["set_aside"]]
+    pick = np.unique(np.linspace(0, len(kept) - 1, min(FRAME_IMAGES, len(kept))).round().astype(int))
+    numbers = kept["image"].astype(int).to_numpy()[pick].tolist()
+    points = landmark_points(kept.iloc[pick], "landmarks")
+    frame = build_aam(read_images(session, numbers), points, channel="rgb", n_finger=int(kept["n_finger"].iloc[0]))
+    frame.save(str(work / "frame_aam.npz"))
+    extract_textures(str(session_dir), paths["oracle"], str(work / "frame_aam.npz"), paths["forces"],
+                     str(work / "textures.npz"), registration="oracle")
+    return work / "textures.npz", reg
+
+
 def run_point(effect: str, magnitude: float, sid: SessionId, study_seed: int, simulation: Mapping[str, Any],
               workdir: str | Path | None = None, n_splits: int = 100) -> dict[str, Any]:
     """EigenNail's validation figures on data set ``sid`` simulated with ``effect`` at
@@ -36,13 +64,9 @@ def run_point(effect: str, magnitude: float, sid: SessionId, study_seed: int, si
     ``workdir`` keeps the simulated session and the intermediate files (a temporary directory,
     removed afterwards, if None).
     """
-    from fingernail.aam import build_aam
     from fingernail.acquisition.sim.effects import apply_effect
     from fingernail.acquisition.sim.session import run_session
-    from fingernail.landmarks.table import landmark_points
     from fingernail.workflow.evaluate import validate_model
-    from fingernail.workflow.ingest import decode_forces, ingest_logs
-    from fingernail.workflow.register import extract_textures, frame_size_of, register_oracle
     from fingernail.workflow.simulate import session_config
 
     with tempfile.TemporaryDirectory(prefix="sensitivity_") as tmp:
@@ -50,22 +74,10 @@ def run_point(effect: str, magnitude: float, sid: SessionId, study_seed: int, si
         work.mkdir(parents=True, exist_ok=True)
         cfg = apply_effect(session_config(sid.subject, sid.finger, sid.led, study_seed, simulation), effect, magnitude)
         run_session(cfg, work / "raw", work / "truth", overwrite=True)
-        session_dir = work / "raw" / sid.subject / sid.dataset
-        session = read_session(session_dir)
-        paths = {k: str(work / f"{k}.parquet") for k in ("log", "forces", "oracle", "validation")}
-        ingest_logs(str(session_dir), paths["log"])
-        decode_forces(str(session_dir), paths["log"], paths["forces"], workers=1)
-        reg = register_oracle(paths["forces"], str(work / "truth" / sid.subject / sid.dataset), paths["oracle"],
-                              frame_size=frame_size_of(session))
+        textures, reg = oracle_textures(work / "raw" / sid.subject / sid.dataset,
+                                        work / "truth" / sid.subject / sid.dataset, work)
         kept = reg[~reg["set_aside"]]
-        pick = np.unique(np.linspace(0, len(kept) - 1, min(FRAME_IMAGES, len(kept))).round().astype(int))
-        numbers = kept["image"].astype(int).to_numpy()[pick].tolist()
-        points = landmark_points(kept.iloc[pick], "landmarks")
-        frame = build_aam(read_images(session, numbers), points, channel="rgb", n_finger=int(kept["n_finger"].iloc[0]))
-        frame.save(str(work / "frame_aam.npz"))
-        extract_textures(str(session_dir), paths["oracle"], str(work / "frame_aam.npz"), paths["forces"],
-                         str(work / "textures.npz"), registration="oracle")
-        summary = validate_model("eigennail", "oracle", str(work / "textures.npz"), paths["validation"],
+        summary = validate_model("eigennail", "oracle", str(textures), str(work / "validation.parquet"),
                                  str(work / "eigennail.npz"), study_seed, str(sid), n_splits=n_splits,
                                  progress=False)
     row = {"effect": effect, "magnitude": float(magnitude), "dataset": str(sid), "n_images": int(len(kept)),

@@ -64,6 +64,8 @@ class StudyPlan:
         ``simulation.rig`` (compensation and gains of the simulated rig).
     sensitivity
         ``sensitivity`` (the target that scales one nuisance effect at a time).
+    rig_comparison
+        ``rig_comparison`` (the target that records each data set on both rigs).
     has_truth_dir
         Whether a recorded session has a truth directory (the oracle needs one); a simulated
         study always has truth. Replaced in tests.
@@ -79,6 +81,7 @@ class StudyPlan:
     results_dir: str = "results"
     rig: Mapping[str, Any] = field(default_factory=dict)
     sensitivity: Mapping[str, Any] = field(default_factory=dict)
+    rig_comparison: Mapping[str, Any] = field(default_factory=dict)
     has_truth_dir: Callable[[str], bool] = field(default=os.path.isdir, compare=False, repr=False)
 
     @classmethod
@@ -92,7 +95,8 @@ class StudyPlan:
             models=tuple(analysis["models"]), variant_models=tuple(analysis["variant_models"]),
             simulate=config["data_source"] == "simulate", data_dir=config["data_dir"],
             results_dir=config["results_dir"], rig=dict(config.get("simulation", {}).get("rig", {})),
-            sensitivity=dict(config.get("sensitivity", {})))
+            sensitivity=dict(config.get("sensitivity", {})),
+            rig_comparison=dict(config.get("rig_comparison", {})))
 
     # -- registrations and models ------------------------------------------------------------
 
@@ -168,6 +172,16 @@ class StudyPlan:
         subjects = list(dict.fromkeys(s.subject for s in self.sessions))
         first = self.sessions[0]
         return [f"{s}/{first.finger}_{first.led}" for s in subjects[:2]]
+
+    def rig_comparison_datasets(self) -> list[str]:
+        """The data sets of the ``compare_rigs`` target: configured, or the study's first four
+        subjects' first finger and LED (the same people on both rigs)."""
+        given = self.rig_comparison.get("datasets")
+        if given:
+            return list(given)
+        subjects = list(dict.fromkeys(s.subject for s in self.sessions))
+        first = self.sessions[0]
+        return [f"{s}/{first.finger}_{first.led}" for s in subjects[:4]]
 
     # -- paths ------------------------------------------------------------------------------
 
