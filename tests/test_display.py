@@ -24,7 +24,7 @@ from fingernail.acquisition.sim.session import SessionConfig, _session_rig, run_
 from fingernail.acquisition.trajectory import TrajectoryParams, run_trajectories
 from fingernail.display import DisplayFeed, DisplayFrame, SessionDisplay, display_view, serving, subject_reading
 from fingernail.display.view import LEVEL_BAND_M, WORKSPACE_RADIUS_M
-from fingernail.io import EVENT_CODES, trajectory_log_name
+from fingernail.io import EVENT_CODES, read_session, trajectory_log_name
 from fingernail.io.logs import read_log_header, read_trajectory_log
 from fingernail.seeds import derive_rng
 
@@ -250,11 +250,11 @@ def test_cli_runs_a_session_with_its_display(tmp_path, capsys):
     code = rig_main(["session", "--subject", "S02", "--finger", "index", "--led", "green", "--seed", "3",
                      "--out", str(out), "--density", "coarse", "--frame-width", "320", "--frame-height", "240",
                      "--aoi", "64", "48", "192", "144", "--finger-scale", "0.375", "--rest-s", "1",
-                     "--gap-s", "0.1", "--display", "--no-browser", "--speed", "1000"])
+                     "--gap-s", "0.1", "--display", "--no-browser", "--speed", "1000", "--rig", "fixed_sensor"])
     text = capsys.readouterr().out
     assert code == 0, text
     assert "subject display: http://127.0.0.1:" in text
-    assert (out / "S02" / "index_green" / "session.json").exists()
+    assert read_session(out / "S02" / "index_green").rig["kind"] == "fixed_sensor"
 
 
 # ----------------------------------------------------------------------------- in a real browser

@@ -4,7 +4,7 @@ Subcommands::
 
     fingernail-rig grid --type cartesian|cylindrical [--density full|coarse]
     fingernail-rig session --subject S03 --finger index --led white [--grid cartesian] --seed N --out data/raw
-                           [--display [--speed 1] [--display-port PORT]]
+                           [--rig maglev|fixed_sensor] [--display [--speed 1] [--display-port PORT]]
     fingernail-rig characterize --out results/controller
     fingernail-rig identify kinematic|inertial|all|coverage --out DIR [--study-seed N]
     fingernail-rig tune --out DIR [--study-seed N]
@@ -53,7 +53,7 @@ def _session(args: argparse.Namespace) -> int:
                                                          "frame_height": args.frame_height, "aoi": aoi,
                                                          "framing_reach_mm": args.reach_mm,
                                                          "finger_scale": args.finger_scale, "bits": args.bits}),
-                        forced_faults=faults, rest_s=args.rest_s, gap_s=args.gap_s)
+                        forced_faults=faults, rest_s=args.rest_s, gap_s=args.gap_s, rig_kind=args.rig)
     if args.display:
         from fingernail.display import DisplayFeed, SessionDisplay, serving
 
@@ -191,6 +191,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--bits", type=int, choices=(8, 16), default=8, help="image bit depth / force codec")
     s.add_argument("--force-fault", action="append", default=[], metavar="TRAJ:TARGET",
                    help="inject a workspace fault at target TARGET (0-based) of trajectory TRAJ (1–27); repeatable")
+    s.add_argument("--rig", choices=("maglev", "fixed_sensor"), default="maglev",
+                   help="maglev: the flotor under force control (default); fixed_sensor: the subject presses "
+                        "to each target on a fixed force sensor")
     s.add_argument("--rest-s", type=float, default=120.0, help="rest after every 9 trajectories [s] (120)")
     s.add_argument("--gap-s", type=float, default=5.0, help="pause between trajectories [s] (5)")
     s.add_argument("--display", action="store_true",

@@ -26,7 +26,7 @@ STATUSES = ("starting", "running", "gap", "rest", "fault", "reset", "images", "d
 the rest after every nine (§4.3.3), a fault just happened, the rig re-levitating after it,
 writing the images, finished."""
 
-COUNTDOWN_HZ = 30.0
+COUNTDOWN_HZ = 50.0
 """Frames per second of wall time published during a rest, gap or reset."""
 
 
