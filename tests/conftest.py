@@ -23,10 +23,15 @@ from fingernail.io.session import REGION_ORDER_LENGTH  # noqa: E402
 
 
 def pytest_collection_modifyitems(config, items):
-    """Run the SLURM tests last in their process: the cluster they start installs SLURM's
+    """Run the mini study's end-to-end tests first and the SLURM tests last.
+
+    The end-to-end file's shared mini-study run is the suite's longest job: started first, one
+    process runs it while the other runs the rest of the suite, instead of it starting after
+    most of the suite and adding to it. The cluster the SLURM tests start installs SLURM's
     commands, and while they exist without a controller every Snakemake start waits ≈ 10 s
     (the executor plugin asks ``scontrol`` at import); the test removes what it installed."""
-    items.sort(key=lambda item: item.get_closest_marker("slurm") is not None)   # stable
+    items.sort(key=lambda item: (item.get_closest_marker("slurm") is not None,
+                                 item.path.name != "test_workflow_e2e.py"))   # stable
 
 
 ROWS_PER_TRAJECTORY = 40

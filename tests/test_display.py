@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import threading
+from dataclasses import replace
 import time
 import urllib.error
 import urllib.request
@@ -283,9 +284,12 @@ def test_the_page_shows_a_live_session_as_the_logs_record_it(browser, tmp_path):
         browser.get(server.url)
         assert browser.title == "fingernail — subject display"
 
+        # rests and the reset long enough (0.5 s of wall time at ×20) for the 30 ms sampling to see them
+        config = replace(small_session(), rest_s=10.0, trajectory=TrajectoryParams(reset_s=(10.0, 12.0)))
+
         def run():
             try:
-                result["summary"] = run_session(small_session(), tmp_path / "raw", tmp_path / "truth", display=display)
+                result["summary"] = run_session(config, tmp_path / "raw", tmp_path / "truth", display=display)
             except BaseException as exc:  # noqa: BLE001 (re-raised in the test's thread)
                 result["error"] = exc
 

@@ -191,7 +191,7 @@ def mini_run(tmp_path_factory):
          # these tests inspect intermediates (textures, variant AAMs); tests/test_reliability.py
          # runs without --notemp and checks that they are removed
          "--notemp"],
-        capture_output=True, text=True, timeout=1200,
+        capture_output=True, text=True, timeout=1500,
     )
     assert r.returncode == 0, (r.stdout + r.stderr)[-6000:]
     return work
