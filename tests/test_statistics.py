@@ -238,6 +238,16 @@ def test_comparisons_find_a_real_effect_and_no_false_one():
     assert model.design.startswith("blocked by data set") and model.p() < 1e-6
 
 
+def test_a_measure_that_never_varies_is_said_to_be_untestable_not_equal():
+    """A rig without a flotor tracks no angles: every value 0, F undefined — the line must not
+    claim "no significant difference"."""
+    t = _table()
+    t.loc[t.measure == "tracking_angle_rms_deg", "value"] = 0.0
+    line = conclusion(run_comparison(t, BY_NAME["tracking_angle_led"]))
+    assert "not testable (the measure is the same in every data set)" in line
+    assert "significant difference" not in line
+
+
 def test_every_available_comparison_runs_and_tabulates():
     t = _table()
     comps = available(["75_rgb", "6_rgb", "rigid"], ["eigennail", "lsm"], ["eigennail"])

@@ -351,6 +351,12 @@ def conclusion(result: ComparisonResult, alpha: float = ALPHA) -> str:
             parts.append(f"{prefix}{means} — not tested ({r.design})")
             continue
         p = r.p("factor")
+        if not np.isfinite(p):
+            # e.g. angle tracking on a rig without a flotor: every value 0, nothing to test
+            constant = bool((g["ci"].fillna(0) == 0).all() and g["mean"].nunique() <= 1) if len(g) else False
+            why = "the measure is the same in every data set" if constant else "F is undefined for these data"
+            parts.append(f"{prefix}{means} — not testable ({why})")
+            continue
         verdict = "significant difference" if p < alpha else "no significant difference"
         text = (f"{prefix}{verdict} between the {FACTOR_PLURALS.get(c.factor, c.factor)} "
                 f"(F({r.df('factor'):.0f}, {r.df_resid:.0f}) = {r.F('factor'):.2f}, {_p(p)}); {means}")
