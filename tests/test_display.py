@@ -273,45 +273,52 @@ return {frame: f, pixel: pixel, status: document.getElementById('status').textCo
 """What the page shows at one moment, read in one script (the page cannot redraw in between)."""
 
 
+def show_session_sampled(browser, config: SessionConfig, display: SessionDisplay, tmp_path: Path,
+                         script: str) -> tuple[object, list[dict]]:
+    """Run the session ``config`` on ``display`` in a thread while the page (already loaded in
+    ``browser``) is sampled with ``script`` every 30 ms; the session's summary and every sample
+    whose frame differs from the one before."""
+    result: dict = {}
+
+    def run():
+        try:
+            result["summary"] = run_session(config, tmp_path / "raw", tmp_path / "truth", display=display)
+        except BaseException as exc:  # noqa: BLE001 (re-raised in the test's thread)
+            result["error"] = exc
+
+    runner = threading.Thread(target=run)
+    runner.start()
+    samples: list[dict] = []
+    deadline = time.perf_counter() + 300
+    while runner.is_alive() and time.perf_counter() < deadline:
+        sample = browser.execute_script(script)
+        if sample["frame"] is not None and (not samples or sample["frame"]["seq"] != samples[-1]["frame"]["seq"]):
+            samples.append(sample)
+        time.sleep(0.03)
+    runner.join(timeout=60)
+    if "error" in result:
+        raise result["error"]
+    return result["summary"], samples
+
+
 def test_the_page_shows_a_live_session_as_the_logs_record_it(browser, tmp_path):
     """A simulated session runs paced ×20 while Chromium shows its page; samples of what the page
     drew (numbers and canvas pixels) are checked against the logged flotor pose, and the fault,
     rest and end against the session."""
     feed = DisplayFeed()
     display = SessionDisplay(feed, speed=20.0)
-    result: dict = {}
     with serving(feed) as server:
         browser.get(server.url)
         assert browser.title == "fingernail — subject display"
-
         # rests and the reset long enough (0.5 s of wall time at ×20) for the 30 ms sampling to see them
         config = replace(small_session(), rest_s=10.0, trajectory=TrajectoryParams(reset_s=(10.0, 12.0)))
-
-        def run():
-            try:
-                result["summary"] = run_session(config, tmp_path / "raw", tmp_path / "truth", display=display)
-            except BaseException as exc:  # noqa: BLE001 (re-raised in the test's thread)
-                result["error"] = exc
-
-        runner = threading.Thread(target=run)
-        runner.start()
-        samples = []
-        deadline = time.perf_counter() + 300
-        while runner.is_alive() and time.perf_counter() < deadline:
-            sample = browser.execute_script(SAMPLE_PAGE)
-            if sample["frame"] is not None and (not samples or sample["frame"]["seq"] != samples[-1]["frame"]["seq"]):
-                samples.append(sample)
-            time.sleep(0.03)
-        runner.join(timeout=60)
-        if "error" in result:
-            raise result["error"]
+        summary, samples = show_session_sampled(browser, config, display, tmp_path, SAMPLE_PAGE)
         final = None
         for _ in range(100):
             final = browser.execute_script("return window.fingernailDisplay.frame;")
             if final["status"] == "done":
                 break
             time.sleep(0.05)
-    summary = result["summary"]
     assert final["status"] == "done" and final["images"] == summary.session.n_images
     assert browser.find_element("id", "images").text == str(summary.session.n_images)
     running = [s for s in samples if s["frame"]["status"] == "running" and s["frame"]["view"] is not None]
@@ -377,29 +384,9 @@ def test_the_page_shows_a_live_fixed_sensor_session(browser, tmp_path):
     the current shear's cyan dot where the frame puts it, the bar filled."""
     feed = DisplayFeed()
     display = SessionDisplay(feed, speed=80.0)
-    result: dict = {}
     with serving(feed) as server:
         browser.get(server.url)
-
-        def run():
-            try:
-                result["summary"] = run_session(sensor_session(), tmp_path / "raw", tmp_path / "truth", display=display)
-            except BaseException as exc:  # noqa: BLE001 (re-raised in the test's thread)
-                result["error"] = exc
-
-        runner = threading.Thread(target=run)
-        runner.start()
-        samples = []
-        deadline = time.perf_counter() + 300
-        while runner.is_alive() and time.perf_counter() < deadline:
-            sample = browser.execute_script(SAMPLE_FORCE_PAGE)
-            if sample["frame"] is not None and (not samples or sample["frame"]["seq"] != samples[-1]["frame"]["seq"]):
-                samples.append(sample)
-            time.sleep(0.03)
-        runner.join(timeout=60)
-        if "error" in result:
-            raise result["error"]
-    summary = result["summary"]
+        summary, samples = show_session_sampled(browser, sensor_session(), display, tmp_path, SAMPLE_FORCE_PAGE)
     running = [s for s in samples if s["frame"]["status"] == "running" and s["dot"] is not None]
     assert len(running) >= 20, f"only {len(running)} live samples of the running session"
     for s in running:

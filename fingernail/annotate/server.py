@@ -21,12 +21,12 @@ import json
 import logging
 import threading
 from http import HTTPStatus
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-from importlib import resources
+from http.server import ThreadingHTTPServer
 from urllib.parse import unquote, urlsplit
 
 from fingernail.annotate.work import AnnotationWork
 from fingernail.io.errors import DataError
+from fingernail.localpage import PageHandler, asset
 
 log = logging.getLogger(__name__)
 
@@ -36,7 +36,7 @@ MAX_BODY_BYTES = 1 << 20  # a request holds a few hundred clicks at most
 
 
 def _asset(name: str) -> bytes:
-    return resources.files("fingernail.annotate").joinpath("static", name).read_bytes()
+    return asset("fingernail.annotate", name)
 
 
 class AnnotationServer(ThreadingHTTPServer):
@@ -70,22 +70,10 @@ class AnnotationServer(ThreadingHTTPServer):
         }
 
 
-class _Handler(BaseHTTPRequestHandler):
+class _Handler(PageHandler):
     server: AnnotationServer
-    protocol_version = "HTTP/1.1"
-
-    def log_message(self, format: str, *args) -> None:  # noqa: A002 (the base class's name)
-        log.debug("%s %s", self.address_string(), format % args)
 
     # ----------------------------------------------------------------------- responses
-
-    def _send(self, status: int, body: bytes, ctype: str) -> None:
-        self.send_response(status)
-        self.send_header("Content-Type", ctype)
-        self.send_header("Content-Length", str(len(body)))
-        self.send_header("Cache-Control", "no-store")
-        self.end_headers()
-        self.wfile.write(body)
 
     def _json(self, obj: object, status: int = HTTPStatus.OK) -> None:
         self._send(status, json.dumps(obj).encode(), "application/json")

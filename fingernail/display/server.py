@@ -22,11 +22,11 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from http import HTTPStatus
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-from importlib import resources
+from http.server import ThreadingHTTPServer
 from urllib.parse import urlsplit
 
 from fingernail.display.feed import DisplayFeed
+from fingernail.localpage import PageHandler, asset
 
 log = logging.getLogger(__name__)
 
@@ -38,7 +38,7 @@ KEEPALIVE_S = 10.0
 
 
 def _asset(name: str) -> bytes:
-    return resources.files("fingernail.display").joinpath("static", name).read_bytes()
+    return asset("fingernail.display", name)
 
 
 class DisplayServer(ThreadingHTTPServer):
@@ -56,20 +56,8 @@ class DisplayServer(ThreadingHTTPServer):
         return f"http://{host}:{port}/"
 
 
-class _Handler(BaseHTTPRequestHandler):
+class _Handler(PageHandler):
     server: DisplayServer
-    protocol_version = "HTTP/1.1"
-
-    def log_message(self, format: str, *args) -> None:  # noqa: A002 (the base class's name)
-        log.debug("%s %s", self.address_string(), format % args)
-
-    def _send(self, status: int, body: bytes, ctype: str) -> None:
-        self.send_response(status)
-        self.send_header("Content-Type", ctype)
-        self.send_header("Content-Length", str(len(body)))
-        self.send_header("Cache-Control", "no-store")
-        self.end_headers()
-        self.wfile.write(body)
 
     def do_GET(self) -> None:  # noqa: N802 (http.server's name)
         path = urlsplit(self.path).path
