@@ -50,7 +50,7 @@ import numpy as np
 from numba import njit
 
 from fingernail.acquisition.devices import TickBlock
-from fingernail.acquisition.sim.sensor import CALIBRATION_A1, SensorParams
+from fingernail.acquisition.sim.sensor import CALIBRATION_A1, SensorParams, gauge_filter
 from fingernail.acquisition.trajectory import TrajectoryParams
 
 DT_S = 1e-3
@@ -147,11 +147,7 @@ class FixedSensorRig:
         s = self.sensor
         self._sens = np.array([s.noise_v, 2 * s.adc_range_v / 2 ** s.adc_bits, s.adc_range_v, s.max_normal_N,
                                s.max_shear_N, CONTACT_HEIGHT_MM])
-        from scipy.signal import butter
-
-        b, a = butter(s.filter_order, s.cutoff_hz, fs=1.0 / DT_S)
-        if len(b) == 2:
-            b, a = np.append(b, 0.0), np.append(a, 0.0)
+        b, a = gauge_filter(s, DT_S)
         self._filt = np.concatenate([b, a[1:]])
         self._inv = np.linalg.inv(CALIBRATION_A1)
         self.fatigue = np.zeros(B)

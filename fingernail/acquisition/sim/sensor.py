@@ -39,6 +39,15 @@ class SensorParams:
     max_shear_N: float = 12.0
 
 
+def gauge_filter(params: SensorParams, dt_s: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
+    """The gauge low-pass ``(b, a)`` in second-order form (a first-order filter padded with zeros),
+    as every simulated Nano17 applies it."""
+    b, a = butter(params.filter_order, params.cutoff_hz, fs=1.0 / dt_s)
+    if len(b) == 2:  # first order: pad to the second-order form
+        b, a = np.append(b, 0.0), np.append(a, 0.0)
+    return b, a
+
+
 class SimForceSensor:
     """A batch of simulated Nano17s (implements :class:`~fingernail.acquisition.devices.ForceSensor`).
 
@@ -47,10 +56,7 @@ class SimForceSensor:
 
     def __init__(self, batch: int, params: SensorParams = SensorParams(), dt_s: float = 1e-3) -> None:
         self.params = params
-        b, a = butter(params.filter_order, params.cutoff_hz, fs=1.0 / dt_s)
-        if len(b) == 2:  # first order: pad to the second-order form used below
-            b, a = np.append(b, 0.0), np.append(a, 0.0)
-        self._b, self._a = b, a
+        self._b, self._a = gauge_filter(params, dt_s)
         self._z1 = np.zeros((6, batch))  # direct-form-II-transposed states
         self._z2 = np.zeros((6, batch))
         self._inv = np.linalg.inv(CALIBRATION_A1)
