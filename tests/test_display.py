@@ -310,8 +310,9 @@ def test_the_page_shows_a_live_session_as_the_logs_record_it(browser, tmp_path):
     with serving(feed) as server:
         browser.get(server.url)
         assert browser.title == "fingernail — subject display"
-        # rests and the reset long enough (0.5 s of wall time at ×20) for the 30 ms sampling to see them
-        config = replace(small_session(), rest_s=10.0, trajectory=TrajectoryParams(reset_s=(10.0, 12.0)))
+        # rests and the reset long enough (1.5 and 1 s of wall time at ×20) for the sampling to see them
+        # even on a loaded machine (headless Chromium then redraws less often)
+        config = replace(small_session(), rest_s=30.0, trajectory=TrajectoryParams(reset_s=(20.0, 24.0)))
         summary, samples = show_session_sampled(browser, config, display, tmp_path, SAMPLE_PAGE)
         final = None
         for _ in range(100):
