@@ -6,8 +6,7 @@ from fingernail.io.logs import trajectory_log_name
 from fingernail.io.paths import SessionId
 from fingernail.models import MODELS, get_model
 from fingernail.study.comparisons import BY_NAME as COMPARISON_BY_NAME
-from fingernail.workflow.plan import AAM_DIAGNOSTICS, SID, StudyPlan
-from fingernail.workflow.statistics import CONTROLLER_FILES
+from fingernail.workflow.plan import AAM_DIAGNOSTICS, CONTROLLER_FILES, SID, StudyPlan
 
 PLAN = StudyPlan.from_config(config)
 SIMULATE = PLAN.simulate
@@ -103,13 +102,11 @@ def get_frame_aam(wildcards):
     return res(f"aam/{vocab.frame_variant(wildcards.registration)}.npz").format(**wildcards)
 
 
-def get_regerror_inputs(wildcards):
-    """The registration's textures and table (and truth, when simulated); for a variant other than
-    the standard model, also what its registration error as the dissertation computes it needs:
-    the standard registration, the images and the variant's AAM."""
-    files = {"textures": res("textures/{registration}.npz").format(**wildcards),
-             "registration": res("registration/{registration}.parquet").format(**wildcards),
-             "truth": get_truth_files(wildcards)}
+def _regerror_inputs(wildcards):
+    """What the registration error needs beyond the textures and the registration: the truth,
+    when simulated; for a variant other than the standard model, what its error as the
+    dissertation computes it needs (the standard registration, the images, the variant's AAM)."""
+    files = {"truth": get_truth_files(wildcards)}
     if vocab.is_variant(wildcards.registration) and wildcards.registration != STANDARD_MODEL:
         files.update(standard_registration=res(f"registration/{STANDARD_MODEL}.parquet").format(**wildcards),
                      session=get_session_json(wildcards), images=get_session_images(wildcards),
@@ -117,21 +114,42 @@ def get_regerror_inputs(wildcards):
     return files
 
 
-def get_validation_inputs(wildcards):
-    """What the model's features need: the registration's textures and the session (forces,
-    image numbers, pixel count, bit depth) always; the registration for AAM-parameter models;
-    for unregistered crops also the images, forces and training landmarks."""
-    files = {"textures": res("textures/{registration}.npz").format(**wildcards),
-             "session": get_session_json(wildcards)}
-    features = get_model(wildcards.model).features
-    if features == "aam_parameters":
+def _model_inputs(wildcards, models):
+    """What the features of ``models`` need besides the textures and the session: the registration
+    and its AAM for AAM-parameter models; for unregistered crops the images, forces and the
+    training landmarks of the registration's frame."""
+    files = {}
+    features = {get_model(m).features for m in models}
+    if "aam_parameters" in features:
         files["registration"] = res("registration/{registration}.parquet").format(**wildcards)
         files["aam"] = res("aam/{registration}.npz").format(**wildcards)
-    if features == "fixed_crop":
+    if "fixed_crop" in features:
         frame = vocab.frame_variant(wildcards.registration)
         files.update(images=get_session_images(wildcards), forces=res("forces.parquet").format(**wildcards),
                      landmarks=res(f"landmarks/{frame}.parquet").format(**wildcards))
     return files
+
+
+def get_evaluation_inputs(wildcards):
+    """What a registration's evaluation reads: what its textures are sampled from (the session,
+    images, registration, frame AAM, forces), what its registration error needs besides
+    (:func:`_regerror_inputs`) and what its models' features need (:func:`_model_inputs`)."""
+    files = {"session": get_session_json(wildcards), "images": get_session_images(wildcards),
+             "registration": res("registration/{registration}.parquet").format(**wildcards),
+             "frame_aam": get_frame_aam(wildcards), "forces": res("forces.parquet").format(**wildcards)}
+    return files | _regerror_inputs(wildcards) | _model_inputs(wildcards, PLAN.models_for(wildcards.registration))
+
+
+def evaluation_outputs(models, temporary_models=False):
+    """Named outputs of a registration's evaluation validating ``models``: ``textures``
+    (temporary), ``regerror``, and per model ``validation_<model>`` (the held-out predictions)
+    and ``model_<model>`` (the fit on all images, temporary if ``temporary_models``)."""
+    out = {"textures": temp(res("textures/{registration}.npz")), "regerror": res("regerror/{registration}.parquet")}
+    for m in models:
+        out[f"validation_{m}"] = res(f"validation/{m}/{{registration}}.parquet")
+        fitted = res(f"models/{m}/{{registration}}.npz")
+        out[f"model_{m}"] = temp(fitted) if temporary_models else fitted
+    return out
 
 
 def get_diagnostics_inputs(wildcards):
@@ -145,6 +163,15 @@ def get_diagnostics_inputs(wildcards):
             vocab.frame_variant("oracle") == vocab.frame_variant(wildcards.registration):
         files["oracle_textures"] = res("textures/oracle.npz").format(**wildcards)
     return files
+
+
+def evaluation_params(models):
+    """The parameters of a registration's evaluation validating ``models``: the truth (for the
+    landmark error), the kernel of the registration error, the conversion's interpolation, the
+    splits' seed and session, the validation's and the models' settings."""
+    return dict(models=list(models), truth_dir=get_truth_dir, kernel=config["analysis"]["registration_error"],
+                interpolation=config["analysis"]["conversion_interpolation"], seed=config["study"]["seed"],
+                session=SID, validation=config["analysis"]["validation"], settings=get_model_settings())
 
 
 def get_model_settings():

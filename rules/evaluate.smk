@@ -1,61 +1,62 @@
 # Evaluation per data set: registration error, and every configured force model validated
-# over repeated random splits on every configured registration.
+# over repeated random splits on every configured registration; then, on the standard
+# registration, reduction, observability, timing, maps and diagnostics.
 
 
-rule compute_registration_error:
-    input:
-        unpack(get_regerror_inputs),
-    output:
-        regerror=res("regerror/{registration}.parquet"),
-    params:
-        truth_dir=get_truth_dir,
-        kernel=config["analysis"]["registration_error"],
-        interpolation=config["analysis"]["conversion_interpolation"],
-    resources:
-        mem_mb=by_attempt(2500),
-        runtime=by_attempt(15),
-    log:
-        log_file("compute_registration_error", "_{registration}"),
-    benchmark:
-        benchmark_file("compute_registration_error", "_{registration}")
-    script:
-        "../scripts/compute_registration_error.py"
-
-
-rule validate_model:
+# Each registration in one job: its textures, its registration error (eqs 3.8–3.9) and its force
+# models validated over repeated random splits — the textures sampled once and the models
+# validated in turn, one job start-up (≈ 1 s of imports) instead of one per step and model.
+# Changing one model's settings therefore revalidates every model of the registration (≈ 3 min
+# on the standard registration of a default data set). Textures (≈ 0.25 GB per registration
+# and data set at the default scale) are temporary: deleted once everything that reads them
+# (for the standard also timing, reduction, observability, contribution maps and diagnostics;
+# the oracle's in the diagnostics) is written; `--notemp` keeps them.
+#
+# The standard registration validates every configured model and keeps their fits on all
+# images: they are the data set's calibration, for fingernail-predict.
+rule evaluate_registration:
     wildcard_constraints:
         registration=STANDARD,
     input:
-        unpack(get_validation_inputs),
+        unpack(get_evaluation_inputs),
     output:
-        validation=res("validation/{model}/{registration}.parquet"),
-        model=res("models/{model}/{registration}.npz"),
+        **evaluation_outputs(PLAN.models),
     params:
-        seed=config["study"]["seed"],
-        session=SID,
-        validation=config["analysis"]["validation"],
-        settings=get_model_settings(),
+        **evaluation_params(PLAN.models),
+    resources:
+        mem_mb=by_attempt(3500),
+        runtime=by_attempt(60),
+    log:
+        log_file("evaluate_registration", "_{registration}"),
+    benchmark:
+        benchmark_file("evaluate_registration", "_{registration}")
+    script:
+        "../scripts/evaluate_registration.py"
+
+
+# Every other AAM variant: `analysis.variant_models`, their fits on all images temporary (≈ 2.4 MB
+# each at the default scale; nothing reads them).
+use rule evaluate_registration as evaluate_compared_variant with:
+    wildcard_constraints:
+        registration=PLAN.compared_variant_pattern,
+    output:
+        **evaluation_outputs(PLAN.compared_models(on_variants=True), temporary_models=True),
+    params:
+        **evaluation_params(PLAN.compared_models(on_variants=True)),
     resources:
         mem_mb=by_attempt(3500),
         runtime=by_attempt(30),
-    log:
-        log_file("validate_model", "_{model}_{registration}"),
-    benchmark:
-        benchmark_file("validate_model", "_{model}_{registration}")
-    script:
-        "../scripts/validate_model.py"
 
 
-# Every other registration keeps its validation; its models fitted on all images (≈ 2.4 MB each
-# at the default scale, nothing reads them) are temporary (`--notemp` keeps them). The
-# standard registration's fitted models stay: they are the data set's calibration, for
-# fingernail-predict.
-use rule validate_model as validate_compared_model with:
+# The prior methods, Convert Sides and the oracle: the same, without the AAM-parameter models
+# (they have no AAM parameters).
+use rule evaluate_compared_variant as evaluate_compared_method with:
     wildcard_constraints:
-        registration=PLAN.compared_pattern,
+        registration=PLAN.compared_method_pattern,
     output:
-        validation=res("validation/{model}/{registration}.parquet"),
-        model=temp(res("models/{model}/{registration}.npz")),
+        **evaluation_outputs(PLAN.compared_models(on_variants=False), temporary_models=True),
+    params:
+        **evaluation_params(PLAN.compared_models(on_variants=False)),
 
 
 rule validate_reduced:

@@ -1,37 +1,21 @@
-# Ingest: the rig's ASCII logs and the force pixel of every image.
+# Ingest: the rig's ASCII logs and the force pixel of every image, in one job per session.
 
 
-rule ingest_logs:
+rule ingest_session:
     input:
         session=get_session_json,
         logs=get_session_logs,
-    output:
-        log=res("log.parquet"),
-    resources:
-        mem_mb=by_attempt(1000),
-        runtime=by_attempt(10),
-    log:
-        log_file("ingest_logs"),
-    benchmark:
-        benchmark_file("ingest_logs")
-    script:
-        "../scripts/ingest_logs.py"
-
-
-rule decode_forces:
-    input:
-        session=get_session_json,
         images=get_session_images,
-        log=res("log.parquet"),
     output:
+        log=res("log.parquet"),
         forces=res("forces.parquet"),
     resources:
         mem_mb=by_attempt(1000),
         runtime=by_attempt(10),
     log:
-        log_file("decode_forces"),
+        log_file("ingest_session"),
     benchmark:
-        benchmark_file("decode_forces")
+        benchmark_file("ingest_session")
     threads: 2
     script:
-        "../scripts/decode_forces.py"
+        "../scripts/ingest_session.py"

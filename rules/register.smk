@@ -1,6 +1,6 @@
 # Registration: training images, their clicks, landmarks, the AAM and the sequential search;
-# the registrations without an AAM of their own (prior methods, Convert Sides, the oracle);
-# the registered textures of every registration.
+# the registrations without an AAM of their own (prior methods, Convert Sides, the oracle).
+# Each registration's textures are sampled by its evaluation (rules/evaluate.smk).
 
 
 rule select_training:
@@ -185,37 +185,3 @@ rule register_oracle:
         benchmark_file("register_oracle", "_oracle")
     script:
         "../scripts/register_oracle.py"
-
-
-rule extract_textures:
-    wildcard_constraints:
-        registration=STANDARD,
-    input:
-        session=get_session_json,
-        images=get_session_images,
-        registration=res("registration/{registration}.parquet"),
-        aam=get_frame_aam,
-        forces=res("forces.parquet"),
-    output:
-        textures=temp(res("textures/{registration}.npz")),
-    resources:
-        mem_mb=by_attempt(1500),
-        runtime=by_attempt(15),
-    log:
-        log_file("extract_textures", "_{registration}"),
-    benchmark:
-        benchmark_file("extract_textures", "_{registration}")
-    script:
-        "../scripts/extract_textures.py"
-
-
-# Textures (≈ 0.25 GB per registration and data set at the default scale, 60 GB for the
-# default study) are temporary: each is deleted once everything that reads it (registration
-# error, validation; for the standard also timing, reduction, observability and the
-# contribution maps) is written. `--notemp` keeps them; a later rule that needs one again
-# re-extracts it from its registration.
-use rule extract_textures as extract_compared_textures with:
-    wildcard_constraints:
-        registration=PLAN.compared_pattern,
-    output:
-        textures=temp(res("textures/{registration}.npz")),

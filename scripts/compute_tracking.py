@@ -2,7 +2,7 @@
 
 from fingernail.evaluation.tracking import TrackingParams
 from fingernail.workflow.rulelog import rule_logging
-from fingernail.workflow.statistics import compute_tracking
+from fingernail.workflow.ingest import compute_tracking
 
 sm = snakemake  # noqa: F821 (snakemake is injected by Snakemake)
 with rule_logging(sm.log[0]):

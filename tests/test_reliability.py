@@ -206,7 +206,7 @@ def test_a_second_clean_run_on_slurm_gives_the_same_bytes_even_compiling_numba_t
     assert any(cache.rglob("*.nbi")), "the fresh numba cache was not used"
     submitted = re.findall(r"Job \d+ has been submitted with SLURM jobid (\d+) \(log: .*/rule_(\w+)/", out)
     rules = {rule for _, rule in submitted}
-    assert {"simulate_session", "register_images", "validate_model", "summarize_study"} <= rules, out[-3000:]
+    assert {"simulate_session", "register_images", "evaluate_registration", "summarize_study"} <= rules, out[-3000:]
     assert "Executing locally" not in out
     first, second = manifest(clean_run), manifest(work)
     assert sorted(first) == sorted(second)

@@ -127,18 +127,20 @@ def test_dry_run_on_fixture_data(tmp_path):
     r = _snakemake(tmp_path, "-n", "--configfile", str(cfg))
     assert r.returncode == 0, r.stdout + r.stderr
     out = r.stdout + r.stderr
-    assert "ingest_logs" in out and "decode_forces" in out
+    assert "ingest_session" in out
     for subject in ("S01", "S02"):
         assert f"results/{subject}/index_white/forces.parquet" in out
-        for model in MODELS:  # one validate_model job per data set × model × variant, all by default
+        for model in MODELS:  # every model validated and fitted on the standard registration
             assert f"results/{subject}/index_white/validation/{model}/75_rgb.parquet" in out
             assert f"results/{subject}/index_white/models/{model}/75_rgb.npz" in out
-    # by default all ten variants and the methods, EigenNail on each; no oracle without truth
+        assert f"results/{subject}/index_white/validation/eigennail/canny.parquet" in out
+    # by default all ten variants and the methods, EigenNail on each; no oracle without truth.
+    # one job per registration and data set for its textures, registration error and validation
     from fingernail import vocab
-    others = 9 + len(vocab.REGISTRATION_METHODS) - 1
-    # every model on the standard registration; the compared ones by the rule with temporary models
-    assert re.search(rf"^validate_model\s+{2 * len(MODELS)}$", out, re.M)
-    assert re.search(rf"^validate_compared_model\s+{2 * others}$", out, re.M)
+    methods = len(vocab.REGISTRATION_METHODS) - 1
+    assert re.search(r"^evaluate_registration\s+2$", out, re.M)
+    assert re.search(r"^evaluate_compared_variant\s+18$", out, re.M)
+    assert re.search(rf"^evaluate_compared_method\s+{2 * methods}$", out, re.M)
     assert "registration/oracle.parquet" not in out and "registration/canny.parquet" in out
     assert re.search(r"^register_images\s+20$", out, re.M)
     for rule in ("validate_reduced", "compute_observability", "time_models", "draw_contributions"):

@@ -557,6 +557,40 @@ def test_every_variant_and_method_runs_through_its_stages(mini_run, tmp_path, na
     assert np.isfinite(val["rms_overall_N"]) and val["n_features"] == int(tex["n_pixels"])
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["sides_rgb", "rigid"])
+def test_a_compared_registration_evaluated_in_one_job_equals_its_three_stages_run_apart(mini_run, tmp_path, name):
+    """The workflow's one job per compared registration (textures, registration error,
+    validation) gives the values the three stage functions give when run one by one from
+    files — for a variant (its registration error also the dissertation's way) and a method."""
+    from fingernail import vocab
+    from fingernail.io.atomic import read_parquet_summary
+    from fingernail.workflow import evaluate, register
+
+    sid = "S01/index_white"
+    raw, res, truth = (mini_run / d / sid for d in ("data/raw", "results", "data/truth"))
+    reg = res / "registration" / f"{name}.parquet"
+    frame_aam = res / "aam" / f"{vocab.frame_variant(name)}.npz"
+    register.extract_textures(str(raw), str(reg), str(frame_aam), str(res / "forces.parquet"),
+                              str(tmp_path / "tex.npz"), name)
+    standard_way = dict(standard_registration_path=str(res / "registration" / "75_rgb.parquet"),
+                        session_dir=str(raw), aam_path=str(res / "aam" / f"{name}.npz")) if vocab.is_variant(name) else {}
+    kernel = _mini_config()["analysis"].get("registration_error", {})
+    apart = evaluate.compute_registration_error(str(tmp_path / "tex.npz"), str(reg), str(tmp_path / "regerror.parquet"),
+                                                str(truth), **kernel, registration=name, **standard_way)
+    workflow = read_parquet_summary(res / "regerror" / f"{name}.parquet")
+    assert set(workflow) == set(apart)
+    for key, value in apart.items():
+        assert workflow[key] == (pytest.approx(value, rel=1e-12) if isinstance(value, float) else value), key
+    pd.testing.assert_frame_equal(pd.read_parquet(res / "regerror" / f"{name}.parquet"),
+                                  pd.read_parquet(tmp_path / "regerror.parquet"))
+    evaluate.validate_model("eigennail", name, str(tmp_path / "tex.npz"), str(tmp_path / "val.parquet"),
+                            str(tmp_path / "model.npz"), _mini_config()["study"]["seed"], sid, session_dir=str(raw),
+                            progress=False)
+    pd.testing.assert_frame_equal(pd.read_parquet(res / "validation" / "eigennail" / f"{name}.parquet"),
+                                  pd.read_parquet(tmp_path / "val.parquet"))
+
+
 def _mini_config():
     import yaml
 

@@ -6,7 +6,7 @@ Each point (effect, magnitude, data set) simulates the session afresh with
 ground-truth oracle (the true contours resampled to the 75 standard landmarks), so that
 registration error does not mix in, samples the RGB textures in the frame of an AAM built
 from 12 evenly spread images, and validates EigenNail over the data set's 100 random splits
-— the study's own functions (``register_oracle``, ``extract_textures``, ``validate_model``).
+— the study's own functions (``register_oracle``, ``extract_textures``, ``validate_model``, one model of rule ``validate_models``).
 An effect's *contribution* is the RMS error it adds at its nominal size, ``rms(1) − rms(0)``.
 """
 

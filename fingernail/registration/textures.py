@@ -55,13 +55,22 @@ def sample_textures(model: AAM, read_images: Callable[[Sequence[int]], list[np.n
     return x
 
 
-def write_textures(path: str | os.PathLike[str], textures: np.ndarray, numbers: Sequence[int],
-                   forces: np.ndarray, model: AAM, channel: str = "rgb") -> None:
-    """Write the textures artefact (uncompressed NPZ: pixel noise does not compress)."""
+def textures_artefact(textures: np.ndarray, numbers: Sequence[int], forces: np.ndarray, model: AAM,
+                      channel: str = "rgb") -> dict[str, np.ndarray]:
+    """The textures artefact's arrays (:data:`TEXTURE_KEYS`), as :func:`load_textures` reads them."""
     shape = model.texture_shape(0)
-    write_npz(path, compressed=False, textures=textures, image=np.asarray(numbers, np.int64),
-              forces=np.asarray(forces, np.float64), channel=np.array(channel),
-              n_pixels=np.array(model.n_pixels), texture_shape=np.array((*shape[:2], n_channels(channel))))
+    return {"textures": textures, "image": np.asarray(numbers, np.int64), "forces": np.asarray(forces, np.float64),
+            "channel": np.array(channel), "n_pixels": np.array(model.n_pixels),
+            "texture_shape": np.array((*shape[:2], n_channels(channel)))}
+
+
+def write_textures(path: str | os.PathLike[str], textures: np.ndarray, numbers: Sequence[int],
+                   forces: np.ndarray, model: AAM, channel: str = "rgb") -> dict[str, np.ndarray]:
+    """Write the textures artefact (uncompressed NPZ: pixel noise does not compress); returns
+    its arrays (:func:`textures_artefact`)."""
+    arrays = textures_artefact(textures, numbers, forces, model, channel)
+    write_npz(path, compressed=False, **arrays)
+    return arrays
 
 
 def load_textures(path: str | os.PathLike[str], channel: str | None = None) -> dict[str, np.ndarray]:

@@ -33,7 +33,6 @@ from itertools import combinations
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 ALPHA = 0.05
 ALL = "all"
@@ -97,6 +96,8 @@ def mean_ci(values: Sequence[float] | np.ndarray, confidence: float = 0.95) -> t
         return float("nan"), float("nan"), float("nan"), 0
     if n == 1:
         return float(v[0]), float("nan"), float("nan"), 1
+    from scipy import stats  # here, not at import: the workflow's Snakefile imports this module's users
+
     sd = float(v.std(ddof=1))
     return float(v.mean()), float(stats.t.ppf(0.5 + confidence / 2, n - 1) * sd / np.sqrt(n)), sd, n
 
@@ -130,6 +131,8 @@ def tukey_kramer(labels: Sequence[str], means: np.ndarray, counts: np.ndarray, m
     diff = means[j] - means[i]
     se = np.sqrt(mse / 2.0 * (1.0 / counts[i] + 1.0 / counts[j]))
     q = np.abs(diff) / se
+    from scipy import stats  # (see mean_ci)
+
     p = stats.studentized_range.sf(q, k, df_resid)
     q_crit = stats.studentized_range.ppf(1 - alpha, k, df_resid)
     return pd.DataFrame({"group1": [labels[a] for a in i], "group2": [labels[b] for b in j],

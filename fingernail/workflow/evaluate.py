@@ -68,7 +68,8 @@ def compute_registration_error(textures_path: str, registration_path: str, out_p
                                kernel_width_N: float = 0.25, cutoff_N: float = 0.5, *,
                                registration: str | None = None, standard_registration_path: str | None = None,
                                session_dir: str | None = None, aam_path: str | None = None,
-                               interpolation: str = "linear", decoded_dir: str | None = None) -> dict[str, Any]:
+                               interpolation: str = "linear", decoded_dir: str | None = None,
+                               textures: Mapping[str, np.ndarray] | None = None) -> dict[str, Any]:
     """Rule registration_error (eqs 3.8–3.9), plus landmark error vs truth when simulated.
 
     ``regerror_rms`` is the registration's own kernel error, on its registered textures in the
@@ -79,8 +80,9 @@ def compute_registration_error(textures_path: str, registration_path: str, out_p
     images and those whose kernel error is an outlier of the data set (``outlier``, ``regerror_z``,
     ``n_outliers``: :func:`fingernail.registration.error.outlying`) and, for simulated sessions,
     gives the landmark error's median, 90th percentile and maximum. ``decoded_dir``: the session's decoded copy, for the standard way (else the PNGs).
+    ``textures``: the textures artefact already in memory (``textures_path`` then only names it).
     """
-    tex = load_textures(textures_path)
+    tex = textures if textures is not None else load_textures(textures_path)
     channel = registration_channel(registration) if registration else str(tex["channel"])
     x = select_channel(tex["textures"], str(tex["channel"]), int(tex["n_pixels"]), channel)
     err = registration_error(x.astype(np.float32), tex["forces"], kernel_width_N=kernel_width_N, cutoff_N=cutoff_N)
@@ -167,8 +169,10 @@ def validate_model(model: str, registration: str, textures_path: str, out_path: 
                    landmarks_path: str | None = None, aam_path: str | None = None, n_splits: int = 100,
                    validation_fraction: float = 0.25,
                    variance_kept: float = 0.99, settings: Mapping[str, Mapping[str, Any]] | None = None,
-                   progress: bool = True, decoded_dir: str | None = None) -> dict[str, Any]:
-    """Rule validate_model: ``model`` over repeated random splits (§4.5.1.2), and fitted on all images.
+                   progress: bool = True, decoded_dir: str | None = None,
+                   textures: Mapping[str, np.ndarray] | None = None) -> dict[str, Any]:
+    """One model of rule validate_models: ``model`` over repeated random splits (§4.5.1.2), and
+    fitted on all images.
 
     Every model of a data set is validated on the same splits (seeded by the study seed and the
     session, not the model, and drawn over all the session's images: :func:`_splits_of`), so
@@ -176,11 +180,12 @@ def validate_model(model: str, registration: str, textures_path: str, out_path: 
     The model fitted on every image is saved to ``model_path`` with what it needs to predict
     from a new frame. The summary (kept in the Parquet metadata) carries ``model``,
     ``variant`` (the registration's name), the RMS figures, ``n_features`` and what the full fit kept.
+    ``textures``: the textures artefact already in memory (``textures_path`` then only names it).
     """
     spec = get_model(model)
     feats = load_features(spec, registration, textures_path, registration_path=registration_path,
                           session_dir=session_dir, forces_path=forces_path, landmarks_path=landmarks_path,
-                          aam_path=aam_path, decoded_dir=decoded_dir)
+                          aam_path=aam_path, decoded_dir=decoded_dir, textures=textures)
     make = functools.partial(spec.make, **model_settings(model, variance_kept, settings, feats.meta))
     splits = _splits_of(feats.numbers, session_dir, study_seed, session_id, n_splits, validation_fraction)
     m = make()
@@ -201,6 +206,91 @@ def validate_model(model: str, registration: str, textures_path: str, out_path: 
     write_parquet(out_path, table, summary=summary)
     log.info("%s (%s, %s): %s", spec.label, session_id, registration, summary)
     return summary
+
+
+def validate_models(outputs: Mapping[str, tuple[str, str]], registration: str, textures_path: str,
+                    study_seed: int, session_id: str, *, textures: Mapping[str, np.ndarray] | None = None,
+                    **options: Any) -> dict[str, dict[str, Any]]:
+    """Rule validate_models: every model of one registration validated in one job.
+
+    One job per data set and registration instead of one per model: a job's start-up (≈ 1 s of
+    imports) and the textures' read (≈ 0.25 GB at the default scale) are paid once, and the
+    models are validated in turn exactly as :func:`validate_model` validates each alone.
+
+    Parameters
+    ----------
+    outputs
+        Per model name, ``(validation_path, model_path)``; the models run in this order.
+    registration, textures_path, study_seed, session_id
+        As :func:`validate_model`.
+    textures
+        The textures artefact already in memory, else read from ``textures_path`` once.
+    **options
+        The remaining keyword arguments of :func:`validate_model`, the same for every model.
+
+    Returns
+    -------
+    dict
+        Per model, its validation summary.
+    """
+    tex = textures if textures is not None else load_textures(textures_path)
+    return {m: validate_model(m, registration, textures_path, out, model_path, study_seed, session_id,
+                              textures=tex, **options)
+            for m, (out, model_path) in outputs.items()}
+
+
+def evaluate_registration(registration: str, *, session_dir: str, registration_path: str,
+                                   frame_aam_path: str, forces_path: str, textures_path: str, regerror_path: str,
+                                   outputs: Mapping[str, tuple[str, str]], study_seed: int, session_id: str,
+                                   truth_dir: str | None, kernel: Mapping[str, float] | None = None,
+                                   standard_registration_path: str | None = None, aam_path: str | None = None,
+                                   interpolation: str = "linear", decoded_dir: str | None = None,
+                                   **validation: Any) -> dict[str, Any]:
+    """Rule evaluate_registration: a registration's textures, its registration error and its
+    models' validation in one job.
+
+    The chain every registration runs (:func:`fingernail.workflow.register.extract_textures`,
+    :func:`compute_registration_error`, :func:`validate_models`), with the textures sampled
+    once and kept in memory between the steps instead of written and read back by three jobs
+    (one start-up instead of three or more, one read of the images); the textures are still
+    written to ``textures_path`` for the rules that read them later (the standard
+    registration's timing, reduction, maps and diagnostics; the oracle's in those diagnostics).
+    Results are those of the three steps run apart.
+
+    Parameters
+    ----------
+    registration
+        The registration's name.
+    session_dir, registration_path, frame_aam_path, forces_path, textures_path
+        What :func:`~fingernail.workflow.register.extract_textures` reads and writes (the frame
+        AAM: :func:`fingernail.vocab.frame_variant`).
+    regerror_path, truth_dir, kernel, standard_registration_path, aam_path, interpolation
+        What :func:`compute_registration_error` writes and needs (``aam_path``: the variant's
+        own AAM, for the error the dissertation's way and the AAM-parameter models).
+    outputs, study_seed, session_id, **validation
+        What :func:`validate_models` writes and needs (``registration_path``, ``session_dir``,
+        ``forces_path``, ``aam_path`` and ``decoded_dir`` are passed on; ``landmarks_path`` for
+        fixed crops and the models' ``settings`` go in ``validation``).
+
+    Returns
+    -------
+    dict
+        ``regerror``: the registration error's summary; ``validation``: per model, its summary.
+    """
+    from fingernail.workflow.register import extract_textures
+
+    tex = extract_textures(session_dir, registration_path, frame_aam_path, forces_path, textures_path, registration,
+                           decoded_dir=decoded_dir)
+    regerror = compute_registration_error(textures_path, registration_path, regerror_path, truth_dir,
+                                          **(kernel or {}), registration=registration,
+                                          standard_registration_path=standard_registration_path,
+                                          session_dir=session_dir if standard_registration_path else None,
+                                          aam_path=aam_path if standard_registration_path else None,
+                                          interpolation=interpolation, decoded_dir=decoded_dir, textures=tex)
+    summaries = validate_models(outputs, registration, textures_path, study_seed, session_id, textures=tex,
+                                registration_path=registration_path, session_dir=session_dir, aam_path=aam_path,
+                                forces_path=forces_path, decoded_dir=decoded_dir, **validation)
+    return {"regerror": regerror, "validation": summaries}
 
 
 def validate_reduced(textures_path: str, out_path: str, study_seed: int, session_id: str,

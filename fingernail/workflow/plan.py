@@ -36,6 +36,11 @@ AAM_DIAGNOSTICS = {"shape_modes": "shape modes", "texture_modes": "texture modes
                    "registered": "registered sample"}
 """The AAM diagnostics figures of a data set (§3.4.3–3.4.5), key → label."""
 
+CONTROLLER_FILES = ("step_responses.parquet", "step_metrics.parquet", "rotating_shear.parquet",
+                    "rotating_shear_summary.parquet", "frequency_response.parquet", "margins.parquet",
+                    "steps.png", "rotating_shear.png", "bode_force.png", "bode_angle.png")
+"""What :func:`fingernail.acquisition.characterize.characterize` writes into its directory
+(rule characterize_controller)."""
 CONTRIBUTION_MODELS = ("eigennail", "lsm", "texture_params")
 """Models whose contribution maps are drawn when configured (eq. 4.10, figs 4.15–4.20)."""
 
@@ -127,12 +132,21 @@ class StudyPlan:
         ``analysis.variant_models`` on the others — without AAM-parameter models on
         registrations that have no AAM parameters (the prior methods, Convert Sides, the
         oracle)."""
-        from fingernail.models import get_model
-
         if registration == self.standard:
             return list(self.models)
-        return [m for m in self.variant_models
-                if vocab.is_variant(registration) or get_model(m).features != "aam_parameters"]
+        return self.compared_models(vocab.is_variant(registration))
+
+    def compared_models(self, on_variants: bool) -> list[str]:
+        """Force models validated on a compared registration: ``analysis.variant_models`` on the
+        variants (which have AAM parameters), those without AAM-parameter models on the methods."""
+        from fingernail.models import get_model
+
+        return [m for m in self.variant_models if on_variants or get_model(m).features != "aam_parameters"]
+
+    @property
+    def compared_method_pattern(self) -> str:
+        """Regular expression of the registration methods (:data:`fingernail.vocab.REGISTRATION_METHODS`)."""
+        return "|".join(vocab.REGISTRATION_METHODS)
 
     def has_truth(self, session: SessionId) -> bool:
         """Whether the session has (or, simulated, will have) ground truth."""

@@ -359,11 +359,13 @@ def register_oracle(forces_path: str, truth_dir: str, out_path: str, points: str
 
 
 def extract_textures(session_dir: str, registration_path: str, aam_path: str, forces_path: str,
-                     out_path: str, registration: str | None = None, decoded_dir: str | None = None) -> None:
+                     out_path: str, registration: str | None = None, decoded_dir: str | None = None
+                     ) -> dict[str, np.ndarray]:
     """Rule extract_textures: registered RGB pixels (images × pixels per channel) + forces, in
     the frame (mean shape, triangulation) of ``aam_path``, the registration's frame AAM.
     Images from the decoded copy ``decoded_dir`` (:mod:`fingernail.io.decoded`, made if missing)
-    when given, else the PNGs."""
+    when given, else the PNGs. Returns the written artefact's arrays (as
+    :func:`fingernail.registration.textures.load_textures` would read them)."""
     session = read_session(session_dir)
     model = AAM.load(aam_path)
     reg = pd.read_parquet(registration_path)
@@ -380,6 +382,7 @@ def extract_textures(session_dir: str, registration_path: str, aam_path: str, fo
         raise DataError(registration_path, f"{landmarks.shape[1]} landmarks per image, but the frame AAM "
                         f"{aam_path}{want} has {model.n_landmarks}")
     x = sample_textures(model, image_reader(session, decoded_dir), numbers, landmarks)
-    write_textures(out_path, x, numbers, forces[list(FORCE_COLUMNS)].to_numpy(np.float64), model)
+    arrays = write_textures(out_path, x, numbers, forces[list(FORCE_COLUMNS)].to_numpy(np.float64), model)
     log.info("%s: RGB textures of %d images, %d pixels each, written to %s", session.id, len(numbers), x.shape[1],
              out_path)
+    return arrays

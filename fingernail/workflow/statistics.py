@@ -1,5 +1,6 @@
-"""Rule functions of the statistics stage: rig tracking per data set, and the study's
-comparisons (tidy table, ANOVA + Tukey tables, figures, ``findings.md``)."""
+"""Rule functions of the statistics stage: the study's comparisons (tidy table, ANOVA + Tukey
+tables, figures, ``findings.md``). The rig's tracking per data set is computed at ingest
+(:func:`fingernail.workflow.ingest.compute_tracking`: a light module for a small job)."""
 
 from __future__ import annotations
 
@@ -9,8 +10,6 @@ from pathlib import Path
 
 import pandas as pd
 
-from fingernail.evaluation.tracking import TrackingParams, tracking_rms
-from fingernail.io import DataError
 from fingernail.io.atomic import atomic_path, write_csv, write_parquet
 from fingernail.io.paths import SessionId
 from fingernail.study.comparisons import (BY_NAME, REPORTED_MEASURE, ComparisonResult, conclusion, result_tables, run_comparison,
@@ -22,18 +21,6 @@ log = logging.getLogger("fingernail")
 
 CHAPTERS = {2: "Chapter 2 — the calibration rig and first predictions",
             3: "Chapter 3 — registration", 4: "Chapter 4 — lighting, grids and force models"}
-
-
-def compute_tracking(log_path: str, output: str, params: TrackingParams = TrackingParams()) -> dict:
-    """Rule compute_tracking: the data set's force and angle tracking RMS (one-row Parquet)."""
-    table = pd.read_parquet(log_path)
-    try:
-        row = tracking_rms(table, params)
-    except ValueError as exc:
-        raise DataError(log_path, str(exc)) from None
-    write_parquet(output, pd.DataFrame([row]), summary=row)
-    log.info("tracking of %s: %s", log_path, row)
-    return row
 
 
 def _stack(session_ids: Sequence[str], paths: Sequence[str]) -> pd.DataFrame:
@@ -165,12 +152,6 @@ def draw_comparison(table_path: str, name: str, output: str) -> ComparisonResult
     result = run_comparison(pd.read_parquet(table_path), BY_NAME[name])
     figure_comparison(result, output)
     return result
-
-
-CONTROLLER_FILES = ("step_responses.parquet", "step_metrics.parquet", "rotating_shear.parquet",
-                    "rotating_shear_summary.parquet", "frequency_response.parquet", "margins.parquet",
-                    "steps.png", "rotating_shear.png", "bode_force.png", "bode_angle.png")
-"""What :func:`fingernail.acquisition.characterize.characterize` writes into its directory."""
 
 
 def characterize_controller(table: str, seed: int = 0, simulation: dict | None = None,

@@ -11,8 +11,8 @@ time, the slowest job and the largest peak memory (``max_rss``). Then the size o
 
 ``--estimate CONFIG`` also prices another configuration from this run: every job of CONFIG's
 dry run (``snakemake -n``) at this run's mean time of the same kind of job (its benchmark file
-without the data set: ``validate_model/…_lsm_75_rgb``, the LSM on the standard registration,
-is priced by LSM jobs, not by the rule's mean over its models), or of its rule when this run
+without the data set: ``evaluate_compared_registration/…_rigid``, the rigid registration's
+evaluation, is priced by rigid jobs, not by the rule's mean over its registrations), or of its rule when this run
 has no job of that kind; summed and divided by ``--cores``. Rules this run did not benchmark are named; rules without a
 ``benchmark:`` directive (small ones) are not counted. The per-job cost carries over as
 measured: a configuration with larger frames or more images per data set costs more.

@@ -1,0 +1,18 @@
+"""Snakemake script of rule evaluate_registration (and evaluate_compared_variant,
+evaluate_compared_method): a registration's textures, registration error and validated models."""
+
+from fingernail.io.decoded import copy_dir_of
+from fingernail.workflow.evaluate import evaluate_registration
+from fingernail.workflow.rulelog import rule_logging
+
+sm = snakemake  # noqa: F821 (snakemake is injected by Snakemake)
+with rule_logging(sm.log[0]):
+    i, p = sm.input, sm.params
+    outputs = {m: (sm.output[f"validation_{m}"], sm.output[f"model_{m}"]) for m in p.models}
+    evaluate_registration(
+        sm.wildcards.registration, session_dir=i.session, registration_path=i.registration,
+        frame_aam_path=i.frame_aam, forces_path=i.forces, textures_path=sm.output.textures,
+        regerror_path=sm.output.regerror, outputs=outputs, study_seed=p.seed, session_id=p.session,
+        truth_dir=p.truth_dir or None, kernel=p.kernel, standard_registration_path=i.get("standard_registration"),
+        aam_path=i.get("aam"), interpolation=p.interpolation, decoded_dir=copy_dir_of(sm.config, sm.wildcards),
+        landmarks_path=i.get("landmarks"), settings=p.settings, **p.validation)
