@@ -47,3 +47,7 @@ analysis:
     # rerun can pick new worst images and ask again (a recorded session still asked after four
     # reruns), so it stays off, the dissertation's, until a round's picks are kept across reruns
     kernel_rounds: 0
+  # per-image prediction and registration times of 30 images, not 100: a CI study needs the
+  # measurement, not its precision (each timed registration is an AAM search)
+  timing:
+    n_images: 30

@@ -322,7 +322,7 @@ def test_study_analyses_timing_reduction_observability_and_maps(mini_run):
     timing = pd.read_parquet(study / "timing.parquet")
     assert {"eigennail", "lsm", "pls", "registration"} <= set(timing["model"])
     assert (timing["predict_ms_ci_low"] <= timing["predict_ms_median"]).all()
-    assert (timing["n_timed"] == 100).all()
+    assert (timing["n_timed"] == _mini_config()["analysis"]["timing"]["n_images"]).all()
     red = pd.read_parquet(study / "reduction.parquet")
     full = red[red["removed_fraction"] == 0].set_index(["subject", "finger", "led"])["n_images"]
     for frac, grp in red.groupby("removed_fraction"):
