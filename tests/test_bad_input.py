@@ -269,7 +269,71 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
+def _one_by_one(case) -> bool:
+    """Whether a case needs a run of its own: a missing file or a bad configuration stops
+    Snakemake before any job runs, a bad annotation needs the trained study, and a subject
+    without data is the study's; every other case is a bad file of one session, met by the job
+    that ingests it, and runs beside the others."""
+    _, target, mutate, named, problem = case
+    return target not in (LOG_TARGET, FORCES_TARGET) or problem == "Missing input files" or named == ""
+
+
+BATCHED = [c for c in CASES if not _one_by_one(c)]
+
+
+@pytest.fixture(scope="module")
+def batched_run(tmp_path_factory):
+    """Every session-file case in one run: case ``k`` is subject ``S{10 + k}``'s session, damaged
+    as the case says, and Snakemake goes on past each failing job (``--keep-going``), so that
+    one start-up serves them all. Returns the working directory, the run's output and the
+    subject of each case."""
+    from conftest import write_fixture_session
+
+    root = tmp_path_factory.mktemp("bad_sessions")
+    subjects = {}
+    for k, case in enumerate(BATCHED):
+        subject = f"S{10 + k}"
+        subjects[case[0]] = subject
+        write_fixture_session(root / "data", SessionId(subject, "index", "white"), images_per_trajectory=1)
+        # the case's damage, made where it expects the session (data/raw/S01/index_white)
+        alias = tmp_path_factory.mktemp("alias") / SESSION
+        alias.parent.mkdir(parents=True)
+        alias.symlink_to(root / "data" / "raw" / subject / "index_white", target_is_directory=True)
+        case[2](alias.parents[3])
+    cfg = root / "study.yaml"
+    cfg.write_text(yaml.safe_dump({"study": {"seed": 1, "subjects": list(subjects.values()), "fingers": ["index"],
+                                             "leds": ["white"]}, "data_source": "recorded"}))
+    targets = [case[1].replace("S01", subjects[case[0]]) for case in BATCHED]
+    r = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(root), *targets,
+                        "-j2", "--keep-going", "--configfile", str(cfg)], capture_output=True, text=True, timeout=600)
+    assert r.returncode != 0, r.stdout + r.stderr
+    return root, r.stdout + r.stderr, subjects
+
+
+def _check_stopped(out: str, root: Path, target: str, named: str, problem: str, subject: str = "S01") -> None:
+    """The run stopped the case's job with one line naming the file and the problem (of the
+    case's session), no traceback on the terminal or in its logs, and no output of the job."""
+    if problem == "Missing input files":
+        assert problem in out and named in out, out[-3000:]
+    else:
+        where = f"{subject}/index_white"
+        hits = [l for l in out.splitlines() if named in l and problem in l and (not named or where in l)]
+        assert hits, f"no line naming {named!r} of {where} with {problem!r}:\n{out[-3000:]}"
+    assert "Traceback" not in out, out[-3000:]
+    assert not (root / target).exists()
+    for log in (root / "logs").rglob(f"{subject}/*.log"):
+        assert "Traceback" not in log.read_text(), log
+
+
+@pytest.mark.parametrize("case", BATCHED, ids=[c[0] for c in BATCHED])
+def test_a_bad_session_file_stops_its_job_with_one_clear_line(batched_run, case):
+    root, out, subjects = batched_run
+    name, target, _, named, problem = case
+    subject = subjects[name]
+    _check_stopped(out, root, target.replace("S01", subject), named, problem, subject)
+
+
+@pytest.mark.parametrize("case", [c for c in CASES if _one_by_one(c)], ids=[c[0] for c in CASES if _one_by_one(c)])
 def test_bad_input_stops_with_one_clear_line(tmp_path, case, request):
     _, target, mutate, named, problem = case
     if target == ANNOTATIONS_TARGET:
@@ -282,12 +346,4 @@ def test_bad_input_stops_with_one_clear_line(tmp_path, case, request):
                         "-j1", "--configfile", str(cfg)], capture_output=True, text=True, timeout=300)
     out = r.stdout + r.stderr
     assert r.returncode != 0, out
-    if problem == "Missing input files":
-        assert problem in out and named in out, out[-3000:]
-    else:
-        hits = [l for l in out.splitlines() if named in l and problem in l]
-        assert hits, f"no line naming {named!r} with {problem!r}:\n{out[-3000:]}"
-    assert "Traceback" not in out, out[-3000:]
-    assert not (tmp_path / target).exists()
-    for log in (tmp_path / "logs").rglob("*.log"):
-        assert "Traceback" not in log.read_text(), log
+    _check_stopped(out, tmp_path, target, named, problem)
