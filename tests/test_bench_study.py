@@ -84,3 +84,35 @@ def test_the_dry_run_gives_each_benchmarked_job_its_kind(bench):
     planned = bench.parse_dry_run(DRY_RUN)
     assert planned.to_dict("list") == {"rule": ["decode_forces", "validate_model"],
                                        "kind": ["decode_forces/", "validate_model/_eigennail_rigid"]}
+
+
+def test_the_cluster_time_of_a_small_graph_is_known(bench):
+    # a (10 s) before b (10 s), and c (15 s) beside them
+    seconds, threads, deps = [10.0, 10.0, 15.0], [1, 1, 1], [[], [0], []]
+    # one core: a first (the longest remaining path), then c, then b
+    assert bench.cluster_time(seconds, threads, deps, nodes=1, cores=1) == (35.0, 20.0)
+    # two cores (or two nodes of one): a and c at once, b after a
+    assert bench.cluster_time(seconds, threads, deps, nodes=1, cores=2) == (20.0, 20.0)
+    assert bench.cluster_time(seconds, threads, deps, nodes=2, cores=1) == (20.0, 20.0)
+    # a queue wait of 5 s before every job: a 5–15, b 20–30; the critical path counts both waits
+    assert bench.cluster_time(seconds, threads, deps, nodes=1, cores=2, queue_s=5.0) == (30.0, 30.0)
+    # a two-thread job waits for a node with two free cores
+    assert bench.cluster_time([10.0, 10.0], [2, 1], [[], []], nodes=1, cores=2) == (20.0, 10.0)
+    with pytest.raises(ValueError, match="cycle"):
+        bench.cluster_time([1.0, 1.0], [1, 1], [[1], [0]], nodes=1, cores=1)
+
+
+def test_the_dry_run_graph_links_each_job_to_the_jobs_writing_its_inputs(bench):
+    text = DRY_RUN.replace("rule select_training:\n    output:", "rule select_training:\n"
+                           "    input: results/S01/index_white/forces.parquet\n    output:")
+    graph = bench.parse_dry_run_graph(text).set_index("jobid")
+    assert graph.loc[9, "deps"] == [7] and graph.loc[7, "deps"] == [] and graph.loc[81, "deps"] == []
+    assert graph.loc[7, "kind"] == "decode_forces/" and pd.isna(graph.loc[9, "kind"])
+    assert list(graph["threads"]) == [1, 1, 1]
+    # priced from the run's benchmarks: the decoding at its kind; the job without a benchmark and
+    # the one of a rule this run did not measure take no time
+    jobs = pd.DataFrame({"rule": ["decode_forces"], "job": ["S01/index_white.tsv"], "s": [3.0], "max_rss_mb": [1.0]})
+    est = bench.estimate_cluster(jobs, graph.reset_index(), nodes=1, cores=1, queue_s=2.0)
+    # decode (2 s queue + 3 s), select after it (2 s + 0 s); the validation beside them (2 s + 0 s)
+    assert est["wall_h"] * 3600 == pytest.approx(7.0) and est["critical_path_h"] * 3600 == pytest.approx(7.0)
+    assert est["jobs"] == 3
