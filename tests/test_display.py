@@ -320,6 +320,7 @@ def test_the_page_shows_a_live_session_as_the_logs_record_it(browser, tmp_path):
             if final["status"] == "done":
                 break
             time.sleep(0.05)
+        shown = browser.execute_script("return window.fingernailDisplay.shown;")
     assert final["status"] == "done" and final["images"] == summary.session.n_images
     assert browser.find_element("id", "images").text == str(summary.session.n_images)
     running = [s for s in samples if s["frame"]["status"] == "running" and s["frame"]["view"] is not None]
@@ -331,12 +332,14 @@ def test_the_page_shows_a_live_session_as_the_logs_record_it(browser, tmp_path):
         if abs(f["view"]["x_mm"]) < 14 and abs(f["view"]["y_mm"]) < 14:
             assert tuple(s["pixel"]) == colours[f["view"]["colour"]], s
         assert s["status"] == "running"
-    seen = {s["frame"]["status"] for s in samples}
-    assert {"running", "rest", "images"} <= seen, seen
-    faults = [s for s in samples if s["frame"]["status"] in ("fault", "reset")]
-    assert faults, "the page never showed the fault's recovery"
-    assert all(s["frame"]["trajectory"] == FAULT_TRAJECTORY for s in faults)
-    assert any(s["message"].startswith(("Fault:", "Recovering from the fault")) for s in faults)
+    # every change of status the page drew (it keeps them: sampling can miss a short state when
+    # the machine is loaded), in the order of the session
+    assert {"running", "rest", "images", "done"} <= {s["status"] for s in shown}, shown
+    assert [s["seq"] for s in shown] == sorted(s["seq"] for s in shown) and shown[-1]["status"] == "done"
+    recovery = [s for s in shown if s["status"] in ("fault", "reset")]
+    assert recovery, "the page never showed the fault's recovery"
+    assert all(s["trajectory"] == FAULT_TRAJECTORY for s in recovery), recovery
+    assert any(s["message"].startswith(("Fault:", "Recovering from the fault")) for s in recovery), recovery
 
 
 # ----------------------------------------------------------------------------- the fixed force sensor's display

@@ -18,6 +18,9 @@ def test_image_names():
     assert image_name(123) == "000123.png" and image_number("000123.png") == 123
     with pytest.raises(DataError, match="not an image name"):
         image_number("frame7.png")
+    for not_ours in ("000000.png", "٠٠٠٠٠١.png", "0000001.png"):   # numbered from 1, six ASCII digits
+        with pytest.raises(DataError, match="numbered from 1"):
+            image_number(not_ours)
 
 
 def test_gray_image_is_rejected(tmp_path):

@@ -33,10 +33,11 @@ def image_name(number: int) -> str:
 
 
 def image_number(name: str | os.PathLike[str]) -> int:
-    """Inverse of :func:`image_name`."""
+    """Inverse of :func:`image_name`: images are numbered from 1, in ASCII digits."""
     stem = Path(name).stem
-    if not (stem.isdigit() and len(stem) == IMAGE_NAME_DIGITS):
-        raise DataError(name, f"not an image name of the form {'0' * (IMAGE_NAME_DIGITS - 1)}1.png")
+    if not (stem.isascii() and stem.isdigit() and len(stem) == IMAGE_NAME_DIGITS and int(stem) >= 1):
+        raise DataError(name, f"not an image name of the form {'0' * (IMAGE_NAME_DIGITS - 1)}1.png "
+                              "(images are numbered from 1)")
     return int(stem)
 
 

@@ -12,7 +12,9 @@ const ctx = canvas.getContext("2d");
 const scale = (canvas.width / 2) * 0.8 / WORKSPACE_MM;   // pixels per millimetre
 
 // what the page last drew, for the experimenter's console and the browser test
-window.fingernailDisplay = { frame: null, drawn: 0, received: 0, canvas: null };
+// `shown`: each change of status the page drew, in order ({status, seq, trajectory, message}), so that a
+// reader (a test, a person at the console) can see what the subject was shown without watching
+window.fingernailDisplay = { frame: null, drawn: 0, received: 0, canvas: null, shown: [] };
 
 function toCanvas(xmm, ymm) {        // workspace x right, y up
   return [canvas.width / 2 + xmm * scale, canvas.height / 2 - ymm * scale];
@@ -126,8 +128,13 @@ function render() {
   if (pending) {
     draw(pending);
     describe(pending);
-    window.fingernailDisplay.frame = pending;
-    window.fingernailDisplay.drawn += 1;
+    const d = window.fingernailDisplay, last = d.shown[d.shown.length - 1];
+    if (!last || last.status !== pending.status) {
+      d.shown.push({ status: pending.status, seq: pending.seq, trajectory: pending.trajectory,
+                     message: pending.message });
+    }
+    d.frame = pending;
+    d.drawn += 1;
     pending = null;
   }
   requestAnimationFrame(render);
