@@ -70,7 +70,8 @@ def compute_registration_error(textures_path: str, registration_path: str, out_p
                                session_dir: str | None = None, aam_path: str | None = None,
                                interpolation: str = "linear", decoded_dir: str | None = None,
                                textures: Mapping[str, np.ndarray] | None = None) -> dict[str, Any]:
-    """Rule registration_error (eqs 3.8–3.9), plus landmark error vs truth when simulated.
+    """The registration error of rule evaluate_registration (eqs 3.8–3.9), plus landmark error
+    vs truth when simulated.
 
     ``regerror_rms`` is the registration's own kernel error, on its registered textures in the
     channel it registers on (:func:`fingernail.vocab.registration_channel`). For a variant other
@@ -171,7 +172,7 @@ def validate_model(model: str, registration: str, textures_path: str, out_path: 
                    variance_kept: float = 0.99, settings: Mapping[str, Mapping[str, Any]] | None = None,
                    progress: bool = True, decoded_dir: str | None = None,
                    textures: Mapping[str, np.ndarray] | None = None) -> dict[str, Any]:
-    """One model of rule validate_models: ``model`` over repeated random splits (§4.5.1.2), and
+    """One model of :func:`validate_models`: ``model`` over repeated random splits (§4.5.1.2), and
     fitted on all images.
 
     Every model of a data set is validated on the same splits (seeded by the study seed and the
@@ -211,7 +212,8 @@ def validate_model(model: str, registration: str, textures_path: str, out_path: 
 def validate_models(outputs: Mapping[str, tuple[str, str]], registration: str, textures_path: str,
                     study_seed: int, session_id: str, *, textures: Mapping[str, np.ndarray] | None = None,
                     **options: Any) -> dict[str, dict[str, Any]]:
-    """Rule validate_models: every model of one registration validated in one job.
+    """Every model of one registration validated in turn (the validation step of rule
+    evaluate_registration).
 
     One job per data set and registration instead of one per model: a job's start-up (≈ 1 s of
     imports) and the textures' read (≈ 0.25 GB at the default scale) are paid once, and the

@@ -361,7 +361,7 @@ def register_oracle(forces_path: str, truth_dir: str, out_path: str, points: str
 def extract_textures(session_dir: str, registration_path: str, aam_path: str, forces_path: str,
                      out_path: str, registration: str | None = None, decoded_dir: str | None = None
                      ) -> dict[str, np.ndarray]:
-    """Rule extract_textures: registered RGB pixels (images × pixels per channel) + forces, in
+    """The textures of rule evaluate_registration: registered RGB pixels (images × pixels per channel) + forces, in
     the frame (mean shape, triangulation) of ``aam_path``, the registration's frame AAM.
     Images from the decoded copy ``decoded_dir`` (:mod:`fingernail.io.decoded`, made if missing)
     when given, else the PNGs. Returns the written artefact's arrays (as
