@@ -168,10 +168,11 @@ def get_diagnostics_inputs(wildcards):
 def evaluation_params(models):
     """The parameters of a registration's evaluation validating ``models``: the truth (for the
     landmark error), the kernel of the registration error, the conversion's interpolation, the
-    splits' seed and session, the validation's and the models' settings."""
+    splits' seed and session, the validation's and the models' settings, the conformal intervals'."""
     return dict(models=list(models), truth_dir=get_truth_dir, kernel=config["analysis"]["registration_error"],
                 interpolation=config["analysis"]["conversion_interpolation"], seed=config["study"]["seed"],
-                session=SID, validation=config["analysis"]["validation"], settings=get_model_settings())
+                session=SID, validation=config["analysis"]["validation"], settings=get_model_settings(),
+                intervals=config["analysis"]["intervals"])
 
 
 def get_model_settings():

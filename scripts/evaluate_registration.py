@@ -15,4 +15,4 @@ with rule_logging(sm.log[0]):
         regerror_path=sm.output.regerror, outputs=outputs, study_seed=p.seed, session_id=p.session,
         truth_dir=p.truth_dir or None, kernel=p.kernel, standard_registration_path=i.get("standard_registration"),
         aam_path=i.get("aam"), interpolation=p.interpolation, decoded_dir=copy_dir_of(sm.config, sm.wildcards),
-        landmarks_path=i.get("landmarks"), settings=p.settings, **p.validation)
+        landmarks_path=i.get("landmarks"), settings=p.settings, intervals=p.intervals, **p.validation)

@@ -657,54 +657,16 @@ def test_the_report_builds_with_every_entry(mini_run, tmp_path):
 
 
 def simulate_another_session(subject: str, finger: str, led: str, grid: str, data_root: Path,
-                             visit: str = "visit 2"):
-    """Simulate the same person's finger under the same LED on the same rig again, on another day.
-
-    The mini study's session (``fingernail.workflow.simulate.session_config`` of
-    ``config/mini.yaml``, the grid type fixed to ``grid``), with every stream the simulator
-    derives from the session id re-keyed by ``visit``: a new calibration plan (region order),
-    new finger placements and pose drift, new rig and camera noise, new hemodynamics. What the
-    simulator derives from the subject or the study stays: the person (anatomy, colour, pad,
-    behaviour), the rig as built and the camera's framing of this finger.
-
-    Parameters
-    ----------
-    subject, finger, led
-        The data set.
-    grid
-        The calibration grid type (the first session's, so the forces span the same range).
-    data_root
-        Where ``raw/`` and ``truth/`` are written.
-    visit
-        The name that re-keys the session's seeds.
-
-    Returns
-    -------
-    Path
-        The new session's raw directory.
-    """
-    import fingernail.acquisition.session as acquisition_session
-    import fingernail.acquisition.sim.session as sim_session
-    from fingernail.seeds import derive_rng
-    from fingernail.workflow.simulate import session_config
+                             visit: str = "visit 2", replace_at: tuple[int, ...] | None = None):
+    """Simulate the same person's finger under the same LED on the same rig again, on another day
+    (:func:`fingernail.workflow.simulate.simulate_visit` of ``config/mini.yaml``, the grid type
+    fixed to ``grid``: a new calibration plan, new placements and pose drift, new rig and camera
+    noise, new hemodynamics; the same person, rig and framing). Returns its raw directory."""
+    from fingernail.workflow.simulate import simulate_visit
 
     cfg = _mini_config()
-    simulation = dict(cfg["simulation"], grid=grid)
-    sc = session_config(subject, finger, led, cfg["study"]["seed"], simulation)
-    sid = str(sc.sid)
-
-    def rekeyed(study_seed, *names):
-        # session streams are keyed by the session id first; the person's and the rig's are not
-        if names and names[0] == sid:
-            names = (f"{sid}/{visit}", *names[1:])
-        return derive_rng(study_seed, *names)
-
-    with pytest.MonkeyPatch.context() as mp:
-        # the simulator's only session-seeded calls (plan: grid and region order; the rest in
-        # sim.session); raising=True: a renamed one fails here instead of repeating the first visit
-        mp.setattr(acquisition_session, "derive_rng", rekeyed)
-        mp.setattr(sim_session, "derive_rng", rekeyed)
-        sim_session.run_session(sc, data_root / "raw", data_root / "truth")
+    simulate_visit(subject, finger, led, cfg["study"]["seed"], cfg["simulation"], visit, data_root / "raw",
+                   data_root / "truth", grid=grid, replace_at=replace_at)
     return data_root / "raw" / subject / f"{finger}_{led}"
 
 

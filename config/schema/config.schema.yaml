@@ -346,6 +346,19 @@ properties:
             exclusiveMinimum: 0
             maximum: 1
             default: 0.99
+      intervals:
+        # conformal 95 % intervals on every prediction (fingernail.evaluation.intervals)
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          alpha: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.05}
+          # σ = (texture residual / its median)^power; 0: the same scale for every image
+          difficulty_power: {type: number, minimum: 0, default: 0.0}
+          # Mondrian bins of the predicted Fz (fewer for data sets under 50 images a bin)
+          mondrian_bins: {type: integer, minimum: 1, default: 3}
+          # folds of whole trajectories for the intervals of placements the model has not seen
+          placement_folds: {type: integer, minimum: 2, default: 9}
       lsm:
         type: object
         additionalProperties: false

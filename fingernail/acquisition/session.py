@@ -62,15 +62,18 @@ class SessionPlan:
         return [int(c) for c in self.region_order]
 
 
-def plan_session(study_seed: int, sid: SessionId, grid: str | None = None, grid_density: str = "full") -> SessionPlan:
-    """Draw the grid type (unless ``grid`` fixes it) and the region order from the session's seeds."""
+def plan_session(study_seed: int, sid: SessionId, grid: str | None = None, grid_density: str = "full",
+                 key: str | None = None) -> SessionPlan:
+    """Draw the grid type (unless ``grid`` fixes it) and the region order from the session's seeds
+    (keyed by ``key``, by default the session id)."""
+    key = key or str(sid)
     if grid_density not in GRID_DENSITIES:
         raise ValueError(f"grid_density must be one of {sorted(GRID_DENSITIES)}, got {grid_density!r}")
     if grid is None:
-        grid = str(derive_rng(study_seed, str(sid), "grid").choice(GRID_TYPES))
+        grid = str(derive_rng(study_seed, key, "grid").choice(GRID_TYPES))
     if grid not in GRID_TYPES:
         raise ValueError(f"grid must be one of {GRID_TYPES} or None, got {grid!r}")
-    order = random_region_order(derive_rng(study_seed, str(sid), "region_order"))
+    order = random_region_order(derive_rng(study_seed, key, "region_order"))
     points = make_grid(GridSpec(kind=grid, coarsen=GRID_DENSITIES[grid_density]))
     return SessionPlan(sid, grid, grid_density, order, points, [region_points(points, int(r)) for r in order])
 

@@ -112,6 +112,9 @@ class ValidationResult:
         RMS pooled over images and the three directions.
     rms_magnitude
         RMS over images of ``|mean_error_j|``.
+    split_errors
+        ``(n_splits, n, 3)`` each split's errors of its held-out images, NaN for the images it
+        fitted (what conformal intervals are calibrated on: :mod:`fingernail.evaluation.intervals`).
     """
 
     mean_error: np.ndarray
@@ -120,6 +123,7 @@ class ValidationResult:
     rms: np.ndarray
     overall: float
     rms_magnitude: float
+    split_errors: np.ndarray | None = None
 
     @property
     def n_never_held_out(self) -> int:
@@ -143,7 +147,7 @@ class ValidationResult:
 
 
 def _aggregate(f: np.ndarray, splits: np.ndarray, err_sum: np.ndarray,
-               split_rms: np.ndarray) -> ValidationResult:
+               split_rms: np.ndarray, split_errors: np.ndarray | None = None) -> ValidationResult:
     count = splits.sum(axis=0).astype(np.int64)
     with np.errstate(invalid="ignore", divide="ignore"):
         mean_err = np.where(count[:, None] > 0, err_sum / np.maximum(count, 1)[:, None], np.nan)
@@ -156,7 +160,7 @@ def _aggregate(f: np.ndarray, splits: np.ndarray, err_sum: np.ndarray,
     else:
         rms, overall, rms_mag = np.full(3, np.nan), float("nan"), float("nan")
     return ValidationResult(mean_error=mean_err, held_out_count=count, split_rms=split_rms,
-                            rms=rms, overall=overall, rms_magnitude=rms_mag)
+                            rms=rms, overall=overall, rms_magnitude=rms_mag, split_errors=split_errors)
 
 
 def validate(
@@ -216,6 +220,7 @@ def validate(
         state = model.prepare(x, f)
     err_sum = np.zeros((n, 3))
     split_rms = np.empty((splits.shape[0], 3))
+    split_errors = np.full((splits.shape[0], n, 3), np.nan)
     for s, val_mask in enumerate(progress_bar(splits, desc=desc, unit="split", disable=not progress, leave=False)):
         test = np.flatnonzero(val_mask)
         train = np.flatnonzero(~val_mask)
@@ -225,5 +230,6 @@ def validate(
             pred = model.fit(x[train], f[train]).predict(x[test])
         e = np.asarray(pred, dtype=np.float64) - f[test]
         err_sum[test] += e
+        split_errors[s, test] = e
         split_rms[s] = np.sqrt(np.mean(e ** 2, axis=0)) if test.size else np.nan
-    return _aggregate(f, splits, err_sum, split_rms)
+    return _aggregate(f, splits, err_sum, split_rms, split_errors)

@@ -18,8 +18,14 @@ DESCRIPTION = """\
 Read frames from a video, a directory of images or a camera, register each one with a
 calibrated data set's AAM (from the previous frame; automatic initialisation when the fit is
 lost) and predict its force with the data set's fitted model. Writes one row per frame:
-frame, t_s, fx_N, fy_N, fz_N, residual, quality (tracked, reinitialised, lost, out_of_frame),
+frame, t_s, fx_N, fy_N, fz_N, each force's 95 % interval (fx_lo_N, fx_hi_N, … and radius_N, the
+3-D ball about the force), residual, quality (tracked, reinitialised, lost, out_of_frame),
 reason. Frames flagged lost or out_of_frame get no force (NaN).
+
+The intervals are conformal, calibrated on the data set's validation: by default on folds of
+whole trajectories (each a new placement of the finger, as in a new session: --intervals
+placements), or on its random splits (--intervals images, narrower: for frames like the
+calibration's own).
 """
 
 EPILOG = """\
@@ -39,6 +45,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--variant", default="75_rgb", help="the AAM variant the model was fitted on (default 75_rgb)")
     p.add_argument("--force-model", default="eigennail",
                    help="the fitted model under models/ (default eigennail; also lsm, pls, texture_params, …)")
+    p.add_argument("--intervals", choices=("placements", "images"), default="placements",
+                   help="the calibration of the 95%% intervals (default placements: a finger placed anew)")
     p.add_argument("--out", default="forces.parquet", help="the per-frame table (Parquet; default forces.parquet)")
     p.add_argument("--overlay", metavar="VIDEO", help="also write the frames with contours and a force gauge "
                                                       "(.mp4, or .avi for lossless FFV1)")
@@ -50,7 +58,23 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def load_predictor(dataset_dir: str | Path, variant: str, force_model: str):
+COLUMNS = ("frame", "t_s", "fx_N", "fy_N", "fz_N", "fx_lo_N", "fx_hi_N", "fy_lo_N", "fy_hi_N", "fz_lo_N", "fz_hi_N",
+           "radius_N", "residual", "quality", "reason")
+"""The per-frame table's columns."""
+
+
+def frame_row(r) -> dict:
+    """One row of the per-frame table from a :class:`~fingernail.live.tracker.FrameForce`."""
+    f, h = r.force_N, r.halfwidth_N
+    row = {"frame": r.index, "t_s": r.t_s}
+    for k, axis in enumerate(("fx", "fy", "fz")):
+        row[f"{axis}_N"] = f[k]
+    for k, axis in enumerate(("fx", "fy", "fz")):
+        row[f"{axis}_lo_N"], row[f"{axis}_hi_N"] = f[k] - h[k], f[k] + h[k]
+    return row | {"radius_N": h[3], "residual": r.residual, "quality": r.quality, "reason": r.reason}
+
+
+def load_predictor(dataset_dir: str | Path, variant: str, force_model: str, intervals: str = "placements"):
     """The :class:`~fingernail.live.tracker.LivePredictor` of a data set's results directory."""
     from fingernail.aam import AAM
     from fingernail.live.tracker import LivePredictor
@@ -62,8 +86,10 @@ def load_predictor(dataset_dir: str | Path, variant: str, force_model: str):
         if not path.is_file():
             raise DataError(path, f"{what} file is missing (has the workflow run for this data set, "
                                   "and is this the right --variant / --force-model?)")
+    from fingernail.live.tracker import LiveParams
+
     model, meta = load_fitted_model(model_path)
-    return LivePredictor(AAM.load(aam_path), model, meta, source=str(model_path))
+    return LivePredictor(AAM.load(aam_path), model, meta, LiveParams(intervals=intervals), source=str(model_path))
 
 
 def run(args: argparse.Namespace) -> pd.DataFrame:
@@ -71,7 +97,10 @@ def run(args: argparse.Namespace) -> pd.DataFrame:
     from fingernail.live.overlay import OverlayWriter, draw_overlay
     from fingernail.live.sources import frames
 
-    predictor = load_predictor(args.model, args.variant, args.force_model)
+    predictor = load_predictor(args.model, args.variant, args.force_model, args.intervals)
+    if predictor.calibration is None:
+        print(f"fingernail-predict: the model file has no {args.intervals} calibration (fitted by an older "
+              "version?): forces without intervals", file=sys.stderr)
     writer = OverlayWriter(args.overlay, args.fps or 30.0) if args.overlay else None
     show = _window() if args.show else None
     rows = []
@@ -80,8 +109,7 @@ def run(args: argparse.Namespace) -> pd.DataFrame:
         for t_s, rgb in tqdm(frames(args.source, args.fps), desc="predict", unit="frame", disable=args.quiet,
                              mininterval=1.0):
             r = predictor.step(rgb, t_s)
-            rows.append({"frame": r.index, "t_s": r.t_s, "fx_N": r.force_N[0], "fy_N": r.force_N[1],
-                         "fz_N": r.force_N[2], "residual": r.residual, "quality": r.quality, "reason": r.reason})
+            rows.append(frame_row(r))
             if writer or show:
                 over = draw_overlay(rgb, r, predictor.aam.n_finger)
                 if writer:
@@ -94,7 +122,7 @@ def run(args: argparse.Namespace) -> pd.DataFrame:
         if writer:
             writer.close()
     wall = time.perf_counter() - t0
-    table = pd.DataFrame(rows, columns=["frame", "t_s", "fx_N", "fy_N", "fz_N", "residual", "quality", "reason"])
+    table = pd.DataFrame(rows, columns=list(COLUMNS))
     write_parquet(args.out, table)
     counts = table["quality"].value_counts()
     print(f"{len(table)} frames in {wall:.1f} s ({len(table) / max(wall, 1e-9):.1f} frames/s): "

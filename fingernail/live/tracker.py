@@ -23,6 +23,11 @@ Each frame gets a quality flag:
 
 The running median covers the last ``history`` good frames, so a slow change of lighting or
 perfusion moves it along.
+
+Each force comes with its conformal 95 % intervals (:mod:`fingernail.evaluation.intervals`):
+half-widths per axis and the radius of the 3-D ball, from the calibration the model file
+holds — ``placements`` by default (folds of whole trajectories: a new session's finger sits
+in a placement the model has not seen), ``images`` for frames like the calibration's own.
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ import numpy as np
 
 from fingernail.aam import AAM, FitResult
 from fingernail.aam.texture import to_channels
+from fingernail.evaluation.intervals import CALIBRATIONS, IntervalCalibration
 from fingernail.io.errors import DataError
 from fingernail.registration.sequential import RegistrationParams, fit_from_previous, frame_reason
 
@@ -56,16 +62,21 @@ class LiveParams:
         A fit whose residual exceeds this × the running median is ``lost``.
     history
         Good frames the running median covers.
+    intervals
+        Which calibration of the model file gives the intervals: ``placements`` or ``images``.
     """
 
     registration: RegistrationParams = field(default_factory=RegistrationParams)
     lost_factor: float = 3.0
     history: int = 50
+    intervals: str = "placements"
 
 
 @dataclass(frozen=True)
 class FrameForce:
-    """One frame's outcome: its force [N] (NaN unless the fit is good), the fit and its flag."""
+    """One frame's outcome: its force [N] (NaN unless the fit is good), the half-widths of its
+    95 % intervals (Fx, Fy, Fz and the 3-D ball's radius [N]; NaN without a force or a
+    calibration), the fit and its flag."""
 
     index: int
     t_s: float
@@ -74,6 +85,7 @@ class FrameForce:
     quality: str
     landmarks: np.ndarray
     reason: str = ""
+    halfwidth_N: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
 
 
 class ForceFeatures:
@@ -123,6 +135,9 @@ class LivePredictor:
                  rng: np.random.Generator | None = None, source: str = "model") -> None:
         self.aam, self.model, self.params = aam, model, params or LiveParams()
         self.features = ForceFeatures(aam, meta, source)
+        if self.params.intervals not in CALIBRATIONS:
+            raise ValueError(f"intervals must be one of {CALIBRATIONS}, got {self.params.intervals!r}")
+        self.calibration = IntervalCalibration.from_meta(meta, self.params.intervals)
         self.rng = rng or np.random.default_rng(0)
         self._good: FitResult | None = None
         self._residuals: deque[float] = deque(maxlen=self.params.history)
@@ -151,13 +166,15 @@ class LivePredictor:
             quality, reason = LOST, (f"no fit: residual {result.residual:.3g}" +
                                      (f" against a typical {typical:.3g}" if np.isfinite(typical) else "")
                                      + ("" if result.converged else ", not converged"))
-        force = np.full(3, np.nan)
+        force, halfwidth = np.full(3, np.nan), np.full(4, np.nan)
         if quality in GOOD:
             force = np.asarray(self.model.predict(self.features(image, result)), np.float64).reshape(3)
+            if self.calibration is not None:
+                halfwidth = self.calibration.halfwidths(force[None], result.residual)[0]
             self._good = result
             self._residuals.append(float(result.residual))
         out = FrameForce(self._index, float(t_s), force, float(result.residual), quality,
-                         np.asarray(result.landmarks, np.float64), reason)
+                         np.asarray(result.landmarks, np.float64), reason, halfwidth)
         self._index += 1
         return out
 

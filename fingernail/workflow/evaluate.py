@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import logging
+from dataclasses import dataclass
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -12,6 +13,7 @@ import numpy as np
 import pandas as pd
 
 from fingernail.aam import AAM, FitParams, fit
+from fingernail.evaluation.intervals import ALPHA, N_BINS, calibrate, held_out_coverage, trajectory_folds
 from fingernail.evaluation.observability import grid_observability
 from fingernail.evaluation.reduction import fraction_label, reduced_subsets
 from fingernail.evaluation.timing import median_ci, time_each, time_predictions
@@ -171,7 +173,8 @@ def validate_model(model: str, registration: str, textures_path: str, out_path: 
                    validation_fraction: float = 0.25,
                    variance_kept: float = 0.99, settings: Mapping[str, Mapping[str, Any]] | None = None,
                    progress: bool = True, decoded_dir: str | None = None,
-                   textures: Mapping[str, np.ndarray] | None = None) -> dict[str, Any]:
+                   textures: Mapping[str, np.ndarray] | None = None,
+                   intervals: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """One model of :func:`validate_models`: ``model`` over repeated random splits (§4.5.1.2), and
     fitted on all images.
 
@@ -182,6 +185,10 @@ def validate_model(model: str, registration: str, textures_path: str, out_path: 
     from a new frame. The summary (kept in the Parquet metadata) carries ``model``,
     ``variant`` (the registration's name), the RMS figures, ``n_features`` and what the full fit kept.
     ``textures``: the textures artefact already in memory (``textures_path`` then only names it).
+
+    Every prediction also gets its conformal 95 % intervals (:func:`interval_figures`):
+    their held-out coverage and widths go to the table and the summary, their calibration
+    into the model file (``intervals``: the settings of :class:`IntervalSettings`).
     """
     spec = get_model(model)
     feats = load_features(spec, registration, textures_path, registration_path=registration_path,
@@ -195,18 +202,102 @@ def validate_model(model: str, registration: str, textures_path: str, out_path: 
     result = validate(m, feats.x, feats.forces, splits, progress=progress, desc=f"validate {model}", state=state)
     table = result.to_frame().drop(columns="image_index")
     table.insert(0, "image", feats.numbers)
+    figures = interval_figures(m, feats.x, feats.forces, feats.numbers, result, state, study_seed, session_id,
+                               IntervalSettings.from_config(intervals), registration_path=registration_path,
+                               forces_path=forces_path)
+    for k, v in figures.columns.items():
+        table[k] = v
     if state is not None and hasattr(m, "fit_prepared"):
         fitted = m.fit_prepared(state, feats.x, feats.forces)
     else:
         fitted = make().fit(feats.x, feats.forces)
-    fitted.save(model_path, meta=feats.meta | {"session": session_id, "registry_name": model})
-    summary = {"model": model, "variant": registration, **result.summary(), "n_features": int(feats.x.shape[1]),
-               **fitted_summary(fitted)}
+    fitted.save(model_path, meta=feats.meta | {"session": session_id, "registry_name": model} | figures.meta)
+    summary = {"model": model, "variant": registration, **result.summary(), **figures.summary,
+               "n_features": int(feats.x.shape[1]), **fitted_summary(fitted)}
     if "n_projected" in feats.meta:
         summary["n_projected"] = feats.meta["n_projected"]
     write_parquet(out_path, table, summary=summary)
     log.info("%s (%s, %s): %s", spec.label, session_id, registration, summary)
     return summary
+
+
+@dataclass(frozen=True)
+class IntervalSettings:
+    """How the conformal intervals are made (``analysis.intervals``; :mod:`fingernail.evaluation.intervals`).
+
+    ``difficulty_power`` 0 (the default) gives every image the same scale: normalising by the
+    AAM's texture residual (γ 0.5, 1, 2) kept the coverage and widened the intervals on the
+    mini study (docs/analysis.md), so the lab's own measure, the width, chose 0.
+    """
+
+    alpha: float = ALPHA
+    difficulty_power: float = 0.0
+    mondrian_bins: int = N_BINS
+    placement_folds: int = 9
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any] | None) -> "IntervalSettings":
+        return cls(**dict(cfg or {}))
+
+
+@dataclass(frozen=True)
+class IntervalFigures:
+    """A model's intervals on one registration: per-image table columns, summary figures and
+    the model-file meta of both calibrations."""
+
+    columns: dict[str, np.ndarray]
+    summary: dict[str, float]
+    meta: dict[str, Any]
+
+
+def _per_image(path: str | None, column: str, numbers: np.ndarray) -> np.ndarray | None:
+    """``column`` of the table at ``path`` for the images ``numbers`` (None without it)."""
+    if not path:
+        return None
+    t = pd.read_parquet(path)
+    if column not in t or "image" not in t:
+        return None
+    pos = pd.Index(t["image"].astype(np.int64)).get_indexer(np.asarray(numbers, np.int64))
+    if (pos < 0).any():
+        raise DataError(path, f"lacks {int((pos < 0).sum())} image(s) the model was validated on")
+    return t[column].to_numpy()[pos]
+
+
+def interval_figures(model: Any, x: np.ndarray, f: np.ndarray, numbers: np.ndarray, result: Any,
+                     state: object | None, study_seed: int, session_id: str, settings: IntervalSettings, *,
+                     registration_path: str | None = None, forces_path: str | None = None) -> IntervalFigures:
+    """Conformal intervals of a validated model, from the splits' held-out errors (``images``)
+    and, when the images' trajectories are known (``forces_path``), from folds of whole
+    trajectories (``placements``: the model refitted ``placement_folds`` times).
+
+    The difficulty is the registration's texture residual (``registration_path``'s column
+    ``residual``; the prior methods and the oracle have none). Per calibration the figures are
+    the held-out coverage and mean half-width per axis and of the 3-D ball
+    (:func:`fingernail.evaluation.intervals.held_out_coverage`); the placements' folds also
+    give the error on placements the model has not seen (``placements_rms_*``).
+    """
+    residual = _per_image(registration_path, "residual", numbers)
+    residual = residual.astype(np.float64) if residual is not None and np.isfinite(residual.astype(float)).any() \
+        else None
+    opts = dict(residual=residual, difficulty_power=settings.difficulty_power, n_bins=settings.mondrian_bins,
+                alpha=settings.alpha)
+    errors = {"images": result.split_errors}
+    summary: dict[str, float] = {}
+    trajectory = _per_image(forces_path, "trajectory", numbers)
+    if trajectory is not None and np.unique(trajectory).size >= 2 and settings.placement_folds >= 2:
+        folds = trajectory_folds(trajectory, settings.placement_folds,
+                                 derive_rng(study_seed, session_id, "placement_folds"))
+        by_placement = validate(model, x, f, folds, progress=False, state=state)
+        errors["placements"] = by_placement.split_errors
+        summary |= {f"placements_{k}": v for k, v in by_placement.summary().items() if k != "n_never_held_out"}
+    columns: dict[str, np.ndarray] = {}
+    meta: dict[str, Any] = {}
+    for kind, e in errors.items():
+        cov = held_out_coverage(e, f, **opts)
+        columns |= cov.columns(kind)
+        summary |= cov.summary(kind)
+        meta |= calibrate(e, f, kind, **opts).to_meta()
+    return IntervalFigures(columns, summary, meta)
 
 
 def validate_models(outputs: Mapping[str, tuple[str, str]], registration: str, textures_path: str,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -64,6 +65,24 @@ def simulate_session(subject: str, finger: str, led: str, study_seed: int, simul
              s.session.grid, s.session.region_order, len(s.session.faults), s.simulated_s, s.active_s,
              s.wall_s, s.wall_physics_s, s.wall_render_s)
     return s
+
+
+def simulate_visit(subject: str, finger: str, led: str, study_seed: int, simulation: Mapping[str, Any],
+                   visit: str, raw_root: str | Path, truth_root: str | Path, *, grid: str | None = None,
+                   replace_at: tuple[int, ...] | None = None, identification: str | None = None,
+                   overwrite: bool = False) -> SessionSummary:
+    """Another session of a simulated data set: the same person's finger under the same LED on
+    the same rig, on another ``visit`` (:attr:`~fingernail.acquisition.sim.session.SessionConfig.seed_key`),
+    written under ``raw_root``/``truth_root`` (``{subject}/{finger}_{led}/``).
+
+    ``grid`` fixes the calibration grid (the first visit's, so that the forces span the same
+    range); ``replace_at`` says before which trajectories the finger is lifted and placed anew
+    (None: before every one, as in a calibration; ``(14,)``: once, half way; ``()``: never).
+    """
+    cfg = session_config(subject, finger, led, study_seed, simulation, identification)
+    placement = replace(cfg.placement, replace_at=None if replace_at is None else tuple(int(k) for k in replace_at))
+    cfg = replace(cfg, visit=visit, grid=grid if grid is not None else cfg.grid, placement=placement)
+    return run_session(cfg, raw_root, truth_root, overwrite=overwrite)
 
 
 def identify_rig(rig_json: str, study_seed: int, identification: Mapping[str, Any] | None = None):

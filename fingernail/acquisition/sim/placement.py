@@ -35,6 +35,9 @@ class PlacementParams:
 
     ``enabled`` False: the finger returns exactly to its first placement (the earlier model).
     ``scale`` multiplies every spread (the sensitivity study's knob).
+    ``replace_at``: the trajectories before which the finger is lifted and placed anew; None
+    (the default) before every one but the first, ``(14,)`` once half way through a session
+    (the finger stays where it is in between).
     """
 
     enabled: bool = True
@@ -46,6 +49,11 @@ class PlacementParams:
     pitch_sd_deg: float = 3.0
     seat_sd_mm: float = 0.5
     seat_sd_deg: float = 1.5
+    replace_at: tuple[int, ...] | None = None
+
+    def replaces(self, trajectory: int) -> bool:
+        """Whether the finger is placed anew before ``trajectory``."""
+        return self.replace_at is None or trajectory in self.replace_at
 
 
 @dataclass(frozen=True)

@@ -74,6 +74,7 @@ class SessionConfig:
     placement: PlacementParams = field(default_factory=PlacementParams)   # re-placement per trajectory
     rig_kind: str = "maglev"               # or "fixed_sensor": the subject presses to targets (.press)
     press_trajectory: TrajectoryParams = PRESS_TRAJECTORY   # the fixed sensor's timing (a person's)
+    visit: str = ""                        # another visit of the same person (seed_key)
 
     def __post_init__(self) -> None:
         if self.rig_kind not in RIG_KINDS:
@@ -84,14 +85,23 @@ class SessionConfig:
         return SessionId(self.subject, self.finger, self.led)
 
     @property
+    def seed_key(self) -> str:
+        """What the session's own random streams are keyed by: the session id, or for another
+        ``visit`` of the same person the id and the visit. A new visit draws a new plan (region
+        order), placements, pose drift, rig and camera noise and hemodynamics; the person
+        (anatomy, colour, pad, behaviour), the rig as built and the framing stay."""
+        return f"{self.sid}/{self.visit}" if self.visit else str(self.sid)
+
+    @property
     def timing(self) -> TrajectoryParams:
         """The trajectories' timing on this session's rig."""
         return self.trajectory if self.rig_kind == "maglev" else self.press_trajectory
 
 
-def start_time(study_seed: int, sid: SessionId) -> str:
-    """Deterministic ISO-8601 start time (a weekday morning in 2014, from the seed)."""
-    r = derive_rng(study_seed, str(sid), "start_time")
+def start_time(study_seed: int, sid: SessionId, key: str | None = None) -> str:
+    """Deterministic ISO-8601 start time (a weekday morning in 2014, from the seed and the
+    session's ``key``, by default its id)."""
+    r = derive_rng(study_seed, key or str(sid), "start_time")
     day = _dt.date(2014, 1, 6) + _dt.timedelta(days=int(r.integers(0, 52)) * 7 + int(r.integers(0, 5)))
     t = _dt.datetime.combine(day, _dt.time(8, 0), tzinfo=_dt.timezone.utc) + _dt.timedelta(
         seconds=int(r.integers(0, 8 * 3600)))
@@ -111,19 +121,19 @@ class SimulatedCaptures:
     (implements :class:`~fingernail.acquisition.session.CaptureImages`)."""
 
     def __init__(self, cfg: SessionConfig, plan: SessionPlan, camera_params: CameraParams, truth_dir: Path) -> None:
-        sid, seed = cfg.sid, cfg.study_seed
+        sid, seed, key = cfg.sid, cfg.study_seed, cfg.seed_key
         self.plan, self.motion, self.truth_dir = plan, cfg.finger_motion, truth_dir
         self.subject = make_subject(derive_seed(seed, sid.subject, "anatomy"), sid.finger, cfg.subject_params,
                                     camera=camera_params)
         self.perfusion = Perfusion.initial(self.subject)
         restraint = PoseParams(px_scale=camera_params.finger_scale)
-        self.pose = PoseProcess(derive_rng(seed, str(sid), "pose"), restraint)
+        self.pose = PoseProcess(derive_rng(seed, key, "pose"), restraint)
         self.placement_params = cfg.placement
-        self.placement_rng = derive_rng(seed, str(sid), "placement")
+        self.placement_rng = derive_rng(seed, key, "placement")
         self.placement = Placement()
         # with ``aoi: auto`` the experimenter frames the AOI around this finger's reach
         camera_params = camera_params.framed_for(self.subject, cfg.finger_motion, restraint)
-        self.camera = SimCamera(self.subject, camera_params, SimLedBox(sid.led), derive_rng(seed, str(sid), "render"))
+        self.camera = SimCamera(self.subject, camera_params, SimLedBox(sid.led), derive_rng(seed, key, "render"))
         self.t_prev = 0.0
         self.t_last_image = 0.0
         self.rows: list[dict] = []
@@ -138,7 +148,7 @@ class SimulatedCaptures:
         self.perfusion = self.perfusion.advance(np.zeros(3), max(start_s - self.t_prev, 0.0))
         self.t_prev = start_s
         # the finger was lifted: it lands a little elsewhere (the first trajectory is the reference)
-        if trajectory > 1:
+        if trajectory > 1 and self.placement_params.replaces(trajectory):
             self.placement = draw_placement(self.placement_rng, self.placement_params, self.subject.px_per_mm,
                                             self.subject.ref_angle_rad)
         self.lane, self.start, self.last_row = lane, start_s, 0
@@ -198,15 +208,15 @@ def _session_rig(cfg: SessionConfig, lanes: int = REGION_ORDER_LENGTH):
     differ from the 27-lane session's of the same seed, not its statistics). The fixed sensor
     always has one lane: its subject's fatigue carries from one trajectory to the next.
     """
-    sid, seed = cfg.sid, cfg.study_seed
-    plan = plan_session(seed, sid, cfg.grid, cfg.grid_density)
+    sid, seed, key = cfg.sid, cfg.study_seed, cfg.seed_key
+    plan = plan_session(seed, sid, cfg.grid, cfg.grid_density, key=key)
     contact, human = subject_traits(derive_rng(seed, sid.subject, f"traits/{sid.finger}"), sid.finger)
     if cfg.rig_kind == "fixed_sensor":
         person = press_traits(derive_rng(seed, sid.subject, f"press/{sid.finger}"), sid.finger, contact.mu_s)
-        return plan, FixedSensorRig(sid.finger, [person], derive_rng(seed, str(sid), "rig"), cfg.rig.sensor)
+        return plan, FixedSensorRig(sid.finger, [person], derive_rng(seed, key, "rig"), cfg.rig.sensor)
     fatigue = np.array([fatigue_at(k) for k in range(1, lanes + 1)])
     rig = SimRig(sid.finger, [contact] * lanes, [human] * lanes, fatigue,
-                 derive_rng(seed, str(sid), "rig"), cfg.rig, hardware=study_hardware(seed, cfg.rig))
+                 derive_rng(seed, key, "rig"), cfg.rig, hardware=study_hardware(seed, cfg.rig))
     return plan, rig
 
 
@@ -233,7 +243,7 @@ def run_rig_only(cfg: SessionConfig) -> pd.DataFrame:
     plan, rig = _session_rig(cfg)
     if cfg.rig_kind != "maglev":
         raise ValueError("run_rig_only runs the maglev rig's 27 trajectories side by side")
-    lanes = run_trajectories(rig, plan.targets, cfg.trajectory, derive_rng(cfg.study_seed, str(cfg.sid), "resets"),
+    lanes = run_trajectories(rig, plan.targets, cfg.trajectory, derive_rng(cfg.study_seed, cfg.seed_key, "resets"),
                              forced_fault_lanes(plan, cfg.forced_faults))
     return pd.concat([pd.DataFrame(lane.log).assign(trajectory=k + 1, n_faults=len(lane.faults))
                       for k, lane in enumerate(lanes)], ignore_index=True)
@@ -269,7 +279,8 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
     finger_frame = ("data frame = sensor frame" if sid.finger == "index" or cfg.rig_kind == "fixed_sensor" else
                     "rig at 90°: data = R_y(+90°)ᵀ · sensor (data z = flotor +x)")
     return record_session(plan, rig, camera, raw, trajectory=cfg.timing,
-                          resets_rng=derive_rng(seed, str(sid), "resets"), start_time=start_time(seed, sid),
+                          resets_rng=derive_rng(seed, cfg.seed_key, "resets"),
+                          start_time=start_time(seed, sid, cfg.seed_key),
                           rest_s=cfg.rest_s, gap_s=cfg.gap_s, forced_faults=cfg.forced_faults,
                           rig_info={"finger_frame": finger_frame, "study_seed": int(seed)}, simulated=True,
                           progress=progress, truth_dir=tru, display=display,
