@@ -19,6 +19,8 @@ rule summarize_study:
                                 category="Chapter 4", subcategory="Data-set size"),
         figure_observability=report(study("figures/observability.png"), caption="report/observability.rst",
                                     category="Chapter 4", subcategory="Observability"),
+        figure_intervals=report(study("figures/intervals.png"), caption="report/intervals.rst",
+                                category="Chapter 4", subcategory="Uncertainty"),
         registrations=study("registrations.parquet"),
         registrations_csv=study("registrations.csv"),
         oracle_gap=study("oracle_gap.parquet"),

@@ -110,3 +110,25 @@ def test_a_pattern_moved_partly_or_wholly_off_the_patch_renders(index, shift):
         rest, _ = render(subj, press, Perfusion.initial(subj), FingerPose(), "white", np.random.default_rng(0), CAM,
                          t_s=3.0)
         assert np.array_equal(img, rest)
+
+
+def test_another_visit_re_placed_once_half_way_keeps_the_person_and_changes_the_session(tmp_path):
+    """A visit re-keys the session's streams (a new region order and placements) but not the
+    person; ``replace_at=(14,)`` keeps the first placement until trajectory 14, then one new one."""
+    from dataclasses import replace as dc_replace
+
+    from fingernail.acquisition.sim.session import SessionConfig, run_session
+    from fingernail.io import read_session, read_truth
+
+    base = SessionConfig(subject="S01", finger="index", led="white", study_seed=3, grid_density="coarse",
+                         camera=CameraParams(frame_width=352, frame_height=288, finger_scale=0.4, aoi=None))
+    cfg = dc_replace(base, visit="visit 2", placement=PlacementParams(replace_at=(14,)))
+    assert cfg.seed_key == "S01/index_white/visit 2" and base.seed_key == "S01/index_white"
+    run_session(cfg, tmp_path / "raw", tmp_path / "truth")
+    table, _ = read_truth(tmp_path / "truth" / "S01" / "index_white")
+    roll = table.groupby("trajectory")["placement_roll_deg"].first()
+    assert (roll.loc[:13] == 0).all()                         # the first placement, kept
+    assert roll.loc[14] != 0 and (roll.loc[14:] == roll.loc[14]).all()   # one new placement, kept
+    from fingernail.acquisition.session import plan_session
+    assert read_session(tmp_path / "raw" / "S01" / "index_white").region_order != \
+        plan_session(3, base.sid, base.grid, base.grid_density).region_order

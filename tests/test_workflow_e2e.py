@@ -317,6 +317,42 @@ def test_every_model_is_validated_on_the_same_splits_and_saved(mini_run):
     assert fit_rms < val  # the fit on all images explains them better than held-out prediction
 
 
+COVERAGE_BAND = (0.90, 0.985)
+"""Held-out coverage of the 95 % intervals per axis and data set on the mini study (≈ 26 held-out
+images per split; measured 0.936–0.952 for EigenNail): a calibration that let an image's own
+error size its interval would sit at ≈ 1, one without the finite-sample rank below 0.9 on the
+smallest data sets."""
+
+
+def test_every_prediction_has_calibrated_intervals_and_the_model_file_keeps_them(mini_run):
+    from fingernail.evaluation.intervals import IntervalCalibration
+    from fingernail.evaluation.monitor import PlacementMonitor
+    from fingernail.models import load_fitted_model
+
+    models = pd.read_parquet(mini_run / "results" / "study" / "models.parquet")
+    for axis in ("fx", "fy", "fz", "3d"):
+        cov = models[f"images_coverage_{axis}"]
+        assert cov.between(*COVERAGE_BAND).all(), models[["subject", "finger", "led", "model", cov.name]]
+        # unfitted placements make wider intervals than held-out images of fitted ones
+        assert (models[f"placements_halfwidth_{axis}_N"] > models[f"images_halfwidth_{axis}_N"]).mean() > 0.8
+    # the interval is about as wide as the error makes it: ≈ 2 RMS for a roughly normal error
+    en = models[models["model"] == "eigennail"]
+    ratio = en[[f"images_halfwidth_{a}_N" for a in ("fx", "fy", "fz")]].to_numpy() / \
+        en[[f"rms_{a}_N" for a in ("fx", "fy", "fz")]].to_numpy()
+    assert ((ratio > 1.2) & (ratio < 4.0)).all(), ratio
+    res = mini_run / "results" / "S01" / "index_white"
+    table = pd.read_parquet(res / "validation" / "eigennail" / "75_rgb.parquet")
+    assert table[[f"images_covered_{a}" for a in ("fx", "fy", "fz", "3d")]].between(0, 1).all().all()
+    _, meta = load_fitted_model(res / "models" / "eigennail" / "75_rgb.npz")
+    for kind in ("images", "placements"):
+        cal = IntervalCalibration.from_meta(meta, kind)
+        assert cal is not None and np.isfinite(cal.quantiles).all() and cal.n_scores.min() >= 20
+    assert PlacementMonitor.from_meta(meta) is not None
+    _, meta = load_fitted_model(res / "models" / "eigennail" / "oracle.npz")
+    assert PlacementMonitor.from_meta(meta) is None          # no AAM parameters to watch
+    assert IntervalCalibration.from_meta(meta, "images") is not None
+
+
 def test_study_analyses_timing_reduction_observability_and_maps(mini_run):
     study = mini_run / "results" / "study"
     timing = pd.read_parquet(study / "timing.parquet")
@@ -723,12 +759,25 @@ def test_live_prediction_on_an_unseen_session_beats_the_mean_and_flags_a_lost_fr
     assert f"{len(images) + 1} frames in" in r.stdout
     table = pd.read_parquet(out)
     assert len(table) == len(images) + 1
-    assert table.at[blank, "quality"] == "lost" and table.loc[blank, ["fx_N", "fy_N", "fz_N"]].isna().all()
+    assert table.at[blank, "quality"] == "lost" and table.loc[blank, ["fx_N", "fy_N", "fz_N", "radius_N"]].isna().all()
     assert table.at[blank + 1, "quality"] in ("tracked", "reinitialised")
     kept = table.drop(index=blank).reset_index(drop=True)
     assert kept["quality"].isin(["tracked", "reinitialised"]).all()
     err = kept[["fx_N", "fy_N", "fz_N"]].to_numpy() - forces
     rms, rms_fz = float(np.sqrt(np.mean(err ** 2))), float(np.sqrt(np.mean(err[:, 2] ** 2)))
+    # every force with its interval (the default: calibrated on unfitted placements)
+    for a in ("fx", "fy", "fz"):
+        assert (kept[f"{a}_lo_N"] <= kept[f"{a}_N"]).all() and (kept[f"{a}_N"] <= kept[f"{a}_hi_N"]).all()
+    covered = np.mean([(np.abs(err[:, k]) <= kept[f"{a}_hi_N"] - kept[f"{a}_N"]).mean()
+                       for k, a in enumerate(("fx", "fy", "fz"))])
+    # on this new session the placements' intervals cover far more than held-out images' would
+    from fingernail.evaluation.intervals import IntervalCalibration
+    from fingernail.models import load_fitted_model
+    _, meta = load_fitted_model(res / "models" / "eigennail" / "75_rgb.npz")
+    narrow = IntervalCalibration.from_meta(meta, "images").halfwidths(kept[["fx_N", "fy_N", "fz_N"]].to_numpy())
+    covered_narrow = np.mean([(np.abs(err[:, k]) <= narrow[:, k]).mean() for k in range(3)])
+    assert covered >= 0.8 and covered > covered_narrow + 0.05, (covered, covered_narrow)
+    assert kept["monitor"].notna().sum() >= len(kept) - 60 and table["alarm"].dtype == bool
     # the best constant for this session: its own mean force (lower than the training mean's)
     dev = forces - forces.mean(axis=0)
     mean_rms, mean_fz = float(np.sqrt(np.mean(dev ** 2))), float(np.sqrt(np.mean(dev[:, 2] ** 2)))

@@ -27,9 +27,10 @@ Where the scores come from
         the 100 random splits: for images like the calibration's, as the validation measures
         (held-out images whose neighbours of the same trajectory were fitted);
     ``placements``
-        folds of whole trajectories: the finger is lifted and placed again before every
-        trajectory, so these errors are those of a placement the model has not seen — the
-        case a new session meets.
+        folds of whole trajectories, never every visit of a grid region in one fold
+        (:func:`trajectory_folds`): the finger is lifted and placed again before every
+        trajectory, so these errors are those of a placement the model has not seen at
+        targets it was fitted near — the case a new session meets.
 
 Coverage, measured honestly (:func:`held_out_coverage`): for each split (fold), the intervals
 of its held-out images are calibrated on the scores the *other* splits gave the images this
@@ -290,16 +291,25 @@ def held_out_coverage(errors: np.ndarray, f: np.ndarray, residual: np.ndarray | 
     return Coverage(cov, wid, count.astype(np.int64))
 
 
-def trajectory_folds(trajectory: np.ndarray, n_folds: int, rng: np.random.Generator) -> np.ndarray:
-    """``(n_folds, n)`` masks holding out whole trajectories: the data set's trajectories in a
-    random order dealt into ``n_folds`` folds, so each image is held out exactly once (with
-    fewer trajectories than folds, one fold per trajectory)."""
+def trajectory_folds(trajectory: np.ndarray, n_folds: int, rng: np.random.Generator,
+                     region: np.ndarray | None = None) -> np.ndarray:
+    """``(n_folds, n)`` masks holding out whole trajectories, each image exactly once.
+
+    With ``region`` (per image, the grid region its trajectory visits; the dissertation's
+    sessions visit each of 9 regions three times, Table C.1) the trajectories are sorted by
+    region in a random order within it and dealt round-robin, so that no fold holds out every
+    visit of a region: a held-out trajectory is a new placement of targets the model was fitted
+    near, as a new session's are, not a force region it never saw. Without ``region`` they
+    are dealt in a random order. With fewer trajectories than folds, one fold per trajectory.
+    """
     t = np.asarray(trajectory)
-    labels = np.unique(t)
+    labels, first = np.unique(t, return_index=True)
     if labels.size < 2:
         raise ValueError(f"need at least 2 trajectories to hold one out, got {labels.size}")
     k = min(n_folds, labels.size)
-    rank = np.empty(labels.size, np.int64)
-    rank[rng.permutation(labels.size)] = np.arange(labels.size)
-    fold = rank[np.searchsorted(labels, t)] % k
+    key = rng.random(labels.size)
+    order = np.lexsort((key, np.asarray(region)[first])) if region is not None else np.argsort(key)
+    fold_of_label = np.empty(labels.size, np.int64)
+    fold_of_label[order] = np.arange(labels.size) % k
+    fold = fold_of_label[np.searchsorted(labels, t)]
     return fold[None, :] == np.arange(k)[:, None]

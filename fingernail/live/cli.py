@@ -20,7 +20,12 @@ calibrated data set's AAM (from the previous frame; automatic initialisation whe
 lost) and predict its force with the data set's fitted model. Writes one row per frame:
 frame, t_s, fx_N, fy_N, fz_N, each force's 95 % interval (fx_lo_N, fx_hi_N, … and radius_N, the
 3-D ball about the force), residual, quality (tracked, reinitialised, lost, out_of_frame),
-reason. Frames flagged lost or out_of_frame get no force (NaN).
+reason, monitor and alarm. Frames flagged lost or out_of_frame get no force (NaN).
+
+The monitor compares the finger's placement in the latest 25 frames with the first 25 (the
+nail's place on the finger and the blanching pattern, after what the predicted force
+explains); alarm is true from the frame where the finger is judged re-placed or moved, after
+which the calibration no longer holds.
 
 The intervals are conformal, calibrated on the data set's validation: by default on folds of
 whole trajectories (each a new placement of the finger, as in a new session: --intervals
@@ -59,7 +64,7 @@ def parser() -> argparse.ArgumentParser:
 
 
 COLUMNS = ("frame", "t_s", "fx_N", "fy_N", "fz_N", "fx_lo_N", "fx_hi_N", "fy_lo_N", "fy_hi_N", "fz_lo_N", "fz_hi_N",
-           "radius_N", "residual", "quality", "reason")
+           "radius_N", "residual", "quality", "reason", "monitor", "alarm")
 """The per-frame table's columns."""
 
 
@@ -71,7 +76,8 @@ def frame_row(r) -> dict:
         row[f"{axis}_N"] = f[k]
     for k, axis in enumerate(("fx", "fy", "fz")):
         row[f"{axis}_lo_N"], row[f"{axis}_hi_N"] = f[k] - h[k], f[k] + h[k]
-    return row | {"radius_N": h[3], "residual": r.residual, "quality": r.quality, "reason": r.reason}
+    return row | {"radius_N": h[3], "residual": r.residual, "quality": r.quality, "reason": r.reason,
+                  "monitor": r.monitor, "alarm": r.alarm}
 
 
 def load_predictor(dataset_dir: str | Path, variant: str, force_model: str, intervals: str = "placements"):
@@ -128,6 +134,10 @@ def run(args: argparse.Namespace) -> pd.DataFrame:
     print(f"{len(table)} frames in {wall:.1f} s ({len(table) / max(wall, 1e-9):.1f} frames/s): "
           + ", ".join(f"{k} {int(counts.get(k, 0))}" for k in ("tracked", "reinitialised", "lost", "out_of_frame"))
           + f" -> {args.out}")
+    if predictor.monitor is not None and predictor.monitor.alarmed:
+        m = predictor.monitor
+        print(f"warning: the finger's placement changed near frame {m.change_frame} (alarm at frame "
+              f"{m.alarm_frame}): the calibration no longer holds from there", file=sys.stderr)
     return table
 
 

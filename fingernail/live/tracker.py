@@ -41,6 +41,7 @@ import numpy as np
 from fingernail.aam import AAM, FitResult
 from fingernail.aam.texture import to_channels
 from fingernail.evaluation.intervals import CALIBRATIONS, IntervalCalibration
+from fingernail.evaluation.monitor import PlacementMonitor, StreamMonitor
 from fingernail.io.errors import DataError
 from fingernail.registration.sequential import RegistrationParams, fit_from_previous, frame_reason
 
@@ -76,7 +77,8 @@ class LiveParams:
 class FrameForce:
     """One frame's outcome: its force [N] (NaN unless the fit is good), the half-widths of its
     95 % intervals (Fx, Fy, Fz and the 3-D ball's radius [N]; NaN without a force or a
-    calibration), the fit and its flag."""
+    calibration), the fit and its flag, and the re-placement monitor's statistic and alarm
+    (:mod:`fingernail.evaluation.monitor`; the alarm stays raised once it is)."""
 
     index: int
     t_s: float
@@ -86,6 +88,8 @@ class FrameForce:
     landmarks: np.ndarray
     reason: str = ""
     halfwidth_N: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
+    monitor: float = float("nan")
+    alarm: bool = False
 
 
 class ForceFeatures:
@@ -138,6 +142,8 @@ class LivePredictor:
         if self.params.intervals not in CALIBRATIONS:
             raise ValueError(f"intervals must be one of {CALIBRATIONS}, got {self.params.intervals!r}")
         self.calibration = IntervalCalibration.from_meta(meta, self.params.intervals)
+        placement = PlacementMonitor.from_meta(meta)
+        self.monitor = StreamMonitor(placement) if placement is not None else None
         self.rng = rng or np.random.default_rng(0)
         self._good: FitResult | None = None
         self._residuals: deque[float] = deque(maxlen=self.params.history)
@@ -166,15 +172,18 @@ class LivePredictor:
             quality, reason = LOST, (f"no fit: residual {result.residual:.3g}" +
                                      (f" against a typical {typical:.3g}" if np.isfinite(typical) else "")
                                      + ("" if result.converged else ", not converged"))
-        force, halfwidth = np.full(3, np.nan), np.full(4, np.nan)
+        force, halfwidth, statistic = np.full(3, np.nan), np.full(4, np.nan), float("nan")
         if quality in GOOD:
             force = np.asarray(self.model.predict(self.features(image, result)), np.float64).reshape(3)
             if self.calibration is not None:
                 halfwidth = self.calibration.halfwidths(force[None], result.residual)[0]
+            if self.monitor is not None:
+                statistic = self.monitor.update(self._index, result.b_s, result.b_g, force)
             self._good = result
             self._residuals.append(float(result.residual))
         out = FrameForce(self._index, float(t_s), force, float(result.residual), quality,
-                         np.asarray(result.landmarks, np.float64), reason, halfwidth)
+                         np.asarray(result.landmarks, np.float64), reason, halfwidth, statistic,
+                         self.monitor is not None and self.monitor.alarmed)
         self._index += 1
         return out
 

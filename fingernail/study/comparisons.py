@@ -41,6 +41,10 @@ MEASURES: dict[str, tuple[str, str]] = {
     "tracking_angle_rms_deg": ("angle tracking RMS", "deg"),
     "predict_ms": ("prediction time per image (median)", "ms"),
     "observability": ("observability / identifiability index", ""),
+    "interval_halfwidth_N": ("95 % interval half-width (held-out images)", "N"),
+    "interval_coverage": ("95 % interval coverage (held-out images)", "fraction"),
+    "placement_rms_N": ("force prediction RMS on placements not fitted (trajectory folds)", "N"),
+    "placement_interval_halfwidth_N": ("95 % interval half-width (placements not fitted)", "N"),
 }
 """measure → (description, unit)."""
 REPORTED_MEASURE = {"force_rms_N": "force_rms_N", "tracking_force_rms_N": "force_rms_N",
@@ -141,6 +145,14 @@ COMPARISONS: tuple[Comparison, ...] = (
                where=_standard(), by_levels=FORCE_DIRECTIONS, source="fig. 4.14"),
     Comparison("timing_model", 4, "Prediction time by force model", "predict_ms", "model",
                where={"registration": STANDARD}, source="§3.7 timing (beyond: per model)"),
+    # beyond the dissertation: how sure each force is
+    Comparison("interval_model", 4, "95 % interval half-width by force model", "interval_halfwidth_N", "model",
+               "direction", where=_standard(), by_levels=FORCE_DIRECTIONS, source="beyond: conformal intervals"),
+    Comparison("interval_led", 4, "EigenNail 95 % interval half-width by LED", "interval_halfwidth_N", "led",
+               "direction", where=_standard(**_EN), by_levels=FORCE_DIRECTIONS, source="beyond: conformal intervals"),
+    Comparison("placement_model", 4, "Force RMS on unfitted placements by force model", "placement_rms_N", "model",
+               "direction", where=_standard(), by_levels=FORCE_DIRECTIONS,
+               source="beyond: folds of whole trajectories"),
 )
 
 BY_NAME = {c.name: c for c in COMPARISONS}
@@ -195,6 +207,11 @@ def _long(df: pd.DataFrame, ids: Mapping[str, Any], values: Mapping[str, tuple[s
 
 _KEYS = {"subject": "subject", "finger": "finger", "led": "led"}
 _RMS = {f"rms_{d}_N": ("force_rms_N", d) for d in (*FORCE_DIRECTIONS, "overall")}
+_INTERVALS = {**{f"images_halfwidth_{d}_N": ("interval_halfwidth_N", d) for d in FORCE_DIRECTIONS},
+              **{f"images_coverage_{d}": ("interval_coverage", d) for d in FORCE_DIRECTIONS},
+              **{f"placements_rms_{d}_N": ("placement_rms_N", d) for d in (*FORCE_DIRECTIONS, "overall")},
+              **{f"placements_halfwidth_{d}_N": ("placement_interval_halfwidth_N", d) for d in FORCE_DIRECTIONS}}
+"""The models table's interval columns (:mod:`fingernail.evaluation.intervals`) as measures."""
 
 
 def study_table(registrations: pd.DataFrame, models: pd.DataFrame, reduction: pd.DataFrame | None = None,
@@ -236,7 +253,7 @@ def study_table(registrations: pd.DataFrame, models: pd.DataFrame, reduction: pd
     mids = _KEYS | {"registration": STANDARD, "model": "model", "size_fraction": 1.0}
     if "variant" in models:
         mids["registration"] = "variant"
-    parts.append(_long(models, mids, _RMS))
+    parts.append(_long(models, mids, _RMS | _INTERVALS))
     if reduction is not None and len(reduction):
         red = reduction[reduction["removed_fraction"] > 0].copy()
         red["size_fraction"] = 1.0 - red["removed_fraction"]

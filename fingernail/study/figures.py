@@ -286,3 +286,58 @@ def figure_comparison(result, path: str | os.PathLike[str]) -> None:
                  fontsize=10)
     fig.tight_layout(rect=(0, 0, 1, 0.86))
     write_figure(path, fig)
+
+
+def figure_intervals(models: pd.DataFrame, path: str | os.PathLike[str], labels: dict[str, str] | None = None,
+                     alpha: float = 0.05) -> None:
+    """How sure each model's forces are (:mod:`fingernail.evaluation.intervals`): left, the held-out
+    coverage of the 95 % intervals per model and axis (random splits, filled; placements the
+    model was not fitted on, hatched) against the nominal band; right, the mean half-width of
+    the intervals beside the RMS error, on held-out images and on unfitted placements.
+
+    ``models`` is the long study table (one row per data set × model) with the interval columns.
+    """
+    if "images_coverage_fx" not in models:
+        raise ValueError("the models table has no interval columns (validated by an older version?)")
+    names = list(dict.fromkeys(models["model"]))
+    axes3 = ("fx", "fy", "fz")
+    mean = models.groupby("model", sort=False).mean(numeric_only=True).reindex(names)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(max(10.0, 1.6 * len(names) + 6), 5.4))
+    x = np.arange(len(names))
+    width = 0.8 / 6
+    for j, a in enumerate(axes3):
+        for k, (kind, hatch) in enumerate((("images", None), ("placements", "//"))):
+            col = f"{kind}_coverage_{a}"
+            if col in mean:
+                left.bar(x + (2 * j + k - 2.5) * width, mean[col].to_numpy(float), width, color=f"C{j}",
+                         hatch=hatch, edgecolor="white" if hatch is None else "black", linewidth=0.3,
+                         label=f"{a.upper()[0]}{a[1:]} ({'held-out images' if kind == 'images' else 'unfitted placements'})")
+    left.axhspan(1 - alpha - 0.02, 1 - alpha + 0.02, color="0.85", zorder=0)
+    left.axhline(1 - alpha, color="k", linestyle="--", linewidth=0.8)
+    lo = np.nanmin(mean.filter(like="_coverage_").to_numpy(float)) if len(mean) else 0.8
+    left.set_ylim(min(0.8, lo - 0.02), 1.0)
+    left.set_xticks(x, [(labels or {}).get(m, m) for m in names], rotation=20, ha="right", fontsize=8)
+    left.set_ylabel("coverage of the 95 % intervals")
+    left.set_title(f"Coverage (mean over {models[['subject', 'finger', 'led']].drop_duplicates().shape[0]} data sets)")
+    left.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.2), frameon=False)
+    bars = [("rms_overall_N", "RMS error, held-out images", "C7", None),
+            ("images_halfwidth_mean", "half-width, held-out images", "C0", None),
+            ("placements_rms_overall_N", "RMS error, unfitted placements", "C7", "//"),
+            ("placements_halfwidth_mean", "half-width, unfitted placements", "C0", "//")]
+    mean["images_halfwidth_mean"] = mean[[f"images_halfwidth_{a}_N" for a in axes3]].mean(axis=1)
+    if "placements_halfwidth_fx_N" in mean:
+        mean["placements_halfwidth_mean"] = mean[[f"placements_halfwidth_{a}_N" for a in axes3]].mean(axis=1)
+    width = 0.8 / len(bars)
+    for k, (col, label, color, hatch) in enumerate(bars):
+        if col in mean:
+            right.bar(x + (k - (len(bars) - 1) / 2) * width, mean[col].to_numpy(float), width, color=color,
+                      hatch=hatch, edgecolor="black" if hatch else "white", linewidth=0.3, label=label)
+    right.set_xticks(x, [(labels or {}).get(m, m) for m in names], rotation=20, ha="right", fontsize=8)
+    right.set_ylabel("N (mean over data sets; half-width: mean of Fx, Fy, Fz)")
+    right.set_yscale("log")
+    right.set_title("Interval half-width beside the RMS error")
+    right.legend(fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.2), frameon=False)
+    for ax in (left, right):
+        ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    write_figure(path, fig, dpi=120, tight=False)

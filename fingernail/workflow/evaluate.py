@@ -14,6 +14,7 @@ import pandas as pd
 
 from fingernail.aam import AAM, FitParams, fit
 from fingernail.evaluation.intervals import ALPHA, N_BINS, calibrate, held_out_coverage, trajectory_folds
+from fingernail.evaluation.monitor import calibrate_monitor
 from fingernail.evaluation.observability import grid_observability
 from fingernail.evaluation.reduction import fraction_label, reduced_subsets
 from fingernail.evaluation.timing import median_ci, time_each, time_predictions
@@ -174,7 +175,7 @@ def validate_model(model: str, registration: str, textures_path: str, out_path: 
                    variance_kept: float = 0.99, settings: Mapping[str, Mapping[str, Any]] | None = None,
                    progress: bool = True, decoded_dir: str | None = None,
                    textures: Mapping[str, np.ndarray] | None = None,
-                   intervals: Mapping[str, Any] | None = None) -> dict[str, Any]:
+                   intervals: Mapping[str, Any] | None = None, frame_aam_path: str | None = None) -> dict[str, Any]:
     """One model of :func:`validate_models`: ``model`` over repeated random splits (§4.5.1.2), and
     fitted on all images.
 
@@ -188,7 +189,9 @@ def validate_model(model: str, registration: str, textures_path: str, out_path: 
 
     Every prediction also gets its conformal 95 % intervals (:func:`interval_figures`):
     their held-out coverage and widths go to the table and the summary, their calibration
-    into the model file (``intervals``: the settings of :class:`IntervalSettings`).
+    into the model file (``intervals``: the settings of :class:`IntervalSettings`), with the
+    re-placement monitor of an AAM registration (:func:`monitor_meta`; the registration's AAM:
+    ``aam_path``, else ``frame_aam_path``).
     """
     spec = get_model(model)
     feats = load_features(spec, registration, textures_path, registration_path=registration_path,
@@ -202,16 +205,20 @@ def validate_model(model: str, registration: str, textures_path: str, out_path: 
     result = validate(m, feats.x, feats.forces, splits, progress=progress, desc=f"validate {model}", state=state)
     table = result.to_frame().drop(columns="image_index")
     table.insert(0, "image", feats.numbers)
+    region_order = read_session(session_dir).region_order if session_dir else None
     figures = interval_figures(m, feats.x, feats.forces, feats.numbers, result, state, study_seed, session_id,
                                IntervalSettings.from_config(intervals), registration_path=registration_path,
-                               forces_path=forces_path)
+                               forces_path=forces_path, region_order=region_order)
     for k, v in figures.columns.items():
         table[k] = v
     if state is not None and hasattr(m, "fit_prepared"):
         fitted = m.fit_prepared(state, feats.x, feats.forces)
     else:
         fitted = make().fit(feats.x, feats.forces)
-    fitted.save(model_path, meta=feats.meta | {"session": session_id, "registry_name": model} | figures.meta)
+    monitor = monitor_meta(registration_path, aam_path or frame_aam_path, feats.numbers, figures.placement_predictions, forces_path,
+                           study_seed, session_id, region_order) if spec.features != "fixed_crop" else {}
+    fitted.save(model_path, meta=feats.meta | {"session": session_id, "registry_name": model} | figures.meta
+                | monitor)
     summary = {"model": model, "variant": registration, **result.summary(), **figures.summary,
                "n_features": int(feats.x.shape[1]), **fitted_summary(fitted)}
     if "n_projected" in feats.meta:
@@ -248,6 +255,7 @@ class IntervalFigures:
     columns: dict[str, np.ndarray]
     summary: dict[str, float]
     meta: dict[str, Any]
+    placement_predictions: np.ndarray | None = None
 
 
 def _per_image(path: str | None, column: str, numbers: np.ndarray) -> np.ndarray | None:
@@ -263,12 +271,25 @@ def _per_image(path: str | None, column: str, numbers: np.ndarray) -> np.ndarray
     return t[column].to_numpy()[pos]
 
 
+def _trajectory_regions(trajectory: np.ndarray, region_order: str | None) -> np.ndarray | None:
+    """Per image, the grid region its trajectory visits (``region_order``: one digit per
+    trajectory 1, 2, …, :attr:`fingernail.io.session.Session.region_order`)."""
+    if not region_order:
+        return None
+    t = np.asarray(trajectory, np.int64)
+    if t.min() < 1 or t.max() > len(region_order):
+        raise ValueError(f"trajectories {t.min()}–{t.max()} outside the region order's {len(region_order)}")
+    return np.array([int(c) for c in region_order])[t - 1]
+
+
 def interval_figures(model: Any, x: np.ndarray, f: np.ndarray, numbers: np.ndarray, result: Any,
                      state: object | None, study_seed: int, session_id: str, settings: IntervalSettings, *,
-                     registration_path: str | None = None, forces_path: str | None = None) -> IntervalFigures:
+                     registration_path: str | None = None, forces_path: str | None = None,
+                     region_order: str | None = None) -> IntervalFigures:
     """Conformal intervals of a validated model, from the splits' held-out errors (``images``)
     and, when the images' trajectories are known (``forces_path``), from folds of whole
-    trajectories (``placements``: the model refitted ``placement_folds`` times).
+    trajectories (``placements``: the model refitted ``placement_folds`` times; with the
+    session's ``region_order`` no fold holds out every visit of a grid region).
 
     The difficulty is the registration's texture residual (``registration_path``'s column
     ``residual``; the prior methods and the oracle have none). Per calibration the figures are
@@ -286,7 +307,8 @@ def interval_figures(model: Any, x: np.ndarray, f: np.ndarray, numbers: np.ndarr
     trajectory = _per_image(forces_path, "trajectory", numbers)
     if trajectory is not None and np.unique(trajectory).size >= 2 and settings.placement_folds >= 2:
         folds = trajectory_folds(trajectory, settings.placement_folds,
-                                 derive_rng(study_seed, session_id, "placement_folds"))
+                                 derive_rng(study_seed, session_id, "placement_folds"),
+                                 region=_trajectory_regions(trajectory, region_order))
         by_placement = validate(model, x, f, folds, progress=False, state=state)
         errors["placements"] = by_placement.split_errors
         summary |= {f"placements_{k}": v for k, v in by_placement.summary().items() if k != "n_never_held_out"}
@@ -297,7 +319,35 @@ def interval_figures(model: Any, x: np.ndarray, f: np.ndarray, numbers: np.ndarr
         columns |= cov.columns(kind)
         summary |= cov.summary(kind)
         meta |= calibrate(e, f, kind, **opts).to_meta()
-    return IntervalFigures(columns, summary, meta)
+    placed = None
+    if "placements" in errors:   # each image is held out by exactly one fold
+        placed = np.nanmean(errors["placements"], axis=0) + f
+    return IntervalFigures(columns, summary, meta, placed)
+
+
+def monitor_meta(registration_path: str | None, aam_path: str | None, numbers: np.ndarray,
+                 force_pred: np.ndarray | None, forces_path: str | None, study_seed: int,
+                 session_id: str, region_order: str | None = None) -> dict[str, Any]:
+    """The re-placement monitor of a model on an AAM registration, as model-file meta
+    (:func:`fingernail.evaluation.monitor.calibrate_monitor`): the registration's shape and
+    texture parameters, the AAM's mode SDs and the model's predictions on placements it had not
+    seen. Empty where one of them is missing (prior methods, the oracle, no trajectories)."""
+    if force_pred is None or not registration_path or not aam_path or not forces_path:
+        return {}
+    reg = pd.read_parquet(registration_path)
+    if "b_s" not in reg or "b_g" not in reg:
+        return {}
+    pos = pd.Index(reg["image"].astype(np.int64)).get_indexer(np.asarray(numbers, np.int64))
+    if (pos < 0).any():
+        raise DataError(registration_path, f"lacks {int((pos < 0).sum())} image(s) the model was validated on")
+    reg = reg.iloc[pos]
+    b_s, b_g = np.stack(reg["b_s"].to_numpy()), np.stack(reg["b_g"].to_numpy())
+    aam = AAM.load(aam_path)
+    trajectory = _per_image(forces_path, "trajectory", numbers)
+    monitor = calibrate_monitor(b_s, b_g, np.sqrt(aam.shape.variances), np.sqrt(aam.levels[0].texture.variances),
+                                force_pred, trajectory, derive_rng(study_seed, session_id, "monitor"),
+                                region=_trajectory_regions(trajectory, region_order))
+    return monitor.to_meta()
 
 
 def validate_models(outputs: Mapping[str, tuple[str, str]], registration: str, textures_path: str,
@@ -382,6 +432,7 @@ def evaluate_registration(registration: str, *, session_dir: str, registration_p
                                           interpolation=interpolation, decoded_dir=decoded_dir, textures=tex)
     summaries = validate_models(outputs, registration, textures_path, study_seed, session_id, textures=tex,
                                 registration_path=registration_path, session_dir=session_dir, aam_path=aam_path,
+                                frame_aam_path=frame_aam_path,
                                 forces_path=forces_path, decoded_dir=decoded_dir, **validation)
     return {"regerror": regerror, "validation": summaries}
 

@@ -12,8 +12,8 @@ from fingernail.io import read_session
 from fingernail.io.paths import SessionId
 from fingernail.io.atomic import read_parquet_summary, write_csv, write_parquet
 from fingernail.models import get_model
-from fingernail.study.figures import (figure_force_rms, figure_models, figure_observability, figure_reduction,
-                                      figure_registrations)
+from fingernail.study.figures import (figure_force_rms, figure_intervals, figure_models, figure_observability,
+                                      figure_reduction, figure_registrations)
 from fingernail.study.registrations import (common_images, oracle_gap, registration_row, registrations_table,
                                              validation_rms_over)
 from fingernail.study.summary import dataset_row, models_table, prefixed, stack_per_dataset, summarize
@@ -95,7 +95,8 @@ def summarize_study(session_ids: Sequence[str], registration: Sequence[str], reg
     per data set, a column group per model), ``models`` (one row per data set × model),
     ``reduction`` (data set × size), ``observability`` (data set × size), ``timing`` (data set ×
     model), and the figures ``figure`` (fig. 3.22 per model), ``figure_models`` (fig. 4.14),
-    ``figure_reduction`` (figs 4.10–4.12), ``figure_observability`` (fig. 4.13).
+    ``figure_reduction`` (figs 4.10–4.12), ``figure_observability`` (fig. 4.13), ``figure_intervals``
+    (coverage and width of the 95 % intervals per model, beyond the dissertation).
     ``session_files`` (each data set's ``session.json``) add the calibration ``grid`` column.
     ``registrations`` (name → :class:`RegistrationFiles`) give the comparison of registrations:
     ``registrations`` (+ ``registrations_csv``, data set × registration), ``oracle_gap``,
@@ -122,6 +123,8 @@ def summarize_study(session_ids: Sequence[str], registration: Sequence[str], reg
     write_parquet(outputs["models"], long)
     figure_force_rms(table, outputs["figure"], models=[(m, get_model(m).label) for m in models])
     figure_models(long, outputs["figure_models"], labels={m: get_model(m).label for m in models})
+    if "figure_intervals" in outputs:
+        figure_intervals(long, outputs["figure_intervals"], labels={m: get_model(m).label for m in models})
     for key, paths in (("reduction", reduction), ("observability", observability), ("timing", timing)):
         if key in outputs:
             write_parquet(outputs[key], stack_per_dataset(session_ids, [pd.read_parquet(p) for p in paths]))
