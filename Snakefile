@@ -26,6 +26,7 @@ include: "rules/evaluate.smk"
 include: "rules/study.smk"
 include: "rules/sensitivity.smk"
 include: "rules/rigs.smk"
+include: "rules/visits.smk"
 
 
 rule all:

@@ -49,3 +49,11 @@ analysis:
     # rerun can pick new worst images and ask again (a recorded session still asked after four
     # reruns), so it stays off, the dissertation's, until a round's picks are kept across reruns
     kernel_rounds: 0
+# later sessions of the calibrated data sets (beyond the dissertation): each played through
+# live prediction with its intervals and the re-placement monitor; simulated here as the same
+# person another day, the finger steady, or lifted and placed anew before trajectory 14
+monitoring:
+  visits:
+    steady: []
+    replaced: [14]
+  subjects: [S01, S02]

@@ -51,3 +51,11 @@ analysis:
   # measurement, not its precision (each timed registration is an AAM search)
   timing:
     n_images: 30
+# later sessions of the calibrated data sets (beyond the dissertation): each played through
+# live prediction with its intervals and the re-placement monitor; simulated here as the same
+# person another day, the finger steady, or lifted and placed anew before trajectory 14
+monitoring:
+  visits:
+    steady: []
+    replaced: [14]
+  subjects: [S01]

@@ -6,7 +6,7 @@ from fingernail.io.logs import trajectory_log_name
 from fingernail.io.paths import SessionId
 from fingernail.models import MODELS, get_model
 from fingernail.study.comparisons import BY_NAME as COMPARISON_BY_NAME
-from fingernail.workflow.plan import AAM_DIAGNOSTICS, CONTROLLER_FILES, SID, StudyPlan
+from fingernail.workflow.plan import AAM_DIAGNOSTICS, CONTROLLER_FILES, SID, VISIT_PATTERN, StudyPlan
 
 PLAN = StudyPlan.from_config(config)
 SIMULATE = PLAN.simulate
@@ -238,6 +238,16 @@ def get_comparison_caption(wildcards):
 
 def get_tracking_files(wildcards=None):
     return PLAN.for_sessions(res("tracking.parquet"))
+
+
+def get_visit_tables(wildcards):
+    """Every visited data set's prediction table per visit, in the order of get_visit_names."""
+    return [t for t in PLAN.visit_targets() if t.endswith(".parquet") and "/visits/" in t]
+
+
+def get_visit_names(wildcards):
+    """The visit of each table of get_visit_tables."""
+    return [v for _ in PLAN.visit_sessions() for v in PLAN.visit_names()]
 
 
 def get_all_targets(subject=None):

@@ -44,8 +44,8 @@ def test_standard_gets_every_model_and_methods_no_aam_parameter_models():
 def test_standard_is_the_first_variant_without_the_75_point_model():
     plan = StudyPlan.from_config(_config(variants=["50_rgb", "sides_rgb"]))
     assert plan.standard == "50_rgb"
-    assert re.fullmatch(plan.compared_pattern, "sides_rgb") and re.fullmatch(plan.compared_pattern, "oracle")
-    assert not re.fullmatch(plan.compared_pattern, "50_rgb")
+    assert all(re.fullmatch(plan.compared_method_pattern, m) for m in vocab.REGISTRATION_METHODS)
+    assert not re.fullmatch(plan.compared_method_pattern, "sides_rgb")
     assert re.fullmatch(plan.compared_variant_pattern, "75_rgb")
     assert not re.fullmatch(plan.compared_variant_pattern, "oracle")
 
@@ -115,3 +115,24 @@ def test_contribution_maps_for_the_configured_mapped_models():
     plan = StudyPlan.from_config(_config(models=["eigennail", "pls"]))
     assert plan.contribution_models == ["eigennail"]
     assert not any("contributions" in t for t in StudyPlan.from_config(_config(models=["pls"])).final_targets())
+
+
+def test_visits_are_played_for_the_configured_subjects_and_summarised_once():
+    cfg = _config()
+    cfg["monitoring"] = {"visits": {"steady": [], "replaced": [14]}, "subjects": ["S02"]}
+    plan = StudyPlan.from_config(cfg)
+    assert plan.visit_names() == ["steady", "replaced"] and plan.visit_replace_at("replaced") == [14]
+    targets = plan.visit_targets()
+    per_set = [t for t in targets if "/visits/" in t]
+    assert len(per_set) == 4 * 2 and all("/S02/" in t for t in per_set)        # 2 fingers × 2 LEDs × 2 visits
+    assert "results/S02/index_white/visits/replaced.parquet" in per_set
+    assert targets[-3:] == ["results/study/visits.parquet", "results/study/visits.csv",
+                            "results/study/figures/visits.png"]
+    assert set(targets) <= set(plan.final_targets())
+    assert plan.visit_targets("S01") == []                                        # not a visited subject
+    assert plan.visit_raw("session.json") == "data/visits/{visit}/raw/{subject}/{finger}_{led}/session.json"
+    cfg["monitoring"] = {"visits": {"After Lunch": []}}
+    with pytest.raises(ValueError, match="monitoring.visits names must match"):
+        StudyPlan.from_config(cfg).visit_names()
+    cfg["monitoring"] = {}
+    assert StudyPlan.from_config(cfg).visit_targets() == []

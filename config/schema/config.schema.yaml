@@ -58,6 +58,21 @@ properties:
         items: {type: string, pattern: "^S[0-9]{2,3}/(index|thumb)_(white|green)$"}
         description: data sets compared (default the study's first four subjects' first finger and LED)
       n_splits: {type: integer, minimum: 2, default: 100}
+  monitoring:
+    type: object
+    description: later sessions (visits) of calibrated data sets through live prediction, with intervals and the re-placement monitor
+    additionalProperties: false
+    default: {}
+    properties:
+      # visit name → the trajectories before which the finger is placed anew in a simulated
+      # visit ([]: never; [14]: once, half way); a lab records its visits into data/visits/<name>/raw/
+      visits:
+        type: object
+        default: {}
+        additionalProperties: {type: array, items: {type: integer, minimum: 2, maximum: 27}}
+      subjects: {type: [array, "null"], items: {type: string}, default: null}
+      model: {type: string, default: eigennail}
+      intervals: {enum: [placements, images], default: placements}
   sensitivity:
     type: object
     additionalProperties: false

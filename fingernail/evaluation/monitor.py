@@ -12,10 +12,10 @@ Signature
     parameters), each over its mode's standard deviation, minus what a quadratic function of
     the predicted force explains (least squares on the calibration images with their
     out-of-sample predictions, so that the force error a new frame brings is part of the fit's
-    residual). By default six texture modes and no shape mode: on simulated second sessions of
-    S01/index_white (three visits each re-placed half way and steady, docs/analysis.md) the
-    shape modes raised the statistic of steady sessions where the force jumped between
-    trajectories, and six texture modes separated the two kinds best.
+    residual). By default the first eight texture modes and no shape mode, chosen on 23 simulated
+    visits of S01/index_white re-placed half way and 23 steady (docs/analysis.md): the shape
+    modes raised the statistic of steady sessions where the force jumped between trajectories;
+    fewer texture modes missed more re-placements.
 Statistic
     After each frame, ``D = (m_w − m_0)ᵀ V⁻¹ (m_w − m_0)`` compares the mean signature of the
     last ``window`` (``w``) frames with that of the ``baseline`` (``R``) frames before them: a
@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-TEXTURE_MODES = 6
+TEXTURE_MODES = 8
 SHAPE_MODES = 0
 BASELINE = 25
 WINDOW = 25

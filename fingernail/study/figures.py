@@ -341,3 +341,49 @@ def figure_intervals(models: pd.DataFrame, path: str | os.PathLike[str], labels:
         ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     write_figure(path, fig, dpi=120, tight=False)
+
+
+def figure_visits(table: pd.DataFrame, curves: Sequence[tuple], path: str | os.PathLike[str],
+                  alpha: float = 0.05) -> None:
+    """Later sessions of the calibrated data sets (:mod:`fingernail.workflow.visits`): top, the
+    re-placement monitor's statistic over each visit's frames, over its threshold (an alarm
+    where a curve crosses 1; the known re-placement dotted); bottom, the share of frames whose
+    95 % interval covered the measured force, per visit and axis, before and after the
+    re-placement.
+
+    ``curves``: ``(label, visit, statistic / threshold per frame, change frame, alarm frame)``.
+    """
+    visits = list(dict.fromkeys(table["visit"]))
+    fig, axes = plt.subplots(2, len(visits), figsize=(6.0 * len(visits), 7.5), squeeze=False)
+    for j, visit in enumerate(visits):
+        ax = axes[0, j]
+        for k, (label, v, ratio, change, alarm) in enumerate(c for c in curves if c[1] == visit):
+            line, = ax.plot(np.arange(len(ratio)), ratio, linewidth=0.8, label=label.split(" ")[0], color=f"C{k % 10}")
+            if change is not None and np.isfinite(change):
+                ax.axvline(change, color=line.get_color(), linestyle=":", linewidth=0.8)
+            if alarm is not None and np.isfinite(alarm):
+                ax.plot([alarm], [ratio[int(alarm)]], "v", color=line.get_color(), markersize=6)
+        ax.axhline(1.0, color="k", linewidth=1.0)
+        ax.set_yscale("log")
+        ax.set_xlabel("frame")
+        ax.set_ylabel("monitor statistic / threshold")
+        sub = table[table["visit"] == visit]
+        alarms = int(sub["alarm_frame"].notna().sum())
+        ax.set_title(f"visit '{visit}': {alarms} of {len(sub)} data sets alarmed (▼)")
+        ax.legend(fontsize=7, ncol=2, loc="upper left")
+        ax.grid(alpha=0.3)
+        ax = axes[1, j]
+        parts = [p for p in ("all", "before", "after") if f"coverage_fx_{p}" in sub]
+        x = np.arange(4)
+        width = 0.8 / max(len(parts), 1)
+        for k, part in enumerate(parts):
+            vals = [sub[f"coverage_{a}_{part}"].mean() for a in ("fx", "fy", "fz", "3d")]
+            ax.bar(x + (k - (len(parts) - 1) / 2) * width, vals, width, label=f"{part} ({len(sub)} data sets)")
+        ax.axhline(1 - alpha, color="k", linestyle="--", linewidth=0.8)
+        ax.set_xticks(x, ["Fx", "Fy", "Fz", "3-D"])
+        ax.set_ylim(0, 1.02)
+        ax.set_ylabel("frames whose 95 % interval covered the force")
+        ax.legend(fontsize=8, loc="lower left")
+        ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    write_figure(path, fig, dpi=110, tight=False)

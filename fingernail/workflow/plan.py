@@ -12,6 +12,7 @@ Paths are the data contract's (``docs/architecture.md``): ``{data}/raw/{subject}
 from __future__ import annotations
 
 import os
+import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -25,8 +26,13 @@ SID = "{subject}/{finger}_{led}"
 SUMMARY_FILES = ("summary.parquet", "models.parquet", "reduction.parquet", "observability.parquet",
                  "timing.parquet", "registrations.parquet", "registrations.csv", "oracle_gap.parquet", "outliers.csv",
                  "figures/force_rms.png", "figures/models.png", "figures/reduction.png",
-                 "figures/observability.png", "figures/registrations.png")
+                 "figures/observability.png", "figures/registrations.png", "figures/intervals.png")
 """What ``summarize_study`` writes into ``results/study/``."""
+
+VISIT_FILES = ("visits.parquet", "visits.csv", "figures/visits.png")
+"""What ``summarize_visits`` writes into ``results/study/``."""
+VISIT_PATTERN = "[a-z0-9_-]+"
+"""A visit's name (``monitoring.visits``): a directory name under ``{data}/visits/``."""
 
 STATISTICS_FILES = ("table.parquet", "table.csv", "statistics/groups.csv", "statistics/anova.csv",
                     "statistics/tukey.csv", "findings.md", "reference.csv")
@@ -71,6 +77,9 @@ class StudyPlan:
         ``sensitivity`` (the target that scales one nuisance effect at a time).
     rig_comparison
         ``rig_comparison`` (the target that records each data set on both rigs).
+    monitoring
+        ``monitoring``: the later sessions (visits) of calibrated data sets played through live
+        prediction, with intervals and the re-placement monitor.
     has_truth_dir
         Whether a recorded session has a truth directory (the oracle needs one); a simulated
         study always has truth. Replaced in tests.
@@ -87,6 +96,7 @@ class StudyPlan:
     rig: Mapping[str, Any] = field(default_factory=dict)
     sensitivity: Mapping[str, Any] = field(default_factory=dict)
     rig_comparison: Mapping[str, Any] = field(default_factory=dict)
+    monitoring: Mapping[str, Any] = field(default_factory=dict)
     has_truth_dir: Callable[[str], bool] = field(default=os.path.isdir, compare=False, repr=False)
 
     @classmethod
@@ -101,7 +111,8 @@ class StudyPlan:
             simulate=config["data_source"] == "simulate", data_dir=config["data_dir"],
             results_dir=config["results_dir"], rig=dict(config.get("simulation", {}).get("rig", {})),
             sensitivity=dict(config.get("sensitivity", {})),
-            rig_comparison=dict(config.get("rig_comparison", {})))
+            rig_comparison=dict(config.get("rig_comparison", {})),
+            monitoring=dict(config.get("monitoring", {})))
 
     # -- registrations and models ------------------------------------------------------------
 
@@ -111,12 +122,6 @@ class StudyPlan:
         it is configured, else the first variant."""
         std = str(vocab.STANDARD_VARIANT)
         return std if std in self.variants else self.variants[0]
-
-    @property
-    def compared_pattern(self) -> str:
-        """Regular expression of every registration name but :attr:`standard` (the compared
-        registrations, whose textures, AAMs and fitted models are temporary)."""
-        return rf"(?!{self.standard}\b){vocab.registration_pattern()}"
 
     @property
     def compared_variant_pattern(self) -> str:
@@ -186,6 +191,41 @@ class StudyPlan:
         subjects = list(dict.fromkeys(s.subject for s in self.sessions))
         first = self.sessions[0]
         return [f"{s}/{first.finger}_{first.led}" for s in subjects[:2]]
+
+    # -- visits: later sessions of calibrated data sets ------------------------------------------
+
+    def visit_names(self) -> list[str]:
+        """The configured visits (``monitoring.visits``), checked to be directory names."""
+        names = list((self.monitoring.get("visits") or {}))
+        bad = [n for n in names if not re.fullmatch(VISIT_PATTERN, n)]
+        if bad:
+            raise ValueError(f"monitoring.visits names must match {VISIT_PATTERN}: {bad}")
+        return names
+
+    def visit_replace_at(self, visit: str) -> list[int]:
+        """The trajectories before which the finger is placed anew in a simulated ``visit``."""
+        return [int(k) for k in (self.monitoring.get("visits") or {})[visit]]
+
+    def visit_sessions(self) -> list[SessionId]:
+        """The data sets whose visits are played: those of ``monitoring.subjects`` (default: every subject)."""
+        subjects = self.monitoring.get("subjects")
+        return [s for s in self.sessions if not subjects or s.subject in subjects]
+
+    def visit_raw(self, name: str = "") -> str:
+        """A file of a visit's raw session: ``{data}/visits/{visit}/raw/{subject}/{finger}_{led}/<name>``."""
+        return f"{self.data_dir}/visits/{{visit}}/raw/{SID}/{name}".rstrip("/")
+
+    def visit_truth(self, name: str) -> str:
+        """A file of a simulated visit's ground truth."""
+        return f"{self.data_dir}/visits/{{visit}}/truth/{SID}/{name}"
+
+    def visit_targets(self, subject: str | None = None) -> list[str]:
+        """Each visited data set's prediction per visit, and (for the study) the visits' summary."""
+        files = [self.res("visits/{visit}.parquet").format(subject=s.subject, finger=s.finger, led=s.led, visit=v)
+                 for s in self.visit_sessions() for v in self.visit_names() if subject in (None, s.subject)]
+        if files and subject is None:
+            files += [self.study(name) for name in VISIT_FILES]
+        return files
 
     def rig_comparison_datasets(self) -> list[str]:
         """The data sets of the ``compare_rigs`` target: configured, or the study's first four
@@ -264,4 +304,4 @@ class StudyPlan:
                                    registration=std)
         if subject is None:
             files += [self.study(name) for name in SUMMARY_FILES] + self.statistics_targets()
-        return files
+        return files + self.visit_targets(subject)

@@ -144,6 +144,9 @@ def main(argv: list[str] | None = None) -> int:
           f"(median delay {np.nanmedian(delay[detected]) if detected.any() else float('nan'):.0f} frames; "
           f"{int(early.sum())} alarm(s) before the re-placement)")
     print(f"steady sessions: {int(steady['alarm_frame'].notna().sum())} of {len(steady)} false alarm(s)")
+    costly = moved["rms_N_after"] > 1.25 * moved["rms_N_before"]
+    print(f"re-placements that raised the force RMS by more than 25 %: {int((detected & costly).sum())} of "
+          f"{int(costly.sum())} detected; of the others {int((detected & ~costly).sum())} of {int((~costly).sum())}")
     for part in ("before", "after"):
         cols = [f"coverage_{c}_{part}" for c in ("fx", "fy", "fz", "3d")]
         print(f"coverage {part} the re-placement (re-placed sessions): "
