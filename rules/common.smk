@@ -241,13 +241,14 @@ def get_tracking_files(wildcards=None):
 
 
 def get_visit_tables(wildcards):
-    """Every visited data set's prediction table per visit, in the order of get_visit_names."""
-    return [t for t in PLAN.visit_targets() if t.endswith(".parquet") and "/visits/" in t]
+    """Every played visit's prediction table, in the order of get_visit_names."""
+    return [res("visits/{visit}.parquet").format(subject=s.subject, finger=s.finger, led=s.led, visit=v)
+            for s, v in PLAN.visit_pairs()]
 
 
 def get_visit_names(wildcards):
     """The visit of each table of get_visit_tables."""
-    return [v for _ in PLAN.visit_sessions() for v in PLAN.visit_names()]
+    return [v for _, v in PLAN.visit_pairs()]
 
 
 def get_all_targets(subject=None):

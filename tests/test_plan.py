@@ -131,6 +131,12 @@ def test_visits_are_played_for_the_configured_subjects_and_summarised_once():
     assert set(targets) <= set(plan.final_targets())
     assert plan.visit_targets("S01") == []                                        # not a visited subject
     assert plan.visit_raw("session.json") == "data/visits/{visit}/raw/{subject}/{finger}_{led}/session.json"
+    # recorded: only the visits a lab has recorded are played
+    cfg["data_source"] = "recorded"
+    recorded = StudyPlan(**{**StudyPlan.from_config(cfg).__dict__,
+                            "has_visit_dir": lambda d: d == "data/visits/steady/raw/S02/thumb_green"})
+    assert [t for t in recorded.visit_targets() if "/visits/" in t] == ["results/S02/thumb_green/visits/steady.parquet"]
+    cfg["data_source"] = "simulate"
     cfg["monitoring"] = {"visits": {"After Lunch": []}}
     with pytest.raises(ValueError, match="monitoring.visits names must match"):
         StudyPlan.from_config(cfg).visit_names()

@@ -319,9 +319,9 @@ def test_every_model_is_validated_on_the_same_splits_and_saved(mini_run):
 
 COVERAGE_BAND = (0.90, 0.985)
 """Held-out coverage of the 95 % intervals per axis and data set on the mini study (≈ 26 held-out
-images per split; measured 0.936–0.952 for EigenNail): a calibration that let an image's own
-error size its interval would sit at ≈ 1, one without the finite-sample rank below 0.9 on the
-smallest data sets."""
+images per split; measured 0.934–0.952 over every model and data set, EigenNail 0.938–0.949): a
+calibration that let an image's own error size its interval would sit at ≈ 1, one without the
+finite-sample rank below 0.9 on the smallest data sets."""
 
 
 def test_every_prediction_has_calibrated_intervals_and_the_model_file_keeps_them(mini_run):
@@ -342,7 +342,8 @@ def test_every_prediction_has_calibrated_intervals_and_the_model_file_keeps_them
     assert ((ratio > 1.2) & (ratio < 4.0)).all(), ratio
     res = mini_run / "results" / "S01" / "index_white"
     table = pd.read_parquet(res / "validation" / "eigennail" / "75_rgb.parquet")
-    assert table[[f"images_covered_{a}" for a in ("fx", "fy", "fz", "3d")]].between(0, 1).all().all()
+    covered = table[[f"images_covered_{a}" for a in ("fx", "fy", "fz", "3d")]].to_numpy()
+    assert ((covered >= 0) & (covered <= 1)).all()
     _, meta = load_fitted_model(res / "models" / "eigennail" / "75_rgb.npz")
     for kind in ("images", "placements"):
         cal = IntervalCalibration.from_meta(meta, kind)
@@ -622,7 +623,8 @@ def test_a_compared_registration_evaluated_in_one_job_equals_its_three_stages_ru
                                   pd.read_parquet(tmp_path / "regerror.parquet"))
     evaluate.validate_model("eigennail", name, str(tmp_path / "tex.npz"), str(tmp_path / "val.parquet"),
                             str(tmp_path / "model.npz"), _mini_config()["study"]["seed"], sid, session_dir=str(raw),
-                            progress=False)
+                            progress=False, registration_path=str(reg), forces_path=str(res / "forces.parquet"),
+                            aam_path=standard_way.get("aam_path"), frame_aam_path=str(frame_aam))
     pd.testing.assert_frame_equal(pd.read_parquet(res / "validation" / "eigennail" / f"{name}.parquet"),
                                   pd.read_parquet(tmp_path / "val.parquet"))
 
@@ -681,7 +683,7 @@ def test_the_report_builds_with_every_entry(mini_run, tmp_path):
     expected = ["findings.md", "reference.csv", "table.csv", "anova.csv", "tukey.csv", "groups.csv",
                 "summary.csv", "force_rms.png", "models.png", "registrations.png", "characterisation.csv",
                 "steps.png", "bode_force.png", "contributions_75_rgb.png", "aam_75_rgb_shape_modes.png",
-                "registration_diagnostics_75_rgb.png", "outliers.csv"]
+                "registration_diagnostics_75_rgb.png", "outliers.csv", "intervals.png", "visits.png", "visits.csv"]
     expected += [f"{c.name}.png" for c in available(cfg["variants"] + cfg["registration_methods"], cfg["models"],
                                                      cfg["variant_models"])]
     missing = [e for e in expected if e not in html]

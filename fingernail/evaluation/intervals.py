@@ -35,6 +35,11 @@ Where the scores come from
 Coverage, measured honestly (:func:`held_out_coverage`): for each split (fold), the intervals
 of its held-out images are calibrated on the scores the *other* splits gave the images this
 split did not hold out, so no image's own error calibrates its interval.
+
+Written here rather than taken from crepes or MAPIE: the calibration itself is a rank per bin
+(a few lines), the scores come from the validation's own splits (MAPIE refits scikit-learn
+estimators; these models are not, and their validation shortcut would be lost), and the
+leave-split-out check of coverage has no counterpart there; crepes would add scikit-learn.
 """
 
 from __future__ import annotations

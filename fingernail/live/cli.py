@@ -136,8 +136,9 @@ def run(args: argparse.Namespace) -> pd.DataFrame:
           + f" -> {args.out}")
     if predictor.monitor is not None and predictor.monitor.alarmed:
         m = predictor.monitor
-        print(f"warning: the finger's placement changed near frame {m.change_frame} (alarm at frame "
-              f"{m.alarm_frame}): the calibration no longer holds from there", file=sys.stderr)
+        print(f"warning: the re-placement monitor flags a change of the finger's placement near frame "
+              f"{m.change_frame} (alarm at frame {m.alarm_frame}): check the forces from there against a "
+              "reference (its false alarms vary between people: docs/analysis.md)", file=sys.stderr)
     return table
 
 

@@ -373,12 +373,14 @@ def figure_visits(table: pd.DataFrame, curves: Sequence[tuple], path: str | os.P
         ax.legend(fontsize=7, ncol=2, loc="upper left")
         ax.grid(alpha=0.3)
         ax = axes[1, j]
-        parts = [p for p in ("all", "before", "after") if f"coverage_fx_{p}" in sub]
+        parts = [p for p in ("all", "before", "after") if f"coverage_fx_{p}" in sub and sub[f"coverage_fx_{p}"].notna().any()]
         x = np.arange(4)
         width = 0.8 / max(len(parts), 1)
         for k, part in enumerate(parts):
             vals = [sub[f"coverage_{a}_{part}"].mean() for a in ("fx", "fy", "fz", "3d")]
-            ax.bar(x + (k - (len(parts) - 1) / 2) * width, vals, width, label=f"{part} ({len(sub)} data sets)")
+            n = int(sub[f"coverage_fx_{part}"].notna().sum())
+            ax.bar(x + (k - (len(parts) - 1) / 2) * width, vals, width,
+                   label=f"{part}{' the re-placement' if part != 'all' else ' frames'} ({n} data sets)")
         ax.axhline(1 - alpha, color="k", linestyle="--", linewidth=0.8)
         ax.set_xticks(x, ["Fx", "Fy", "Fz", "3-D"])
         ax.set_ylim(0, 1.02)

@@ -344,9 +344,14 @@ def monitor_meta(registration_path: str | None, aam_path: str | None, numbers: n
     b_s, b_g = np.stack(reg["b_s"].to_numpy()), np.stack(reg["b_g"].to_numpy())
     aam = AAM.load(aam_path)
     trajectory = _per_image(forces_path, "trajectory", numbers)
-    monitor = calibrate_monitor(b_s, b_g, np.sqrt(aam.shape.variances), np.sqrt(aam.levels[0].texture.variances),
-                                force_pred, trajectory, derive_rng(study_seed, session_id, "monitor"),
-                                region=_trajectory_regions(trajectory, region_order))
+    try:
+        monitor = calibrate_monitor(b_s, b_g, np.sqrt(aam.shape.variances), np.sqrt(aam.levels[0].texture.variances),
+                                    force_pred, trajectory, derive_rng(study_seed, session_id, "monitor"),
+                                    region=_trajectory_regions(trajectory, region_order))
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        # too few images or trajectories for the monitor: the model still predicts, unwatched
+        log.warning("%s: no re-placement monitor for this model (%s)", session_id, exc)
+        return {}
     return monitor.to_meta()
 
 

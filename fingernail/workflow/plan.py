@@ -83,6 +83,8 @@ class StudyPlan:
     has_truth_dir
         Whether a recorded session has a truth directory (the oracle needs one); a simulated
         study always has truth. Replaced in tests.
+    has_visit_dir
+        Whether a lab has recorded a visit of a data set (recorded studies). Replaced in tests.
     """
 
     sessions: tuple[SessionId, ...]
@@ -98,6 +100,7 @@ class StudyPlan:
     rig_comparison: Mapping[str, Any] = field(default_factory=dict)
     monitoring: Mapping[str, Any] = field(default_factory=dict)
     has_truth_dir: Callable[[str], bool] = field(default=os.path.isdir, compare=False, repr=False)
+    has_visit_dir: Callable[[str], bool] = field(default=os.path.isdir, compare=False, repr=False)
 
     @classmethod
     def from_config(cls, config: Mapping[str, Any]) -> "StudyPlan":
@@ -211,6 +214,14 @@ class StudyPlan:
         subjects = self.monitoring.get("subjects")
         return [s for s in self.sessions if not subjects or s.subject in subjects]
 
+    def visit_pairs(self) -> list[tuple[SessionId, str]]:
+        """Each (data set, visit) played: every configured pair when the study simulates them,
+        else those a lab has recorded (``{data}/visits/{visit}/raw/{subject}/{finger}_{led}/``)."""
+        pairs = [(s, v) for s in self.visit_sessions() for v in self.visit_names()]
+        if self.simulate:
+            return pairs
+        return [(s, v) for s, v in pairs if self.has_visit_dir(f"{self.data_dir}/visits/{v}/raw/{s}")]
+
     def visit_raw(self, name: str = "") -> str:
         """A file of a visit's raw session: ``{data}/visits/{visit}/raw/{subject}/{finger}_{led}/<name>``."""
         return f"{self.data_dir}/visits/{{visit}}/raw/{SID}/{name}".rstrip("/")
@@ -222,7 +233,7 @@ class StudyPlan:
     def visit_targets(self, subject: str | None = None) -> list[str]:
         """Each visited data set's prediction per visit, and (for the study) the visits' summary."""
         files = [self.res("visits/{visit}.parquet").format(subject=s.subject, finger=s.finger, led=s.led, visit=v)
-                 for s in self.visit_sessions() for v in self.visit_names() if subject in (None, s.subject)]
+                 for s, v in self.visit_pairs() if subject in (None, s.subject)]
         if files and subject is None:
             files += [self.study(name) for name in VISIT_FILES]
         return files
