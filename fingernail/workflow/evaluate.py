@@ -175,7 +175,8 @@ def validate_model(model: str, registration: str, textures_path: str, out_path: 
                    variance_kept: float = 0.99, settings: Mapping[str, Mapping[str, Any]] | None = None,
                    progress: bool = True, decoded_dir: str | None = None,
                    textures: Mapping[str, np.ndarray] | None = None,
-                   intervals: Mapping[str, Any] | None = None, frame_aam_path: str | None = None) -> dict[str, Any]:
+                   intervals: Mapping[str, Any] | None = None, frame_aam_path: str | None = None,
+                   context: ImageContext | None = None) -> dict[str, Any]:
     """One model of :func:`validate_models`: ``model`` over repeated random splits (§4.5.1.2), and
     fitted on all images.
 
@@ -191,7 +192,8 @@ def validate_model(model: str, registration: str, textures_path: str, out_path: 
     their held-out coverage and widths go to the table and the summary, their calibration
     into the model file (``intervals``: the settings of :class:`IntervalSettings`), with the
     re-placement monitor of an AAM registration (:func:`monitor_meta`; the registration's AAM:
-    ``aam_path``, else ``frame_aam_path``).
+    ``aam_path``, else ``frame_aam_path``). ``context``: what they read besides the features,
+    already read (:meth:`ImageContext.read`; :func:`validate_models` reads it once).
     """
     spec = get_model(model)
     feats = load_features(spec, registration, textures_path, registration_path=registration_path,
@@ -205,18 +207,18 @@ def validate_model(model: str, registration: str, textures_path: str, out_path: 
     result = validate(m, feats.x, feats.forces, splits, progress=progress, desc=f"validate {model}", state=state)
     table = result.to_frame().drop(columns="image_index")
     table.insert(0, "image", feats.numbers)
-    region_order = read_session(session_dir).region_order if session_dir else None
+    if context is None:
+        context = ImageContext.read(registration_path, forces_path, session_dir, aam_path or frame_aam_path)
     figures = interval_figures(m, feats.x, feats.forces, feats.numbers, result, state, study_seed, session_id,
-                               IntervalSettings.from_config(intervals), registration_path=registration_path,
-                               forces_path=forces_path, region_order=region_order)
+                               IntervalSettings.from_config(intervals), context)
     for k, v in figures.columns.items():
         table[k] = v
     if state is not None and hasattr(m, "fit_prepared"):
         fitted = m.fit_prepared(state, feats.x, feats.forces)
     else:
         fitted = make().fit(feats.x, feats.forces)
-    monitor = monitor_meta(registration_path, aam_path or frame_aam_path, feats.numbers, figures.placement_predictions, forces_path,
-                           study_seed, session_id, region_order) if spec.features != "fixed_crop" else {}
+    monitor = monitor_meta(context, feats.numbers, figures.placement_predictions, study_seed, session_id) \
+        if spec.features != "fixed_crop" else {}
     fitted.save(model_path, meta=feats.meta | {"session": session_id, "registry_name": model} | figures.meta
                 | monitor)
     summary = {"model": model, "variant": registration, **result.summary(), **figures.summary,
@@ -258,17 +260,49 @@ class IntervalFigures:
     placement_predictions: np.ndarray | None = None
 
 
-def _per_image(path: str | None, column: str, numbers: np.ndarray) -> np.ndarray | None:
-    """``column`` of the table at ``path`` for the images ``numbers`` (None without it)."""
-    if not path:
-        return None
-    t = pd.read_parquet(path)
-    if column not in t or "image" not in t:
-        return None
-    pos = pd.Index(t["image"].astype(np.int64)).get_indexer(np.asarray(numbers, np.int64))
-    if (pos < 0).any():
-        raise DataError(path, f"lacks {int((pos < 0).sum())} image(s) the model was validated on")
-    return t[column].to_numpy()[pos]
+@dataclass(frozen=True)
+class ImageContext:
+    """What a registration's intervals and monitor read besides the features, per image, read
+    once for all its models (:meth:`read`): the texture residual, the trajectory and its grid
+    region, the AAM parameters, and the AAM modes' standard deviations."""
+
+    table: pd.DataFrame
+    sd_shape: np.ndarray | None = None
+    sd_texture: np.ndarray | None = None
+    source: str = ""
+
+    @classmethod
+    def read(cls, registration_path: str | None = None, forces_path: str | None = None,
+             session_dir: str | None = None, aam_path: str | None = None) -> "ImageContext":
+        """From the registration table (``residual``, ``b_s``, ``b_g``), the forces table
+        (``trajectory``), the session (its ``region_order``) and the registration's AAM."""
+        parts = []
+        if registration_path:
+            reg = pd.read_parquet(registration_path)
+            keep = [c for c in ("residual", "b_s", "b_g") if c in reg]
+            parts.append(reg.set_index(reg["image"].astype(np.int64))[keep])
+        if forces_path:
+            forces = pd.read_parquet(forces_path, columns=["image", "trajectory"])
+            t = forces.set_index(forces["image"].astype(np.int64))[["trajectory"]]
+            if session_dir:
+                order = read_session(session_dir).region_order
+                t = t.assign(region=_trajectory_regions(t["trajectory"].to_numpy(), order))
+            parts.append(t)
+        table = pd.concat(parts, axis=1) if parts else pd.DataFrame(index=pd.Index([], dtype=np.int64))
+        sd_shape = sd_texture = None
+        if aam_path and "b_s" in table:
+            aam = AAM.load(aam_path)
+            sd_shape, sd_texture = np.sqrt(aam.shape.variances), np.sqrt(aam.levels[0].texture.variances)
+        return cls(table, sd_shape, sd_texture, registration_path or forces_path or "")
+
+    def column(self, name: str, numbers: np.ndarray) -> np.ndarray | None:
+        """``name`` for the images ``numbers`` (None if not known)."""
+        if name not in self.table:
+            return None
+        pos = self.table.index.get_indexer(np.asarray(numbers, np.int64))
+        if (pos < 0).any():
+            raise DataError(self.source, f"lacks {int((pos < 0).sum())} image(s) the model was validated on")
+        return self.table[name].to_numpy()[pos]
 
 
 def _trajectory_regions(trajectory: np.ndarray, region_order: str | None) -> np.ndarray | None:
@@ -283,32 +317,32 @@ def _trajectory_regions(trajectory: np.ndarray, region_order: str | None) -> np.
 
 
 def interval_figures(model: Any, x: np.ndarray, f: np.ndarray, numbers: np.ndarray, result: Any,
-                     state: object | None, study_seed: int, session_id: str, settings: IntervalSettings, *,
-                     registration_path: str | None = None, forces_path: str | None = None,
-                     region_order: str | None = None) -> IntervalFigures:
+                     state: object | None, study_seed: int, session_id: str, settings: IntervalSettings,
+                     context: ImageContext) -> IntervalFigures:
     """Conformal intervals of a validated model, from the splits' held-out errors (``images``)
-    and, when the images' trajectories are known (``forces_path``), from folds of whole
-    trajectories (``placements``: the model refitted ``placement_folds`` times; with the
-    session's ``region_order`` no fold holds out every visit of a grid region).
+    and, when the images' trajectories are known (``context``), from folds of whole
+    trajectories (``placements``: the model refitted ``placement_folds`` times; with their grid
+    regions known, no fold holds out every visit of a region).
 
-    The difficulty is the registration's texture residual (``registration_path``'s column
-    ``residual``; the prior methods and the oracle have none). Per calibration the figures are
+    The difficulty is the registration's texture residual (the prior methods and the oracle
+    have none). Per calibration the figures are
     the held-out coverage and mean half-width per axis and of the 3-D ball
     (:func:`fingernail.evaluation.intervals.held_out_coverage`); the placements' folds also
     give the error on placements the model has not seen (``placements_rms_*``).
     """
-    residual = _per_image(registration_path, "residual", numbers)
-    residual = residual.astype(np.float64) if residual is not None and np.isfinite(residual.astype(float)).any() \
-        else None
+    residual = context.column("residual", numbers)
+    if residual is not None:
+        residual = residual.astype(np.float64)
+        residual = residual if np.isfinite(residual).any() else None
     opts = dict(residual=residual, difficulty_power=settings.difficulty_power, n_bins=settings.mondrian_bins,
                 alpha=settings.alpha)
     errors = {"images": result.split_errors}
     summary: dict[str, float] = {}
-    trajectory = _per_image(forces_path, "trajectory", numbers)
+    trajectory = context.column("trajectory", numbers)
     if trajectory is not None and np.unique(trajectory).size >= 2 and settings.placement_folds >= 2:
         folds = trajectory_folds(trajectory, settings.placement_folds,
                                  derive_rng(study_seed, session_id, "placement_folds"),
-                                 region=_trajectory_regions(trajectory, region_order))
+                                 region=context.column("region", numbers))
         by_placement = validate(model, x, f, folds, progress=False, state=state)
         errors["placements"] = by_placement.split_errors
         summary |= {f"placements_{k}": v for k, v in by_placement.summary().items() if k != "n_never_held_out"}
@@ -325,29 +359,20 @@ def interval_figures(model: Any, x: np.ndarray, f: np.ndarray, numbers: np.ndarr
     return IntervalFigures(columns, summary, meta, placed)
 
 
-def monitor_meta(registration_path: str | None, aam_path: str | None, numbers: np.ndarray,
-                 force_pred: np.ndarray | None, forces_path: str | None, study_seed: int,
-                 session_id: str, region_order: str | None = None) -> dict[str, Any]:
+def monitor_meta(context: ImageContext, numbers: np.ndarray, force_pred: np.ndarray | None, study_seed: int,
+                 session_id: str) -> dict[str, Any]:
     """The re-placement monitor of a model on an AAM registration, as model-file meta
     (:func:`fingernail.evaluation.monitor.calibrate_monitor`): the registration's shape and
     texture parameters, the AAM's mode SDs and the model's predictions on placements it had not
     seen. Empty where one of them is missing (prior methods, the oracle, no trajectories)."""
-    if force_pred is None or not registration_path or not aam_path or not forces_path:
+    trajectory = context.column("trajectory", numbers)
+    b_s, b_g = context.column("b_s", numbers), context.column("b_g", numbers)
+    if force_pred is None or trajectory is None or b_s is None or b_g is None or context.sd_shape is None:
         return {}
-    reg = pd.read_parquet(registration_path)
-    if "b_s" not in reg or "b_g" not in reg:
-        return {}
-    pos = pd.Index(reg["image"].astype(np.int64)).get_indexer(np.asarray(numbers, np.int64))
-    if (pos < 0).any():
-        raise DataError(registration_path, f"lacks {int((pos < 0).sum())} image(s) the model was validated on")
-    reg = reg.iloc[pos]
-    b_s, b_g = np.stack(reg["b_s"].to_numpy()), np.stack(reg["b_g"].to_numpy())
-    aam = AAM.load(aam_path)
-    trajectory = _per_image(forces_path, "trajectory", numbers)
     try:
-        monitor = calibrate_monitor(b_s, b_g, np.sqrt(aam.shape.variances), np.sqrt(aam.levels[0].texture.variances),
-                                    force_pred, trajectory, derive_rng(study_seed, session_id, "monitor"),
-                                    region=_trajectory_regions(trajectory, region_order))
+        monitor = calibrate_monitor(np.stack(b_s), np.stack(b_g), context.sd_shape, context.sd_texture, force_pred,
+                                    trajectory, derive_rng(study_seed, session_id, "monitor"),
+                                    region=context.column("region", numbers))
     except (ValueError, np.linalg.LinAlgError) as exc:
         # too few images or trajectories for the monitor: the model still predicts, unwatched
         log.warning("%s: no re-placement monitor for this model (%s)", session_id, exc)
@@ -374,7 +399,9 @@ def validate_models(outputs: Mapping[str, tuple[str, str]], registration: str, t
     textures
         The textures artefact already in memory, else read from ``textures_path`` once.
     **options
-        The remaining keyword arguments of :func:`validate_model`, the same for every model.
+        The remaining keyword arguments of :func:`validate_model`, the same for every model
+        (what the intervals and the monitor read besides the features is read once here,
+        :class:`ImageContext`).
 
     Returns
     -------
@@ -382,6 +409,10 @@ def validate_models(outputs: Mapping[str, tuple[str, str]], registration: str, t
         Per model, its validation summary.
     """
     tex = textures if textures is not None else load_textures(textures_path)
+    if "context" not in options:
+        aam = options.get("aam_path") or options.get("frame_aam_path")
+        options["context"] = ImageContext.read(options.get("registration_path"), options.get("forces_path"),
+                                               options.get("session_dir"), aam)
     return {m: validate_model(m, registration, textures_path, out, model_path, study_seed, session_id,
                               textures=tex, **options)
             for m, (out, model_path) in outputs.items()}

@@ -65,9 +65,10 @@ def predict_visit(session_dir: str, dataset_dir: str, out_path: str, *, variant:
     forces = decode_session_forces(session, table, workers=workers).table
     predictor = load_predictor(dataset_dir, variant, model, intervals)
     numbers = forces["image"].astype(int).tolist()
-    rows = []
-    for k, image in enumerate(progress(read_images(session, numbers), desc=f"predict {session.id}", unit="frame")):
-        rows.append(frame_row(predictor.step(image, float(forces["t_s"].iloc[k]) if "t_s" in forces else k / 30.0)))
+    t_s = forces["t_s"].to_numpy(np.float64) if "t_s" in forces else np.arange(len(numbers)) / 30.0
+    rows = [frame_row(predictor.step(image, float(t_s[k])))
+            for k, image in enumerate(progress(read_images(session, numbers), desc=f"predict {session.id}",
+                                               unit="frame"))]
     out = pd.DataFrame(rows)
     out.insert(1, "image", numbers)
     out.insert(2, "trajectory", forces["trajectory"].to_numpy())

@@ -47,61 +47,37 @@ def _config(paths: list[Path]) -> dict:
 
 def one_session(run_dir: Path, dataset: str, cfg: dict, visit: str, replace_at: tuple[int, ...],
                 model: str, intervals: str) -> dict:
-    """Simulate (or reuse) one visit, play it through live prediction, return its figures."""
-    from fingernail.io import read_images, read_session
-    from fingernail.io.codec import decode_force
-    from fingernail.live.cli import load_predictor
-    from fingernail.workflow.ingest import ingest_session
+    """Simulate (or reuse) one visit and play it as the workflow's rule predict_visit does
+    (:func:`fingernail.workflow.visits.predict_visit`); its summary, with the other
+    calibration's coverage and half-width on the same frames beside it."""
+    from fingernail.evaluation.intervals import IntervalCalibration
+    from fingernail.io import read_session
+    from fingernail.models import load_fitted_model
     from fingernail.workflow.simulate import simulate_visit
+    from fingernail.workflow.visits import predict_visit
 
     subject, fl = dataset.split("/")
     finger, led = fl.split("_")
     root = run_dir / "monitor_bench" / "visits" / dataset.replace("/", "_") / visit.replace(" ", "_")
     raw = root / "raw" / subject / fl
-    first = read_session(run_dir / "data" / "raw" / dataset)
     if not (raw / "session.json").exists():
+        first = read_session(run_dir / "data" / "raw" / dataset)
         simulate_visit(subject, finger, led, int(cfg["study"]["seed"]), cfg.get("simulation", {}), visit,
                        root / "raw", root / "truth", grid=first.grid, replace_at=replace_at, overwrite=True)
-    forces_path = root / "forces.parquet"
-    if not forces_path.exists():
-        ingest_session(str(raw), str(root / "log.parquet"), str(forces_path), workers=1)
-    table = pd.read_parquet(forces_path)
-    session = read_session(raw)
-    predictor = load_predictor(run_dir / "results" / dataset, "75_rgb", model, intervals)
-    numbers = table["image"].astype(int).tolist()
-    out = [predictor.step(img, k / 30.0) for k, img in enumerate(read_images(session, numbers))]
-    f = np.stack([r.force_N for r in out])
-    h = np.stack([r.halfwidth_N for r in out])
-    measured = table[["fx_N", "fy_N", "fz_N"]].to_numpy()
-    assert np.allclose(measured[:3], np.stack([decode_force(read_images(session, [k])[0], session.bits)
-                                               for k in numbers[:3]]), atol=1e-6)
-    ok = np.isfinite(f[:, 0])
-    e = np.abs(f - measured)
-    covered = np.column_stack([e[:, :3] <= h[:, :3], np.linalg.norm(e, axis=1) <= h[:, 3]])
-    change = int(np.flatnonzero(table["trajectory"].to_numpy() >= replace_at[0])[0]) if replace_at else None
-    m = predictor.monitor
-    row = {"visit": visit, "re_placed": bool(replace_at), "n_frames": len(out), "n_good": int(ok.sum()),
-           "change_frame": change, "alarm_frame": m.alarm_frame if m else None,
-           "located_frame": m.change_frame if m else None}
-    for part, sel in (("all", ok), ("before", ok & (np.arange(len(out)) < (change or len(out)))),
-                      ("after", ok & (np.arange(len(out)) >= (change or len(out))))):
-        if sel.any():
-            for j, c in enumerate(("fx", "fy", "fz", "3d")):
-                row[f"coverage_{c}_{part}"] = float(covered[sel, j].mean())
-            row[f"rms_N_{part}"] = float(np.sqrt(np.mean((f[sel] - measured[sel]) ** 2)))
-    for j, c in enumerate(("fx", "fy", "fz", "3d")):
-        row[f"halfwidth_{c}_N"] = float(np.nanmean(h[ok, j]))
-    # the other calibration's intervals on the same frames, for comparison
-    from fingernail.evaluation.intervals import IntervalCalibration
-    from fingernail.models import load_fitted_model
-
-    _, meta = load_fitted_model(run_dir / "results" / dataset / "models" / model / "75_rgb.npz")
+    results = run_dir / "results" / dataset
+    out = root / f"{model}_{intervals}.parquet"
+    row = {"visit": visit, "re_placed": bool(replace_at)} | predict_visit(
+        str(raw), str(results), str(out), model=model, intervals=intervals, replace_at=replace_at or None)
+    frames = pd.read_parquet(out)
     other = "images" if intervals == "placements" else "placements"
-    cal = IntervalCalibration.from_meta(meta, other)
-    if cal is not None:
-        h2 = cal.halfwidths(f[ok], np.array([r.residual for r in out])[ok])
-        row[f"{other}_coverage_all"] = float(np.mean(e[ok, :3] <= h2[:, :3]))
-        row[f"{other}_halfwidth_N"] = float(np.mean(h2[:, :3]))
+    cal = IntervalCalibration.from_meta(load_fitted_model(results / "models" / model / "75_rgb.npz")[1], other)
+    good = frames["fx_N"].notna().to_numpy()
+    if cal is not None and good.any():
+        pred = frames.loc[good, ["fx_N", "fy_N", "fz_N"]].to_numpy()
+        err = np.abs(pred - frames.loc[good, ["measured_fx_N", "measured_fy_N", "measured_fz_N"]].to_numpy())
+        h = cal.halfwidths(pred, frames.loc[good, "residual"].to_numpy())
+        row[f"{other}_coverage_all"] = float(np.mean(err <= h[:, :3]))
+        row[f"{other}_halfwidth_N"] = float(np.mean(h[:, :3]))
     return row
 
 
@@ -139,12 +115,12 @@ def main(argv: list[str] | None = None) -> int:
     delay = moved["alarm_frame"] - moved["change_frame"]
     detected = (delay >= 0) & (delay <= args.within)
     early = moved["alarm_frame"].notna() & (delay < 0)
-    print(table.filter(regex="visit|frame|coverage_.*_all|rms_N_all").to_string())
+    print(table.filter(regex="^visit$|_frame$|^coverage_.*_all|rms_overall_N_all").to_string())
     print(f"re-placed sessions: {int(detected.sum())} of {len(moved)} detected within {args.within} frames "
           f"(median delay {np.nanmedian(delay[detected]) if detected.any() else float('nan'):.0f} frames; "
           f"{int(early.sum())} alarm(s) before the re-placement)")
     print(f"steady sessions: {int(steady['alarm_frame'].notna().sum())} of {len(steady)} false alarm(s)")
-    costly = moved["rms_N_after"] > 1.25 * moved["rms_N_before"]
+    costly = moved["rms_overall_N_after"] > 1.25 * moved["rms_overall_N_before"]
     print(f"re-placements that raised the force RMS by more than 25 %: {int((detected & costly).sum())} of "
           f"{int(costly.sum())} detected; of the others {int((detected & ~costly).sum())} of {int((~costly).sum())}")
     for part in ("before", "after"):
@@ -155,8 +131,8 @@ def main(argv: list[str] | None = None) -> int:
     print("coverage, steady sessions: " + ", ".join(f"{c.split('_')[1]} {steady[c].mean():.3f}" for c in cols)
           + "; half-widths " + ", ".join(f"{table['halfwidth_' + c + '_N'].mean():.3f}" for c in ("fx", "fy", "fz", "3d"))
           + " N"
-          + f"; rms {steady['rms_N_all'].mean():.3f} N")
-    other = [c for c in table if c.endswith("_coverage_all")]
+          + f"; rms {steady['rms_overall_N_all'].mean():.3f} N")
+    other = [c for c in table if c.endswith("_coverage_all") and not c.startswith("coverage_")]
     for c in other:
         kind = c.split("_")[0]
         print(f"{kind} calibration on the same frames (all sessions): coverage {table[c].mean():.3f} (mean of "
