@@ -176,8 +176,8 @@ def evaluation_params(models):
 
 
 def get_model_settings():
-    """Per-model settings from the configuration (analysis.lsm, analysis.pls)."""
-    return {name: config["analysis"].get(name, {}) for name in ("lsm", "pls")}
+    """Per-model settings from the configuration (analysis.lsm, analysis.eigennail_cv, analysis.pls)."""
+    return {name: config["analysis"].get(name, {}) for name in ("lsm", "eigennail_cv", "pls")}
 
 
 def _model_files(wildcards, names):

@@ -92,6 +92,7 @@ rule compute_observability:
         session=SID,
         removed=config["analysis"]["reduction"]["removed_fractions"],
         matrix=config["analysis"]["observability"]["matrix"],
+        variance_kept=config["analysis"]["validation"]["variance_kept"],
     resources:
         mem_mb=by_attempt(1000),
         runtime=by_attempt(10),

@@ -255,3 +255,148 @@ def test_eigennail_files_are_compact_unless_the_eigennails_are_asked_for(tmp_pat
         small.nail_space(x[:3])
     refit = small.fit(x[:100], f[:100])  # a loaded model refits from scratch
     np.testing.assert_allclose(refit.predict(x[:5]), EigenNail().fit(x[:100], f[:100]).predict(x[:5]))
+
+
+# ------------------------------------------------------------------ the dissertation's readings
+
+def test_lsm_clamps_each_pixel_to_its_saturation_limits_and_leaves_out_images_outside_them():
+    rng = np.random.default_rng(21)
+    f = _forces(rng, 400)
+    x = _sigmoid_pixels(rng, f, n_responsive=200, n_flat=50)
+    m = LinearizedSigmoid().fit(x, f)
+    kept = np.flatnonzero(m.keep)
+    assert np.all(m.low < m.high) and m.low.size == kept.size
+    # the limits are the extremes of each pixel's training intensities over its response range
+    assert np.all(m.low >= x[:, kept].min(axis=0) - 1e-3) and np.all(m.high <= x[:, kept].max(axis=0) + 1e-3)
+    probe = x[:1].copy()
+    beyond, at_limit = probe.copy(), probe.copy()
+    beyond[0, kept[0]] = m.high[0] + 40.0
+    at_limit[0, kept[0]] = m.high[0]
+    np.testing.assert_allclose(m.predict(beyond), m.predict(at_limit), atol=1e-9)
+    unclamped = LinearizedSigmoid(clamp=False, min_in_range=0.0).fit(x, f)
+    assert not np.allclose(unclamped.predict(beyond), unclamped.predict(at_limit))
+    # an image with most kept pixels outside their limits is left out (NaN), and counted by validation
+    outside = x[:3].copy()
+    outside[0, kept] = m.high + 10.0
+    pred = m.predict(outside)
+    assert np.isnan(pred[0]).all() and np.isfinite(pred[1:]).all()
+    assert np.isfinite(LinearizedSigmoid(min_in_range=0.0).fit(x, f).predict(outside)).all()
+    assert m.fraction_in_range(outside[:1, m.keep])[0] == 0.0
+
+
+def test_validation_counts_the_predictions_a_model_declines():
+    class Declining:
+        """The mean force, declined (NaN) for the images with the largest Fz."""
+        def fit(self, x, f):
+            self.mean = f.mean(axis=0)
+            return self
+
+        def predict(self, x):
+            out = np.tile(self.mean, (len(x), 1))
+            out[x[:, 0] > 0.8] = np.nan
+            return out
+
+    rng = np.random.default_rng(22)
+    n = 120
+    f = _forces(rng, n)
+    x = rng.uniform(0, 1, (n, 2))
+    splits = repeated_random_splits(n, 20, 0.25, np.random.default_rng(1))
+    r = validate(Declining(), x, f, splits, progress=False)
+    declined = (x[:, 0] > 0.8)
+    assert r.n_unpredicted == int(splits[:, declined].sum()) > 0
+    assert np.all(r.held_out_count[declined] == 0) and np.isnan(r.mean_error[declined]).all()
+    np.testing.assert_array_equal(r.held_out_count[~declined], splits[:, ~declined].sum(axis=0))
+    assert np.isfinite(r.overall) and r.summary()["n_unpredicted"] == r.n_unpredicted
+
+
+def test_lsm_intensity_weights_are_each_kept_pixels_variance():
+    rng = np.random.default_rng(23)
+    f = _forces(rng, 300)
+    x = _sigmoid_pixels(rng, f, n_responsive=80, n_flat=10)
+    m = LinearizedSigmoid().fit(x, f)
+    assert m.weights == "intensity"
+    np.testing.assert_allclose(m.variance, x[:, m.keep].astype(np.float64).var(axis=0, ddof=1), rtol=1e-4)
+    r = LinearizedSigmoid(weights="residual").fit(x, f)
+    assert np.all(r.variance[np.isin(np.flatnonzero(r.keep), np.flatnonzero(m.keep))] > 0)
+
+
+def test_lsm_squared_weighting_is_the_kernel_of_width_over_root_two():
+    # rows multiplied by w minimise Σ w² r²: a Gaussian of σ/√2 (same truncation radius here)
+    rng = np.random.default_rng(24)
+    f = _forces(rng, 250)
+    x = _sigmoid_pixels(rng, f, n_responsive=120, n_flat=20)
+    squared = LinearizedSigmoid(local_weighting="squared", kernel_width_N=1.0, neighbour_widths=3.0).fit(x, f)
+    narrow = LinearizedSigmoid(kernel_width_N=1 / np.sqrt(2), neighbour_widths=3 * np.sqrt(2)).fit(x, f)
+    np.testing.assert_array_equal(squared.keep, narrow.keep)
+    np.testing.assert_allclose(squared.coef, narrow.coef, rtol=1e-6)
+    from fingernail.models.lsm import lwlr_slope_operator
+    assert not np.allclose(lwlr_slope_operator(f, 1.0, 3.0, 5, "squared"), lwlr_slope_operator(f, 1.0, 3.0, 5))
+    with pytest.raises(ValueError, match="local_weighting"):
+        LinearizedSigmoid(local_weighting="rows")
+    # the validation shortcut follows the weighting
+    splits = repeated_random_splits(250, 2, 0.25, np.random.default_rng(3))
+    fast = validate(squared, x, f, splits, progress=False)
+    plain = validate(squared, x, f, splits, progress=False, use_shortcut=False)
+    np.testing.assert_allclose(fast.mean_error, plain.mean_error, atol=1e-4)
+
+
+def _latent_pixels(rng, n, variances, d=300):
+    """Pixels ``Z A`` of latent columns with the given variances and orthonormal loadings."""
+    z = rng.normal(size=(n, len(variances))) * np.sqrt(variances)
+    a = np.linalg.qr(rng.normal(size=(d, len(variances))))[0].T
+    return z, (z @ a + 100.0).astype(np.float32)
+
+
+def test_eigennail_inner_cv_keeps_the_force_components_the_99_percent_rule_drops():
+    from fingernail.models import EigenNail, get_model
+    from fingernail.models.eigennail import cv_components
+    from fingernail.models.gram import centred_gram
+    from fingernail.models.pls import inner_folds
+
+    rng = np.random.default_rng(25)
+    n = 300
+    # one large nuisance (99.5 % of the variance), then three small components carrying the force
+    z, x = _latent_pixels(rng, n, [4000.0, 8.0, 6.0, 5.0, 0.5, 0.4])
+    f = z[:, 1:4] / np.sqrt([8.0, 6.0, 5.0]) + rng.normal(0, 0.02, (n, 3))
+    k, rms = cv_components(centred_gram(x), f, 6, inner_folds(n, 5, 0))
+    # at least the nuisance and the three force components; what more it adds is noise-level
+    assert k >= 4 and rms[4] < 0.05 < rms[1] and rms[k] <= rms[4]
+    rule = EigenNail().fit(x, f)
+    assert rule.n_components == 1
+    cv = get_model("eigennail_cv").make(variance_kept=0.99)
+    fitted = cv.fit(x, f)
+    assert fitted.n_components >= 4
+    splits = repeated_random_splits(n, 10, 0.25, np.random.default_rng(4))
+    by_rule = validate(EigenNail(), x, f, splits, progress=False)
+    by_cv = validate(cv, x, f, splits, progress=False)
+    by_cv_plain = validate(cv, x, f, splits, progress=False, use_shortcut=False)
+    assert by_cv.overall < 0.1 < 0.5 < by_rule.overall
+    np.testing.assert_allclose(by_cv.mean_error, by_cv_plain.mean_error, atol=1e-8)
+    prepared = cv.fit_prepared(cv.prepare(x), x, f)
+    np.testing.assert_allclose(prepared.predict(x[:5]), fitted.predict(x[:5]), atol=1e-8)
+
+
+def test_eigennail_design_observability_is_that_of_the_nail_space_coordinates():
+    from fingernail.evaluation.observability import eigennail_design_matrix
+    from fingernail.models import EigenNail
+
+    rng = np.random.default_rng(26)
+    n = 200
+    variances = [4e5, 1e5, 2.5e4, 4e3]      # 0–255 intensities summed over many pixels
+    _, x = _latent_pixels(rng, n, variances)
+    model = EigenNail(variance_kept=0.999)
+    w = model.training_coordinates(model.prepare(x), np.arange(n))
+    np.testing.assert_allclose(np.abs(w), np.abs(EigenNail(variance_kept=0.999).fit(x, np.zeros((n, 3))).nail_space(x)),
+                               rtol=1e-6, atol=1e-6)
+    o = observability_indices(eigennail_design_matrix(w / 255.0))
+    lam = w.var(axis=0, ddof=1)
+    # the coordinates are orthogonal with zero mean and the constant column is sqrt(n) long: on the
+    # 0–1 scale sqrt(n) lies between their singular values, so I = sqrt(λ_1 / λ_k)
+    assert o["n_parameters"] == w.shape[1] + 1
+    assert o["condition_number"] == pytest.approx(np.sqrt(lam.max() / lam.min()), rel=1e-6)
+    # unlike the force design, it depends on the images: same forces, other pixels, another index
+    _, x2 = _latent_pixels(rng, n, [4e5, 1e5, 2e3, 1e3])
+    w2 = model.training_coordinates(model.prepare(x2), np.arange(n))
+    assert observability_indices(eigennail_design_matrix(w2 / 255.0))["condition_number"] > 1.5 * o["condition_number"]
+    with pytest.raises(ValueError, match="coordinates"):
+        eigennail_design_matrix(np.ones((3, 5)))

@@ -229,7 +229,7 @@ properties:
         minItems: 1
         uniqueItems: true
         items:
-          enum: [eigennail, lsm, shape_params, texture_params, appearance_params, pls, fixed_crop]
+          enum: [eigennail, eigennail_cv, lsm, shape_params, texture_params, appearance_params, pls, fixed_crop]
         default: [eigennail]
       conversion_interpolation:
         enum: [linear, spline, smoothing_spline]
@@ -266,8 +266,8 @@ properties:
         minItems: 1
         uniqueItems: true
         items:
-          enum: [eigennail, lsm, shape_params, texture_params, appearance_params, pls, fixed_crop]
-        default: [eigennail, lsm, shape_params, texture_params, appearance_params, pls, fixed_crop]
+          enum: [eigennail, eigennail_cv, lsm, shape_params, texture_params, appearance_params, pls, fixed_crop]
+        default: [eigennail, eigennail_cv, lsm, shape_params, texture_params, appearance_params, pls, fixed_crop]
       simulated_annotator:
         type: boolean
         default: true
@@ -381,11 +381,22 @@ properties:
         properties:
           kernel_width_N: {type: number, exclusiveMinimum: 0, default: 1.0}
           neighbour_widths: {type: number, exclusiveMinimum: 0, default: 3.0}
-          min_neighbours: {type: integer, minimum: 4, default: 5}
+          # 0: no minimum-neighbour guard (the author's later code); singular local fits still have none
+          min_neighbours: {type: integer, minimum: 0, default: 5}
           gradient_fraction: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.2}
           min_range: {type: number, minimum: 0, default: 5.0}
           min_correlation: {type: number, minimum: 0, maximum: 1, default: 0.8}
-          weights: {enum: [residual, intensity], default: residual}
+          weights: {enum: [intensity, residual], default: intensity}
+          local_weighting: {enum: [kernel, squared], default: kernel}
+          clamp: {type: boolean, default: true}
+          min_in_range: {type: number, minimum: 0, maximum: 1, default: 0.5}
+      eigennail_cv:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          max_components: {type: integer, minimum: 1, default: 400}
+          inner_folds: {type: integer, minimum: 2, default: 5}
       pls:
         type: object
         additionalProperties: false
@@ -409,7 +420,7 @@ properties:
         additionalProperties: false
         default: {}
         properties:
-          matrix: {enum: [force_design, force_design_scaled], default: force_design}
+          matrix: {enum: [eigennail_design, force_design, force_design_scaled], default: eigennail_design}
       timing:
         type: object
         additionalProperties: false

@@ -1,13 +1,26 @@
 """Observability and identifiability of a calibration data set (dissertation §4.5.2.3, eqs 4.6–4.9).
 
 The text applies the indices of Sun & Hollerbach [80] to "the corresponding calibration
-matrices" without naming them. Our reading (``matrix="force_design"``): the design matrix of
-the linear model each pixel is calibrated by, ``p = a fx + b fy + c fz + d`` — rows
-``[Fx Fy Fz 1]`` (N) over the data set's force points — because its conditioning decides how
-well any linear force model's parameters are determined by the grid, independent of the
-images. ``"force_design_scaled"`` divides each column by its RMS first (unit-free; the
-condition number then no longer depends on the force unit). With ``N = 4`` parameters,
-``M = 1`` equation per pose and ``P`` poses (images), for singular values ``μ_1 ≥ … ≥ μ_N``:
+matrices" without naming them. Two readings (``matrix``):
+
+- ``"eigennail_design"`` (default): the design of the prediction model's own calibration,
+  eq. 4.4 ``F = K w + F_0`` — rows ``[w_1 … w_k 1]``, the images' Nail-Space coordinates
+  under the EigenNails of those images (99 % of the variance, eq. 4.3) with the constant
+  column. Its conditioning decides how well ``K`` and ``F_0`` are determined, and it depends
+  on the images (so on the LED). The coordinates are taken on the 0–1 intensity scale the
+  text's pixels are on (fig. 4.5). The constant column's singular value is ``sqrt(P)`` and
+  the coordinates' are ``sqrt((P−1)λ_i)``; on that scale, for the study's textures,
+  ``sqrt(P)`` lies between them, so ``I = sqrt(λ_1/λ_k)`` and the index does not depend on
+  the unit (on 0–255 it would: ``sqrt(P)`` becomes the smallest).
+- ``"force_design"``: the design matrix of the linear model each pixel is calibrated by,
+  ``p = a fx + b fy + c fz + d`` — rows ``[Fx Fy Fz 1]`` (N) over the data set's force
+  points — which depends on the grid alone, never on the images or the LED.
+  ``"force_design_scaled"`` divides each column by its RMS first (unit-free). Scaling the
+  EigenNail design the same way would make every index trivial (its columns are
+  orthogonal), so it is not offered.
+
+With ``N`` parameters, ``M = 1`` equation per pose and ``P`` poses (images), for singular
+values ``μ_1 ≥ … ≥ μ_N``:
 
 - ``O1 = (μ_1 ⋯ μ_N)^(1/N) / sqrt(M P)`` (4.6), ``O2 = μ_N / μ_1`` (4.7), ``O3 = μ_N`` (4.8),
   ``O4 = μ_N² / μ_1`` (4.9), and the identifiability index ``I = μ_1 / μ_N`` (condition
@@ -21,16 +34,25 @@ from __future__ import annotations
 
 import numpy as np
 
-MATRICES = ("force_design", "force_design_scaled")
+MATRICES = ("eigennail_design", "force_design", "force_design_scaled")
+FORCE_MATRICES = ("force_design", "force_design_scaled")
+
+
+def eigennail_design_matrix(coordinates: np.ndarray) -> np.ndarray:
+    """``[w 1]`` ``(P, k + 1)``: Nail-Space coordinates with eq. 4.4's constant column."""
+    w = np.asarray(coordinates, dtype=np.float64)
+    if w.ndim != 2 or w.shape[0] < w.shape[1] + 1:
+        raise ValueError(f"coordinates must be (P, k) with P > k, got shape {w.shape}")
+    return np.hstack([w, np.ones((w.shape[0], 1))])
 
 
 def calibration_matrix(forces: np.ndarray, matrix: str = "force_design") -> np.ndarray:
-    """The ``(P, 4)`` matrix whose singular values the indices use (see the module text)."""
+    """The ``(P, 4)`` force-design matrix whose singular values the indices use (see the module text)."""
     f = np.asarray(forces, dtype=np.float64)
     if f.ndim != 2 or f.shape[1] != 3 or f.shape[0] < 4:
         raise ValueError(f"forces must be (P >= 4, 3), got shape {f.shape}")
-    if matrix not in MATRICES:
-        raise ValueError(f"matrix must be one of {MATRICES}, got {matrix!r}")
+    if matrix not in FORCE_MATRICES:
+        raise ValueError(f"matrix must be one of {FORCE_MATRICES}, got {matrix!r}")
     c = np.hstack([f, np.ones((f.shape[0], 1))])
     if matrix == "force_design_scaled":
         rms = np.sqrt(np.mean(c ** 2, axis=0))

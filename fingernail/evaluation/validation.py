@@ -10,7 +10,10 @@ the same per-direction scale as fig. 3.23's "overall RMS error of 0.55 N"). The 
 per-image error magnitudes ``|ē_j|`` is reported as well (``rms_magnitude``).
 
 An image no split held out has NaN errors and ``held_out_count == 0``; it is counted in
-``n_never_held_out`` and excluded from the RMS, never silently.
+``n_never_held_out`` and excluded from the RMS, never silently. A model may decline to
+predict an image (NaN forces: the Linearized Sigmoid Model leaves out an image with too few
+pixels inside their saturation limits); such a split does not count as holding the image
+out, and the declined predictions are counted (``unpredicted_count``, ``n_unpredicted``).
 """
 
 from __future__ import annotations
@@ -115,6 +118,8 @@ class ValidationResult:
     split_errors
         ``(n_splits, n, 3)`` each split's errors of its held-out images, NaN for the images it
         fitted (what conformal intervals are calibrated on: :mod:`fingernail.evaluation.intervals`).
+    unpredicted_count
+        ``(n,)`` how many splits held the image out but got no prediction (the model declined).
     """
 
     mean_error: np.ndarray
@@ -124,10 +129,16 @@ class ValidationResult:
     overall: float
     rms_magnitude: float
     split_errors: np.ndarray | None = None
+    unpredicted_count: np.ndarray | None = None
 
     @property
     def n_never_held_out(self) -> int:
         return int((self.held_out_count == 0).sum())
+
+    @property
+    def n_unpredicted(self) -> int:
+        """Held-out predictions the model declined, over all splits and images."""
+        return 0 if self.unpredicted_count is None else int(self.unpredicted_count.sum())
 
     def to_frame(self) -> pd.DataFrame:
         """Per-image table: ``image_index, err_fx_N, err_fy_N, err_fz_N, err_mag_N, held_out_count``."""
@@ -140,15 +151,20 @@ class ValidationResult:
         })
 
     def summary(self) -> dict[str, float]:
-        """Data-set figures: ``rms_fx_N, rms_fy_N, rms_fz_N, rms_overall_N, rms_mag_N, n_never_held_out``."""
+        """Data-set figures: ``rms_fx_N, rms_fy_N, rms_fz_N, rms_overall_N, rms_mag_N,
+        n_never_held_out, n_unpredicted``."""
         return {"rms_fx_N": float(self.rms[0]), "rms_fy_N": float(self.rms[1]),
                 "rms_fz_N": float(self.rms[2]), "rms_overall_N": self.overall,
-                "rms_mag_N": self.rms_magnitude, "n_never_held_out": self.n_never_held_out}
+                "rms_mag_N": self.rms_magnitude, "n_never_held_out": self.n_never_held_out,
+                "n_unpredicted": self.n_unpredicted}
 
 
 def _aggregate(f: np.ndarray, splits: np.ndarray, err_sum: np.ndarray,
-               split_rms: np.ndarray, split_errors: np.ndarray | None = None) -> ValidationResult:
+               split_rms: np.ndarray, split_errors: np.ndarray | None = None,
+               unpredicted: np.ndarray | None = None) -> ValidationResult:
     count = splits.sum(axis=0).astype(np.int64)
+    if unpredicted is not None:
+        count = count - unpredicted
     with np.errstate(invalid="ignore", divide="ignore"):
         mean_err = np.where(count[:, None] > 0, err_sum / np.maximum(count, 1)[:, None], np.nan)
     ok = count > 0
@@ -160,7 +176,8 @@ def _aggregate(f: np.ndarray, splits: np.ndarray, err_sum: np.ndarray,
     else:
         rms, overall, rms_mag = np.full(3, np.nan), float("nan"), float("nan")
     return ValidationResult(mean_error=mean_err, held_out_count=count, split_rms=split_rms,
-                            rms=rms, overall=overall, rms_magnitude=rms_mag, split_errors=split_errors)
+                            rms=rms, overall=overall, rms_magnitude=rms_mag, split_errors=split_errors,
+                            unpredicted_count=unpredicted)
 
 
 def validate(
@@ -221,6 +238,7 @@ def validate(
     err_sum = np.zeros((n, 3))
     split_rms = np.empty((splits.shape[0], 3))
     split_errors = np.full((splits.shape[0], n, 3), np.nan)
+    unpredicted = np.zeros(n, np.int64)
     for s, val_mask in enumerate(progress_bar(splits, desc=desc, unit="split", disable=not progress, leave=False)):
         test = np.flatnonzero(val_mask)
         train = np.flatnonzero(~val_mask)
@@ -229,7 +247,10 @@ def validate(
         else:
             pred = model.fit(x[train], f[train]).predict(x[test])
         e = np.asarray(pred, dtype=np.float64) - f[test]
+        made = np.isfinite(e).all(axis=1)      # a declined prediction is NaN (counted, not held out)
+        unpredicted[test[~made]] += 1
+        test, e = test[made], e[made]
         err_sum[test] += e
         split_errors[s, test] = e
         split_rms[s] = np.sqrt(np.mean(e ** 2, axis=0)) if test.size else np.nan
-    return _aggregate(f, splits, err_sum, split_rms, split_errors)
+    return _aggregate(f, splits, err_sum, split_rms, split_errors, unpredicted)

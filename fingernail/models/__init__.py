@@ -19,6 +19,7 @@ The models (chapter 4 and beyond):
 name                model                                                  features
 ==================  =====================================================  ==============
 eigennail           EigenNail Magnitude Model (§4.4.2)                     registered
+eigennail_cv        EigenNail, k by inner cross-validation (beyond)        registered
 lsm                 Linearized Sigmoid Model (§4.4.1)                      registered
 shape_params        Shape Parameters Model (§4.4.3)                        aam_parameters
 texture_params      Texture Parameters Model (§4.4.3)                      aam_parameters
@@ -110,6 +111,12 @@ def _settings(cls: type, names: tuple[str, ...]) -> Callable[..., ForceModel]:
 
 register_model(ModelSpec("eigennail", "EigenNail (registered)", "registered",
                          _settings(EigenNail, ("variance_kept",))))
+def _eigennail_cv(**settings: Any) -> ForceModel:
+    """EigenNail with ``k`` by inner cross-validation (settings ``max_components``, ``inner_folds``)."""
+    return EigenNail(components="inner_cv", **{k: v for k, v in settings.items() if k in ("max_components", "inner_folds")})
+
+
+register_model(ModelSpec("eigennail_cv", "EigenNail (k by inner CV)", "registered", _eigennail_cv))
 register_model(ModelSpec("lsm", "Linearized Sigmoid", "registered",
                          _settings(LinearizedSigmoid, LSM_SETTINGS)))
 for _parameter, _kind in PARAMETERS.items():

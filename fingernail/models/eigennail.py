@@ -11,6 +11,13 @@ matrix ``X Xᵀ`` of all images is computed once, and each split's PCA comes fro
 eigen-decomposition of the centred training block of it — the same small-sample
 computation :func:`fingernail.pca.fit_pca` performs, so predictions are identical up to
 rounding (tested).
+
+Beyond the text, ``components="inner_cv"`` chooses ``k`` instead by ``inner_folds``-fold
+cross-validation on the training images alone (the pooled RMS over Fx, Fy, Fz, smallest
+wins, up to ``max_components``): the 99 % rule keeps what the nuisances (sensor noise,
+placement) need as well as what the force needs. One eigen-decomposition per inner fold
+gives the predictions of every ``k`` (the training coordinates are orthogonal, so eq. 4.4's
+coefficients do not change as components are added).
 """
 
 from __future__ import annotations
@@ -24,9 +31,58 @@ import numpy as np
 from fingernail.io.errors import DataError
 from fingernail.models.base import cached_map, check_xf, load_model_arrays, lstsq_with_offset, save_model
 from fingernail.models.gram import centre_gram_blocks, centred_gram
+from fingernail.models.pls import inner_folds as deal_inner_folds
 from fingernail.pca import PCAModel, fit_pca, n_components_for
 
 VARIANCE_KEPT = 0.99  # §4.4.2: "retain 99% of the variation"
+COMPONENT_RULES = ("variance", "inner_cv")
+
+
+def centred_eigen(gc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues (decreasing) and vectors of ``gc / (m − 1)``, the centred Gram of ``m`` rows."""
+    ev, u = np.linalg.eigh(gc / max(gc.shape[0] - 1, 1))
+    return ev[::-1], u[:, ::-1]
+
+
+def usable_components(ev: np.ndarray, m: int, k: int) -> np.ndarray:
+    """Which of the first ``k`` components carry variance above round-off (a mask of ``k``)."""
+    lam = np.clip(ev[:k], 0, None)
+    return lam > (ev[0] if ev.size else 0.0) * 1e-12 * m
+
+
+def cv_components(gram: np.ndarray, f: np.ndarray, max_components: int, folds: np.ndarray) -> tuple[int, np.ndarray]:
+    """Inner cross-validation of the EigenNail count: the ``k`` with the smallest pooled RMS.
+
+    ``gram`` is a Gram matrix of the ``m`` training rows (any common centring), ``f`` their
+    forces, ``folds`` ``(m,)`` their inner folds. Returns ``k`` (≥ 1) and the RMS of
+    ``k = 0..max_components`` (0: the mean force).
+    """
+    f = np.asarray(f, dtype=np.float64)
+    sq = np.zeros(max_components + 1)
+    count = 0
+    for fold in np.unique(folds):
+        val = np.flatnonzero(folds == fold)
+        tr = np.flatnonzero(folds != fold)
+        if tr.size < 3 or val.size == 0:
+            continue
+        gc, kc = centre_gram_blocks(gram, tr, val)
+        ev, u = centred_eigen(gc)
+        k = min(max_components, tr.size - 1)
+        ok = usable_components(ev, tr.size, k)
+        u, lam = u[:, :k] * ok, np.where(ok, np.clip(ev[:k], 0, None), 1.0)
+        scale = 1.0 / np.sqrt((tr.size - 1) * lam)
+        fm = f[tr].mean(axis=0)
+        coef = (u.T @ (f[tr] - fm)) * scale[:, None]                       # (k, 3)
+        w_val = (kc.T @ u) * scale                                         # (v, k)
+        # predictions of every count at once: cumulative sums of the per-component terms
+        steps = np.cumsum(w_val[:, :, None] * coef[None, :, :], axis=1)    # (v, k, 3)
+        err = np.concatenate([np.zeros((val.size, 1, 3)), steps], axis=1) + (fm - f[val])[:, None, :]
+        per_k = np.sum(err ** 2, axis=(0, 2))
+        sq[:per_k.size] += per_k
+        sq[per_k.size:] += per_k[-1]                                       # no more components to add
+        count += val.size * f.shape[1]
+    rms = np.sqrt(sq / max(count, 1))
+    return max(1, int(np.argmin(rms[1:]) + 1)), rms
 
 
 @dataclass(frozen=True, eq=False)
@@ -37,6 +93,12 @@ class EigenNail:
     ----------
     variance_kept
         Fraction of the pixel variance the EigenNails keep (eq. 4.3: 99 %).
+    components
+        How ``k`` is chosen: ``"variance"`` (the 99 % rule of eq. 4.3) or ``"inner_cv"``
+        (inner cross-validation on the training images, beyond the text).
+    max_components, inner_folds, seed
+        For ``"inner_cv"``: the largest ``k`` tried, the folds, and their seed (fixed, so the
+        fit is a deterministic function of its data).
     pca
         The EigenNails (``pca.components`` are ``Σᵀ`` of eq. 4.3); None before fitting.
     coef
@@ -46,6 +108,10 @@ class EigenNail:
     """
 
     variance_kept: float = VARIANCE_KEPT
+    components: str = "variance"
+    max_components: int = 400
+    inner_folds: int = 5
+    seed: int = 0
     pca: PCAModel | None = None
     coef: np.ndarray | None = None
     offset: np.ndarray | None = None
@@ -53,10 +119,26 @@ class EigenNail:
 
     name = "eigennail"
 
+    def __post_init__(self) -> None:
+        if self.components not in COMPONENT_RULES:
+            raise ValueError(f"components must be one of {COMPONENT_RULES}, got {self.components!r}")
+        if self.max_components < 1 or self.inner_folds < 2:
+            raise ValueError("max_components must be >= 1 and inner_folds >= 2")
+
+    def chosen_components(self, gram: np.ndarray, f: np.ndarray) -> int | None:
+        """``k`` by inner cross-validation on the rows of ``gram`` (``"inner_cv"``), else None."""
+        if self.components != "inner_cv":
+            return None
+        m = gram.shape[0]
+        return cv_components(gram, f, min(self.max_components, m - 2),
+                             deal_inner_folds(m, self.inner_folds, self.seed))[0]
+
     def fit(self, x: np.ndarray, f: np.ndarray, **aux: Any) -> "EigenNail":
         """Fit to pixels ``x`` ``(n, d)`` and forces ``f`` ``(n, 3)``; ``aux`` is not used."""
         x, f = check_xf(x, f)
-        pca = fit_pca(x, variance_kept=self.variance_kept)
+        k = self.chosen_components(centred_gram(x), f) if self.components == "inner_cv" else None
+        pca = (fit_pca(x, variance_kept=self.variance_kept) if k is None
+               else fit_pca(x, variance_kept=1.0, max_components=k))
         coef, offset = lstsq_with_offset(pca.project(x), f)
         return replace(self, pca=pca, coef=coef, offset=offset, folded=None)
 
@@ -118,7 +200,9 @@ class EigenNail:
         if eigennails:
             pca = self._fitted()
             full = {"components": pca.components, "total_variance": np.array(pca.total_variance)}
-        save_model(path, self.name, meta, variance_kept=np.array(self.variance_kept), mean=f["mean"],
+        save_model(path, self.name, meta, variance_kept=np.array(self.variance_kept),
+                   component_rule=np.array(self.components), max_components=np.array(self.max_components),
+                   inner_folds=np.array(self.inner_folds), seed=np.array(self.seed), mean=f["mean"],
                    variances=f["variances"], weights=f["weights"], contribution=f["contribution"],
                    coef=self.coef, offset=self.offset, **full)
 
@@ -134,7 +218,10 @@ class EigenNail:
         folded = {k: a[k] for k in keys} if all(k in a for k in keys) else None
         if pca is None and folded is None:
             raise DataError(path, "EigenNail file has neither EigenNails nor folded maps")
-        return cls(variance_kept=float(a["variance_kept"]), pca=pca, coef=a["coef"], offset=a["offset"],
+        rule = {k: a[k].item() for k in ("max_components", "inner_folds", "seed") if k in a}
+        if "component_rule" in a:
+            rule["components"] = str(a["component_rule"])
+        return cls(variance_kept=float(a["variance_kept"]), **rule, pca=pca, coef=a["coef"], offset=a["offset"],
                    folded=folded)
 
     def fit_prepared(self, gram: np.ndarray, x: np.ndarray, f: np.ndarray) -> "EigenNail":
@@ -153,7 +240,7 @@ class EigenNail:
             raise ValueError(f"Gram matrix must be ({n}, {n}) for {n} rows, got {gram.shape}")
         if n < 2:
             raise ValueError(f"need at least 2 images, got {n}")
-        u, lam, scale, coef, offset = self._from_centred_gram(gram, f)
+        u, lam, scale, coef, offset = self._from_centred_gram(gram, f, self.chosen_components(gram, f))
         mean = x.mean(axis=0, dtype=np.float64)
         a = np.column_stack([u @ (coef * scale[:, None]), u @ coef / np.sqrt(n - 1)])  # (n, 6)
         maps = -np.outer(mean, a.sum(axis=0))  # X_cᵀ a = Xᵀ a − x̄ 1ᵀa, Xᵀ a by row blocks (float16 pixels)
@@ -179,24 +266,35 @@ class EigenNail:
         if m < 2:
             raise ValueError(f"need at least 2 training images, got {m}")
         gc, kc = centre_gram_blocks(gram, train, test)
-        u, lam, scale, coef, offset = self._from_centred_gram(gc, f_train)
+        k = self.chosen_components(gram[np.ix_(train, train)], f_train)
+        u, lam, scale, coef, offset = self._from_centred_gram(gc, f_train, k)
         return ((kc.T @ u) * scale) @ coef + offset
 
-    def _from_centred_gram(self, gc: np.ndarray, f: np.ndarray
+    def training_coordinates(self, gram: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """Nail-Space coordinates ``w`` ``(m, k)`` of the images ``rows`` under the EigenNails
+        fitted on those images alone (eq. 4.3), from a Gram matrix of all images (:meth:`prepare`):
+        ``w = U sqrt((m−1)Λ)`` of the centred block, the matrix eq. 4.4 is solved on."""
+        rows = np.asarray(rows, dtype=np.int64)
+        if rows.size < 2:
+            raise ValueError(f"need at least 2 images, got {rows.size}")
+        gc, _ = centre_gram_blocks(gram, rows, rows[:0])
+        u, _, scale, _, _ = self._from_centred_gram(gc, np.zeros((rows.size, 3)))
+        return u / scale
+
+    def _from_centred_gram(self, gc: np.ndarray, f: np.ndarray, k: int | None = None
                            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """EigenNails and eq. 4.4 from the centred Gram matrix ``gc`` of ``m`` rows and their forces:
-        ``(U, Λ, 1/sqrt((m−1)Λ), Kᵀ, F_0)``."""
+        ``(U, Λ, 1/sqrt((m−1)Λ), Kᵀ, F_0)``; ``k`` EigenNails if given, else by the 99 % rule."""
         m = gc.shape[0]
-        ev, u = np.linalg.eigh(gc / (m - 1))
-        ev, u = ev[::-1], u[:, ::-1]
-        total = float(np.clip(ev, 0, None).sum())
-        k = n_components_for(ev, self.variance_kept) if total > 0 else 0
+        ev, u = centred_eigen(gc)
+        if k is None:
+            total = float(np.clip(ev, 0, None).sum())
+            k = n_components_for(ev, self.variance_kept) if total > 0 else 0
         k = min(k, m - 1)
-        lam = np.clip(ev[:k], 0, None)
         # directions with round-off variance only (rank-deficient data, variance_kept≈1)
         # would be amplified by 1/sqrt(λ); they carry nothing, so drop them
-        ok = lam > (ev[0] if ev.size else 0.0) * 1e-12 * m
-        u, lam = u[:, :k][:, ok], lam[ok]
+        ok = usable_components(ev, m, k)
+        u, lam = u[:, :k][:, ok], np.clip(ev[:k], 0, None)[ok]
         scale = 1.0 / np.sqrt((m - 1) * lam)
         # the training coordinates w_T = U sqrt((m−1)Λ) have zero mean and orthogonal
         # columns, so the least squares of eq. 4.4 is closed-form: F_0 = mean F and

@@ -15,21 +15,29 @@ saturated. Instead of fitting the sigmoid, the model:
 5. predicts force from the kept pixels by generalised least squares (eq. 4.2),
    ``F = (Lᵀ Σ⁻¹ L)⁻¹ Lᵀ Σ⁻¹ (p − d)``, with ``L = [a b c]`` and ``Σ`` diagonal.
 
-Readings where the text is open (the defaults follow the author's later public code; each
-is a parameter):
+Readings where the text is open (each is a parameter; the defaults are the text's):
 
 - the LWLR kernel is Gaussian in force space with standard deviation ``kernel_width_N``
   (1 N), truncated to neighbours within ``neighbour_widths`` (3) widths; a local fit with
   fewer than ``min_neighbours`` (5) images, or a singular one, has no gradient (zero);
+- ``local_weighting``: ``"kernel"`` minimises ``Σ w r²``, the locally weighted regression of
+  the text's reference [56]; ``"squared"`` is the author's later public code, which multiplies
+  the rows of the local fit by the kernel weight and so minimises ``Σ w² r²`` (an effective
+  Gaussian of σ/√2 ≈ 0.71 N); that code has no minimum-neighbour guard (``min_neighbours=0``);
 - the gradient magnitude is the Euclidean norm of the 3-D slope;
 - the correlation coefficient of the hyperplane is the multiple correlation ``R`` (the
   correlation of the fitted with the measured intensities);
-- ``Σ`` holds each kept pixel's residual variance about its hyperplane
-  (``weights="residual"``; ``"intensity"`` uses the variance of its intensities instead,
-  the other reading of "the variances of each of the M retained pixels").
+- ``Σ`` holds each kept pixel's intensity variance over the training images
+  (``weights="intensity"``: "a diagonal matrix consisting of the variances of each of the M
+  retained pixels"); ``"residual"`` uses its residual variance about its hyperplane instead;
+- the saturation limits of eq. 4.1 are the minimum and maximum intensity over the pixel's
+  response range (the text estimates them so); with ``clamp`` each pixel is clamped to them
+  before the GLS solve of eq. 4.2, so a saturated pixel reads as its limit, and an image with
+  fewer than ``min_in_range`` (a fraction) of the kept pixels inside their limits is left
+  out: its forces are NaN, which validation counts (``n_unpredicted``).
 
-Prediction is linear in the pixels, ``F = Q p − Q d`` with ``Q = (Lᵀ Σ⁻¹ L)⁻¹ Lᵀ Σ⁻¹``,
-so ``Q`` is precomputed at fit time.
+Prediction is linear in the (clamped) pixels, ``F = Q p − Q d`` with
+``Q = (Lᵀ Σ⁻¹ L)⁻¹ Lᵀ Σ⁻¹``, so ``Q`` is precomputed at fit time.
 """
 
 from __future__ import annotations
@@ -46,17 +54,25 @@ PIXEL_CHUNK = 1024
 """Pixels processed at a time while fitting (bounds the ``3n × chunk`` gradient block)."""
 
 
-def local_design(f_query: np.ndarray, f_points: np.ndarray, kernel_width_N: float,
-                 neighbour_widths: float) -> tuple[np.ndarray, np.ndarray]:
-    """Kernel weights and local design of the LWLR between query and point forces.
+LOCAL_WEIGHTINGS = ("kernel", "squared")
 
-    Returns ``w`` ``(q, k)``, Gaussian of σ = ``kernel_width_N`` truncated beyond
-    ``neighbour_widths`` σ, and ``a`` ``(q, k, 4)`` = ``[1, F_k − F_j]``.
+
+def local_design(f_query: np.ndarray, f_points: np.ndarray, kernel_width_N: float,
+                 neighbour_widths: float, local_weighting: str = "kernel") -> tuple[np.ndarray, np.ndarray]:
+    """Weights and local design of the LWLR between query and point forces.
+
+    Returns ``w`` ``(q, k)``, the Gaussian of σ = ``kernel_width_N`` truncated beyond
+    ``neighbour_widths`` σ (squared for ``local_weighting="squared"``: rows multiplied by the
+    kernel weight), and ``a`` ``(q, k, 4)`` = ``[1, F_k − F_j]``.
     """
+    if local_weighting not in LOCAL_WEIGHTINGS:
+        raise ValueError(f"local_weighting must be one of {LOCAL_WEIGHTINGS}, got {local_weighting!r}")
     d = np.asarray(f_points, np.float64)[None, :, :] - np.asarray(f_query, np.float64)[:, None, :]
     r2 = np.einsum("jkc,jkc->jk", d, d)
     w = np.exp(-0.5 * r2 / kernel_width_N ** 2)
     w[r2 > (neighbour_widths * kernel_width_N) ** 2] = 0.0
+    if local_weighting == "squared":
+        w = w * w
     return w, np.concatenate([np.ones(d.shape[:2] + (1,)), d], axis=2)
 
 
@@ -77,7 +93,7 @@ def slope_rows(w: np.ndarray, a: np.ndarray, min_neighbours: int) -> np.ndarray:
 
 
 def lwlr_slope_operator(f: np.ndarray, kernel_width_N: float, neighbour_widths: float,
-                        min_neighbours: int) -> np.ndarray:
+                        min_neighbours: int, local_weighting: str = "kernel") -> np.ndarray:
     """The linear map from pixel intensities to their LWLR slopes at every image's force.
 
     For query image ``j`` the local fit minimises ``Σ_k w_jk (p_k − α − βᵀ(F_k − F_j))²``
@@ -87,7 +103,7 @@ def lwlr_slope_operator(f: np.ndarray, kernel_width_N: float, neighbour_widths: 
     ----------
     f
         ``(n, 3)`` forces [N].
-    kernel_width_N, neighbour_widths, min_neighbours
+    kernel_width_N, neighbour_widths, min_neighbours, local_weighting
         See :class:`LinearizedSigmoid`.
 
     Returns
@@ -95,7 +111,7 @@ def lwlr_slope_operator(f: np.ndarray, kernel_width_N: float, neighbour_widths: 
     ndarray
         ``(n, 3, n)``: ``H[j, c]`` is the row giving the slope along force ``c`` at image ``j``.
     """
-    w, a = local_design(f, f, kernel_width_N, neighbour_widths)
+    w, a = local_design(f, f, kernel_width_N, neighbour_widths, local_weighting)
     return np.einsum("jcr,jkr,jk->jck", slope_rows(w, a, min_neighbours), a, w)
 
 
@@ -122,10 +138,19 @@ class LinearizedSigmoid:
     min_correlation
         Smallest correlation coefficient of the response-range hyperplane (0.8).
     weights
-        ``"residual"`` (Σ from hyperplane residuals) or ``"intensity"`` (from intensities).
+        ``"intensity"`` (Σ from the pixels' intensity variances, the text's) or ``"residual"``
+        (from the hyperplane residuals).
+    local_weighting
+        ``"kernel"`` (``Σ w r²``, the text's) or ``"squared"`` (``Σ w² r²``, the author's code).
+    clamp
+        Clamp each pixel to its saturation limits before the GLS solve (the text's limits).
+    min_in_range
+        Fraction of the kept pixels that must lie inside their saturation limits for an image
+        to be predicted (else NaN forces); 0 predicts every image.
     keep
         ``(d,)`` bool, the pixels kept (None before fitting); ``coef`` ``(M, 3)`` = ``L``,
-        ``offset`` ``(M,)`` = ``d``, ``variance`` ``(M,)`` = ``diag Σ`` of the kept pixels.
+        ``offset`` ``(M,)`` = ``d``, ``variance`` ``(M,)`` = ``diag Σ``, ``low``/``high``
+        ``(M,)`` the saturation limits of the kept pixels.
     rejected
         Counts of the rejected pixels by reason (``flat``: no gradient anywhere,
         ``range``, ``correlation``, ``underdetermined``: < 5 images in the response range, or all on a plane).
@@ -137,12 +162,17 @@ class LinearizedSigmoid:
     gradient_fraction: float = 0.2
     min_range: float = 5.0
     min_correlation: float = 0.8
-    weights: str = "residual"
+    weights: str = "intensity"
     full_scale: float = 255.0
+    local_weighting: str = "kernel"
+    clamp: bool = True
+    min_in_range: float = 0.5
     keep: np.ndarray | None = None
     coef: np.ndarray | None = None
     offset: np.ndarray | None = None
     variance: np.ndarray | None = None
+    low: np.ndarray | None = None
+    high: np.ndarray | None = None
     rejected: dict[str, int] = field(default_factory=dict)
 
     name = "lsm"
@@ -154,6 +184,10 @@ class LinearizedSigmoid:
             raise ValueError("kernel_width_N and neighbour_widths must be > 0")
         if not 0 <= self.gradient_fraction < 1:
             raise ValueError(f"gradient_fraction must be in [0, 1), got {self.gradient_fraction}")
+        if self.local_weighting not in LOCAL_WEIGHTINGS:
+            raise ValueError(f"local_weighting must be one of {LOCAL_WEIGHTINGS}, got {self.local_weighting!r}")
+        if not 0 <= self.min_in_range <= 1:
+            raise ValueError(f"min_in_range must be in [0, 1], got {self.min_in_range}")
 
     # ------------------------------------------------------------------ fitting
     def fit(self, x: np.ndarray, f: np.ndarray, **aux: Any) -> "LinearizedSigmoid":
@@ -164,7 +198,8 @@ class LinearizedSigmoid:
         x, f = check_xf(x, f)
         # one dense product per chunk: blocking the truncated kernel's ~45 % non-zeros by
         # force-space neighbourhoods was measured no faster (small GEMMs plus row gathers)
-        h = lwlr_slope_operator(f, self.kernel_width_N, self.neighbour_widths, self.min_neighbours)
+        h = lwlr_slope_operator(f, self.kernel_width_N, self.neighbour_widths, self.min_neighbours,
+                                self.local_weighting)
         h32 = h.reshape(-1, h.shape[2]).astype(np.float32)           # (3n, n)
 
         def gradient_norms(pc: np.ndarray, chunk: slice) -> np.ndarray:
@@ -189,12 +224,13 @@ class LinearizedSigmoid:
         coef = np.zeros((n_pixels, 3))
         offset = np.zeros(n_pixels)
         variance = np.zeros(n_pixels)
+        low, high = np.zeros(n_pixels), np.zeros(n_pixels)
         reasons = np.zeros(n_pixels, np.int8)  # 0 kept, 1 flat, 2 range, 3 correlation, 4 underdetermined
         for s in range(0, n_pixels, PIXEL_CHUNK):
             sl = slice(s, min(s + PIXEL_CHUNK, n_pixels))
             pc, mu = centred(sl)
             r = self._select_chunk(pc, mu, gradient_norms(pc, sl), a_design, outer)
-            keep[sl], coef[sl], offset[sl], variance[sl], reasons[sl] = r
+            keep[sl], coef[sl], offset[sl], variance[sl], low[sl], high[sl], reasons[sl] = r
         n_keep = int(keep.sum())
         rejected = {k: int((reasons == i).sum()) for i, k in
                     enumerate(("kept", "flat", "range", "correlation", "underdetermined")) if i}
@@ -202,7 +238,7 @@ class LinearizedSigmoid:
             raise ValueError(f"the Linearized Sigmoid Model kept {n_keep} of {n_pixels} pixels (rejected: {rejected}); "
                              "at least 3 are needed to estimate three forces")
         return replace(self, keep=keep, coef=coef[keep], offset=offset[keep], variance=variance[keep],
-                       rejected=rejected)
+                       low=low[keep], high=high[keep], rejected=rejected)
 
     def _select_chunk(self, pc: np.ndarray, mu: np.ndarray, gnorm: np.ndarray, a_design: np.ndarray,
                       outer: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -211,8 +247,10 @@ class LinearizedSigmoid:
         gmax = gnorm.max(axis=0)
         flat = gmax <= 0
         resp = gnorm > self.gradient_fraction * gmax                       # 2. response range
-        # 3. intensity span over the response range
-        span = np.where(resp, pc, -np.inf).max(axis=0) - np.where(resp, pc, np.inf).min(axis=0)
+        # 3. the saturation limits: the extremes of the response range, and their span
+        top = np.where(resp, pc, -np.inf).max(axis=0)
+        bottom = np.where(resp, pc, np.inf).min(axis=0)
+        span = top - bottom
         # 4. hyperplane over the response range: normal equations per pixel (float32 products
         # of centred intensities; the sums of squares in float64)
         rm = resp.astype(np.float32)
@@ -245,7 +283,7 @@ class LinearizedSigmoid:
             tot1 = pc.sum(axis=0, dtype=np.float64)
             var = (np.square(pc, dtype=np.float64).sum(axis=0) - tot1 ** 2 / n) / (n - 1)
         keep &= var > 0
-        return keep, beta[:, :3], beta[:, 3] + mu, var, reasons
+        return keep, beta[:, :3], beta[:, 3] + mu, var, bottom + mu, top + mu, reasons
 
     # ------------------------------------------------------------------ validation shortcut
     def prepare(self, x: np.ndarray, f: np.ndarray) -> dict[str, np.ndarray]:
@@ -258,7 +296,8 @@ class LinearizedSigmoid:
         p32 = np.asarray(x, np.float32)
         mu = p32.mean(axis=0, dtype=np.float64)
         pc = p32 - mu.astype(np.float32)
-        w32 = local_design(f, f, self.kernel_width_N, self.neighbour_widths)[0].astype(np.float32)
+        w32 = local_design(f, f, self.kernel_width_N, self.neighbour_widths,
+                           self.local_weighting)[0].astype(np.float32)
         f32 = f.astype(np.float32)
         # one contiguous block per pixel chunk: a split's rows are then gathered fast
         pcs, sums = [], []
@@ -285,8 +324,9 @@ class LinearizedSigmoid:
         f = state["f"]
         pcs, mu, sums = state["pc"], state["mu"], state["sums"]
         ft = f[train]
-        cmat = slope_rows(*local_design(ft, ft, self.kernel_width_N, self.neighbour_widths), self.min_neighbours)
-        w_tv, a_tv = local_design(ft, f[test], self.kernel_width_N, self.neighbour_widths)
+        cmat = slope_rows(*local_design(ft, ft, self.kernel_width_N, self.neighbour_widths, self.local_weighting),
+                          self.min_neighbours)
+        w_tv, a_tv = local_design(ft, f[test], self.kernel_width_N, self.neighbour_widths, self.local_weighting)
         hv = np.einsum("jor,jkr,jk->jok", cmat, a_tv, w_tv).reshape(-1, test.size)
         hv = hv.astype(np.float32)
         # local coordinates: Σ w (F_k − F_j) p = S_c − F_jc S_0, folded into the slope rows
@@ -322,18 +362,45 @@ class LinearizedSigmoid:
         return np.linalg.solve(self.coef.T @ lw, lw.T)
 
     def predict(self, x: np.ndarray) -> np.ndarray:
-        """Forces ``(n, 3)`` by eq. 4.2 for pixel rows ``x`` ``(n, d)``."""
+        """Forces ``(n, 3)`` by eq. 4.2 for pixel rows ``x`` ``(n, d)``.
+
+        With :attr:`clamp` the kept pixels are clamped to their saturation limits first; rows
+        with fewer than :attr:`min_in_range` of them inside the limits are NaN (left out).
+        """
         keep = self._fitted()
         x, _ = check_xf(x)
         if x.shape[1] != keep.size:
             raise ValueError(f"X has {x.shape[1]} pixels, the model was fitted on {keep.size}")
-        def fold() -> tuple[np.ndarray, np.ndarray]:
-            # F = Q (p_kept − d) = x W + b with W zero on the rejected pixels
+        if not self.clamp and self.min_in_range <= 0:
+            def fold() -> tuple[np.ndarray, np.ndarray]:
+                # F = Q (p_kept − d) = x W + b with W zero on the rejected pixels
+                q = self.gls_operator
+                w = np.zeros((keep.size, 3))
+                w[keep] = q.T
+                return w, -(q @ self.offset)
+            return cached_map(self, fold)(x)
+        q = self._gls_cached()
+        p = np.asarray(x[:, keep], dtype=np.float64)
+        inside = self.fraction_in_range(p)
+        if self.clamp:
+            np.clip(p, self.low, self.high, out=p)
+        f = (p - self.offset) @ q.T
+        f[inside < self.min_in_range] = np.nan
+        return f
+
+    def fraction_in_range(self, p_kept: np.ndarray) -> np.ndarray:
+        """Per row, the fraction of the kept pixels ``p_kept`` ``(n, M)`` inside their saturation limits."""
+        self._fitted()
+        if self.low is None or self.high is None:
+            raise ValueError("this Linearized Sigmoid Model has no saturation limits (saved before they were kept)")
+        return ((p_kept >= self.low) & (p_kept <= self.high)).mean(axis=1)
+
+    def _gls_cached(self) -> np.ndarray:
+        q = self.__dict__.get("_gls")
+        if q is None:
             q = self.gls_operator
-            w = np.zeros((keep.size, 3))
-            w[keep] = q.T
-            return w, -(q @ self.offset)
-        return cached_map(self, fold)(x)
+            object.__setattr__(self, "_gls", q)
+        return q
 
     @property
     def n_kept(self) -> int:
@@ -356,18 +423,18 @@ class LinearizedSigmoid:
         self._fitted()
         settings = {k: np.array(getattr(self, k)) for k in SETTINGS}
         save_model(path, self.name, meta, keep=self.keep, coef=self.coef, offset=self.offset,
-                   variance=self.variance,
+                   variance=self.variance, low=self.low, high=self.high,
                    rejected=np.array([self.rejected.get(k, 0) for k in REJECT_REASONS]), **settings)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> "LinearizedSigmoid":
         """Read a model written by :meth:`save`."""
         a = load_model_arrays(path, cls.name)
-        settings = {k: a[k].item() for k in SETTINGS}
+        settings = {k: a[k].item() for k in SETTINGS if k in a}
         return cls(**settings, keep=a["keep"], coef=a["coef"], offset=a["offset"], variance=a["variance"],
-                   rejected=dict(zip(REJECT_REASONS, (int(v) for v in a["rejected"]))))
+                   low=a.get("low"), high=a.get("high"), rejected=dict(zip(REJECT_REASONS, (int(v) for v in a["rejected"]))))
 
 
 SETTINGS = ("kernel_width_N", "neighbour_widths", "min_neighbours", "gradient_fraction", "min_range",
-            "min_correlation", "weights", "full_scale")
+            "min_correlation", "weights", "full_scale", "local_weighting", "clamp", "min_in_range")
 REJECT_REASONS = ("flat", "range", "correlation", "underdetermined")

@@ -141,10 +141,17 @@ COMPARISONS: tuple[Comparison, ...] = (
     Comparison("observability_grid", 4, "Observability by grid", "observability", "grid", "direction",
                where={"registration": STANDARD, "size_fraction": 1.0}, by_levels=OBSERVABILITY, split_by=True,
                source="fig. 4.13", note="each index on its own scale: tested per index"),
+    Comparison("observability_led", 4, "Identifiability index by LED", "observability", "led",
+               where={"registration": STANDARD, "size_fraction": 1.0, "direction": "condition_number"},
+               source="§4.5.2.3", note="the condition number I of the calibration matrix "
+               "(analysis.observability.matrix); the force-design reading cannot depend on the LED"),
     Comparison("prediction_model", 4, "Force RMS by force model", "force_rms_N", "model", "direction",
                where=_standard(), by_levels=FORCE_DIRECTIONS, source="fig. 4.14"),
     Comparison("timing_model", 4, "Prediction time by force model", "predict_ms", "model",
                where={"registration": STANDARD}, source="§3.7 timing (beyond: per model)"),
+    Comparison("prediction_components", 4, "EigenNail count: the 99 % rule against inner cross-validation",
+               "force_rms_N", "model", "direction", where=_standard(), levels=("eigennail", "eigennail_cv"),
+               by_levels=FORCE_DIRECTIONS, source="eq. 4.3 (beyond: k by inner CV)"),
     # beyond the dissertation: how sure each force is
     Comparison("interval_model", 4, "95 % interval half-width by force model", "interval_halfwidth_N", "model",
                "direction", where=_standard(), by_levels=FORCE_DIRECTIONS, source="beyond: conformal intervals"),
@@ -179,7 +186,7 @@ def available(registrations: Sequence[str], models: Sequence[str], variant_model
                 continue
             if model is not None and model not in variant_models:
                 continue
-        if c.factor == "model" and len(models) < 2:
+        if c.factor == "model" and (len(models) < 2 or sum(m in models for m in c.levels or models) < 2):
             continue
         out.append(c)
     return out

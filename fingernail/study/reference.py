@@ -338,6 +338,10 @@ REPORTED: tuple[Reported, ...] = (
     Reported("observability_grid", "green", "condition_number", 70.0, 7.0, "", "§4.5.2.3",
              "identifiability index I = μ1/μN; labelled '(green)' though the sentence compares "
              "the two grids (see the 'white' row)"),
+    Reported("observability_led", "white", "condition_number", 74.0, 12.0, "", "§4.5.2.3",
+             "the same values read as by LED (the labels '(white)', '(green)'); see observability_grid"),
+    Reported("observability_led", "green", "condition_number", 70.0, 7.0, "", "§4.5.2.3",
+             "read as the green LED's; see observability_grid"),
     Reported("observability_grid", "threshold", "condition_number", 100.0, None, "", "§4.5.2.3",
              "criterion, not a result: parameters identifiable when I < 100 (Schröer [70]); fig. "
              "4.13's O1–O4 are drawn but not quoted"),

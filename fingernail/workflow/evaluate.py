@@ -15,7 +15,8 @@ import pandas as pd
 from fingernail.aam import AAM, FitParams, fit
 from fingernail.evaluation.intervals import ALPHA, N_BINS, calibrate, held_out_coverage, trajectory_folds
 from fingernail.evaluation.monitor import calibrate_monitor
-from fingernail.evaluation.observability import grid_observability
+from fingernail.evaluation.observability import (MATRICES, eigennail_design_matrix, grid_observability,
+                                                 observability_indices)
 from fingernail.evaluation.reduction import fraction_label, reduced_subsets
 from fingernail.evaluation.timing import median_ci, time_each, time_predictions
 from fingernail.evaluation.validation import dataset_splits, kept_image_splits, validate
@@ -23,7 +24,8 @@ from fingernail.io import DataError, read_images, read_session
 from fingernail.io.decoded import image_reader
 from fingernail.io.atomic import write_parquet
 from fingernail.landmarks.table import landmark_points
-from fingernail.models import get_model, load_fitted_model
+from fingernail.models import EigenNail, get_model, load_fitted_model
+from fingernail.models.eigennail import VARIANCE_KEPT
 from fingernail.models.features import load_features, registered_pixels
 from fingernail.models.fixed_crop import CropBox, crop_pixels
 from fingernail.seeds import derive_rng
@@ -513,15 +515,32 @@ def _write_per_size(out_path: str, rows: list[dict[str, Any]], session_id: str, 
 
 
 def compute_observability(textures_path: str, out_path: str, study_seed: int, session_id: str,
-                          removed_fractions: list[float], matrix: str = "force_design",
-                          session_dir: str | None = None) -> pd.DataFrame:
+                          removed_fractions: list[float], matrix: str = "eigennail_design",
+                          session_dir: str | None = None, variance_kept: float = VARIANCE_KEPT) -> pd.DataFrame:
     """Rule compute_observability: O1–O4 and the condition number (eqs 4.6–4.9) of the data
-    set's force points, full and reduced (the same subsets as :func:`validate_reduced`); with
-    ``session_dir`` the table names the data set's calibration ``grid``."""
-    forces = load_textures(textures_path)["forces"]
-    rows = [{"removed_fraction": fraction, "n_images": int(keep.size), "matrix": matrix,
-             **grid_observability(forces[keep], matrix)}
-            for fraction, keep in reduced_subsets(len(forces), removed_fractions, study_seed, session_id).items()]
+    set's calibration matrix (``matrix``, :mod:`fingernail.evaluation.observability`), full and
+    reduced (the same subsets as :func:`validate_reduced`). Every row also carries the other
+    reading's condition number (``<reading>_condition_number``), so both are in each table;
+    with ``session_dir`` the table names the data set's calibration ``grid``."""
+    if matrix not in MATRICES:
+        raise ValueError(f"observability matrix must be one of {MATRICES}, got {matrix!r}")
+    feats = load_features(get_model("eigennail"), "", textures_path)
+    forces = feats.forces
+    subsets = reduced_subsets(len(forces), removed_fractions, study_seed, session_id)
+    model = EigenNail(variance_kept=variance_kept)
+    gram = model.prepare(feats.x)
+    unit = 1.0 / float(feats.meta.get("intensity_full_scale", 255.0))   # intensities on 0–1, as fig. 4.5
+    rows = []
+    for fraction, keep in subsets.items():
+        readings = {"eigennail_design": lambda: observability_indices(
+                        eigennail_design_matrix(model.training_coordinates(gram, keep) * unit)),
+                    "force_design": lambda: grid_observability(forces[keep], "force_design")}
+        if matrix == "force_design_scaled":
+            readings["force_design_scaled"] = lambda: grid_observability(forces[keep], matrix)
+        values = {name: fn() for name, fn in readings.items()}
+        row = {"removed_fraction": fraction, "n_images": int(keep.size), "matrix": matrix, **values[matrix]}
+        row.update({f"{name}_condition_number": v["condition_number"] for name, v in values.items() if name != matrix})
+        rows.append(row)
     return _write_per_size(out_path, rows, session_id, session_dir, "observability")
 
 
