@@ -28,7 +28,7 @@ analysis:
   variants: [75_rgb]
   registration_methods: [rigid, oracle]
   variant_models: [eigennail]
-  models: [eigennail, lsm, shape_params, texture_params, appearance_params, pls, fixed_crop]
+  models: [eigennail, eigennail_cv, lsm, shape_params, texture_params, appearance_params, pls, fixed_crop]
   simulated_annotator: true
   smoothing:
     interpolation: smoothing_spline

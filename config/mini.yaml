@@ -29,7 +29,7 @@ analysis:
   # models validated on every registration but the standard (which gets all of `models`)
   variant_models: [eigennail]
   # force models validated on each variant (fingernail.models.MODELS)
-  models: [eigennail, lsm, shape_params, texture_params, appearance_params, pls, fixed_crop]
+  models: [eigennail, eigennail_cv, lsm, shape_params, texture_params, appearance_params, pls, fixed_crop]
   simulated_annotator: true
   # each registration setting chosen by the kernel registration error and EigenNail's
   # validation error together, not by truth (docs/registration.md). Beyond the dissertation

@@ -221,12 +221,16 @@ def get_summary_inputs(wildcards):
         for m in PLAN.models_for(r):
             files[f"validation_{r}_{m}"] = for_sessions(res("validation/{model}/{registration}.parquet"),
                                                         sessions=sets, model=m, registration=r)
+        if r in PLAN.timed_variants:
+            files[f"timing_{r}"] = for_sessions(res("timing/{registration}.parquet"), sessions=sets, registration=r)
     return files
 
 
 def get_registration_summary_params():
-    """Per registration, the data sets it runs on and the models validated on it."""
-    return {r: {"sessions": [str(s) for s in PLAN.registration_sessions(r)], "models": PLAN.models_for(r)}
+    """Per registration, the data sets it runs on, the models validated on it and whether its
+    evaluation timed its chain (the AAM variants but the standard, which rule time_models times)."""
+    return {r: {"sessions": [str(s) for s in PLAN.registration_sessions(r)], "models": PLAN.models_for(r),
+                "timed": r in PLAN.timed_variants}
             for r in PLAN.registrations()}
 
 

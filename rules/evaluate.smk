@@ -36,13 +36,17 @@ rule evaluate_registration:
 
 # Every other AAM variant: `analysis.variant_models`, their fits on all images temporary (≈ 2.4 MB
 # each at the default scale; nothing reads them).
+# Each also times its own chain, registration + prediction per image (§3.7), in the same job.
 use rule evaluate_registration as evaluate_compared_variant with:
     wildcard_constraints:
         registration=PLAN.compared_variant_pattern,
     output:
         **evaluation_outputs(PLAN.compared_models(on_variants=True), temporary_models=True),
+        timing=res("timing/{registration}.parquet"),
     params:
         **evaluation_params(PLAN.compared_models(on_variants=True)),
+        timing=config["analysis"]["timing"],
+        max_search_pixels=config["analysis"]["registration"]["max_search_pixels"],
     resources:
         mem_mb=by_attempt(3500),
         runtime=by_attempt(30),
@@ -167,6 +171,8 @@ rule draw_aam_diagnostics:
     input:
         aam=res("aam/{variant}.npz"),
         registration=res("registration/{variant}.parquet"),
+        landmarks=res("landmarks/{variant}.parquet"),
+        refined_landmarks=res("landmarks/refined/{variant}.parquet"),
         session=get_session_json,
         images=get_session_images,
     output:

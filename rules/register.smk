@@ -104,6 +104,7 @@ rule register_images:
         truth=get_truth_files,
     output:
         registration=res("registration/{variant}.parquet"),
+        refined_landmarks=res("landmarks/refined/{variant}.parquet"),
     params:
         truth_dir=get_truth_dir,
         allow_simulated=config["analysis"]["simulated_annotator"],

@@ -1,5 +1,5 @@
 """AAM diagnostics (fingernail.study.aam_diagnostics): the mode, texture and sampling helpers
-and the four figures, on a small synthetic AAM (one pyramid level: built in well under a second)."""
+and the figures, on a small synthetic AAM (one pyramid level: built in well under a second)."""
 
 from __future__ import annotations
 
@@ -13,10 +13,12 @@ import pytest
 from fingernail.aam import AAMParams, build_aam
 from fingernail.io import DataError, Session, image_name, write_image, write_session
 from fingernail.io.atomic import write_parquet
+from fingernail.aam import FitParams, fit
 from fingernail.study.aam_diagnostics import (FIGURE_KEYS, contour_lines, draw_aam_diagnostics,
-                                              figure_registered_sample, figure_shape_modes, figure_spectra,
-                                              figure_texture_modes, mode_shapes, mode_textures, sample_images,
-                                              texture_display)
+                                              figure_appearance_modes, figure_covariance, figure_parameter_pairs,
+                                              figure_refinement, figure_registered_sample, figure_shape_modes,
+                                              figure_spectra, figure_texture_modes, mode_appearance, mode_shapes,
+                                              mode_textures, parameter_matrix, sample_images, texture_display)
 from test_aam_synthetic import training_set
 
 H, W, R = 150, 130, 22.0
@@ -217,9 +219,13 @@ def write_dataset(root: Path, model, data) -> tuple[Path, Path, Path]:
     aam_path = root / "aam.npz"
     model.save(aam_path)
     n = len(imgs)
+    # each image's AAM parameters from a search started on its true landmarks
+    fits = [fit(model, img, np.asarray(lm.points, np.float64), FitParams()) for img, lm in zip(imgs, lms)]
     reg = pd.DataFrame({
         "image": np.arange(1, n + 1, dtype=np.int64), "n_finger": model.n_finger,
         "landmarks": [np.asarray(lm.points, np.float64).ravel().tolist() for lm in lms],
+        "b_s": [np.asarray(r.b_s).tolist() for r in fits], "b_g": [np.asarray(r.b_g).tolist() for r in fits],
+        "c": [np.asarray(r.c).tolist() for r in fits],
         "residual": np.linspace(0.01, 0.05, n), "converged": np.arange(n) != 2,
         "training": np.arange(n) < 3, "added_after_pass": 0})
     reg_path = root / "registration.parquet"
@@ -231,7 +237,7 @@ def out_paths(d: Path) -> dict[str, Path]:
     return {k: d / f"{k}.png" for k in FIGURE_KEYS}
 
 
-def test_draw_aam_diagnostics_writes_the_four_figures(rgb_model, data, tmp_path):
+def test_draw_aam_diagnostics_writes_every_figure(rgb_model, data, tmp_path):
     aam_path, reg_path, session_dir = write_dataset(tmp_path, rgb_model, data)
     out = out_paths(tmp_path / "figures")
     sampled = draw_aam_diagnostics(aam_path, reg_path, session_dir, out, n_sample=4, seed=3)
@@ -265,3 +271,70 @@ def test_registration_table_must_match_the_model(rgb_model, data, tmp_path):
         draw_aam_diagnostics(aam_path, reg_path, session_dir, out_paths(tmp_path))
     with pytest.raises(DataError, match="registration table is missing"):
         draw_aam_diagnostics(aam_path, tmp_path / "nope.parquet", session_dir, out_paths(tmp_path))
+
+
+# ------------------------------------------------------------------------- appearance, parameters, refinement
+
+def test_mode_appearance_moves_shape_and_texture_by_one_parameter(rgb_model):
+    m = rgb_model
+    lv = m.levels[0]
+    shapes, textures = mode_appearance(m, 1, sigmas=2.0)
+    assert shapes.shape == (3,) + m.mean_shape.shape and textures.shape == (3,) + m.texture_shape(0)
+    # the mean of c is the mean shape and the mean texture
+    np.testing.assert_allclose(shapes[1], m.size * m.shape.reconstruct(np.zeros(m.shape.n_components)).reshape(-1, 2),
+                               atol=1e-9)
+    np.testing.assert_allclose(textures[1], m.texture_image(lv.texture.mean, 0, fill=np.nan), atol=1e-9)
+    # ±kσ symmetric about the mean, and the shape part is the mode's weighted shape block / r
+    np.testing.assert_allclose(shapes[2] - shapes[1], shapes[1] - shapes[0], atol=1e-9)
+    step = 2.0 * np.sqrt(lv.appearance.variances[0]) * lv.appearance.components[0]
+    b_s = m.shape.project((shapes[2] / m.size).ravel())
+    np.testing.assert_allclose(b_s, (lv.appearance.mean + step)[:m.shape.n_components] / lv.r, atol=1e-8)
+    assert not np.allclose(np.nan_to_num(textures[2]), np.nan_to_num(textures[0]))
+    with pytest.raises(ValueError, match="appearance mode"):
+        mode_appearance(m, lv.appearance.n_components + 1)
+
+
+def test_parameter_matrix_stacks_the_shortest_length():
+    reg = pd.DataFrame({"c": [[1.0, 2.0, 3.0], [4.0, 5.0], [6.0, 7.0, 8.0]]})
+    np.testing.assert_array_equal(parameter_matrix(reg, "c"), [[1, 2], [4, 5], [6, 7]])
+    with pytest.raises(ValueError, match="b_s"):
+        parameter_matrix(reg, "b_s")
+
+
+def test_appearance_parameter_covariance_and_refinement_figures(rgb_model, data, tmp_path):
+    imgs, lms = data
+    _, reg_path, _ = write_dataset(tmp_path, rgb_model, data)
+    reg = pd.read_parquet(reg_path)
+    figure_appearance_modes(rgb_model, tmp_path / "appearance.png")
+    figure_parameter_pairs(reg, tmp_path / "pairs.png", n_params=3)
+    figure_covariance(rgb_model, reg, tmp_path / "covariance.png")
+    refined = build_aam(imgs[:6], lms[:6], "rgb", AAMParams(levels=2))
+    figure_refinement(rgb_model, refined, tmp_path / "refined.png", n_initial=3, n_added=3)
+    figure_refinement(rgb_model, None, tmp_path / "unrefined.png", n_initial=3)
+    for name in ("appearance", "pairs", "covariance", "refined", "unrefined"):
+        assert_png(tmp_path / f"{name}.png")
+    # two spectra (two colours) with a rebuilt model, one without
+    blue, red = np.array([180, 119, 31]), np.array([40, 39, 214])      # tab:blue, tab:red in BGR
+    def has(img, colour):
+        return bool((np.abs(img[..., :3].astype(int) - colour).max(axis=2) < 30).sum() > 50)
+    both, one = (assert_png(tmp_path / f"{n}.png") for n in ("refined", "unrefined"))
+    assert has(both, blue) and has(both, red) and has(one, blue) and not has(one, red)
+    with pytest.raises(ValueError, match="no AAM parameters"):
+        figure_parameter_pairs(reg.drop(columns=["b_s", "b_g", "c"]), tmp_path / "x.png")
+
+
+def test_refined_aam_is_rebuilt_only_when_the_refinement_added_images(rgb_model, data, tmp_path):
+    from fingernail.workflow.register import refined_aam
+
+    imgs, lms = data
+    _, _, session_dir = write_dataset(tmp_path, rgb_model, data)
+    rows = [{"image": k, "points": np.asarray(lm.points, np.float64).ravel().tolist(), "n_finger": lm.n_finger,
+             "finger_segments": [list(s) for s in lm.finger_segments]} for k, lm in enumerate(lms, start=1)]
+    write_parquet(tmp_path / "initial.parquet", pd.DataFrame(rows[:4]))
+    write_parquet(tmp_path / "same.parquet", pd.DataFrame(rows[:4]))
+    write_parquet(tmp_path / "more.parquet", pd.DataFrame(rows[:6]))
+    assert refined_aam(str(session_dir), str(tmp_path / "initial.parquet"), str(tmp_path / "same.parquet"),
+                       "75_rgb") is None
+    rebuilt = refined_aam(str(session_dir), str(tmp_path / "initial.parquet"), str(tmp_path / "more.parquet"), "75_rgb")
+    direct = build_aam(imgs[:6], lms[:6], "rgb")
+    np.testing.assert_allclose(rebuilt.shape.variances, direct.shape.variances, rtol=1e-6)

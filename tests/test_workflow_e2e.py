@@ -367,6 +367,17 @@ def test_study_analyses_timing_reduction_observability_and_maps(mini_run):
         assert (kept == (full * (1 - frac)).round().astype(int)).all()
     obs = pd.read_parquet(study / "observability.parquet")
     assert len(obs) == len(red) and (obs["condition_number"] >= 1).all()
+    # the default reading is EigenNail's own design [w 1]: one parameter per EigenNail and the
+    # constant, and an index that, unlike the force design's, varies with the images
+    assert (obs["matrix"] == "eigennail_design").all()
+    full_obs = obs[obs["removed_fraction"] == 0]
+    assert (full_obs["n_parameters"] > 4).all() and full_obs["condition_number"].std() > 1.0
+    assert (full_obs["condition_number"] > full_obs["force_design_condition_number"]).all()
+    # the LSM reports the share of pixels it kept (§4.4.1) and the predictions it left out
+    models = pd.read_parquet(study / "models.parquet")
+    lsm = models[models["model"] == "lsm"]
+    assert len(lsm) and lsm["kept_pixel_fraction"].between(0, 1, inclusive="neither").all()
+    assert (lsm["n_unpredicted"] >= 0).all()
     cfg = _mini_config()["analysis"]
     # fig. 4.14: one axes, a bar colour per validated model
     rgb = figure_pixels(study / "figures" / "models.png")

@@ -1,6 +1,6 @@
-"""AAM diagnostics of one data set (dissertation §3.4.3–3.4.5, figs 3.11, 3.13, B.8, B.9, B.11).
+"""AAM diagnostics of one data set (dissertation §3.4.3–3.4.6, figs 3.11–3.16, B.7–B.11).
 
-Four figures, each written atomically as a PNG (matplotlib, Agg backend):
+Eight figures, each written atomically as a PNG (matplotlib, Agg backend):
 
 * :func:`figure_shape_modes` — the mean shape with each of the first shape modes at −2σ, 0
   and +2σ (one panel per mode, fig. 3.11);
@@ -9,11 +9,21 @@ Four figures, each written atomically as a PNG (matplotlib, Agg backend):
 * :func:`figure_spectra` — the eigenvalue spectra of the shape, texture and appearance PCAs
   (variance fraction per mode on a log scale, cumulative variance, the number of modes
   kept; figs B.8, B.9, B.11);
-* :func:`figure_registered_sample` — registered landmarks over a sample of images.
+* :func:`figure_registered_sample` — registered landmarks over a sample of images;
+* :func:`figure_appearance_modes` — the shape and the texture along each of the first
+  appearance modes, which move both at once (fig. 3.15);
+* :func:`figure_parameter_pairs` — the first three shape, texture and appearance
+  parameters of every registered image against each other, the training images in black
+  (figs 3.12, 3.14, 3.16);
+* :func:`figure_covariance` — covariance and correlation of the shape coordinates and of the
+  appearance vector ``[r b_s; b_g]`` over the registered images (figs B.7, B.10);
+* :func:`figure_refinement` — the spectra of the initial AAM beside those of the AAM the
+  refinement loop rebuilt (§3.4.6), or the statement that no image joined.
 
 :func:`draw_aam_diagnostics` reads a data set's AAM, registration table and images and
-writes all four. The pure helpers :func:`mode_shapes`, :func:`mode_textures`,
-:func:`texture_display` and :func:`sample_images` compute what the figures draw.
+writes all of them. The pure helpers :func:`mode_shapes`, :func:`mode_textures`,
+:func:`mode_appearance`, :func:`parameter_matrix`, :func:`texture_display` and
+:func:`sample_images` compute what the figures draw.
 
 Modes are numbered from 1 (the first mode is the largest), as in the dissertation. Shapes
 are in the AAM's model frame (``(n, 2)`` of ``(x, y)``, x right, y down, image-pixel scale)
@@ -33,7 +43,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
-from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter  # noqa: E402
+from matplotlib.colors import LinearSegmentedColormap  # noqa: E402
+from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter  # noqa: E402
 
 from fingernail.aam.model import AAM  # noqa: E402
 from fingernail.io import DataError, read_images, read_session  # noqa: E402
@@ -43,7 +54,8 @@ from fingernail.pca import PCAModel  # noqa: E402
 
 log = logging.getLogger("fingernail")
 
-FIGURE_KEYS = ("shape_modes", "texture_modes", "spectra", "registered")
+FIGURE_KEYS = ("shape_modes", "texture_modes", "spectra", "registered", "appearance_modes", "parameter_pairs",
+               "covariance", "refinement")
 """Keys of ``out_paths`` in :func:`draw_aam_diagnostics`, one per figure."""
 
 REGISTRATION_COLUMNS = ("image", "n_finger", "landmarks", "converged")
@@ -55,6 +67,11 @@ _MODE_COLOURS = ("tab:blue", "black", "tab:red")
 # the dark background
 _FINGER_COLOUR = "cyan"
 _NAIL_COLOUR = "yellow"
+# covariance and correlation as the dissertation draws them (figs B.7, B.10): green negative,
+# black near zero, yellow positive
+_COVARIANCE_CMAP = LinearSegmentedColormap.from_list(
+    "green_black_yellow", [(0.0, "#00c000"), (0.5, "black"), (1.0, "#ffe000")])
+_PARAMETERS = {"b_s": "shape", "b_g": "texture", "c": "appearance"}
 # percentiles of the texture values mapped to black and white: a robust stretch that a few
 # extreme pixels at the mesh border cannot squash
 _DISPLAY_PERCENTILES = (0.5, 99.5)
@@ -199,6 +216,40 @@ def mode_textures(aam: AAM, mode: int, sigmas: float = 2.0, level: int = 0) -> n
     b[:, m - 1] = steps
     vectors = pca.reconstruct(b)
     return np.stack([aam.texture_image(v, level, fill=np.nan) for v in vectors])
+
+
+def mode_appearance(aam: AAM, mode: int, sigmas: float = 2.0, level: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Shapes and textures along one appearance mode at ``−sigmas``, 0 and ``+sigmas``.
+
+    ``c = k √λ_mode`` on one mode gives ``[r b_s; b_g] = c φ_mode`` (§3.4.5, eq. 3.7), so the
+    shape ``size · (x̄ + b_s P_s)`` and the texture ``ḡ + b_g P_g`` change together.
+
+    Returns
+    -------
+    shapes, textures
+        ``(3, n, 2)`` in the model frame and ``(3, H, W, C)`` frame images of ``level`` (NaN
+        outside the reference mask), at ``−k``, 0 and ``+k``.
+    """
+    lv = aam.levels[level]
+    m = _check_mode(mode, lv.appearance, "appearance")
+    c = np.zeros((3, lv.appearance.n_components))
+    c[:, m - 1] = _sigma_steps(sigmas) * np.sqrt(lv.appearance.variances[m - 1])
+    combined = lv.appearance.reconstruct(c)
+    k_s = aam.shape.n_components
+    b_s, b_g = combined[:, :k_s] / (lv.r if lv.r else 1.0), combined[:, k_s:]
+    shapes = aam.size * aam.shape.reconstruct(b_s).reshape(3, -1, 2)
+    textures = np.stack([aam.texture_image(v, level, fill=np.nan) for v in lv.texture.reconstruct(b_g)])
+    return shapes, textures
+
+
+def parameter_matrix(reg: pd.DataFrame, column: str) -> np.ndarray:
+    """``(n_images, k)`` of one parameter column of a registration table (``b_s``, ``b_g``, ``c``),
+    the shortest length where images differ (a model rebuilt mid-refinement may keep other counts)."""
+    if column not in reg.columns:
+        raise ValueError(f"the registration table has no {column!r} parameters")
+    rows = [np.asarray(v, np.float64) for v in reg[column]]
+    k = min(len(r) for r in rows) if rows else 0
+    return np.stack([r[:k] for r in rows]) if k else np.zeros((len(rows), 0))
 
 
 def texture_display(textures: np.ndarray, mean_texture: np.ndarray,
@@ -575,6 +626,163 @@ def figure_registered_sample(images: Sequence[np.ndarray], landmarks: Sequence[n
     write_figure(path, fig, dpi=120, tight=False)
 
 
+def figure_appearance_modes(aam: AAM, path: str | os.PathLike[str], n_modes: int = 2, sigmas: float = 2.0,
+                            level: int = 0) -> None:
+    """The first appearance modes (fig. 3.15): per mode, the shapes at −kσ, 0, +kσ with the
+    landmarks' move (magnified, as :func:`figure_shape_modes`), the textures at ±kσ and their
+    difference (as :func:`figure_texture_modes`), all from the one parameter ``c``."""
+    lv = aam.levels[level]
+    k = min(int(n_modes), lv.appearance.n_components)
+    if k < 1:
+        raise ValueError("the appearance model has no mode to draw")
+    modes = [mode_appearance(aam, m, sigmas, level) for m in range(1, k + 1)]
+    shapes = np.stack([m[0] for m in modes])                       # (k, 3, n, 2)
+    tex = np.stack([m[1] for m in modes])                          # (k, 3, H, W, C)
+    rgba, limits = texture_display(tex, lv.texture.mean)
+    sd = float(lv.texture.mean.std()) or 1.0
+    diff = (tex[:, 2] - tex[:, 0]).mean(axis=-1) / sd
+    lim = float(np.nanpercentile(np.abs(diff), 99.5)) or 1.0
+    extent = float(np.ptp(aam.mean_shape, axis=0).max())
+    move = np.hypot(*(shapes[:, 2] - shapes[:, 0]).transpose(2, 0, 1))
+    gain = max(1.0, float(np.round(extent / 6.0 / max(move.max(), 1e-12))))
+    h, w, _ = aam.texture_shape(level)
+    pw = 2.6
+    fig, axes = plt.subplots(k, 4, figsize=(4 * pw + 1.2, k * (pw * max(h / w, 0.8) + 0.5) + 0.8), squeeze=False,
+                             layout="constrained")
+    labels = _sigma_labels(sigmas)
+    total = lv.appearance.total_variance
+    for i in range(k):
+        ax = axes[i, 0]
+        for shp, colour, label in zip(shapes[i], _MODE_COLOURS, labels):
+            _draw_landmarks(ax, shp, aam.n_finger, aam.finger_segments, colour, colour,
+                            lw=0.9 if colour == "black" else 1.2, ms=1.5, label=label)
+        d = shapes[i, 2] - shapes[i, 0]
+        ax.quiver(shapes[i, 1, :, 0], shapes[i, 1, :, 1], gain * d[:, 0], gain * d[:, 1], angles="xy",
+                  scale_units="xy", scale=1.0, color="tab:green", width=0.006, alpha=0.8)
+        ax.set_aspect("equal")
+        ax.invert_yaxis()
+        ax.set_xticks([])
+        ax.set_yticks([])
+        frac = lv.appearance.variances[i] / total if total > 0 else np.nan
+        ax.set_title(f"shape, move ×{gain:g} (largest ±{sigmas:g}σ: {move[i].max() / 2:.1f} px)", fontsize=8)
+        ax.set_ylabel(f"appearance mode {i + 1}\n({frac:.1%} of variance)", fontsize=9)
+        for j, col in ((0, 1), (2, 2)):
+            axes[i, col].imshow(rgba[i, j], interpolation="nearest")
+            axes[i, col].set_title(f"texture, {labels[j]}", fontsize=8)
+        im = axes[i, 3].imshow(diff[i], cmap="RdBu_r", vmin=-lim, vmax=lim, interpolation="nearest")
+        _draw_landmarks(axes[i, 3], lv.frame.shape, aam.n_finger, aam.finger_segments, "0.3", "0.3", lw=0.6, ms=0.0)
+        axes[i, 3].set_title(f"texture (+{sigmas:g}σ) − (−{sigmas:g}σ)", fontsize=8)
+        fig.colorbar(im, ax=axes[i, 3], fraction=0.046, pad=0.03).ax.tick_params(labelsize=7)
+        for ax in axes[i, 1:]:
+            ax.set_xticks([])
+            ax.set_yticks([])
+            ax.set_xlim(-0.5, w - 0.5)
+            ax.set_ylim(h - 0.5, -0.5)
+    handles, names = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="outside lower center", ncol=len(names), fontsize=8, frameon=False)
+    fig.suptitle(f"Appearance modes (level {level}, {lv.appearance.n_components} modes kept, shape weight "
+                 f"r = {lv.r:.3g}): one parameter moves the shape and the colours together\ntextures standardised "
+                 f"as in the texture modes, {limits[0]:.2f}…{limits[1]:.2f} → black…white", fontsize=9)
+    write_figure(path, fig, dpi=120, tight=False)
+
+
+def figure_parameter_pairs(reg: pd.DataFrame, path: str | os.PathLike[str], n_params: int = 3) -> None:
+    """The first ``n_params`` shape, texture and appearance parameters of every registered image
+    against each other (figs 3.12, 3.14, 3.16): all images grey, the training images black.
+    Structure (curves, clusters) would say that the linear model of the PCA misses a relationship."""
+    training = reg["training"].astype(bool).to_numpy() if "training" in reg.columns else np.zeros(len(reg), bool)
+    mats = {c: parameter_matrix(reg, c) for c in _PARAMETERS if c in reg.columns}
+    if not mats:
+        raise ValueError("the registration table has no AAM parameters (b_s, b_g, c)")
+    k = min(int(n_params), min(m.shape[1] for m in mats.values()))
+    if k < 2:
+        raise ValueError("parameter pairs need at least two parameters of each kind")
+    pairs = [(a, b) for a in range(k) for b in range(a + 1, k)]
+    fig, axes = plt.subplots(len(mats), len(pairs), figsize=(3.2 * len(pairs), 3.0 * len(mats)), squeeze=False)
+    for row, (col, m) in enumerate(mats.items()):
+        for j, (a, b) in enumerate(pairs):
+            ax = axes[row, j]
+            ax.plot(m[~training, a], m[~training, b], ".", color="0.65", ms=2.5, mec="none", label="all images")
+            ax.plot(m[training, a], m[training, b], "o", color="black", ms=3.5, mec="none", label="training images")
+            ax.set_xlabel(f"{col}[{a + 1}]", fontsize=8)
+            ax.set_ylabel(f"{col}[{b + 1}]", fontsize=8)
+            ax.xaxis.set_major_locator(MaxNLocator(4))
+            ax.ticklabel_format(style="sci", scilimits=(-2, 3))   # texture parameters are ~1e-4
+            ax.tick_params(labelsize=7)
+            ax.grid(alpha=0.3)
+            if j == 0:
+                ax.set_title(f"{_PARAMETERS[col]} parameters", fontsize=9, loc="left")
+    handles, names = axes[0, 0].get_legend_handles_labels()
+    fig.suptitle(f"AAM parameter pairs of {len(reg)} registered images ({int(training.sum())} training)", fontsize=10)
+    fig.tight_layout(rect=(0, 0.05, 1, 0.97))
+    fig.legend(handles, names, loc="lower center", ncol=2, fontsize=8, frameon=False)
+    write_figure(path, fig, dpi=120, tight=False)
+
+
+def figure_covariance(aam: AAM, reg: pd.DataFrame, path: str | os.PathLike[str], level: int = 0) -> None:
+    """Covariance and correlation (figs B.7, B.10) of the shape coordinates ``(x_1, y_1, …)`` in
+    the model frame and of the appearance vector ``[r b_s; b_g]``, over the registered images
+    (the dissertation's colours: green negative, black zero, yellow positive)."""
+    b_s = parameter_matrix(reg, "b_s")[:, :aam.shape.n_components]
+    b_g = parameter_matrix(reg, "b_g")[:, :aam.levels[level].texture.n_components]
+    if len(reg) < 3 or b_s.shape[1] < 1 or b_g.shape[1] < 1:
+        raise ValueError("covariance needs at least three registered images with shape and texture parameters")
+    coords = aam.size * aam.shape.reconstruct(b_s)                   # (n, 2p): x1, y1, x2, y2, …
+    order = np.r_[0:coords.shape[1]:2, 1:coords.shape[1]:2]           # all x, then all y
+    combined = np.hstack([aam.levels[level].r * b_s, b_g])
+    fig, axes = plt.subplots(2, 2, figsize=(10.0, 9.0))
+    for row, (x, name, ticks) in enumerate(((coords[:, order], "shape coordinates (x then y)", None),
+                                            (combined, f"appearance vector [r b_s ({b_s.shape[1]}); "
+                                                       f"b_g ({b_g.shape[1]})]", b_s.shape[1]))):
+        cov = np.cov(x, rowvar=False)
+        sd = np.sqrt(np.clip(np.diag(cov), 0, None))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            corr = np.where(np.outer(sd, sd) > 0, cov / np.outer(sd, sd), 0.0)
+        lim = float(np.abs(cov).max()) or 1.0
+        for col, (m, what, vlim) in enumerate(((cov, "covariance", lim), (corr, "correlation", 1.0))):
+            ax = axes[row, col]
+            im = ax.imshow(m, cmap=_COVARIANCE_CMAP, vmin=-vlim, vmax=vlim, interpolation="nearest")
+            ax.set_title(f"{what} of the {name}", fontsize=9)
+            fig.colorbar(im, ax=ax, fraction=0.046, pad=0.03).ax.tick_params(labelsize=7)
+            half = coords.shape[1] // 2
+            for edge in ((half,) if ticks is None else (ticks,)):
+                ax.axhline(edge - 0.5, color="white", lw=0.6)
+                ax.axvline(edge - 0.5, color="white", lw=0.6)
+            ax.tick_params(labelsize=7)
+    fig.suptitle(f"Covariance of the shape and appearance variation over {len(reg)} registered images", fontsize=10)
+    fig.tight_layout()
+    write_figure(path, fig, dpi=120, tight=False)
+
+
+def figure_refinement(initial: AAM, refined: AAM | None, path: str | os.PathLike[str], n_initial: int | None = None,
+                      n_added: int = 0, level: int = 0) -> None:
+    """The shape, texture and appearance spectra of the initial AAM beside those of the AAM the
+    refinement loop rebuilt with the images it added (§3.4.6); ``refined=None``: no image joined,
+    the registration searched with the initial model throughout (said on the figure)."""
+    models = [("initial", initial, "tab:blue")] + ([("refined", refined, "tab:red")] if refined is not None else [])
+    fig, axes = plt.subplots(1, 3, figsize=(14.0, 4.2))
+    for ax, (kind, get) in zip(axes, (("shape", lambda a: a.shape), ("texture", lambda a: a.levels[level].texture),
+                                      ("appearance", lambda a: a.levels[level].appearance))):
+        for label, model, colour in models:
+            pca = get(model)
+            frac = pca.variances / pca.total_variance if pca.total_variance > 0 else np.zeros(pca.n_components)
+            ax.semilogy(np.arange(1, frac.size + 1), np.where(frac > 0, frac, np.nan), "o-", ms=3, color=colour,
+                        label=f"{label}: {pca.n_components} modes, {pca.explained_fraction:.1%}")
+        ax.set_title(f"{kind} spectrum", fontsize=10)
+        ax.set_xlabel("mode")
+        ax.set_ylabel("fraction of total variance (log)", fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    n0 = "" if n_initial is None else f"{n_initial} training images"
+    if refined is None:
+        note = f"no image joined the training set during refinement: the initial AAM ({n0}) is the only one"
+    else:
+        note = f"initial AAM ({n0}) and the AAM rebuilt with the {n_added} image(s) the refinement added"
+    fig.suptitle(f"Refinement loop (§3.4.6): {note}", fontsize=10)
+    fig.tight_layout()
+    write_figure(path, fig, dpi=120, tight=False)
+
+
 # ----------------------------------------------------------------------------- data set
 
 def read_registration(registration_path: str | os.PathLike[str], aam: AAM | None = None) -> pd.DataFrame:
@@ -615,14 +823,13 @@ def read_registration(registration_path: str | os.PathLike[str], aam: AAM | None
 
 def draw_aam_diagnostics(aam_path: str | os.PathLike[str], registration_path: str | os.PathLike[str],
                          session_dir: str | os.PathLike[str], out_paths: Mapping[str, str | os.PathLike[str]],
-                         n_sample: int = 6, seed: int = 0) -> list[int]:
-    """The four AAM diagnostics of one data set.
+                         n_sample: int = 6, seed: int = 0, refined: AAM | None = None) -> list[int]:
+    """The AAM diagnostics of one data set (:data:`FIGURE_KEYS`).
 
     Reads the AAM (:meth:`AAM.load`), the registration table (``image``, ``n_finger``,
     ``landmarks``, ``converged``; ``training``, ``added_after_pass`` and ``residual`` when
     present) and the sampled images of the session (``session_dir/images/NNNNNN.png``),
-    and writes the PNGs ``out_paths["shape_modes"]``, ``["texture_modes"]``,
-    ``["spectra"]`` and ``["registered"]``.
+    and writes a PNG per key of :data:`FIGURE_KEYS` (``out_paths["shape_modes"]``, …).
 
     Parameters
     ----------
@@ -634,6 +841,8 @@ def draw_aam_diagnostics(aam_path: str | os.PathLike[str], registration_path: st
         Images in the registered sample (all when the table has fewer).
     seed
         Seed of :func:`sample_images` (stratified random over capture order).
+    refined
+        The AAM the refinement loop rebuilt with the images it added (None: none joined).
 
     Returns
     -------
@@ -656,16 +865,14 @@ def draw_aam_diagnostics(aam_path: str | os.PathLike[str], registration_path: st
     aam = AAM.load(aam_path)
     reg = read_registration(registration_path, aam)
     session = read_session(session_dir)
-    # the model file is the initial AAM: images added by the refinement loop (§3.4.6)
-    # rebuilt a model that is not stored, so count only the initial training images
-    n_training = None
+    # the model file is the initial AAM; the one the refinement loop (§3.4.6) rebuilt is
+    # ``refined``, drawn beside it in the refinement figure
+    n_training, n_added = None, 0
     if "training" in reg.columns:
         initial = reg["training"].astype(bool)
         if "added_after_pass" in reg.columns:
             added = reg["added_after_pass"].to_numpy() > 0
-            if added.any():
-                log.warning("%s: %d image(s) joined the training set during refinement; the diagnostics "
-                            "show the initial AAM %s", registration_path, int(added.sum()), aam_path)
+            n_added = int(added.sum())
             initial &= ~added
         n_training = int(initial.sum()) or None
     numbers = sample_images(reg["image"].to_numpy(), n_sample, seed)
@@ -687,6 +894,11 @@ def draw_aam_diagnostics(aam_path: str | os.PathLike[str], registration_path: st
     figure_registered_sample(images, landmark_points(rows, "landmarks"), out_paths["registered"], n=len(numbers),
                              titles=titles, n_finger=aam.n_finger, finger_segments=aam.finger_segments,
                              title_colours=colours)
+    figure_appearance_modes(aam, out_paths["appearance_modes"])
+    registered = reg[~reg["set_aside"].astype(bool)] if "set_aside" in reg.columns else reg
+    figure_parameter_pairs(registered, out_paths["parameter_pairs"])
+    figure_covariance(aam, registered, out_paths["covariance"])
+    figure_refinement(aam, refined, out_paths["refinement"], n_initial=n_training, n_added=n_added)
     log.info("AAM diagnostics of %s written; registered sample: %s", aam_path,
              ", ".join(f"{k:06d}.png" for k in numbers))
     return numbers

@@ -40,6 +40,7 @@ MEASURES: dict[str, tuple[str, str]] = {
     "tracking_force_rms_N": ("force tracking RMS", "N"),
     "tracking_angle_rms_deg": ("angle tracking RMS", "deg"),
     "predict_ms": ("prediction time per image (median)", "ms"),
+    "chain_ms": ("registration + prediction time per image (median)", "ms"),
     "observability": ("observability / identifiability index", ""),
     "interval_halfwidth_N": ("95 % interval half-width (held-out images)", "N"),
     "interval_coverage": ("95 % interval coverage (held-out images)", "fraction"),
@@ -125,6 +126,13 @@ COMPARISONS: tuple[Comparison, ...] = (
     Comparison("prediction_method", 3, "EigenNail force RMS by registration method", "force_rms_N",
                "registration", where=_OVERALL, levels=_METHOD, source="§3.2.1 (beyond)",
                note="prior methods and the ground-truth oracle against the standard AAM"),
+    Comparison("timing_variant", 3, "EigenNail prediction time by registration variant", "predict_ms",
+               "registration", where={"model": "eigennail"}, levels=(*_DENSITY, *_CHANNEL[1:], "sides_rgb"),
+               source="§3.7", note="the prediction alone, from the registered pixels (100 images per data set)"),
+    Comparison("chain_variant", 3, "Registration + EigenNail prediction time by registration variant", "chain_ms",
+               "registration", where={"model": "eigennail"}, levels=(*_DENSITY, *_CHANNEL[1:], "sides_rgb"),
+               source="§3.7 (beyond: the whole chain)",
+               note="each image's AAM search from the previous image's landmarks, then the prediction"),
     Comparison("landmark_method", 3, "Landmark error by registration method", "landmark_rms_median_px",
                "registration", levels=_METHOD, source="beyond (simulated truth)"),
     # chapter 4: lighting, grids, models
@@ -274,7 +282,8 @@ def study_table(registrations: pd.DataFrame, models: pd.DataFrame, reduction: pd
     if timing is not None and len(timing):
         tim = timing[timing["model"] != "registration"]
         parts.append(_long(tim, _KEYS | {"registration": "variant", "model": "model"},
-                           {"predict_ms_median": ("predict_ms", None)}))
+                           {"predict_ms_median": ("predict_ms", None),
+                            "with_registration_ms_median": ("chain_ms", None)}))
     if tracking is not None and len(tracking):
         parts.append(_long(tracking, _KEYS, {**{f"force_rms_{d}_N": ("tracking_force_rms_N", d) for d in FORCE_DIRECTIONS},
                                              **{f"angle_rms_{d}_deg": ("tracking_angle_rms_deg", d)

@@ -151,7 +151,7 @@ def figure_reduction(reduction: pd.DataFrame, path: str | os.PathLike[str], conf
 
 
 def figure_observability(obs: pd.DataFrame, path: str | os.PathLike[str]) -> None:
-    """Fig. 4.13 style: O1–O4 and the condition number of every data set's force points, by size
+    """Fig. 4.13 style: O1–O4 and the condition number of every data set's calibration matrix, by size
     and (when the table names it) by calibration grid, one box per group."""
     if obs.empty:
         raise ValueError("no observability results to draw")
@@ -180,7 +180,7 @@ def figure_observability(obs: pd.DataFrame, path: str | os.PathLike[str]) -> Non
         ax.grid(axis="y", alpha=0.3)
     if grids != [None]:
         axes[0].legend(fontsize=8, title="grid")
-    fig.suptitle(f"Observability of the force points ({df['matrix'].iloc[0]} matrix, eqs 4.6–4.9; "
+    fig.suptitle(f"Observability of the calibration matrix ({df['matrix'].iloc[0]}, eqs 4.6–4.9; "
                  "all data sets)", fontsize=10)
     fig.tight_layout()
     write_figure(path, fig, dpi=120, tight=False)

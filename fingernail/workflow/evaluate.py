@@ -146,7 +146,7 @@ def model_settings(spec_name: str, variance_kept: float, settings: Mapping[str, 
 
 
 def fitted_summary(model: Any) -> dict[str, float]:
-    """What the fit on all images says about the model: components kept, pixels kept."""
+    """What the fit on all images says about the model: components kept, pixels kept (and their fraction)."""
     out: dict[str, float] = {}
     for attr in ("n_components", "n_kept"):
         try:
@@ -155,6 +155,9 @@ def fitted_summary(model: Any) -> dict[str, float]:
             continue
         if v is not None:
             out["n_kept_pixels" if attr == "n_kept" else attr] = int(v)
+    if "n_kept_pixels" in out and getattr(model, "keep", None) is not None:
+        # §4.4.1: the LSM "generally rejects more than 80 % of the pixels"
+        out["kept_pixel_fraction"] = out["n_kept_pixels"] / int(model.keep.size)
     return out
 
 
@@ -544,6 +547,21 @@ def compute_observability(textures_path: str, out_path: str, study_seed: int, se
     return _write_per_size(out_path, rows, session_id, session_dir, "observability")
 
 
+def timed_rows(numbers: np.ndarray, n_images: int, study_seed: int, session_id: str,
+               session_images: int | None = None) -> np.ndarray:
+    """Rows of the ``numbers`` to time: the same seeded images of the session for every
+    registration (so the variants' times are compared image for image, as §3.7's 100 images),
+    those a registration set aside replaced by others it kept. ``session_images``: the
+    session's image count (numbers 1 … n; default the largest number given)."""
+    numbers = np.asarray(numbers, np.int64)
+    if numbers.size == 0:
+        return np.zeros(0, np.int64)
+    # a seeded order of every image number of the session; the first n this registration kept
+    order = derive_rng(study_seed, session_id, "timing").permutation(int(session_images or numbers.max()) + 1)
+    chosen = order[np.isin(order, numbers)][:n_images]
+    return np.flatnonzero(np.isin(numbers, chosen))
+
+
 def time_models(model_paths: Mapping[str, str], textures_path: str, out_path: str, study_seed: int,
                 session_id: str, registration: str, *, registration_path: str | None = None,
                 aam_path: str | None = None, session_dir: str | None = None, n_images: int = 100,
@@ -551,7 +569,8 @@ def time_models(model_paths: Mapping[str, str], textures_path: str, out_path: st
                 ) -> pd.DataFrame:
     """Rule time_models: per-image prediction time of every saved model (§3.7), one core.
 
-    The same ``n_images`` random images (seeded) for every model; each predicted alone from
+    The same ``n_images`` random images (seeded, :func:`timed_rows`) for every model and
+    registration; each predicted alone from
     its features (registered pixels, AAM parameters, or the fixed crop cut from the frame
     with the box stored in the model file). With ``with_registration``, also the AAM search of
     each image from the previous image's registered landmarks (the tracking the registration
@@ -560,9 +579,8 @@ def time_models(model_paths: Mapping[str, str], textures_path: str, out_path: st
     """
     tex = load_textures(textures_path)
     numbers = np.asarray(tex["image"], np.int64)
-    rng = derive_rng(study_seed, session_id, "timing", registration)
-    rows_idx = np.sort(rng.choice(numbers.size, size=min(n_images, numbers.size), replace=False))
     session = read_session(session_dir) if session_dir else None
+    rows_idx = timed_rows(numbers, n_images, study_seed, session_id, session.n_images if session else None)
     reg = pd.read_parquet(registration_path) if registration_path else None
     out = []
     reg_time = None

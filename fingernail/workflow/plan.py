@@ -39,8 +39,9 @@ STATISTICS_FILES = ("table.parquet", "table.csv", "statistics/groups.csv", "stat
 """What ``compute_statistics`` writes into ``results/study/`` (besides the comparison figures)."""
 
 AAM_DIAGNOSTICS = {"shape_modes": "shape modes", "texture_modes": "texture modes", "spectra": "eigenvalue spectra",
-                   "registered": "registered sample"}
-"""The AAM diagnostics figures of a data set (§3.4.3–3.4.5), key → label."""
+                   "registered": "registered sample", "appearance_modes": "appearance modes",
+                   "parameter_pairs": "parameter pairs", "covariance": "covariance", "refinement": "refinement"}
+"""The AAM diagnostics figures of a data set (§3.4.3–3.4.6), key → label."""
 
 CONTROLLER_FILES = ("step_responses.parquet", "step_metrics.parquet", "rotating_shear.parquet",
                     "rotating_shear_summary.parquet", "frequency_response.parquet", "margins.parquet",
@@ -130,6 +131,12 @@ class StudyPlan:
     def compared_variant_pattern(self) -> str:
         """Regular expression of every AAM variant but :attr:`standard`."""
         return rf"(?!{self.standard}\b){vocab.variant_pattern()}"
+
+    @property
+    def timed_variants(self) -> list[str]:
+        """The AAM variants whose evaluation also times registration + prediction (§3.7): every
+        variant but the standard, whose models rule time_models times."""
+        return [v for v in self.variants if v != self.standard]
 
     def registrations(self) -> list[str]:
         """The study's registrations: the variants, then the methods."""

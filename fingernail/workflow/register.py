@@ -152,11 +152,22 @@ def build_aam(session_dir: str, landmarks_path: str, variant: str, out_path: str
     return model
 
 
+def refined_aam(session_dir: str, landmarks_path: str, refined_landmarks_path: str, variant: str) -> AAM | None:
+    """The AAM the refinement loop of rule register_images rebuilt (§3.4.6), from the training
+    landmarks it wrote (``landmarks/refined/{variant}.parquet``); None when no image joined (the
+    initial AAM of ``landmarks_path`` is then the only one)."""
+    initial = pd.read_parquet(landmarks_path)
+    refined = pd.read_parquet(refined_landmarks_path)
+    if set(refined["image"].astype(int)) == set(initial["image"].astype(int)):
+        return None
+    return _build(read_session(session_dir), refined, Variant.parse(variant).channel)
+
+
 def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam_path: str,
                     truth_dir: str | None, out_path: str, variant: str, study_seed: int,
                     allow_simulated: bool, registration: Mapping | RegistrationParams | None = None,
                     interpolation: str = "linear", snap_radius_px: float = 0.0, progress: bool = True,
-                    decoded_dir: str | None = None) -> pd.DataFrame:
+                    decoded_dir: str | None = None, refined_landmarks_path: str | None = None) -> pd.DataFrame:
     """Rule register: every image in capture order, with the refinement loop of §3.4.6.
 
     ``registration``: the configuration's ``analysis.registration`` (or the
@@ -164,7 +175,10 @@ def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam
     defaults). ``interpolation`` and ``snap_radius_px`` smooth the clicks of images added to the
     training set, as rule smooth_contours does. ``truth_dir``: a simulated session's truth, for
     its simulated annotator only. ``decoded_dir``: the session's decoded copy
-    (:mod:`fingernail.io.decoded`, made if missing), else (or without disk space for it) the PNGs."""
+    (:mod:`fingernail.io.decoded`, made if missing), else (or without disk space for it) the PNGs.
+    ``refined_landmarks_path``: where to write the training landmarks of the model the last
+    pass searched with (the initial ones plus those the refinement added; :func:`refined_aam`
+    rebuilds that model from them — a table of a few kB where the model is tens of MB)."""
     session = read_session(session_dir)
     v = Variant.parse(variant)
     forces = read_forces(forces_path)
@@ -209,6 +223,10 @@ def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam
                  session.id, variant, len(table) - len(result.set_aside), int(table["registration_pass"].max()),
                  int((table["start"] == "auto").sum()))
         log_set_aside(table, f"{session.id} {variant}")
+        if refined_landmarks_path is not None:
+            used = {numbers[i] for i in result.training}
+            refined = pd.concat([landmarks, *extra], ignore_index=True)
+            write_parquet(refined_landmarks_path, refined[refined["image"].astype(int).isin(used)])
         write_parquet(out_path, table)
         return table
 

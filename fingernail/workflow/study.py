@@ -29,6 +29,8 @@ class RegistrationFiles:
     registration: Sequence[str]
     regerror: Sequence[str]
     validation: Mapping[str, Sequence[str]] = field(default_factory=dict)
+    timing: Sequence[str] = ()
+    """Per data set, the registration + prediction timing of an AAM variant (empty if not timed)."""
 
 
 def compare_registrations(registrations: Mapping[str, RegistrationFiles], outputs: Mapping[str, str],
@@ -94,7 +96,7 @@ def summarize_study(session_ids: Sequence[str], registration: Sequence[str], reg
     the order of ``session_ids``. ``outputs`` names the files: ``summary`` (+ ``csv``, one row
     per data set, a column group per model), ``models`` (one row per data set × model),
     ``reduction`` (data set × size), ``observability`` (data set × size), ``timing`` (data set ×
-    model), and the figures ``figure`` (fig. 3.22 per model), ``figure_models`` (fig. 4.14),
+    model on the standard, then data set × model of each timed variant), and the figures ``figure`` (fig. 3.22 per model), ``figure_models`` (fig. 4.14),
     ``figure_reduction`` (figs 4.10–4.12), ``figure_observability`` (fig. 4.13), ``figure_intervals``
     (coverage and width of the 95 % intervals per model, beyond the dissertation).
     ``session_files`` (each data set's ``session.json``) add the calibration ``grid`` column.
@@ -125,9 +127,16 @@ def summarize_study(session_ids: Sequence[str], registration: Sequence[str], reg
     figure_models(long, outputs["figure_models"], labels={m: get_model(m).label for m in models})
     if "figure_intervals" in outputs:
         figure_intervals(long, outputs["figure_intervals"], labels={m: get_model(m).label for m in models})
-    for key, paths in (("reduction", reduction), ("observability", observability), ("timing", timing)):
+    for key, paths in (("reduction", reduction), ("observability", observability)):
         if key in outputs:
             write_parquet(outputs[key], stack_per_dataset(session_ids, [pd.read_parquet(p) for p in paths]))
+    if "timing" in outputs:
+        # the standard's models, then every timed variant's chain (§3.7), a row per data set × model
+        parts = [stack_per_dataset(session_ids, [pd.read_parquet(p) for p in timing])]
+        parts += [stack_per_dataset(f.session_ids, [pd.read_parquet(p) for p in f.timing])
+                  for f in (registrations or {}).values() if f.timing]
+        write_parquet(outputs["timing"], pd.concat([p for p in parts if len(p)], ignore_index=True)
+                      if any(len(p) for p in parts) else parts[0])
     if "figure_reduction" in outputs:
         figure_reduction(pd.read_parquet(outputs["reduction"]), outputs["figure_reduction"])
     if "figure_observability" in outputs:
