@@ -27,7 +27,7 @@ analysis:
   variants: [75_rgb, 50_rgb, 25_rgb, 15_rgb, 6_rgb, 75_gray, 75_red, 75_green, 75_blue, sides_rgb]
   # registrations without an AAM of their own: prior methods (§3.2.1), Convert Sides (§3.7),
   # the ground-truth oracle (simulated sessions only)
-  registration_methods: [rigid, harris, canny, convert_sides, oracle]
+  registration_methods: [rigid, harris, canny, hand_to_finger, convert_sides, oracle]
   # models validated on every registration but the standard (which gets all of `models`)
   variant_models: [eigennail]
   # force models validated on each variant (fingernail.models.MODELS)

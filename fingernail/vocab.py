@@ -76,8 +76,9 @@ def variant_pattern() -> str:
     return f"({'|'.join(POINT_VARIANTS)})_({'|'.join(CHANNELS)})"
 
 
-PRIOR_METHODS = ("rigid", "harris", "canny")
-"""Registration methods before the AAM (§3.2.1): scaled rigid body, Harris and Canny + RANSAC."""
+PRIOR_METHODS = ("rigid", "harris", "canny", "hand_to_finger")
+"""Registration methods before the AAM (§3.2.1): scaled rigid body, Harris and Canny + RANSAC, and the
+Hand-to-Finger Transform."""
 REGISTRATION_METHODS = (*PRIOR_METHODS, "convert_sides", "oracle")
 """Registrations without an AAM of their own: the prior methods; ``convert_sides``, the
 standard registration's contours converted to the Sides model (§3.7, fig. 3.25); and

@@ -400,3 +400,19 @@ def test_eigennail_design_observability_is_that_of_the_nail_space_coordinates():
     assert observability_indices(eigennail_design_matrix(w2 / 255.0))["condition_number"] > 1.5 * o["condition_number"]
     with pytest.raises(ValueError, match="coordinates"):
         eigennail_design_matrix(np.ones((3, 5)))
+
+
+def test_timed_images_are_the_same_for_every_registration_of_a_data_set():
+    from fingernail.workflow.evaluate import timed_rows
+
+    numbers = np.arange(1, 301)
+    rows = timed_rows(numbers, 100, 7, "S01/index_white", 300)
+    assert rows.size == 100 and np.all(np.diff(rows) > 0)
+    # a registration that set images aside times the same images where it kept them, and others in their place
+    kept = np.setdiff1d(numbers, numbers[rows[:10]])
+    rows_kept = timed_rows(kept, 100, 7, "S01/index_white", 300)
+    assert rows_kept.size == 100
+    shared = np.intersect1d(kept[rows_kept], numbers[rows])
+    assert shared.size == 90
+    assert not np.array_equal(rows, timed_rows(numbers, 100, 7, "S02/index_white", 300))
+    assert timed_rows(numbers[:50], 100, 7, "S01/index_white", 300).size == 50

@@ -294,3 +294,74 @@ def test_registrations_are_compared_on_the_images_none_of_them_set_aside(tmp_pat
     gap = pd.read_parquet(out["oracle_gap"])
     assert gap.loc[0, "gap_overall_N"] == pytest.approx(0.0, abs=1e-12)
     assert validation_rms_over(pd.read_parquet(tmp_path / "val_oracle.parquet"), np.array([3]))["rms_fx_N"] == 3.0
+
+
+# --- the Hand-to-Finger Transform and tuning --------------------------------------------------
+
+def skin_finger(h: int = 260, w: int = 220, tip=(110.0, 60.0), angle_deg: float = 90.0, width: float = 70.0,
+                seed: int = 1) -> np.ndarray:
+    """A skin-coloured finger (a band with a round tip) pointing away from the hand along
+    ``angle_deg`` (90: the hand below, y down), a bluish fixture beside it, on a dark ground."""
+    rng = np.random.default_rng(seed)
+    img = np.full((h, w, 3), 5.0)
+    direction = np.array([np.cos(np.deg2rad(angle_deg)), np.sin(np.deg2rad(angle_deg))])
+    yy, xx = np.mgrid[0:h, 0:w]
+    rel = np.stack([xx - tip[0], yy - tip[1]], axis=-1)
+    along = rel @ direction
+    across = rel @ np.array([-direction[1], direction[0]])
+    r = width / 2
+    inside = ((along >= r) & (np.abs(across) <= r)) | (np.hypot(along - r, across) <= r)
+    img[inside] = np.array([190.0, 120.0, 95.0]) * (1 + 0.03 * rng.normal(size=(inside.sum(), 1)))
+    img[10:40, 5:30] = (60.0, 80.0, 170.0)
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def test_hand_to_finger_measures_tip_direction_and_chord():
+    from fingernail.registration.prior import chord_direction, fingertip, skin_mask
+
+    img = skin_finger()
+    skin = skin_mask(img, np.array([190.0, 120.0, 95.0]), 8.0)
+    assert skin[150, 110] and not skin[20, 15] and not skin[5, 5]       # finger, not the fixture nor the ground
+    tip = fingertip(skin, np.array([0.0, -1.0]), 5, 0.6)
+    assert abs(tip[0] - 110) < 2 and 60 <= tip[1] < 72                   # just inside the round tip
+    angle, chord = chord_direction(skin, tip, 60.0)
+    assert abs(np.rad2deg(angle) - 90) < 2                               # towards the hand
+    assert 60 < chord < 90                                               # about the finger's width at 60 px
+    with pytest.raises(ValueError, match="skin colour angle"):
+        skin_mask(np.zeros_like(img), np.array([190.0, 120.0, 95.0]), 8.0)
+
+
+@settings(max_examples=12, deadline=None)
+@given(scale=st.floats(0.9, 1.1), theta=st.floats(-0.15, 0.15), tx=st.floats(-12, 12), ty=st.floats(-10, 10))
+def test_hand_to_finger_recovers_a_known_similarity(scale, theta, tx, ty):
+    template = skin_finger()
+    m = similarity(scale, theta, 0, 0)
+    centre = np.array([110.0, 130.0])
+    m[:, 2] = centre - m[:, :2] @ centre + [tx, ty]
+    reg = PriorRegistration("hand_to_finger", template)
+    fit = reg.fit(warp(template, m))
+    assert fit.converged
+    pts = np.array([[110.0, 70.0], [90.0, 120.0], [130.0, 120.0]])      # on the nail and beside it
+    np.testing.assert_allclose(apply_matrix(fit.matrix, pts), apply_matrix(m, pts), atol=4.0)
+    assert not reg.fit(np.full_like(template, 5)).converged              # no skin: kept and flagged
+
+
+def test_tuning_chooses_the_settings_that_register_most_without_truth():
+    from fingernail.registration.prior import tune_prior
+
+    template = textured_finger()
+    rng = np.random.default_rng(4)
+    images = []
+    for k in range(4):
+        m = similarity(1.0 + 0.02 * k, 0.05 * k, 0, 0)
+        m[:, 2] = np.array([160.0, 120.0]) - m[:, :2] @ np.array([160.0, 120.0]) + [3.0 * k, -2.0 * k]
+        noisy = warp(template, m).astype(np.float32) + rng.normal(0, 18, template.shape)   # a noisy camera
+        images.append(np.clip(noisy, 0, 255).astype(np.uint8))
+    grid = {"blur_sigma_px": (0.0, 3.0)}
+    chosen, trials = tune_prior("harris", template, images, PriorParams(max_features=600), grid=grid)
+    assert list(trials.columns) == ["blur_sigma_px", "registered", "median_inliers"] and len(trials) == 2
+    best = trials.sort_values(["registered", "median_inliers"], ascending=False).iloc[0]
+    assert chosen.blur_sigma_px == best["blur_sigma_px"] == 3.0     # the noise needs the smoothing
+    assert trials["median_inliers"].iloc[1] > 1.5 * trials["median_inliers"].iloc[0]
+    with pytest.raises(ValueError, match="tuned"):
+        tune_prior("rigid", template, images, PriorParams())

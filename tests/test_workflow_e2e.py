@@ -304,10 +304,13 @@ def test_every_model_is_validated_on_the_same_splits_and_saved(mini_run):
     assert len(models) == n_sets * len(MODELS) and set(models["model"]) == set(MODELS)
     assert models[["rms_fx_N", "rms_fy_N", "rms_fz_N", "rms_overall_N"]].notna().all().all()
     res = mini_run / "results" / "S01" / "index_white"
-    counts = {m: pd.read_parquet(res / "validation" / m / "75_rgb.parquet")["held_out_count"].to_numpy()
-              for m in MODELS}
+    tables = {m: pd.read_parquet(res / "validation" / m / "75_rgb.parquet") for m in MODELS}
+    counts = {m: (t["held_out_count"] + t["unpredicted_count"]).to_numpy() for m, t in tables.items()}
     for m in MODELS:  # same seed → same splits → every image held out equally often by every model
         np.testing.assert_array_equal(counts[m], counts["eigennail"])
+    # only the LSM declines predictions (images outside its pixels' saturation limits), and rarely
+    assert all(tables[m]["unpredicted_count"].sum() == 0 for m in MODELS if m != "lsm")
+    assert tables["lsm"]["unpredicted_count"].sum() <= 0.01 * counts["lsm"].sum()
     model, meta = load_fitted_model(res / "models" / "eigennail" / "75_rgb.npz")
     tex = load_textures(res / "textures" / "75_rgb.npz", channel="green")
     assert meta["variant"] == "75_rgb" and meta["channel"] == "green" and meta["n_features"] == tex["textures"].shape[1]
@@ -542,7 +545,7 @@ def test_registration_diagnostics_and_outliers_are_written(mini_run):
 
 
 ALL_REGISTRATIONS = ("50_rgb", "25_rgb", "15_rgb", "6_rgb", "75_gray", "75_red", "75_green", "75_blue", "sides_rgb",
-                     "rigid", "harris", "canny", "convert_sides", "oracle")
+                     "rigid", "harris", "canny", "hand_to_finger", "convert_sides", "oracle")
 
 
 @pytest.mark.slow

@@ -222,8 +222,8 @@ properties:
         type: array
         uniqueItems: true
         items:
-          enum: [rigid, harris, canny, convert_sides, oracle]
-        default: [rigid, harris, canny, convert_sides, oracle]
+          enum: [rigid, harris, canny, hand_to_finger, convert_sides, oracle]
+        default: [rigid, harris, canny, hand_to_finger, convert_sides, oracle]
       variant_models:
         type: array
         minItems: 1
@@ -261,6 +261,14 @@ properties:
           ransac_iterations: {type: integer, minimum: 1, default: 2000}
           ransac_confidence: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.995}
           min_inliers: {type: integer, minimum: 2, default: 8}
+          hft_max_angle_deg: {type: number, exclusiveMinimum: 0, maximum: 90, default: 8.0}
+          hft_window_px: {type: integer, minimum: 1, default: 7}
+          hft_min_fraction: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.6}
+          hft_radius_widths: {type: number, exclusiveMinimum: 0, default: 0.75}
+          hft_max_scale: {type: number, minimum: 1, default: 1.3}
+          # Harris and Canny: blur, RANSAC threshold and match correlation chosen per data set
+          # (registered share, then inliers; no truth), as the dissertation tuned them per data set
+          tune: {type: boolean, default: true}
       models:
         type: array
         minItems: 1

@@ -141,13 +141,17 @@ class ValidationResult:
         return 0 if self.unpredicted_count is None else int(self.unpredicted_count.sum())
 
     def to_frame(self) -> pd.DataFrame:
-        """Per-image table: ``image_index, err_fx_N, err_fy_N, err_fz_N, err_mag_N, held_out_count``."""
+        """Per-image table: ``image_index, err_fx_N, err_fy_N, err_fz_N, err_mag_N, held_out_count,
+        unpredicted_count`` (the splits that held the image out but got no prediction)."""
         e = self.mean_error
+        unpredicted = (self.unpredicted_count if self.unpredicted_count is not None
+                       else np.zeros(e.shape[0], np.int64))
         return pd.DataFrame({
             "image_index": np.arange(e.shape[0], dtype=np.int64),
             "err_fx_N": e[:, 0], "err_fy_N": e[:, 1], "err_fz_N": e[:, 2],
             "err_mag_N": np.linalg.norm(e, axis=1),
             "held_out_count": self.held_out_count,
+            "unpredicted_count": unpredicted,
         })
 
     def summary(self) -> dict[str, float]:

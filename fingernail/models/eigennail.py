@@ -30,7 +30,7 @@ import numpy as np
 
 from fingernail.io.errors import DataError
 from fingernail.models.base import cached_map, check_xf, load_model_arrays, lstsq_with_offset, save_model
-from fingernail.models.gram import centre_gram_blocks, centred_gram
+from fingernail.models.gram import centre_gram_blocks, centred_gram, inner_cv_rms
 from fingernail.models.pls import inner_folds as deal_inner_folds
 from fingernail.pca import PCAModel, fit_pca, n_components_for
 
@@ -57,31 +57,25 @@ def cv_components(gram: np.ndarray, f: np.ndarray, max_components: int, folds: n
     forces, ``folds`` ``(m,)`` their inner folds. Returns ``k`` (≥ 1) and the RMS of
     ``k = 0..max_components`` (0: the mean force).
     """
-    f = np.asarray(f, dtype=np.float64)
-    sq = np.zeros(max_components + 1)
-    count = 0
-    for fold in np.unique(folds):
-        val = np.flatnonzero(folds == fold)
-        tr = np.flatnonzero(folds != fold)
-        if tr.size < 3 or val.size == 0:
-            continue
-        gc, kc = centre_gram_blocks(gram, tr, val)
+    def squared_errors(gc: np.ndarray, kc: np.ndarray, f_tr: np.ndarray, f_val: np.ndarray) -> np.ndarray:
+        m = len(f_tr)
         ev, u = centred_eigen(gc)
-        k = min(max_components, tr.size - 1)
-        ok = usable_components(ev, tr.size, k)
+        k = min(max_components, m - 1)
+        ok = usable_components(ev, m, k)
         u, lam = u[:, :k] * ok, np.where(ok, np.clip(ev[:k], 0, None), 1.0)
-        scale = 1.0 / np.sqrt((tr.size - 1) * lam)
-        fm = f[tr].mean(axis=0)
-        coef = (u.T @ (f[tr] - fm)) * scale[:, None]                       # (k, 3)
+        scale = 1.0 / np.sqrt((m - 1) * lam)
+        fm = f_tr.mean(axis=0)
+        coef = (u.T @ (f_tr - fm)) * scale[:, None]                        # (k, 3)
         w_val = (kc.T @ u) * scale                                         # (v, k)
         # predictions of every count at once: cumulative sums of the per-component terms
         steps = np.cumsum(w_val[:, :, None] * coef[None, :, :], axis=1)    # (v, k, 3)
-        err = np.concatenate([np.zeros((val.size, 1, 3)), steps], axis=1) + (fm - f[val])[:, None, :]
+        err = np.concatenate([np.zeros((len(f_val), 1, 3)), steps], axis=1) + (fm - f_val)[:, None, :]
         per_k = np.sum(err ** 2, axis=(0, 2))
-        sq[:per_k.size] += per_k
-        sq[per_k.size:] += per_k[-1]                                       # no more components to add
-        count += val.size * f.shape[1]
-    rms = np.sqrt(sq / max(count, 1))
+        sq = np.full(max_components + 1, per_k[-1])                        # no more components to add
+        sq[:per_k.size] = per_k
+        return sq
+
+    rms = inner_cv_rms(gram, f, folds, max_components + 1, squared_errors)
     return max(1, int(np.argmin(rms[1:]) + 1)), rms
 
 

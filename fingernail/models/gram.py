@@ -7,6 +7,8 @@ from one Gram matrix of all images: each split's centred blocks are cheap to for
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from fingernail.models.base import check_xf
@@ -47,3 +49,28 @@ def centre_gram_blocks(gram: np.ndarray, train: np.ndarray, test: np.ndarray) ->
     gtv = gram[np.ix_(train, test)]
     ktv = gtv - gtv.mean(axis=0)[None, :] - rmean[:, None] + grand
     return ktt, ktv
+
+
+def inner_cv_rms(gram: np.ndarray, y: np.ndarray, folds: np.ndarray, n_counts: int,
+                 squared_errors: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+                 ) -> np.ndarray:
+    """Pooled RMS of an inner cross-validation over component counts ``0 … n_counts − 1``.
+
+    For each fold of ``folds`` ``(m,)`` (folds with fewer than 3 training rows are skipped),
+    ``squared_errors(K_TT, K_Tv, y_T, y_v)`` — the centred Gram blocks
+    (:func:`centre_gram_blocks`) and the rows' targets — returns the summed squared error of
+    the held-out rows for every count, ``(n_counts,)``; the RMS pools them over folds and the
+    columns of ``y``.
+    """
+    y = np.asarray(y, dtype=np.float64)
+    sq = np.zeros(n_counts)
+    count = 0
+    for fold in np.unique(folds):
+        val = np.flatnonzero(folds == fold)
+        tr = np.flatnonzero(folds != fold)
+        if tr.size < 3 or val.size == 0:
+            continue
+        ktt, ktv = centre_gram_blocks(gram, tr, val)
+        sq += squared_errors(ktt, ktv, y[tr], y[val])
+        count += val.size * y.shape[1]
+    return np.sqrt(sq / max(count, 1))

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from fingernail.models.base import cached_map, check_xf, load_model_arrays, save_model
-from fingernail.models.gram import centred_gram, centre_gram_blocks
+from fingernail.models.gram import centred_gram, centre_gram_blocks, inner_cv_rms
 
 
 def kernel_pls_scores(k: np.ndarray, y: np.ndarray, n_components: int) -> tuple[np.ndarray, np.ndarray]:
@@ -89,25 +89,20 @@ def choose_components(k: np.ndarray, y: np.ndarray, max_components: int, folds: 
     ``folds`` ``(m,)`` assigns every training image to a fold; the RMS of counts ``0..max``
     (0 = predict the mean force) is returned.
     """
-    sq = np.zeros(max_components + 1)
-    count = 0
-    for fold in np.unique(folds):
-        val = np.flatnonzero(folds == fold)
-        tr = np.flatnonzero(folds != fold)
-        if tr.size < 3 or val.size == 0:
-            continue
-        kc_tr, kc_val = centre_gram_blocks(k, tr, val)
-        ym = y[tr].mean(axis=0)
-        yc = y[tr] - ym
-        t, u = kernel_pls_scores(kc_tr, yc, min(max_components, tr.size - 2))
+    def squared_errors(kc_tr: np.ndarray, kc_val: np.ndarray, y_tr: np.ndarray, y_val: np.ndarray) -> np.ndarray:
+        ym = y_tr.mean(axis=0)
+        yc = y_tr - ym
+        t, u = kernel_pls_scores(kc_tr, yc, min(max_components, len(y_tr) - 2))
         tku, tty = kernel_pls_path(kc_tr, yc, t, u)
         kvu = kc_val.T @ u
+        sq = np.zeros(max_components + 1)
         for a in range(max_components + 1):
             a_eff = min(a, t.shape[1])
             pred = ym + (kvu[:, :a_eff] @ np.linalg.solve(tku[:a_eff, :a_eff], tty[:a_eff]) if a_eff else 0.0)
-            sq[a] += np.sum((pred - y[val]) ** 2)
-        count += val.size * y.shape[1]
-    rms = np.sqrt(sq / max(count, 1))
+            sq[a] = np.sum((pred - y_val) ** 2)
+        return sq
+
+    rms = inner_cv_rms(k, y, folds, max_components + 1, squared_errors)
     return int(np.argmin(rms)), rms
 
 

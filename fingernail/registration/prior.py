@@ -18,6 +18,21 @@ finger's deformation under force (the nail moving against the skin edge) is igno
   robustly (``cv2.estimateAffinePartial2D`` with RANSAC).
 - **Canny + RANSAC** (``canny``): the same with Canny edge points (``cv2.Canny`` after a
   Gaussian of standard deviation σ) as the features.
+- **Hand-to-Finger Transform** (``hand_to_finger``, [32] in the dissertation): skin pixels are
+  those whose colour is within an angle of a skin colour vector; fingertip pixels are skin
+  pixels whose square neighbourhood (box sums of the integral image) is mostly skin, the
+  fingertip their centroid at the distal end; the finger direction is the radial line that
+  bisects the chord where a circle about the fingertip crosses the skin; then the scaled
+  rigid body from the tip, that direction and the chord's length. Choices where [32] leaves
+  them to the user: the skin colour vector is the template finger's mean colour (so it
+  follows the subject and the LED), the circle's radius a multiple of the template finger's
+  width, the fingertip the candidates within one neighbourhood of the most distal one, and
+  the distal direction the template's (the finger points the same way in every image).
+
+The dissertation tuned these methods' parameters for each data set; :func:`tune_prior` does
+the same for the feature methods by a measure that needs no truth: on a sample of the data
+set's images, the share registered (enough RANSAC inliers), then the median inlier count,
+over a small grid (:data:`TUNING_GRID`); ties keep the grid's first values, the defaults.
 
 The dissertation notes RANSAC made the Harris method unrepeatable; here OpenCV's generator
 is seeded per image (:func:`cv2.setRNGSeed`), so a rerun gives the same result. An image for
@@ -27,8 +42,9 @@ is flagged ``converged = False``: it is kept, never dropped, and counted in the 
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -63,6 +79,19 @@ class PriorParams:
         ``cv2.estimateAffinePartial2D``: inlier reprojection threshold, iterations, confidence.
     min_inliers
         Fewer RANSAC inliers than this is a failed registration.
+    hft_max_angle_deg
+        Hand-to-Finger Transform: a pixel is skin when the angle between its colour and the
+        skin colour vector is below this.
+    hft_window_px, hft_min_fraction
+        A skin pixel is a fingertip candidate when at least this fraction of its
+        ``(2w+1)²`` neighbourhood is skin.
+    hft_radius_widths
+        Radius of the circle about the fingertip, in template finger widths.
+    hft_max_scale
+        A Hand-to-Finger fit whose scale is above this (or below its inverse) failed.
+    tune
+        Before a data set is registered, choose the feature methods' settings for it
+        (:func:`tune_prior`, over :data:`TUNING_GRID`); False keeps these settings.
     """
 
     blur_sigma_px: float = 1.5
@@ -79,6 +108,12 @@ class PriorParams:
     ransac_iterations: int = 2000
     ransac_confidence: float = 0.995
     min_inliers: int = 8
+    hft_max_angle_deg: float = 8.0
+    hft_window_px: int = 7
+    hft_min_fraction: float = 0.6
+    hft_radius_widths: float = 0.75
+    hft_max_scale: float = 1.3
+    tune: bool = True
 
     def __post_init__(self) -> None:
         if self.patch_radius_px < 1 or self.max_features < 3 or self.min_inliers < 2:
@@ -229,6 +264,95 @@ def mutual_matches(d_template: np.ndarray, d_image: np.ndarray, min_correlation:
     return i[keep], best_j[keep]
 
 
+def skin_mask(image: np.ndarray, skin_rgb: np.ndarray, max_angle_deg: float, opening_px: int = 5) -> np.ndarray:
+    """The Hand-to-Finger Transform's skin: pixels whose colour lies within ``max_angle_deg`` of
+    ``skin_rgb`` (and not near black, where the colour's angle is noise), opened, the largest
+    connected component. Raises ValueError when no pixel is skin."""
+    v = np.asarray(image, np.float32)[..., :3]
+    s = np.asarray(skin_rgb, np.float32)
+    norm = np.sqrt(np.einsum("hwc,hwc->hw", v, v))
+    cos = np.einsum("hwc,c->hw", v, s) / np.maximum(norm * float(np.linalg.norm(s)), 1e-12)
+    skin = (cos >= np.cos(np.deg2rad(max_angle_deg))) & (norm > 0.2 * float(np.linalg.norm(s)))
+    u8 = skin.astype(np.uint8)
+    if opening_px > 1:
+        u8 = cv2.morphologyEx(u8, cv2.MORPH_OPEN, np.ones((opening_px, opening_px), np.uint8))
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(u8, connectivity=8)
+    if n < 2:
+        raise ValueError("no pixel within the skin colour angle")
+    return labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+
+
+def fingertip(skin: np.ndarray, distal: np.ndarray, window_px: int, min_fraction: float) -> np.ndarray:
+    """Centroid ``(x, y)`` of the fingertip: the skin pixels whose ``(2w+1)²`` neighbourhood
+    is at least ``min_fraction`` skin (box sums of the integral image), within one
+    neighbourhood of the most distal of them along the unit vector ``distal``."""
+    w = int(window_px)
+    ii = cv2.integral(skin.astype(np.uint8)).astype(np.int64)
+    h, wd = skin.shape
+    ys, xs = np.nonzero(skin)
+    y0, y1 = np.clip(ys - w, 0, h), np.clip(ys + w + 1, 0, h)
+    x0, x1 = np.clip(xs - w, 0, wd), np.clip(xs + w + 1, 0, wd)
+    count = ii[y1, x1] - ii[y0, x1] - ii[y1, x0] + ii[y0, x0]
+    cand = count >= min_fraction * (2 * w + 1) ** 2
+    if not cand.any():
+        raise ValueError("no fingertip candidate: no skin neighbourhood is full enough")
+    pts = np.column_stack([xs[cand], ys[cand]]).astype(np.float64)
+    along = pts @ np.asarray(distal, np.float64)
+    return pts[along >= along.max() - (2 * w + 1)].mean(axis=0)
+
+
+def chord_direction(skin: np.ndarray, centre: np.ndarray, radius_px: float, n_samples: int = 720
+                    ) -> tuple[float, float]:
+    """Where the circle of ``radius_px`` about ``centre`` crosses the skin: the angle (rad) of the
+    radial line bisecting the chord of the longest arc on skin, and the chord's length (px)."""
+    phi = np.linspace(0.0, 2 * np.pi, n_samples, endpoint=False)
+    x = np.rint(centre[0] + radius_px * np.cos(phi)).astype(int)
+    y = np.rint(centre[1] + radius_px * np.sin(phi)).astype(int)
+    inside = (x >= 0) & (y >= 0) & (x < skin.shape[1]) & (y < skin.shape[0])
+    on = np.zeros(n_samples, bool)
+    on[inside] = skin[y[inside], x[inside]]
+    if on.all() or not on.any():
+        raise ValueError("the circle about the fingertip does not cross the finger's edge")
+    # longest run of skin samples on the circle (rolled so that no run wraps round)
+    start = int(np.argmin(on))
+    r = np.roll(on, -start)
+    edges = np.diff(np.r_[0, r.astype(np.int8), 0])
+    begins, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    k = int(np.argmax(ends - begins))
+    a, b = phi[(begins[k] + start) % n_samples], phi[(ends[k] - 1 + start) % n_samples]
+    p1 = centre + radius_px * np.array([np.cos(a), np.sin(a)])
+    p2 = centre + radius_px * np.array([np.cos(b), np.sin(b)])
+    mid = 0.5 * (p1 + p2) - centre
+    return float(np.arctan2(mid[1], mid[0])), float(np.linalg.norm(p2 - p1))
+
+
+@dataclass(frozen=True)
+class FingerPose:
+    """The Hand-to-Finger Transform's measurements: fingertip (px), finger direction (rad,
+    pointing from the tip towards the hand) and the chord's length (px)."""
+
+    tip: np.ndarray
+    angle_rad: float
+    chord_px: float
+
+
+def finger_pose(image: np.ndarray, skin_rgb: np.ndarray, distal: np.ndarray, radius_px: float,
+                p: PriorParams) -> FingerPose:
+    """Skin, fingertip and chord of one image (:func:`skin_mask`, :func:`fingertip`, :func:`chord_direction`)."""
+    skin = skin_mask(image, skin_rgb, p.hft_max_angle_deg, p.opening_px)
+    tip = fingertip(skin, distal, p.hft_window_px, p.hft_min_fraction)
+    angle, chord = chord_direction(skin, tip, radius_px)
+    return FingerPose(tip, angle, chord)
+
+
+def similarity_of_fingers(template: FingerPose, image: FingerPose) -> np.ndarray:
+    """2×3 similarity taking the template's tip, direction and chord onto the image's."""
+    s = image.chord_px / template.chord_px
+    a = image.angle_rad - template.angle_rad
+    r = s * np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    return np.hstack([r, (image.tip - r @ template.tip)[:, None]])
+
+
 @dataclass(frozen=True)
 class Template:
     """What a method measured once on the template image."""
@@ -246,7 +370,7 @@ class PriorRegistration:
     Parameters
     ----------
     method
-        ``rigid``, ``harris`` or ``canny``.
+        ``rigid``, ``harris``, ``canny`` or ``hand_to_finger``.
     template
         The template image (RGB, as read).
     params
@@ -261,13 +385,23 @@ class PriorRegistration:
             raise ValueError(f"unknown prior method {method!r}; expected one of {PRIOR_METHODS}")
         self.method, self.params, self.full_scale = method, params, float(full_scale)
         self.template = self._measure(template, None)
+        if method == "hand_to_finger":
+            # the per-data-set adjustments [32] leaves to the user, from the template: its finger's
+            # colour, its distal direction (against the major axis, which points to the hand) and width
+            rgb = np.asarray(template, np.float32)[..., :3]
+            self.skin_rgb = rgb[self.template.mask].mean(axis=0)
+            a = self.template.pose.angle_rad
+            self.distal = -np.array([np.cos(a), np.sin(a)])
+            width = 2.0 * np.sqrt(3.0) * self.template.pose.width_px    # full width of a uniform band
+            self.radius_px = params.hft_radius_widths * width
+            self.finger = finger_pose(template, self.skin_rgb, self.distal, self.radius_px, params)
 
     def _measure(self, image: np.ndarray, reference_angle: float | None) -> Template:
         p = self.params
         gray = smoothed(gray_255(image, self.full_scale), p.blur_sigma_px)
         mask = finger_mask(gray, p.opening_px)
         pose = blob_pose(mask, reference_angle)
-        if self.method == "rigid":
+        if self.method in ("rigid", "hand_to_finger"):
             return Template(gray, mask, pose, np.zeros((0, 2)), np.zeros((0, 0), np.float32))
         # features on the finger and its edge: the mask grown by the patch radius
         grown = cv2.dilate(mask.astype(np.uint8), np.ones((2 * p.patch_radius_px + 1,) * 2, np.uint8)) > 0
@@ -284,6 +418,17 @@ class PriorRegistration:
             return PriorFit(IDENTITY.copy(), False, 0, 0, 0)
         if self.method == "rigid":
             return PriorFit(similarity_between(t.pose, m.pose), True, 0, 0, 0)
+        if self.method == "hand_to_finger":
+            try:
+                f = finger_pose(image, self.skin_rgb, self.distal, self.radius_px, p)
+            except ValueError:
+                return PriorFit(IDENTITY.copy(), False, 0, 0, 0)
+            fit = PriorFit(similarity_of_fingers(self.finger, f), True, 0, 0, 0)
+            # the camera is fixed: a finger that seems to grow or shrink by more than this was
+            # not found (a fixture or the background passed the colour test), a check needing no truth
+            if not 1 / p.hft_max_scale <= fit.scale <= p.hft_max_scale:
+                return PriorFit(IDENTITY.copy(), False, 0, 0, 0)
+            return fit
         i, j = mutual_matches(t.descriptors, m.descriptors, p.min_correlation)
         if len(i) < max(p.min_inliers, 2):
             return PriorFit(IDENTITY.copy(), False, len(m.points), len(i), 0)
@@ -309,6 +454,47 @@ def template_index(forces: np.ndarray, candidates: Sequence[int]) -> int:
     if cand.size == 0:
         raise ValueError("no annotated image to serve as the template")
     return int(cand[np.argmin(np.linalg.norm(np.asarray(forces, float)[cand], axis=1))])
+
+
+TUNING_GRID: dict[str, tuple[float, ...]] = {
+    "blur_sigma_px": (1.5, 2.5, 4.0),          # the camera's noise decides how much smoothing features need
+    "ransac_threshold_px": (2.0, 5.0),
+    "min_correlation": (0.8, 0.65),
+}
+"""Settings :func:`tune_prior` tries for the feature methods (``harris``, ``canny``); first = default."""
+TUNED_METHODS = ("harris", "canny")
+
+
+def tune_prior(method: str, template_image: np.ndarray, images: Sequence[np.ndarray], params: PriorParams,
+               full_scale: float = 255.0, grid: dict[str, tuple[float, ...]] | None = None
+               ) -> tuple[PriorParams, pd.DataFrame]:
+    """A feature method's settings for one data set, chosen without truth.
+
+    Every combination of ``grid`` (default :data:`TUNING_GRID`) replaces those settings of
+    ``params`` and registers the sample ``images``; the best has the largest share
+    registered, then the largest median inlier count (ties: the first combination).
+
+    Returns
+    -------
+    params, trials
+        The chosen settings, and one row per combination (its settings, ``registered``,
+        ``median_inliers``).
+    """
+    if method not in TUNED_METHODS:
+        raise ValueError(f"only {TUNED_METHODS} are tuned, not {method!r}")
+    grid = TUNING_GRID if grid is None else grid
+    rows, best, best_key = [], params, None
+    for values in itertools.product(*grid.values()):
+        trial = replace(params, **dict(zip(grid, values)))
+        reg = PriorRegistration(method, template_image, trial, full_scale)
+        fits = [reg.fit(img, seed=i) for i, img in enumerate(images)]
+        registered = float(np.mean([f.converged for f in fits])) if fits else 0.0
+        inliers = float(np.median([f.n_inliers for f in fits])) if fits else 0.0
+        rows.append({**dict(zip(grid, values)), "registered": registered, "median_inliers": inliers})
+        key = (registered, inliers)
+        if best_key is None or key > best_key:
+            best, best_key = trial, key
+    return best, pd.DataFrame(rows)
 
 
 def register_prior(method: str, image_chunks: Iterable[Sequence[np.ndarray]], template_image: np.ndarray,

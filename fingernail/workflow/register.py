@@ -25,7 +25,8 @@ from fingernail.progress import progress as progress_bar
 from fingernail.landmarks.table import finger_segments, landmark_points, smooth_landmarks_table
 from fingernail.registration.convert import convert_landmarks, oracle_from_truth
 from fingernail.registration.sequential import RegistrationParams, frame_reason, register_dataset
-from fingernail.registration.prior import PriorParams, register_prior, template_index
+from fingernail.registration.prior import (TUNED_METHODS, TUNING_GRID, PriorParams, register_prior, template_index,
+                                          tune_prior)
 from fingernail.registration.textures import sample_textures, write_textures
 from fingernail.registration import training as training_selection
 from fingernail.seeds import derive_rng
@@ -299,6 +300,10 @@ def method_table(numbers: Sequence[int], landmarks: np.ndarray, n_finger: int, m
     return table
 
 
+TUNING_IMAGES = 24
+"""Images of a data set, evenly spread over the session, its feature methods are tuned on."""
+
+
 def register_prior_method(method: str, session_dir: str, forces_path: str, landmarks_path: str,
                              out_path: str, study_seed: int, params: Mapping | None = None,
                              progress: bool = True, frame_tolerance_px: float = 1.0,
@@ -307,6 +312,8 @@ def register_prior_method(method: str, session_dir: str, forces_path: str, landm
 
     The template is the annotated training image nearest zero force; its standard
     landmarks (``landmarks_path``) are carried to every image by the method's similarity.
+    ``params``: ``analysis.prior_methods``; with ``tune`` (default) the feature methods'
+    settings are first chosen for the data set (:func:`fingernail.registration.prior.tune_prior`).
     Images from the decoded copy ``decoded_dir`` (:mod:`fingernail.io.decoded`, made if missing)
     when given, else the PNGs.
     """
@@ -321,10 +328,19 @@ def register_prior_method(method: str, session_dir: str, forces_path: str, landm
     full_scale = float(2 ** session.bits - 1)
     seeds = derive_rng(study_seed, str(session.id), "register", method).integers(0, 2 ** 31 - 1, len(numbers))
     read = image_reader(session, decoded_dir)
+    prior_params = PriorParams(**(params or {}))
+    template_image = read([numbers[t]])[0]
+    if prior_params.tune and method in TUNED_METHODS:
+        # as the dissertation did per data set, but by what needs no truth (registered share, inliers)
+        sample = numbers[::max(1, len(numbers) // TUNING_IMAGES)][:TUNING_IMAGES]
+        prior_params, trials = tune_prior(method, template_image, read(sample), prior_params, full_scale)
+        log.info("%s %s: settings tuned on %d images (registered share, then median inliers):\n%s\nchosen: %s",
+                 session.id, method, len(sample), trials.to_string(),
+                 {k: getattr(prior_params, k) for k in TUNING_GRID})
     chunks = (read(numbers[c:c + 64]) for c in range(0, len(numbers), 64))
     with progress_bar(total=len(numbers), desc=f"register {method}", unit="img", disable=not progress) as bar:
-        fits = register_prior(method, chunks, read([numbers[t]])[0], template_lm, seeds,
-                              PriorParams(**(params or {})), full_scale, progress=bar.update)
+        fits = register_prior(method, chunks, template_image, template_lm, seeds,
+                              prior_params, full_scale, progress=bar.update)
     lm = np.stack(landmark_points(fits, "landmarks"))
     table = method_table(numbers, lm, int(landmarks["n_finger"].iloc[0]), method, fits["converged"].to_numpy(),
                          [numbers[t]], fits.drop(columns=["landmarks", "converged"]))
