@@ -30,6 +30,9 @@ analysis:
   variant_models: [eigennail]
   # force models validated on each variant (fingernail.models.MODELS)
   models: [eigennail, eigennail_cv, lsm, shape_params, texture_params, appearance_params, pls, fixed_crop]
+  # the per-data-set figures (AAM and registration diagnostics, contribution maps) for three data
+  # sets covering both fingers and LEDs: they are ≈ 15 % of the mini study's job time
+  figures_for: [S01/index_white, S02/thumb_green, S03/index_green]
   simulated_annotator: true
   # each registration setting chosen by the kernel registration error and EigenNail's
   # validation error together, not by truth (docs/registration.md). Beyond the dissertation

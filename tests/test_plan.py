@@ -142,3 +142,20 @@ def test_visits_are_played_for_the_configured_subjects_and_summarised_once():
         StudyPlan.from_config(cfg).visit_names()
     cfg["monitoring"] = {}
     assert StudyPlan.from_config(cfg).visit_targets() == []
+
+
+def test_per_data_set_figures_only_for_the_data_sets_named():
+    from fingernail.workflow.plan import AAM_DIAGNOSTICS
+
+    everything = StudyPlan.from_config(_config()).final_targets()
+    assert sum("/figures/aam_75_rgb_" in t for t in everything) == 16 * len(AAM_DIAGNOSTICS)
+    plan = StudyPlan.from_config(_config(figures_for=["S02/thumb_green", "S01/index_white"]))
+    assert [str(s) for s in plan.figure_sessions] == ["S01/index_white", "S02/thumb_green"]
+    targets = plan.final_targets()
+    figures = [t for t in targets if re.search(r"/figures/(aam|registration_diagnostics|contributions)_", t)]
+    assert figures and {t.split("/")[1] + "/" + t.split("/")[2] for t in figures} == {"S01/index_white",
+                                                                                     "S02/thumb_green"}
+    # everything else is still made for every data set
+    assert sum("/validation/" in t for t in targets) == sum("/validation/" in t for t in everything)
+    # a configuration narrowed to fewer subjects keeps its list: names outside the study select nothing
+    assert StudyPlan.from_config(_config(figures_for=["S09/index_white"])).figure_sessions == ()

@@ -524,8 +524,14 @@ def test_the_standard_registration_stays_as_close_to_truth_as_measured(mini_run)
 @pytest.mark.slow
 def test_registration_diagnostics_and_outliers_are_written(mini_run):
     res = mini_run / "results"
+    shown = _mini_config()["analysis"]["figures_for"]
     for session in discover_sessions(mini_run / "data" / "raw"):
         sid = f"{session.subject}/{session.dataset}"
+        # the per-data-set figures only for the data sets the configuration names
+        assert (res / sid / "figures" / "registration_diagnostics_75_rgb.png").exists() == (sid in shown), sid
+        assert (res / sid / "figures" / "aam_75_rgb_covariance.png").exists() == (sid in shown), sid
+        if sid not in shown:
+            continue
         d = pd.read_parquet(res / sid / "diagnostics" / "75_rgb.parquet")
         assert {"texture region", "contour region", "|Fz|", "shear direction"} <= set(d["by"]), sid
         contour = d[(d["by"] == "contour region") & (d["measure"] == "signed_rms_px")]

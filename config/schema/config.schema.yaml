@@ -276,6 +276,13 @@ properties:
         items:
           enum: [eigennail, eigennail_cv, lsm, shape_params, texture_params, appearance_params, pls, fixed_crop]
         default: [eigennail, eigennail_cv, lsm, shape_params, texture_params, appearance_params, pls, fixed_crop]
+      figures_for:
+        # the data sets that get the per-data-set figures (AAM and registration diagnostics,
+        # contribution maps); null: every data set
+        type: [array, "null"]
+        items: {type: string, pattern: "^S[0-9]{2,3}/(index|thumb)_(white|green)$"}
+        uniqueItems: true
+        default: null
       simulated_annotator:
         type: boolean
         default: true

@@ -81,6 +81,11 @@ class StudyPlan:
     monitoring
         ``monitoring``: the later sessions (visits) of calibrated data sets played through live
         prediction, with intervals and the re-placement monitor.
+    figures_for
+        ``analysis.figures_for``: the data sets (``"S01/index_white"``) that get the per-data-set
+        figures — AAM diagnostics, registration diagnostics, contribution maps; None: every one.
+        Names of data sets outside the study select nothing (a configuration narrowed to fewer
+        subjects keeps its list).
     has_truth_dir
         Whether a recorded session has a truth directory (the oracle needs one); a simulated
         study always has truth. Replaced in tests.
@@ -100,6 +105,7 @@ class StudyPlan:
     sensitivity: Mapping[str, Any] = field(default_factory=dict)
     rig_comparison: Mapping[str, Any] = field(default_factory=dict)
     monitoring: Mapping[str, Any] = field(default_factory=dict)
+    figures_for: tuple[str, ...] | None = None
     has_truth_dir: Callable[[str], bool] = field(default=os.path.isdir, compare=False, repr=False)
     has_visit_dir: Callable[[str], bool] = field(default=os.path.isdir, compare=False, repr=False)
 
@@ -116,7 +122,15 @@ class StudyPlan:
             results_dir=config["results_dir"], rig=dict(config.get("simulation", {}).get("rig", {})),
             sensitivity=dict(config.get("sensitivity", {})),
             rig_comparison=dict(config.get("rig_comparison", {})),
-            monitoring=dict(config.get("monitoring", {})))
+            monitoring=dict(config.get("monitoring", {})),
+            figures_for=None if analysis.get("figures_for") is None else tuple(analysis["figures_for"]))
+
+    @property
+    def figure_sessions(self) -> tuple[SessionId, ...]:
+        """The data sets that get the per-data-set figures (:attr:`figures_for`, else all)."""
+        if self.figures_for is None:
+            return self.sessions
+        return tuple(s for s in self.sessions if str(s) in self.figures_for)
 
     # -- registrations and models ------------------------------------------------------------
 
@@ -298,7 +312,7 @@ class StudyPlan:
 
         Every registration gets its registration error and its models' validation; reduction,
         observability, timing, the contribution maps, the AAM diagnostics and the registration
-        diagnostics are made for the standard registration.
+        diagnostics are made for the standard registration (the figures for :attr:`figure_sessions`).
         """
         files = self.for_sessions(self.res("log.parquet"), subject)
         files += self.for_sessions(self.res("tracking.parquet"), subject)
@@ -313,13 +327,14 @@ class StudyPlan:
         std = self.standard
         for name in ("reduction", "observability", "timing"):
             files += self.for_sessions(self.res(f"{name}/{{registration}}.parquet"), subject, registration=std)
+        shown = self.figure_sessions
         if self.contribution_models:
-            files += self.for_sessions(self.res("figures/contributions_{registration}.png"), subject,
+            files += self.for_sessions(self.res("figures/contributions_{registration}.png"), subject, shown,
                                        registration=std)
         for key in AAM_DIAGNOSTICS:
-            files += self.for_sessions(self.res(f"figures/aam_{{variant}}_{key}.png"), subject, variant=std)
+            files += self.for_sessions(self.res(f"figures/aam_{{variant}}_{key}.png"), subject, shown, variant=std)
         files += self.for_sessions(self.res("figures/registration_diagnostics_{registration}.png"), subject,
-                                   registration=std)
+                                   shown, registration=std)
         if subject is None:
             files += [self.study(name) for name in SUMMARY_FILES] + self.statistics_targets()
         return files + self.visit_targets(subject)
