@@ -159,18 +159,46 @@ class PlacementMonitor:
                    stream_length=int(meta["monitor_stream_length"]))
 
 
-def _null_stream(segments: list[np.ndarray], length: int, rng: np.random.Generator,
-                 region_cov: np.ndarray) -> np.ndarray:
-    """Whole demeaned trajectories in random order (with replacement) up to ``length`` frames,
-    each moved by a fresh draw of the regions' spread ``N(0, Σ_r)`` (a few regions' own means
-    would repeat the same few differences in every stream and set too low a threshold)."""
-    parts, n = [], 0
+def _null_maxima(segments: list[np.ndarray], length: int, rng: np.random.Generator, region_cov: np.ndarray,
+                 baseline: int, window: int, precision: np.ndarray, n_streams: int) -> np.ndarray:
+    """The largest ``D`` of each of ``n_streams`` null streams: whole demeaned trajectories in
+    random order (with replacement) up to ``length`` frames, each moved by a fresh draw of the
+    regions' spread ``N(0, Σ_r)`` (a few regions' own means would repeat the same few differences
+    in every stream and set too low a threshold).
+
+    Every stream at once: each draws enough segments to fill ``length`` frames (the shortest
+    segment's count), frame ``j`` of a stream is found in its segments' cumulative lengths by
+    one search over all streams, and :func:`window_statistic`'s cumulative sums run along the
+    streams' axis (≈ 26 MB for 400 streams of 1000 frames of 8 modes). A stream's segments are
+    drawn independently, so drawing more than it needs changes nothing of its distribution."""
+    lens = np.array([len(s) for s in segments])
+    flat = np.vstack(segments)
+    first = np.concatenate([[0], np.cumsum(lens)[:-1]])
     chol = np.linalg.cholesky(region_cov + 1e-12 * np.eye(region_cov.shape[0]))
-    while n < length:
-        seg = segments[int(rng.integers(len(segments)))]
-        parts.append(seg + chol @ rng.standard_normal(seg.shape[1]))
-        n += len(seg)
-    return np.vstack(parts)[:length]
+    # segments enough to fill nearly every stream at the mean length, more while one falls short
+    n_draw = int(np.ceil(1.2 * length / lens.mean())) + 4
+    pick = rng.integers(len(segments), size=(n_streams, n_draw))
+    while lens[pick].sum(axis=1).min() < length:
+        pick = np.hstack([pick, rng.integers(len(segments), size=(n_streams, n_draw))])
+    n_draw = pick.shape[1]
+    shift = rng.standard_normal((n_streams, n_draw, flat.shape[1])) @ chol.T
+    seg_end = np.cumsum(lens[pick], axis=1)                  # (streams, draws), each row ≥ length
+    span = int(seg_end[:, -1].max()) + 1                     # rows laid end to end stay sorted
+    offset = np.arange(n_streams)[:, None] * span
+    frame = np.arange(length)[None, :]
+    k = np.searchsorted((seg_end + offset).ravel(), (frame + offset).ravel(), side="right").reshape(n_streams, length)
+    k -= np.arange(n_streams)[:, None] * n_draw
+    s = np.arange(n_streams)[:, None]
+    seg = pick[s, k]
+    rows = first[seg] + frame - (seg_end[s, k] - lens[seg])
+    z = flat[rows] + shift[s, k]                              # (streams, length, modes)
+    if length < baseline + window:
+        return np.full(n_streams, np.nan)
+    c = np.concatenate([np.zeros((n_streams, 1, z.shape[2])), np.cumsum(z, axis=1)], axis=1)
+    n = length + 1 - baseline - window                       # windows per stream
+    ends, starts, first_base = c[:, baseline + window:], c[:, baseline:baseline + n], c[:, :n]
+    d = (ends - starts) / window - (starts - first_base) / baseline
+    return ((d @ precision) * d).sum(axis=2).max(axis=1)
 
 
 def _shrunk(cov: np.ndarray, shrinkage: float) -> np.ndarray:
@@ -271,8 +299,7 @@ def calibrate_monitor(b_s: np.ndarray, b_g: np.ndarray, sd_shape: np.ndarray, sd
     cov_w = _shrunk(np.cov(np.vstack(within), rowvar=False), shrinkage)
     cov_r = _region_spread(means, region_of, shrinkage) + _slow_spread(within)
     precision = np.linalg.inv(cov_w * (1.0 / window + 1.0 / baseline) + 2.0 * cov_r)
-    maxima = np.array([np.nanmax(window_statistic(_null_stream(within, stream_length, rng, cov_r), baseline, window,
-                                                  precision)) for _ in range(n_bootstrap)])
+    maxima = _null_maxima(within, stream_length, rng, cov_r, baseline, window, precision, n_bootstrap)
     threshold = float(np.quantile(maxima, 1 - false_alarm))
     return PlacementMonitor(np.asarray(sd_shape, float)[:shape_modes], np.asarray(sd_texture, float)[:texture_modes],
                             coef, precision, threshold, shape_modes, texture_modes, baseline, window, false_alarm,
