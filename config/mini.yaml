@@ -1,9 +1,10 @@
-# CI study: small and fast, but with ≥3 subjects, both fingers and both LEDs so that the
-# statistics downstream have groups.
+# CI study: small and fast, but with two subjects, both fingers and both LEDs so that every
+# comparison of the statistics downstream has groups and blocks (two subjects suffice: a
+# comparison is blocked by data set or by subject, fingernail.study.stats.choose_block).
 study:
   name: mini
   seed: 7
-  subjects: [S01, S02, S03]
+  subjects: [S01, S02]
   fingers: [index, thumb]
   leds: [white, green]
 data_source: simulate
@@ -30,9 +31,9 @@ analysis:
   variant_models: [eigennail]
   # force models validated on each variant (fingernail.models.MODELS)
   models: [eigennail, eigennail_cv, lsm, shape_params, texture_params, appearance_params, pls, fixed_crop]
-  # the per-data-set figures (AAM and registration diagnostics, contribution maps) for three data
+  # the per-data-set figures (AAM and registration diagnostics, contribution maps) for two data
   # sets covering both fingers and LEDs: they are ≈ 15 % of the mini study's job time
-  figures_for: [S01/index_white, S02/thumb_green, S03/index_green]
+  figures_for: [S01/index_white, S02/thumb_green]
   simulated_annotator: true
   # each registration setting chosen by the kernel registration error and EigenNail's
   # validation error together, not by truth (docs/registration.md). Beyond the dissertation

@@ -37,6 +37,8 @@ rule summarize_study:
         runtime=by_attempt(20),
     log:
         "logs/summarize_study/study.log",
+    benchmark:
+        "benchmarks/summarize_study/study.tsv"
     script:
         "../scripts/summarize_study.py"
 
@@ -71,6 +73,8 @@ rule compute_statistics:
         runtime=by_attempt(20),
     log:
         "logs/compute_statistics/study.log",
+    benchmark:
+        "benchmarks/compute_statistics/study.tsv"
     script:
         "../scripts/compute_statistics.py"
 
@@ -89,6 +93,8 @@ rule draw_comparison:
         runtime=by_attempt(10),
     log:
         "logs/draw_comparison/{chapter}_{comparison}.log",
+    benchmark:
+        "benchmarks/draw_comparison/{chapter}_{comparison}.tsv"
     script:
         "../scripts/draw_comparison.py"
 

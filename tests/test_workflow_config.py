@@ -42,8 +42,9 @@ def test_the_fixed_sensor_study_has_four_subjects_on_the_fixed_sensor_in_its_own
 
 
 def test_mini_has_groups_for_statistics():
+    # two subjects block the comparisons by subject (each has every finger and LED)
     study = _load("mini.yaml")["study"]
-    assert len(study["subjects"]) >= 3
+    assert len(study["subjects"]) >= 2
     assert set(study["fingers"]) == {"index", "thumb"} and set(study["leds"]) == {"white", "green"}
 
 
@@ -168,6 +169,8 @@ def test_architecture_names_the_function_of_every_rule_and_scripts_stay_thin():
     for rule, script, func in table:
         body = re.search(rf"rule {rule}:\n(.*?)(?=\n\S|\n\s*rule |\Z)", rules[rule], re.S).group(1)
         assert f'"../{script}"' in body, rule
+        # every job's messages and its time and memory are kept (bench_study.py prices from them)
+        assert "    log:" in body and "    benchmark:" in body, rule
         module, name = func.rsplit(".", 1)
         code = (REPO / script).read_text()
         assert f"from {module} import {name}" in code and f"    {name}(" in code, script

@@ -200,7 +200,8 @@ def mini_run(tmp_path_factory):
 @pytest.mark.slow
 def test_every_session_is_simulated_and_readable(mini_run):
     sessions = discover_sessions(mini_run / "data" / "raw")
-    assert len(sessions) == 3 * 2 * 2
+    study = _mini_config()["study"]
+    assert len(sessions) == len(study["subjects"]) * len(study["fingers"]) * len(study["leds"])
     for sid in sessions:
         s = read_session(mini_run / "data" / "raw" / sid.subject / sid.dataset)
         assert s.simulated and s.n_images > 0
@@ -225,7 +226,8 @@ def test_every_image_registered_none_dropped(mini_run):
 @pytest.mark.slow
 def test_study_summary_has_a_row_per_dataset(mini_run):
     summary = pd.read_parquet(mini_run / "results" / "study" / "summary.parquet")
-    assert len(summary) == 12
+    study = _mini_config()["study"]
+    assert len(summary) == len(study["subjects"]) * len(study["fingers"]) * len(study["leds"])
     assert (summary["n_registered"] == summary["n_images"]).all()
     for col in ("eigennail_rms_fx_N", "eigennail_rms_fy_N", "eigennail_rms_fz_N", "eigennail_rms_overall_N",
                 "fixed_crop_rms_overall_N", "fixed_crop_minus_eigennail_N", "regerror_rms", "landmark_rms_median_px"):
@@ -674,14 +676,14 @@ def test_the_study_statistics_state_every_comparison(mini_run):
         rgb = figure_pixels(st / "figures" / f"chapter{c.chapter}" / f"{c.name}.png")
         frames = axes_frames(rgb)
         assert len(frames) >= 1 and {0, 1} <= cycle_colours(within(rgb, frames), 300), c.name
-    # with 3 subjects × 2 fingers × 2 LEDs every comparison of the mini study is tested
+    # with 2 subjects × 2 fingers × 2 LEDs every comparison of the mini study is tested
     assert set(anova["comparison"]) == {c.name for c in comps}
     tukey = pd.read_csv(st / "statistics" / "tukey.csv")
     assert tukey["p_adj"].between(0, 1).all()
     # the force models differ (LSM and the parameter models are far worse than EigenNail)
     model = anova[(anova.comparison == "prediction_model") & (anova.term == "factor")]
     assert float(model["p"].iloc[0]) < 0.01
-    for sid in ("S01/index_white", "S03/thumb_green"):
+    for sid in ("S01/index_white", "S02/thumb_green"):
         tr = pd.read_parquet(mini_run / "results" / sid / "tracking.parquet").iloc[0]
         assert 0 < tr["force_rms_fz_N"] < 0.2 and 0 < tr["angle_rms_thz_deg"] < 1.0
     ctrl = pd.read_csv(mini_run / "results" / "controller" / "characterisation.csv")

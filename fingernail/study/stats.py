@@ -131,10 +131,10 @@ def tukey_kramer(labels: Sequence[str], means: np.ndarray, counts: np.ndarray, m
     diff = means[j] - means[i]
     se = np.sqrt(mse / 2.0 * (1.0 / counts[i] + 1.0 / counts[j]))
     q = np.abs(diff) / se
-    from scipy import stats  # (see mean_ci)
+    from fingernail.study import studentized_range  # (imports SciPy's statistics: see mean_ci)
 
-    p = stats.studentized_range.sf(q, k, df_resid)
-    q_crit = stats.studentized_range.ppf(1 - alpha, k, df_resid)
+    p = studentized_range.sf(q, k, df_resid)
+    q_crit = studentized_range.ppf(1 - alpha, k, df_resid)
     return pd.DataFrame({"group1": [labels[a] for a in i], "group2": [labels[b] for b in j],
                          "meandiff": diff, "p_adj": np.clip(p, 0.0, 1.0), "lower": diff - q_crit * se,
                          "upper": diff + q_crit * se, "reject": p < alpha}, columns=cols)
