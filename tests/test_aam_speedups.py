@@ -1,10 +1,12 @@
 """The search's speed-ups beyond the dissertation: a lattice of reference pixels
 (FitParams.max_pixels, fingernail.aam.lattice), the pyramid of a crop around the initial shape
-(FitParams.crop_margin) and ranking the initialisation's candidates at a coarse level
-(InitParams.rank_level). Each must give what the plain search gives."""
+(FitParams.crop_margin), ranking the initialisation's candidates at a coarse level
+(InitParams.rank_level) and its coarse correlation of every template by one product
+(TemplateBank). Each must give what the plain search gives."""
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -16,6 +18,7 @@ from dataclasses import replace
 from fingernail.aam import FitParams, InitParams, SearchImage, fit, initialise
 from fingernail.aam.search import _Evaluator, crop_box, params_from_landmarks, search_pyramid
 from fingernail.aam.lattice import lattice, lattice_step, lattice_level
+from fingernail.aam.initialisation import TemplateBank
 from fingernail.aam import build_aam
 from test_aam import displaced_pose, held_out
 from test_aam_synthetic import clicks_from, landmark_rms, render_finger, smooth_landmarks, training_set
@@ -179,3 +182,32 @@ def test_a_search_image_builds_its_pyramid_once_for_every_search(model):
     c = initialise(model, si)
     assert si.pyramid(model, len(model.levels))[0] is pyr[0]
     assert landmark_rms(c.landmarks, 30, f, nc) < 0.5
+
+
+@settings(max_examples=40, deadline=None)
+@given(h=st.integers(6, 40), w=st.integers(6, 40), channels=st.sampled_from([1, 3]),
+       sizes=st.lists(st.tuples(st.integers(3, 14), st.integers(3, 14)), min_size=1, max_size=5),
+       seed=st.integers(0, 2**31 - 1))
+def test_the_template_bank_is_opencvs_masked_normalised_correlation(h, w, channels, sizes, seed):
+    """Every template at once, padded to one window: OpenCV's ``TM_CCOEFF_NORMED`` with the
+    mask, template by template, where the template fits; none where it does not."""
+    rng = np.random.default_rng(seed)
+    img = rng.uniform(0, 255, (h, w, channels)).astype(np.float32)
+    img[: h // 3, : w // 3] = 17.0                               # a flat patch: −1, as OpenCV's NaN
+    templates = []
+    for th, tw in sizes:
+        t = rng.uniform(0, 255, (th, tw, channels)).astype(np.float32)
+        m = np.zeros((th, tw, channels), np.float32)
+        m[rng.uniform(size=(th, tw)) < 0.7] = 1.0
+        m[th // 2, tw // 2] = m[0, 0] = 1.0                      # at least two mask pixels
+        templates.append((0.0, 1.0, t, m, np.zeros(2)))
+    score, valid = TemplateBank.of(templates).scores(img)
+    for k, (_, _, t, m, _) in enumerate(templates):
+        if t.shape[0] > h or t.shape[1] > w:
+            assert not valid[k].any()
+            continue
+        ref = cv2.matchTemplate(img, t, cv2.TM_CCOEFF_NORMED, mask=m)
+        ref = np.nan_to_num(ref, nan=-1.0, posinf=-1.0, neginf=-1.0)
+        ours = score[k][valid[k]].reshape(ref.shape)
+        flat = np.abs(ref) > 1.0 + 1e-3                          # OpenCV's inf/overflow on flat windows
+        np.testing.assert_allclose(ours[~flat], ref[~flat], atol=2e-4)

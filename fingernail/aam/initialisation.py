@@ -4,7 +4,8 @@ A coarse exhaustive search at a low pyramid level: the mean shape at every trans
 over the image × a few rotations × a few scales, each placement scored by the zero-mean
 normalised correlation of the image with the mean texture over the mesh (what the
 photometric normalisation B.31–B.33 leaves of the texture residual; computed for all
-translations at once by ``cv2.matchTemplate``); the best few well-separated placements are
+translations and templates at once by one matrix product, :class:`TemplateBank`); the best
+few well-separated placements are
 searched down to ``InitParams.rank_level`` and the one of lowest residual there is searched on
 to full resolution (``rank_level = 0``: every candidate to full resolution, lowest final residual).
 """
@@ -138,6 +139,93 @@ def _coarse_image(model: AAM, image: np.ndarray, level: int) -> np.ndarray:
     return to_channels(img, model.channel)
 
 
+@dataclass(frozen=True)
+class TemplateBank:
+    """Every template of the coarse search as columns of one matrix, for the masked zero-mean
+    normalised correlation (``cv2.TM_CCOEFF_NORMED`` with a mask) of all of them at every
+    translation by one product (:meth:`scores`).
+
+    With a binary mask ``M`` of ``n`` pixels and ``T'`` the template minus its masked mean per
+    channel (zero off the mask), the correlation at a window ``I`` is
+    ``Σ T'·I / √(Σ T'² · Σ_c (Σ M I_c² − (Σ M I_c)² / n))`` — the numerator and each sum of the
+    denominator summed over the channels, a mean per channel, as OpenCV defines it. Each
+    template is padded with zeros to the largest one's size, so one window size serves all (a
+    zero column weighs nothing); masked ``matchTemplate`` per template was 5.6 ms of the
+    initialisation's ≈ 15 ms on a 512×384 frame, this ≈ 0.7 ms, equal to ≈ 1e−6.
+    """
+
+    columns: np.ndarray       # (H·W·C, 4 per template): T', then M on each channel
+    squares: np.ndarray       # (H·W·C, templates): M on every channel, for Σ M I²
+    norms: np.ndarray         # (templates,) Σ T'²
+    counts: np.ndarray        # (templates,) n
+    sizes: np.ndarray         # (templates, 2) each template's own (h, w)
+    window: tuple[int, int]   # (H, W) the padded size
+
+    @classmethod
+    def of(cls, templates: list[tuple]) -> "TemplateBank":
+        """The bank of :func:`_placements`' templates."""
+        hmax = max(t[2].shape[0] for t in templates)
+        wmax = max(t[2].shape[1] for t in templates)
+        c = templates[0][2].shape[2]
+        cols = np.zeros((len(templates), hmax, wmax, c, 1 + c), np.float32)
+        sq = np.zeros((len(templates), hmax, wmax, c), np.float32)
+        norms, counts, sizes = [], [], []
+        for k, (_, _, t_img, t_msk, _) in enumerate(templates):
+            h, w = t_img.shape[:2]
+            m = t_msk[:, :, 0] > 0
+            t = t_img.astype(np.float64)
+            tp = np.where(m[:, :, None], t - t[m].mean(axis=0), 0.0)
+            cols[k, :h, :w, :, 0] = tp
+            for ch in range(c):
+                cols[k, :h, :w, ch, 1 + ch] = m
+            sq[k, :h, :w] = m[:, :, None]
+            norms.append(float((tp ** 2).sum()))
+            counts.append(float(m.sum()))
+            sizes.append((h, w))
+        columns = cols.transpose(1, 2, 3, 0, 4).reshape(hmax * wmax * c, len(templates) * (1 + c))
+        squares = sq.transpose(1, 2, 3, 0).reshape(hmax * wmax * c, len(templates))
+        return cls(columns, squares, np.array(norms), np.array(counts), np.array(sizes), (hmax, wmax))
+
+    def scores(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Every template's correlation at every translation of ``image`` ``(h, w, C)``:
+        ``(templates, ny, nx)`` scores (−1 where a window is flat) and whether the template
+        fits wholly in the image there (OpenCV's result map of template ``k`` is
+        ``scores[k][valid[k]]``, in row-major order). ``ny, nx`` = 0 if no template fits."""
+        img = np.asarray(image, np.float32)
+        img = img - img.reshape(-1, img.shape[2]).mean(axis=0)      # the correlation ignores offsets
+        h, w = img.shape[:2]
+        hs, ws = self.sizes[:, 0], self.sizes[:, 1]
+        fits = (hs <= h) & (ws <= w)
+        if not fits.any():
+            return np.zeros((len(self.sizes), 0, 0)), np.zeros((len(self.sizes), 0, 0), bool)
+        ny, nx = h - hs[fits].min() + 1, w - ws[fits].min() + 1      # the smallest fitting template's map
+        hh, ww = self.window
+        padded = np.zeros((ny - 1 + hh, nx - 1 + ww, img.shape[2]), np.float32)
+        padded[:h, :w] = img
+        win = np.lib.stride_tricks.sliding_window_view(padded, (hh, ww), axis=(0, 1))[:ny, :nx]
+        flat = win.transpose(0, 1, 3, 4, 2).reshape(ny * nx, -1)    # (translations, H·W·C)
+        c = img.shape[2]
+        r = (flat @ self.columns).reshape(ny * nx, len(self.sizes), 1 + c)
+        s2 = (flat * flat) @ self.squares
+        var = s2 - (r[:, :, 1:].astype(np.float64) ** 2).sum(axis=2) / self.counts
+        with np.errstate(invalid="ignore", divide="ignore"):
+            score = r[:, :, 0] / np.sqrt(self.norms * var)
+        # flat: no variance beyond float32 rounding of the window's energy (OpenCV: NaN or inf)
+        score[~(var > 1e-5 * s2) | ~np.isfinite(score)] = -1.0
+        y, x = np.arange(ny)[None, :, None], np.arange(nx)[None, None, :]
+        valid = (y <= (h - hs)[:, None, None]) & (x <= (w - ws)[:, None, None])
+        return score.T.reshape(-1, ny, nx), valid
+
+
+def _bank(model: AAM, level: int, params: InitParams) -> TemplateBank:
+    """The :class:`TemplateBank` of :func:`_placements`, cached with them."""
+    key = ("bank", level, tuple(params.rotations), tuple(params.scales))
+    cache = model.cache.setdefault("init_templates", {})
+    if key not in cache:
+        cache[key] = TemplateBank.of(_placements(model, level, params))
+    return cache[key]
+
+
 def coarse_scores(model: AAM, image: np.ndarray, level: int, params: InitParams,
                   rng: np.random.Generator | None = None
                   ) -> tuple[np.ndarray, np.ndarray]:
@@ -146,8 +234,8 @@ def coarse_scores(model: AAM, image: np.ndarray, level: int, params: InitParams,
 
     The score of a placement is 1 − the zero-mean normalised correlation between the image
     and the mean texture drawn at that rotation and scale, over the mesh's pixels (a
-    monotone proxy of the normalised residual that ``cv2.matchTemplate`` computes for all
-    translations at once). The template is the bounding box of the rotated, scaled mesh, so a
+    monotone proxy of the normalised residual; every template at every translation at once,
+    :class:`TemplateBank`). The template is the bounding box of the rotated, scaled mesh, so a
     finger that only just fits the image can still be found. A rotation or scale whose mesh
     does not fit the image is skipped; if none fits, the finger cannot lie wholly in the image
     and the one candidate is the mean shape centred in it (score 1), whose fit then leaves the
@@ -157,20 +245,16 @@ def coarse_scores(model: AAM, image: np.ndarray, level: int, params: InitParams,
     img = _coarse_image(model, image, level)
     h, w = img.shape[:2]
     sc = 0.5 ** level
-    poses, scores = [], []
-    for th, s, t_img, t_msk, lo in _placements(model, level, params):
-        if t_img.shape[1] > w or t_img.shape[0] > h:
-            continue
-        res = cv2.matchTemplate(img, t_img, cv2.TM_CCOEFF_NORMED, mask=t_msk)
-        res = np.nan_to_num(res, nan=-1.0, posinf=-1.0, neginf=-1.0)
-        ys, xs = np.mgrid[0:res.shape[0], 0:res.shape[1]]
-        t = np.column_stack([xs.ravel() - lo[0], ys.ravel() - lo[1]]) / sc
-        poses.append(np.column_stack([t, np.full((len(t), 2), (th, s))]))
-        scores.append(1.0 - res.ravel())
-    if not poses:
+    score, valid = _bank(model, level, params).scores(img)
+    if not valid.any():
         centre = np.array([[(w - 1) / 2, (h - 1) / 2]]) / sc     # the model's origin at the image centre
         return np.column_stack([centre, [[0.0, 1.0]]]), np.ones(1)
-    return np.concatenate(poses), np.concatenate(scores)
+    placed = _placements(model, level, params)
+    lo = np.array([p[4] for p in placed])
+    rot_scale = np.array([(p[0], p[1]) for p in placed])
+    k, ys, xs = np.nonzero(valid)                  # template by template, each in row-major order
+    t = np.column_stack([xs - lo[k, 0], ys - lo[k, 1]]) / sc
+    return np.column_stack([t, rot_scale[k]]), 1.0 - score[k, ys, xs]
 
 
 def separated_best(poses: np.ndarray, scores: np.ndarray, k: int, sep: float) -> np.ndarray:

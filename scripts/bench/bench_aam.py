@@ -186,16 +186,16 @@ def evaluate(label, lms, train, test, args, params, rng, do_init, final=False) -
     if do_init:  # automatic initialisation on whole AOI images (a few)
         init_ms, init_err, init_conv = [], [], []
         for img, truth in test[:5]:
-            t0 = time.perf_counter()
+            c0 = time.process_time()
             r3 = initialise(model, img)
-            init_ms.append(1e3 * (time.perf_counter() - t0))
+            init_ms.append(1e3 * (time.process_time() - c0))    # CPU time, as fit_ms
             init_err.append(landmark_rms(r3.landmarks, nf, truth))
             init_conv.append(r3.converged)
         print(f"{label} initialise: image={test[0][0].shape[1]}x{test[0][0].shape[0]} "
               f"landmark_rms_px_median={np.median(init_err):.3f} max={np.max(init_err):.3f} "
               f"(sequential fit on the same images: {np.median(seq_err[:5]):.3f}) "
               f"converged_pct={100 * np.mean(init_conv):.1f} "
-              f"init_ms_median={np.median(init_ms):.0f}")
+              f"init_ms_median={np.median(init_ms):.1f}")
     print(f"{label} displaced_10px_5deg_5pct: landmark_rms_px_median={np.median(disp_err):.3f} "
           f"p90={np.percentile(disp_err, 90):.3f} converged_pct={100 * np.mean(disp_conv):.1f} "
           f"within_1px_pct={100 * np.mean(disp_err <= 1.0):.1f}")
