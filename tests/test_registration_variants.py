@@ -108,7 +108,9 @@ def test_blob_pose_equals_the_pixel_coordinates_mean_and_covariance(cx, cy, a, b
         major = np.linalg.eigh(np.cov(pts.T))[1][:, 1]
         if major[1] < 0:
             major = -major
-        assert np.cos(pose.angle_rad - np.arctan2(major[1], major[0])) > 1 - 1e-9
+        along = np.cos(pose.angle_rad - np.arctan2(major[1], major[0]))
+        # a horizontal major axis is as near +y one way as the other: either direction
+        assert (abs(along) if abs(major[1]) < 1e-9 else along) > 1 - 1e-9
 
 
 def test_blob_pose_of_a_tiny_mask_fails_readably():
