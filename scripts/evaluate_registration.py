@@ -10,7 +10,7 @@ sm = snakemake  # noqa: F821 (snakemake is injected by Snakemake)
 with rule_logging(sm.log[0]):
     i, p = sm.input, sm.params
     outputs = {m: (sm.output[f"validation_{m}"], sm.output[f"model_{m}"]) for m in p.models}
-    evaluate_registration(
+    done = evaluate_registration(
         sm.wildcards.registration, session_dir=i.session, registration_path=i.registration,
         frame_aam_path=i.frame_aam, forces_path=i.forces, textures_path=sm.output.textures,
         regerror_path=sm.output.regerror, outputs=outputs, study_seed=p.seed, session_id=p.session,
@@ -21,4 +21,4 @@ with rule_logging(sm.log[0]):
         time_models({m: sm.output[f"model_{m}"] for m in p.models}, sm.output.textures, sm.output.timing, p.seed,
                     p.session, sm.wildcards.registration, registration_path=i.registration, aam_path=i.aam,
                     session_dir=i.session, max_search_pixels=p.max_search_pixels, n_images=p.timing["n_images"],
-                    with_registration=p.timing["registration"])
+                    with_registration=p.timing["registration"], textures=done["textures"])

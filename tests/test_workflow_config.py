@@ -173,7 +173,7 @@ def test_architecture_names_the_function_of_every_rule_and_scripts_stay_thin():
         assert "    log:" in body and "    benchmark:" in body, rule
         module, name = func.rsplit(".", 1)
         code = (REPO / script).read_text()
-        assert f"from {module} import {name}" in code and f"    {name}(" in code, script
+        assert f"from {module} import {name}" in code and re.search(rf"^    (\w+ = )?{name}\(", code, re.M), script
         assert len(code.splitlines()) <= 25, script
         assert callable(getattr(importlib.import_module(module), name))
     assert sorted(p.name for p in (REPO / "scripts").glob("*.py")) == sorted(s.split("/")[1] for _, s, _ in table)

@@ -459,7 +459,8 @@ def evaluate_registration(registration: str, *, session_dir: str, registration_p
     Returns
     -------
     dict
-        ``regerror``: the registration error's summary; ``validation``: per model, its summary.
+        ``regerror``: the registration error's summary; ``validation``: per model, its summary;
+        ``textures``: the textures artefact sampled (for a later step of the same job).
     """
     from fingernail.workflow.register import extract_textures
 
@@ -475,7 +476,7 @@ def evaluate_registration(registration: str, *, session_dir: str, registration_p
                                 registration_path=registration_path, session_dir=session_dir, aam_path=aam_path,
                                 frame_aam_path=frame_aam_path,
                                 forces_path=forces_path, decoded_dir=decoded_dir, **validation)
-    return {"regerror": regerror, "validation": summaries}
+    return {"regerror": regerror, "validation": summaries, "textures": tex}
 
 
 def validate_reduced(textures_path: str, out_path: str, study_seed: int, session_id: str,
@@ -565,8 +566,8 @@ def timed_rows(numbers: np.ndarray, n_images: int, study_seed: int, session_id: 
 def time_models(model_paths: Mapping[str, str], textures_path: str, out_path: str, study_seed: int,
                 session_id: str, registration: str, *, registration_path: str | None = None,
                 aam_path: str | None = None, session_dir: str | None = None, n_images: int = 100,
-                with_registration: bool = True, max_search_pixels: int | None = FitParams().max_pixels
-                ) -> pd.DataFrame:
+                with_registration: bool = True, max_search_pixels: int | None = FitParams().max_pixels,
+                textures: Mapping[str, np.ndarray] | None = None) -> pd.DataFrame:
     """Rule time_models: per-image prediction time of every saved model (§3.7), one core.
 
     The same ``n_images`` random images (seeded, :func:`timed_rows`) for every model and
@@ -576,8 +577,10 @@ def time_models(model_paths: Mapping[str, str], textures_path: str, out_path: st
     each image from the previous image's registered landmarks (the tracking the registration
     does), reported as the row ``model = "registration"``, and per registered-image model the
     registration + prediction time of the same images (``with_registration_ms_*``).
+    ``textures``: the textures artefact already in memory (rule evaluate_compared_variant times
+    its chain in the job that sampled them; ``textures_path`` then only names it).
     """
-    tex = load_textures(textures_path)
+    tex = textures if textures is not None else load_textures(textures_path)
     numbers = np.asarray(tex["image"], np.int64)
     session = read_session(session_dir) if session_dir else None
     rows_idx = timed_rows(numbers, n_images, study_seed, session_id, session.n_images if session else None)
