@@ -133,10 +133,15 @@ class LinearMap:
         return np.asarray(x, np.float64) @ self.weights + self.bias
 
 
+def cached(model: object, key: str, make: Any) -> Any:
+    """``make()`` computed once per frozen fitted model and kept on it as ``key``."""
+    value = model.__dict__.get(key)
+    if value is None:
+        value = make()
+        object.__setattr__(model, key, value)
+    return value
+
+
 def cached_map(model: object, make: Any) -> LinearMap:
     """The :class:`LinearMap` of a frozen fitted model, built once by ``make()``."""
-    m = model.__dict__.get("_linear_map")
-    if m is None:
-        m = LinearMap(*make())
-        object.__setattr__(model, "_linear_map", m)
-    return m
+    return cached(model, "_linear_map", lambda: LinearMap(*make()))

@@ -48,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from fingernail.models.base import cached_map, check_xf, load_model_arrays, save_model
+from fingernail.models.base import cached, cached_map, check_xf, load_model_arrays, save_model
 
 PIXEL_CHUNK = 1024
 """Pixels processed at a time while fitting (bounds the ``3n × chunk`` gradient block)."""
@@ -396,11 +396,7 @@ class LinearizedSigmoid:
         return ((p_kept >= self.low) & (p_kept <= self.high)).mean(axis=1)
 
     def _gls_cached(self) -> np.ndarray:
-        q = self.__dict__.get("_gls")
-        if q is None:
-            q = self.gls_operator
-            object.__setattr__(self, "_gls", q)
-        return q
+        return cached(self, "_gls", lambda: self.gls_operator)
 
     @property
     def n_kept(self) -> int:

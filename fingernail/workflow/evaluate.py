@@ -536,12 +536,11 @@ def compute_observability(textures_path: str, out_path: str, study_seed: int, se
     unit = 1.0 / float(feats.meta.get("intensity_full_scale", 255.0))   # intensities on 0–1, as fig. 4.5
     rows = []
     for fraction, keep in subsets.items():
-        readings = {"eigennail_design": lambda: observability_indices(
-                        eigennail_design_matrix(model.training_coordinates(gram, keep) * unit)),
-                    "force_design": lambda: grid_observability(forces[keep], "force_design")}
+        values = {"eigennail_design": observability_indices(
+                      eigennail_design_matrix(model.training_coordinates(gram, keep) * unit)),
+                  "force_design": grid_observability(forces[keep], "force_design")}
         if matrix == "force_design_scaled":
-            readings["force_design_scaled"] = lambda: grid_observability(forces[keep], matrix)
-        values = {name: fn() for name, fn in readings.items()}
+            values["force_design_scaled"] = grid_observability(forces[keep], matrix)
         row = {"removed_fraction": fraction, "n_images": int(keep.size), "matrix": matrix, **values[matrix]}
         row.update({f"{name}_condition_number": v["condition_number"] for name, v in values.items() if name != matrix})
         rows.append(row)

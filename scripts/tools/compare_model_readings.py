@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 from dataclasses import replace
 from pathlib import Path
 
@@ -73,9 +74,9 @@ def compare(textures: Path, dataset: str, seed: int, n_splits: int) -> list[dict
         rows.append({**base, "model": "eigennail", "reading": name, "rms_overall_N": r.overall,
                      "kept_fraction": np.nan, "left_out_fraction": 0.0, "k": k})
         print(f"{dataset} eigennail [{name}]: {r.overall:.3f} N, k = {k}", flush=True)
-    tmp = textures.parent / ".observability_readings.parquet"
-    obs = compute_observability(str(textures), str(tmp), seed, dataset, [0.5])
-    tmp.unlink(missing_ok=True)
+    with tempfile.TemporaryDirectory() as scratch:    # the rule's table is not wanted, only its rows
+        obs = compute_observability(str(textures), str(Path(scratch) / "observability.parquet"), seed, dataset,
+                                    [0.5])
     full = obs[obs["removed_fraction"] == 0].iloc[0]
     for name, col in (("eigennail_design", "condition_number"), ("force_design", "force_design_condition_number")):
         rows.append({**base, "model": "observability", "reading": name, "condition_number": float(full[col]),
