@@ -498,10 +498,11 @@ def test_the_configured_registrations_are_compared_in_the_study(mini_run):
 
 # The standard registration on the mini study's default (physical) camera with the default's
 # settings (spline smoothing, 3 px edge snap, every pixel searched), as measured when they were
-# chosen: landmark medians 1.19 px over data sets (worst 1.79 px) and EigenNail 1.39 × the
-# oracle's error. The bounds leave room for honest change (about 10 %) and are missed by the
-# prior method (rigid: 1.90 px, worst 2.62 px, 1.71 ×) and by Convert Sides (1.85 ×) on the
-# same data.
+# chosen (three subjects): landmark medians 1.19 px over data sets (worst 1.79 px) and EigenNail
+# 1.39 × the oracle's error; on today's two subjects 1.21 px (worst 1.79 px) and 1.45 ×. The
+# bounds leave room for honest change and are missed by the prior method (rigid: 1.90 px, worst
+# 2.62 px, 1.71 ×; two subjects 1.78 px, worst 2.26 px, 1.56 ×) and by Convert Sides (1.85 ×;
+# 1.91 ×) on the same data: the landmark bounds separate the prior method, the ratio alone barely.
 STANDARD_LANDMARK_MEDIAN_PX = 1.3
 STANDARD_LANDMARK_WORST_PX = 2.0
 STANDARD_VS_ORACLE = 1.53
