@@ -17,11 +17,12 @@ REPO = Path(__file__).resolve().parents[1]
 DIRECTIONS = ("fx", "fy", "fz")
 EIGENNAIL_VS_MEAN = 0.6
 """EigenNail's pooled validation RMS on each mini data set is at most this share of the mean
-predictor's on the same splits (measured: 0.17–0.42 over the 12 data sets; EigenNail fitted on
-shuffled forces: 1.09–1.21)."""
+predictor's on the same splits (measured: 0.17–0.42 over the 12 data sets of three subjects,
+0.19–0.40 over today's 8 of two; EigenNail fitted on shuffled forces: 1.09–1.21)."""
 EIGENNAIL_VS_MEAN_DIRECTION = 0.85
 """… and in each direction at most this share (measured: Fx 0.21–0.63, Fy 0.26–0.71,
-Fz 0.07–0.18; shuffled forces 1.03–1.27): a model that predicts the normal force but not the
+Fz 0.07–0.18, two subjects Fx 0.25–0.46, Fy 0.31–0.70, Fz 0.08–0.22; shuffled forces
+1.03–1.27): a model that predicts the normal force but not the
 shear (Fx, Fy ratios ≈ 1) misses it."""
 
 
