@@ -202,12 +202,19 @@ def test_the_template_bank_is_opencvs_masked_normalised_correlation(h, w, channe
         m[th // 2, tw // 2] = m[0, 0] = 1.0                      # at least two mask pixels
         templates.append((0.0, 1.0, t, m, np.zeros(2)))
     score, valid = TemplateBank.of(templates).scores(img)
+    centred = img.astype(np.float64) - img.reshape(-1, channels).mean(axis=0)
     for k, (_, _, t, m, _) in enumerate(templates):
         if t.shape[0] > h or t.shape[1] > w:
             assert not valid[k].any()
             continue
         ref = cv2.matchTemplate(img, t, cv2.TM_CCOEFF_NORMED, mask=m)
-        ref = np.nan_to_num(ref, nan=-1.0, posinf=-1.0, neginf=-1.0)
         ours = score[k][valid[k]].reshape(ref.shape)
-        flat = np.abs(ref) > 1.0 + 1e-3                          # OpenCV's inf/overflow on flat windows
-        np.testing.assert_allclose(ours[~flat], ref[~flat], atol=2e-4)
+        # the bank sums in float32: a window whose variance is a tiny part of its energy about
+        # the image's mean (nearly flat, never a candidate) loses digits; compare the others
+        win = np.lib.stride_tricks.sliding_window_view(centred, t.shape[:2], axis=(0, 1))
+        inside = win[..., m[:, :, 0] > 0]                         # (ny, nx, C, mask pixels)
+        energy = (inside ** 2).sum(axis=(2, 3))
+        variance = ((inside - inside.mean(axis=3, keepdims=True)) ** 2).sum(axis=(2, 3))
+        textured = variance >= 1e-2 * energy
+        assert textured.any()
+        np.testing.assert_allclose(ours[textured], ref[textured], atol=1e-5)

@@ -151,7 +151,9 @@ class TemplateBank:
     denominator summed over the channels, a mean per channel, as OpenCV defines it. Each
     template is padded with zeros to the largest one's size, so one window size serves all (a
     zero column weighs nothing); masked ``matchTemplate`` per template was 5.6 ms of the
-    initialisation's ≈ 15 ms on a 512×384 frame, this ≈ 0.7 ms, equal to ≈ 1e−6.
+    initialisation's ≈ 15 ms on a 512×384 frame, this ≈ 0.7 ms, equal to ≈ 1e−6 wherever a
+    window's variance is at least 1 % of its energy about the image's mean (the sums are float32;
+    a nearly flat window, never a candidate, loses digits: float64 would take 4× the time).
     """
 
     columns: np.ndarray       # (H·W·C, 4 per template): T', then M on each channel
