@@ -162,6 +162,8 @@ class TemplateBank:
     counts: np.ndarray        # (templates,) n
     sizes: np.ndarray         # (templates, 2) each template's own (h, w)
     window: tuple[int, int]   # (H, W) the padded size
+    origins: np.ndarray       # (templates, 2) each template's ``lo`` (the model origin sits at −lo)
+    rotation_scale: np.ndarray  # (templates, 2) each template's (theta, scale)
 
     @classmethod
     def of(cls, templates: list[tuple]) -> "TemplateBank":
@@ -186,7 +188,8 @@ class TemplateBank:
             sizes.append((h, w))
         columns = cols.transpose(1, 2, 3, 0, 4).reshape(hmax * wmax * c, len(templates) * (1 + c))
         squares = sq.transpose(1, 2, 3, 0).reshape(hmax * wmax * c, len(templates))
-        return cls(columns, squares, np.array(norms), np.array(counts), np.array(sizes), (hmax, wmax))
+        return cls(columns, squares, np.array(norms), np.array(counts), np.array(sizes), (hmax, wmax),
+                   np.array([t[4] for t in templates]), np.array([(t[0], t[1]) for t in templates]))
 
     def scores(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Every template's correlation at every translation of ``image`` ``(h, w, C)``:
@@ -247,16 +250,15 @@ def coarse_scores(model: AAM, image: np.ndarray, level: int, params: InitParams,
     img = _coarse_image(model, image, level)
     h, w = img.shape[:2]
     sc = 0.5 ** level
-    score, valid = _bank(model, level, params).scores(img)
+    bank = _bank(model, level, params)
+    score, valid = bank.scores(img)
     if not valid.any():
         centre = np.array([[(w - 1) / 2, (h - 1) / 2]]) / sc     # the model's origin at the image centre
         return np.column_stack([centre, [[0.0, 1.0]]]), np.ones(1)
-    placed = _placements(model, level, params)
-    lo = np.array([p[4] for p in placed])
-    rot_scale = np.array([(p[0], p[1]) for p in placed])
     k, ys, xs = np.nonzero(valid)                  # template by template, each in row-major order
+    lo = bank.origins
     t = np.column_stack([xs - lo[k, 0], ys - lo[k, 1]]) / sc
-    return np.column_stack([t, rot_scale[k]]), 1.0 - score[k, ys, xs]
+    return np.column_stack([t, bank.rotation_scale[k]]), 1.0 - score[k, ys, xs]
 
 
 def separated_best(poses: np.ndarray, scores: np.ndarray, k: int, sep: float) -> np.ndarray:

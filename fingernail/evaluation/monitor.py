@@ -70,18 +70,19 @@ def parameter_rows(b_s: np.ndarray, b_g: np.ndarray, sd_s: np.ndarray, sd_g: np.
 
 
 def window_statistic(z: np.ndarray, baseline: int, window: int, precision: np.ndarray) -> np.ndarray:
-    """``D`` after every frame of a stream of signatures ``z`` ``(n, p)`` (NaN until both
-    windows are full); ``precision`` is ``V⁻¹``. Vectorised over the stream: cumulative sums
-    give each window's mean."""
-    n = z.shape[0]
-    out = np.full(n, np.nan)
+    """``D`` after every frame of a stream of signatures ``z`` ``(…, n, p)`` (NaN until both
+    windows are full), for one stream or a stack of them; ``precision`` is ``V⁻¹``. Vectorised
+    over the frames: cumulative sums give each window's mean."""
+    n = z.shape[-2]
+    out = np.full(z.shape[:-1], np.nan)
     if n < baseline + window:
         return out
-    c = np.vstack([np.zeros((1, z.shape[1])), np.cumsum(z, axis=0)])
-    ends = np.arange(baseline + window, n + 1)
-    starts = ends - window
-    d = (c[ends] - c[starts]) / window - (c[starts] - c[starts - baseline]) / baseline
-    out[ends - 1] = np.einsum("ij,jk,ik->i", d, precision, d)
+    c = np.cumsum(z, axis=-2)
+    c = np.concatenate([np.zeros_like(c[..., :1, :]), c], axis=-2)
+    m = n + 1 - baseline - window                            # windows per stream
+    ends, starts, first = c[..., baseline + window:, :], c[..., baseline:baseline + m, :], c[..., :m, :]
+    d = (ends - starts) / window - (starts - first) / baseline
+    out[..., baseline + window - 1:] = ((d @ precision) * d).sum(axis=-1)
     return out
 
 
@@ -166,11 +167,11 @@ def _null_maxima(segments: list[np.ndarray], length: int, rng: np.random.Generat
     regions' spread ``N(0, Σ_r)`` (a few regions' own means would repeat the same few differences
     in every stream and set too low a threshold).
 
-    Every stream at once: each draws enough segments to fill ``length`` frames (the shortest
-    segment's count), frame ``j`` of a stream is found in its segments' cumulative lengths by
-    one search over all streams, and :func:`window_statistic`'s cumulative sums run along the
-    streams' axis (≈ 26 MB for 400 streams of 1000 frames of 8 modes). A stream's segments are
-    drawn independently, so drawing more than it needs changes nothing of its distribution."""
+    Every stream at once: each draws segments until it holds ``length`` frames, frame ``j`` of
+    a stream is found in its segments' cumulative lengths by one search over all streams, and
+    :func:`window_statistic` runs on the stack of streams (≈ 26 MB for 400 streams of 1000 frames
+    of 8 modes). A stream's segments are drawn independently, so drawing more than it needs
+    changes nothing of its distribution."""
     lens = np.array([len(s) for s in segments])
     flat = np.vstack(segments)
     first = np.concatenate([[0], np.cumsum(lens)[:-1]])
@@ -194,11 +195,7 @@ def _null_maxima(segments: list[np.ndarray], length: int, rng: np.random.Generat
     z = flat[rows] + shift[s, k]                              # (streams, length, modes)
     if length < baseline + window:
         return np.full(n_streams, np.nan)
-    c = np.concatenate([np.zeros((n_streams, 1, z.shape[2])), np.cumsum(z, axis=1)], axis=1)
-    n = length + 1 - baseline - window                       # windows per stream
-    ends, starts, first_base = c[:, baseline + window:], c[:, baseline:baseline + n], c[:, :n]
-    d = (ends - starts) / window - (starts - first_base) / baseline
-    return ((d @ precision) * d).sum(axis=2).max(axis=1)
+    return np.nanmax(window_statistic(z, baseline, window, precision), axis=1)
 
 
 def _shrunk(cov: np.ndarray, shrinkage: float) -> np.ndarray:
