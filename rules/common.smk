@@ -175,6 +175,13 @@ def evaluation_params(models):
                 intervals=config["analysis"]["intervals"])
 
 
+def get_aam_settings():
+    """The registration settings of how a model is built (its training landmarks' refinement),
+    and only those: changing the search does not rebuild the models."""
+    reg = config["analysis"]["registration"]
+    return {k: reg[k] for k in ("annotation_refinement_rounds", "annotation_refinement_weight")}
+
+
 def get_model_settings():
     """Per-model settings from the configuration (analysis.lsm, analysis.eigennail_cv, analysis.pls)."""
     return {name: config["analysis"].get(name, {}) for name in ("lsm", "eigennail_cv", "pls")}

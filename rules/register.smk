@@ -73,6 +73,8 @@ rule build_aam:
         landmarks=res("landmarks/{variant}.parquet"),
     output:
         aam=res("aam/{variant}.npz"),
+    params:
+        aam=get_aam_settings(),
     resources:
         mem_mb=by_attempt(1000),
         runtime=by_attempt(10),

@@ -5,4 +5,4 @@ from fingernail.workflow.rulelog import rule_logging
 
 sm = snakemake  # noqa: F821 (snakemake is injected by Snakemake)
 with rule_logging(sm.log[0]):
-    build_aam(sm.input.session, sm.input.landmarks, sm.wildcards.variant, sm.output.aam)
+    build_aam(sm.input.session, sm.input.landmarks, sm.wildcards.variant, sm.output.aam, sm.params.aam)

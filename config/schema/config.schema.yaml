@@ -344,6 +344,17 @@ properties:
             type: integer
             minimum: 1
             default: 6
+          annotation_refinement_rounds:
+            description: leave-one-out groupwise refinement rounds of the training landmarks before each model is built (0 = the clicks as they are, §3.4)
+            type: integer
+            minimum: 0
+            default: 0
+          annotation_refinement_weight:
+            description: how far each refinement round moves a training image's landmarks towards its leave-one-out fit
+            type: number
+            minimum: 0
+            maximum: 1
+            default: 0.5
       registration_error:
         type: object
         additionalProperties: false

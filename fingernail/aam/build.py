@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -14,6 +16,8 @@ from fingernail.aam.texture import CHANNELS, normalise_set
 from fingernail.aam.warp import Frame, make_frame, signed_areas, triangulate
 from fingernail.landmarks.contours import Landmarks
 from fingernail.pca import fit_pca
+
+log = logging.getLogger("fingernail")
 
 
 def _loo_residual(gn: np.ndarray, variance_kept: float) -> float:
@@ -46,7 +50,8 @@ def build_aam(images: Sequence[np.ndarray], landmarks: Sequence[np.ndarray | Lan
     channel
         ``rgb`` (standard), ``gray``, ``red``, ``green`` or ``blue``.
     params
-        :class:`AAMParams`.
+        :class:`AAMParams`. With ``refine_rounds`` > 0 the model is built on the training
+        landmarks refined groupwise (:func:`fingernail.aam.refinement.refine_training_landmarks`).
     """
     if channel not in CHANNELS:
         raise ValueError(f"unknown channel {channel!r}; expected one of {CHANNELS}")
@@ -65,6 +70,16 @@ def build_aam(images: Sequence[np.ndarray], landmarks: Sequence[np.ndarray | Lan
         finger_segments = ((0, n_finger),)
     if shapes.ndim != 3 or shapes.shape[2] != 2:
         raise ValueError(f"landmarks must all be (n, 2) of one n, got {shapes.shape}")
+    if params.refine_rounds > 0:
+        from fingernail.aam.refinement import refine_training_landmarks
+
+        plain = replace(params, refine_rounds=0)
+        refined = refine_training_landmarks(
+            images, shapes, lambda ims, lms: build_aam(ims, lms, channel, plain, n_finger, finger_segments),
+            params.refine_rounds, params.refine_weight)
+        shapes = refined.landmarks
+        log.info("training landmarks refined in %d leave-one-out rounds: median RMS move %s px", params.refine_rounds,
+                 ", ".join(f"{m:.2f}" for m in np.median(refined.moved_px, axis=1)))
 
     # shape model (§3.4.3)
     shape_pca, b_s, size = fit_shape_model(shapes, params.variance_kept)

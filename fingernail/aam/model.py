@@ -38,6 +38,10 @@ class AAMParams:
         Perturbations of tx, ty in pixels *of the level* (multiplied by 2^level).
     margin
         Pixels around the mean shape in the reference frame.
+    refine_rounds, refine_weight
+        Leave-one-out groupwise refinement of the training landmarks before the model is
+        built (:mod:`fingernail.aam.refinement`; beyond the dissertation, which builds on the
+        clicks as they are: ``refine_rounds = 0``).
     """
 
     levels: int = 4
@@ -48,6 +52,13 @@ class AAMParams:
     rotation_displacements: tuple[float, ...] = (0.03, 0.08)
     translation_displacements: tuple[float, ...] = (1.0, 2.5)
     margin: float = 1.0
+    refine_rounds: int = 0
+    refine_weight: float = 0.5
+
+    def __post_init__(self) -> None:
+        if self.refine_rounds < 0 or not 0.0 <= self.refine_weight <= 1.0:
+            raise ValueError(f"refine_rounds must be >= 0 and refine_weight in [0, 1], got "
+                             f"{self.refine_rounds} and {self.refine_weight}")
 
     def to_json(self) -> str:
         return json.dumps(asdict(self), sort_keys=True)
@@ -241,3 +252,23 @@ class AAM:
                        size=float(a["size"]), levels=levels)
         except KeyError as exc:
             raise DataError(p, f"AAM model file lacks the array {exc.args[0]!r}") from None
+
+
+def read_params(path: str | os.PathLike[str]) -> AAMParams:
+    """How the model of an AAM file was built, without reading its arrays.
+
+    Raises
+    ------
+    DataError
+        Missing or unreadable file, or no ``params`` in it.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise DataError(p, "AAM model file is missing")
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            return AAMParams.from_json(str(z["params"]))
+    except KeyError:
+        raise DataError(p, "AAM model file lacks the array 'params'") from None
+    except (OSError, ValueError) as exc:
+        raise DataError(p, f"not a readable NPZ file ({exc})") from None

@@ -29,7 +29,7 @@ from typing import Any, ClassVar
 import numpy as np
 import pandas as pd
 
-from fingernail.aam import AAM, FitParams, FitResult, InitParams, fit, initialise
+from fingernail.aam import AAM, AAMParams, FitParams, FitResult, InitParams, fit, initialise
 from fingernail.aam.search import SearchImage
 from fingernail.progress import progress as progress_bar
 from fingernail.registration.training import group_images
@@ -101,6 +101,11 @@ class RegistrationParams:
         falls, else the registration before it stands and the rounds end. 0 = §3.4.6 as written.
     kernel_images
         Training images added per kernel round.
+    annotation_refinement_rounds, annotation_refinement_weight
+        Beyond the dissertation: leave-one-out groupwise refinement of the training landmarks
+        before every model is built (:mod:`fingernail.aam.refinement`: each round moves each
+        training image's landmarks ``weight`` of the way to its fit by the model of the other
+        training images). 0 rounds = the clicks as they are, as §3.4 builds the model.
     """
 
     fit: FitParams = field(default_factory=FitParams)
@@ -110,9 +115,12 @@ class RegistrationParams:
     group_method: str = "all"
     kernel_rounds: int = 0
     kernel_images: int = 6
+    annotation_refinement_rounds: int = 0
+    annotation_refinement_weight: float = 0.5
 
     CONFIG_KEYS: ClassVar[tuple[str, ...]] = ("max_passes", "jump_factor", "frame_tolerance_px", "group_method", "max_search_pixels",
-                   "kernel_rounds", "kernel_images")
+                   "kernel_rounds", "kernel_images", "annotation_refinement_rounds",
+                   "annotation_refinement_weight")
     """The keys of the workflow's ``analysis.registration`` (``max_search_pixels`` is the search's
     :attr:`FitParams.max_pixels`); their schema defaults are this class's (tested)."""
 
@@ -132,6 +140,13 @@ class RegistrationParams:
         if self.kernel_rounds < 0 or self.kernel_images < 1:
             raise ValueError(f"kernel_rounds must be >= 0 and kernel_images >= 1, got {self.kernel_rounds} and "
                              f"{self.kernel_images}")
+        self.aam   # checks the refinement settings
+
+    @property
+    def aam(self) -> AAMParams:
+        """How every model of the registration is built (its training landmarks' refinement)."""
+        return AAMParams(refine_rounds=self.annotation_refinement_rounds,
+                         refine_weight=self.annotation_refinement_weight)
 
 
 @dataclass

@@ -139,6 +139,7 @@ def register_with(data: DataSet, settings: RegistrationSettings, points: str = "
         t = pd.concat(tables, ignore_index=True)
         t = t.set_index("image").loc[[int(data.numbers[i]) for i in train]].reset_index()
         return build_appearance_model([data.images[i] for i in train], landmark_points(t), channel=channel,
+                                      params=settings.registration.aam,
                                       n_finger=int(t["n_finger"].iloc[0]), finger_segments=finger_segments(t))
 
     def annotate(i: int) -> None:

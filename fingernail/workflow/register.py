@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from fingernail.aam import AAM
+from fingernail.aam import AAM, AAMParams
 from fingernail.aam import build_aam as build_appearance_model
 from fingernail.io import DataError, Session, read_images, read_session
 from fingernail.io.decoded import image_reader, image_sequence
@@ -134,34 +134,41 @@ def smooth_contours(annotations_dir: str, variant: str, out_path: str, interpola
 
 
 def _build(session: Session, landmarks: pd.DataFrame, channel: str,
-           images: Mapping[int, np.ndarray] | None = None) -> AAM:
+           images: Mapping[int, np.ndarray] | None = None, params: AAMParams = AAMParams()) -> AAM:
     """The AAM of the landmarks table's images (read from the session unless given)."""
     numbers = landmarks["image"].astype(int).tolist()
     imgs = [images[k] for k in numbers] if images is not None else read_images(session, numbers)
-    return build_appearance_model(imgs, landmark_points(landmarks), channel=channel,
+    return build_appearance_model(imgs, landmark_points(landmarks), channel=channel, params=params,
                                   n_finger=int(landmarks["n_finger"].iloc[0]),
                                   finger_segments=finger_segments(landmarks))
 
 
-def build_aam(session_dir: str, landmarks_path: str, variant: str, out_path: str) -> AAM:
-    """Rule build_aam: shape, texture, appearance and search models from the training images."""
+def build_aam(session_dir: str, landmarks_path: str, variant: str, out_path: str,
+              registration: Mapping | RegistrationParams | None = None) -> AAM:
+    """Rule build_aam: shape, texture, appearance and search models from the training images.
+
+    ``registration``: the configuration's ``analysis.registration`` (or part of it; only how
+    a model is built, :attr:`RegistrationParams.aam`, is used)."""
     landmarks = pd.read_parquet(landmarks_path)
-    model = _build(read_session(session_dir), landmarks, Variant.parse(variant).channel)
+    params = RegistrationParams.from_config(registration).aam
+    model = _build(read_session(session_dir), landmarks, Variant.parse(variant).channel, params=params)
     model.save(out_path)
     log.info("%s AAM: %d landmarks, %d pixels per channel, %d training images", variant, model.n_landmarks,
              model.n_pixels, len(landmarks))
     return model
 
 
-def refined_aam(session_dir: str, landmarks_path: str, refined_landmarks_path: str, variant: str) -> AAM | None:
+def refined_aam(session_dir: str, landmarks_path: str, refined_landmarks_path: str, variant: str,
+                params: AAMParams = AAMParams()) -> AAM | None:
     """The AAM the refinement loop of rule register_images rebuilt (§3.4.6), from the training
-    landmarks it wrote (``landmarks/refined/{variant}.parquet``); None when no image joined (the
-    initial AAM of ``landmarks_path`` is then the only one)."""
+    landmarks it wrote (``landmarks/refined/{variant}.parquet``) and the initial model's build
+    ``params``; None when no image joined (the initial AAM of ``landmarks_path`` is then the
+    only one)."""
     initial = pd.read_parquet(landmarks_path)
     refined = pd.read_parquet(refined_landmarks_path)
     if set(refined["image"].astype(int)) == set(initial["image"].astype(int)):
         return None
-    return _build(read_session(session_dir), refined, Variant.parse(variant).channel)
+    return _build(read_session(session_dir), refined, Variant.parse(variant).channel, params=params)
 
 
 def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam_path: str,
@@ -206,7 +213,8 @@ def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam
         def build(train: list[int]) -> AAM:
             if not extra:
                 return initial
-            return _build(session, pd.concat([landmarks, *extra], ignore_index=True), v.channel, by_number)
+            return _build(session, pd.concat([landmarks, *extra], ignore_index=True), v.channel, by_number,
+                          initial.params)
 
         training = [index_of[int(k)] for k in landmarks["image"]]
         rng = derive_rng(study_seed, str(session.id), "register", variant)

@@ -1,0 +1,93 @@
+"""Groupwise refinement of the training annotations before the AAM is built (beyond §3.4).
+
+A person's clicks place each training contour a pixel or two off the true edge, independently
+from image to image (and the interpolation between sparse clicks cuts the curved parts). An AAM
+built on them learns that scatter: its mean texture is blurred across the edges and its modes
+carry the annotation noise, so the images it registers land about as far from the truth as the
+clicks were. Each refinement round fits every training image with the model of the *other*
+training images (leave one out, so that an image's own clicks cannot pull its fit back onto
+them), starting from its current landmarks, and moves its landmarks ``weight`` of the way to
+that fit. The other images' scatter averages out in the model, so the fit is an estimate of
+the contour independent of this image's clicks; blending the two estimates halves the
+independent part of the error when ``weight`` is ½. The dissertation builds the model on the
+clicks as they are (``rounds = 0``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from fingernail.aam.model import AAM
+from fingernail.aam.search import FitParams, fit
+
+
+@dataclass(frozen=True)
+class RefinedLandmarks:
+    """Training landmarks after the refinement.
+
+    Attributes
+    ----------
+    landmarks
+        ``(k, p, 2)`` refined landmarks, in the order of the training images.
+    moved_px
+        ``(rounds, k)`` RMS distance each image's landmarks moved in each round (0 where its
+        leave-one-out fit did not converge and the landmarks stayed).
+    """
+
+    landmarks: np.ndarray
+    moved_px: np.ndarray
+
+
+def refine_training_landmarks(images: Sequence[np.ndarray], landmarks: np.ndarray,
+                              build: Callable[[list[np.ndarray], np.ndarray], AAM], rounds: int,
+                              weight: float = 0.5, fit_params: FitParams = FitParams(max_pixels=None),
+                              ) -> RefinedLandmarks:
+    """Leave-one-out groupwise refinement of training landmarks (module docstring).
+
+    Parameters
+    ----------
+    images
+        The training images.
+    landmarks
+        ``(k, p, 2)`` their landmarks (the smoothed clicks).
+    build
+        ``build(images, landmarks) -> AAM``: the model of a subset (the same settings as the
+        model the refined landmarks are for, without refinement).
+    rounds
+        Refinement rounds; 0 returns the landmarks unchanged.
+    weight
+        How far each round moves an image's landmarks towards its leave-one-out fit
+        (0 = not at all, 1 = onto the fit).
+    fit_params
+        The search of the leave-one-out fits (default: every pixel, as the dissertation
+        searches; training images are few).
+
+    Returns
+    -------
+    RefinedLandmarks
+        A fit that does not converge leaves that image's landmarks as they were in that round.
+    """
+    lm = np.array(landmarks, np.float64, copy=True)
+    k = len(images)
+    if lm.ndim != 3 or lm.shape[0] != k or lm.shape[2] != 2:
+        raise ValueError(f"landmarks must be (k, p, 2) for k = {k} images, got {lm.shape}")
+    if rounds < 0 or not 0.0 <= weight <= 1.0:
+        raise ValueError(f"rounds must be >= 0 and weight in [0, 1], got {rounds} and {weight}")
+    if rounds > 0 and k < 3:
+        raise ValueError(f"leave-one-out refinement needs >= 3 training images, got {k}")
+    moved = np.zeros((rounds, k))
+    for r in range(rounds):
+        new = lm.copy()
+        for j in range(k):   # k models of k − 1 images each: a handful per data set
+            others = [i for i in range(k) if i != j]
+            model = build([images[i] for i in others], lm[others])
+            result = fit(model, images[j], lm[j], fit_params)
+            if not result.converged or not np.all(np.isfinite(result.landmarks)):
+                continue
+            new[j] = (1.0 - weight) * lm[j] + weight * result.landmarks
+            moved[r, j] = float(np.sqrt(np.mean(np.sum((new[j] - lm[j]) ** 2, axis=1))))
+        lm = new
+    return RefinedLandmarks(landmarks=lm, moved_px=moved)

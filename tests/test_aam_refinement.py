@@ -1,0 +1,105 @@
+"""Leave-one-out groupwise refinement of the training landmarks (fingernail.aam.refinement)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fingernail.aam import AAMParams, build_aam
+from fingernail.aam.model import read_params
+from fingernail.aam.refinement import refine_training_landmarks
+from fingernail.io.errors import DataError
+from fingernail.landmarks.contours import smooth_landmarks
+from fingernail.registration.sequential import RegistrationParams
+from test_aam_synthetic import clicks_from, landmark_rms, render_finger
+
+H, W, R = 150, 130, 22.0
+N_FINGER = 30
+
+
+def scene(rng):
+    pose = (W / 2 + rng.uniform(-4, 4), 0.32 * H + rng.uniform(-4, 4), rng.uniform(-0.08, 0.08),
+            rng.uniform(0.95, 1.05))
+    return render_finger(H, W, pose, R, (rng.uniform(-2.5, 2.5), rng.uniform(-2.5, 2.5)), rng.uniform(-1, 1), rng)
+
+
+@pytest.fixture(scope="module")
+def clicked():
+    """Eight training images whose clicks scatter 1.5 px about the true edges, as a person's do."""
+    rng = np.random.default_rng(4)
+    imgs, lms, truths = [], [], []
+    for _ in range(8):
+        img, f, nc = scene(rng)
+        imgs.append(img)
+        lms.append(smooth_landmarks(*clicks_from(f, nc, rng, sd=1.5), points="75").points)
+        truths.append((f, nc))
+    return imgs, np.stack(lms), truths
+
+
+def build(imgs, lms):
+    return build_aam(imgs, lms, "rgb", n_finger=N_FINGER)
+
+
+def error(lms, truths):
+    return np.array([landmark_rms(lm, N_FINGER, f, nc) for lm, (f, nc) in zip(lms, truths)])
+
+
+def test_refinement_moves_the_clicks_towards_the_true_edges(clicked):
+    imgs, lms, truths = clicked
+    refined = refine_training_landmarks(imgs, lms, build, rounds=2, weight=0.5)
+    before, after = error(lms, truths), error(refined.landmarks, truths)
+    # the other images' scatter averages out in each leave-one-out model: a clear gain,
+    # on most images, not only on average
+    assert after.mean() < 0.85 * before.mean()
+    assert (after < before).sum() >= 6
+    assert refined.moved_px.shape == (2, 8) and np.all(refined.moved_px[0] > 0)
+
+
+def test_no_rounds_and_weight_zero_leave_the_landmarks_as_they_are(clicked):
+    imgs, lms, _ = clicked
+    for rounds, weight in ((0, 0.5), (1, 0.0)):
+        out = refine_training_landmarks(imgs[:4], lms[:4], build, rounds=rounds, weight=weight)
+        np.testing.assert_array_equal(out.landmarks, lms[:4])
+    plain = build_aam(imgs[:4], lms[:4], "rgb", n_finger=N_FINGER)
+    same = build_aam(imgs[:4], lms[:4], "rgb", AAMParams(refine_rounds=0), n_finger=N_FINGER)
+    np.testing.assert_array_equal(plain.mean_shape, same.mean_shape)
+
+
+def test_a_model_with_refinement_is_built_on_the_refined_landmarks(clicked):
+    imgs, lms, _ = clicked
+    direct = build(imgs[:4], refine_training_landmarks(imgs[:4], lms[:4], build, rounds=1).landmarks)
+    via_params = build_aam(imgs[:4], lms[:4], "rgb", AAMParams(refine_rounds=1), n_finger=N_FINGER)
+    np.testing.assert_allclose(via_params.mean_shape, direct.mean_shape)
+    np.testing.assert_allclose(via_params.levels[0].gbar, direct.levels[0].gbar)
+
+
+def test_bad_refinement_settings_are_refused(clicked):
+    imgs, lms, _ = clicked
+    with pytest.raises(ValueError, match=">= 3 training images"):
+        refine_training_landmarks(imgs[:2], lms[:2], build, rounds=1)
+    with pytest.raises(ValueError, match="weight in"):
+        refine_training_landmarks(imgs[:3], lms[:3], build, rounds=1, weight=1.5)
+    with pytest.raises(ValueError, match=r"\(k, p, 2\)"):
+        refine_training_landmarks(imgs[:3], lms[:2], build, rounds=1)
+    with pytest.raises(ValueError, match="refine_weight"):
+        AAMParams(refine_weight=-0.1)
+    with pytest.raises(ValueError, match="refine_rounds"):
+        RegistrationParams.from_config({"annotation_refinement_rounds": -1})
+
+
+def test_the_registration_settings_say_how_its_models_are_built():
+    p = RegistrationParams.from_config({"annotation_refinement_rounds": 3, "annotation_refinement_weight": 0.25})
+    assert p.aam == AAMParams(refine_rounds=3, refine_weight=0.25)
+    assert RegistrationParams().aam == AAMParams()   # the dissertation's: the clicks as they are
+
+
+def test_the_build_settings_are_read_back_from_a_model_file(clicked, tmp_path):
+    imgs, lms, _ = clicked
+    m = build_aam(imgs[:3], lms[:3], "rgb", AAMParams(levels=2, refine_rounds=1, refine_weight=0.75), n_finger=N_FINGER)
+    m.save(tmp_path / "m.npz")
+    assert read_params(tmp_path / "m.npz") == m.params
+    with pytest.raises(DataError, match="missing"):
+        read_params(tmp_path / "none.npz")
+    np.savez(tmp_path / "other.npz", x=np.zeros(2))
+    with pytest.raises(DataError, match="lacks the array 'params'"):
+        read_params(tmp_path / "other.npz")
