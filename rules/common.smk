@@ -179,7 +179,8 @@ def get_aam_settings():
     """The registration settings of how a model is built (its training landmarks' refinement),
     and only those: changing the search does not rebuild the models."""
     reg = config["analysis"]["registration"]
-    return {k: reg[k] for k in ("annotation_refinement_rounds", "annotation_refinement_weight")}
+    return {k: reg[k] for k in ("annotation_refinement_rounds", "annotation_refinement_weight",
+                                  "annotation_refinement_folds")}
 
 
 def get_model_settings():

@@ -55,6 +55,32 @@ def test_refinement_moves_the_clicks_towards_the_true_edges(clicked):
     assert refined.moved_px.shape == (2, 8) and np.all(refined.moved_px[0] > 0)
 
 
+@pytest.mark.parametrize("folds, n_models", [(None, 6), (3, 3)])
+def test_no_image_is_fitted_by_a_model_of_its_own_clicks(clicked, folds, n_models, monkeypatch):
+    imgs, lms, _ = clicked
+    seen: list[set[int]] = []
+
+    def recording_build(images, landmarks):
+        seen.append({id(im) for im in images})
+        return build(images, landmarks)
+
+    fitted: list[tuple[int, int]] = []
+    import fingernail.aam.refinement as refinement
+    real_fit = refinement.fit
+
+    def recording_fit(model, image, init, params):
+        fitted.append((len(seen) - 1, id(image)))
+        return real_fit(model, image, init, params)
+
+    monkeypatch.setattr(refinement, "fit", recording_fit)
+    refine_training_landmarks(imgs[:6], lms[:6], recording_build, rounds=1, folds=folds)
+    assert len(seen) == n_models
+    assert sorted(i for _, i in fitted) == sorted(id(im) for im in imgs[:6])   # every image fitted once
+    assert all(image not in seen[m] for m, image in fitted)
+    with pytest.raises(ValueError, match="folds"):
+        refine_training_landmarks(imgs[:3], lms[:3], build, rounds=1, folds=4)   # more folds than images
+
+
 def test_no_rounds_and_weight_zero_leave_the_landmarks_as_they_are(clicked):
     imgs, lms, _ = clicked
     for rounds, weight in ((0, 0.5), (1, 0.0)):
@@ -83,13 +109,16 @@ def test_bad_refinement_settings_are_refused(clicked):
         refine_training_landmarks(imgs[:3], lms[:2], build, rounds=1)
     with pytest.raises(ValueError, match="refine_weight"):
         AAMParams(refine_weight=-0.1)
+    with pytest.raises(ValueError, match="refine_folds"):
+        AAMParams(refine_folds=1)
     with pytest.raises(ValueError, match="refine_rounds"):
         RegistrationParams.from_config({"annotation_refinement_rounds": -1})
 
 
 def test_the_registration_settings_say_how_its_models_are_built():
-    p = RegistrationParams.from_config({"annotation_refinement_rounds": 3, "annotation_refinement_weight": 0.25})
-    assert p.aam == AAMParams(refine_rounds=3, refine_weight=0.25)
+    p = RegistrationParams.from_config({"annotation_refinement_rounds": 3, "annotation_refinement_weight": 0.25,
+                                        "annotation_refinement_folds": 4})
+    assert p.aam == AAMParams(refine_rounds=3, refine_weight=0.25, refine_folds=4)
     assert RegistrationParams().aam == AAMParams()   # the dissertation's: the clicks as they are
 
 

@@ -355,6 +355,11 @@ properties:
             minimum: 0
             maximum: 1
             default: 0.5
+          annotation_refinement_folds:
+            description: models per refinement round (the training images dealt into this many folds, each fitted by the model of the others); null = leave one out, a model per training image
+            type: [integer, "null"]
+            minimum: 2
+            default: null
       registration_error:
         type: object
         additionalProperties: false

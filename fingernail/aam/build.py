@@ -76,7 +76,7 @@ def build_aam(images: Sequence[np.ndarray], landmarks: Sequence[np.ndarray | Lan
         plain = replace(params, refine_rounds=0)
         refined = refine_training_landmarks(
             images, shapes, lambda ims, lms: build_aam(ims, lms, channel, plain, n_finger, finger_segments),
-            params.refine_rounds, params.refine_weight)
+            params.refine_rounds, params.refine_weight, params.refine_folds)
         shapes = refined.landmarks
         log.info("training landmarks refined in %d leave-one-out rounds: median RMS move %s px", params.refine_rounds,
                  ", ".join(f"{m:.2f}" for m in np.median(refined.moved_px, axis=1)))

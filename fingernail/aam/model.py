@@ -38,8 +38,8 @@ class AAMParams:
         Perturbations of tx, ty in pixels *of the level* (multiplied by 2^level).
     margin
         Pixels around the mean shape in the reference frame.
-    refine_rounds, refine_weight
-        Leave-one-out groupwise refinement of the training landmarks before the model is
+    refine_rounds, refine_weight, refine_folds
+        Leave-one-out (``refine_folds`` None) or k-fold groupwise refinement of the training landmarks before the model is
         built (:mod:`fingernail.aam.refinement`; beyond the dissertation, which builds on the
         clicks as they are: ``refine_rounds = 0``).
     """
@@ -54,11 +54,14 @@ class AAMParams:
     margin: float = 1.0
     refine_rounds: int = 0
     refine_weight: float = 0.5
+    refine_folds: int | None = None
 
     def __post_init__(self) -> None:
         if self.refine_rounds < 0 or not 0.0 <= self.refine_weight <= 1.0:
             raise ValueError(f"refine_rounds must be >= 0 and refine_weight in [0, 1], got "
                              f"{self.refine_rounds} and {self.refine_weight}")
+        if self.refine_folds is not None and self.refine_folds < 2:
+            raise ValueError(f"refine_folds must be >= 2 or None (leave one out), got {self.refine_folds}")
 
     def to_json(self) -> str:
         return json.dumps(asdict(self), sort_keys=True)

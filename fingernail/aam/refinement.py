@@ -43,8 +43,8 @@ class RefinedLandmarks:
 
 def refine_training_landmarks(images: Sequence[np.ndarray], landmarks: np.ndarray,
                               build: Callable[[list[np.ndarray], np.ndarray], AAM], rounds: int,
-                              weight: float = 0.5, fit_params: FitParams = FitParams(max_pixels=None),
-                              ) -> RefinedLandmarks:
+                              weight: float = 0.5, folds: int | None = None,
+                              fit_params: FitParams = FitParams(max_pixels=None)) -> RefinedLandmarks:
     """Leave-one-out groupwise refinement of training landmarks (module docstring).
 
     Parameters
@@ -61,6 +61,11 @@ def refine_training_landmarks(images: Sequence[np.ndarray], landmarks: np.ndarra
     weight
         How far each round moves an image's landmarks towards its leave-one-out fit
         (0 = not at all, 1 = onto the fit).
+    folds
+        None = leave one out (a model per training image per round); else the training images
+        are dealt into this many folds in turn (image i into fold i mod folds) and each fold
+        is fitted by the model of the others: ``folds`` models per round instead of k, each
+        of fewer images.
     fit_params
         The search of the leave-one-out fits (default: every pixel, as the dissertation
         searches; training images are few).
@@ -78,16 +83,22 @@ def refine_training_landmarks(images: Sequence[np.ndarray], landmarks: np.ndarra
         raise ValueError(f"rounds must be >= 0 and weight in [0, 1], got {rounds} and {weight}")
     if rounds > 0 and k < 3:
         raise ValueError(f"leave-one-out refinement needs >= 3 training images, got {k}")
+    n_folds = k if folds is None else int(folds)
+    if rounds > 0 and not (2 <= n_folds <= k and k - -(-k // n_folds) >= 2):
+        raise ValueError(f"folds must lie in 2..{k} (the training images) and leave each model >= 2 images, "
+                         f"got {folds}")
+    fold = np.arange(k) % n_folds
     moved = np.zeros((rounds, k))
     for r in range(rounds):
         new = lm.copy()
-        for j in range(k):   # k models of k − 1 images each: a handful per data set
-            others = [i for i in range(k) if i != j]
+        for f in range(n_folds):   # one model per fold, of the other folds' images
+            others = np.flatnonzero(fold != f)
             model = build([images[i] for i in others], lm[others])
-            result = fit(model, images[j], lm[j], fit_params)
-            if not result.converged or not np.all(np.isfinite(result.landmarks)):
-                continue
-            new[j] = (1.0 - weight) * lm[j] + weight * result.landmarks
-            moved[r, j] = float(np.sqrt(np.mean(np.sum((new[j] - lm[j]) ** 2, axis=1))))
+            for j in np.flatnonzero(fold == f):
+                result = fit(model, images[j], lm[j], fit_params)
+                if not result.converged or not np.all(np.isfinite(result.landmarks)):
+                    continue
+                new[j] = (1.0 - weight) * lm[j] + weight * result.landmarks
+                moved[r, j] = float(np.sqrt(np.mean(np.sum((new[j] - lm[j]) ** 2, axis=1))))
         lm = new
     return RefinedLandmarks(landmarks=lm, moved_px=moved)

@@ -101,11 +101,12 @@ class RegistrationParams:
         falls, else the registration before it stands and the rounds end. 0 = §3.4.6 as written.
     kernel_images
         Training images added per kernel round.
-    annotation_refinement_rounds, annotation_refinement_weight
-        Beyond the dissertation: leave-one-out groupwise refinement of the training landmarks
-        before every model is built (:mod:`fingernail.aam.refinement`: each round moves each
-        training image's landmarks ``weight`` of the way to its fit by the model of the other
-        training images). 0 rounds = the clicks as they are, as §3.4 builds the model.
+    annotation_refinement_rounds, annotation_refinement_weight, annotation_refinement_folds
+        Beyond the dissertation: groupwise refinement of the training landmarks before every
+        model is built (:mod:`fingernail.aam.refinement`: each round moves each training
+        image's landmarks ``weight`` of the way to its fit by the model of the other training
+        images — every other image (``folds`` None, leave one out) or the other folds').
+        0 rounds = the clicks as they are, as §3.4 builds the model.
     """
 
     fit: FitParams = field(default_factory=FitParams)
@@ -117,10 +118,11 @@ class RegistrationParams:
     kernel_images: int = 6
     annotation_refinement_rounds: int = 0
     annotation_refinement_weight: float = 0.5
+    annotation_refinement_folds: int | None = None
 
     CONFIG_KEYS: ClassVar[tuple[str, ...]] = ("max_passes", "jump_factor", "frame_tolerance_px", "group_method", "max_search_pixels",
                    "kernel_rounds", "kernel_images", "annotation_refinement_rounds",
-                   "annotation_refinement_weight")
+                   "annotation_refinement_weight", "annotation_refinement_folds")
     """The keys of the workflow's ``analysis.registration`` (``max_search_pixels`` is the search's
     :attr:`FitParams.max_pixels`); their schema defaults are this class's (tested)."""
 
@@ -146,7 +148,8 @@ class RegistrationParams:
     def aam(self) -> AAMParams:
         """How every model of the registration is built (its training landmarks' refinement)."""
         return AAMParams(refine_rounds=self.annotation_refinement_rounds,
-                         refine_weight=self.annotation_refinement_weight)
+                         refine_weight=self.annotation_refinement_weight,
+                         refine_folds=self.annotation_refinement_folds)
 
 
 @dataclass
