@@ -35,3 +35,5 @@ analysis:
     # §3.4.6 as written: no training images beyond the refinement's (set here, as the
     # Snakefile reads config.yaml first and this file over it)
     kernel_rounds: 0
+    # §3.4 as written: the model built on the clicks as they are
+    annotation_refinement_rounds: 0

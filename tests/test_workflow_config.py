@@ -218,5 +218,6 @@ def test_the_paper_configuration_runs_the_dissertations_method_as_written():
     assert an["smoothing"] == {"interpolation": "linear", "snap_radius_px": 0}
     reg = RegistrationParams.from_config(an["registration"])
     assert reg.fit.max_pixels is None and reg.kernel_rounds == 0 and reg.group_method == "all"
+    assert reg.annotation_refinement_rounds == 0   # the model built on the clicks as they are
     default = _load("config.yaml")["analysis"]
     assert default["smoothing"] != an["smoothing"]   # the default study goes beyond it
