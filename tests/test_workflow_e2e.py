@@ -498,15 +498,15 @@ def test_the_configured_registrations_are_compared_in_the_study(mini_run):
 
 
 # The standard registration on the mini study's default (physical) camera with the default's
-# settings (spline smoothing, 3 px edge snap, every pixel searched), as measured when they were
-# chosen (three subjects): landmark medians 1.19 px over data sets (worst 1.79 px) and EigenNail
-# 1.39 × the oracle's error; on today's two subjects 1.21 px (worst 1.79 px) and 1.45 ×. The
-# bounds leave room for honest change and are missed by the prior method (rigid: 1.90 px, worst
-# 2.62 px, 1.71 ×; two subjects 1.78 px, worst 2.26 px, 1.56 ×) and by Convert Sides (1.85 ×;
-# 1.91 ×) on the same data: the landmark bounds separate the prior method, the ratio alone barely.
-STANDARD_LANDMARK_MEDIAN_PX = 1.3
-STANDARD_LANDMARK_WORST_PX = 2.0
-STANDARD_VS_ORACLE = 1.53
+# settings (spline smoothing, 3 px edge snap, every pixel searched, one round of groupwise
+# refinement of the training clicks), as measured when the refinement was chosen: landmark
+# medians 1.04 px over data sets (worst 1.20 px) and EigenNail 1.21 × the oracle's error (with the
+# clicks as they are: 1.21 px, worst 1.79 px, 1.45 ×, which these bounds now miss). They are also
+# missed by the prior method (rigid: 1.78 px, worst 2.26 px, 1.57 ×) and by Convert Sides, whose
+# landmarks are the standard's converted (1.00 px, worst 1.05 px) but whose force error is 1.70 ×.
+STANDARD_LANDMARK_MEDIAN_PX = 1.15
+STANDARD_LANDMARK_WORST_PX = 1.45
+STANDARD_VS_ORACLE = 1.32
 
 
 @pytest.mark.slow
