@@ -15,22 +15,46 @@ from fingernail.aam.shape import compose, fit_shape_model, similarity_fit
 from fingernail.aam.texture import CHANNELS, normalise_set
 from fingernail.aam.warp import Frame, make_frame, signed_areas, triangulate
 from fingernail.landmarks.contours import Landmarks
-from fingernail.pca import fit_pca
+from fingernail.pca import fit_pca, n_components_for
 
 log = logging.getLogger("fingernail")
 
 
 def _loo_residual(gn: np.ndarray, variance_kept: float) -> float:
     """Median relative residual of each training texture reconstructed by a texture PCA
-    of the others (the residual a well-registered new image can expect)."""
+    of the others (the residual a well-registered new image can expect).
+
+    Every leave-one-out PCA comes from the ``k × k`` Gram matrix of the textures, computed once
+    (the small-sample trick of :func:`fingernail.pca.fit_pca`, with the left-out texture's
+    projections and norms as Gram entries): the same residuals as fitting each PCA to the
+    textures themselves, to rounding, without ``k`` passes over the pixels."""
     k = len(gn)
     if k < 3:
         return 0.0
+    x = np.asarray(gn, np.float64)
+    gram = x @ x.T
     out = []
     for i in range(k):
-        p = fit_pca(np.delete(gn, i, axis=0), variance_kept=variance_kept)
-        rec = p.reconstruct(p.project(gn[i]))
-        out.append(np.linalg.norm(gn[i] - rec) / np.linalg.norm(rec))
+        s = np.delete(np.arange(k), i)
+        n = k - 1
+        g_ss, g_si = gram[np.ix_(s, s)], gram[s, i]
+        h = np.eye(n) - 1.0 / n
+        mean_dot = g_ss.sum(axis=1) / n          # x_j · mean of the others, j among them
+        mean_sq = g_ss.sum() / n ** 2            # |mean|²
+        ev, u = np.linalg.eigh(h @ g_ss @ h)     # centred Gram of the others (× (n − 1))
+        order = np.argsort(ev)[::-1]
+        ev, u = ev[order], u[:, order]
+        total = float(np.clip(ev, 0, None).sum())
+        m = min(n_components_for(ev, variance_kept) if total > 0 else 0, n - 1)
+        ev, u = np.clip(ev[:m], 1e-300, None), u[:, :m]
+        # centred data · (x_i − mean) and · mean, then their coefficients on the unit components
+        a = h @ (g_si - mean_dot)
+        b = h @ mean_dot
+        coef_y, coef_mean = (u.T @ a) / np.sqrt(ev), (u.T @ b) / np.sqrt(ev)
+        y_sq = gram[i, i] - 2.0 * float(g_si.sum()) / n + mean_sq
+        residual_sq = max(y_sq - float(coef_y @ coef_y), 0.0)
+        rec_sq = mean_sq + 2.0 * float(coef_mean @ coef_y) + float(coef_y @ coef_y)
+        out.append(np.sqrt(residual_sq) / np.sqrt(max(rec_sq, 1e-300)))
     return float(np.median(out))
 
 
@@ -152,12 +176,14 @@ def _learn_regression(model: AAM, level: int, imgs: list[np.ndarray], c_train: n
     deltas.append([d * tscale for d in params.translation_displacements])
     deltas.append([d * tscale for d in params.translation_displacements])
     m = lv.n_internal
-    jac = np.zeros((m, kc + 4))
+    # one row per parameter (its residual gradient is contiguous in memory), transposed at the end
+    jac_t = np.zeros((kc + 4, m))
+    diff = np.empty(m)
     for i, img in enumerate(imgs):
         ev = _Evaluator(model, level, img)
         for j in range(kc + 4):
             for d in deltas[j]:
-                diff = np.zeros(m)
+                diff[:] = 0.0
                 for sgn in (1.0, -1.0):
                     p = np.zeros(kc + 4)
                     p[j] = sgn * d
@@ -166,8 +192,8 @@ def _learn_regression(model: AAM, level: int, imgs: list[np.ndarray], c_train: n
                     q = compose(poses[i], dq)
                     r, _ = ev.residual(c, q)
                     diff += sgn * r
-                jac[:, j] += diff / (2 * d)
-    jac /= len(imgs) * np.array([len(x) for x in deltas])[None, :]
+                jac_t[j] += diff / (2 * d)
+    jac_t /= len(imgs) * np.array([len(x) for x in deltas])[:, None]
     # the Jacobian rows are in the search's internal layout; store channel-major
     # (padding entries are always zero in the residual, so their columns do not matter)
-    return np.linalg.pinv(jac[lv.int_index])
+    return np.linalg.pinv(jac_t[:, lv.int_index].T)
