@@ -25,7 +25,10 @@ the contour interpolation of the click-derived landmarks; landmarks from the den
 ``--snap-radius-px`` (0: off, the dissertation) snaps the click-derived landmarks onto the
 image edge (:mod:`fingernail.landmarks.snap`), as ``analysis.smoothing.snap_radius_px`` does.
 Both default to the ``analysis.smoothing`` of ``--config`` (the default study's configuration);
-``--interpolation linear --snap-radius-px 0`` is the dissertation's.
+``--interpolation linear --snap-radius-px 0`` is the dissertation's. ``--refine-rounds`` (0: off,
+the dissertation) refines the click-derived training landmarks groupwise before the click-trained
+model is built (:mod:`fingernail.aam.refinement`), as
+``analysis.registration.annotation_refinement_rounds`` does (the default).
 """
 
 from __future__ import annotations
@@ -106,14 +109,21 @@ def main() -> None:
     ap.add_argument("--max-iter", type=int, default=FitParams().max_iter)
     ap.add_argument("--min-step-px", type=float, default=FitParams().min_step_px)
     ap.add_argument("--residual-tol-ref", type=float, default=FitParams().residual_tol_ref)
+    ap.add_argument("--refine-rounds", type=int, default=None,
+                    help="groupwise refinement rounds of the click-derived training landmarks (0: off, the "
+                         "dissertation; default: the configuration's analysis.registration.annotation_refinement_rounds)")
     ap.add_argument("--max-pixels", type=int, default=None,
                     help="search each level on a lattice of about this many pixels (default: the "
                          "configuration's analysis.registration.max_search_pixels; 0 = every pixel, the dissertation)")
     args = ap.parse_args()
     analysis = yaml.safe_load(Path(args.config).read_text()).get("analysis") or {}
     smoothing = analysis.get("smoothing") or {}
+    registration = RegistrationParams.from_config(analysis.get("registration"))
     if args.max_pixels is None:
-        args.max_pixels = RegistrationParams.from_config(analysis.get("registration")).fit.max_pixels or 0
+        args.max_pixels = registration.fit.max_pixels or 0
+    if args.refine_rounds is None:
+        args.refine_rounds = registration.annotation_refinement_rounds
+    click_build = replace(registration.aam, refine_rounds=args.refine_rounds, appearance_weight=args.appearance_weight)
     if args.interpolation is None:
         args.interpolation = smoothing.get("interpolation", "linear")
     if args.snap_radius_px is None:
@@ -135,22 +145,24 @@ def main() -> None:
     if not args.clicks_only:
         # the search alone: trained on landmarks smoothed from the true dense contours
         exact = [smooth_landmarks(t.finger, t.nail, args.points) for _, t in train]
-        evaluate("truth_trained", exact, train, test, args, params, rng, do_init=False)
+        evaluate("truth_trained", exact, train, test, args, params, rng, do_init=False,
+                 build_params=AAMParams(appearance_weight=args.appearance_weight))
     lms = [smooth_landmarks(a.finger, a.nail, args.points, interpolation=args.interpolation,
                             click_sigma_px=args.click_sigma_px) for a in clicks]
     if args.snap_radius_px > 0:
         snap = SnapParams(radius_px=args.snap_radius_px)
         lms = [replace(lm, points=snap_landmarks(img, lm.points, lm.n_finger, snap, lm.finger_segments)[0])
                for lm, (img, _) in zip(lms, train)]
-    evaluate("click_trained", lms, train, test, args, params, rng, do_init=True, final=True)
+    evaluate("click_trained", lms, train, test, args, params, rng, do_init=True, final=True, build_params=click_build)
 
 
-def evaluate(label, lms, train, test, args, params, rng, do_init, final=False) -> None:
-    """Build a model from ``lms`` and print its accuracy/speed lines."""
+def evaluate(label, lms, train, test, args, params, rng, do_init, final=False,
+             build_params: AAMParams = AAMParams()) -> None:
+    """Build a model from ``lms`` (with ``build_params``: the click-trained model refines its
+    training landmarks as the configuration does) and print its accuracy/speed lines."""
     annot = [landmark_rms(l.points, l.n_finger, t) for l, (_, t) in zip(lms, train)]
     t0 = time.perf_counter()
-    model = build_aam([im for im, _ in train], lms, args.channel,
-                      AAMParams(appearance_weight=args.appearance_weight))
+    model = build_aam([im for im, _ in train], lms, args.channel, build_params)
     build_s = time.perf_counter() - t0
     nf = model.n_finger
     print(f"{label} model: build_s={build_s:.1f} pixels={model.n_pixels} "
