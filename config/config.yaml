@@ -51,9 +51,10 @@ analysis:
     kernel_rounds: 0
     # beyond §3.4, the training clicks refined before each model is built: every training
     # image fitted by the model of the others, its landmarks moved half way to that fit. The
-    # lab's measures choose 3 rounds; one round is better than none by every measure on every
-    # seed, more lower only the kernel error (EigenNail 1.29 → 1.22 × the oracle's, 1.20 with 3),
-    # and it costs 1.6–2× the registration time where 3 rounds cost 3× (docs/registration.md)
+    # lab's rule chooses 3 rounds; one round is better than none by both lab measures on every
+    # seed checked, and beyond it EigenNail improves on the choice run only while the kernel
+    # error, which favours the refinement by construction, improves everywhere; one round costs
+    # 1.6–2× the registration time where 3 cost 3× (docs/registration.md)
     annotation_refinement_rounds: 1
 # later sessions of the calibrated data sets (beyond the dissertation): each played through
 # live prediction with its intervals and the re-placement monitor; simulated here as the same

@@ -3,7 +3,6 @@
 from pathlib import Path
 
 from fingernail.study.aam_diagnostics import draw_aam_diagnostics
-from fingernail.aam.model import read_params
 from fingernail.workflow.register import refined_aam
 from fingernail.workflow.rulelog import rule_logging
 
@@ -11,6 +10,6 @@ sm = snakemake  # noqa: F821 (snakemake is injected by Snakemake)
 with rule_logging(sm.log[0]):
     session_dir = str(Path(sm.input.session).parent)
     refined = refined_aam(session_dir, sm.input.landmarks, sm.input.refined_landmarks, sm.wildcards.variant,
-                          params=read_params(sm.input.aam))
+                          sm.input.aam)
     draw_aam_diagnostics(sm.input.aam, sm.input.registration, session_dir, dict(sm.output.items()),
                          seed=sm.params.seed, refined=refined)

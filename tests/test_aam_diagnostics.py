@@ -333,8 +333,14 @@ def test_refined_aam_is_rebuilt_only_when_the_refinement_added_images(rgb_model,
     write_parquet(tmp_path / "initial.parquet", pd.DataFrame(rows[:4]))
     write_parquet(tmp_path / "same.parquet", pd.DataFrame(rows[:4]))
     write_parquet(tmp_path / "more.parquet", pd.DataFrame(rows[:6]))
+    # the initial model's build settings (its clicks' refinement among them) are the rebuilt one's
+    settings = AAMParams(levels=2, refine_rounds=1)
+    build_aam(imgs[:4], lms[:4], "rgb", settings).save(tmp_path / "initial.npz")
     assert refined_aam(str(session_dir), str(tmp_path / "initial.parquet"), str(tmp_path / "same.parquet"),
-                       "75_rgb") is None
-    rebuilt = refined_aam(str(session_dir), str(tmp_path / "initial.parquet"), str(tmp_path / "more.parquet"), "75_rgb")
-    direct = build_aam(imgs[:6], lms[:6], "rgb")
+                       "75_rgb", str(tmp_path / "initial.npz")) is None
+    rebuilt = refined_aam(str(session_dir), str(tmp_path / "initial.parquet"), str(tmp_path / "more.parquet"), "75_rgb",
+                          str(tmp_path / "initial.npz"))
+    direct = build_aam(imgs[:6], lms[:6], "rgb", settings)
+    assert rebuilt.params == settings
     np.testing.assert_allclose(rebuilt.shape.variances, direct.shape.variances, rtol=1e-6)
+    assert not np.allclose(direct.mean_shape, build_aam(imgs[:6], lms[:6], "rgb", AAMParams(levels=2)).mean_shape)

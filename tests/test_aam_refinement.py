@@ -7,7 +7,7 @@ import pytest
 
 from fingernail.aam import AAMParams, build_aam
 from fingernail.aam.model import read_params
-from fingernail.aam.refinement import refine_training_landmarks
+from fingernail.aam.refinement import can_refine, refine_training_landmarks
 from fingernail.io.errors import DataError
 from fingernail.landmarks.contours import smooth_landmarks
 from fingernail.registration.sequential import RegistrationParams
@@ -76,9 +76,10 @@ def test_no_image_is_fitted_by_a_model_of_its_own_clicks(clicked, folds, n_model
     refine_training_landmarks(imgs[:6], lms[:6], recording_build, rounds=1, folds=folds)
     assert len(seen) == n_models
     assert sorted(i for _, i in fitted) == sorted(id(im) for im in imgs[:6])   # every image fitted once
-    assert all(image not in seen[m] for m, image in fitted)
-    with pytest.raises(ValueError, match="folds"):
-        refine_training_landmarks(imgs[:3], lms[:3], build, rounds=1, folds=4)   # more folds than images
+    ids = [id(im) for im in imgs[:6]]
+    fold_of = {i: (k if folds is None else k % folds) for k, i in enumerate(ids)}
+    for m, image in fitted:   # by the model of every image outside its fold, and only those
+        assert seen[m] == {i for i in ids if fold_of[i] != fold_of[image]}
 
 
 def test_no_rounds_and_weight_zero_leave_the_landmarks_as_they_are(clicked):
@@ -86,23 +87,43 @@ def test_no_rounds_and_weight_zero_leave_the_landmarks_as_they_are(clicked):
     for rounds, weight in ((0, 0.5), (1, 0.0)):
         out = refine_training_landmarks(imgs[:4], lms[:4], build, rounds=rounds, weight=weight)
         np.testing.assert_array_equal(out.landmarks, lms[:4])
-    plain = build_aam(imgs[:4], lms[:4], "rgb", n_finger=N_FINGER)
-    same = build_aam(imgs[:4], lms[:4], "rgb", AAMParams(refine_rounds=0), n_finger=N_FINGER)
-    np.testing.assert_array_equal(plain.mean_shape, same.mean_shape)
 
 
 def test_a_model_with_refinement_is_built_on_the_refined_landmarks(clicked):
     imgs, lms, _ = clicked
-    direct = build(imgs[:4], refine_training_landmarks(imgs[:4], lms[:4], build, rounds=1).landmarks)
+    refined = refine_training_landmarks(imgs[:4], lms[:4], build, rounds=1)
+    assert refined.converged.all() and np.all(refined.moved_px > 0.05)   # it did move them
+    direct = build(imgs[:4], refined.landmarks)
     via_params = build_aam(imgs[:4], lms[:4], "rgb", AAMParams(refine_rounds=1), n_finger=N_FINGER)
     np.testing.assert_allclose(via_params.mean_shape, direct.mean_shape)
     np.testing.assert_allclose(via_params.levels[0].gbar, direct.levels[0].gbar)
+    assert not np.allclose(via_params.mean_shape, build(imgs[:4], lms[:4]).mean_shape)
+
+
+def test_models_of_two_images_are_refused_and_a_small_training_set_is_built_unrefined(clicked, caplog):
+    """A model of two images has no leave-one-out reference residual, so none of its fits would
+    converge: the refinement needs models of three or more."""
+    imgs, lms, _ = clicked
+    assert not can_refine(3) and can_refine(4) and not can_refine(4, folds=2) and can_refine(6, folds=2)
+    with pytest.raises(ValueError, match=">= 3 images"):
+        refine_training_landmarks(imgs[:3], lms[:3], build, rounds=1)
+    with pytest.raises(ValueError, match=">= 3 images"):
+        refine_training_landmarks(imgs[:3], lms[:3], build, rounds=1, folds=4)   # more folds than images
+    with caplog.at_level("WARNING", logger="fingernail"):
+        small = build_aam(imgs[:3], lms[:3], "rgb", AAMParams(levels=2, refine_rounds=1), n_finger=N_FINGER)
+    assert "refinement of the clicks skipped" in caplog.text
+    np.testing.assert_allclose(small.mean_shape, build_aam(imgs[:3], lms[:3], "rgb", AAMParams(levels=2),
+                                                           n_finger=N_FINGER).mean_shape)
+    with caplog.at_level("WARNING", logger="fingernail"):   # more folds than images: leave one out
+        many = build_aam(imgs[:4], lms[:4], "rgb", AAMParams(levels=2, refine_rounds=1, refine_folds=9),
+                         n_finger=N_FINGER)
+    assert "so leave one out" in caplog.text
+    loo = build_aam(imgs[:4], lms[:4], "rgb", AAMParams(levels=2, refine_rounds=1), n_finger=N_FINGER)
+    np.testing.assert_allclose(many.mean_shape, loo.mean_shape)
 
 
 def test_bad_refinement_settings_are_refused(clicked):
     imgs, lms, _ = clicked
-    with pytest.raises(ValueError, match=">= 3 training images"):
-        refine_training_landmarks(imgs[:2], lms[:2], build, rounds=1)
     with pytest.raises(ValueError, match="weight in"):
         refine_training_landmarks(imgs[:3], lms[:3], build, rounds=1, weight=1.5)
     with pytest.raises(ValueError, match=r"\(k, p, 2\)"):
@@ -124,7 +145,7 @@ def test_the_registration_settings_say_how_its_models_are_built():
 
 def test_the_build_settings_are_read_back_from_a_model_file(clicked, tmp_path):
     imgs, lms, _ = clicked
-    m = build_aam(imgs[:3], lms[:3], "rgb", AAMParams(levels=2, refine_rounds=1, refine_weight=0.75), n_finger=N_FINGER)
+    m = build_aam(imgs[:4], lms[:4], "rgb", AAMParams(levels=2, refine_rounds=1, refine_weight=0.75), n_finger=N_FINGER)
     m.save(tmp_path / "m.npz")
     assert read_params(tmp_path / "m.npz") == m.params
     with pytest.raises(DataError, match="missing"):

@@ -220,18 +220,21 @@ def test_the_template_bank_is_opencvs_masked_normalised_correlation(h, w, channe
         np.testing.assert_allclose(ours[textured], ref[textured], atol=1e-5)
 
 
-@pytest.mark.parametrize("k, variance_kept", [(3, 0.99), (5, 0.5), (9, 0.99), (20, 1.0)])
-def test_leave_one_out_texture_residual_from_the_gram_matrix_is_the_direct_one(k, variance_kept):
+@pytest.mark.parametrize("k, variance_kept, spread", [(3, 0.99, 1.0), (5, 0.5, 1.0), (9, 0.99, 1.0), (20, 1.0, 1.0),
+                                                       (9, 0.99, 1e-3)])
+def test_leave_one_out_texture_residual_from_the_gram_matrix_is_the_direct_one(k, variance_kept, spread):
     """The model's reference residual (its convergence threshold) computed from one Gram matrix
-    equals fitting each leave-one-out PCA to the textures themselves."""
+    equals fitting each leave-one-out PCA to the textures themselves, also where the textures
+    differ little from their mean (``spread``: a well-registered training set)."""
     from fingernail.aam.build import _loo_residual
     from fingernail.pca import fit_pca
 
     rng = np.random.default_rng(k)
-    g = rng.normal(size=(k, 2000)) + 3 * rng.normal(size=2000) + 2 * np.outer(rng.normal(size=k), rng.normal(size=2000))
+    g = 3 * rng.normal(size=2000) + spread * (rng.normal(size=(k, 2000))
+                                              + 2 * np.outer(rng.normal(size=k), rng.normal(size=2000)))
     direct = []
     for i in range(k):
         p = fit_pca(np.delete(g, i, axis=0), variance_kept=variance_kept)
         rec = p.reconstruct(p.project(g[i]))
         direct.append(np.linalg.norm(g[i] - rec) / np.linalg.norm(rec))
-    assert _loo_residual(g, variance_kept) == pytest.approx(float(np.median(direct)), rel=1e-12)
+    assert _loo_residual(g, variance_kept) == pytest.approx(float(np.median(direct)), rel=1e-9)

@@ -345,7 +345,7 @@ properties:
             minimum: 1
             default: 6
           annotation_refinement_rounds:
-            description: leave-one-out groupwise refinement rounds of the training landmarks before each model is built (0 = the clicks as they are, §3.4)
+            description: groupwise refinement rounds of the training landmarks before each model is built, each image fitted by the model of the others (0 = the clicks as they are, §3.4)
             type: integer
             minimum: 0
             default: 0

@@ -26,7 +26,13 @@ Model building and fitting (``fingernail.aam``)::
     AAMParams(levels=4, variance_kept=0.99, appearance_weight="dissertation" | "cootes",
               c_displacements=(0.25, 0.5), scale_displacements=(0.03, 0.08),
               rotation_displacements=(0.03, 0.08), translation_displacements=(1.0, 2.5),
-              margin=1.0)                                # frozen dataclass (model.py)
+              margin=1.0, refine_rounds=0, refine_weight=0.5, refine_folds=None)
+        # frozen dataclass (model.py); refine_*: groupwise refinement of the training
+        # landmarks before the build (refinement.py: each image fitted by the model of the
+        # others, moved refine_weight of the way; 0 rounds = the clicks as they are)
+    read_params(path) -> AAMParams                       # a model file's build settings
+    refine_training_landmarks(images, landmarks, build, rounds, weight=0.5, folds=None)
+        -> RefinedLandmarks(landmarks, moved_px, converged)   # refinement.py
     build_aam(images: Sequence[np.ndarray], landmarks: Sequence[np.ndarray | Landmarks],
               channel: str = "rgb", params: AAMParams = AAMParams(),
               n_finger: int | None = None, finger_segments=None) -> AAM

@@ -10,6 +10,7 @@ import numpy as np
 
 from fingernail.aam.appearance import fit_appearance, shape_weight
 from fingernail.aam.model import AAM, AAMParams, Level
+from fingernail.aam.refinement import MIN_MODEL_IMAGES, can_refine, refine_training_landmarks
 from fingernail.aam.search import _Evaluator, pyramid, search_pyramid, shape_from_bs
 from fingernail.aam.shape import compose, fit_shape_model, similarity_fit
 from fingernail.aam.texture import CHANNELS, normalise_set
@@ -95,15 +96,7 @@ def build_aam(images: Sequence[np.ndarray], landmarks: Sequence[np.ndarray | Lan
     if shapes.ndim != 3 or shapes.shape[2] != 2:
         raise ValueError(f"landmarks must all be (n, 2) of one n, got {shapes.shape}")
     if params.refine_rounds > 0:
-        from fingernail.aam.refinement import refine_training_landmarks
-
-        plain = replace(params, refine_rounds=0)
-        refined = refine_training_landmarks(
-            images, shapes, lambda ims, lms: build_aam(ims, lms, channel, plain, n_finger, finger_segments),
-            params.refine_rounds, params.refine_weight, params.refine_folds)
-        shapes = refined.landmarks
-        log.info("training landmarks refined in %d leave-one-out rounds: median RMS move %s px", params.refine_rounds,
-                 ", ".join(f"{m:.2f}" for m in np.median(refined.moved_px, axis=1)))
+        shapes = _refined(images, shapes, channel, params, n_finger, finger_segments)
 
     # shape model (§3.4.3)
     shape_pca, b_s, size = fit_shape_model(shapes, params.variance_kept)
@@ -147,6 +140,32 @@ def build_aam(images: Sequence[np.ndarray], landmarks: Sequence[np.ndarray | Lan
         lv.regression = _learn_regression(model, l, [p[l] for p in spyrs], c, poses, params)
         lv.__post_init__()
     return model
+
+
+def _refined(images: Sequence[np.ndarray], shapes: np.ndarray, channel: str, params: AAMParams, n_finger: int,
+             finger_segments: tuple[tuple[int, int], ...]) -> np.ndarray:
+    """The training landmarks after ``params``' groupwise refinement of the clicks, logged; the
+    clicks as they are, with a warning, where the training set is too small for it."""
+    k, folds = len(images), params.refine_folds
+    if folds is not None and folds > k:   # a fold per image is leave one out
+        log.warning("groupwise refinement of the clicks: %d folds for %d training images, so leave one out", folds, k)
+        folds = None
+    if not can_refine(k, folds):
+        log.warning("groupwise refinement of the clicks skipped: %d training images are too few for models of "
+                    ">= %d images each (folds %s); the model is built on the clicks as they are", k, MIN_MODEL_IMAGES,
+                    folds)
+        return shapes
+    plain = replace(params, refine_rounds=0)
+    refined = refine_training_landmarks(
+        images, shapes, lambda ims, lms: build_aam(ims, lms, channel, plain, n_finger, finger_segments),
+        params.refine_rounds, params.refine_weight, folds)
+    how = "leave one out" if folds is None else f"{folds} folds"
+    log.info("groupwise refinement of the clicks (%d rounds, %s): fits converged %s of %d; median RMS move %s px",
+             params.refine_rounds, how, ", ".join(str(int(c)) for c in refined.converged.sum(axis=1)), k,
+             ", ".join(f"{m:.2f}" for m in np.median(refined.moved_px, axis=1)))
+    if not refined.converged.any():
+        log.warning("groupwise refinement of the clicks: no fit converged, so no landmark moved")
+    return refined.landmarks
 
 
 def sample_level_frame(frame: Frame, img_l: np.ndarray, lm_l: np.ndarray) -> np.ndarray:

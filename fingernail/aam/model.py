@@ -39,9 +39,11 @@ class AAMParams:
     margin
         Pixels around the mean shape in the reference frame.
     refine_rounds, refine_weight, refine_folds
-        Leave-one-out (``refine_folds`` None) or k-fold groupwise refinement of the training landmarks before the model is
-        built (:mod:`fingernail.aam.refinement`; beyond the dissertation, which builds on the
-        clicks as they are: ``refine_rounds = 0``).
+        Groupwise refinement of the training landmarks before the model is built
+        (:mod:`fingernail.aam.refinement`; beyond the dissertation, which builds on the clicks
+        as they are: ``refine_rounds = 0``): the rounds; how far each round moves an image's
+        landmarks from where they are towards its fit by the model of the other images (0–1);
+        None = a model per image (leave one out), else that many folds.
     """
 
     levels: int = 4
@@ -259,6 +261,16 @@ class AAM:
 
 def read_params(path: str | os.PathLike[str]) -> AAMParams:
     """How the model of an AAM file was built, without reading its arrays.
+
+    Parameters
+    ----------
+    path
+        A model file written by :meth:`AAM.save`.
+
+    Returns
+    -------
+    AAMParams
+        Its build settings (missing keys of older files: the defaults).
 
     Raises
     ------

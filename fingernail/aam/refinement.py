@@ -8,9 +8,9 @@ clicks were. Each refinement round fits every training image with the model of t
 training images (leave one out, so that an image's own clicks cannot pull its fit back onto
 them), starting from its current landmarks, and moves its landmarks ``weight`` of the way to
 that fit. The other images' scatter averages out in the model, so the fit is an estimate of
-the contour independent of this image's clicks; blending the two estimates halves the
-independent part of the error when ``weight`` is ½. The dissertation builds the model on the
-clicks as they are (``rounds = 0``).
+the contour independent of this image's clicks; blending the two estimates with ``weight`` ½
+halves the variance of their independent errors (the error falls by about 1/√2). The
+dissertation builds the model on the clicks as they are (``rounds = 0``).
 """
 
 from __future__ import annotations
@@ -22,6 +22,10 @@ import numpy as np
 
 from fingernail.aam.model import AAM
 from fingernail.aam.search import FitParams, fit
+
+MIN_MODEL_IMAGES = 3
+"""Images each fitting model needs: with two, its leave-one-out reference residual is 0, so no
+fit counts as converged and the refinement would move nothing."""
 
 
 @dataclass(frozen=True)
@@ -35,10 +39,13 @@ class RefinedLandmarks:
     moved_px
         ``(rounds, k)`` RMS distance each image's landmarks moved in each round (0 where its
         leave-one-out fit did not converge and the landmarks stayed).
+    converged
+        ``(rounds, k)`` whether each image's fit converged (and so moved it).
     """
 
     landmarks: np.ndarray
     moved_px: np.ndarray
+    converged: np.ndarray
 
 
 def refine_training_landmarks(images: Sequence[np.ndarray], landmarks: np.ndarray,
@@ -81,14 +88,13 @@ def refine_training_landmarks(images: Sequence[np.ndarray], landmarks: np.ndarra
         raise ValueError(f"landmarks must be (k, p, 2) for k = {k} images, got {lm.shape}")
     if rounds < 0 or not 0.0 <= weight <= 1.0:
         raise ValueError(f"rounds must be >= 0 and weight in [0, 1], got {rounds} and {weight}")
-    if rounds > 0 and k < 3:
-        raise ValueError(f"leave-one-out refinement needs >= 3 training images, got {k}")
     n_folds = k if folds is None else int(folds)
-    if rounds > 0 and not (2 <= n_folds <= k and k - -(-k // n_folds) >= 2):
-        raise ValueError(f"folds must lie in 2..{k} (the training images) and leave each model >= 2 images, "
-                         f"got {folds}")
+    if rounds > 0 and not can_refine(k, folds):
+        raise ValueError(f"refinement of {k} training images with folds={folds}: each model must hold >= "
+                         f"{MIN_MODEL_IMAGES} images and folds lie in 2..{k} (see can_refine)")
     fold = np.arange(k) % n_folds
     moved = np.zeros((rounds, k))
+    converged = np.zeros((rounds, k), bool)
     for r in range(rounds):
         new = lm.copy()
         for f in range(n_folds):   # one model per fold, of the other folds' images
@@ -98,7 +104,15 @@ def refine_training_landmarks(images: Sequence[np.ndarray], landmarks: np.ndarra
                 result = fit(model, images[j], lm[j], fit_params)
                 if not result.converged or not np.all(np.isfinite(result.landmarks)):
                     continue
+                converged[r, j] = True
                 new[j] = (1.0 - weight) * lm[j] + weight * result.landmarks
                 moved[r, j] = float(np.sqrt(np.mean(np.sum((new[j] - lm[j]) ** 2, axis=1))))
         lm = new
-    return RefinedLandmarks(landmarks=lm, moved_px=moved)
+    return RefinedLandmarks(landmarks=lm, moved_px=moved, converged=converged)
+
+
+def can_refine(n_images: int, folds: int | None = None) -> bool:
+    """Whether ``n_images`` training images can be refined with ``folds`` (None: leave one out):
+    each fitting model must hold at least :data:`MIN_MODEL_IMAGES` images."""
+    n_folds = n_images if folds is None else int(folds)
+    return 2 <= n_folds <= n_images and n_images - -(-n_images // n_folds) >= MIN_MODEL_IMAGES

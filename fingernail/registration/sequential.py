@@ -142,7 +142,8 @@ class RegistrationParams:
         if self.kernel_rounds < 0 or self.kernel_images < 1:
             raise ValueError(f"kernel_rounds must be >= 0 and kernel_images >= 1, got {self.kernel_rounds} and "
                              f"{self.kernel_images}")
-        self.aam   # checks the refinement settings
+        _ = AAMParams(refine_rounds=self.annotation_refinement_rounds, refine_weight=self.annotation_refinement_weight,
+                      refine_folds=self.annotation_refinement_folds)   # refuses bad refinement settings here
 
     @property
     def aam(self) -> AAMParams:

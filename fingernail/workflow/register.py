@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from fingernail.aam import AAM, AAMParams
+from fingernail.aam.model import read_params
 from fingernail.aam import build_aam as build_appearance_model
 from fingernail.io import DataError, Session, read_images, read_session
 from fingernail.io.decoded import image_reader, image_sequence
@@ -133,9 +134,10 @@ def smooth_contours(annotations_dir: str, variant: str, out_path: str, interpola
     return table
 
 
-def _build(session: Session, landmarks: pd.DataFrame, channel: str,
-           images: Mapping[int, np.ndarray] | None = None, params: AAMParams = AAMParams()) -> AAM:
-    """The AAM of the landmarks table's images (read from the session unless given)."""
+def _build(session: Session, landmarks: pd.DataFrame, channel: str, images: Mapping[int, np.ndarray] | None,
+           params: AAMParams) -> AAM:
+    """The AAM of the landmarks table's images (read from the session unless given), built with
+    ``params`` (the refinement of its training clicks among them)."""
     numbers = landmarks["image"].astype(int).tolist()
     imgs = [images[k] for k in numbers] if images is not None else read_images(session, numbers)
     return build_appearance_model(imgs, landmark_points(landmarks), channel=channel, params=params,
@@ -151,7 +153,7 @@ def build_aam(session_dir: str, landmarks_path: str, variant: str, out_path: str
     a model is built, :attr:`RegistrationParams.aam`, is used)."""
     landmarks = pd.read_parquet(landmarks_path)
     params = RegistrationParams.from_config(registration).aam
-    model = _build(read_session(session_dir), landmarks, Variant.parse(variant).channel, params=params)
+    model = _build(read_session(session_dir), landmarks, Variant.parse(variant).channel, None, params)
     model.save(out_path)
     log.info("%s AAM: %d landmarks, %d pixels per channel, %d training images", variant, model.n_landmarks,
              model.n_pixels, len(landmarks))
@@ -159,16 +161,16 @@ def build_aam(session_dir: str, landmarks_path: str, variant: str, out_path: str
 
 
 def refined_aam(session_dir: str, landmarks_path: str, refined_landmarks_path: str, variant: str,
-                params: AAMParams = AAMParams()) -> AAM | None:
+                aam_path: str) -> AAM | None:
     """The AAM the refinement loop of rule register_images rebuilt (§3.4.6), from the training
-    landmarks it wrote (``landmarks/refined/{variant}.parquet``) and the initial model's build
-    ``params``; None when no image joined (the initial AAM of ``landmarks_path`` is then the
-    only one)."""
+    landmarks it wrote (``landmarks/refined/{variant}.parquet``) with the build settings of the
+    initial model ``aam_path`` (as that loop does); None when no image joined (the initial AAM
+    of ``landmarks_path`` is then the only one)."""
     initial = pd.read_parquet(landmarks_path)
     refined = pd.read_parquet(refined_landmarks_path)
     if set(refined["image"].astype(int)) == set(initial["image"].astype(int)):
         return None
-    return _build(read_session(session_dir), refined, Variant.parse(variant).channel, params=params)
+    return _build(read_session(session_dir), refined, Variant.parse(variant).channel, None, read_params(aam_path))
 
 
 def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam_path: str,

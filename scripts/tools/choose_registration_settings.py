@@ -33,7 +33,8 @@ import pandas as pd  # noqa: E402
 import yaml  # noqa: E402
 
 DEFAULT_SETTINGS = ("interpolation=linear,spline,smoothing_spline", "snap_radius_px=0,3,6",
-                    "max_search_pixels=null,6000", "kernel_rounds=0,1,2,3")
+                    "max_search_pixels=null,6000", "kernel_rounds=0,1,2,3",
+                    "annotation_refinement_rounds=0,1,2,3")
 
 
 def parse_setting(text: str) -> tuple[str, list]:
