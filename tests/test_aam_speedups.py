@@ -210,14 +210,16 @@ def test_the_template_bank_is_opencvs_masked_normalised_correlation(h, w, channe
         ref = cv2.matchTemplate(img, t, cv2.TM_CCOEFF_NORMED, mask=m)
         ours = score[k][valid[k]].reshape(ref.shape)
         # the bank sums in float32: a window whose variance is a tiny part of its energy about
-        # the image's mean (nearly flat, never a candidate) loses digits; compare the others
+        # the image's mean (nearly flat, never a candidate) loses digits; compare the others, to
+        # 1e-4: float32's 6e-8 relative error, × up to 100 (energy over variance) and over a
+        # window's sums, reached 1.3e-5 in a CI draw; a wrong correlation is off by ≥ 1e-2
         win = np.lib.stride_tricks.sliding_window_view(centred, t.shape[:2], axis=(0, 1))
         inside = win[..., m[:, :, 0] > 0]                         # (ny, nx, C, mask pixels)
         energy = (inside ** 2).sum(axis=(2, 3))
         variance = ((inside - inside.mean(axis=3, keepdims=True)) ** 2).sum(axis=(2, 3))
         textured = variance >= 1e-2 * energy
         assert textured.any()
-        np.testing.assert_allclose(ours[textured], ref[textured], atol=1e-5)
+        np.testing.assert_allclose(ours[textured], ref[textured], atol=1e-4)
 
 
 @pytest.mark.parametrize("k, variance_kept, spread", [(3, 0.99, 1.0), (5, 0.5, 1.0), (9, 0.99, 1.0), (20, 1.0, 1.0),
