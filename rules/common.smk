@@ -5,8 +5,7 @@ from fingernail import vocab
 from fingernail.io.logs import trajectory_log_name
 from fingernail.io.paths import SessionId
 from fingernail.models import MODELS, get_model
-from fingernail.study.comparisons import BY_NAME as COMPARISON_BY_NAME
-from fingernail.workflow.plan import AAM_DIAGNOSTICS, CONTROLLER_FILES, SID, VISIT_PATTERN, StudyPlan
+from fingernail.workflow.plan import AAM_DIAGNOSTICS, COMPARISON_FIGURES, CONTROLLER_FILES, SID, VISIT_PATTERN, StudyPlan
 
 PLAN = StudyPlan.from_config(config)
 SIMULATE = PLAN.simulate
@@ -26,8 +25,6 @@ wildcard_constraints:
     variant=vocab.variant_pattern(),
     registration=vocab.registration_pattern(),
     model="|".join(MODELS),
-    chapter="[0-9]+",
-    comparison="|".join(COMPARISON_BY_NAME),
 
 
 def by_attempt(base):
@@ -242,10 +239,11 @@ def get_registration_summary_params():
             for r in PLAN.registrations()}
 
 
-def get_comparison_caption(wildcards):
-    """What the comparison figure's caption shows (rules/report/comparison.rst)."""
-    c = COMPARISON_BY_NAME[wildcards.comparison]
-    return {"title": c.title, "source": c.source, "note": c.note, "chapter": c.chapter}
+def get_comparison_captions(wildcards=None):
+    """What each comparison figure's caption shows (rules/report/comparison.rst), by name, in the
+    order the figures are drawn."""
+    return {c.name: {"title": c.title, "source": c.source, "note": c.note, "chapter": c.chapter}
+            for c in PLAN.comparisons()}
 
 
 def get_tracking_files(wildcards=None):

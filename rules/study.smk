@@ -79,24 +79,26 @@ rule compute_statistics:
         "../scripts/compute_statistics.py"
 
 
-rule draw_comparison:
+rule draw_comparisons:
     input:
         table=study("table.parquet"),
     output:
-        figure=report(study("figures/chapter{chapter}/{comparison}.png"), caption="report/comparison.rst",
-                      category="Chapter {chapter}", subcategory="Comparisons",
-                      labels={"comparison": "{comparison}"}),
+        # one job for every figure; a directory so that each figure has its own caption in the
+        # report (the pattern's wildcards render rules/report/comparison.rst per figure)
+        figures=report(directory(study(COMPARISON_FIGURES)), patterns=["chapter{chapter}/{comparison}.png"],
+                       caption="report/comparison.rst", category="Chapter {chapter}", subcategory="Comparisons",
+                       labels={"comparison": "{comparison}"}),
     params:
-        comparison=get_comparison_caption,
+        comparisons=get_comparison_captions(),
     resources:
         mem_mb=by_attempt(1000),
         runtime=by_attempt(10),
     log:
-        "logs/draw_comparison/{chapter}_{comparison}.log",
+        "logs/draw_comparisons/study.log",
     benchmark:
-        "benchmarks/draw_comparison/{chapter}_{comparison}.tsv"
+        "benchmarks/draw_comparisons/study.tsv"
     script:
-        "../scripts/draw_comparison.py"
+        "../scripts/draw_comparisons.py"
 
 
 rule characterize_controller:

@@ -262,6 +262,25 @@ def test_every_available_comparison_runs_and_tabulates():
         assert conclusion(r).startswith(f"**{r.comparison.title}**")
 
 
+def test_draw_comparisons_writes_each_figure_by_chapter_and_names_an_unknown_one(tmp_path):
+    from fingernail.io.atomic import write_parquet
+    from fingernail.workflow.statistics import comparison_figure_name, draw_comparisons
+
+    table = tmp_path / "table.parquet"
+    write_parquet(table, _table())
+    names = [c.name for c in available(["75_rgb", "6_rgb", "rigid"], ["eigennail", "lsm"], ["eigennail"])][:4]
+    out = tmp_path / "figures" / "comparisons"
+    results = draw_comparisons(str(table), names, str(out))
+    assert [r.comparison.name for r in results] == names
+    written = sorted(str(p.relative_to(out)) for p in out.rglob("*.png"))
+    assert written == sorted(f"chapter{BY_NAME[n].chapter}/{n}.png" for n in names)
+    assert all(comparison_figure_name(n) in written for n in names)
+    assert all((out / w).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for w in written)
+    with pytest.raises(ValueError, match="unknown comparison.*no_such_comparison"):
+        draw_comparisons(str(table), ["no_such_comparison"], str(tmp_path / "none"))
+    assert not (tmp_path / "none").exists()
+
+
 def test_comparisons_need_their_model():
     names = {c.name for c in available(["75_rgb", "6_rgb"], ["lsm"], ["lsm"])}
     assert "prediction_density" not in names and "prediction_led" not in names

@@ -677,7 +677,7 @@ def test_the_study_statistics_state_every_comparison(mini_run):
         assert f"**{c.title}**" in findings, c.name
         # its panels, and in them bars of at least two levels (counted inside the axes: the
         # legend above has a patch per level whatever the bars)
-        rgb = figure_pixels(st / "figures" / f"chapter{c.chapter}" / f"{c.name}.png")
+        rgb = figure_pixels(st / "figures" / "comparisons" / f"chapter{c.chapter}" / f"{c.name}.png")
         frames = axes_frames(rgb)
         assert len(frames) >= 1 and {0, 1} <= cycle_colours(within(rgb, frames), 300), c.name
     # with 2 subjects × 2 fingers × 2 LEDs every comparison of the mini study is tested
@@ -710,14 +710,17 @@ def test_the_report_builds_with_every_entry(mini_run, tmp_path):
                 "summary.csv", "force_rms.png", "models.png", "registrations.png", "characterisation.csv",
                 "steps.png", "bode_force.png", "contributions_75_rgb.png", "aam_75_rgb_shape_modes.png",
                 "registration_diagnostics_75_rgb.png", "outliers.csv", "intervals.png", "visits.png", "visits.csv"]
-    expected += [f"{c.name}.png" for c in available(cfg["variants"] + cfg["registration_methods"], cfg["models"],
-                                                     cfg["variant_models"])]
+    comparisons = available(cfg["variants"] + cfg["registration_methods"], cfg["models"], cfg["variant_models"])
+    expected += [f"{c.name}.png" for c in comparisons]
     missing = [e for e in expected if e not in html]
     assert not missing, missing
     for category in ("Chapter 2", "Chapter 3", "Chapter 4", "Study"):
         assert category in html
-    # captions are rendered (the comparison's title comes from its parameters)
-    assert "EigenNail force RMS by LED" in html and "{{" not in html.split("<script", 1)[0]
+    # captions are rendered, each comparison's figure with its own title (from the parameters
+    # of the one job that draws them all, chosen by the figure's file name)
+    assert "{{" not in html.split("<script", 1)[0]
+    missing = [c.title for c in comparisons if c.title not in html]
+    assert not missing, missing
 
 
 def simulate_another_session(subject: str, finger: str, led: str, grid: str, data_root: Path,

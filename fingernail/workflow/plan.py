@@ -38,6 +38,10 @@ STATISTICS_FILES = ("table.parquet", "table.csv", "statistics/groups.csv", "stat
                     "statistics/tukey.csv", "findings.md", "reference.csv")
 """What ``compute_statistics`` writes into ``results/study/`` (besides the comparison figures)."""
 
+COMPARISON_FIGURES = "figures/comparisons"
+"""The study's directory of comparison figures, ``chapter{N}/{comparison}.png`` in it (rule
+draw_comparisons)."""
+
 AAM_DIAGNOSTICS = {"shape_modes": "shape modes", "texture_modes": "texture modes", "spectra": "eigenvalue spectra",
                    "registered": "registered sample", "appearance_modes": "appearance modes",
                    "parameter_pairs": "parameter pairs", "covariance": "covariance", "refinement": "refinement"}
@@ -295,14 +299,12 @@ class StudyPlan:
                 for s in (self.sessions if sessions is None else sessions)
                 if subject is None or s.subject == subject]
 
-    def comparison_figure(self, comparison) -> str:
-        return self.study(f"figures/chapter{comparison.chapter}/{comparison.name}.png")
-
     def statistics_targets(self) -> list[str]:
-        """The study's statistics: tables, findings, a figure per comparison and, with the
+        """The study's statistics: tables, findings, the comparisons' figures and, with the
         simulated rig, the controller characterisation."""
         files = [self.study(n) for n in STATISTICS_FILES]
-        files += [self.comparison_figure(c) for c in self.comparisons()]
+        if self.comparisons():
+            files.append(self.study(COMPARISON_FIGURES))
         if self.simulate:
             files.append(f"{self.results_dir}/controller/characterisation.csv")
         return files

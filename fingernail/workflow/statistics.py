@@ -12,6 +12,7 @@ import pandas as pd
 
 from fingernail.io.atomic import atomic_path, write_csv, write_parquet
 from fingernail.io.paths import SessionId
+from fingernail.progress import progress
 from fingernail.study.comparisons import (BY_NAME, REPORTED_MEASURE, ComparisonResult, conclusion, result_tables, run_comparison,
                                           study_table)
 from fingernail.study.figures import figure_comparison
@@ -146,12 +147,30 @@ def compute_statistics(study_files: Mapping[str, str], session_ids: Sequence[str
     return results
 
 
-def draw_comparison(table_path: str, name: str, output: str) -> ComparisonResult:
-    """Rule draw_comparison: one comparison's figure (recomputed from the study table: the
-    test is deterministic and cheap, and the figure rule then needs nothing else)."""
-    result = run_comparison(pd.read_parquet(table_path), BY_NAME[name])
-    figure_comparison(result, output)
-    return result
+def comparison_figure_name(name: str) -> str:
+    """Where comparison ``name``'s figure goes inside the comparisons' directory:
+    ``chapter{N}/{name}.png``."""
+    return f"chapter{BY_NAME[name].chapter}/{name}.png"
+
+
+def draw_comparisons(table_path: str, names: Sequence[str], out_dir: str) -> list[ComparisonResult]:
+    """Rule draw_comparisons: each comparison's figure, ``out_dir/chapter{N}/{name}.png``.
+
+    The tests are recomputed from the study table (they are deterministic and take a fraction of
+    a second), so the rule needs nothing else. One job draws every figure: a job per figure spent
+    most of its time starting Python and importing (≈ 1.7 of its 2.4 s)."""
+    unknown = [n for n in names if n not in BY_NAME]
+    if unknown:
+        raise ValueError(f"unknown comparison(s) {unknown}; known: {sorted(BY_NAME)}")
+    table = pd.read_parquet(table_path)
+    results = []
+    for name in progress(names, desc="comparison figures", unit="figure"):
+        result = run_comparison(table, BY_NAME[name])
+        path = Path(out_dir) / comparison_figure_name(name)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        figure_comparison(result, path)
+        results.append(result)
+    return results
 
 
 def characterize_controller(table: str, seed: int = 0, simulation: dict | None = None,
