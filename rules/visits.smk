@@ -41,6 +41,8 @@ rule predict_visit:
         images=visit_raw("images"),
         aam=res(f"aam/{STANDARD}.npz"),
         model=res(f"models/{config['monitoring']['model']}/{STANDARD}.npz"),
+        # the settings the data set was registered with, which the visit's frames are registered by
+        registration=res(f"registration/{STANDARD}.parquet"),
     output:
         table=res("visits/{visit}.parquet"),
     params:

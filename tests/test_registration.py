@@ -1,10 +1,14 @@
 """Data-set registration: the refinement loop's bookkeeping (fake search) and a real
 sequential registration of synthetic finger images with a repositioning jump."""
 
+import json
 from dataclasses import dataclass
 
 import numpy as np
+import pandas as pd
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 import fingernail.registration.sequential as reg
 from fingernail.aam import FitResult, Pose
@@ -241,6 +245,41 @@ def test_registration_settings_come_from_the_configuration():
         RegistrationParams.from_config({"kernel_round": 1})
     with pytest.raises(ValueError, match="kernel_rounds must be"):
         RegistrationParams(kernel_rounds=-1)
+
+
+@given(max_pixels=st.one_of(st.none(), st.integers(1, 20000)), jump_shift=st.one_of(st.none(), st.floats(0, 50)),
+       jump_factor=st.floats(1.0, 4.0), rounds=st.integers(0, 3), folds=st.one_of(st.none(), st.integers(2, 8)),
+       group=st.sampled_from(["all", "force"]))
+def test_registration_settings_round_trip_through_their_configuration(max_pixels, jump_shift, jump_factor, rounds,
+                                                                        folds, group):
+    """What a registration table records (to_config) gives back the settings it was registered
+    with, and names every key of the workflow's analysis.registration."""
+    from fingernail.aam import FitParams
+
+    p = RegistrationParams(fit=FitParams(max_pixels=max_pixels), jump_shift_px=jump_shift, jump_factor=jump_factor,
+                           kernel_rounds=rounds, annotation_refinement_rounds=rounds,
+                           annotation_refinement_folds=folds, group_method=group)
+    cfg = p.to_config()
+    assert set(cfg) == set(RegistrationParams.CONFIG_KEYS)
+    assert RegistrationParams.from_config(cfg) == p
+    assert json.loads(json.dumps(cfg)) == cfg      # it is stored as JSON
+
+
+def test_a_registration_table_records_its_settings_and_refuses_unknown_ones(tmp_path):
+    from fingernail.io.atomic import write_parquet
+    from fingernail.io.errors import DataError
+    from fingernail.registration.sequential import REGISTRATION_SETTINGS, read_registration_settings
+
+    table = pd.DataFrame({"image": [1, 2]})
+    p = RegistrationParams.from_config({"max_search_pixels": None, "jump_shift_px": 5})
+    write_parquet(tmp_path / "r.parquet", table, summary={REGISTRATION_SETTINGS: p.to_config()})
+    assert read_registration_settings(tmp_path / "r.parquet") == p
+    write_parquet(tmp_path / "old.parquet", table)
+    assert read_registration_settings(tmp_path / "old.parquet") is None
+    write_parquet(tmp_path / "bad.parquet", table, summary={REGISTRATION_SETTINGS: {"jump_shft_px": 5}})
+    with pytest.raises(DataError, match=r"bad\.parquet: records registration settings this version cannot use: "
+                                        r"unknown registration settings \['jump_shft_px'\]"):
+        read_registration_settings(tmp_path / "bad.parquet")
 
 
 def test_only_the_model_building_settings_rebuild_the_models():

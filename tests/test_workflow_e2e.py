@@ -822,6 +822,38 @@ def test_live_prediction_on_an_unseen_session_beats_the_mean_and_flags_a_lost_fr
     cap.release()
 
 
+def test_live_prediction_registers_frames_as_the_data_set_was_registered(mini_run, tmp_path, caplog):
+    """fingernail-predict (and the visits' rule) registers each frame with the settings the data
+    set's registration recorded, the configuration's, not the defaults, but for the search's
+    lattice (live: 6000 pixels per level unless asked otherwise); a registration table without
+    them is named, and the defaults used."""
+    import shutil
+    from dataclasses import replace
+
+    from fingernail.live.cli import LIVE_SEARCH_PIXELS, load_predictor
+    from fingernail.registration.sequential import RegistrationParams
+
+    res = mini_run / "results" / "S01" / "index_white"
+    configured = RegistrationParams.from_config(_mini_config()["analysis"]["registration"])
+    assert replace(configured, fit=RegistrationParams().fit) != RegistrationParams()   # else no test
+    live = load_predictor(res, "75_rgb", "eigennail").params.registration
+    assert live == replace(configured, fit=replace(configured.fit, max_pixels=LIVE_SEARCH_PIXELS))
+    assert configured.fit.max_pixels is None           # the mini study searches every pixel
+    every = load_predictor(res, "75_rgb", "eigennail", search_pixels=None).params.registration
+    assert every == configured
+    # a results directory from before the settings were recorded
+    old = tmp_path / "S01" / "index_white"
+    for sub in ("aam", "models/eigennail", "registration"):
+        (old / sub).mkdir(parents=True)
+    shutil.copy(res / "aam" / "75_rgb.npz", old / "aam")
+    shutil.copy(res / "models" / "eigennail" / "75_rgb.npz", old / "models" / "eigennail")
+    pd.read_parquet(res / "registration" / "75_rgb.parquet").to_parquet(old / "registration" / "75_rgb.parquet")
+    with caplog.at_level("WARNING"):
+        assert load_predictor(old, "75_rgb", "eigennail", search_pixels=None).params.registration == \
+            replace(RegistrationParams(), fit=replace(RegistrationParams().fit, max_pixels=None))
+    assert "75_rgb.parquet does not record its registration settings" in caplog.text
+
+
 def test_fingernail_predict_names_a_missing_model_in_one_line(tmp_path):
     r = subprocess.run([sys.executable, "-m", "fingernail.live.cli", "--model", str(tmp_path / "S01" / "index_white"),
                         "--source", str(tmp_path)], capture_output=True, text=True, timeout=120)

@@ -4,6 +4,7 @@ calibrated data set's AAM and fitted force model."""
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 import time
 from pathlib import Path
@@ -13,6 +14,8 @@ import pandas as pd
 from tqdm import tqdm
 
 from fingernail.io.errors import DataError
+
+log = logging.getLogger(__name__)
 
 DESCRIPTION = """\
 Read frames from a video, a directory of images or a camera, register each one with a
@@ -52,6 +55,10 @@ def parser() -> argparse.ArgumentParser:
                    help="the fitted model under models/ (default eigennail; also lsm, pls, texture_params, …)")
     p.add_argument("--intervals", choices=("placements", "images"), default="placements",
                    help="the calibration of the 95%% intervals (default placements: a finger placed anew)")
+    p.add_argument("--search-pixels", type=_search_pixels, default=LIVE_SEARCH_PIXELS, metavar="N|all",
+                   help="search each frame on a lattice of about N reference pixels per level, or on all of them "
+                        f"(default {LIVE_SEARCH_PIXELS}: about twice as fast as all; the other registration settings "
+                        "are the data set's own)")
     p.add_argument("--out", default="forces.parquet", help="the per-frame table (Parquet; default forces.parquet)")
     p.add_argument("--overlay", metavar="VIDEO", help="also write the frames with contours and a force gauge "
                                                       "(.mp4, or .avi for lossless FFV1)")
@@ -80,10 +87,52 @@ def frame_row(r) -> dict:
                   "monitor": r.monitor, "alarm": r.alarm}
 
 
-def load_predictor(dataset_dir: str | Path, variant: str, force_model: str, intervals: str = "placements"):
-    """The :class:`~fingernail.live.tracker.LivePredictor` of a data set's results directory."""
+def _search_pixels(text: str) -> int | None:
+    if text == "all":
+        return None
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive number of pixels or 'all', got {text!r}")
+    return n
+
+
+LIVE_SEARCH_PIXELS = 6000
+"""The search's lattice live by default (about this many reference pixels per level): on
+S01/index_white of the default study, 188 frames/s and 0.180 N against every pixel's 83 frames/s
+and 0.174 N (``scripts/bench/bench_live.py --search-pixels``)."""
+
+
+def dataset_registration(dataset_dir: str | Path, variant: str):
+    """The :class:`~fingernail.registration.sequential.RegistrationParams` a data set's
+    ``variant`` was registered with (recorded in ``registration/{variant}.parquet``), or their
+    defaults, with a warning, when the table is missing or does not record them."""
+    from fingernail.registration.sequential import RegistrationParams, read_registration_settings
+
+    path = Path(dataset_dir) / "registration" / f"{variant}.parquet"
+    settings = read_registration_settings(path) if path.is_file() else None
+    if settings is None:
+        log.warning("%s %s: registering with the default settings, which may differ from the data set's "
+                    "(rerun its register_images to record them)", path,
+                    "is missing" if not path.is_file() else "does not record its registration settings")
+        return RegistrationParams()
+    return settings
+
+
+def load_predictor(dataset_dir: str | Path, variant: str, force_model: str, intervals: str = "placements",
+                   search_pixels: int | None = LIVE_SEARCH_PIXELS):
+    """The :class:`~fingernail.live.tracker.LivePredictor` of a data set's results directory.
+
+    Frames are registered with the data set's settings (its jump rule, frame tolerance and
+    search: :func:`dataset_registration`) but for the search's lattice, ``search_pixels`` (about
+    this many reference pixels per level, or None for every pixel): real time asks for speed
+    where the batch registration may search every pixel."""
+    from dataclasses import replace
+
     from fingernail.aam import AAM
-    from fingernail.live.tracker import LivePredictor
+    from fingernail.live.tracker import LiveParams, LivePredictor
     from fingernail.models import load_fitted_model
 
     d = Path(dataset_dir)
@@ -92,10 +141,11 @@ def load_predictor(dataset_dir: str | Path, variant: str, force_model: str, inte
         if not path.is_file():
             raise DataError(path, f"{what} file is missing (has the workflow run for this data set, "
                                   "and is this the right --variant / --force-model?)")
-    from fingernail.live.tracker import LiveParams
-
+    registration = dataset_registration(d, variant)
+    registration = replace(registration, fit=replace(registration.fit, max_pixels=search_pixels))
     model, meta = load_fitted_model(model_path)
-    return LivePredictor(AAM.load(aam_path), model, meta, LiveParams(intervals=intervals), source=str(model_path))
+    return LivePredictor(AAM.load(aam_path), model, meta, LiveParams(registration=registration, intervals=intervals),
+                         source=str(model_path))
 
 
 def run(args: argparse.Namespace) -> pd.DataFrame:
@@ -103,7 +153,7 @@ def run(args: argparse.Namespace) -> pd.DataFrame:
     from fingernail.live.overlay import OverlayWriter, draw_overlay
     from fingernail.live.sources import frames
 
-    predictor = load_predictor(args.model, args.variant, args.force_model, args.intervals)
+    predictor = load_predictor(args.model, args.variant, args.force_model, args.intervals, args.search_pixels)
     if predictor.calibration is None:
         print(f"fingernail-predict: the model file has no {args.intervals} calibration (fitted by an older "
               "version?): forces without intervals", file=sys.stderr)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import functools
 import logging
+import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -149,6 +150,13 @@ class RegistrationParams:
         fit_params = FitParams(max_pixels=s.pop("max_search_pixels")) if "max_search_pixels" in s else FitParams()
         return cls(fit=fit_params, **s)
 
+    def to_config(self) -> dict[str, Any]:
+        """These settings as a configuration's ``analysis.registration`` (every key of
+        :attr:`CONFIG_KEYS`): :meth:`from_config` of it gives them back. Only the search's
+        lattice size is taken from :attr:`fit`; its other settings are the search's defaults."""
+        out = {k: getattr(self, k) for k in self.CONFIG_KEYS if k != "max_search_pixels"}
+        return out | {"max_search_pixels": self.fit.max_pixels}
+
     def __post_init__(self) -> None:
         if self.kernel_rounds < 0 or self.kernel_images < 1:
             raise ValueError(f"kernel_rounds must be >= 0 and kernel_images >= 1, got {self.kernel_rounds} and "
@@ -174,6 +182,32 @@ class RegistrationParams:
         return AAMParams(refine_rounds=self.annotation_refinement_rounds,
                          refine_weight=self.annotation_refinement_weight,
                          refine_folds=self.annotation_refinement_folds)
+
+
+REGISTRATION_SETTINGS = "registration_settings"
+"""The key of a registration table's summary (:func:`fingernail.io.atomic.write_parquet`) that
+holds the settings it was registered with (:meth:`RegistrationParams.to_config`)."""
+
+
+def read_registration_settings(path: str | os.PathLike[str]) -> RegistrationParams | None:
+    """The settings a registration table (``results/…/registration/{variant}.parquet``) was
+    registered with, or None if the table does not record them (written before they were kept).
+
+    Raises
+    ------
+    DataError
+        The table records settings this version does not know.
+    """
+    from fingernail.io.atomic import read_parquet_summary
+    from fingernail.io.errors import DataError
+
+    settings = read_parquet_summary(path).get(REGISTRATION_SETTINGS)
+    if settings is None:
+        return None
+    try:
+        return RegistrationParams.from_config(settings)
+    except (TypeError, ValueError) as e:
+        raise DataError(path, f"records registration settings this version cannot use: {e}") from e
 
 
 @dataclass

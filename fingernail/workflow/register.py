@@ -25,7 +25,7 @@ from fingernail.landmarks.sources import (AnnotationSource, AnnotationsNeeded, r
 from fingernail.progress import progress as progress_bar
 from fingernail.landmarks.table import finger_segments, landmark_points, smooth_landmarks_table
 from fingernail.registration.convert import convert_landmarks, oracle_from_truth
-from fingernail.registration.sequential import RegistrationParams, frame_reason, register_dataset
+from fingernail.registration.sequential import REGISTRATION_SETTINGS, RegistrationParams, frame_reason, register_dataset
 from fingernail.registration.prior import (TUNED_METHODS, TUNING_GRID, PriorParams, register_prior, template_index,
                                           tune_prior)
 from fingernail.registration.textures import sample_textures, write_textures
@@ -238,7 +238,8 @@ def register_images(session_dir: str, forces_path: str, landmarks_path: str, aam
             used = {numbers[i] for i in result.training}
             refined = pd.concat([landmarks, *extra], ignore_index=True)
             write_parquet(refined_landmarks_path, refined[refined["image"].astype(int).isin(used)])
-        write_parquet(out_path, table)
+        # the settings travel with the registration: live prediction registers new frames so
+        write_parquet(out_path, table, summary={REGISTRATION_SETTINGS: params.to_config()})
         return table
 
 

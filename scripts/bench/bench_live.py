@@ -5,7 +5,7 @@ images once (a camera delivers decoded frames), then times
 :meth:`fingernail.live.LivePredictor.step` — registration from the previous frame (automatic
 initialisation when lost) plus the force prediction — on every frame, one core.
 
-    python scripts/bench/bench_live.py RUN_DIR [--dataset S01/index_white] [--frames 400]
+    python scripts/bench/bench_live.py RUN_DIR [--dataset S01/index_white] [--frames 400] [--search-pixels N|all]
 
 Last line: ``live_fps=… ms_median=… ms_p95=… frame=W×H frames=… lost_pct=… force_rms_N=…``
 (``live_fps`` from the median time per frame; ``force_rms_N`` against the forces decoded from
@@ -33,22 +33,28 @@ import pandas as pd  # noqa: E402
 def main(argv: list[str] | None = None) -> int:
     from fingernail.io import read_images, read_session
     from fingernail.live import GOOD
-    from fingernail.live.cli import load_predictor
+    from fingernail.live.cli import LIVE_SEARCH_PIXELS, load_predictor
 
     p = argparse.ArgumentParser(description="Time live registration + force prediction per frame on one core.")
     p.add_argument("run_dir", type=Path, help="a finished study's directory (data/raw and results/)")
     p.add_argument("--dataset", default="S01/index_white", help="subject/finger_led (default S01/index_white)")
     p.add_argument("--variant", default="75_rgb")
     p.add_argument("--frames", type=int, default=400, help="frames timed (the data set's first ones)")
+    p.add_argument("--search-pixels", default=None, metavar="N|all",
+                   help="the search's lattice, as fingernail-predict's option (default: its default)")
     args = p.parse_args(argv)
     cv2.setNumThreads(1)
     res = args.run_dir / "results" / args.dataset
     session = read_session(args.run_dir / "data" / "raw" / args.dataset)
     forces = pd.read_parquet(res / "forces.parquet").iloc[: args.frames]
     images = read_images(session, forces["image"].astype(int).tolist())
-    predictor = load_predictor(res, args.variant, "eigennail")
+    if args.search_pixels is None:
+        search = LIVE_SEARCH_PIXELS
+    else:
+        search = None if args.search_pixels == "all" else int(args.search_pixels)
+    predictor = load_predictor(res, args.variant, "eigennail", search_pixels=search)
     predictor.step(images[0], 0.0)          # warm-up: caches of the AAM's levels
-    predictor = load_predictor(res, args.variant, "eigennail")
+    predictor = load_predictor(res, args.variant, "eigennail", search_pixels=search)
     times, out = [], []
     for k, img in enumerate(images):
         t0 = time.perf_counter()
@@ -61,7 +67,8 @@ def main(argv: list[str] | None = None) -> int:
     rms = float(np.sqrt(np.mean((pred[good] - truth[good]) ** 2)))
     h, w = images[0].shape[:2]
     print(f"{args.dataset} {args.variant}: {len(images)} frames {w}×{h}, AAM {predictor.aam.n_pixels} pixels per "
-          f"channel; first frame (automatic initialisation) {ms[0]:.1f} ms; load average "
+          f"channel, search lattice {predictor.params.registration.fit.max_pixels or 'every pixel'}; first frame "
+          f"(automatic initialisation) {ms[0]:.1f} ms; load average "
           f"{os.getloadavg()[0]:.2f}")
     print(f"live_fps={1e3 / np.median(ms):.1f} ms_median={np.median(ms):.2f} ms_p95={np.percentile(ms, 95):.2f} "
           f"frame={w}x{h} frames={len(images)} lost_pct={100 * (1 - good.mean()):.1f} force_rms_N={rms:.4f}")
