@@ -239,7 +239,7 @@ def get_registration_summary_params():
             for r in PLAN.registrations()}
 
 
-def get_comparison_captions(wildcards=None):
+def get_comparison_captions():
     """What each comparison figure's caption shows (rules/report/comparison.rst), by name, in the
     order the figures are drawn."""
     return {c.name: {"title": c.title, "source": c.source, "note": c.note, "chapter": c.chapter}

@@ -50,6 +50,7 @@ rule predict_visit:
         model=config["monitoring"]["model"],
         intervals=config["monitoring"]["intervals"],
         replace_at=lambda w: PLAN.visit_replace_at(w.visit) if SIMULATE else None,
+        registration=config["analysis"]["registration"],
     wildcard_constraints:
         visit=VISIT_PATTERN,
     resources:

@@ -28,3 +28,16 @@ def test_a_missing_or_empty_source_is_named(tmp_path):
     (tmp_path / "junk.avi").write_bytes(b"not a video")
     with pytest.raises(DataError, match="OpenCV cannot open it as a video|no frames OpenCV can decode"):
         next(frames(str(tmp_path / "junk.avi")))
+
+
+def test_the_search_lattice_option_takes_a_positive_count_or_all(capsys):
+    from fingernail.live.cli import LIVE_SEARCH_PIXELS, parser
+
+    base = ["--model", "m", "--source", "s"]
+    assert parser().parse_args(base).search_pixels == LIVE_SEARCH_PIXELS
+    assert parser().parse_args(base + ["--search-pixels", "800"]).search_pixels == 800
+    assert parser().parse_args(base + ["--search-pixels", "all"]).search_pixels is None
+    for bad in ("0", "-3", "abc"):
+        with pytest.raises(SystemExit):
+            parser().parse_args(base + ["--search-pixels", bad])
+        assert f"expected a positive number of pixels or 'all', got '{bad}'" in capsys.readouterr().err

@@ -248,21 +248,33 @@ def test_registration_settings_come_from_the_configuration():
 
 
 @given(max_pixels=st.one_of(st.none(), st.integers(1, 20000)), jump_shift=st.one_of(st.none(), st.floats(0, 50)),
-       jump_factor=st.floats(1.0, 4.0), rounds=st.integers(0, 3), folds=st.one_of(st.none(), st.integers(2, 8)),
-       group=st.sampled_from(["all", "force"]))
-def test_registration_settings_round_trip_through_their_configuration(max_pixels, jump_shift, jump_factor, rounds,
-                                                                        folds, group):
-    """What a registration table records (to_config) gives back the settings it was registered
-    with, and names every key of the workflow's analysis.registration."""
+       jump_factor=st.floats(1.0, 4.0), passes=st.integers(1, 5), tolerance=st.floats(0, 5),
+       kernel=st.tuples(st.integers(0, 3), st.integers(1, 12)), rounds=st.integers(0, 3),
+       weight=st.floats(0, 1), folds=st.one_of(st.none(), st.integers(2, 8)), group=st.sampled_from(["all", "force"]))
+def test_registration_settings_round_trip_through_their_configuration(max_pixels, jump_shift, jump_factor, passes,
+                                                                        tolerance, kernel, rounds, weight, folds,
+                                                                        group):
+    """What a registration table records (to_config, stored as JSON) gives back the settings it
+    was registered with, under every key of the workflow's analysis.registration."""
     from fingernail.aam import FitParams
 
     p = RegistrationParams(fit=FitParams(max_pixels=max_pixels), jump_shift_px=jump_shift, jump_factor=jump_factor,
-                           kernel_rounds=rounds, annotation_refinement_rounds=rounds,
-                           annotation_refinement_folds=folds, group_method=group)
+                           max_passes=passes, frame_tolerance_px=tolerance, kernel_rounds=kernel[0],
+                           kernel_images=kernel[1], annotation_refinement_rounds=rounds,
+                           annotation_refinement_weight=weight, annotation_refinement_folds=folds, group_method=group)
     cfg = p.to_config()
     assert set(cfg) == set(RegistrationParams.CONFIG_KEYS)
-    assert RegistrationParams.from_config(cfg) == p
-    assert json.loads(json.dumps(cfg)) == cfg      # it is stored as JSON
+    assert RegistrationParams.from_config(json.loads(json.dumps(cfg))) == p
+
+
+def test_settings_a_configuration_cannot_hold_are_not_recorded():
+    from dataclasses import replace
+
+    from fingernail.aam import FitParams
+
+    p = RegistrationParams(fit=replace(FitParams(), max_iter=FitParams().max_iter + 5))
+    with pytest.raises(ValueError, match="only the search's max_search_pixels"):
+        p.to_config()
 
 
 def test_a_registration_table_records_its_settings_and_refuses_unknown_ones(tmp_path):
@@ -280,6 +292,9 @@ def test_a_registration_table_records_its_settings_and_refuses_unknown_ones(tmp_
     with pytest.raises(DataError, match=r"bad\.parquet: records registration settings this version cannot use: "
                                         r"unknown registration settings \['jump_shft_px'\]"):
         read_registration_settings(tmp_path / "bad.parquet")
+    (tmp_path / "cut.parquet").write_bytes((tmp_path / "r.parquet").read_bytes()[:-40])   # cut off mid-write
+    with pytest.raises(DataError, match=r"cut\.parquet: the registration table cannot be read"):
+        read_registration_settings(tmp_path / "cut.parquet")
 
 
 def test_only_the_model_building_settings_rebuild_the_models():

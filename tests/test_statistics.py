@@ -268,13 +268,15 @@ def test_draw_comparisons_writes_each_figure_by_chapter_and_names_an_unknown_one
 
     table = tmp_path / "table.parquet"
     write_parquet(table, _table())
-    names = [c.name for c in available(["75_rgb", "6_rgb", "rigid"], ["eigennail", "lsm"], ["eigennail"])][:4]
+    comps = available(["75_rgb", "6_rgb", "rigid"], ["eigennail", "lsm"], ["eigennail"])
+    names = list({c.chapter: c.name for c in comps}.values())        # one comparison per chapter
+    assert len(names) == 3
     out = tmp_path / "figures" / "comparisons"
     results = draw_comparisons(str(table), names, str(out))
     assert [r.comparison.name for r in results] == names
     written = sorted(str(p.relative_to(out)) for p in out.rglob("*.png"))
-    assert written == sorted(f"chapter{BY_NAME[n].chapter}/{n}.png" for n in names)
-    assert all(comparison_figure_name(n) in written for n in names)
+    assert written == sorted(comparison_figure_name(n) for n in names) == sorted(
+        f"chapter{BY_NAME[n].chapter}/{n}.png" for n in names)
     assert all((out / w).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for w in written)
     with pytest.raises(ValueError, match="unknown comparison.*no_such_comparison"):
         draw_comparisons(str(table), ["no_such_comparison"], str(tmp_path / "none"))

@@ -1,7 +1,9 @@
 """The whole workflow, end to end, on the CI study (config/mini.yaml) in a temporary
 directory: simulated rig -> ingest -> registration -> validation -> study summary."""
 
+import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -716,11 +718,16 @@ def test_the_report_builds_with_every_entry(mini_run, tmp_path):
     assert not missing, missing
     for category in ("Chapter 2", "Chapter 3", "Chapter 4", "Study"):
         assert category in html
-    # captions are rendered, each comparison's figure with its own title (from the parameters
-    # of the one job that draws them all, chosen by the figure's file name)
+    # captions are rendered, each comparison's figure with its own title and name (the one job
+    # that draws them all has every title in its parameters: the caption picks its figure's)
     assert "{{" not in html.split("<script", 1)[0]
-    missing = [c.title for c in comparisons if c.title not in html]
-    assert not missing, missing
+    for c in comparisons:
+        entry = re.search(rf'"[^"]*/figures/comparisons/chapter{c.chapter}/{c.name}\.png": \{{"name": '
+                          rf'"{c.name}\.png", "filename": "[^"]*", "labels": \{{[^}}]*\}}, "size": "[^"]*", '
+                          rf'"caption": "((?:[^"\\]|\\.)*)"', html)
+        assert entry, c.name
+        caption = json.loads(f'"{entry.group(1)}"')
+        assert caption.startswith(f"<p><strong>{c.title}</strong>") and f"{c.name}</tt>" in caption, (c.name, caption)
 
 
 def simulate_another_session(subject: str, finger: str, led: str, grid: str, data_root: Path,

@@ -8,12 +8,17 @@ import logging
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
 from fingernail.io.errors import DataError
+
+if TYPE_CHECKING:
+    from fingernail.live.tracker import LivePredictor
+    from fingernail.registration.sequential import RegistrationParams
 
 log = logging.getLogger(__name__)
 
@@ -43,11 +48,31 @@ example:
 """
 
 
+def search_pixels_option(text: str) -> int | None:
+    """``--search-pixels``: a positive number of reference pixels per level, or ``all`` (None)."""
+    if text == "all":
+        return None
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive number of pixels or 'all', got {text!r}")
+    return n
+
+
+LIVE_SEARCH_PIXELS = 6000
+"""The search's lattice live by default (about this many reference pixels per level): on
+S01/index_white of the default study, 188 frames/s and 0.180 N against every pixel's 83 frames/s
+and 0.174 N (``scripts/bench/bench_live.py --search-pixels``)."""
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="fingernail-predict", description=DESCRIPTION, epilog=EPILOG,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--model", required=True, metavar="DATASET_DIR",
-                   help="a data set's results directory (results/{subject}/{finger}_{led}) holding aam/ and models/")
+                   help="a data set's results directory (results/{subject}/{finger}_{led}) holding aam/, models/ "
+                        "and registration/ (the settings the data set was registered with)")
     p.add_argument("--source", required=True, metavar="VIDEO|DIRECTORY|DEVICE_INDEX",
                    help="a video file, a directory of images (name order) or a camera index such as 0")
     p.add_argument("--variant", default="75_rgb", help="the AAM variant the model was fitted on (default 75_rgb)")
@@ -55,7 +80,7 @@ def parser() -> argparse.ArgumentParser:
                    help="the fitted model under models/ (default eigennail; also lsm, pls, texture_params, …)")
     p.add_argument("--intervals", choices=("placements", "images"), default="placements",
                    help="the calibration of the 95%% intervals (default placements: a finger placed anew)")
-    p.add_argument("--search-pixels", type=_search_pixels, default=LIVE_SEARCH_PIXELS, metavar="N|all",
+    p.add_argument("--search-pixels", type=search_pixels_option, default=LIVE_SEARCH_PIXELS, metavar="N|all",
                    help="search each frame on a lattice of about N reference pixels per level, or on all of them "
                         f"(default {LIVE_SEARCH_PIXELS}: about twice as fast as all; the other registration settings "
                         "are the data set's own)")
@@ -87,48 +112,74 @@ def frame_row(r) -> dict:
                   "monitor": r.monitor, "alarm": r.alarm}
 
 
-def _search_pixels(text: str) -> int | None:
-    if text == "all":
-        return None
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive number of pixels or 'all', got {text!r}")
-    return n
+def dataset_registration(dataset_dir: str | Path, variant: str,
+                         fallback: RegistrationParams | None = None) -> RegistrationParams:
+    """The registration settings a data set's ``variant`` was registered with.
 
+    Parameters
+    ----------
+    dataset_dir
+        The data set's results directory.
+    variant
+        The AAM variant (its table is ``registration/{variant}.parquet``).
+    fallback
+        The settings to use when the table is missing or does not record them (a table written
+        before they were recorded); None: the defaults. Either way a warning names the table.
 
-LIVE_SEARCH_PIXELS = 6000
-"""The search's lattice live by default (about this many reference pixels per level): on
-S01/index_white of the default study, 188 frames/s and 0.180 N against every pixel's 83 frames/s
-and 0.174 N (``scripts/bench/bench_live.py --search-pixels``)."""
+    Returns
+    -------
+    RegistrationParams
+        The recorded settings, or the fallback.
 
-
-def dataset_registration(dataset_dir: str | Path, variant: str):
-    """The :class:`~fingernail.registration.sequential.RegistrationParams` a data set's
-    ``variant`` was registered with (recorded in ``registration/{variant}.parquet``), or their
-    defaults, with a warning, when the table is missing or does not record them."""
+    Raises
+    ------
+    DataError
+        The table cannot be read, or records settings this version does not know.
+    """
     from fingernail.registration.sequential import RegistrationParams, read_registration_settings
 
     path = Path(dataset_dir) / "registration" / f"{variant}.parquet"
     settings = read_registration_settings(path) if path.is_file() else None
     if settings is None:
-        log.warning("%s %s: registering with the default settings, which may differ from the data set's "
-                    "(rerun its register_images to record them)", path,
-                    "is missing" if not path.is_file() else "does not record its registration settings")
-        return RegistrationParams()
+        log.warning("%s %s: registering with %s, which may differ from the data set's (copy the data set's "
+                    "registration/ beside aam/ and models/, or rerun its register_images to record them)", path,
+                    "is missing" if not path.is_file() else "does not record its registration settings",
+                    "the default settings" if fallback is None else "the configuration's settings")
+        return fallback or RegistrationParams()
     return settings
 
 
 def load_predictor(dataset_dir: str | Path, variant: str, force_model: str, intervals: str = "placements",
-                   search_pixels: int | None = LIVE_SEARCH_PIXELS):
-    """The :class:`~fingernail.live.tracker.LivePredictor` of a data set's results directory.
+                   search_pixels: int | None = LIVE_SEARCH_PIXELS,
+                   fallback: RegistrationParams | None = None) -> LivePredictor:
+    """The live predictor of a data set's results directory.
 
-    Frames are registered with the data set's settings (its jump rule, frame tolerance and
-    search: :func:`dataset_registration`) but for the search's lattice, ``search_pixels`` (about
-    this many reference pixels per level, or None for every pixel): real time asks for speed
-    where the batch registration may search every pixel."""
+    Parameters
+    ----------
+    dataset_dir
+        The data set's results directory (``aam/``, ``models/``, ``registration/``).
+    variant, force_model
+        The AAM variant and the fitted force model under ``models/``.
+    intervals
+        The calibration of the intervals: ``placements`` or ``images``.
+    search_pixels
+        The search's lattice, about this many reference pixels per level, or None for every
+        pixel: real time asks for speed where the batch registration may search every pixel.
+    fallback
+        The registration settings when the data set's table does not record its own
+        (:func:`dataset_registration`).
+
+    Returns
+    -------
+    LivePredictor
+        Registering frames with the data set's settings (its jump rule and frame tolerance) but
+        for the search's lattice.
+
+    Raises
+    ------
+    DataError
+        The AAM or the fitted model is missing, or a file cannot be read.
+    """
     from dataclasses import replace
 
     from fingernail.aam import AAM
@@ -141,7 +192,7 @@ def load_predictor(dataset_dir: str | Path, variant: str, force_model: str, inte
         if not path.is_file():
             raise DataError(path, f"{what} file is missing (has the workflow run for this data set, "
                                   "and is this the right --variant / --force-model?)")
-    registration = dataset_registration(d, variant)
+    registration = dataset_registration(d, variant, fallback)
     registration = replace(registration, fit=replace(registration.fit, max_pixels=search_pixels))
     model, meta = load_fitted_model(model_path)
     return LivePredictor(AAM.load(aam_path), model, meta, LiveParams(registration=registration, intervals=intervals),

@@ -151,9 +151,21 @@ class RegistrationParams:
         return cls(fit=fit_params, **s)
 
     def to_config(self) -> dict[str, Any]:
-        """These settings as a configuration's ``analysis.registration`` (every key of
-        :attr:`CONFIG_KEYS`): :meth:`from_config` of it gives them back. Only the search's
-        lattice size is taken from :attr:`fit`; its other settings are the search's defaults."""
+        """These settings as a configuration's ``analysis.registration``.
+
+        Returns
+        -------
+        dict
+            Every key of :attr:`CONFIG_KEYS`; :meth:`from_config` of it gives these settings back.
+
+        Raises
+        ------
+        ValueError
+            :attr:`fit` differs from the search's defaults in more than its lattice
+            (``max_search_pixels``), which a configuration cannot say.
+        """
+        if self.fit != FitParams(max_pixels=self.fit.max_pixels):
+            raise ValueError(f"a configuration holds only the search's max_search_pixels, not {self.fit}")
         out = {k: getattr(self, k) for k in self.CONFIG_KEYS if k != "max_search_pixels"}
         return out | {"max_search_pixels": self.fit.max_pixels}
 
@@ -190,18 +202,31 @@ holds the settings it was registered with (:meth:`RegistrationParams.to_config`)
 
 
 def read_registration_settings(path: str | os.PathLike[str]) -> RegistrationParams | None:
-    """The settings a registration table (``results/…/registration/{variant}.parquet``) was
-    registered with, or None if the table does not record them (written before they were kept).
+    """The settings a registration table was registered with.
+
+    Parameters
+    ----------
+    path
+        A registration table, ``results/{subject}/{finger}_{led}/registration/{variant}.parquet``.
+
+    Returns
+    -------
+    RegistrationParams or None
+        None if the table does not record them (written before they were kept).
 
     Raises
     ------
     DataError
-        The table records settings this version does not know.
+        The table cannot be read, or records settings this version does not know.
     """
     from fingernail.io.atomic import read_parquet_summary
-    from fingernail.io.errors import DataError
+    from fingernail.io.errors import DataError, unreadable
 
-    settings = read_parquet_summary(path).get(REGISTRATION_SETTINGS)
+    try:
+        summary = read_parquet_summary(path)
+    except (OSError, ValueError) as e:    # pyarrow's errors derive from these
+        raise unreadable(path, "the registration table cannot be read", e) from None
+    settings = summary.get(REGISTRATION_SETTINGS)
     if settings is None:
         return None
     try:

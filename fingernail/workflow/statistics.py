@@ -148,17 +148,48 @@ def compute_statistics(study_files: Mapping[str, str], session_ids: Sequence[str
 
 
 def comparison_figure_name(name: str) -> str:
-    """Where comparison ``name``'s figure goes inside the comparisons' directory:
-    ``chapter{N}/{name}.png``."""
+    """Where comparison ``name``'s figure goes inside the comparisons' directory.
+
+    Parameters
+    ----------
+    name
+        A comparison's name (:data:`fingernail.study.comparisons.BY_NAME`).
+
+    Returns
+    -------
+    str
+        ``chapter{N}/{name}.png``, N the chapter of the dissertation it comes from.
+    """
     return f"chapter{BY_NAME[name].chapter}/{name}.png"
 
 
 def draw_comparisons(table_path: str, names: Sequence[str], out_dir: str) -> list[ComparisonResult]:
-    """Rule draw_comparisons: each comparison's figure, ``out_dir/chapter{N}/{name}.png``.
+    """Rule draw_comparisons: each comparison's figure.
 
     The tests are recomputed from the study table (they are deterministic and take a fraction of
     a second), so the rule needs nothing else. One job draws every figure: a job per figure spent
-    most of its time starting Python and importing (≈ 1.7 of its 2.4 s)."""
+    most of its time starting Python and importing (≈ 1.7 of its 2.4 s).
+
+    Parameters
+    ----------
+    table_path
+        The study table (``results/study/table.parquet``).
+    names
+        The comparisons to draw, in order.
+    out_dir
+        The comparisons' directory: each figure is written to
+        ``out_dir/``:func:`comparison_figure_name`.
+
+    Returns
+    -------
+    list of ComparisonResult
+        The comparisons drawn, in the order of ``names``.
+
+    Raises
+    ------
+    ValueError
+        A name is not a known comparison (nothing is drawn).
+    """
     unknown = [n for n in names if n not in BY_NAME]
     if unknown:
         raise ValueError(f"unknown comparison(s) {unknown}; known: {sorted(BY_NAME)}")

@@ -16,7 +16,7 @@ re-placement, and the monitor's verdict.
 from __future__ import annotations
 
 import logging
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -35,7 +35,8 @@ AXES = ("fx", "fy", "fz")
 
 def predict_visit(session_dir: str, dataset_dir: str, out_path: str, *, variant: str = "75_rgb",
                   model: str = "eigennail", intervals: str = "placements",
-                  replace_at: Sequence[int] | None = None, within: int = 50, workers: int = 1) -> dict[str, Any]:
+                  replace_at: Sequence[int] | None = None, within: int = 50, workers: int = 1,
+                  registration: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Rule predict_visit: every frame of a visit through live prediction with the data set's
     AAM and fitted ``model`` (:func:`fingernail.live.cli.load_predictor`), against the forces
     of pixel (1,1).
@@ -45,7 +46,8 @@ def predict_visit(session_dir: str, dataset_dir: str, out_path: str, *, variant:
     session_dir
         The visit's raw session directory.
     dataset_dir
-        The calibrated data set's results directory (``aam/``, ``models/``).
+        The calibrated data set's results directory (``aam/``, ``models/``, ``registration/``:
+        the frames are registered with the settings the data set was registered with).
     out_path
         The per-frame table (Parquet); its summary carries the figures.
     variant, model, intervals
@@ -57,13 +59,18 @@ def predict_visit(session_dir: str, dataset_dir: str, out_path: str, *, variant:
         Frames after the change within which an alarm counts as a detection.
     workers
         Threads decoding the force pixels.
+    registration
+        The configuration's ``analysis.registration``: the settings used when the data set's
+        registration table does not record its own (written before they were recorded).
     """
     from fingernail.live.cli import frame_row, load_predictor
+    from fingernail.registration.sequential import RegistrationParams
 
     session = read_session(session_dir)
     table = trajectory_logs.ingest_logs(session.log_paths())
     forces = decode_session_forces(session, table, workers=workers).table
-    predictor = load_predictor(dataset_dir, variant, model, intervals)
+    fallback = None if registration is None else RegistrationParams.from_config(registration)
+    predictor = load_predictor(dataset_dir, variant, model, intervals, fallback=fallback)
     numbers = forces["image"].astype(int).tolist()
     t_s = forces["t_s"].to_numpy(np.float64) if "t_s" in forces else np.arange(len(numbers)) / 30.0
     rows = [frame_row(predictor.step(image, float(t_s[k])))

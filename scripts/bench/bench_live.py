@@ -33,28 +33,24 @@ import pandas as pd  # noqa: E402
 def main(argv: list[str] | None = None) -> int:
     from fingernail.io import read_images, read_session
     from fingernail.live import GOOD
-    from fingernail.live.cli import LIVE_SEARCH_PIXELS, load_predictor
+    from fingernail.live.cli import LIVE_SEARCH_PIXELS, load_predictor, search_pixels_option
 
     p = argparse.ArgumentParser(description="Time live registration + force prediction per frame on one core.")
     p.add_argument("run_dir", type=Path, help="a finished study's directory (data/raw and results/)")
     p.add_argument("--dataset", default="S01/index_white", help="subject/finger_led (default S01/index_white)")
     p.add_argument("--variant", default="75_rgb")
     p.add_argument("--frames", type=int, default=400, help="frames timed (the data set's first ones)")
-    p.add_argument("--search-pixels", default=None, metavar="N|all",
-                   help="the search's lattice, as fingernail-predict's option (default: its default)")
+    p.add_argument("--search-pixels", type=search_pixels_option, default=LIVE_SEARCH_PIXELS, metavar="N|all",
+                   help=f"the search's lattice, as fingernail-predict's option (default {LIVE_SEARCH_PIXELS})")
     args = p.parse_args(argv)
     cv2.setNumThreads(1)
     res = args.run_dir / "results" / args.dataset
     session = read_session(args.run_dir / "data" / "raw" / args.dataset)
     forces = pd.read_parquet(res / "forces.parquet").iloc[: args.frames]
     images = read_images(session, forces["image"].astype(int).tolist())
-    if args.search_pixels is None:
-        search = LIVE_SEARCH_PIXELS
-    else:
-        search = None if args.search_pixels == "all" else int(args.search_pixels)
-    predictor = load_predictor(res, args.variant, "eigennail", search_pixels=search)
+    predictor = load_predictor(res, args.variant, "eigennail", search_pixels=args.search_pixels)
     predictor.step(images[0], 0.0)          # warm-up: caches of the AAM's levels
-    predictor = load_predictor(res, args.variant, "eigennail", search_pixels=search)
+    predictor = load_predictor(res, args.variant, "eigennail", search_pixels=args.search_pixels)
     times, out = [], []
     for k, img in enumerate(images):
         t0 = time.perf_counter()
