@@ -130,10 +130,7 @@ def compute_statistics(study_files: Mapping[str, str], session_ids: Sequence[str
                         tracking=_stack(session_ids, tracking), datasets=summary)
     write_parquet(outputs["table"], table)
     write_csv(outputs["table_csv"], table)
-    unknown = [c for c in comparisons if c not in BY_NAME]
-    if unknown:
-        raise ValueError(f"unknown comparison(s) {unknown}; known: {sorted(BY_NAME)}")
-    results = [run_comparison(table, BY_NAME[c]) for c in comparisons]
+    results = [run_comparison(table, c) for c in _named(comparisons)]
     for key, df in result_tables(results).items():
         write_parquet(outputs[key], df)
         write_csv(outputs[f"{key}_csv"], df)
@@ -145,6 +142,14 @@ def compute_statistics(study_files: Mapping[str, str], session_ids: Sequence[str
         Path(tmp).write_text(text, encoding="utf-8")
     log.info("findings:\n%s", text)
     return results
+
+
+def _named(names: Sequence[str]) -> list:
+    """The comparisons of ``names``, in order; ValueError naming any that is unknown."""
+    unknown = [n for n in names if n not in BY_NAME]
+    if unknown:
+        raise ValueError(f"unknown comparison(s) {unknown}; known: {sorted(BY_NAME)}")
+    return [BY_NAME[n] for n in names]
 
 
 def comparison_figure_name(name: str) -> str:
@@ -190,14 +195,12 @@ def draw_comparisons(table_path: str, names: Sequence[str], out_dir: str) -> lis
     ValueError
         A name is not a known comparison (nothing is drawn).
     """
-    unknown = [n for n in names if n not in BY_NAME]
-    if unknown:
-        raise ValueError(f"unknown comparison(s) {unknown}; known: {sorted(BY_NAME)}")
+    comparisons = _named(names)
     table = pd.read_parquet(table_path)
     results = []
-    for name in progress(names, desc="comparison figures", unit="figure"):
-        result = run_comparison(table, BY_NAME[name])
-        path = Path(out_dir) / comparison_figure_name(name)
+    for c in progress(comparisons, desc="comparison figures", unit="figure"):
+        result = run_comparison(table, c)
+        path = Path(out_dir) / comparison_figure_name(c.name)
         path.parent.mkdir(parents=True, exist_ok=True)
         figure_comparison(result, path)
         results.append(result)
