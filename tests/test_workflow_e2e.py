@@ -815,7 +815,16 @@ def test_live_prediction_on_an_unseen_session_beats_the_mean_and_flags_a_lost_fr
     narrow = IntervalCalibration.from_meta(meta, "images").halfwidths(kept[["fx_N", "fy_N", "fz_N"]].to_numpy())
     covered_narrow = np.mean([(np.abs(err[:, k]) <= narrow[:, k]).mean() for k in range(3)])
     assert covered >= 0.8 and covered > covered_narrow + 0.05, (covered, covered_narrow)
-    assert kept["monitor"].notna().sum() >= len(kept) - 60 and table["alarm"].dtype == bool
+    # the monitor has a statistic exactly where its design gives one: at frames that meet earlier
+    # ones at their predicted force, once a window of such frames has filled
+    from fingernail.evaluation.monitor import PlacementMonitor, window_means
+    monitor = PlacementMonitor.from_meta(meta)
+    predicted = kept[["fx_N", "fy_N", "fz_N"]].to_numpy()
+    matched = monitor.differences(np.zeros((len(kept), 1)), predicted)
+    expected = np.isfinite(window_means(matched, monitor.window)).all(axis=1)
+    watched = kept["monitor"].notna().to_numpy()
+    assert expected.any() and np.array_equal(watched, expected), (watched.sum(), expected.sum())
+    assert table["alarm"].dtype == bool
     # the best constant for this session: its own mean force (lower than the training mean's)
     dev = forces - forces.mean(axis=0)
     mean_rms, mean_fz = float(np.sqrt(np.mean(dev ** 2))), float(np.sqrt(np.mean(dev[:, 2] ** 2)))

@@ -1,43 +1,49 @@
 """A warning when the calibration stops holding: a change monitor on each frame's placement
-signature (beyond the dissertation).
+signature, compared with the same session's earlier frames at the same force (beyond the
+dissertation).
 
 Re-placing the finger is the largest source of force error (the sensitivity study), and it
 shows in the images without any force sensor: a roll about the finger's axis moves the nail
 sideways over the finger's outline (the AAM's shape parameters ``b_s``), a new contact point
 moves the blanching pattern (its texture parameters ``b_g``). The force changes the same
-parameters, but in a way the calibration has measured.
+parameters too, and how it changes them depends on the placement.
 
 Signature
     ``z`` = the first ``texture_modes`` texture parameters (and ``shape_modes`` shape
     parameters), each over its mode's standard deviation, minus what a quadratic function of
     the predicted force explains (least squares on the calibration images with their
-    out-of-sample predictions, so that the force error a new frame brings is part of the fit's
-    residual). By default the first eight texture modes and no shape mode, chosen on 23 simulated
-    visits of S01/index_white re-placed half way and 23 steady (docs/analysis.md): the shape
-    modes raised the statistic of steady sessions where the force jumped between trajectories;
-    fewer texture modes missed more re-placements.
+    out-of-sample predictions). By default the first eight texture modes and no shape mode
+    (docs/analysis.md).
 Statistic
-    After each frame, ``D = (m_w − m_0)ᵀ V⁻¹ (m_w − m_0)`` compares the mean signature of the
-    last ``window`` (``w``) frames with that of the ``baseline`` (``R``) frames before them: a
-    re-placement is a step, the slow drift of a session (perfusion, the restraint's settling)
-    is not, and adjacent windows tell them apart. ``V = Σ_w (1/w + 1/R) + 2 Σ_r`` is
-    what that difference varies by at one placement: ``Σ_w`` the signature's covariance within
-    a trajectory of the calibration (each trajectory is one placement), ``Σ_r`` the covariance of
-    the grid regions' mean signatures (the two windows may lie in different regions: what the
-    force model leaves of the force's effect), both shrunk toward their diagonals.
+    Each frame is compared with the frames of the same session at least ``window`` frames
+    earlier whose *predicted force is close to its own*: ``d_t = z_t − Σ_s K_ts z_s / Σ_s K_ts``,
+    ``K`` a Gaussian of σ = ``kernel_width_N`` in predicted force; a frame whose kernel weight
+    sums to less than ``min_matches`` (no earlier frame at its force) is skipped. Matching the
+    force cancels what the force does to the signature at *this* session's placement — which
+    differs from the calibration's quadratic from one grid region to the next, and made a
+    steady session's signature swing between trajectories as much as a re-placement steps it
+    (the earlier statistic, adjacent windows without matching: docs/analysis.md). A re-placement
+    is what matching leaves: after it every frame differs from the earlier frames at its force.
+    After each matched frame, ``D = d̄ᵀ V⁻¹ d̄``, ``d̄`` the mean ``d`` of the last ``window``
+    matched frames.
 Threshold
     Chosen on the calibration alone, by block bootstrap: streams of ``stream_length`` frames
-    made of whole calibration trajectories in random order, each minus its own mean (the
-    trajectories' own correlation kept) plus a fresh draw of ``N(0, Σ_r)`` (one placement
-    throughout, grid regions changing and each trajectory straying as its frames do); the threshold is the ``1 − false_alarm`` quantile of
-    the largest ``D`` such a stream reaches.
+    made of whole calibration trajectories in random order, each minus its own mean, with their
+    predicted forces (one placement throughout, each trajectory straying as its frames do).
+    ``V`` is the covariance of ``d̄`` over those streams (shrunk toward its diagonal), the
+    threshold the ``1 − false_alarm`` quantile of the largest ``D`` a stream reaches. The
+    calibration's trajectories are each a placement of their own, so frames matched across
+    them differ by more than one placement's frames do: the null is a strict one.
 Alarm
     The first frame whose ``D`` exceeds the threshold; the placement change is placed at the
-    first frame of the window that raised it. The alarm stays raised.
+    first frame of the window that raised it. The alarm stays raised. The monitor is blind until
+    the session has come back to forces it has shown before (every trajectory starts from the
+    same light touch, so within a few trajectories).
 """
 
 from __future__ import annotations
 
+import logging
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -45,13 +51,18 @@ from typing import Any
 
 import numpy as np
 
+log = logging.getLogger("fingernail")
+
 TEXTURE_MODES = 8
 SHAPE_MODES = 0
-BASELINE = 25
 WINDOW = 25
+KERNEL_WIDTH_N = 0.6
+MIN_MATCHES = 3.0
 FALSE_ALARM = 0.05
 STREAM_LENGTH = 1000
 SHRINKAGE = 0.1
+BLOCK = 512
+"""Frames whose matches are weighed at a time (bounds the ``block × n`` kernel matrix)."""
 
 
 def force_terms(force: np.ndarray) -> np.ndarray:
@@ -69,21 +80,52 @@ def parameter_rows(b_s: np.ndarray, b_g: np.ndarray, sd_s: np.ndarray, sd_g: np.
     return np.hstack([bs[:, :ks] / sd_s[:ks], bg[:, :kg] / sd_g[:kg]])
 
 
-def window_statistic(z: np.ndarray, baseline: int, window: int, precision: np.ndarray) -> np.ndarray:
-    """``D`` after every frame of a stream of signatures ``z`` ``(…, n, p)`` (NaN until both
-    windows are full), for one stream or a stack of them; ``precision`` is ``V⁻¹``. Vectorised
-    over the frames: cumulative sums give each window's mean."""
-    n = z.shape[-2]
-    out = np.full(z.shape[:-1], np.nan)
-    if n < baseline + window:
+def matched_differences(z: np.ndarray, force: np.ndarray, kernel_width_N: float, gap: int,
+                        min_matches: float, kernel: np.ndarray | None = None) -> np.ndarray:
+    """``d`` ``(n, p)``: each frame's signature minus the kernel-weighted mean of the frames at
+    least ``gap`` frames earlier at a close predicted force (module docstring); NaN where the
+    weights sum to less than ``min_matches``.
+
+    ``kernel``: the ``(n, n)`` force kernel of these frames, if already known (the bootstrap
+    gathers it from the calibration's); else it is computed ``BLOCK`` frames at a time.
+    """
+    z = np.asarray(z, np.float64)
+    f = np.asarray(force, np.float64)
+    n = len(z)
+    d = np.full(z.shape, np.nan)
+    for a in range(gap, n, BLOCK):
+        b = min(a + BLOCK, n)
+        m = b - gap                                              # frames any row of the block may match
+        if kernel is None:
+            r2 = np.square(f[a:b, None, :] - f[None, :m, :]).sum(axis=2)
+            w = np.exp(r2 * (-0.5 / kernel_width_N ** 2))
+        else:
+            w = kernel[a:b, :m]
+        w = np.tril(w, k=a - gap)                                # row t keeps the frames s ≤ t − gap
+        sw = w.sum(axis=1)
+        ok = sw >= min_matches
+        if ok.any():
+            with np.errstate(invalid="ignore", divide="ignore"):
+                mean = (w @ z[:m]) / sw[:, None]
+            d[a:b][ok] = z[a:b][ok] - mean[ok]
+    return d
+
+
+def window_means(d: np.ndarray, window: int) -> np.ndarray:
+    """``d̄`` ``(n, p)``: at each matched frame (finite ``d``), the mean ``d`` of the last ``window``
+    matched frames, itself included; NaN at unmatched frames and until ``window`` have matched."""
+    out = np.full(d.shape, np.nan)
+    idx = np.flatnonzero(np.isfinite(d).all(axis=1))
+    if idx.size < window:
         return out
-    c = np.cumsum(z, axis=-2)
-    c = np.concatenate([np.zeros_like(c[..., :1, :]), c], axis=-2)
-    m = n + 1 - baseline - window                            # windows per stream
-    ends, starts, first = c[..., baseline + window:, :], c[..., baseline:baseline + m, :], c[..., :m, :]
-    d = (ends - starts) / window - (starts - first) / baseline
-    out[..., baseline + window - 1:] = ((d @ precision) * d).sum(axis=-1)
+    c = np.concatenate([np.zeros((1, d.shape[1])), np.cumsum(d[idx], axis=0)])
+    out[idx[window - 1:]] = (c[window:] - c[:-window]) / window
     return out
+
+
+def quadratic_form(dbar: np.ndarray, precision: np.ndarray) -> np.ndarray:
+    """``d̄ᵀ V⁻¹ d̄`` per row (NaN rows stay NaN)."""
+    return ((dbar @ precision) * dbar).sum(axis=-1)
 
 
 @dataclass(frozen=True)
@@ -97,10 +139,10 @@ class PlacementMonitor:
     coef
         ``(10, p)`` the quadratic force model of the signature.
     precision
-        ``(p, p)`` ``V⁻¹``: the inverse covariance of the two windows' mean difference at one placement.
+        ``(p, p)`` ``V⁻¹``: the inverse covariance of a window's mean matched difference at one placement.
     threshold
         The statistic's alarm level.
-    shape_modes, texture_modes, baseline, window, false_alarm, stream_length
+    shape_modes, texture_modes, window, kernel_width_N, min_matches, false_alarm, stream_length
         The settings it was calibrated with.
     """
 
@@ -111,8 +153,9 @@ class PlacementMonitor:
     threshold: float
     shape_modes: int = SHAPE_MODES
     texture_modes: int = TEXTURE_MODES
-    baseline: int = BASELINE
     window: int = WINDOW
+    kernel_width_N: float = KERNEL_WIDTH_N
+    min_matches: float = MIN_MATCHES
     false_alarm: float = FALSE_ALARM
     stream_length: int = STREAM_LENGTH
 
@@ -121,81 +164,56 @@ class PlacementMonitor:
         rows = parameter_rows(b_s, b_g, self.sd_shape, self.sd_texture, self.shape_modes, self.texture_modes)
         return rows - force_terms(force_pred) @ self.coef
 
-    def statistic(self, z: np.ndarray) -> np.ndarray:
-        """``D`` after every frame of a stream of signatures (:func:`window_statistic`)."""
-        return window_statistic(z, self.baseline, self.window, self.precision)
+    def differences(self, z: np.ndarray, force_pred: np.ndarray) -> np.ndarray:
+        """Each frame's matched difference ``d`` (:func:`matched_differences`; NaN without a match)."""
+        return matched_differences(z, force_pred, self.kernel_width_N, self.window, self.min_matches)
 
-    def alarm(self, z: np.ndarray) -> tuple[int | None, int | None]:
+    def statistic(self, z: np.ndarray, force_pred: np.ndarray) -> np.ndarray:
+        """``D`` after every frame of a stream of signatures and their predicted forces (NaN at
+        frames without a match and until ``window`` frames have matched)."""
+        return quadratic_form(window_means(self.differences(z, force_pred), self.window), self.precision)
+
+    def alarm(self, z: np.ndarray, force_pred: np.ndarray) -> tuple[int | None, int | None]:
         """The first frame (0-based) whose ``D`` exceeds the threshold and the placement
-        change it locates (the window's first frame); ``(None, None)`` without an alarm."""
-        d = self.statistic(z)
-        above = np.flatnonzero(d > self.threshold)
+        change it locates (the first matched frame of its window); ``(None, None)`` without an alarm."""
+        d = self.differences(z, force_pred)
+        stat = quadratic_form(window_means(d, self.window), self.precision)
+        above = np.flatnonzero(stat > self.threshold)
         if not above.size:
             return None, None
         k = int(above[0])
-        return k, k - self.window + 1
+        matched = np.flatnonzero(np.isfinite(d[: k + 1]).all(axis=1))
+        return k, int(matched[-self.window])
 
     def to_meta(self) -> dict[str, Any]:
         """The monitor as model-file meta entries (``monitor_…``)."""
         return {"monitor_sd_shape": self.sd_shape, "monitor_sd_texture": self.sd_texture,
                 "monitor_coef": self.coef, "monitor_precision": self.precision,
                 "monitor_threshold": self.threshold, "monitor_shape_modes": self.shape_modes,
-                "monitor_texture_modes": self.texture_modes,
-                "monitor_baseline": self.baseline, "monitor_window": self.window,
+                "monitor_texture_modes": self.texture_modes, "monitor_window": self.window,
+                "monitor_kernel_width_N": self.kernel_width_N, "monitor_min_matches": self.min_matches,
                 "monitor_false_alarm": self.false_alarm, "monitor_stream_length": self.stream_length}
 
     @classmethod
     def from_meta(cls, meta: Mapping[str, Any]) -> "PlacementMonitor | None":
-        """The monitor stored in a model file's meta, or None if it has none."""
+        """The monitor stored in a model file's meta, or None if it has none (or only one of the
+        earlier adjacent-window statistic, which this code does not run: a warning says so)."""
         if "monitor_coef" not in meta:
+            return None
+        if "monitor_kernel_width_N" not in meta:
+            log.warning("this model file's re-placement monitor uses the earlier adjacent-window statistic; "
+                        "frames go unwatched until the model is fitted again (rerun evaluate_registration)")
             return None
         return cls(sd_shape=np.atleast_1d(np.asarray(meta["monitor_sd_shape"], float)),
                    sd_texture=np.atleast_1d(np.asarray(meta["monitor_sd_texture"], float)),
                    coef=np.atleast_2d(np.asarray(meta["monitor_coef"], float)),
                    precision=np.atleast_2d(np.asarray(meta["monitor_precision"], float)),
                    threshold=float(meta["monitor_threshold"]), shape_modes=int(meta["monitor_shape_modes"]),
-                   texture_modes=int(meta["monitor_texture_modes"]),
-                   baseline=int(meta["monitor_baseline"]), window=int(meta["monitor_window"]),
+                   texture_modes=int(meta["monitor_texture_modes"]), window=int(meta["monitor_window"]),
+                   kernel_width_N=float(meta["monitor_kernel_width_N"]),
+                   min_matches=float(meta["monitor_min_matches"]),
                    false_alarm=float(meta["monitor_false_alarm"]),
                    stream_length=int(meta["monitor_stream_length"]))
-
-
-def _null_maxima(segments: list[np.ndarray], length: int, rng: np.random.Generator, region_cov: np.ndarray,
-                 baseline: int, window: int, precision: np.ndarray, n_streams: int) -> np.ndarray:
-    """The largest ``D`` of each of ``n_streams`` null streams: whole demeaned trajectories in
-    random order (with replacement) up to ``length`` frames, each moved by a fresh draw of the
-    regions' spread ``N(0, Σ_r)`` (a few regions' own means would repeat the same few differences
-    in every stream and set too low a threshold).
-
-    Every stream at once: each draws segments until it holds ``length`` frames, frame ``j`` of
-    a stream is found in its segments' cumulative lengths by one search over all streams, and
-    :func:`window_statistic` runs on the stack of streams (≈ 26 MB for 400 streams of 1000 frames
-    of 8 modes). A stream's segments are drawn independently, so drawing more than it needs
-    changes nothing of its distribution."""
-    lens = np.array([len(s) for s in segments])
-    flat = np.vstack(segments)
-    first = np.concatenate([[0], np.cumsum(lens)[:-1]])
-    chol = np.linalg.cholesky(region_cov + 1e-12 * np.eye(region_cov.shape[0]))
-    # segments enough to fill nearly every stream at the mean length, more while one falls short
-    n_draw = int(np.ceil(1.2 * length / lens.mean())) + 4
-    pick = rng.integers(len(segments), size=(n_streams, n_draw))
-    while lens[pick].sum(axis=1).min() < length:
-        pick = np.hstack([pick, rng.integers(len(segments), size=(n_streams, n_draw))])
-    n_draw = pick.shape[1]
-    shift = rng.standard_normal((n_streams, n_draw, flat.shape[1])) @ chol.T
-    seg_end = np.cumsum(lens[pick], axis=1)                  # (streams, draws), each row ≥ length
-    span = int(seg_end[:, -1].max()) + 1                     # rows laid end to end stay sorted
-    offset = np.arange(n_streams)[:, None] * span
-    frame = np.arange(length)[None, :]
-    k = np.searchsorted((seg_end + offset).ravel(), (frame + offset).ravel(), side="right").reshape(n_streams, length)
-    k -= np.arange(n_streams)[:, None] * n_draw
-    s = np.arange(n_streams)[:, None]
-    seg = pick[s, k]
-    rows = first[seg] + frame - (seg_end[s, k] - lens[seg])
-    z = flat[rows] + shift[s, k]                              # (streams, length, modes)
-    if length < baseline + window:
-        return np.full(n_streams, np.nan)
-    return np.nanmax(window_statistic(z, baseline, window, precision), axis=1)
 
 
 def _shrunk(cov: np.ndarray, shrinkage: float) -> np.ndarray:
@@ -204,55 +222,29 @@ def _shrunk(cov: np.ndarray, shrinkage: float) -> np.ndarray:
     return (1 - shrinkage) * cov + shrinkage * np.diag(np.diag(cov))
 
 
-def _psd(a: np.ndarray) -> np.ndarray:
-    """The nearest positive semi-definite matrix (negative eigenvalues set to zero)."""
-    a = (a + a.T) / 2
-    w, v = np.linalg.eigh(a)
-    return (v * np.clip(w, 0, None)) @ v.T
-
-
-def _region_spread(means: Mapping[Any, np.ndarray], region_of: Mapping[Any, Any], shrinkage: float) -> np.ndarray:
-    """``Σ_r``: how the grid regions' mean signatures differ, by the method of moments of a
-    one-way random-effects model. A region's mean over its ``k`` visits also carries
-    ``1/k`` of the visits' spread (their placements), which a stream at one placement does not
-    have: ``Σ_r = cov(region means) − mean(1/k) · (spread of visits within a region)``,
-    negative directions set to zero. Regions visited once count toward the first term only."""
-    regions = sorted(set(region_of.values()))
-    p = next(iter(means.values())).size
-    if len(regions) < 2:
-        return np.zeros((p, p))
-    region_means, visits, spread, dof = [], [], np.zeros((p, p)), 0
-    for r in regions:
-        m = np.array([means[lab] for lab in means if region_of[lab] == r])
-        region_means.append(m.mean(axis=0))
-        visits.append(len(m))
-        if len(m) > 1:
-            spread += np.cov(m, rowvar=False) * (len(m) - 1)
-            dof += len(m) - 1
-    between = np.cov(np.array(region_means), rowvar=False)
-    if dof:
-        between = between - np.mean(1.0 / np.array(visits)) * spread / dof
-    return _shrunk(_psd(np.atleast_2d(between)), shrinkage)
-
-
-def _slow_spread(within: list[np.ndarray]) -> np.ndarray:
-    """What a trajectory's mean signature strays by at one placement through the frames' own
-    slow correlation: a quarter of the covariance of each trajectory's first-half minus
-    second-half means (the difference of two half means varies by four times a whole mean's
-    deviation when the frames are correlated over a few frames)."""
-    halves = [seg[: len(seg) // 2].mean(axis=0) - seg[len(seg) // 2:].mean(axis=0) for seg in within if len(seg) >= 4]
-    if len(halves) < 2:
-        return np.zeros((within[0].shape[1],) * 2)
-    d = np.array(halves)
-    return (d.T @ d) / len(d) / 4.0
+def _null_streams(n_segments_frames: np.ndarray, length: int, rng: np.random.Generator,
+                  n_streams: int) -> list[np.ndarray]:
+    """Per null stream, the calibration rows it is made of: whole trajectories (``n_segments_frames``
+    their lengths, laid end to end in the calibration's row order) drawn in random order with
+    replacement until ``length`` frames, cut there."""
+    lens = np.asarray(n_segments_frames)
+    first = np.concatenate([[0], np.cumsum(lens)[:-1]])
+    streams = []
+    for _ in range(n_streams):
+        pick = rng.integers(len(lens), size=int(np.ceil(2 * length / lens.mean())) + 4)
+        while lens[pick].sum() < length:
+            pick = np.concatenate([pick, rng.integers(len(lens), size=len(pick))])
+        rows = np.concatenate([np.arange(first[k], first[k] + lens[k]) for k in pick])
+        streams.append(rows[:length])
+    return streams
 
 
 def calibrate_monitor(b_s: np.ndarray, b_g: np.ndarray, sd_shape: np.ndarray, sd_texture: np.ndarray,
                       force_pred: np.ndarray, trajectory: np.ndarray, rng: np.random.Generator, *,
-                      shape_modes: int = SHAPE_MODES, texture_modes: int = TEXTURE_MODES, baseline: int = BASELINE, window: int = WINDOW,
+                      shape_modes: int = SHAPE_MODES, texture_modes: int = TEXTURE_MODES, window: int = WINDOW,
+                      kernel_width_N: float = KERNEL_WIDTH_N, min_matches: float = MIN_MATCHES,
                       false_alarm: float = FALSE_ALARM, stream_length: int = STREAM_LENGTH,
-                      n_bootstrap: int = 400, shrinkage: float = SHRINKAGE,
-                      region: np.ndarray | None = None) -> PlacementMonitor:
+                      n_bootstrap: int = 200, shrinkage: float = SHRINKAGE) -> PlacementMonitor:
     """The monitor of a calibration session (module docstring).
 
     Parameters
@@ -268,13 +260,14 @@ def calibrate_monitor(b_s: np.ndarray, b_g: np.ndarray, sd_shape: np.ndarray, sd
         ``(n,)`` each image's trajectory (one placement each), in capture order within each.
     rng
         For the bootstrap.
-    region
-        ``(n,)`` the grid region of each image's trajectory (None: every trajectory its own region,
-        so that the null keeps the trajectories' own means — a monitor blind to small changes).
+    n_bootstrap
+        Null streams drawn (each ≈ 5 ms: its ``stream_length²`` kernel gathered from the
+        calibration's, one product with its signatures).
     """
     rows = parameter_rows(b_s, b_g, np.asarray(sd_shape, float), np.asarray(sd_texture, float), shape_modes,
                           texture_modes)
-    terms = force_terms(force_pred)
+    force = np.asarray(force_pred, np.float64)
+    terms = force_terms(force)
     ok = np.isfinite(rows).all(axis=1) & np.isfinite(terms).all(axis=1)
     if ok.sum() < terms.shape[1] + 2:
         raise ValueError(f"need at least {terms.shape[1] + 2} calibration images with parameters and "
@@ -282,48 +275,79 @@ def calibrate_monitor(b_s: np.ndarray, b_g: np.ndarray, sd_shape: np.ndarray, sd
     coef, *_ = np.linalg.lstsq(terms[ok], rows[ok], rcond=None)
     z = rows - terms @ coef
     t = np.asarray(trajectory)
-    g = np.asarray(region) if region is not None else t
     labels = [lab for lab in np.unique(t[ok]) if (ok & (t == lab)).sum() >= 2]
     if len(labels) < 2:
         raise ValueError("need at least two trajectories of two or more images to calibrate the monitor")
-    within = []
-    means = {lab: z[ok & (t == lab)].mean(axis=0) for lab in labels}
-    region_of = {lab: g[ok & (t == lab)][0] for lab in labels}
+    segments, forces = [], []
     for lab in labels:
         seg = z[ok & (t == lab)]
-        # minus its own mean, rescaled for the degree of freedom the mean takes
-        within.append((seg - means[lab]) * np.sqrt(len(seg) / (len(seg) - 1)))
-    cov_w = _shrunk(np.cov(np.vstack(within), rowvar=False), shrinkage)
-    cov_r = _region_spread(means, region_of, shrinkage) + _slow_spread(within)
-    precision = np.linalg.inv(cov_w * (1.0 / window + 1.0 / baseline) + 2.0 * cov_r)
-    maxima = _null_maxima(within, stream_length, rng, cov_r, baseline, window, precision, n_bootstrap)
+        # minus its own mean (one placement), rescaled for the degree of freedom the mean takes
+        segments.append((seg - seg.mean(axis=0)) * np.sqrt(len(seg) / (len(seg) - 1)))
+        forces.append(force[ok & (t == lab)])
+    flat_z, flat_f = np.vstack(segments), np.vstack(forces)
+    r2 = np.square(flat_f[:, None, :] - flat_f[None, :, :]).sum(axis=2)
+    kernel = np.exp(r2 * (-0.5 / kernel_width_N ** 2))            # every pair of calibration frames, once
+    dbars = []
+    for rows_k in _null_streams(np.array([len(s) for s in segments]), stream_length, rng, n_bootstrap):
+        d = matched_differences(flat_z[rows_k], flat_f[rows_k], kernel_width_N, window, min_matches,
+                                kernel=np.take(np.take(kernel, rows_k, axis=0), rows_k, axis=1))
+        dbars.append(window_means(d, window))
+    pooled = np.vstack([b[np.isfinite(b).all(axis=1)] for b in dbars])
+    if len(pooled) < 2 * pooled.shape[1]:
+        raise ValueError("too few calibration frames match earlier ones at their force to calibrate the monitor "
+                         f"(window means: {len(pooled)})")
+    precision = np.linalg.inv(_shrunk(np.cov(pooled, rowvar=False), shrinkage))
+    maxima = [np.nanmax(q) if np.isfinite(q := quadratic_form(b, precision)).any() else 0.0 for b in dbars]
     threshold = float(np.quantile(maxima, 1 - false_alarm))
     return PlacementMonitor(np.asarray(sd_shape, float)[:shape_modes], np.asarray(sd_texture, float)[:texture_modes],
-                            coef, precision, threshold, shape_modes, texture_modes, baseline, window, false_alarm,
-                            stream_length)
+                            coef, precision, threshold, shape_modes, texture_modes, window, kernel_width_N,
+                            min_matches, false_alarm, stream_length)
 
 
 class StreamMonitor:
-    """The monitor frame by frame, for live prediction: :meth:`update` with each good frame."""
+    """The monitor frame by frame, for live prediction: :meth:`update` with each good frame.
+
+    It keeps every good frame's signature and predicted force (what later frames are matched
+    against: ≈ 100 bytes a frame) and the last ``window`` matched differences."""
 
     def __init__(self, monitor: PlacementMonitor) -> None:
         self.monitor = monitor
-        self._frames: deque[tuple[int, np.ndarray]] = deque(maxlen=monitor.baseline + monitor.window)
+        p = monitor.coef.shape[1]
+        self._z = np.empty((1024, p))
+        self._f = np.empty((1024, 3))
+        self._n = 0
+        self._recent: deque[tuple[int, np.ndarray]] = deque(maxlen=monitor.window)
         self.alarm_frame: int | None = None
         self.change_frame: int | None = None
 
+    def _append(self, z: np.ndarray, f: np.ndarray) -> None:
+        if self._n == len(self._z):                  # grow by doubling: appends stay O(1) on average
+            self._z = np.concatenate([self._z, np.empty_like(self._z)])
+            self._f = np.concatenate([self._f, np.empty_like(self._f)])
+        self._z[self._n], self._f[self._n] = z, f
+        self._n += 1
+
     def update(self, frame: int, b_s: np.ndarray, b_g: np.ndarray, force_pred: np.ndarray) -> float:
-        """Add good frame number ``frame``; returns its statistic ``D`` (NaN while the windows fill)."""
+        """Add good frame number ``frame``; returns its statistic ``D`` (NaN if it matches no
+        earlier frame, or while fewer than ``window`` frames have matched)."""
         m = self.monitor
-        z = m.signature(np.asarray(b_s)[None], np.asarray(b_g)[None], np.asarray(force_pred)[None])[0]
-        self._frames.append((frame, z))
-        if len(self._frames) < self._frames.maxlen:
+        f = np.asarray(force_pred, np.float64).reshape(3)
+        z = m.signature(np.asarray(b_s)[None], np.asarray(b_g)[None], f[None])[0]
+        self._append(z, f)
+        refs = self._n - m.window                    # frames at least `window` earlier
+        if refs <= 0:
             return float("nan")
-        zs = np.stack([v for _, v in self._frames])
-        d = zs[m.baseline:].mean(axis=0) - zs[:m.baseline].mean(axis=0)
-        stat = float(d @ m.precision @ d)
+        w = np.exp(np.square(self._f[:refs] - f).sum(axis=1) * (-0.5 / m.kernel_width_N ** 2))
+        sw = w.sum()
+        if sw < m.min_matches:
+            return float("nan")
+        self._recent.append((frame, z - (w @ self._z[:refs]) / sw))
+        if len(self._recent) < m.window:
+            return float("nan")
+        dbar = np.mean([d for _, d in self._recent], axis=0)
+        stat = float(dbar @ m.precision @ dbar)
         if self.alarm_frame is None and stat > m.threshold:
-            self.alarm_frame, self.change_frame = frame, self._frames[m.baseline][0]
+            self.alarm_frame, self.change_frame = frame, self._recent[0][0]
         return stat
 
     @property

@@ -30,10 +30,11 @@ frame, t_s, fx_N, fy_N, fz_N, each force's 95 % interval (fx_lo_N, fx_hi_N, … 
 3-D ball about the force), residual, quality (tracked, reinitialised, lost, out_of_frame),
 reason, monitor and alarm. Frames flagged lost or out_of_frame get no force (NaN).
 
-The monitor compares the finger's placement in the latest 25 frames with the first 25 (the
-nail's place on the finger and the blanching pattern, after what the predicted force
-explains); alarm is true from the frame where the finger is judged re-placed or moved, after
-which the calibration no longer holds.
+The monitor compares each frame's blanching pattern (the AAM's texture parameters, after what
+the predicted force explains) with the earlier frames of the session at the same predicted
+force, over the latest 25 such frames; monitor is empty for a frame no earlier frame matches
+(the first trajectories, a force not shown before). alarm is true from the frame where the
+finger is judged re-placed or moved, after which the calibration no longer holds.
 
 The intervals are conformal, calibrated on the data set's validation: by default on folds of
 whole trajectories (each a new placement of the finger, as in a new session: --intervals

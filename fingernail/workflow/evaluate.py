@@ -376,8 +376,7 @@ def monitor_meta(context: ImageContext, numbers: np.ndarray, force_pred: np.ndar
         return {}
     try:
         monitor = calibrate_monitor(np.stack(b_s), np.stack(b_g), context.sd_shape, context.sd_texture, force_pred,
-                                    trajectory, derive_rng(study_seed, session_id, "monitor"),
-                                    region=context.column("region", numbers))
+                                    trajectory, derive_rng(study_seed, session_id, "monitor"))
     except (ValueError, np.linalg.LinAlgError) as exc:
         # too few images or trajectories for the monitor: the model still predicts, unwatched
         log.warning("%s: no re-placement monitor for this model (%s)", session_id, exc)
