@@ -138,6 +138,27 @@ def test_the_stream_monitor_gives_the_batch_statistic_and_survives_the_model_fil
     assert "earlier adjacent-window statistic" in caplog.text
 
 
+def test_an_unpredicted_frame_is_left_out_live_and_in_the_batch_statistic(world):
+    """A model may leave a frame unpredicted (NaN force, as the LSM does when too few pixels lie
+    in their ranges): the monitor passes over it, live and in batch alike, and every other frame
+    gets the statistic it would have had without it."""
+    _, _, mon = world
+    b_g, f, _ = _stream(world, re_placed=True)
+    holes = np.random.default_rng(5).choice(len(f), 40, replace=False)
+    f_holes = f.copy()
+    f_holes[holes] = np.nan
+    kept = np.setdiff1d(np.arange(len(f)), holes)
+    no_bs = np.zeros((len(b_g), 0))
+    batch = mon.statistic(mon.signature(no_bs, b_g, f_holes), f_holes)
+    without = mon.statistic(mon.signature(no_bs[kept], b_g[kept], f[kept]), f[kept])
+    assert np.isnan(batch[holes]).all()
+    np.testing.assert_allclose(batch[kept], without, equal_nan=True, rtol=1e-9, atol=1e-9)
+    live = StreamMonitor(mon)
+    stream = np.array([live.update(k, np.zeros(0), b_g[k], f_holes[k]) for k in range(len(b_g))])
+    np.testing.assert_allclose(stream, batch, equal_nan=True, rtol=1e-9, atol=1e-9)
+    assert np.isfinite(stream[kept]).sum() > len(kept) / 2
+
+
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2 ** 31 - 1), n=st.integers(40, 300), gap=st.integers(1, 30),
        step_at=st.floats(0.3, 0.9))

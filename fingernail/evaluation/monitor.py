@@ -88,9 +88,17 @@ def matched_differences(z: np.ndarray, force: np.ndarray, kernel_width_N: float,
 
     ``kernel``: the ``(n, n)`` force kernel of these frames, if already known (the bootstrap
     gathers it from the calibration's); else it is computed ``BLOCK`` frames at a time.
+    A frame without a finite signature or force (a model that leaves an image unpredicted) is
+    left out, as if it had not been seen: its ``d`` is NaN and it counts toward no gap.
     """
     z = np.asarray(z, np.float64)
     f = np.asarray(force, np.float64)
+    finite = np.isfinite(z).all(axis=1) & np.isfinite(f).all(axis=1)
+    if not finite.all():
+        out = np.full(z.shape, np.nan)
+        sub = None if kernel is None else kernel[np.ix_(finite, finite)]
+        out[finite] = matched_differences(z[finite], f[finite], kernel_width_N, gap, min_matches, sub)
+        return out
     n = len(z)
     d = np.full(z.shape, np.nan)
     for a in range(gap, n, BLOCK):
@@ -333,6 +341,8 @@ class StreamMonitor:
         m = self.monitor
         f = np.asarray(force_pred, np.float64).reshape(3)
         z = m.signature(np.asarray(b_s)[None], np.asarray(b_g)[None], f[None])[0]
+        if not (np.isfinite(z).all() and np.isfinite(f).all()):
+            return float("nan")                      # unpredicted: not seen (as in the batch statistic)
         self._append(z, f)
         refs = self._n - m.window                    # frames at least `window` earlier
         if refs <= 0:
