@@ -80,6 +80,13 @@ def parameter_rows(b_s: np.ndarray, b_g: np.ndarray, sd_s: np.ndarray, sd_g: np.
     return np.hstack([bs[:, :ks] / sd_s[:ks], bg[:, :kg] / sd_g[:kg]])
 
 
+def force_kernel(f_query: np.ndarray, f_ref: np.ndarray, kernel_width_N: float) -> np.ndarray:
+    """``(q, r)`` Gaussian weights of σ = ``kernel_width_N`` between query and reference forces
+    ``(q, 3)``, ``(r, 3)`` (the force match of the module docstring)."""
+    r2 = np.square(f_query[:, None, :] - f_ref[None, :, :]).sum(axis=2)
+    return np.exp(r2 * (-0.5 / kernel_width_N ** 2))
+
+
 def matched_differences(z: np.ndarray, force: np.ndarray, kernel_width_N: float, gap: int,
                         min_matches: float, kernel: np.ndarray | None = None) -> np.ndarray:
     """``d`` ``(n, p)``: each frame's signature minus the kernel-weighted mean of the frames at
@@ -104,11 +111,7 @@ def matched_differences(z: np.ndarray, force: np.ndarray, kernel_width_N: float,
     for a in range(gap, n, BLOCK):
         b = min(a + BLOCK, n)
         m = b - gap                                              # frames any row of the block may match
-        if kernel is None:
-            r2 = np.square(f[a:b, None, :] - f[None, :m, :]).sum(axis=2)
-            w = np.exp(r2 * (-0.5 / kernel_width_N ** 2))
-        else:
-            w = kernel[a:b, :m]
+        w = force_kernel(f[a:b], f[:m], kernel_width_N) if kernel is None else kernel[a:b, :m]
         w = np.tril(w, k=a - gap)                                # row t keeps the frames s ≤ t − gap
         sw = w.sum(axis=1)
         ok = sw >= min_matches
@@ -293,8 +296,7 @@ def calibrate_monitor(b_s: np.ndarray, b_g: np.ndarray, sd_shape: np.ndarray, sd
         segments.append((seg - seg.mean(axis=0)) * np.sqrt(len(seg) / (len(seg) - 1)))
         forces.append(force[ok & (t == lab)])
     flat_z, flat_f = np.vstack(segments), np.vstack(forces)
-    r2 = np.square(flat_f[:, None, :] - flat_f[None, :, :]).sum(axis=2)
-    kernel = np.exp(r2 * (-0.5 / kernel_width_N ** 2))            # every pair of calibration frames, once
+    kernel = force_kernel(flat_f, flat_f, kernel_width_N)          # every pair of calibration frames, once
     dbars = []
     for rows_k in _null_streams(np.array([len(s) for s in segments]), stream_length, rng, n_bootstrap):
         d = matched_differences(flat_z[rows_k], flat_f[rows_k], kernel_width_N, window, min_matches,
@@ -347,7 +349,7 @@ class StreamMonitor:
         refs = self._n - m.window                    # frames at least `window` earlier
         if refs <= 0:
             return float("nan")
-        w = np.exp(np.square(self._f[:refs] - f).sum(axis=1) * (-0.5 / m.kernel_width_N ** 2))
+        w = force_kernel(f[None], self._f[:refs], m.kernel_width_N)[0]
         sw = w.sum()
         if sw < m.min_matches:
             return float("nan")
