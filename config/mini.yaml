@@ -81,4 +81,6 @@ monitoring:
   visits:
     steady: []
     replaced: [14]
-  subjects: [S01]
+  # two data sets, both fingers and LEDs: the visits' own tests play theirs through the stage
+  # functions (tests/test_workflow_e2e.py); here they feed the study's visits table and figure
+  datasets: [S01/index_white, S01/thumb_green]

@@ -22,16 +22,32 @@ from fingernail.io.session import REGION_ORDER_LENGTH  # noqa: E402
 
 
 
-def pytest_collection_modifyitems(config, items):
-    """Run the mini study's end-to-end tests first and the SLURM tests last.
+LONGEST_FILES = ("test_workflow_e2e.py", "test_reliability.py", "test_bad_input.py", "test_workflow_config.py",
+                 "test_display.py", "test_sensitivity.py", "test_annotator.py", "test_identification.py")
+"""The suite's longest files, longest first (measured with ``--durations``: 560, 400, 90, 70, 50,
+30, 30 and 25 s on 2 cores). The first two start at once, one in each process: the mini
+study's shared run (≈ 9 min) and the tiny study's runs, whose SLURM test mostly waits on the
+cluster's polling (≈ 3 min) while the mini study keeps both cores busy."""
 
-    The end-to-end file's shared mini-study run is the suite's longest job: started first, one
-    process runs it while the other runs the rest of the suite, instead of it starting after
-    most of the suite and adding to it. The cluster the SLURM tests start installs SLURM's
-    commands, and while they exist without a controller every Snakemake start waits ≈ 10 s
-    (the executor plugin asks ``scontrol`` at import); the test removes what it installed."""
-    items.sort(key=lambda item: (item.get_closest_marker("slurm") is not None,
-                                 item.path.name != "test_workflow_e2e.py"))   # stable
+
+def pytest_collection_modifyitems(config, items):
+    """Order the files for the two processes: the longest first (:data:`LONGEST_FILES`), then
+    the rest, so that the suite ends on short files and neither process waits long for the other.
+
+    Each file runs whole in one process (``--dist loadfile``) and the files are handed out in
+    this order (``--no-loadscope-reorder``: xdist's default orders them by number of tests,
+    which started the reliability file late and ended the suite on it, one process idle).
+    Within the reliability file the SLURM test comes right after the shared clean run: the
+    cluster it starts installs SLURM's commands, and while they exist without a controller
+    every Snakemake start waits ≈ 10 s (the executor plugin asks ``scontrol`` at import), so
+    the test removes them again before the file's other runs start."""
+
+    def rank(item):
+        name = item.path.name
+        file_rank = LONGEST_FILES.index(name) if name in LONGEST_FILES else len(LONGEST_FILES)
+        return file_rank, item.get_closest_marker("slurm") is None
+
+    items.sort(key=rank)   # stable: the tests of a file keep their order otherwise
 
 
 ROWS_PER_TRAJECTORY = 40

@@ -142,6 +142,10 @@ def test_visits_are_played_for_the_configured_subjects_and_summarised_once():
         StudyPlan.from_config(cfg).visit_names()
     cfg["monitoring"] = {}
     assert StudyPlan.from_config(cfg).visit_targets() == []
+    # only the data sets named, of the subjects named
+    cfg["monitoring"] = {"visits": {"steady": []}, "subjects": ["S02"], "datasets": ["S02/thumb_green", "S01/index_white"]}
+    assert [t for t in StudyPlan.from_config(cfg).visit_targets() if "/visits/" in t] == [
+        "results/S02/thumb_green/visits/steady.parquet"]
 
 
 def test_per_data_set_figures_only_for_the_data_sets_named():

@@ -34,9 +34,9 @@ OTHER_SEEDS = (23,)        # a further seed that must complete at the shipped fr
 TIGHT_SEED = 31
 
 
-def tiny_config(path: Path, seed: int, **camera) -> Path:
+def tiny_config(path: Path, seed: int, fingers: tuple[str, ...] = ("index", "thumb"), **camera) -> Path:
     cfg = yaml.safe_load((REPO / "config" / "mini.yaml").read_text())
-    cfg["study"].update(name="tiny", seed=seed, subjects=["S01"], fingers=["index", "thumb"], leds=["white"])
+    cfg["study"].update(name="tiny", seed=seed, subjects=["S01"], fingers=list(fingers), leds=["white"])
     cfg["analysis"].update(variants=["75_rgb"], registration_methods=[], variant_models=["eigennail"],
                            models=["eigennail"])
     cfg["simulation"]["camera"].update(camera)
@@ -77,7 +77,7 @@ def manifest(work: Path) -> dict[str, str]:
             if not any(t in path for t in TIMED)}
 
 
-@pytest.fixture(scope="session")   # session: the SLURM test that reuses it runs last (conftest)
+@pytest.fixture(scope="module")   # every test of this file that compares bytes reuses it
 def clean_run(tmp_path_factory):
     work = tmp_path_factory.mktemp("tiny_clean")
     run(work, tiny_config(work / "tiny.yaml", SEED))
@@ -101,11 +101,8 @@ def test_the_clean_run_registers_every_image_and_keeps_no_intermediates(clean_ru
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", OTHER_SEEDS)
 def test_other_seeds_complete(tmp_path, seed):
-    config = tiny_config(tmp_path / "tiny.yaml", seed)
-    cfg = yaml.safe_load(config.read_text())
-    cfg["study"]["fingers"] = ["index"]          # the thumb is framed and registered in the clean run
-    config.write_text(yaml.safe_dump(cfg))
-    run(tmp_path, config)
+    # the thumb is framed and registered in the clean run
+    run(tmp_path, tiny_config(tmp_path / "tiny.yaml", seed, fingers=("index",)))
     s = summary(tmp_path)
     assert len(s) == 1 and (s["n_registered"] + s["n_set_aside"] == s["n_images"]).all()
     assert s["eigennail_rms_overall_N"].notna().all()
@@ -133,11 +130,7 @@ def test_a_finger_leaving_a_too_tight_frame_is_set_aside_counted_and_named(tmp_p
     are set aside with their reason, counted in the summary and left out of the textures;
     every set-aside image has its true outline at or beyond the edge, and every image whose
     true outline is well beyond it is set aside — none is registered silently, none vanishes."""
-    config = tiny_config(tmp_path / "tiny.yaml", TIGHT_SEED, aoi=tight_aoi(TIGHT_SEED))
-    cfg = yaml.safe_load(config.read_text())
-    cfg["study"]["fingers"] = ["index"]
-    config.write_text(yaml.safe_dump(cfg))
-    run(tmp_path, config)
+    run(tmp_path, tiny_config(tmp_path / "tiny.yaml", TIGHT_SEED, fingers=("index",), aoi=tight_aoi(TIGHT_SEED)))
     s = summary(tmp_path).iloc[0]
     res = tmp_path / "results" / "S01" / "index_white"
     reg = pd.read_parquet(res / "registration" / "75_rgb.parquet")
@@ -167,12 +160,13 @@ SLURM_POLLING = ("--slurm-init-seconds-before-status-checks", "1", "--seconds-be
 SLURM_PACKAGES = ("slurm-wlm", "slurm-client", "slurmctld", "slurmd", "munge")
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def slurm_cluster():
     """A single-node SLURM cluster on this machine, started (and installed if need be) by the
     project's own script, stopped afterwards. Packages the script installed are removed again:
-    with SLURM's commands present but no controller, every Snakemake start waits ≈ 10 s, and the
-    suite's other process goes on starting Snakemake."""
+    with SLURM's commands present but no controller, every Snakemake start waits ≈ 10 s, and this file's
+    other tests and the suite's other process go on starting Snakemake (the fixture is the
+    test's own, so they are removed as soon as it ends)."""
     import importlib.util
 
     assert importlib.util.find_spec("snakemake_executor_plugin_slurm") is not None, (
@@ -251,9 +245,12 @@ def kill_when(work: Path, config: Path, ready, timeout: float = 600) -> bool:
 
 @pytest.mark.slow
 def test_a_run_killed_during_simulation_and_registration_resumes_to_the_same_bytes(clean_run, tmp_path):
+    """Killed twice and resumed, the index finger's study (one of the clean run's two data sets,
+    the same seed) ends with every artefact of that data set byte-identical to the clean run's,
+    and its study summary row equal."""
     work = tmp_path / "killed"
     work.mkdir()
-    config = tiny_config(work / "tiny.yaml", SEED)
+    config = tiny_config(work / "tiny.yaml", SEED, fingers=("index",))
     images = work / "data" / "raw" / "S01" / "index_white" / "images"
     # killed with a session half written: some of its images on disk, session.json not yet
     assert kill_when(work, config, lambda: len(list(images.glob("*.png"))) >= 20)
@@ -264,10 +261,14 @@ def test_a_run_killed_during_simulation_and_registration_resumes_to_the_same_byt
     assert kill_when(work, config, lambda: any(reg_log.glob("*.log")) and time.sleep(0.5) is None)
     run(work, config, "--unlock")
     run(work, config)
-    first, resumed = manifest(clean_run), manifest(work)
+    # the study's own files summarise one data set here, two in the clean run
+    first = {p: b for p, b in manifest(clean_run).items() if "/S01/index_white/" in p}
+    resumed = {p: b for p, b in manifest(work).items() if not p.startswith("results/study/")}
     assert sorted(first) == sorted(resumed)
     differ = sorted(p for p in first if first[p] != resumed[p])
     assert differ == [], differ
+    index_row = summary(clean_run).query("finger == 'index'").reset_index(drop=True)
+    pd.testing.assert_frame_equal(summary(work), index_row)
 
 
 @pytest.mark.slow
@@ -284,10 +285,9 @@ def test_recorded_sessions_name_the_images_to_annotate_then_complete_without_tru
     session = Path("data") / "raw" / "S01" / "index_white"
     shutil.copytree(clean_run / session, tmp_path / session)
     assert not (tmp_path / "data" / "truth").exists()
-    config = tiny_config(tmp_path / "recorded.yaml", SEED)
+    config = tiny_config(tmp_path / "recorded.yaml", SEED, fingers=("index",))
     cfg = yaml.safe_load(config.read_text())
     cfg["data_source"] = "recorded"
-    cfg["study"]["fingers"] = ["index"]
     cfg["analysis"]["simulated_annotator"] = False
     config.write_text(yaml.safe_dump(cfg))
     clicker = AnnotationSource.for_session(clean_run / session, clean_run / "data" / "truth" / "S01" / "index_white",

@@ -71,6 +71,12 @@ properties:
         default: {}
         additionalProperties: {type: array, items: {type: integer, minimum: 2, maximum: 27}}
       subjects: {type: [array, "null"], items: {type: string}, default: null}
+      # of those subjects' data sets, only these (null: all of them)
+      datasets:
+        type: [array, "null"]
+        items: {type: string, pattern: "^S[0-9]{2,3}/(index|thumb)_(white|green)$"}
+        uniqueItems: true
+        default: null
       model: {type: string, default: eigennail}
       intervals: {enum: [placements, images], default: placements}
   sensitivity:

@@ -235,9 +235,11 @@ class StudyPlan:
         return [int(k) for k in (self.monitoring.get("visits") or {})[visit]]
 
     def visit_sessions(self) -> list[SessionId]:
-        """The data sets whose visits are played: those of ``monitoring.subjects`` (default: every subject)."""
-        subjects = self.monitoring.get("subjects")
-        return [s for s in self.sessions if not subjects or s.subject in subjects]
+        """The data sets whose visits are played: those of ``monitoring.subjects`` (default: every
+        subject), and of them only ``monitoring.datasets`` (``"S01/index_white"``) where given."""
+        subjects, datasets = self.monitoring.get("subjects"), self.monitoring.get("datasets")
+        return [s for s in self.sessions if (not subjects or s.subject in subjects)
+                and (datasets is None or str(s) in datasets)]
 
     def visit_pairs(self) -> list[tuple[SessionId, str]]:
         """Each (data set, visit) played: every configured pair when the study simulates them,
