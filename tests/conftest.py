@@ -50,6 +50,23 @@ def pytest_collection_modifyitems(config, items):
     items.sort(key=rank)   # stable: the tests of a file keep their order otherwise
 
 
+YIELDING_NICENESS = 5
+"""The niceness of every suite process but the mini study's (parallel runs only)."""
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item):
+    """In a parallel run, a process turns nicer before its first test outside the end-to-end
+    file, and its workflow runs with it: the mini study's run is the suite's longest chain of
+    work, and wherever it has two jobs ready the other processes yield it the cores, while
+    they fill the cores it leaves idle (one job ready, or the study's final sequential steps).
+    The process that starts with the end-to-end file keeps its priority until that file is done."""
+    if os.environ.get("PYTEST_XDIST_WORKER") and item.path.name != "test_workflow_e2e.py":
+        now = os.nice(0)
+        if now < YIELDING_NICENESS:
+            os.nice(YIELDING_NICENESS - now)
+
+
 ROWS_PER_TRAJECTORY = 40
 IMAGE_SIZE = (32, 24)  # (w, h)
 
