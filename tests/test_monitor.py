@@ -198,3 +198,28 @@ def test_too_small_a_calibration_is_refused_with_the_reason():
     with pytest.raises(ValueError, match="at least two trajectories"):
         calibrate_monitor(np.zeros((30, 0)), np.random.default_rng(0).normal(size=(30, 3)), np.ones(0), np.ones(3),
                           np.random.default_rng(1).normal(size=(30, 3)), np.ones(30), np.random.default_rng(0))
+
+
+def test_no_alarm_during_the_warm_up_and_the_same_step_after_it_alarms(world):
+    """A step in the signature during the session's first ``warmup`` frames raises no alarm
+    before the warm-up ends, live and in the batch statistic alike; without the warm-up the same
+    step alarms before it."""
+    from dataclasses import replace
+
+    _, _, mon = world
+    assert mon.warmup == 100
+    b_g, f, _ = _stream(world)
+    u = np.ones(P) / np.sqrt(P)
+    b_g[40:] += np.linalg.cholesky(np.linalg.inv(mon.precision)) @ u * np.sqrt(10 * mon.threshold)
+    none = replace(mon, warmup=0)
+    early, _ = _alarm(none, b_g, f)
+    assert early is not None and early < mon.warmup, early
+    alarm, _ = _alarm(mon, b_g, f)
+    assert alarm is not None and alarm >= mon.warmup, alarm
+    live = StreamMonitor(mon)
+    for k in range(len(b_g)):
+        live.update(k, np.zeros(0), b_g[k], f[k])
+    assert live.alarm_frame == alarm
+    # a model file from before the warm-up gets today's; the calibration does not depend on it
+    old = {k: v for k, v in mon.to_meta().items() if k != "monitor_warmup"}
+    assert PlacementMonitor.from_meta(old) == mon

@@ -35,8 +35,14 @@ Threshold
     calibration's trajectories are each a placement of their own, so frames matched across
     them differ by more than one placement's frames do: the null is a strict one.
 Alarm
-    The first frame whose ``D`` exceeds the threshold; the placement change is placed at the
-    first frame of the window that raised it. The alarm stays raised. The monitor is blind until
+    The first frame after the session's first ``warmup`` frames whose ``D`` exceeds the
+    threshold; the placement change is placed at the first frame of the window that raised it.
+    The alarm stays raised. The warm-up (100 frames, about three trajectories) was chosen on
+    played visits: steady sessions of one simulated person raised alarms right after their
+    first trajectory (frame 66) that the calibration's bootstrap does not show, and a warm-up of
+    100 frames removed them there and on that person's new visits, while two other people's
+    visits raised no alarm that early (docs/analysis.md). The threshold is the bootstrap's over
+    whole streams, so the warm-up can only lower the false-alarm rate. The monitor is blind until
     the session has come back to forces it has shown before (every trajectory starts from the
     same light touch, so within a few trajectories).
 """
@@ -59,6 +65,7 @@ WINDOW = 25
 KERNEL_WIDTH_N = 0.6
 MIN_MATCHES = 3.0
 FALSE_ALARM = 0.05
+WARMUP = 100
 STREAM_LENGTH = 1000
 SHRINKAGE = 0.1
 BLOCK = 512
@@ -155,6 +162,8 @@ class PlacementMonitor:
         The statistic's alarm level.
     shape_modes, texture_modes, window, kernel_width_N, min_matches, false_alarm, stream_length
         The settings it was calibrated with.
+    warmup
+        Frames at the start of a session (counted from 0, every frame) that raise no alarm.
     """
 
     sd_shape: np.ndarray
@@ -169,6 +178,7 @@ class PlacementMonitor:
     min_matches: float = MIN_MATCHES
     false_alarm: float = FALSE_ALARM
     stream_length: int = STREAM_LENGTH
+    warmup: int = WARMUP
 
     def signature(self, b_s: np.ndarray, b_g: np.ndarray, force_pred: np.ndarray) -> np.ndarray:
         """``(n, p)`` signatures of frames with AAM parameters ``b_s``, ``b_g`` and predicted forces."""
@@ -185,11 +195,13 @@ class PlacementMonitor:
         return quadratic_form(window_means(self.differences(z, force_pred), self.window), self.precision)
 
     def alarm(self, z: np.ndarray, force_pred: np.ndarray) -> tuple[int | None, int | None]:
-        """The first frame (0-based) whose ``D`` exceeds the threshold and the placement
-        change it locates (the first matched frame of its window); ``(None, None)`` without an alarm."""
+        """The first frame (0-based) after the warm-up whose ``D`` exceeds the threshold and the
+        placement change it locates (the first matched frame of its window); ``(None, None)``
+        without an alarm."""
         d = self.differences(z, force_pred)
         stat = quadratic_form(window_means(d, self.window), self.precision)
         above = np.flatnonzero(stat > self.threshold)
+        above = above[above >= self.warmup]
         if not above.size:
             return None, None
         k = int(above[0])
@@ -203,12 +215,14 @@ class PlacementMonitor:
                 "monitor_threshold": self.threshold, "monitor_shape_modes": self.shape_modes,
                 "monitor_texture_modes": self.texture_modes, "monitor_window": self.window,
                 "monitor_kernel_width_N": self.kernel_width_N, "monitor_min_matches": self.min_matches,
-                "monitor_false_alarm": self.false_alarm, "monitor_stream_length": self.stream_length}
+                "monitor_false_alarm": self.false_alarm, "monitor_stream_length": self.stream_length,
+                "monitor_warmup": self.warmup}
 
     @classmethod
     def from_meta(cls, meta: Mapping[str, Any]) -> "PlacementMonitor | None":
         """The monitor stored in a model file's meta, or None if it has none (or only one of the
-        earlier adjacent-window statistic, which this code does not run: a warning says so)."""
+        earlier adjacent-window statistic, which this code does not run: a warning says so). A file
+        written before the warm-up existed gets today's (:data:`WARMUP`): it needs no calibration."""
         if "monitor_coef" not in meta:
             return None
         if "monitor_kernel_width_N" not in meta:
@@ -224,7 +238,8 @@ class PlacementMonitor:
                    kernel_width_N=float(meta["monitor_kernel_width_N"]),
                    min_matches=float(meta["monitor_min_matches"]),
                    false_alarm=float(meta["monitor_false_alarm"]),
-                   stream_length=int(meta["monitor_stream_length"]))
+                   stream_length=int(meta["monitor_stream_length"]),
+                   warmup=int(meta.get("monitor_warmup", WARMUP)))
 
 
 def _shrunk(cov: np.ndarray, shrinkage: float) -> np.ndarray:
@@ -255,7 +270,8 @@ def calibrate_monitor(b_s: np.ndarray, b_g: np.ndarray, sd_shape: np.ndarray, sd
                       shape_modes: int = SHAPE_MODES, texture_modes: int = TEXTURE_MODES, window: int = WINDOW,
                       kernel_width_N: float = KERNEL_WIDTH_N, min_matches: float = MIN_MATCHES,
                       false_alarm: float = FALSE_ALARM, stream_length: int = STREAM_LENGTH,
-                      n_bootstrap: int = 200, shrinkage: float = SHRINKAGE) -> PlacementMonitor:
+                      n_bootstrap: int = 200, shrinkage: float = SHRINKAGE,
+                      warmup: int = WARMUP) -> PlacementMonitor:
     """The monitor of a calibration session (module docstring).
 
     Parameters
@@ -274,6 +290,8 @@ def calibrate_monitor(b_s: np.ndarray, b_g: np.ndarray, sd_shape: np.ndarray, sd
     n_bootstrap
         Null streams drawn (each ≈ 5 ms: its ``stream_length²`` kernel gathered from the
         calibration's, one product with its signatures).
+    warmup
+        Frames at a session's start that raise no alarm (the threshold does not depend on it).
     """
     rows = parameter_rows(b_s, b_g, np.asarray(sd_shape, float), np.asarray(sd_texture, float), shape_modes,
                           texture_modes)
@@ -311,7 +329,7 @@ def calibrate_monitor(b_s: np.ndarray, b_g: np.ndarray, sd_shape: np.ndarray, sd
     threshold = float(np.quantile(maxima, 1 - false_alarm))
     return PlacementMonitor(np.asarray(sd_shape, float)[:shape_modes], np.asarray(sd_texture, float)[:texture_modes],
                             coef, precision, threshold, shape_modes, texture_modes, window, kernel_width_N,
-                            min_matches, false_alarm, stream_length)
+                            min_matches, false_alarm, stream_length, warmup)
 
 
 class StreamMonitor:
@@ -338,7 +356,8 @@ class StreamMonitor:
         self._n += 1
 
     def update(self, frame: int, b_s: np.ndarray, b_g: np.ndarray, force_pred: np.ndarray) -> float:
-        """Add good frame number ``frame``; returns its statistic ``D`` (NaN if it matches no
+        """Add good frame number ``frame`` (the session's frame index from 0, lost frames
+        counted: the warm-up is in it); returns its statistic ``D`` (NaN if it matches no
         earlier frame, or while fewer than ``window`` frames have matched)."""
         m = self.monitor
         f = np.asarray(force_pred, np.float64).reshape(3)
@@ -358,7 +377,7 @@ class StreamMonitor:
             return float("nan")
         dbar = np.mean([d for _, d in self._recent], axis=0)
         stat = float(dbar @ m.precision @ dbar)
-        if self.alarm_frame is None and stat > m.threshold:
+        if self.alarm_frame is None and stat > m.threshold and frame >= m.warmup:
             self.alarm_frame, self.change_frame = frame, self._recent[0][0]
         return stat
 

@@ -34,7 +34,8 @@ The monitor compares each frame's blanching pattern (the AAM's texture parameter
 the predicted force explains) with the earlier frames of the session at the same predicted
 force, over the latest 25 such frames; monitor is empty for a frame no earlier frame matches
 (the first trajectories, a force not shown before). alarm is true from the frame where the
-finger is judged re-placed or moved, after which the calibration no longer holds.
+finger is judged re-placed or moved, after which the calibration no longer holds; the first 100
+frames of a session raise no alarm (the monitor's warm-up).
 
 The intervals are conformal, calibrated on the data set's validation: by default on folds of
 whole trajectories (each a new placement of the finger, as in a new session: --intervals
