@@ -3,7 +3,7 @@ fingers, the white LED, the standard registration and EigenNail): other seeds co
 finger outside a too-tight frame is set aside, counted, never silent; two clean runs give the
 same bytes; a run killed during simulate_session and during register_images resumes, with the
 README's commands, to the same bytes; numba kernels compiled by two jobs at once into a fresh
-cache neither fail nor corrupt it."""
+cache neither fail nor corrupt it; the same study through SLURM gives the same bytes."""
 
 from __future__ import annotations
 
@@ -77,10 +77,15 @@ def manifest(work: Path) -> dict[str, str]:
             if not any(t in path for t in TIMED)}
 
 
+NUMBA_CACHE = ".numba_cache"
+"""The clean run's own numba cache, in its working directory (outside data/ and results/)."""
+
+
 @pytest.fixture(scope="module")   # every test of this file that compares bytes reuses it
 def clean_run(tmp_path_factory):
+    # the numba kernels compiled afresh into an empty cache, by the two simulate_session jobs at once
     work = tmp_path_factory.mktemp("tiny_clean")
-    run(work, tiny_config(work / "tiny.yaml", SEED))
+    run(work, tiny_config(work / "tiny.yaml", SEED), env={"NUMBA_CACHE_DIR": str(work / NUMBA_CACHE)})
     return work
 
 
@@ -90,6 +95,15 @@ def summary(work: Path) -> pd.DataFrame:
 
 @pytest.mark.slow
 def test_the_clean_run_registers_every_image_and_keeps_no_intermediates(clean_run):
+    """… and its two simulate_session jobs, compiling numba's kernels at once into a fresh cache
+    (``-j2``), neither failed nor corrupted it: the cache serves a third process without
+    recompiling (the bytes of a run with it are the SLURM test's)."""
+    cache = clean_run / NUMBA_CACHE
+    assert any(cache.rglob("*.nbi")), "the fresh numba cache was not used"
+    probe = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True, timeout=300,
+                           env={**os.environ, "NUMBA_CACHE_DIR": str(cache)})
+    assert probe.returncode == 0, probe.stderr[-3000:]
+    assert probe.stdout.split()[-1] == "cached", probe.stdout
     s = summary(clean_run)
     assert len(s) == 2 and (s["n_registered"] == s["n_images"]).all() and (s["n_set_aside"] == 0).all()
     # textures are temporary; the standard AAM stays; the finished run is up to date
@@ -186,18 +200,13 @@ def slurm_cluster():
 
 @pytest.mark.slow
 @pytest.mark.slurm
-def test_a_second_clean_run_on_slurm_gives_the_same_bytes_even_compiling_numba_twice_at_once(
-        clean_run, slurm_cluster, tmp_path):
+def test_a_second_clean_run_on_slurm_gives_the_same_bytes(clean_run, slurm_cluster, tmp_path):
     """The second run goes through SLURM (profiles/slurm: every rule a SLURM job, with its
-    declared threads, memory and run time) and compiles the numba kernels afresh into an empty
-    cache, two simulate_session jobs at once on the node's two CPUs; it must neither fail nor
-    change a byte of the local run's artefacts."""
+    declared threads, memory and run time); it must neither fail nor change a byte of the local
+    run's artefacts."""
     work = tmp_path / "again"
     work.mkdir()
-    cache = tmp_path / "numba_cache"
-    out = run(work, tiny_config(work / "tiny.yaml", SEED), *SLURM_POLLING, env={"NUMBA_CACHE_DIR": str(cache)},
-              profile=SLURM_PROFILE, timeout=1200)
-    assert any(cache.rglob("*.nbi")), "the fresh numba cache was not used"
+    out = run(work, tiny_config(work / "tiny.yaml", SEED), *SLURM_POLLING, profile=SLURM_PROFILE, timeout=1200)
     submitted = re.findall(r"Job \d+ has been submitted with SLURM jobid (\d+) \(log: .*/rule_(\w+)/", out)
     rules = {rule for _, rule in submitted}
     assert {"simulate_session", "register_images", "evaluate_registration", "summarize_study"} <= rules, out[-3000:]
@@ -206,11 +215,6 @@ def test_a_second_clean_run_on_slurm_gives_the_same_bytes_even_compiling_numba_t
     assert sorted(first) == sorted(second)
     differ = sorted(p for p in first if first[p] != second[p])
     assert differ == [], differ
-    # the cache the two jobs wrote serves a third process without recompiling
-    probe = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True, timeout=300,
-                           env={**os.environ, "NUMBA_CACHE_DIR": str(cache)})
-    assert probe.returncode == 0, probe.stderr[-3000:]
-    assert probe.stdout.split()[-1] == "cached", probe.stdout
 
 
 # runs the rig (its tick and bookkeeping kernels) and counts numba's cache hits and misses
