@@ -26,7 +26,7 @@ LONGEST_FILES = ("test_workflow_e2e.py", "test_reliability.py", "test_bad_input.
                  "test_display.py", "test_sensitivity.py", "test_annotator.py", "test_identification.py")
 """The suite's longest files, longest first (measured with ``--durations``: 560, 400, 90, 70, 50,
 30, 30 and 25 s on 2 cores). The first two start at once, one in each process: the mini
-study's shared run (≈ 9 min) and the tiny study's runs, whose SLURM test mostly waits on the
+study's shared run (≈ 7 min) and the tiny study's runs, whose SLURM test mostly waits on the
 cluster's polling (≈ 2.5 min) while the mini study keeps both cores busy."""
 
 

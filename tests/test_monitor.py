@@ -220,6 +220,6 @@ def test_no_alarm_during_the_warm_up_and_the_same_step_after_it_alarms(world):
     for k in range(len(b_g)):
         live.update(k, np.zeros(0), b_g[k], f[k])
     assert live.alarm_frame == alarm
-    # a model file from before the warm-up gets today's; the calibration does not depend on it
+    # a model file from before the warm-up reads back with today's
     old = {k: v for k, v in mon.to_meta().items() if k != "monitor_warmup"}
     assert PlacementMonitor.from_meta(old) == mon

@@ -1,9 +1,9 @@
 """Reliability of whole runs on a tiny study (config/mini.yaml cut to one subject, both
 fingers, the white LED, the standard registration and EigenNail): other seeds complete; a
 finger outside a too-tight frame is set aside, counted, never silent; two clean runs give the
-same bytes; a run killed during simulate_session and during register_images resumes, with the
-README's commands, to the same bytes; numba kernels compiled by two jobs at once into a fresh
-cache neither fail nor corrupt it; the same study through SLURM gives the same bytes."""
+same bytes, the second through SLURM; a run killed during simulate_session and during
+register_images resumes, with the README's commands, to the same bytes; numba kernels compiled
+by two jobs at once into a fresh cache neither fail nor corrupt it."""
 
 from __future__ import annotations
 
@@ -178,9 +178,9 @@ SLURM_PACKAGES = ("slurm-wlm", "slurm-client", "slurmctld", "slurmd", "munge")
 def slurm_cluster():
     """A single-node SLURM cluster on this machine, started (and installed if need be) by the
     project's own script, stopped afterwards. Packages the script installed are removed again:
-    with SLURM's commands present but no controller, every Snakemake start waits ≈ 10 s, and this file's
-    other tests and the suite's other process go on starting Snakemake (the fixture is the
-    test's own, so they are removed as soon as it ends)."""
+    with SLURM's commands present but no controller, every Snakemake start waits ≈ 10 s, and
+    this file's other tests and the suite's other process go on starting Snakemake (the fixture
+    is the test's own, so they are removed as soon as it ends)."""
     import importlib.util
 
     assert importlib.util.find_spec("snakemake_executor_plugin_slurm") is not None, (
