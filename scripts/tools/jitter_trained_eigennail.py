@@ -33,16 +33,23 @@ def rms_over_splits(textures: np.ndarray, copies: list[np.ndarray], forces: np.n
                     splits: np.ndarray) -> float:
     """EigenNail's validation RMS over ``splits`` (True = held out), the training rows of each
     split joined by the same rows of every array of ``copies``; pooled over the three directions
-    of each image's mean error, as the workflow's ``rms_overall_N``."""
+    of each image's mean error, as the workflow's ``rms_overall_N``.
+
+    One Gram matrix of the images and all their copies serves every split
+    (:meth:`fingernail.models.eigennail.EigenNail.fit_predict`, equal to refitting on the joined
+    rows up to rounding): a split's training rows are its images' and their copies'.
+    """
     from fingernail.models import get_model
 
-    err_sum, count = np.zeros_like(forces), np.zeros(len(forces))
+    n = len(textures)
+    model = get_model("eigennail").make(variance_kept=0.99)
+    gram = model.prepare(np.vstack([textures, *copies]))
+    err_sum, count = np.zeros_like(forces), np.zeros(n)
     for held_out in splits:
         train, test = np.flatnonzero(~held_out), np.flatnonzero(held_out)
-        x = np.vstack([textures[train]] + [c[train] for c in copies])
-        f = np.vstack([forces[train]] * (1 + len(copies)))
-        model = get_model("eigennail").make(variance_kept=0.99).fit(x, f)
-        err_sum[test] += model.predict(textures[test]) - forces[test]
+        rows = np.concatenate([train + n * c for c in range(1 + len(copies))])
+        predicted = model.fit_predict(gram, rows, test, np.vstack([forces[train]] * (1 + len(copies))))
+        err_sum[test] += predicted - forces[test]
         count[test] += 1
     seen = count > 0
     return float(np.sqrt(np.mean((err_sum[seen] / count[seen][:, None]) ** 2)))
