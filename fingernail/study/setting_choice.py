@@ -157,6 +157,23 @@ def register_with(data: DataSet, settings: RegistrationSettings, points: str = "
     return lm, len(result.training), result.model
 
 
+def green_textures(images: Sequence[np.ndarray], landmarks: np.ndarray, frame) -> np.ndarray:
+    """Green textures ``(n, pixels)`` of ``images`` sampled at ``landmarks`` in ``frame``, rounded
+    to float16 as the workflow stores textures (what EigenNail is validated on)."""
+    green = np.stack([frame.sample(to_channels(img, "green"), lm).ravel() for img, lm in zip(images, landmarks)])
+    return green.astype(np.float16).astype(np.float32)
+
+
+def workflow_registration(run_dir: str, data: DataSet, variant: str = "75_rgb") -> tuple[np.ndarray, AAM]:
+    """A run's registration of ``data`` by ``variant`` (landmarks ``(n, p, 2)`` in ``data.numbers``'
+    order) and that variant's model, whose full-resolution frame scores every registration."""
+    from pathlib import Path
+
+    res = Path(run_dir) / "results" / data.name
+    table = pd.read_parquet(res / "registration" / f"{variant}.parquet").set_index("image").loc[data.numbers]
+    return np.stack(landmark_points(table.reset_index(), "landmarks")), AAM.load(res / "aam" / f"{variant}.npz")
+
+
 def score(data: DataSet, landmarks: np.ndarray, frame, n_finger: int, variance_kept: float = 0.99,
           n_training: int = 0, seconds: float = 0.0) -> Registered:
     """Kernel registration error (RGB) and EigenNail's validation RMS (green) of registered
@@ -168,8 +185,7 @@ def score(data: DataSet, landmarks: np.ndarray, frame, n_finger: int, variance_k
     rgb = np.stack([frame.sample(img, lm).T.ravel() for img, lm in zip(data.images, landmarks)]).astype(np.float32)
     full = 65535.0 if np.asarray(data.images[0]).dtype == np.uint16 else 255.0
     kernel = registration_error(rgb, data.forces, intensity_max=full).dataset_rms
-    green = np.stack([frame.sample(to_channels(img, "green"), lm).ravel() for img, lm in zip(data.images, landmarks)])
-    green = green.astype(np.float16).astype(np.float32)   # as the workflow stores textures
+    green = green_textures(data.images, landmarks, frame)
     model = get_model("eigennail").make(variance_kept=variance_kept)
     rms = validate(model, green, data.forces, data.splits, progress=False,
                    state=model.prepare(green, data.forces)).overall

@@ -42,17 +42,13 @@ def one_dataset(run_dir: str, dataset: str, study_seed: int, extra_images: int, 
     """The rows of one data set (run in its own process)."""
     from fingernail.aam import AAM, build_aam
     from fingernail.aam.search import FitParams, fit
-    from fingernail.landmarks.table import landmark_points
-    from fingernail.study.setting_choice import load_dataset, score
+    from fingernail.study.setting_choice import load_dataset, score, workflow_registration
 
     data = load_dataset(run_dir, dataset, study_seed)
     if data.oracle is None:
-        raise SystemExit(f"{dataset}: no oracle registration under {run_dir}/results; run the workflow's "
+        raise ValueError(f"{dataset}: no oracle registration under {run_dir}/results; run the workflow's "
                          "register_oracle for it first (simulated sessions only)")
-    res = Path(run_dir) / "results" / dataset
-    model = AAM.load(res / "aam" / "75_rgb.npz")
-    reg = pd.read_parquet(res / "registration" / "75_rgb.parquet").set_index("image").loc[data.numbers]
-    workflow = np.stack(landmark_points(reg.reset_index(), "landmarks"))
+    workflow, model = workflow_registration(run_dir, data)
     frame, n_finger = model.levels[0].frame, model.n_finger
     position = {int(k): i for i, k in enumerate(data.numbers)}
     training = [position[int(k)] for k in data.annotations]

@@ -26,7 +26,6 @@ from fingernail.threads import one_blas_thread
 one_blas_thread()
 
 import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
 
 
 def rms_over_splits(textures: np.ndarray, copies: list[np.ndarray], forces: np.ndarray,
@@ -68,26 +67,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=11, help="seed of the jitter")
     p.add_argument("--oracle", action="store_true", help="also the oracle's registration (simulated runs)")
     a = p.parse_args(argv)
-    from fingernail.aam import AAM
-    from fingernail.aam.texture import to_channels
-    from fingernail.landmarks.table import landmark_points
-    from fingernail.study.setting_choice import load_dataset
+    from fingernail.study.setting_choice import green_textures, load_dataset, workflow_registration
 
     data = load_dataset(str(a.run_dir), a.dataset, a.study_seed)
-    res = a.run_dir / "results" / a.dataset
-    frame = AAM.load(res / "aam" / "75_rgb.npz").levels[0].frame
-    reg = pd.read_parquet(res / "registration" / "75_rgb.parquet").set_index("image").loc[data.numbers]
-    registrations = {"registration": np.stack(landmark_points(reg.reset_index(), "landmarks"))}
+    landmarks, model = workflow_registration(str(a.run_dir), data)
+    frame = model.levels[0].frame
+    registrations = {"registration": landmarks}
     if a.oracle:
         if data.oracle is None:
             p.error(f"{a.dataset} has no oracle registration: --oracle is for simulated runs")
         registrations["oracle"] = data.oracle
-    green = [to_channels(img, "green") for img in data.images]
     rng = np.random.default_rng(a.seed)
 
     def textures(landmarks: np.ndarray) -> np.ndarray:
-        x = np.stack([frame.sample(g, lm).ravel() for g, lm in zip(green, landmarks)])
-        return x.astype(np.float16).astype(np.float32)     # as the workflow stores textures
+        return green_textures(data.images, landmarks, frame)
 
     splits = data.splits[:a.splits]
     for name, landmarks in registrations.items():

@@ -50,13 +50,12 @@ def main(argv: list[str] | None = None) -> int:
                    "splits; default: the default study's)")
     a = p.parse_args(argv)
     from fingernail.aam import AAM
-    from fingernail.aam.texture import to_channels
     from fingernail.evaluation.validation import validate
     from fingernail.io.truth import read_truth
     from fingernail.landmarks.table import landmark_points
     from fingernail.models import get_model
     from fingernail.study.registration_diagnostics import LANDMARK_REGIONS, landmark_regions
-    from fingernail.study.setting_choice import load_dataset
+    from fingernail.study.setting_choice import green_textures, load_dataset
 
     data = load_dataset(str(a.run_dir), a.dataset, a.study_seed)
     if data.oracle is None or data.truth_dir is None:
@@ -78,8 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     model = get_model("eigennail")
 
     def eigennail(landmarks: np.ndarray) -> float:
-        x = np.stack([frame.sample(to_channels(img, "green"), lm).ravel() for img, lm in zip(data.images, landmarks)])
-        x = x.astype(np.float16).astype(np.float32)     # as the workflow stores textures
+        x = green_textures(data.images, landmarks, frame)
         m = model.make(variance_kept=0.99)
         return validate(m, x, data.forces, data.splits, progress=False, state=m.prepare(x, data.forces)).overall
 
