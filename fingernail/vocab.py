@@ -79,8 +79,12 @@ def variant_pattern() -> str:
 PRIOR_METHODS = ("rigid", "harris", "canny", "hand_to_finger")
 """Registration methods before the AAM (§3.2.1): scaled rigid body, Harris and Canny + RANSAC, and the
 Hand-to-Finger Transform."""
-REGISTRATION_METHODS = (*PRIOR_METHODS, "convert_sides", "oracle")
-"""Registrations without an AAM of their own: the prior methods; ``convert_sides``, the
+MARKS_METHOD = "marks_3d"
+"""The 2-D-to-3-D registration (§3.2.1): fiducial marks drawn on the finger and a stereo pair
+(sessions simulated with ``simulation.fiducial_marks``)."""
+REGISTRATION_METHODS = (*PRIOR_METHODS, MARKS_METHOD, "convert_sides", "oracle")
+"""Registrations without an AAM of their own: the prior methods (the 2-D-to-3-D one among
+them, on sessions with marks); ``convert_sides``, the
 standard registration's contours converted to the Sides model (§3.7, fig. 3.25); and
 ``oracle``, the true contours of a simulated session resampled like the standard landmarks."""
 SIDES_VARIANT = Variant("sides", "rgb")

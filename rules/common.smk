@@ -3,6 +3,7 @@
 # follow docs/architecture.md.
 from fingernail import vocab
 from fingernail.io.logs import trajectory_log_name
+from fingernail.io.stereo import STEREO_DIR, STEREO_FILES
 from fingernail.io.paths import SessionId
 from fingernail.models import MODELS, get_model
 from fingernail.workflow.plan import AAM_DIAGNOSTICS, COMPARISON_FIGURES, CONTROLLER_FILES, SID, VISIT_PATTERN, StudyPlan
@@ -81,6 +82,18 @@ def get_session_logs(wildcards):
 def get_session_images(wildcards):
     # the directory, not each PNG: their number is known only once the session exists
     return raw("images").format(**wildcards)
+
+
+def get_stereo_outputs():
+    """The stereo pair a simulated session writes when its finger carries fiducial marks."""
+    if config.get("simulation", {}).get("fiducial_marks", False):
+        return [raw(f"{STEREO_DIR}/{name}") for name in STEREO_FILES]
+    return []
+
+
+def get_stereo_images(wildcards):
+    """The session's stereo pair (the 2-D-to-3-D registration's model)."""
+    return [raw(f"{STEREO_DIR}/{name}").format(**wildcards) for name in STEREO_FILES]
 
 
 def get_truth_dir(wildcards):

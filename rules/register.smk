@@ -149,6 +149,28 @@ rule register_prior_method:
         "../scripts/register_prior_method.py"
 
 
+rule register_marks_3d:
+    input:
+        session=get_session_json,
+        images=get_session_images,
+        stereo=get_stereo_images,
+        forces=res("forces.parquet"),
+        landmarks=res(f"landmarks/{vocab.STANDARD_VARIANT}.parquet"),
+    output:
+        registration=res(f"registration/{vocab.MARKS_METHOD}.parquet"),
+    params:
+        frame_tolerance_px=config["analysis"]["registration"]["frame_tolerance_px"],
+    resources:
+        mem_mb=by_attempt(1000),
+        runtime=by_attempt(20),
+    log:
+        log_file("register_marks_3d", f"_{vocab.MARKS_METHOD}"),
+    benchmark:
+        benchmark_file("register_marks_3d", f"_{vocab.MARKS_METHOD}")
+    script:
+        "../scripts/register_marks_3d.py"
+
+
 rule convert_registration:
     input:
         session=get_session_json,

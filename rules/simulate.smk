@@ -39,6 +39,7 @@ if SIMULATE:
             images=directory(raw("images")),
             truth=truth("truth.parquet"),
             contours=truth("contours.npz"),
+            stereo=get_stereo_outputs(),
         params:
             seed=config["study"]["seed"],
             simulation=config.get("simulation", {}),

@@ -163,3 +163,17 @@ def test_per_data_set_figures_only_for_the_data_sets_named():
     assert sum("/validation/" in t for t in targets) == sum("/validation/" in t for t in everything)
     # a configuration narrowed to fewer subjects keeps its list: names outside the study select nothing
     assert StudyPlan.from_config(_config(figures_for=["S09/index_white"])).figure_sessions == ()
+
+
+def test_the_2d_to_3d_registration_needs_sessions_drawn_with_fiducial_marks():
+    methods = ["rigid", vocab.MARKS_METHOD]
+    with pytest.raises(ValueError, match="marks_3d.*simulation.fiducial_marks is false"):
+        StudyPlan.from_config(_config(registration_methods=methods))
+    cfg = _config(registration_methods=methods)
+    cfg["simulation"]["fiducial_marks"] = True
+    plan = StudyPlan.from_config(cfg)
+    assert vocab.MARKS_METHOD in plan.registrations()
+    assert plan.models_for(vocab.MARKS_METHOD) == plan.compared_models(False)
+    recorded = _config(registration_methods=methods)
+    recorded["data_source"] = "recorded"     # a lab's sessions say for themselves whether they have a stereo pair
+    assert vocab.MARKS_METHOD in StudyPlan.from_config(recorded).methods

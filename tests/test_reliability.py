@@ -115,11 +115,25 @@ def test_the_clean_run_registers_every_image_and_keeps_no_intermediates(clean_ru
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", OTHER_SEEDS)
 def test_other_seeds_complete(tmp_path, seed):
+    """… and, the finger drawn with fiducial marks, the 2-D-to-3-D registration runs through its
+    rule from the session's stereo pair: every image registered, its landmarks nearer the truth
+    than the scaled rigid body's."""
     # the thumb is framed and registered in the clean run
-    run(tmp_path, tiny_config(tmp_path / "tiny.yaml", seed, fingers=("index",)))
+    config = tiny_config(tmp_path / "tiny.yaml", seed, fingers=("index",))
+    cfg = yaml.safe_load(config.read_text())
+    cfg["simulation"]["fiducial_marks"] = True
+    cfg["analysis"]["registration_methods"] = ["rigid", "marks_3d"]
+    config.write_text(yaml.safe_dump(cfg))
+    run(tmp_path, config)
     s = summary(tmp_path)
     assert len(s) == 1 and (s["n_registered"] + s["n_set_aside"] == s["n_images"]).all()
     assert s["eigennail_rms_overall_N"].notna().all()
+    res = tmp_path / "results" / "S01" / "index_white"
+    marks = pd.read_parquet(res / "registration" / "marks_3d.parquet")
+    assert len(marks) == s["n_images"].iloc[0] and marks["converged"].all()
+    errors = {name: pd.read_parquet(res / "regerror" / f"{name}.parquet")["landmark_rms_px"].median()
+              for name in ("rigid", "marks_3d")}
+    assert errors["marks_3d"] < errors["rigid"], errors
 
 
 def tight_aoi(seed: int, shave_px: int = 7) -> list[int]:

@@ -138,7 +138,8 @@ def test_dry_run_on_fixture_data(tmp_path):
     # by default all ten variants and the methods, EigenNail on each; no oracle without truth.
     # one job per registration and data set for its textures, registration error and validation
     from fingernail import vocab
-    methods = len(vocab.REGISTRATION_METHODS) - 1
+    # (the 2-D-to-3-D registration needs sessions drawn with fiducial marks: not the default's)
+    methods = len([m for m in vocab.REGISTRATION_METHODS if m != vocab.MARKS_METHOD]) - 1
     assert re.search(r"^evaluate_registration\s+2$", out, re.M)
     assert re.search(r"^evaluate_compared_variant\s+18$", out, re.M)
     assert re.search(rf"^evaluate_compared_method\s+{2 * methods}$", out, re.M)

@@ -128,6 +128,10 @@ properties:
       placement:
         type: boolean
         default: true
+      fiducial_marks:
+        type: boolean
+        default: false
+        description: ink marks drawn on the finger and a stereo pair per session, for the 2-D-to-3-D registration (registration method marks_3d)
       blanching:
         enum: [drawn, contact]
         default: contact
@@ -251,7 +255,7 @@ properties:
         type: array
         uniqueItems: true
         items:
-          enum: [rigid, harris, canny, hand_to_finger, convert_sides, oracle]
+          enum: [rigid, harris, canny, hand_to_finger, marks_3d, convert_sides, oracle]
         default: [rigid, harris, canny, hand_to_finger, convert_sides, oracle]
       variant_models:
         type: array

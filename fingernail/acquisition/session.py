@@ -163,7 +163,7 @@ def clear_session_dir(raw: Path, overwrite: bool) -> None:
     """Make ``raw`` ready for a new session: an existing ``session.json`` needs ``overwrite``."""
     if (raw / "session.json").exists() and not overwrite:
         raise FileExistsError(f"{raw / 'session.json'} exists; pass overwrite=True (--overwrite) to replace it")
-    for d in (raw / "images", raw / "logs", raw / "annotations"):
+    for d in (raw / "images", raw / "logs", raw / "annotations", raw / "stereo"):
         if d.exists():
             shutil.rmtree(d)
     (raw / "session.json").unlink(missing_ok=True)

@@ -84,7 +84,7 @@ def _standard(**extra: Any) -> dict[str, Any]:
 _DENSITY = ("75_rgb", "50_rgb", "25_rgb", "15_rgb", "6_rgb")
 _CHANNEL = ("75_rgb", "75_gray", "75_red", "75_green", "75_blue")
 _SHAPE = ("75_rgb", "sides_rgb", "convert_sides")
-_METHOD = ("75_rgb", "rigid", "harris", "canny", "hand_to_finger", "oracle")
+_METHOD = ("75_rgb", "rigid", "harris", "canny", "hand_to_finger", "marks_3d", "oracle")
 _EN = {"model": "eigennail"}
 _OVERALL = {"direction": "overall", "size_fraction": 1.0, **_EN}
 

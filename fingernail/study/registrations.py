@@ -22,8 +22,9 @@ from fingernail.vocab import STANDARD_VARIANT, Variant, is_variant
 GROUPS = ("standard", "point density", "colour channel", "shape", "other variants", "methods", "oracle")
 """Registration groups in the order they are drawn."""
 METHOD_LABELS = {"rigid": "scaled rigid body", "harris": "Harris + RANSAC", "canny": "Canny + RANSAC",
-                 "hand_to_finger": "Hand-to-Finger", "convert_sides": "Convert Sides", "oracle": "oracle (truth)"}
-_METHOD_ORDER = ("convert_sides", "rigid", "harris", "canny", "hand_to_finger", "oracle")
+                 "hand_to_finger": "Hand-to-Finger", "marks_3d": "2D-to-3D (marks)", "convert_sides": "Convert Sides",
+                 "oracle": "oracle (truth)"}
+_METHOD_ORDER = ("convert_sides", "rigid", "harris", "canny", "hand_to_finger", "marks_3d", "oracle")
 _POINT_ORDER = ("75", "50", "25", "15", "6", "sides")
 _CHANNEL_ORDER = ("rgb", "gray", "red", "green", "blue")
 

@@ -115,8 +115,16 @@ class StudyPlan:
 
     @classmethod
     def from_config(cls, config: Mapping[str, Any]) -> "StudyPlan":
-        """The plan of a validated configuration (``config/schema/config.schema.yaml``)."""
+        """The plan of a validated configuration (``config/schema/config.schema.yaml``).
+
+        Raises ValueError if the 2-D-to-3-D registration is asked of simulated sessions drawn
+        without fiducial marks (it would fail on every data set)."""
         study, analysis = config["study"], config["analysis"]
+        if (vocab.MARKS_METHOD in analysis["registration_methods"] and config["data_source"] == "simulate"
+                and not config.get("simulation", {}).get("fiducial_marks", False)):
+            raise ValueError(f"analysis.registration_methods lists {vocab.MARKS_METHOD!r}, the 2-D-to-3-D "
+                             "registration, but simulation.fiducial_marks is false: the sessions would have no "
+                             "marks and no stereo pair (set it true, or drop the method)")
         return cls(
             sessions=tuple(SessionId(s, f, led) for s in study["subjects"] for f in study["fingers"]
                            for led in study["leds"]),

@@ -24,13 +24,16 @@ from fingernail.landmarks.sources import (AnnotationSource, AnnotationsNeeded, r
                                          write_needed, write_used_annotations)
 from fingernail.progress import progress as progress_bar
 from fingernail.landmarks.table import finger_segments, landmark_points, smooth_landmarks_table
+from fingernail.io.stereo import read_stereo_pair
 from fingernail.registration.convert import convert_landmarks, oracle_from_truth
+from fingernail.registration.marks3d import MarksParams, detect_marks, failed_marks_table, register_marks, triangulate
 from fingernail.registration.sequential import REGISTRATION_SETTINGS, RegistrationParams, frame_reason, register_dataset
 from fingernail.registration.prior import (TUNED_METHODS, TUNING_GRID, PriorParams, register_prior, template_index,
                                           tune_prior)
 from fingernail.registration.textures import sample_textures, write_textures
 from fingernail.registration import training as training_selection
 from fingernail.seeds import derive_rng
+from fingernail import vocab
 from fingernail.vocab import FORCE_COLUMNS, Variant, frame_variant
 
 log = logging.getLogger("fingernail")
@@ -363,6 +366,59 @@ def register_prior_method(method: str, session_dir: str, forces_path: str, landm
              len(table) - len(failed), len(table),
              f"; {len(failed)} failed, kept with the template's pose and flagged converged = False: {shown}"
              if len(failed) else "")
+    write_parquet(out_path, table)
+    return table
+
+
+def register_marks_3d(session_dir: str, forces_path: str, landmarks_path: str, out_path: str,
+                      progress: bool = True, frame_tolerance_px: float = 1.0,
+                      decoded_dir: str | None = None) -> pd.DataFrame:
+    """Rule register_marks_3d (§3.2.1): every image by the 2-D-to-3-D registration.
+
+    The finger's 3-D model comes from the session's stereo pair (:mod:`fingernail.io.stereo`);
+    the template is the annotated training image nearest zero force, as for the other prior
+    methods, and its standard landmarks are lifted onto the model through its own marks.
+    """
+    session = read_session(session_dir)
+    root = Path(session_dir).parent if Path(session_dir).name == "session.json" else Path(session_dir)
+    first, second, calibration = read_stereo_pair(root, session.camera)
+    forces = read_forces(forces_path)
+    numbers = forces["image"].astype(int).tolist()
+    landmarks = pd.read_parquet(landmarks_path)
+    index_of = {k: i for i, k in enumerate(numbers)}
+    annotated = [int(k) for k in landmarks["image"]]
+    t = template_index(forces[list(FORCE_COLUMNS)].to_numpy(), [index_of[k] for k in annotated])
+    template_lm = landmark_points(landmarks)[annotated.index(numbers[t])]
+    full_scale = float(2 ** session.bits - 1)
+    params = MarksParams()
+    read = image_reader(session, decoded_dir)
+    try:
+        model = triangulate(detect_marks(first, params, full_scale), detect_marks(second, params, full_scale),
+                            calibration, params)
+        log.info("%s marks_3d: %d marks in the stereo model, heights %.1f–%.1f px above the stereo axis",
+                 session.id, len(model.points), model.points[:, 2].min(), model.points[:, 2].max())
+        chunks = (read(numbers[c:c + 64]) for c in range(0, len(numbers), 64))
+        with progress_bar(total=len(numbers), desc="register marks_3d", unit="img", disable=not progress) as bar:
+            fits = register_marks(chunks, model, read([numbers[t]])[0], template_lm, params, full_scale,
+                                  progress=bar.update)
+    except ValueError as e:
+        # the method fails on the whole data set (its marks were not found): every image keeps the
+        # template's landmarks, flagged, as a prior method's failed image does
+        log.warning("%s marks_3d: the data set cannot be registered (%s): every image keeps the template's "
+                    "landmarks and is flagged converged = False", session.id, e)
+        fits = failed_marks_table(len(numbers), template_lm)
+    lm = np.stack(landmark_points(fits, "landmarks"))
+    table = method_table(numbers, lm, int(landmarks["n_finger"].iloc[0]), vocab.MARKS_METHOD,
+                         fits["converged"].to_numpy(), [numbers[t]], fits.drop(columns=["landmarks", "converged"]))
+    table = frame_check(table, frame_size_of(session), frame_tolerance_px)
+    log_set_aside(table, f"{session.id} {vocab.MARKS_METHOD}")
+    failed = table.loc[~table["converged"], "image"]
+    log.info("%s marks_3d: template %06d.png; %d of %d images registered (median %.0f marks fitted, residual "
+             "median %.2f px)%s", session.id, numbers[t], len(table) - len(failed), len(table),
+             float(np.median(fits["n_inliers"])), float(np.nanmedian(fits["residual_px"])) if fits["converged"].any()
+             else float("nan"),
+             f"; {len(failed)} failed, kept with the template's pose and flagged converged = False: "
+             + ", ".join(f"{k:06d}.png" for k in failed[:20]) + (" …" if len(failed) > 20 else "") if len(failed) else "")
     write_parquet(out_path, table)
     return table
 

@@ -10,6 +10,7 @@ from typing import Any
 
 from fingernail.acquisition.session import SessionSummary
 from fingernail.acquisition.sim.camera import CameraParams
+from fingernail.acquisition.sim.ink import InkParams
 from fingernail.acquisition.sim.pose import FingerMotionParams
 from fingernail.acquisition.sim.session import SessionConfig, run_session
 from fingernail.acquisition.sim.placement import PlacementParams
@@ -49,7 +50,8 @@ def session_config(subject: str, finger: str, led: str, study_seed: int,
                              blanching=simulation.get("blanching", SUBJECT.blanching)),
                          placement=PlacementParams(enabled=bool(simulation.get("placement", PlacementParams().enabled))),
                          rig_kind=(simulation.get("rig", {}) or {}).get("kind", "maglev"),
-                         finger_impedance=finger_impedance((simulation.get("rig", {}) or {}).get("finger_impedance")))
+                         finger_impedance=finger_impedance((simulation.get("rig", {}) or {}).get("finger_impedance")),
+                         ink=InkParams(enabled=bool(simulation.get("fiducial_marks", False))))
 
 
 def finger_impedance(spec: Mapping[str, Any] | None):

@@ -190,6 +190,7 @@ class RenderTruth:
     finger: np.ndarray       # (m, 2) open contour
     nail: np.ndarray         # (k, 2) closed contour, first point not repeated
     flags: dict = field(default_factory=dict)
+    marks: np.ndarray | None = None   # (n, 2) centres of the fiducial ink marks, if asked for
 
 
 # ----------------------------------------------------------------------------- static parts
@@ -674,7 +675,8 @@ def _exposed(st: dict, region: np.ndarray | None, box: _FingerBox, gain: np.floa
 
 
 def _render_truth(subject: Subject, f: np.ndarray, pose: FingerPose, dfield: np.ndarray, box: _FingerBox,
-                  flags: dict, camera: CameraParams) -> RenderTruth:
+                  flags: dict, camera: CameraParams, mark_points: np.ndarray | None = None,
+                  view: Any = None) -> RenderTruth:
     """The truth of a render: the dense contours through the same deformation and pose.
 
     Parameters
@@ -693,22 +695,31 @@ def _render_truth(subject: Subject, f: np.ndarray, pose: FingerPose, dfield: np.
         LED, lighting gain, glare and blood signal; ``nail_in_aoi`` is added here.
     camera
         The camera (AOI size).
+    mark_points
+        ``(n, 2)`` patch px of the ink marks' centres, carried like the contours (None: none).
+    view
+        The stereo view (:class:`.ink.StereoView`) whose forward map follows the force's
+        deformation, or None; ``dfield`` is then the force's alone.
 
     Returns
     -------
     RenderTruth
     """
     _, _, w, h = camera.window
-    m = len(subject.finger_contour)
-    both = _apply_affine(box.A, deform_points(np.vstack([subject.finger_contour, subject.nail_contour]), dfield))
-    fc, nc = both[:m], both[m:]
+    m, k = len(subject.finger_contour), len(subject.nail_contour)
+    extra = [] if mark_points is None else [np.asarray(mark_points, float)]
+    deformed = deform_points(np.vstack([subject.finger_contour, subject.nail_contour, *extra]), dfield)
+    both = _apply_affine(box.A, deformed if view is None else view.forward(deformed))
+    fc, nc = both[:m], both[m:m + k]
     flags = {**flags, "nail_in_aoi": bool(np.all((nc >= 0) & (nc <= [w - 1, h - 1])))}
-    return RenderTruth(force_N=f.copy(), pose=pose, finger=fc, nail=nc, flags=flags)
+    return RenderTruth(force_N=f.copy(), pose=pose, finger=fc, nail=nc, flags=flags,
+                       marks=both[m + k:] if extra else None)
 
 
 def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: FingerPose, led: str,
            rng: np.random.Generator, camera: CameraParams, t_s: float = 0.0,
-           placement: Placement | None = None) -> tuple[np.ndarray, RenderTruth]:
+           placement: Placement | None = None, ink: np.ndarray | None = None,
+           mark_points: np.ndarray | None = None, view: Any = None) -> tuple[np.ndarray, RenderTruth]:
     """Render one frame.
 
     Parameters
@@ -734,6 +745,15 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Fi
         How the finger was placed for this trajectory (:mod:`.placement`): the colour maps
         move with the contact point, the nail sideways with the roll (through the deformation
         field, so the truth follows). The seat's pose change is the caller's, in ``pose``.
+    ink :
+        ``(Hp, Wp)`` factor of fiducial ink marks on the patch's reflectance
+        (:func:`.ink.ink_factor`); None: no marks.
+    mark_points :
+        ``(n, 2)`` patch px of the marks' centres, returned in the truth (``marks``).
+    view :
+        The stereo camera's view (:class:`.ink.StereoView`): its displacement is added to the
+        force's (capture it under no force, where that sum is the composition); the truth
+        follows its exact forward map.
 
     Returns
     -------
@@ -752,12 +772,15 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Fi
     blood = subject.physio.blood_signal(t_s) if st["pulse_maps"] else np.zeros(2)
     patch = _pulsed_patch(subject, st, resp, blood, shift)
     _add_colour_maps(patch, subject, st, resp, shift)
+    if ink is not None:   # the dye film over the skin: its reflectance × the film's transmittance
+        patch[..., :3] *= ink[..., None]
 
     # (ii) geometry: deformation field and pose, one remap; (iii) composite, restraint on top
     dfield = _displacement(subject, f, placement)
+    shown = dfield if view is None else dfield + view.displacement
     box = _finger_box(subject, pose, camera)
     gain = np.float32(camera.lighting_gain(t_s))
-    region = None if box.empty else _finger_region(patch, dfield, box, st, camera)
+    region = None if box.empty else _finger_region(patch, shown, box, st, camera)
 
     # (v) noise, gain, rounding and saturation in one pass
     img = _exposed(st, region, box, gain, rng, camera)
@@ -765,4 +788,4 @@ def render(subject: Subject, force_N: np.ndarray, perfusion: Perfusion, pose: Fi
     # truth: contours through the same deformation and pose
     flags = {"led": led, "lighting_gain": float(gain), "glare": bool(camera.glare),
              "blood_nail": float(blood[0]), "blood_skin": float(blood[1])}
-    return img, _render_truth(subject, f, pose, dfield, box, flags, camera)
+    return img, _render_truth(subject, f, pose, dfield, box, flags, camera, mark_points, view)

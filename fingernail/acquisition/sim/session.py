@@ -31,6 +31,7 @@ from fingernail.acquisition.sim.perfusion import Perfusion
 from fingernail.acquisition.sim.press import PRESS_TRAJECTORY, FixedSensorRig, press_traits
 from fingernail.acquisition.sim.pose import FingerMotionParams, PoseParams, PoseProcess, compose, finger_motion_pose
 from fingernail.acquisition.sim.hardware import study_hardware
+from fingernail.acquisition.sim.ink import InkParams
 from fingernail.acquisition.sim.contact import FingerImpedance
 from fingernail.acquisition.sim.rig import RigParams, SimRig
 from fingernail.acquisition.sim.placement import Placement, PlacementParams, draw_placement
@@ -38,6 +39,8 @@ from fingernail.acquisition.sim.subject import SubjectParams, make_subject
 from fingernail.acquisition.trajectory import Capture, LaneResult, TrajectoryParams, run_trajectories
 from fingernail.display.feed import SessionDisplay
 from fingernail.io import SessionId, write_truth
+from fingernail.io.atomic import write_npz
+from fingernail.io.stereo import write_stereo_pair
 from fingernail.io.truth import TRUTH_COLUMNS
 from fingernail.seeds import derive_rng, derive_seed
 from fingernail.vocab import REGION_ORDER_LENGTH
@@ -77,6 +80,7 @@ class SessionConfig:
     press_trajectory: TrajectoryParams = PRESS_TRAJECTORY   # the fixed sensor's timing (a person's)
     visit: str = ""                        # another visit of the same person (seed_key)
     finger_impedance: FingerImpedance | None = None   # the finger behind the pad (None: a kinematic anchor, §2.4.4)
+    ink: InkParams = field(default_factory=InkParams)   # fiducial marks and the stereo pair (2-D-to-3-D, §3.2.1)
 
     def __post_init__(self) -> None:
         if self.rig_kind not in RIG_KINDS:
@@ -137,12 +141,14 @@ class SimulatedCaptures:
         self.placement = Placement()
         # with ``aoi: auto`` the experimenter frames the AOI around this finger's reach
         camera_params = camera_params.framed_for(self.subject, cfg.finger_motion, restraint)
-        self.camera = SimCamera(self.subject, camera_params, SimLedBox(sid.led), derive_rng(seed, key, "render"))
+        self.camera = SimCamera(self.subject, camera_params, SimLedBox(sid.led), derive_rng(seed, key, "render"),
+                                ink=cfg.ink)
         self.t_prev = 0.0
         self.t_last_image = 0.0
         self.rows: list[dict] = []
         self.fingers: list[np.ndarray] = []
         self.nails: list[np.ndarray] = []
+        self.marks: list[np.ndarray] = []
 
     def on_capture(self, lane: int, capture: Capture) -> None:
         """Nothing to do at the capture: the image is rendered in the pass after."""
@@ -191,13 +197,27 @@ class SimulatedCaptures:
                           "placement_contact_y_mm": self.placement.contact_mm[1]})
         self.fingers.append(truth.finger)
         self.nails.append(truth.nail)
+        if truth.marks is not None:
+            self.marks.append(truth.marks)
         return image
+
+    def stereo_pair(self, raw: Path) -> None:
+        """Capture the stereo pair of the resting finger before the session and write it
+        (``stereo/`` of the session, :mod:`fingernail.io.stereo`), its true mark centres to
+        the truth's ``stereo_marks.npz``."""
+        first, second, _, marks = self.camera.stereo_pair(Perfusion.initial(self.subject))
+        write_stereo_pair(raw, first, second)
+        write_npz(self.truth_dir / "stereo_marks.npz", camera1=marks[0].astype(np.float32),
+                  camera2=marks[1].astype(np.float32))
 
     def finish(self) -> None:
         """Write the truth of every image (``truth.parquet``, ``contours.npz``)."""
         table = pd.DataFrame(self.rows)
         write_truth(self.truth_dir, table[list(TRUTH_COLUMNS) + [c for c in table.columns if c not in TRUTH_COLUMNS]],
                     np.stack(self.fingers), np.stack(self.nails))
+        if self.marks:   # the ink marks' true centres in every image (for checking their detection)
+            write_npz(self.truth_dir / "marks.npz", image=table["image"].to_numpy(np.int64),
+                      marks=np.stack(self.marks).astype(np.float32))
 
     def settings(self) -> dict:
         return self.camera.settings()
@@ -281,6 +301,8 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
     if cfg.forced_faults and cfg.rig_kind != "maglev":
         raise ValueError("forced faults knock the maglev's flotor out of its workspace; a fixed sensor has none")
     camera = SimulatedCaptures(cfg, plan, cfg.camera if cfg.camera is not None else default_camera(), tru)
+    if cfg.ink.enabled:
+        camera.stereo_pair(raw)
     finger_frame = ("data frame = sensor frame" if sid.finger == "index" or cfg.rig_kind == "fixed_sensor" else
                     "rig at 90°: data = R_y(+90°)ᵀ · sensor (data z = flotor +x)")
     return record_session(plan, rig, camera, raw, trajectory=cfg.timing,
