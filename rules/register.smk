@@ -159,6 +159,7 @@ rule register_marks_3d:
     output:
         registration=res(f"registration/{vocab.MARKS_METHOD}.parquet"),
     params:
+        settings=config["analysis"]["marks_3d"],
         frame_tolerance_px=config["analysis"]["registration"]["frame_tolerance_px"],
     resources:
         mem_mb=by_attempt(1000),

@@ -7,4 +7,5 @@ from fingernail.workflow.rulelog import rule_logging
 sm = snakemake  # noqa: F821 (snakemake is injected by Snakemake)
 with rule_logging(sm.log[0]):
     register_marks_3d(sm.input.session, sm.input.forces, sm.input.landmarks, sm.output.registration,
-                      frame_tolerance_px=sm.params.frame_tolerance_px, decoded_dir=copy_dir_of(sm.config, sm.wildcards))
+                      sm.params.settings, frame_tolerance_px=sm.params.frame_tolerance_px,
+                      decoded_dir=copy_dir_of(sm.config, sm.wildcards))

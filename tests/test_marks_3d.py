@@ -184,3 +184,19 @@ def test_a_template_without_marks_is_refused_and_a_failed_data_set_keeps_every_i
     table = m3.failed_marks_table(7, np.arange(10.0).reshape(5, 2))
     assert len(table) == 7 and not table["converged"].any()
     assert all(row == list(np.arange(10.0)) for row in table["landmarks"])
+
+
+@settings(max_examples=20, deadline=None)
+@given(scale=st.floats(0.8, 1.2), theta=st.floats(-0.5, 0.5), shift=st.tuples(st.floats(-30, 30), st.floats(-30, 30)))
+def test_the_flat_finger_pose_is_the_similarity_of_the_marks(scale, theta, shift):
+    """The ablation ``pose="similarity"``: a 2-D similarity of the marks is recovered exactly, and
+    it carries no depth (a landmark's height does not move it)."""
+    X = np.column_stack([np.random.default_rng(1).uniform(0, 200, (8, 2)), np.linspace(0, 70, 8)])
+    c, s = scale * np.cos(theta), scale * np.sin(theta)
+    x = X[:, :2] @ np.array([[c, -s], [s, c]]).T + np.asarray(shift)
+    pose = m3.fit_similarity(X, x)
+    np.testing.assert_allclose(pose.project(X), x, atol=1e-6)
+    assert pose.scale == pytest.approx(scale) and pose.theta_rad == pytest.approx(theta)
+    assert np.all(pose.matrix[:, 2] == 0)
+    with pytest.raises(ValueError, match="pose must be one of"):
+        m3.MarksParams(pose="affine")

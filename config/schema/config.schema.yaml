@@ -275,6 +275,15 @@ properties:
         properties:
           pre_fault_s: {type: number, minimum: 0, default: 0.5}
           settle_s: {type: number, minimum: 0, default: 0.5}
+      marks_3d:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: the 2-D-to-3-D registration (registration method marks_3d)
+        properties:
+          # weak_perspective: the finger's 3-D pose through its marks (the method's); similarity:
+          # the same marks taken flat (the other prior methods' assumption)
+          pose: {enum: [weak_perspective, similarity], default: weak_perspective}
       prior_methods:
         type: object
         additionalProperties: false

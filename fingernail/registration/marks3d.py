@@ -61,6 +61,9 @@ from scipy.optimize import linear_sum_assignment
 from fingernail.io.stereo import StereoCalibration
 
 
+POSE_MODELS = ("weak_perspective", "similarity")
+
+
 @dataclass(frozen=True)
 class MarksParams:
     """Settings of the 2-D-to-3-D registration (module docstring).
@@ -89,6 +92,10 @@ class MarksParams:
         Fewest matched marks to fit a pose (a scaled-orthographic camera has 6 degrees of freedom).
     outlier_factor, outlier_floor_px
         A fitted mark farther from its projection than both (× the median distance, px) is dropped.
+    pose
+        ``"weak_perspective"`` (the 3-D pose, the method's) or ``"similarity"`` (a flat finger:
+        the marks' image positions in the stereo pair's first view carried by a 2-D similarity,
+        the other prior methods' assumption; what the 3-D model adds is the difference).
     """
 
     max_radius_px: float = 8.0
@@ -103,8 +110,11 @@ class MarksParams:
     min_marks: int = 4
     outlier_factor: float = 3.0
     outlier_floor_px: float = 1.0
+    pose: str = "weak_perspective"
 
     def __post_init__(self) -> None:
+        if self.pose not in POSE_MODELS:
+            raise ValueError(f"pose must be one of {POSE_MODELS}, got {self.pose!r}")
         if self.min_marks < 4:
             raise ValueError(f"min_marks must be >= 4 (a 3-D pose has 6 degrees of freedom), got {self.min_marks}")
         if not 0 < self.min_contrast < 1 or self.max_radius_px <= 0 or self.match_radius_px <= 0:
@@ -281,6 +291,18 @@ def fit_pose(model_points: np.ndarray, image_points: np.ndarray) -> MarksPose:
     return MarksPose(M, x.mean(0) - X.mean(0) @ M.T)
 
 
+def fit_similarity(model_points: np.ndarray, image_points: np.ndarray) -> MarksPose:
+    """Least-squares 2-D similarity of the model's first-view positions onto the image points,
+    as a pose with no depth column (the finger taken flat)."""
+    X = np.asarray(model_points, float)[:, :2]
+    x = np.asarray(image_points, float)
+    zs, zd = X[:, 0] + 1j * X[:, 1], x[:, 0] + 1j * x[:, 1]
+    ms, md = zs.mean(), zd.mean()
+    a = np.vdot(zs - ms, zd - md) / max(float(np.vdot(zs - ms, zs - ms).real), 1e-12)
+    M = np.array([[a.real, -a.imag, 0.0], [a.imag, a.real, 0.0]])
+    return MarksPose(M, np.array([(md - a * ms).real, (md - a * ms).imag]))
+
+
 def _similarities(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
     """All similarities (2×3) taking each ordered pair of ``src`` onto each of ``dst``."""
     i, j = np.triu_indices(len(src), 1)
@@ -344,15 +366,16 @@ def register_image(model: FingerModel, detected: np.ndarray, params: MarksParams
     """The pose of one image from its detected marks (module docstring, 3); not converged:
     the identity pose."""
     X = model.points
+    fit_pose_of = fit_pose if params.pose == "weak_perspective" else fit_similarity
     mi, di = match_marks(X[:, :2], detected, params.match_radius_px)
     if mi.size < params.min_marks:
         return MarksFit(IDENTITY_POSE, False, len(detected), int(mi.size), float("nan"))
-    pose = fit_pose(X[mi], detected[di])
+    pose = fit_pose_of(X[mi], detected[di])
     # redo the matches at the fitted pose (marks the similarity missed), then refit
     mi, di = _assign(np.linalg.norm(pose.project(X)[:, None] - detected[None], axis=2), params.match_radius_px)
     if mi.size < params.min_marks:
         return MarksFit(IDENTITY_POSE, False, len(detected), int(mi.size), float("nan"))
-    pose = fit_pose(X[mi], detected[di])
+    pose = fit_pose_of(X[mi], detected[di])
     while True:
         dist = np.linalg.norm(pose.project(X[mi]) - detected[di], axis=1)
         worst = int(np.argmax(dist))
@@ -360,7 +383,7 @@ def register_image(model: FingerModel, detected: np.ndarray, params: MarksParams
                                                              params.outlier_factor * float(np.median(dist))):
             break
         mi, di = np.delete(mi, worst), np.delete(di, worst)
-        pose = fit_pose(X[mi], detected[di])
+        pose = fit_pose_of(X[mi], detected[di])
     return MarksFit(pose, True, len(detected), int(mi.size), float(np.sqrt(np.mean(dist ** 2))))
 
 

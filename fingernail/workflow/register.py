@@ -371,13 +371,14 @@ def register_prior_method(method: str, session_dir: str, forces_path: str, landm
 
 
 def register_marks_3d(session_dir: str, forces_path: str, landmarks_path: str, out_path: str,
-                      progress: bool = True, frame_tolerance_px: float = 1.0,
+                      settings: Mapping | None = None, progress: bool = True, frame_tolerance_px: float = 1.0,
                       decoded_dir: str | None = None) -> pd.DataFrame:
     """Rule register_marks_3d (§3.2.1): every image by the 2-D-to-3-D registration.
 
     The finger's 3-D model comes from the session's stereo pair (:mod:`fingernail.io.stereo`);
     the template is the annotated training image nearest zero force, as for the other prior
     methods, and its standard landmarks are lifted onto the model through its own marks.
+    ``settings``: ``analysis.marks_3d`` (:class:`~fingernail.registration.marks3d.MarksParams`).
     """
     session = read_session(session_dir)
     root = Path(session_dir).parent if Path(session_dir).name == "session.json" else Path(session_dir)
@@ -390,7 +391,7 @@ def register_marks_3d(session_dir: str, forces_path: str, landmarks_path: str, o
     t = template_index(forces[list(FORCE_COLUMNS)].to_numpy(), [index_of[k] for k in annotated])
     template_lm = landmark_points(landmarks)[annotated.index(numbers[t])]
     full_scale = float(2 ** session.bits - 1)
-    params = MarksParams()
+    params = MarksParams(**(settings or {}))
     read = image_reader(session, decoded_dir)
     try:
         model = triangulate(detect_marks(first, params, full_scale), detect_marks(second, params, full_scale),
