@@ -23,7 +23,7 @@ def _load(name):
     return yaml.safe_load((REPO / "config" / name).read_text())
 
 
-@pytest.mark.parametrize("name", ["config.yaml", "mini.yaml", "paper.yaml", "fixed_sensor.yaml"])
+@pytest.mark.parametrize("name", ["config.yaml", "mini.yaml", "paper.yaml", "fixed_sensor.yaml", "fiducial_marks.yaml"])
 def test_shipped_configs_validate(name):
     cfg = _load(name)
     validate(cfg, SCHEMA)
@@ -39,6 +39,19 @@ def test_the_fixed_sensor_study_has_four_subjects_on_the_fixed_sensor_in_its_own
     assert cfg["data_dir"] != default["data_dir"] and cfg["results_dir"] != default["results_dir"]
     schema = yaml.safe_load(Path(SCHEMA).read_text())["properties"]
     assert schema["simulation"]["properties"]["rig"]["properties"]["kind"]["enum"] == list(RIG_KINDS)
+
+
+def test_the_fiducial_marks_study_compares_the_2d_to_3d_registration_in_its_own_directories():
+    from fingernail import vocab
+    from fingernail.workflow.plan import StudyPlan
+
+    cfg = _load("fiducial_marks.yaml")
+    default = _load("config.yaml")
+    assert cfg["simulation"]["fiducial_marks"] and vocab.MARKS_METHOD in cfg["analysis"]["registration_methods"]
+    assert cfg["data_dir"] != default["data_dir"] and cfg["results_dir"] != default["results_dir"]
+    assert cfg["simulation"]["camera"] == default["simulation"]["camera"]   # the default camera
+    validate(cfg, SCHEMA)    # fills the schema's defaults the plan reads
+    assert vocab.MARKS_METHOD in StudyPlan.from_config(cfg).registrations()
 
 
 def test_mini_has_groups_for_statistics():

@@ -567,7 +567,9 @@ ALL_REGISTRATIONS = ("50_rgb", "25_rgb", "15_rgb", "6_rgb", "75_gray", "75_red",
 def test_every_variant_and_method_runs_through_its_stages(mini_run, tmp_path, name):
     """Each registration the schema accepts, through the stage functions of its rules on one
     mini data set: registration, RGB textures in its frame, its registration error both ways
-    and EigenNail on the green pixels (the crash of single-channel variants is gone)."""
+    and EigenNail on the green pixels (the crash of single-channel variants is gone). The
+    2-D-to-3-D registration needs sessions drawn with marks, which the mini study's are not:
+    tests/test_reliability.py runs it through its rule on a run that has them."""
     from fingernail import vocab
     from fingernail.io.atomic import read_parquet_summary
     from fingernail.registration.textures import load_textures

@@ -318,6 +318,27 @@ TUNING_IMAGES = 24
 """Images of a data set, evenly spread over the session, its feature methods are tuned on."""
 
 
+def prior_template(forces_path: str, landmarks_path: str) -> tuple[list[int], int, np.ndarray, pd.DataFrame]:
+    """The prior methods' template: the data set's image numbers, the index of the annotated
+    training image nearest zero force, its standard landmarks ``(p, 2)`` and the landmarks table."""
+    forces = read_forces(forces_path)
+    numbers = forces["image"].astype(int).tolist()
+    landmarks = pd.read_parquet(landmarks_path)
+    index_of = {k: i for i, k in enumerate(numbers)}
+    annotated = [int(k) for k in landmarks["image"]]
+    t = template_index(forces[list(FORCE_COLUMNS)].to_numpy(), [index_of[k] for k in annotated])
+    return numbers, t, landmark_points(landmarks)[annotated.index(numbers[t])], landmarks
+
+
+def _failed_images(table: pd.DataFrame) -> str:
+    """'; N failed, kept with the template's pose …' for the log (empty if none failed)."""
+    failed = table.loc[~table["converged"], "image"]
+    if not len(failed):
+        return ""
+    shown = ", ".join(f"{k:06d}.png" for k in failed[:20]) + (" …" if len(failed) > 20 else "")
+    return f"; {len(failed)} failed, kept with the template's pose and flagged converged = False: {shown}"
+
+
 def register_prior_method(method: str, session_dir: str, forces_path: str, landmarks_path: str,
                              out_path: str, study_seed: int, params: Mapping | None = None,
                              progress: bool = True, frame_tolerance_px: float = 1.0,
@@ -332,13 +353,7 @@ def register_prior_method(method: str, session_dir: str, forces_path: str, landm
     when given, else the PNGs.
     """
     session = read_session(session_dir)
-    forces = read_forces(forces_path)
-    numbers = forces["image"].astype(int).tolist()
-    landmarks = pd.read_parquet(landmarks_path)
-    index_of = {k: i for i, k in enumerate(numbers)}
-    annotated = [int(k) for k in landmarks["image"]]
-    t = template_index(forces[list(FORCE_COLUMNS)].to_numpy(), [index_of[k] for k in annotated])
-    template_lm = landmark_points(landmarks)[annotated.index(numbers[t])]
+    numbers, t, template_lm, landmarks = prior_template(forces_path, landmarks_path)
     full_scale = float(2 ** session.bits - 1)
     seeds = derive_rng(study_seed, str(session.id), "register", method).integers(0, 2 ** 31 - 1, len(numbers))
     read = image_reader(session, decoded_dir)
@@ -360,12 +375,8 @@ def register_prior_method(method: str, session_dir: str, forces_path: str, landm
                          [numbers[t]], fits.drop(columns=["landmarks", "converged"]))
     table = frame_check(table, frame_size_of(session), frame_tolerance_px)
     log_set_aside(table, f"{session.id} {method}")
-    failed = table.loc[~table["converged"], "image"]
-    shown = ", ".join(f"{k:06d}.png" for k in failed[:20]) + (" …" if len(failed) > 20 else "")
     log.info("%s %s: template %06d.png; %d of %d images registered%s", session.id, method, numbers[t],
-             len(table) - len(failed), len(table),
-             f"; {len(failed)} failed, kept with the template's pose and flagged converged = False: {shown}"
-             if len(failed) else "")
+             int(table["converged"].sum()), len(table), _failed_images(table))
     write_parquet(out_path, table)
     return table
 
@@ -383,13 +394,7 @@ def register_marks_3d(session_dir: str, forces_path: str, landmarks_path: str, o
     session = read_session(session_dir)
     root = Path(session_dir).parent if Path(session_dir).name == "session.json" else Path(session_dir)
     first, second, calibration = read_stereo_pair(root, session.camera)
-    forces = read_forces(forces_path)
-    numbers = forces["image"].astype(int).tolist()
-    landmarks = pd.read_parquet(landmarks_path)
-    index_of = {k: i for i, k in enumerate(numbers)}
-    annotated = [int(k) for k in landmarks["image"]]
-    t = template_index(forces[list(FORCE_COLUMNS)].to_numpy(), [index_of[k] for k in annotated])
-    template_lm = landmark_points(landmarks)[annotated.index(numbers[t])]
+    numbers, t, template_lm, landmarks = prior_template(forces_path, landmarks_path)
     full_scale = float(2 ** session.bits - 1)
     params = MarksParams(**(settings or {}))
     read = image_reader(session, decoded_dir)
@@ -413,13 +418,10 @@ def register_marks_3d(session_dir: str, forces_path: str, landmarks_path: str, o
                          fits["converged"].to_numpy(), [numbers[t]], fits.drop(columns=["landmarks", "converged"]))
     table = frame_check(table, frame_size_of(session), frame_tolerance_px)
     log_set_aside(table, f"{session.id} {vocab.MARKS_METHOD}")
-    failed = table.loc[~table["converged"], "image"]
+    residual = float(np.nanmedian(fits["residual_px"])) if fits["converged"].any() else float("nan")
     log.info("%s marks_3d: template %06d.png; %d of %d images registered (median %.0f marks fitted, residual "
-             "median %.2f px)%s", session.id, numbers[t], len(table) - len(failed), len(table),
-             float(np.median(fits["n_inliers"])), float(np.nanmedian(fits["residual_px"])) if fits["converged"].any()
-             else float("nan"),
-             f"; {len(failed)} failed, kept with the template's pose and flagged converged = False: "
-             + ", ".join(f"{k:06d}.png" for k in failed[:20]) + (" …" if len(failed) > 20 else "") if len(failed) else "")
+             "median %.2f px)%s", session.id, numbers[t], int(table["converged"].sum()), len(table),
+             float(np.median(fits["n_inliers"])), residual, _failed_images(table))
     write_parquet(out_path, table)
     return table
 
