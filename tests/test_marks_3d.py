@@ -9,7 +9,7 @@ from hypothesis import given, settings, strategies as st
 
 from fingernail.acquisition.sim import CameraParams
 from fingernail.acquisition.sim.devices import SimCamera, SimLedBox
-from fingernail.acquisition.sim.ink import InkParams, mark_centres, relief_px
+from fingernail.acquisition.sim.ink import InkParams, mark_centres, relief_px, stereo_view
 from fingernail.acquisition.sim.perfusion import Perfusion
 from fingernail.acquisition.sim.placement import Placement
 from fingernail.acquisition.sim.pose import FingerPose
@@ -47,6 +47,12 @@ def test_every_mark_is_found_in_both_views_to_a_fraction_of_a_pixel(rig):
     assert len(model.points) == n            # every mark, and nothing of the rig, in the model
     _, err = nearest(model.points[:, :2], true_marks[0])
     assert err.max() < 0.3
+    # the second view squashes the marks on the relief's falling side: their blobs' centroids
+    # sit a little off the image of their centres, but each is found
+    camera.set_scene(np.zeros(3), Perfusion.initial(subject), FingerPose())   # the pair's scene
+    second = m3.detect_marks(camera.capture(0.0, view=stereo_view(subject, INK)))
+    _, err2 = nearest(true_marks[1], second)
+    assert len(second) == n and err2.max() < 1.0
 
 
 def test_the_stereo_heights_are_the_simulated_relief(rig):
@@ -78,6 +84,25 @@ def test_a_rolled_pressed_moved_finger_is_registered_to_its_marks(rig, roll_deg)
     registered = np.median(nearest(fit.pose.project(model.points), truth)[1])
     unregistered = np.median(nearest(model.points[:, :2], truth)[1])
     assert registered < 0.6 and registered < 0.2 * unregistered, (registered, unregistered)
+
+
+@settings(max_examples=20, deadline=None)
+@given(roll_deg=st.floats(3.0, 10.0), sign=st.sampled_from([-1.0, 1.0]), seed=st.integers(0, 1000))
+def test_the_3d_pose_follows_a_roll_that_no_similarity_of_the_marks_can(roll_deg, sign, seed):
+    """Known case: marks at heights spread over 80 px, the finger rolled about its long (y)
+    axis. The weak-perspective pose recovers the roll and puts every mark within the noise; the
+    flat finger's similarity leaves the height-dependent shift (spread × sin roll)."""
+    rng = np.random.default_rng(seed)
+    X = np.column_stack([rng.uniform(0, 200, 10), rng.uniform(0, 200, 10), np.linspace(0, 80, 10)])
+    roll = np.deg2rad(sign * roll_deg)
+    rot = np.array([[np.cos(roll), 0, np.sin(roll)], [0, 1, 0], [-np.sin(roll), 0, np.cos(roll)]])
+    x = X @ rot[:2].T + np.array([5.0, -3.0]) + rng.normal(0, 0.05, (10, 2))
+    pose = m3.fit_pose(X, x)
+    flat = m3.fit_similarity(X, x)
+    err3d = np.abs(pose.project(X) - x).max()
+    err2d = np.abs(flat.project(X) - x).max()
+    assert err3d < 0.25 and err2d > 0.2 * 80 * np.sin(np.deg2rad(roll_deg))
+    assert pose.tilt_rad[0] == pytest.approx(np.sin(roll), abs=0.01)
 
 
 @settings(max_examples=30, deadline=None)

@@ -176,4 +176,8 @@ def test_the_2d_to_3d_registration_needs_sessions_drawn_with_fiducial_marks():
     assert plan.models_for(vocab.MARKS_METHOD) == plan.compared_models(False)
     recorded = _config(registration_methods=methods)
     recorded["data_source"] = "recorded"     # a lab's sessions say for themselves whether they have a stereo pair
-    assert vocab.MARKS_METHOD in StudyPlan.from_config(recorded).methods
+    plan = StudyPlan.from_config(recorded)
+    with_pair = {f"data/raw/{s}/stereo" for s in plan.sessions[:3]}
+    plan = StudyPlan(**{**plan.__dict__, "has_stereo_dir": lambda d: d in with_pair})
+    assert plan.registration_sessions(vocab.MARKS_METHOD) == list(plan.sessions[:3])
+    assert plan.registration_sessions("rigid") == list(plan.sessions)

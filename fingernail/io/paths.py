@@ -10,6 +10,8 @@ from pathlib import Path
 from fingernail.io.errors import DataError
 from fingernail.vocab import FINGERS, LEDS, SUBJECT_PATTERN
 
+STEREO_DIR = "stereo"
+"""A session's stereo pair (sessions drawn with fiducial marks; :mod:`fingernail.io.stereo`)."""
 SESSION_RE = re.compile(rf"^(?P<subject>{SUBJECT_PATTERN})/(?P<finger>{'|'.join(FINGERS)})_(?P<led>{'|'.join(LEDS)})$")
 
 

@@ -24,8 +24,8 @@ import numpy as np
 from fingernail.io.atomic import write_bytes
 from fingernail.io.errors import DataError
 from fingernail.io.images import png_bytes, read_image
+from fingernail.io.paths import STEREO_DIR
 
-STEREO_DIR = "stereo"
 STEREO_FILES = ("camera1.png", "camera2.png")
 
 

@@ -90,6 +90,9 @@ class MarksParams:
         A model mark matches the detection within this distance of its projection.
     min_marks
         Fewest matched marks to fit a pose (a scaled-orthographic camera has 6 degrees of freedom).
+    max_marks
+        Most detections kept (the most contrasted): matching tries every pair against every
+        pair, so a frame full of dark specks must not make it quadratic in them.
     outlier_factor, outlier_floor_px
         A fitted mark farther from its projection than both (× the median distance, px) is dropped.
     pose
@@ -108,6 +111,7 @@ class MarksParams:
     max_height_px: float = 150.0
     match_radius_px: float = 4.0
     min_marks: int = 4
+    max_marks: int = 40
     outlier_factor: float = 3.0
     outlier_floor_px: float = 1.0
     pose: str = "weak_perspective"
@@ -153,6 +157,8 @@ def detect_marks(image: np.ndarray, params: MarksParams = MarksParams(), full_sc
     sw = np.bincount(lab, w, n)
     cx = np.bincount(lab, w * xs, n) / np.maximum(sw, 1e-12)
     cy = np.bincount(lab, w * ys, n) / np.maximum(sw, 1e-12)
+    good = good[np.argsort(-sw[good], kind="stable")[:params.max_marks]]   # the most contrasted first
+    good.sort()
     return np.column_stack([cx[good], cy[good]])
 
 
@@ -353,12 +359,14 @@ def _assign(cost: np.ndarray, radius_px: float) -> tuple[np.ndarray, np.ndarray]
 
 @dataclass(frozen=True)
 class MarksFit:
-    """One image's registration: its pose, whether it was found, and the marks behind it."""
+    """One image's registration: its pose, whether it was found, and the marks behind it
+    (detected, matched to the model, fitted after the outliers were dropped)."""
 
     pose: MarksPose
     converged: bool
     n_detected: int
     n_matched: int
+    n_fitted: int
     residual_px: float
 
 
@@ -369,12 +377,13 @@ def register_image(model: FingerModel, detected: np.ndarray, params: MarksParams
     fit_pose_of = fit_pose if params.pose == "weak_perspective" else fit_similarity
     mi, di = match_marks(X[:, :2], detected, params.match_radius_px)
     if mi.size < params.min_marks:
-        return MarksFit(IDENTITY_POSE, False, len(detected), int(mi.size), float("nan"))
+        return MarksFit(IDENTITY_POSE, False, len(detected), int(mi.size), 0, float("nan"))
     pose = fit_pose_of(X[mi], detected[di])
     # redo the matches at the fitted pose (marks the similarity missed), then refit
     mi, di = _assign(np.linalg.norm(pose.project(X)[:, None] - detected[None], axis=2), params.match_radius_px)
-    if mi.size < params.min_marks:
-        return MarksFit(IDENTITY_POSE, False, len(detected), int(mi.size), float("nan"))
+    n_matched = int(mi.size)
+    if n_matched < params.min_marks:
+        return MarksFit(IDENTITY_POSE, False, len(detected), n_matched, 0, float("nan"))
     pose = fit_pose_of(X[mi], detected[di])
     while True:
         dist = np.linalg.norm(pose.project(X[mi]) - detected[di], axis=1)
@@ -384,7 +393,7 @@ def register_image(model: FingerModel, detected: np.ndarray, params: MarksParams
             break
         mi, di = np.delete(mi, worst), np.delete(di, worst)
         pose = fit_pose_of(X[mi], detected[di])
-    return MarksFit(pose, True, len(detected), int(mi.size), float(np.sqrt(np.mean(dist ** 2))))
+    return MarksFit(pose, True, len(detected), n_matched, int(mi.size), float(np.sqrt(np.mean(dist ** 2))))
 
 
 def lift_landmarks(model: FingerModel, pose: MarksPose, landmarks: np.ndarray, iterations: int = 20) -> np.ndarray:
@@ -425,7 +434,8 @@ def register_marks(image_chunks: Iterable[Sequence[np.ndarray]], model: FingerMo
         Per image: ``landmarks`` (flattened); ``tx_px, ty_px, theta_rad, scale`` of the pose's
         image-plane part; ``tilt_x_rad, tilt_y_rad`` its out-of-plane rotations; ``converged``;
         ``n_features`` (marks detected), ``n_matches``, ``n_inliers`` (marks fitted) and
-        ``residual_px`` (their RMS distance to the fitted projections).
+        ``residual_px`` (their RMS distance to the fitted projections). An image not
+        registered keeps the template's pose and landmarks.
 
     Raises
     ------
@@ -448,15 +458,16 @@ def register_marks(image_chunks: Iterable[Sequence[np.ndarray]], model: FingerMo
                          "tx_px": float(pose.shift[0]), "ty_px": float(pose.shift[1]),
                          "theta_rad": pose.theta_rad, "scale": pose.scale, "tilt_x_rad": tilt_x, "tilt_y_rad": tilt_y,
                          "converged": f.converged, "n_features": f.n_detected, "n_matches": f.n_matched,
-                         "n_inliers": f.n_matched if f.converged else 0, "residual_px": f.residual_px})
+                         "n_inliers": f.n_fitted, "residual_px": f.residual_px})
         if progress is not None:
             progress(len(chunk))
     return pd.DataFrame(rows)
 
 
 def failed_marks_table(n_images: int, template_landmarks: np.ndarray) -> pd.DataFrame:
-    """:func:`register_marks`'s table for a data set the method cannot register at all: every
-    image keeps the template's landmarks and pose, ``converged = False``."""
+    """:func:`register_marks`'s table for a data set the method cannot register at all (no
+    model, or no pose of the template): every image keeps the template's landmarks, its pose
+    columns the identity (the template's pose is unknown), ``converged = False``."""
     lm = np.asarray(template_landmarks, float).ravel().tolist()
     return pd.DataFrame({"landmarks": [lm] * n_images, "tx_px": 0.0, "ty_px": 0.0, "theta_rad": 0.0, "scale": 1.0,
                          "tilt_x_rad": 0.0, "tilt_y_rad": 0.0, "converged": False, "n_features": 0, "n_matches": 0,

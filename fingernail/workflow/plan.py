@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from fingernail import vocab
-from fingernail.io.paths import SessionId
+from fingernail.io.paths import STEREO_DIR, SessionId
 
 SID = "{subject}/{finger}_{led}"
 """The session part of every per-data-set path pattern."""
@@ -95,6 +95,10 @@ class StudyPlan:
         study always has truth. Replaced in tests.
     has_visit_dir
         Whether a lab has recorded a visit of a data set (recorded studies). Replaced in tests.
+    has_stereo_dir
+        Whether a recorded session has a stereo pair (the 2-D-to-3-D registration needs one); a
+        simulated study's sessions have one when drawn with marks, which the plan requires.
+        Replaced in tests.
     """
 
     sessions: tuple[SessionId, ...]
@@ -112,6 +116,7 @@ class StudyPlan:
     figures_for: tuple[str, ...] | None = None
     has_truth_dir: Callable[[str], bool] = field(default=os.path.isdir, compare=False, repr=False)
     has_visit_dir: Callable[[str], bool] = field(default=os.path.isdir, compare=False, repr=False)
+    has_stereo_dir: Callable[[str], bool] = field(default=os.path.isdir, compare=False, repr=False)
 
     @classmethod
     def from_config(cls, config: Mapping[str, Any]) -> "StudyPlan":
@@ -193,9 +198,18 @@ class StudyPlan:
         """Whether the session has (or, simulated, will have) ground truth."""
         return self.simulate or self.has_truth_dir(f"{self.data_dir}/truth/{session}")
 
+    def has_stereo(self, session: SessionId) -> bool:
+        """Whether the session has (or, simulated with marks, will have) a stereo pair."""
+        return self.simulate or self.has_stereo_dir(f"{self.data_dir}/raw/{session}/{STEREO_DIR}")
+
     def registration_sessions(self, registration: str) -> list[SessionId]:
-        """The data sets a registration runs on: all, but the oracle only where there is truth."""
-        return [s for s in self.sessions if registration != "oracle" or self.has_truth(s)]
+        """The data sets a registration runs on: all, but the oracle only where there is truth
+        and the 2-D-to-3-D registration only where there is a stereo pair."""
+        if registration == "oracle":
+            return [s for s in self.sessions if self.has_truth(s)]
+        if registration == vocab.MARKS_METHOD:
+            return [s for s in self.sessions if self.has_stereo(s)]
+        return list(self.sessions)
 
     @property
     def contribution_models(self) -> list[str]:

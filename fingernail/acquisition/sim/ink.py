@@ -24,14 +24,14 @@ Physics and its magnitudes:
   height above the roll axis of a patch point is ``nail_height_mm × disp[0]`` (a plateau over
   the nail whose sides fall over the lateral skin), so the model the stereo pair yields is the
   finger the session's images show.
-- **The stereo camera.** A second camera beside the first, turned by ``stereo_angle_deg`` (12°)
+- **The stereo camera.** A second camera beside the first, turned by ``stereo_angle_deg`` (8°)
   about the finger's long axis at its reference placement, under the same weak perspective
   (the finger is 150 mm from the lens and ≈ 15 mm wide). Its image is delivered rectified
   to the first camera's pixel grid (the stereo rig is calibrated): a surface point at lateral
   coordinate ``u`` and height ``h(u)`` above the axis shows at ``u cos α + h(u) sin α``, the
   coordinate along the axis unchanged. The angle (8°) keeps that map one-to-one on the
-  relief's steepest side (``|h′| tan α < 1``), so no skin is hidden and the fixed point that
-  inverts it converges.
+  relief's steepest side (``|h′| tan α`` ≤ 0.82 < 1), so no skin is hidden; the renderer
+  inverts it exactly, row by row.
   The pair is captured once, at the session's start, the finger resting at its reference
   placement under no force; ``session.json`` records the calibration (:func:`stereo_calibration`).
 """
@@ -40,7 +40,6 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-import cv2
 import numpy as np
 
 from fingernail.acquisition.sim.subject import Subject
@@ -66,7 +65,8 @@ class InkParams:
     stereo_angle_deg
         Rotation of the stereo camera about the finger's long axis (8°).
     nail_height_mm
-        Height of the nail above the roll axis (:class:`.placement.PlacementParams`' value).
+        Height of the nail above the roll axis; a session sets it to its placement's
+        (:class:`.placement.PlacementParams`), whose roll moves the nail by the same relief.
     """
 
     enabled: bool = False
@@ -180,8 +180,8 @@ class StereoView:
     """The stereo camera's view of a patch: the image's displacement and the exact forward map.
 
     ``displacement`` ``(Hp, Wp, 2)`` is added to the force's deformation by the renderer; the
-    truth maps points with :meth:`forward` instead of the renderer's fixed point, whose
-    contraction ``|D′| < 1`` fails on the relief's falling side. Captured under no force, where
+    truth maps points with :meth:`forward` instead of the renderer's fixed point (``p − D(p) = c``),
+    whose contraction ``|D′| < 1`` fails on the relief's falling side. Captured under no force, where
     the sum of the two displacements is their composition.
     """
 
@@ -208,32 +208,30 @@ class StereoView:
         return out
 
 
-STEREO_ITERATIONS = 12
-"""Fixed-point iterations inverting the stereo view's map (contraction ``|h′| tan α`` ≤ 0.65)."""
-
-
 def stereo_view(subject: Subject, params: InkParams) -> StereoView:
     """The stereo view: its displacement of the patch, ``(Hp, Wp, 2)`` px (the image samples
     the patch at ``p − D(p)``), and its forward map.
 
-    The surface point ``c`` (lateral canonical coordinate) shows at ``p = c cos α + h(c) sin α``;
-    ``D(p) = p − c`` with ``c`` solved by the fixed point ``c ← (p − h(c) sin α) / cos α``
-    on every patch pixel (the relief sampled linearly along its row).
+    The surface point ``c`` (lateral canonical coordinate) shows at ``p(c) = c cos α + h(c) sin α``;
+    ``D(p) = p − c(p)``, the map inverted exactly row by row: ``p(c)`` increases along a row
+    (``|h′| tan α < 1``), so ``c(p)`` is its linear interpolation, all rows at once (each row
+    offset past the previous one's range).
     """
     alpha = np.deg2rad(params.stereo_angle_deg)
     H, W = subject.patch_shape
-    relief = relief_px(subject, params)
-    ox = np.float32(subject.origin[0])
-    p = np.broadcast_to(np.arange(W, dtype=np.float32)[None, :], (H, W))       # patch column of the view
-    rows = np.broadcast_to(np.arange(H, dtype=np.float32)[:, None], (H, W))
-    c = p.copy()
-    sin_a, cos_a = np.float32(np.sin(alpha)), np.float32(np.cos(alpha))
-    for _ in range(STEREO_ITERATIONS):
-        h = cv2.remap(relief, c, rows, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-        c = ((p + ox) - h * sin_a) / cos_a - ox
+    relief = relief_px(subject, params).astype(np.float64)
+    ox = float(subject.origin[0])
+    c = np.arange(W, dtype=np.float64)
+    shown = (c + ox) * np.cos(alpha) + relief * np.sin(alpha) - ox           # (H, W) p of each c
+    if np.any(np.diff(shown, axis=1) <= 0):
+        raise ValueError(f"the stereo angle {params.stereo_angle_deg}° hides part of the finger's relief "
+                         "(the view's map is not one-to-one): use a smaller angle")
+    span = float(shown.max() - shown.min()) + W + 1.0
+    offset = np.arange(H, dtype=np.float64)[:, None] * span
+    inverse = np.interp((c[None, :] + offset).ravel(), (shown + offset).ravel(), np.tile(c, H))
     d = np.zeros((H, W, 2), np.float32)
-    d[..., 0] = p - c
-    return StereoView(d, relief, float(ox), float(alpha))
+    d[..., 0] = (c[None, :] - inverse.reshape(H, W)).astype(np.float32)
+    return StereoView(d, relief.astype(np.float32), ox, float(alpha))
 
 
 def stereo_calibration(subject: Subject, aoi_matrix: np.ndarray, params: InkParams) -> dict:

@@ -141,8 +141,9 @@ class SimulatedCaptures:
         self.placement = Placement()
         # with ``aoi: auto`` the experimenter frames the AOI around this finger's reach
         camera_params = camera_params.framed_for(self.subject, cfg.finger_motion, restraint)
+        # the stereo view's relief is the placement's roll relief: one nail height for both
         self.camera = SimCamera(self.subject, camera_params, SimLedBox(sid.led), derive_rng(seed, key, "render"),
-                                ink=cfg.ink)
+                                ink=replace(cfg.ink, nail_height_mm=cfg.placement.nail_height_mm))
         self.t_prev = 0.0
         self.t_last_image = 0.0
         self.rows: list[dict] = []
@@ -218,6 +219,9 @@ class SimulatedCaptures:
         if self.marks:   # the ink marks' true centres in every image (for checking their detection)
             write_npz(self.truth_dir / "marks.npz", image=table["image"].to_numpy(np.int64),
                       marks=np.stack(self.marks).astype(np.float32))
+        else:            # a session simulated again without marks leaves no stale truth of them
+            for name in ("marks.npz", "stereo_marks.npz"):
+                (self.truth_dir / name).unlink(missing_ok=True)
 
     def settings(self) -> dict:
         return self.camera.settings()
