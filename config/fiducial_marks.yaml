@@ -43,7 +43,7 @@ analysis:
   marks_3d:
     # the method's 3-D pose; `similarity` takes the same marks flat (docs/analysis.md)
     pose: weak_perspective
+# no later visits (the default study plays them; here they would only repeat it): of the
+# visited subjects' data sets, none
 monitoring:
-  visits:
-    steady: []
-    replaced: []
+  datasets: []
