@@ -29,9 +29,9 @@ Physics and its magnitudes:
   (the finger is 150 mm from the lens and ≈ 15 mm wide). Its image is delivered rectified
   to the first camera's pixel grid (the stereo rig is calibrated): a surface point at lateral
   coordinate ``u`` and height ``h(u)`` above the axis shows at ``u cos α + h(u) sin α``, the
-  coordinate along the axis unchanged. The angle (8°) keeps that map one-to-one on the
-  relief's steepest side (``|h′| tan α`` ≤ 0.82 < 1), so no skin is hidden; the renderer
-  inverts it exactly, row by row.
+  coordinate along the axis unchanged. The renderer inverts that map exactly, row by row; where
+  the relief falls faster than ``cot α`` (steep sides of some fingers) the skin turned away
+  is hidden behind the crest, and a mark there is not seen by the second camera.
   The pair is captured once, at the session's start, the finger resting at its reference
   placement under no force; ``session.json`` records the calibration (:func:`stereo_calibration`).
 """
@@ -213,9 +213,10 @@ def stereo_view(subject: Subject, params: InkParams) -> StereoView:
     the patch at ``p − D(p)``), and its forward map.
 
     The surface point ``c`` (lateral canonical coordinate) shows at ``p(c) = c cos α + h(c) sin α``;
-    ``D(p) = p − c(p)``, the map inverted exactly row by row: ``p(c)`` increases along a row
-    (``|h′| tan α < 1``), so ``c(p)`` is its linear interpolation, all rows at once (each row
-    offset past the previous one's range).
+    ``D(p) = p − c(p)``, the map inverted exactly row by row: where ``p(c)`` increases along a
+    row, ``c(p)`` is its linear interpolation, all rows at once (each row offset past the
+    previous one's range); where the relief falls faster than ``cot α`` the points it turns away
+    are hidden behind the crest.
     """
     alpha = np.deg2rad(params.stereo_angle_deg)
     H, W = subject.patch_shape
@@ -223,9 +224,9 @@ def stereo_view(subject: Subject, params: InkParams) -> StereoView:
     ox = float(subject.origin[0])
     c = np.arange(W, dtype=np.float64)
     shown = (c + ox) * np.cos(alpha) + relief * np.sin(alpha) - ox           # (H, W) p of each c
-    if np.any(np.diff(shown, axis=1) <= 0):
-        raise ValueError(f"the stereo angle {params.stereo_angle_deg}° hides part of the finger's relief "
-                         "(the view's map is not one-to-one): use a smaller angle")
+    # where the relief falls faster than cot α the turned camera sees its side from behind: those
+    # points hide behind the crest (the running maximum), a sliver of zero width in the view
+    shown = np.maximum.accumulate(shown, axis=1) + c * 1e-9
     span = float(shown.max() - shown.min()) + W + 1.0
     offset = np.arange(H, dtype=np.float64)[:, None] * span
     inverse = np.interp((c[None, :] + offset).ravel(), (shown + offset).ravel(), np.tile(c, H))
