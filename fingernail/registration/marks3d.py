@@ -29,8 +29,9 @@ relating the location of the fiducial marks in the 2-D images to their coordinat
    disparity ``u₂ − u₁ cos α`` is that of a height within ``max_height_px`` (marks drawn
    symmetrically about the finger share the coordinate along the axis). The model is the
    marks' 3-D points and the finger's surface as the quadric ``h(x, y)`` fitted to them (the
-   "3-D model of the finger"; a quadric is the fewest terms that bend both ways; with four or
-   five paired marks, a plane).
+   "3-D model of the finger"; a quadric is the fewest terms that bend both ways, fitted from
+   ``QUADRIC_MARKS`` or more marks, a plane from fewer; either is kept between the axis and the
+   highest mark where it extrapolates beyond them).
 3. **Registration** (:func:`register_marks`): an image's marks are matched to the model's by
    the similarity that brings most model marks within ``match_radius_px`` of a detection (all
    pairs of model marks against all pairs of detections), then the finger's 3-D pose under
@@ -200,7 +201,7 @@ class FingerModel:
     ``points`` ``(n, 3)``: the marks' ``x, y`` in the first view and their height ``h`` above the
     stereo axis (towards the camera); ``surface`` the coefficients of the quadric
     ``h = c₀ + c₁u + c₂v + c₃u² + c₄uv + c₅v²`` in the axis coordinates (of the plane, the first
-    three, from fewer than six marks); ``calibration`` the rig's.
+    three, from fewer than :data:`QUADRIC_MARKS` marks); ``calibration`` the rig's.
     """
 
     points: np.ndarray
@@ -208,14 +209,22 @@ class FingerModel:
     calibration: StereoCalibration
 
     def height(self, xy: np.ndarray) -> np.ndarray:
-        """The surface's height at image points ``(p, 2)`` of the first view."""
+        """The surface's height at image points ``(p, 2)`` of the first view, kept between the
+        axis and the highest mark: beyond the marks the fitted surface extrapolates, and a
+        finger's dorsal surface neither dips below its roll axis nor rises above its nail."""
         u, v = axis_coordinates(xy, self.calibration)
-        return _quadric_terms(u, v)[:, :len(self.surface)] @ self.surface
+        h = _quadric_terms(u, v)[:, :len(self.surface)] @ self.surface
+        return np.clip(h, 0.0, float(self.points[:, 2].max()))
 
     def lift(self, xy: np.ndarray) -> np.ndarray:
         """Points ``(p, 2)`` of the first view → ``(p, 3)`` on the surface."""
         xy = np.asarray(xy, float)
         return np.column_stack([xy, self.height(xy)])
+
+
+QUADRIC_MARKS = 8
+"""Fewest paired marks for the quadric surface (six coefficients: with fewer than eight it
+interpolates the marks, and its curvature between and beyond them is arbitrary)."""
 
 
 def _quadric_terms(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -247,7 +256,7 @@ def triangulate(first: np.ndarray, second: np.ndarray, cal: StereoCalibration,
                          f"the finger's model needs {params.min_marks}")
     h = height[rows, cols]
     points = np.column_stack([np.asarray(first, float)[rows], h])
-    terms = _quadric_terms(u1[rows], v1[rows])[:, :6 if rows.size >= 6 else 3]
+    terms = _quadric_terms(u1[rows], v1[rows])[:, :6 if rows.size >= QUADRIC_MARKS else 3]
     surface = np.linalg.lstsq(terms, h, rcond=None)[0]
     return FingerModel(points, surface, cal)
 
