@@ -49,12 +49,16 @@ from typing import Any
 import numpy as np
 
 from fingernail.models.base import cached, cached_map, check_xf, load_model_arrays, save_model
+from fingernail.models.neighbour_blocks import BlockedRows, force_groups, group_slices
+from fingernail.models.lsm_kernels import gradient_norms_from_sums, response_range_sums, solve_hyperplanes
 
 PIXEL_CHUNK = 1024
 """Pixels processed at a time while fitting (bounds the ``3n × chunk`` gradient block)."""
 
 
 LOCAL_WEIGHTINGS = ("kernel", "squared")
+SINGULAR_RCOND = 1e-10
+"""A response range whose hyperplane's normal matrix has λ_min ≤ this × λ_max lies on a plane."""
 
 
 def local_design(f_query: np.ndarray, f_points: np.ndarray, kernel_width_N: float,
@@ -83,7 +87,7 @@ def slope_rows(w: np.ndarray, a: np.ndarray, min_neighbours: int) -> np.ndarray:
     than ``min_neighbours`` neighbours, or a singular one (all neighbours on a plane or a
     line), gets ``C_j = 0``: no gradient.
     """
-    m = np.einsum("jk,jkr,jks->jrs", w, a, a)
+    m = np.matmul((a * w[..., None]).transpose(0, 2, 1), a)          # Σ_k w_jk a_jk a_jkᵀ
     ok = (w > 0).sum(axis=1) >= min_neighbours
     cond = np.linalg.cond(m[ok]) if ok.any() else np.array([])
     ok[np.flatnonzero(ok)[cond > 1e10]] = False
@@ -244,28 +248,28 @@ class LinearizedSigmoid:
                       outer: np.ndarray) -> tuple[np.ndarray, ...]:
         """Response range, span and hyperplane tests of a pixel chunk; ``pc + μ`` are the intensities."""
         n, c = pc.shape
-        gmax = gnorm.max(axis=0)
+        # 2.–3. the response range, its saturation limits (extremes) and sums, in one pass
+        gmax, rm, pm, top, bottom, cnt, s1, s2, tot1, tot2 = response_range_sums(
+            np.ascontiguousarray(pc, np.float32), np.ascontiguousarray(gnorm, np.float32),
+            np.float32(self.gradient_fraction))
         flat = gmax <= 0
-        resp = gnorm > self.gradient_fraction * gmax                       # 2. response range
-        # 3. the saturation limits: the extremes of the response range, and their span
-        top = np.where(resp, pc, -np.inf).max(axis=0)
-        bottom = np.where(resp, pc, np.inf).min(axis=0)
         span = top - bottom
         # 4. hyperplane over the response range: normal equations per pixel (float32 products
         # of centred intensities; the sums of squares in float64)
-        rm = resp.astype(np.float32)
-        pm = pc * rm
-        cnt = rm.sum(axis=0, dtype=np.float64)
         normal = (rm.T @ outer).reshape(c, 4, 4).astype(np.float64)
         rhs = (pm.T @ a_design).astype(np.float64)                         # (c, 4)
-        s1 = pm.sum(axis=0, dtype=np.float64)
-        s2 = np.square(pm, dtype=np.float64).sum(axis=0)
         under = cnt < 5
-        normal[under] = np.eye(4)
-        ev = np.linalg.eigvalsh(normal)
-        under |= ev[:, 0] <= 1e-10 * ev[:, -1]                            # response range on a plane
-        normal[under] = np.eye(4)
-        beta = np.linalg.solve(normal, rhs[..., None])[..., 0]
+        # a response range on a plane: λ_min ≤ 1e-10 λ_max; the kernel solves the systems it
+        # proves well posed and leaves the eigenvalue test the rest
+        beta, unsure = solve_hyperplanes(normal, rhs, under, SINGULAR_RCOND)
+        if unsure.any():
+            ev = np.linalg.eigvalsh(normal[unsure])
+            plane = ev[:, 0] <= SINGULAR_RCOND * ev[:, -1]
+            idx = np.flatnonzero(unsure)
+            under[idx[plane]] = True
+            solved = idx[~plane]
+            beta[solved] = np.linalg.solve(normal[solved], rhs[solved][..., None])[..., 0]
+        beta[under] = rhs[under]                  # not fitted (rejected): the identity's solution
         ss_res = np.maximum(s2 - np.einsum("pr,pr->p", beta, rhs), 0.0)
         ss_tot = s2 - s1 ** 2 / np.maximum(cnt, 1)
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -280,8 +284,7 @@ class LinearizedSigmoid:
         if self.weights == "residual":
             var = ss_res / np.maximum(cnt - 4, 1)
         else:
-            tot1 = pc.sum(axis=0, dtype=np.float64)
-            var = (np.square(pc, dtype=np.float64).sum(axis=0) - tot1 ** 2 / n) / (n - 1)
+            var = (tot2 - tot1 ** 2 / n) / (n - 1)
         keep &= var > 0
         return keep, beta[:, :3], beta[:, 3] + mu, var, bottom + mu, top + mu, reasons
 
@@ -299,17 +302,21 @@ class LinearizedSigmoid:
         w32 = local_design(f, f, self.kernel_width_N, self.neighbour_widths,
                            self.local_weighting)[0].astype(np.float32)
         f32 = f.astype(np.float32)
-        # one contiguous block per pixel chunk: a split's rows are then gathered fast
+        # one contiguous block per pixel chunk: a split's rows are then gathered fast. The
+        # product is dense: gathering each force group's columns of the 4 × 1024-wide right
+        # side costs more than the zeros it would skip (measured 85 against 65 ms a chunk)
         pcs, sums = [], []
+        n = pc.shape[0]
         for s in range(0, pc.shape[1], PIXEL_CHUNK):
             p = np.ascontiguousarray(pc[:, s:s + PIXEL_CHUNK])
-            blk = np.empty((p.shape[0], 4, p.shape[1]), np.float32)   # (image, [S_0, S_x, S_y, S_z], pixel)
-            blk[:, 0] = w32 @ p
-            for c in range(3):
-                blk[:, c + 1] = w32 @ (p * f32[:, c:c + 1])
+            q = np.empty((n, 4, p.shape[1]), np.float32)                # [P, F_x P, F_y P, F_z P]
+            q[:, 0] = p
+            q[:, 1:] = p[:, None, :] * f32[:, :, None]
+            blk = np.empty_like(q)                                      # (image, [S_0, S_x, S_y, S_z], pixel)
+            np.matmul(w32, q.reshape(n, -1), out=blk.reshape(n, -1))
             pcs.append(p)
             sums.append(blk)
-        return {"pc": pcs, "mu": mu, "f": f, "sums": sums, "n_pixels": pc.shape[1]}
+        return {"pc": pcs, "mu": mu, "f": f, "sums": sums, "n_pixels": pc.shape[1], "groups": force_groups(f)}
 
     def fit_predict(self, state: dict[str, np.ndarray], train: np.ndarray, test: np.ndarray,
                     f_train: np.ndarray) -> np.ndarray:
@@ -323,26 +330,33 @@ class LinearizedSigmoid:
         """
         f = state["f"]
         pcs, mu, sums = state["pc"], state["mu"], state["sums"]
+        train, test = np.asarray(train, np.int64), np.asarray(test, np.int64)
+        # training images in force groups (the fit does not depend on their order), so that the
+        # held-out product skips the groups' zero columns
+        groups = state["groups"]
+        train = train[np.argsort(groups[train], kind="stable")]
         ft = f[train]
         cmat = slope_rows(*local_design(ft, ft, self.kernel_width_N, self.neighbour_widths, self.local_weighting),
                           self.min_neighbours)
         w_tv, a_tv = local_design(ft, f[test], self.kernel_width_N, self.neighbour_widths, self.local_weighting)
-        hv = np.einsum("jor,jkr,jk->jok", cmat, a_tv, w_tv).reshape(-1, test.size)
-        hv = hv.astype(np.float32)
+        hv = np.matmul(cmat, (a_tv * w_tv[..., None]).transpose(0, 2, 1)).reshape(-1, test.size)
+        hv = BlockedRows.build(hv.astype(np.float32), group_slices(groups[train], width=3))
         # local coordinates: Σ w (F_k − F_j) p = S_c − F_jc S_0, folded into the slope rows
         shift = np.tile(np.eye(4), (train.size, 1, 1))
         shift[:, 1:, 0] = -ft
         dmat = np.matmul(cmat, shift).astype(np.float32)          # (m, 3, 4)
+
+        correction = np.empty((3 * train.size, PIXEL_CHUNK), np.float32)
 
         def centred(chunk: slice) -> tuple[np.ndarray, np.ndarray]:
             return pcs[chunk.start // PIXEL_CHUNK][train], mu[chunk]
 
         def gradient_norms(pct: np.ndarray, chunk: slice) -> np.ndarray:
             k = chunk.start // PIXEL_CHUNK
-            g = np.matmul(dmat, sums[k][train])                        # (m, 3, c) over all images
-            g -= (hv @ pcs[k][test]).reshape(train.size, 3, -1)        # minus the held-out ones
-            np.square(g, out=g)
-            return np.sqrt(g.sum(axis=1))
+            # the gradient over all images from the shared sums, minus the held-out images' part
+            # one output buffer for every chunk: it stays in cache
+            corr = hv.matmul(pcs[k][test], out=correction[:, :pct.shape[1]])
+            return gradient_norms_from_sums(dmat, sums[k], train, corr)
 
         fitted = self._fit_pixels(int(state["n_pixels"]), ft, centred, gradient_norms)
         x_test = np.concatenate([p[test] for p in pcs], axis=1) + mu.astype(np.float32)
