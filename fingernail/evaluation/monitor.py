@@ -288,8 +288,8 @@ def calibrate_monitor(b_s: np.ndarray, b_g: np.ndarray, sd_shape: np.ndarray, sd
     rng
         For the bootstrap.
     n_bootstrap
-        Null streams drawn (each ≈ 5 ms: its ``stream_length²`` kernel gathered from the
-        calibration's, one product with its signatures).
+        Null streams drawn (each ≈ 1 ms: its frames' weights read from the calibration's
+        kernel, :mod:`fingernail.evaluation.monitor_kernels`).
     warmup
         Frames at a session's start that raise no alarm (the threshold does not depend on it).
     """
@@ -314,11 +314,14 @@ def calibrate_monitor(b_s: np.ndarray, b_g: np.ndarray, sd_shape: np.ndarray, sd
         segments.append((seg - seg.mean(axis=0)) * np.sqrt(len(seg) / (len(seg) - 1)))
         forces.append(force[ok & (t == lab)])
     flat_z, flat_f = np.vstack(segments), np.vstack(forces)
+    from fingernail.evaluation.monitor_kernels import stream_matched_differences  # numba: only when calibrating
+
     kernel = force_kernel(flat_f, flat_f, kernel_width_N)          # every pair of calibration frames, once
+    flat_z = np.ascontiguousarray(flat_z, np.float64)
     dbars = []
     for rows_k in _null_streams(np.array([len(s) for s in segments]), stream_length, rng, n_bootstrap):
-        d = matched_differences(flat_z[rows_k], flat_f[rows_k], kernel_width_N, window, min_matches,
-                                kernel=np.take(np.take(kernel, rows_k, axis=0), rows_k, axis=1))
+        # matched_differences of the stream, its weights read from the calibration's kernel
+        d = stream_matched_differences(kernel, rows_k.astype(np.int64), flat_z, int(window), float(min_matches))
         dbars.append(window_means(d, window))
     pooled = np.vstack([b[np.isfinite(b).all(axis=1)] for b in dbars])
     if len(pooled) < 2 * pooled.shape[1]:

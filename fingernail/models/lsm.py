@@ -49,8 +49,6 @@ from typing import Any
 import numpy as np
 
 from fingernail.models.base import cached, cached_map, check_xf, load_model_arrays, save_model
-from fingernail.models.neighbour_blocks import BlockedRows, force_groups, group_slices
-from fingernail.models.lsm_kernels import gradient_norms_from_sums, response_range_sums, solve_hyperplanes
 
 PIXEL_CHUNK = 1024
 """Pixels processed at a time while fitting (bounds the ``3n × chunk`` gradient block)."""
@@ -247,6 +245,8 @@ class LinearizedSigmoid:
     def _select_chunk(self, pc: np.ndarray, mu: np.ndarray, gnorm: np.ndarray, a_design: np.ndarray,
                       outer: np.ndarray) -> tuple[np.ndarray, ...]:
         """Response range, span and hyperplane tests of a pixel chunk; ``pc + μ`` are the intensities."""
+        from fingernail.models.lsm_kernels import response_range_sums, solve_hyperplanes  # numba: only when fitting
+
         n, c = pc.shape
         # 2.–3. the response range, its saturation limits (extremes) and sums, in one pass
         gmax, rm, pm, top, bottom, cnt, s1, s2, tot1, tot2 = response_range_sums(
@@ -295,6 +295,8 @@ class LinearizedSigmoid:
         With the truncated Gaussian weights ``w_jk`` of all images and pixels centred on
         their overall mean, ``S_0 = W P`` and ``S_c = W (F_c ∘ P)`` (c = x, y, z).
         """
+        from fingernail.models.neighbour_blocks import force_groups
+
         x, f = check_xf(x, f)
         p32 = np.asarray(x, np.float32)
         mu = p32.mean(axis=0, dtype=np.float64)
@@ -328,6 +330,9 @@ class LinearizedSigmoid:
         inverse local moment matrix). This costs ``3 m v d`` instead of ``3 m² d`` per split;
         float32 rounding makes the gradients differ from :meth:`fit` by ~1e-5 relative.
         """
+        from fingernail.models.lsm_kernels import gradient_norms_from_sums  # numba: only when validating
+        from fingernail.models.neighbour_blocks import BlockedRows, group_slices
+
         f = state["f"]
         pcs, mu, sums = state["pc"], state["mu"], state["sums"]
         train, test = np.asarray(train, np.int64), np.asarray(test, np.int64)

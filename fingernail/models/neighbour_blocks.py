@@ -13,7 +13,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.cluster.vq import kmeans2
 
 FORCE_GROUPS = 16
 """Groups of images by force (measured on a default data set: 16 and 24 groups skip 39 and 42 %
@@ -22,6 +21,8 @@ of the held-out product, 8 skip 32 %; fewer rows per block run the dense kernel 
 
 def force_groups(f: np.ndarray, n_groups: int = FORCE_GROUPS) -> np.ndarray:
     """A group label per image: k-means of the forces ``f`` ``(n, 3)``, seeded (reproducible)."""
+    from scipy.cluster.vq import kmeans2  # not at import: every job that imports the models would pay for it
+
     f = np.asarray(f, np.float64)
     k = int(min(n_groups, len(f)))
     if k <= 1:
