@@ -260,7 +260,11 @@ def _null_streams(n_segments_frames: np.ndarray, length: int, rng: np.random.Gen
         pick = rng.integers(len(lens), size=int(np.ceil(2 * length / lens.mean())) + 4)
         while lens[pick].sum() < length:
             pick = np.concatenate([pick, rng.integers(len(lens), size=len(pick))])
-        rows = np.concatenate([np.arange(first[k], first[k] + lens[k]) for k in pick])
+        # the picked trajectories' rows end to end: each frame's row is its trajectory's first
+        # row plus its place within it
+        n_rows = lens[pick]
+        ends = np.cumsum(n_rows)
+        rows = np.repeat(first[pick] - (ends - n_rows), n_rows) + np.arange(ends[-1])
         streams.append(rows[:length])
     return streams
 

@@ -56,8 +56,6 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 import pandas as pd
-from scipy.ndimage import binary_fill_holes
-from scipy.optimize import linear_sum_assignment
 
 from fingernail.io.stereo import StereoCalibration
 
@@ -135,6 +133,8 @@ def detect_marks(image: np.ndarray, params: MarksParams = MarksParams(), full_sc
     closed = cv2.morphologyEx(gray, cv2.MORPH_CLOSE, disc)
     contrast = (closed - gray) / np.maximum(closed, 1e-3)
     skin = _finger_mask(gray, params.opening_px)
+    from scipy.ndimage import binary_fill_holes  # SciPy's ndimage and optimize: only where marks are used
+
     on = (contrast > params.min_contrast) & binary_fill_holes(skin)
     n, labels, stats, _ = cv2.connectedComponentsWithStats(on.astype(np.uint8), connectivity=8)
     area = stats[1:, cv2.CC_STAT_AREA]
@@ -240,6 +240,8 @@ def triangulate(first: np.ndarray, second: np.ndarray, cal: StereoCalibration,
     ValueError
         If fewer than ``params.min_marks`` marks pair up (no pose could be fitted to them).
     """
+    from scipy.optimize import linear_sum_assignment
+
     u1, v1 = axis_coordinates(first, cal)
     u2, v2 = axis_coordinates(second, cal)
     a = cal.angle_rad
@@ -360,6 +362,8 @@ def match_marks(model_xy: np.ndarray, detected: np.ndarray, radius_px: float,
 
 
 def _assign(cost: np.ndarray, radius_px: float) -> tuple[np.ndarray, np.ndarray]:
+    from scipy.optimize import linear_sum_assignment
+
     gated = np.where(cost <= radius_px, cost, 1e6)
     rows, cols = linear_sum_assignment(gated)
     ok = gated[rows, cols] < 1e6
