@@ -215,20 +215,27 @@ def slurm_cluster():
 @pytest.mark.slow
 @pytest.mark.slurm
 def test_a_second_clean_run_on_slurm_gives_the_same_bytes(clean_run, slurm_cluster, tmp_path):
-    """The second run goes through SLURM (profiles/slurm: every rule a SLURM job, with its
-    declared threads, memory and run time); it must neither fail nor change a byte of the local
-    run's artefacts."""
+    """The index finger's study (one of the clean run's two data sets, the same seed) goes
+    through SLURM (profiles/slurm: every rule a SLURM job, with its declared threads, memory and
+    run time); it must neither fail nor change a byte of the local run's artefacts of that data
+    set, and its study summary row is the clean run's. One data set runs every rule the two do
+    (the thumb's differ only in their wildcards), at half the suite's time."""
     work = tmp_path / "again"
     work.mkdir()
-    out = run(work, tiny_config(work / "tiny.yaml", SEED), *SLURM_POLLING, profile=SLURM_PROFILE, timeout=1200)
+    config = tiny_config(work / "tiny.yaml", SEED, fingers=("index",))
+    out = run(work, config, *SLURM_POLLING, profile=SLURM_PROFILE, timeout=1200)
     submitted = re.findall(r"Job \d+ has been submitted with SLURM jobid (\d+) \(log: .*/rule_(\w+)/", out)
     rules = {rule for _, rule in submitted}
     assert {"simulate_session", "register_images", "evaluate_registration", "summarize_study"} <= rules, out[-3000:]
     assert "Executing locally" not in out
-    first, second = manifest(clean_run), manifest(work)
+    # the study's own files summarise one data set here, two in the clean run
+    first = {p: b for p, b in manifest(clean_run).items() if "/S01/index_white/" in p}
+    second = {p: b for p, b in manifest(work).items() if not p.startswith("results/study/")}
     assert sorted(first) == sorted(second)
     differ = sorted(p for p in first if first[p] != second[p])
     assert differ == [], differ
+    index_row = summary(clean_run).query("finger == 'index'").reset_index(drop=True)
+    pd.testing.assert_frame_equal(summary(work), index_row)
 
 
 # runs the rig (its tick and bookkeeping kernels) and counts numba's cache hits and misses

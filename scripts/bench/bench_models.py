@@ -1,7 +1,9 @@
 """Benchmark: every force model × 100 shared splits on one default-size data set, one core.
 
-Prints ``validate_all_s=…`` (all models), ``validate_<model>_s=…`` per model and
-``predict_ms_median=…`` (EigenNail, one registered image at a time, 100 images).
+Prints ``validate_all_s=…`` (all models), ``validate_<model>_s=…`` per model,
+``monitor_calibration_s=…`` (one model's re-placement monitor: its 200 bootstrap streams, the
+data set's images as 27 trajectories in capture order, EigenNail's fitted forces as the
+predictions) and ``predict_ms_median=…`` (EigenNail, one registered image at a time, 100 images).
 
 With ``--textures`` (and ``--registration`` for the AAM-parameter models) it uses a real
 data set of the workflow (``results/<subject>/<finger>_<led>/textures/75_rgb.npz``);
@@ -19,6 +21,7 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from fingernail.evaluation.monitor import calibrate_monitor  # noqa: E402
 from fingernail.evaluation.timing import time_predictions  # noqa: E402
 from fingernail.evaluation.validation import repeated_random_splits, validate  # noqa: E402
 from fingernail.models import MODELS  # noqa: E402
@@ -69,6 +72,15 @@ def main() -> None:
         print(f"validate_{name}_s={dt:.2f} rms_overall_N={r.overall:.3f}", flush=True)
     print(f"validate_all_s={total:.2f}")
     en = MODELS["eigennail"].make().fit(x, f)
+    # the monitor's signature: the first texture modes' stand-in (the data's leading EigenNail
+    # coordinates when no registration is given)
+    b_g = params.get("b_g") if "b_g" in params else en.nail_space(x)[:, :9]
+    trajectory = np.arange(len(x)) * 27 // len(x)
+    args = (np.zeros((len(x), 0)), b_g, np.ones(0), b_g.std(axis=0), en.predict(x), trajectory)
+    calibrate_monitor(*args, np.random.default_rng(2), n_bootstrap=2)     # loads the compiled kernel
+    t0 = time.perf_counter()
+    calibrate_monitor(*args, np.random.default_rng(2))
+    print(f"monitor_calibration_s={time.perf_counter() - t0:.3f}", flush=True)
     t = time_predictions(en.predict, x, rng.choice(len(x), 100, replace=False))
     print(f"predict_ms_median={t.median_ms:.4f} (95% CI {t.ci_low_ms:.4f}-{t.ci_high_ms:.4f}, EigenNail, "
           f"{en.n_components} EigenNails)")
