@@ -91,7 +91,8 @@ def compute_registration_error(textures_path: str, registration_path: str, out_p
     tex = textures if textures is not None else load_textures(textures_path)
     channel = registration_channel(registration) if registration else str(tex["channel"])
     x = select_channel(tex["textures"], str(tex["channel"]), int(tex["n_pixels"]), channel)
-    err = registration_error(x.astype(np.float32), tex["forces"], kernel_width_N=kernel_width_N, cutoff_N=cutoff_N)
+    # registration_error reads float32 column blocks itself: a whole float32 copy took 1.3 s a call
+    err = registration_error(x, tex["forces"], kernel_width_N=kernel_width_N, cutoff_N=cutoff_N)
     table = err.to_frame().drop(columns="image_index")
     table.insert(0, "image", tex["image"])
     table["outlier"], table["regerror_z"] = outlying(err.rms)
@@ -114,7 +115,7 @@ def compute_registration_error(textures_path: str, registration_path: str, out_p
                                             interpolation, images=tex["image"], decoded_dir=decoded_dir)
         if not np.array_equal(numbers, tex["image"]):
             raise DataError(standard_registration_path, f"images differ from those of {textures_path}")
-        std = registration_error(xs.astype(np.float32), tex["forces"], kernel_width_N=kernel_width_N,
+        std = registration_error(xs, tex["forces"], kernel_width_N=kernel_width_N,
                                  cutoff_N=cutoff_N)
         table["regerror_standard_rms"] = std.rms
         summary.update(regerror_standard_rms=std.dataset_rms, regerror_standard_mean_rms=std.mean_rms)
