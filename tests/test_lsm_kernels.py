@@ -104,6 +104,18 @@ def test_force_groups_are_reproducible_and_the_kernel_blocks_skip_its_zeros():
     assert group_slices(np.array([0, 0, 2, 2, 2, 5]), width=3) == [slice(0, 6), slice(6, 15), slice(15, 18)]
 
 
+def test_force_groups_of_repeated_forces_are_at_most_the_distinct_forces_and_raise_no_warning():
+    import warnings
+
+    two = np.repeat(np.array([[0.0, 0.0, -1.0], [1.0, 0.0, -3.0]]), 10, axis=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert (force_groups(np.zeros((30, 3))) == 0).all()
+        labels = force_groups(two)
+        assert force_groups(np.zeros((0, 3))).size == 0
+    assert np.unique(labels).size == 2 and (labels[:10] == labels[0]).all() and (labels[10:] == labels[10]).all()
+
+
 @pytest.mark.parametrize("weights", ["intensity", "residual"])
 def test_the_validation_shortcut_still_equals_plain_fits_over_several_force_groups(weights):
     rng = np.random.default_rng(8)

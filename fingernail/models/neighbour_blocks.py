@@ -20,14 +20,22 @@ of the held-out product, 8 skip 32 %; fewer rows per block run the dense kernel 
 
 
 def force_groups(f: np.ndarray, n_groups: int = FORCE_GROUPS) -> np.ndarray:
-    """A group label per image: k-means of the forces ``f`` ``(n, 3)``, seeded (reproducible)."""
+    """A group label per image: k-means of the forces ``f`` ``(n, 3)``, seeded (reproducible).
+
+    At most as many groups as distinct forces. Any grouping gives the same products (it only
+    decides which zeros are skipped), so k-means' warnings of an empty group are not shown.
+    """
+    import warnings
+
     from scipy.cluster.vq import kmeans2  # not at import: every job that imports the models would pay for it
 
     f = np.asarray(f, np.float64)
-    k = int(min(n_groups, len(f)))
+    k = int(min(n_groups, len(np.unique(f, axis=0)) if len(f) else 0))
     if k <= 1:
         return np.zeros(len(f), np.int64)
-    _, labels = kmeans2(f, k, seed=np.random.default_rng(0), minit="++")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        _, labels = kmeans2(f, k, seed=np.random.default_rng(0), minit="++")
     return labels.astype(np.int64)
 
 
