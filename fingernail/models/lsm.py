@@ -327,8 +327,11 @@ class LinearizedSigmoid:
         The local fit at training image ``j`` needs ``Σ_{k∈T} w_jk a_jk p_k`` with
         ``a_jk = [1, F_k − F_j]``: the sum over all images (from the shared sums) minus the
         held-out images' part, ``β_j = C_j S_j − H_jV p_V`` (``C_j`` the slope rows of the
-        inverse local moment matrix). This costs ``3 m v d`` instead of ``3 m² d`` per split;
-        float32 rounding makes the gradients differ from :meth:`fit` by ~1e-5 relative.
+        inverse local moment matrix). This costs ``3 m v d`` instead of ``3 m² d`` per split,
+        and about 60 % of that on a default data set: the training images are taken in the
+        force groups of :meth:`prepare`, and each group skips the held-out images beyond the
+        kernel's reach (:mod:`fingernail.models.neighbour_blocks`). Float32 rounding makes the
+        gradients differ from :meth:`fit` by ~1e-5 relative.
         """
         from fingernail.models.lsm_kernels import gradient_norms_from_sums  # numba: only when validating
         from fingernail.models.neighbour_blocks import BlockedRows, group_slices
