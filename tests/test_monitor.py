@@ -230,7 +230,7 @@ def test_no_alarm_during_the_warm_up_and_the_same_step_after_it_alarms(world):
        gap=st.integers(1, 40), min_matches=st.sampled_from([0.5, 3.0]))
 def test_a_bootstrap_stream_matches_its_frames_as_the_batch_monitor_does(seed, n_cal, n, gap, min_matches):
     """The compiled stream (weights read from the calibration's kernel) equals
-    matched_differences on the stream's own frames with their gathered kernel."""
+    matched_differences on the stream's own frames and forces."""
     from fingernail.evaluation.monitor import force_kernel
     from fingernail.evaluation.monitor_kernels import stream_matched_differences
 
@@ -240,6 +240,6 @@ def test_a_bootstrap_stream_matches_its_frames_as_the_batch_monitor_does(seed, n
     kernel = force_kernel(f, f, 0.6)
     rows = rng.integers(0, n_cal, n)
     fast = stream_matched_differences(kernel, rows, z, gap, min_matches)
-    batch = matched_differences(z[rows], f[rows], 0.6, gap, min_matches, kernel=kernel[np.ix_(rows, rows)])
+    batch = matched_differences(z[rows], f[rows], 0.6, gap, min_matches)
     np.testing.assert_allclose(fast, batch, rtol=1e-10, atol=1e-10, equal_nan=True)
     assert np.array_equal(np.isnan(fast), np.isnan(batch))

@@ -95,14 +95,14 @@ def force_kernel(f_query: np.ndarray, f_ref: np.ndarray, kernel_width_N: float) 
 
 
 def matched_differences(z: np.ndarray, force: np.ndarray, kernel_width_N: float, gap: int,
-                        min_matches: float, kernel: np.ndarray | None = None) -> np.ndarray:
+                        min_matches: float) -> np.ndarray:
     """``d`` ``(n, p)``: each frame's signature minus the kernel-weighted mean of the frames at
     least ``gap`` frames earlier at a close predicted force (module docstring); NaN where the
     weights sum to less than ``min_matches``.
 
-    ``kernel``: the ``(n, n)`` force kernel of these frames, if already known (the bootstrap
-    gathers it from the calibration's); else it is computed ``BLOCK`` frames at a time.
-    A frame without a finite signature or force (a model that leaves an image unpredicted) is
+    The force kernel is computed ``BLOCK`` frames at a time (the calibration's bootstrap reads
+    its streams' weights from the calibration's own kernel instead,
+    :func:`fingernail.evaluation.monitor_kernels.stream_matched_differences`). A frame without a finite signature or force (a model that leaves an image unpredicted) is
     left out, as if it had not been seen: its ``d`` is NaN and it counts toward no gap.
     """
     z = np.asarray(z, np.float64)
@@ -110,15 +110,14 @@ def matched_differences(z: np.ndarray, force: np.ndarray, kernel_width_N: float,
     finite = np.isfinite(z).all(axis=1) & np.isfinite(f).all(axis=1)
     if not finite.all():
         out = np.full(z.shape, np.nan)
-        sub = None if kernel is None else kernel[np.ix_(finite, finite)]
-        out[finite] = matched_differences(z[finite], f[finite], kernel_width_N, gap, min_matches, sub)
+        out[finite] = matched_differences(z[finite], f[finite], kernel_width_N, gap, min_matches)
         return out
     n = len(z)
     d = np.full(z.shape, np.nan)
     for a in range(gap, n, BLOCK):
         b = min(a + BLOCK, n)
         m = b - gap                                              # frames any row of the block may match
-        w = force_kernel(f[a:b], f[:m], kernel_width_N) if kernel is None else kernel[a:b, :m]
+        w = force_kernel(f[a:b], f[:m], kernel_width_N)
         w = np.tril(w, k=a - gap)                                # row t keeps the frames s ≤ t − gap
         sw = w.sum(axis=1)
         ok = sw >= min_matches

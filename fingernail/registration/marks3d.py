@@ -240,18 +240,12 @@ def triangulate(first: np.ndarray, second: np.ndarray, cal: StereoCalibration,
     ValueError
         If fewer than ``params.min_marks`` marks pair up (no pose could be fitted to them).
     """
-    from scipy.optimize import linear_sum_assignment
-
     u1, v1 = axis_coordinates(first, cal)
     u2, v2 = axis_coordinates(second, cal)
     a = cal.angle_rad
     cost = (v1[:, None] - v2[None, :]) ** 2
     height = (u2[None, :] - u1[:, None] * np.cos(a)) / np.sin(a)
-    big = 1e6
-    gated = np.where((cost <= params.pair_tolerance_px ** 2) & (np.abs(height) <= params.max_height_px), cost, big)
-    rows, cols = linear_sum_assignment(gated) if gated.size else (np.zeros(0, int), np.zeros(0, int))
-    ok = gated[rows, cols] < big
-    rows, cols = rows[ok], cols[ok]
+    rows, cols = _assign(cost, (cost <= params.pair_tolerance_px ** 2) & (np.abs(height) <= params.max_height_px))
     if rows.size < params.min_marks:
         raise ValueError(f"only {rows.size} of the {len(first)} marks of the first view pair with the second's "
                          f"{len(second)} (within {params.pair_tolerance_px} px along the stereo axis); "
@@ -358,15 +352,19 @@ def match_marks(model_xy: np.ndarray, detected: np.ndarray, radius_px: float,
     score = within.sum(1) - 1e-3 * np.where(within, dist, 0).sum(1) / radius_px
     best = int(np.argmax(score))
     cost = np.abs(proj[best][:, None] - zd[None, :])
-    return _assign(cost, radius_px)
+    return _assign(cost, cost <= radius_px)
 
 
-def _assign(cost: np.ndarray, radius_px: float) -> tuple[np.ndarray, np.ndarray]:
-    from scipy.optimize import linear_sum_assignment
+def _assign(cost: np.ndarray, allowed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs of least total ``cost`` among the ``allowed`` ones (rows and columns matched once)."""
+    from scipy.optimize import linear_sum_assignment  # SciPy's optimize: only where marks are paired
 
-    gated = np.where(cost <= radius_px, cost, 1e6)
+    if not cost.size:
+        return np.zeros(0, int), np.zeros(0, int)
+    big = 1e6
+    gated = np.where(allowed, cost, big)
     rows, cols = linear_sum_assignment(gated)
-    ok = gated[rows, cols] < 1e6
+    ok = gated[rows, cols] < big
     return rows[ok], cols[ok]
 
 
@@ -393,7 +391,8 @@ def register_image(model: FingerModel, detected: np.ndarray, params: MarksParams
         return MarksFit(IDENTITY_POSE, False, len(detected), int(mi.size), 0, float("nan"))
     pose = fit_pose_of(X[mi], detected[di])
     # redo the matches at the fitted pose (marks the similarity missed), then refit
-    mi, di = _assign(np.linalg.norm(pose.project(X)[:, None] - detected[None], axis=2), params.match_radius_px)
+    distance = np.linalg.norm(pose.project(X)[:, None] - detected[None], axis=2)
+    mi, di = _assign(distance, distance <= params.match_radius_px)
     n_matched = int(mi.size)
     if n_matched < params.min_marks:
         return MarksFit(IDENTITY_POSE, False, len(detected), n_matched, 0, float("nan"))
