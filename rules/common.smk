@@ -150,11 +150,13 @@ def get_evaluation_inputs(wildcards):
     return files | _regerror_inputs(wildcards) | _model_inputs(wildcards, PLAN.models_for(wildcards.registration))
 
 
-def evaluation_outputs(models, temporary_models=False):
+def evaluation_outputs(models, temporary_models=False, textures=True):
     """Named outputs of a registration's evaluation validating ``models``: ``textures``
-    (temporary), ``regerror``, and per model ``validation_<model>`` (the held-out predictions)
-    and ``model_<model>`` (the fit on all images, temporary if ``temporary_models``)."""
-    out = {"textures": temp(res("textures/{registration}.npz")), "regerror": res("regerror/{registration}.parquet")}
+    (temporary; none if not ``textures``, where no later rule reads them), ``regerror``, and per
+    model ``validation_<model>`` (the held-out predictions) and ``model_<model>`` (the fit on
+    all images, temporary if ``temporary_models``)."""
+    out = {"textures": temp(res("textures/{registration}.npz"))} if textures else {}
+    out["regerror"] = res("regerror/{registration}.parquet")
     for m in models:
         out[f"validation_{m}"] = res(f"validation/{m}/{{registration}}.parquet")
         fitted = res(f"models/{m}/{{registration}}.npz")

@@ -10,7 +10,8 @@
 # on the standard registration of a default data set). Textures (≈ 0.25 GB per registration
 # and data set at the default scale) are temporary: deleted once everything that reads them
 # (for the standard also timing, reduction, observability, contribution maps and diagnostics;
-# the oracle's in the diagnostics) is written; `--notemp` keeps them.
+# the oracle's in the diagnostics) is written; `--notemp` keeps them. The compared AAM
+# variants' are not written at all.
 #
 # The standard registration validates every configured model and keeps their fits on all
 # images: they are the data set's calibration, for fingernail-predict.
@@ -35,13 +36,14 @@ rule evaluate_registration:
 
 
 # Every other AAM variant: `analysis.variant_models`, their fits on all images temporary (≈ 2.4 MB
-# each at the default scale; nothing reads them).
+# each at the default scale; nothing reads them), their textures not written (no later rule reads
+# them either).
 # Each also times its own chain, registration + prediction per image (§3.7), in the same job.
 use rule evaluate_registration as evaluate_compared_variant with:
     wildcard_constraints:
         registration=PLAN.compared_variant_pattern,
     output:
-        **evaluation_outputs(PLAN.compared_models(on_variants=True), temporary_models=True),
+        **evaluation_outputs(PLAN.compared_models(on_variants=True), temporary_models=True, textures=False),
         timing=res("timing/{registration}.parquet"),
     params:
         **evaluation_params(PLAN.compared_models(on_variants=True)),

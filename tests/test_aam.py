@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from fingernail.aam import (AAM, CHANNELS, FORMAT_VERSION, AAMParams, Pose,
                             build_aam, fit, initialise, sample_texture)
 from fingernail.aam.appearance import shape_weight
 from fingernail.aam.shape import similarity_fit
+from fingernail.aam.texture import to_channels
 from fingernail.io.errors import DataError
+from fingernail.registration.textures import sample_textures, select_channel
 from test_aam_synthetic import (clicks_from, landmark_rms, render_finger, smooth_landmarks,
                                 training_set)
 
@@ -236,3 +240,32 @@ def test_fused_search_residual_equals_the_plain_formula(model, data, level):
         np.testing.assert_allclose(r, want, atol=2e-4 * np.abs(want).max())
         assert gm2 == pytest.approx(gm @ gm, rel=1e-4)
         assert np.array_equal(r_start, kept)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2 ** 31 - 1), dtype=st.sampled_from([np.uint8, np.uint16, np.float32, np.float64]),
+       channel=st.sampled_from(list(CHANNELS)), alpha=st.booleans())
+def test_channels_are_bit_for_bit_the_float32_image_and_its_channel_mean(seed, dtype, channel, alpha):
+    """Every image the registration and the textures see goes through :func:`to_channels`;
+    its fast channel mean must equal float32 ``mean`` over the channel axis exactly."""
+    rng = np.random.default_rng(seed)
+    img = (rng.random((17, 11, 4 if alpha else 3)) * 250).astype(dtype)
+    full = img[:, :, :3].astype(np.float32)
+    want = {"rgb": full, "gray": full.mean(axis=2, keepdims=True)}.get(channel)
+    if want is None:
+        k = {"red": 0, "green": 1, "blue": 2}[channel]
+        want = full[:, :, k:k + 1]
+    got = to_channels(img, channel)
+    assert got.dtype == np.float32 and got.flags.c_contiguous
+    np.testing.assert_array_equal(got, want)
+
+
+def test_sampled_textures_are_each_image_sampled_channel_major(model, data):
+    imgs, lms, _ = data
+    numbers = [3, 1, 4]
+    x = sample_textures(model, lambda ks: [imgs[k] for k in ks], numbers, np.stack([lms[k].points for k in numbers]))
+    assert x.dtype == np.float16 and x.shape == (3, 3 * model.n_pixels)
+    for row, k in zip(x, numbers):
+        np.testing.assert_array_equal(row, sample_texture(model, imgs[k], lms[k].points).astype(np.float16))
+    gray = select_channel(x, "rgb", model.n_pixels, "gray")
+    np.testing.assert_array_equal(gray, x.reshape(3, 3, -1).astype(np.float32).mean(axis=1))

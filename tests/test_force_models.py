@@ -223,6 +223,20 @@ def test_median_ci_is_an_order_statistic_interval():
     assert t.seconds.size == 20 and t.ci_low_ms <= t.median_ms <= t.ci_high_ms
 
 
+def test_the_median_intervals_binomial_quantile_is_scipys():
+    from scipy import stats
+
+    from fingernail.evaluation.timing import half_binomial_quantile
+    assert half_binomial_quantile(0.025, 100) == 40          # the 100 timed images' 95 % interval
+    for q in (0.005, 0.025, 0.05, 0.2, 0.4999):
+        for n in range(1, 400):
+            assert half_binomial_quantile(q, n) == int(stats.binom.ppf(q, n, 0.5)), (q, n)
+    # an exact tie (P(X ≤ 2) = 1/2 for n = 5) is resolved exactly, where SciPy's rounding goes one up
+    assert half_binomial_quantile(0.5, 5) == 2
+    with pytest.raises(ValueError, match=r"q must be in \[0, 1\]"):
+        half_binomial_quantile(1.5, 10)
+
+
 def test_lsm_validation_shortcut_matches_the_plain_fits():
     rng = np.random.default_rng(10)
     f = _forces(rng, 160)

@@ -12,6 +12,8 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+from fractions import Fraction
+
 import numpy as np
 
 
@@ -38,6 +40,24 @@ class Timing:
                 "n_timed": int(self.seconds.size)}
 
 
+def half_binomial_quantile(q: float, n: int) -> int:
+    """The ``q`` quantile of ``Bin(n, 1/2)``: the smallest ``k`` with ``P(X ≤ k) ≥ q``.
+
+    Exact, in integers (``scipy.stats.binom.ppf(q, n, 0.5)`` gives the same; importing
+    SciPy's statistics cost each timing job ≈ 1 s).
+    """
+    if not 0.0 <= q <= 1.0:
+        raise ValueError(f"q must be in [0, 1], got {q}")
+    target = Fraction(q) * (1 << n)      # P(X ≤ k) ≥ q  ⇔  Σ_{i ≤ k} C(n, i) ≥ q 2ⁿ
+    total, term = 0, 1
+    for k in range(n + 1):
+        total += term
+        if total >= target:
+            return k
+        term = term * (n - k) // (k + 1)
+    return n
+
+
 def median_ci(values: np.ndarray, confidence: float = 0.95) -> tuple[float, float, float]:
     """Median and its order-statistic confidence interval ``(median, low, high)``.
 
@@ -51,9 +71,7 @@ def median_ci(values: np.ndarray, confidence: float = 0.95) -> tuple[float, floa
         raise ValueError("no values")
     med = float(np.median(v))
     alpha = 1.0 - confidence
-    from scipy import stats   # here, not at import: scipy.stats adds 0.2 s to every validation job's start
-
-    j = int(stats.binom.ppf(alpha / 2, n, 0.5))
+    j = half_binomial_quantile(alpha / 2, n)
     k = int(n - j)
     lo = v[max(j - 1, 0)]
     hi = v[min(k, n - 1)]

@@ -424,7 +424,8 @@ def validate_models(outputs: Mapping[str, tuple[str, str]], registration: str, t
 
 
 def evaluate_registration(registration: str, *, session_dir: str, registration_path: str,
-                                   frame_aam_path: str, forces_path: str, textures_path: str, regerror_path: str,
+                                   frame_aam_path: str, forces_path: str, textures_path: str | None,
+                                   regerror_path: str,
                                    outputs: Mapping[str, tuple[str, str]], study_seed: int, session_id: str,
                                    truth_dir: str | None, kernel: Mapping[str, float] | None = None,
                                    standard_registration_path: str | None = None, aam_path: str | None = None,
@@ -447,7 +448,9 @@ def evaluate_registration(registration: str, *, session_dir: str, registration_p
         The registration's name.
     session_dir, registration_path, frame_aam_path, forces_path, textures_path
         What :func:`~fingernail.workflow.register.extract_textures` reads and writes (the frame
-        AAM: :func:`fingernail.vocab.frame_variant`).
+        AAM: :func:`fingernail.vocab.frame_variant`); ``textures_path`` None: the textures stay
+        in memory (the compared AAM variants': no later rule reads them, and writing them was
+        ≈ 0.8 s of each job).
     regerror_path, truth_dir, kernel, standard_registration_path, aam_path, interpolation
         What :func:`compute_registration_error` writes and needs (``aam_path``: the variant's
         own AAM, for the error the dissertation's way and the AAM-parameter models).
@@ -466,6 +469,8 @@ def evaluate_registration(registration: str, *, session_dir: str, registration_p
 
     tex = extract_textures(session_dir, registration_path, frame_aam_path, forces_path, textures_path, registration,
                            decoded_dir=decoded_dir)
+    # what messages name the textures by when they are not written
+    textures_path = textures_path or f"the textures of {registration_path}"
     regerror = compute_registration_error(textures_path, registration_path, regerror_path, truth_dir,
                                           **(kernel or {}), registration=registration,
                                           standard_registration_path=standard_registration_path,
@@ -562,7 +567,7 @@ def timed_rows(numbers: np.ndarray, n_images: int, study_seed: int, session_id: 
     return np.flatnonzero(np.isin(numbers, chosen))
 
 
-def time_models(model_paths: Mapping[str, str], textures_path: str, out_path: str, study_seed: int,
+def time_models(model_paths: Mapping[str, str], textures_path: str | None, out_path: str, study_seed: int,
                 session_id: str, registration: str, *, registration_path: str | None = None,
                 aam_path: str | None = None, session_dir: str | None = None, n_images: int = 100,
                 with_registration: bool = True, max_search_pixels: int | None = FitParams().max_pixels,
@@ -577,7 +582,7 @@ def time_models(model_paths: Mapping[str, str], textures_path: str, out_path: st
     does), reported as the row ``model = "registration"``, and per registered-image model the
     registration + prediction time of the same images (``with_registration_ms_*``).
     ``textures``: the textures artefact already in memory (rule evaluate_compared_variant times
-    its chain in the job that sampled them; ``textures_path`` then only names it).
+    its chain in the job that sampled them; ``textures_path`` then only names it, or is None).
     """
     tex = textures if textures is not None else load_textures(textures_path)
     numbers = np.asarray(tex["image"], np.int64)

@@ -30,7 +30,7 @@ from fingernail.registration.marks3d import MarksParams, detect_marks, failed_ma
 from fingernail.registration.sequential import REGISTRATION_SETTINGS, RegistrationParams, frame_reason, register_dataset
 from fingernail.registration.prior import (TUNED_METHODS, TUNING_GRID, PriorParams, register_prior, template_index,
                                           tune_prior)
-from fingernail.registration.textures import sample_textures, write_textures
+from fingernail.registration.textures import sample_textures, textures_artefact, write_textures
 from fingernail.registration import training as training_selection
 from fingernail.seeds import derive_rng
 from fingernail import vocab
@@ -463,13 +463,14 @@ def register_oracle(forces_path: str, truth_dir: str, out_path: str, points: str
 
 
 def extract_textures(session_dir: str, registration_path: str, aam_path: str, forces_path: str,
-                     out_path: str, registration: str | None = None, decoded_dir: str | None = None
+                     out_path: str | None, registration: str | None = None, decoded_dir: str | None = None
                      ) -> dict[str, np.ndarray]:
     """The textures of rule evaluate_registration: registered RGB pixels (images × pixels per channel) + forces, in
     the frame (mean shape, triangulation) of ``aam_path``, the registration's frame AAM.
     Images from the decoded copy ``decoded_dir`` (:mod:`fingernail.io.decoded`, made if missing)
-    when given, else the PNGs. Returns the written artefact's arrays (as
-    :func:`fingernail.registration.textures.load_textures` would read them)."""
+    when given, else the PNGs. Returns the artefact's arrays (as
+    :func:`fingernail.registration.textures.load_textures` would read them), written to
+    ``out_path`` unless it is None (no later rule reads them)."""
     session = read_session(session_dir)
     model = AAM.load(aam_path)
     reg = pd.read_parquet(registration_path)
@@ -486,7 +487,11 @@ def extract_textures(session_dir: str, registration_path: str, aam_path: str, fo
         raise DataError(registration_path, f"{landmarks.shape[1]} landmarks per image, but the frame AAM "
                         f"{aam_path}{want} has {model.n_landmarks}")
     x = sample_textures(model, image_reader(session, decoded_dir), numbers, landmarks)
-    arrays = write_textures(out_path, x, numbers, forces[list(FORCE_COLUMNS)].to_numpy(np.float64), model)
+    f = forces[list(FORCE_COLUMNS)].to_numpy(np.float64)
+    if out_path is None:
+        log.info("%s: RGB textures of %d images, %d pixels each", session.id, len(numbers), x.shape[1])
+        return textures_artefact(x, numbers, f, model)
+    arrays = write_textures(out_path, x, numbers, f, model)
     log.info("%s: RGB textures of %d images, %d pixels each, written to %s", session.id, len(numbers), x.shape[1],
              out_path)
     return arrays
