@@ -27,6 +27,7 @@ include: "rules/study.smk"
 include: "rules/sensitivity.smk"
 include: "rules/rigs.smk"
 include: "rules/visits.smk"
+include: "rules/calibration.smk"
 
 
 rule all:
@@ -39,6 +40,12 @@ rule all:
 rule sensitivity:
     input:
         rules.summarize_sensitivity.output,
+
+
+# `snakemake -j2 calibration_efficiency`: which images to calibrate on (rules/calibration.smk)
+rule calibration_efficiency:
+    input:
+        rules.summarize_calibration.output,
 
 
 # `snakemake -j2 compare_rigs`: the maglev rig against a fixed force sensor (rules/rigs.smk)

@@ -74,6 +74,15 @@ analysis:
   # measurement, not its precision (each timed registration is an AAM search)
   timing:
     n_images: 30
+  # `calibration_efficiency` (not part of `all`; tests/test_workflow_e2e.py runs it on the mini
+  # study): three test/pool repeats and a committee of four, not ten and eight; the pooled models
+  # on two repeats and 80 basis images per data set, not five and 200
+  calibration:
+    n_repeats: 3
+    committee_size: 4
+  pooled:
+    n_repeats: 2
+    basis_images: 80
 # later sessions of the calibrated data sets (beyond the dissertation): each played through
 # live prediction with its intervals and the re-placement monitor; simulated here as the same
 # person another day, the finger steady, or lifted and placed anew before trajectory 14

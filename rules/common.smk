@@ -195,6 +195,63 @@ def get_aam_settings():
     return RegistrationParams.aam_settings(config["analysis"]["registration"])
 
 
+def get_calibration_settings():
+    """The calibration strategies' settings (``analysis.calibration``, with EigenNail's variance
+    kept from ``analysis.validation``)."""
+    from fingernail.workflow.calibration import calibration_settings
+
+    return calibration_settings(config["analysis"])
+
+
+def get_pooled_settings():
+    """The pooled models' settings (``analysis.pooled``, with EigenNail's variance kept)."""
+    from fingernail.workflow.calibration import pooled_settings
+
+    return pooled_settings(config["analysis"])
+
+
+def get_generic_frame_sessions(wildcards):
+    """The data sets of the finger whose generic frame is built."""
+    return [str(s) for s in PLAN.sessions_with(wildcards.finger)]
+
+
+def get_generic_frame_aams(wildcards):
+    """The standard AAMs of those data sets (their mean shapes make the generic frame)."""
+    return PLAN.for_sessions(res(f"aam/{STANDARD_MODEL}.npz"), sessions=PLAN.sessions_with(wildcards.finger))
+
+
+def get_pooled_sessions(wildcards):
+    """The data sets of one finger and LED, pooled across their subjects."""
+    return [str(s) for s in PLAN.sessions_with(wildcards.finger, wildcards.led)]
+
+
+def get_pooled_textures(wildcards):
+    """Their generic-frame pixels, in the same order."""
+    return PLAN.for_sessions(res("pooled/textures.npz"), sessions=PLAN.sessions_with(wildcards.finger, wildcards.led))
+
+
+def _pooled_files(wildcards, pattern):
+    return PLAN.for_sessions(pattern, sessions=PLAN.sessions_with(wildcards.finger, wildcards.led))
+
+
+def get_pooled_session_files(wildcards):
+    """The session.json of each data set of one finger and LED."""
+    return _pooled_files(wildcards, raw("session.json"))
+
+
+def get_pooled_image_dirs(wildcards):
+    return _pooled_files(wildcards, raw("images"))
+
+
+def get_pooled_landmarks(wildcards):
+    """Their training images' landmarks (the standard model's, from the clicks)."""
+    return _pooled_files(wildcards, res(f"landmarks/{STANDARD_MODEL}.parquet"))
+
+
+def get_pooled_annotations(wildcards):
+    return _pooled_files(wildcards, res("annotations"))
+
+
 def get_model_settings():
     """Per-model settings from the configuration (analysis.lsm, analysis.eigennail_cv, analysis.pls)."""
     return {name: config["analysis"].get(name, {}) for name in ("lsm", "eigennail_cv", "pls")}

@@ -181,3 +181,15 @@ def test_the_2d_to_3d_registration_needs_sessions_drawn_with_fiducial_marks():
     plan = StudyPlan(**{**plan.__dict__, "has_stereo_dir": lambda d: d in with_pair})
     assert plan.registration_sessions(vocab.MARKS_METHOD) == list(plan.sessions[:3])
     assert plan.registration_sessions("rigid") == list(plan.sessions)
+
+
+def test_pooled_models_pool_people_within_one_finger_and_led():
+    plan = StudyPlan.from_config(_config())
+    thumbs = plan.sessions_with("thumb")
+    assert len(thumbs) == 8 and {s.finger for s in thumbs} == {"thumb"}
+    assert plan.sessions_with("index", "green") == tuple(SessionId(s, "index", "green")
+                                                       for s in ("S01", "S02", "S03", "S04"))
+    assert plan.pooled_groups() == ["index_white", "index_green", "thumb_white", "thumb_green"]
+    cfg = _config()
+    cfg["study"]["subjects"] = ["S01"]            # nobody else to pool
+    assert StudyPlan.from_config(cfg).pooled_groups() == []

@@ -23,7 +23,8 @@ def _load(name):
     return yaml.safe_load((REPO / "config" / name).read_text())
 
 
-@pytest.mark.parametrize("name", ["config.yaml", "mini.yaml", "paper.yaml", "fixed_sensor.yaml", "fiducial_marks.yaml"])
+@pytest.mark.parametrize("name", ["config.yaml", "mini.yaml", "paper.yaml", "fixed_sensor.yaml", "fiducial_marks.yaml",
+                                  "calibration.yaml"])
 def test_shipped_configs_validate(name):
     cfg = _load(name)
     validate(cfg, SCHEMA)
@@ -52,6 +53,22 @@ def test_the_fiducial_marks_study_compares_the_2d_to_3d_registration_in_its_own_
     assert cfg["simulation"]["camera"] == default["simulation"]["camera"]   # the default camera
     validate(cfg, SCHEMA)    # fills the schema's defaults the plan reads
     assert vocab.MARKS_METHOD in StudyPlan.from_config(cfg).registrations()
+
+
+def test_the_calibration_study_has_eight_subjects_and_both_fingers_on_the_default_camera(tmp_path):
+    """Pooled and adaptive calibration are judged over people: at least eight subjects × both
+    fingers, on the default camera, in directories of their own."""
+    from fingernail import vocab
+
+    cfg = _load("calibration.yaml")
+    default = _load("config.yaml")
+    assert len(cfg["study"]["subjects"]) >= 8 and set(cfg["study"]["fingers"]) == set(vocab.FINGERS)
+    assert cfg["simulation"]["camera"] == default["simulation"]["camera"]
+    assert cfg["data_dir"] != default["data_dir"] and cfg["results_dir"] != default["results_dir"]
+    r = _snakemake(tmp_path, "-n", "calibration_efficiency", "--configfile", str(REPO / "config" / "calibration.yaml"))
+    assert r.returncode == 0, r.stdout + r.stderr
+    jobs = r.stdout + r.stderr
+    assert re.search(r"compare_calibration_strategies\s+16\b", jobs) and "evaluate_registration" not in jobs
 
 
 def test_mini_has_groups_for_statistics():

@@ -732,6 +732,46 @@ def test_the_report_builds_with_every_entry(mini_run, tmp_path):
         assert caption.startswith(f"<p><strong>{c.title}</strong>") and f"{c.name}</tt>" in caption, (c.name, caption)
 
 
+@pytest.mark.slow
+def test_the_calibration_efficiency_target_compares_every_strategy_at_equal_image_counts(mini_run):
+    """`snakemake calibration_efficiency` on the mini study: every data set's strategies, the
+    study's table with intervals, the comparison at each budget and the figure; the pooled
+    models against per-subject EigenNail, tested, and their figure."""
+    from fingernail.evaluation.calibration_design import STRATEGIES
+
+    r = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(mini_run),
+                        "--configfile", str(REPO / "config" / "mini.yaml"), "-j2", "calibration_efficiency"],
+                       capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, (r.stdout + r.stderr)[-6000:]
+    cal = _mini_config()["analysis"]["calibration"]
+    budgets = [0.1, 0.2, 0.3, 0.4, 0.5, 0.75]            # the schema's default
+    sessions = discover_sessions(mini_run / "data" / "raw")
+    for sid in sessions:
+        t = pd.read_parquet(mini_run / "results" / sid.subject / sid.dataset / "calibration" / "strategies.parquet")
+        assert len(t) == cal["n_repeats"] * (1 + len(STRATEGIES) * len(budgets))
+        assert t[["rms_fx_N", "rms_fy_N", "rms_fz_N", "rms_overall_N", "session_min"]].notna().all().all()
+    study_dir = mini_run / "results" / "study"
+    eff = pd.read_csv(study_dir / "calibration" / "efficiency.csv")
+    assert len(eff) == 1 + len(STRATEGIES) * len(budgets) and (eff["n_datasets"] == len(sessions)).all()
+    # a tenth of the pool costs accuracy for every strategy, and the whole pool is the best there is
+    small = eff[eff["budget"] == 0.1]
+    assert (small["minus_full_N"] > 0).all(), small
+    full = eff[eff["strategy"] == "full"].iloc[0]
+    assert (eff["rms_overall_N"] >= full["rms_overall_N"] - 0.05).all()
+    anova = pd.read_csv(study_dir / "calibration" / "anova.csv")
+    assert np.isfinite(anova.loc[anova["term"] == "factor", "p"]).all() and len(anova)
+    assert len(pd.read_csv(study_dir / "calibration" / "tukey.csv"))
+    rgb = figure_pixels(study_dir / "figures" / "calibration_efficiency.png")
+    assert len(axes_frames(rgb)) == 2
+    # models that start from other people: every finger and LED, each subject left out in turn
+    pooled = pd.read_parquet(study_dir / "calibration" / "pooled.parquet")
+    assert set(pooled["dataset"]) == {str(s) for s in sessions} and set(pooled["model"]) == {"pooled", "per_subject"}
+    tests = pd.read_csv(study_dir / "calibration" / "pooled_tests.csv")
+    assert -1 in set(tests["n_images"]) and 10 in set(tests["n_images"])
+    assert (tests["n_subjects"] == len(_mini_config()["study"]["subjects"])).all()
+    assert len(axes_frames(figure_pixels(study_dir / "figures" / "pooled_models.png"))) == 1
+
+
 def simulate_another_session(subject: str, finger: str, led: str, grid: str, data_root: Path,
                              visit: str = "visit 2", replace_at: tuple[int, ...] | None = None):
     """Simulate the same person's finger under the same LED on the same rig again, on another day

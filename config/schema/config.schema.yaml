@@ -499,6 +499,52 @@ properties:
         default: {}
         properties:
           matrix: {enum: [eigennail_design, force_design, force_design_scaled], default: eigennail_design}
+      calibration:
+        # `snakemake calibration_efficiency`: which images to calibrate on (fingernail/evaluation/calibration_design.py)
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          strategies:
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {enum: [random, coarse_grid, space_filling, spread_per_placement, d_optimal, committee,
+                           committee_per_placement]}
+            default: [random, coarse_grid, space_filling, spread_per_placement, d_optimal, committee,
+                      committee_per_placement]
+          budgets:
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+            default: [0.1, 0.2, 0.3, 0.4, 0.5, 0.75]
+          n_repeats: {type: integer, minimum: 1, default: 10}
+          test_fraction: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.25}
+          start_fraction: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.05}
+          block_fraction: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.05}
+          committee_size: {type: integer, minimum: 2, default: 8}
+          diversity_N: {type: number, exclusiveMinimum: 0, default: 0.25}
+      pooled:
+        # `snakemake calibration_efficiency`: models that start from other people (fingernail/evaluation/pooled.py)
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          counts:
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {type: integer, minimum: 0}
+            default: [0, 10, 25, 50, 100, 200]
+          n_repeats: {type: integer, minimum: 1, default: 5}
+          test_fraction: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.25}
+          basis_images: {type: integer, minimum: 3, default: 200}
+          ridge_grid:
+            type: array
+            minItems: 1
+            items: {type: number, exclusiveMinimum: 0}
+            default: [0.001, 0.01, 0.1, 1.0, 10.0, 100.0, 1000.0]
       timing:
         type: object
         additionalProperties: false

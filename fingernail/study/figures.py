@@ -389,3 +389,96 @@ def figure_visits(table: pd.DataFrame, curves: Sequence[tuple], path: str | os.P
         ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     write_figure(path, fig, dpi=110, tight=False)
+
+
+def figure_calibration_efficiency(efficiency: pd.DataFrame, per_dataset: pd.DataFrame,
+                                  path: str | os.PathLike[str]) -> None:
+    """Which images to calibrate on: EigenNail's test error against the images (and the rig's
+    recording minutes) each strategy used, mean ± 95 % CI over subjects, beside the whole pool's
+    error (left); each strategy's paired difference from the whole pool (right).
+
+    ``efficiency`` is :func:`fingernail.evaluation.calibration_design.efficiency_table`,
+    ``per_dataset`` the data sets' rows it was made from (for the caption's counts).
+    """
+    from fingernail.evaluation.calibration_design import FULL, strategy_order
+
+    if efficiency.empty:
+        raise ValueError("no calibration strategies to draw")
+    full = efficiency[efficiency["strategy"] == FULL]
+    strategies = [s for s in strategy_order(list(efficiency["strategy"].unique())) if s != FULL]
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11.5, 4.4))
+    if len(full):
+        f = full.iloc[0]
+        ax.axhspan(f["ci_low_N"], f["ci_high_N"], color="0.85", zorder=0,
+                   label=f"whole pool ({f['n_images_mean']:.0f} images), 95 % CI")
+        ax.axhline(f["rms_overall_N"], color="0.4", lw=1, zorder=1)
+    for s in strategies:
+        d = efficiency[efficiency["strategy"] == s].sort_values("n_images_mean")
+        x = d["n_images_mean"].to_numpy()
+        ax.errorbar(x, d["rms_overall_N"], yerr=np.nan_to_num(d["rms_overall_N"] - d["ci_low_N"]), marker="o",
+                    ms=4, capsize=2, label=s.replace("_", " "))
+        bx.errorbar(d["budget"], d["minus_full_N"], yerr=np.nan_to_num(d["minus_full_N"] - d["minus_full_ci_low_N"]),
+                    marker="o", ms=4, capsize=2, label=s.replace("_", " "))
+    ax.set_xlabel("calibration images per data set")
+    ax.set_ylabel("EigenNail test RMS error (N), mean ± 95 % CI")
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    if "session_min_mean" in efficiency and len(full) and full["n_images_mean"].iloc[0] > 0:
+        per_image = float(full["session_min_mean"].iloc[0] / full["n_images_mean"].iloc[0])
+        top = ax.secondary_xaxis("top", functions=(lambda n: n * per_image, lambda t: t / per_image))
+        top.set_xlabel("recording minutes per data set")
+    bx.axhline(0, color="0.4", lw=1)
+    bx.set_xlabel("fraction of the pool used")
+    bx.set_ylabel("minus the whole pool's error (N), paired")
+    bx.grid(alpha=0.3)
+    n_sets, n_subjects = per_dataset["dataset"].nunique(), per_dataset["subject"].nunique()
+    fig.suptitle(f"Which images to calibrate on ({n_sets} data set{'s' * (n_sets != 1)}, {n_subjects} "
+                 f"subject{'s' * (n_subjects != 1)}; the same test images for every strategy)", fontsize=10)
+    fig.tight_layout()
+    write_figure(path, fig, dpi=120, tight=False)
+
+
+def figure_pooled_models(table: pd.DataFrame, path: str | os.PathLike[str]) -> None:
+    """Models that start from other people: test RMS against the new subject's images for the
+    pooled model and per-subject EigenNail, mean ± 95 % CI over subjects (each subject's data
+    sets and repeats averaged first); the whole pool drawn at its mean count."""
+    from fingernail.evaluation.pooled import PER_SUBJECT, POOLED
+
+    if table.empty:
+        raise ValueError("no pooled models to draw")
+    t = table.copy()
+    t["count"] = np.where(t["whole_pool"], -1, t["n_images"])
+    whole_n = float(t.loc[t["whole_pool"], "n_images"].mean()) if t["whole_pool"].any() else np.nan
+    fig, ax = plt.subplots(figsize=(6.8, 4.4))
+    labels = {POOLED: "pooled basis and head, adapted", PER_SUBJECT: "per-subject EigenNail"}
+    for model, label in labels.items():
+        d = t[t["model"] == model]
+        pts = []
+        for c, grp in d.groupby("count"):
+            m, h, _ = mean_ci(grp.groupby("subject")["rms_overall_N"].mean().to_numpy())
+            pts.append((whole_n if c == -1 else max(float(c), 0.5), m, h))
+        if not pts:
+            continue
+        pts = np.array(sorted(pts))
+        # the lower bar clipped above zero on the log axis
+        low = np.minimum(np.nan_to_num(pts[:, 2]), 0.9 * pts[:, 1])
+        ax.errorbar(pts[:, 0], pts[:, 1], yerr=[low, np.nan_to_num(pts[:, 2])], marker="o", ms=4, capsize=2,
+                    label=label)
+    ax.set_xscale("log")
+    ax.set_yscale("log")      # without the subject's images the error is an order of magnitude above
+    from matplotlib.ticker import FuncFormatter
+
+    plain = FuncFormatter(lambda v, _: f"{v:g}")
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_formatter(plain)
+    ax.yaxis.set_minor_formatter(plain)
+    ax.set_xlabel("the new subject's calibration images (0 drawn at 0.5; the last point: all of them)")
+    ax.set_ylabel("test RMS error (N), mean ± 95 % CI over subjects")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    n_sub, n_sets = t["subject"].nunique(), t["dataset"].nunique()
+    ax.set_title(f"Models that start from other people ({n_sets} data sets, {n_sub} subjects, leave one "
+                 "subject out)", fontsize=10)
+    fig.tight_layout()
+    write_figure(path, fig, dpi=120, tight=False)

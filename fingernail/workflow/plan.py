@@ -297,6 +297,18 @@ class StudyPlan:
         first = self.sessions[0]
         return [f"{s}/{first.finger}_{first.led}" for s in subjects[:4]]
 
+    # -- the calibration target's pooled models -----------------------------------------------
+
+    def sessions_with(self, finger: str | None = None, led: str | None = None) -> tuple[SessionId, ...]:
+        """The data sets of one finger (and LED), in the study's order."""
+        return tuple(s for s in self.sessions if finger in (None, s.finger) and led in (None, s.led))
+
+    def pooled_groups(self) -> list[str]:
+        """The ``{finger}_{led}`` groups the pooled models are compared in (people pooled within
+        one finger under one LED), those with data sets of at least two subjects."""
+        groups = dict.fromkeys(f"{s.finger}_{s.led}" for s in self.sessions)
+        return [g for g in groups if len({s.subject for s in self.sessions_with(*g.split("_"))}) >= 2]
+
     # -- paths ------------------------------------------------------------------------------
 
     def raw(self, name: str = "") -> str:
