@@ -135,11 +135,12 @@ def test_the_preannotation_summary_counts_the_clicks_of_images_within_each_toler
 
     table = pd.DataFrame({"dataset": ["S01/index_white"] * 4 + ["S02/index_white"] * 2,
                           "subject": ["S01"] * 4 + ["S02"] * 2,
-                          "landmark_rms_px": [0.5, 1.5, 2.5, 8.0, 0.9, 1.1], "clicks": [38, 40, 36, 38, 30, 30]})
+                          "contour_rms_px": [0.5, 1.5, 2.5, 8.0, 0.9, 1.1],
+                          "landmark_rms_px": [1.0, 3.0, 5.0, 16.0, 1.8, 2.2], "clicks": [38, 40, 36, 38, 30, 30]})
     s = preannotation_summary(table).set_index("dataset")
     a = s.loc["S01/index_white"]
     assert a["n_images"] == 4 and a["clicks"] == 152
     assert a["within_1px"] == 0.25 and a["within_2px"] == 0.5 and a["within_3px"] == 0.75
     assert a["clicks_saved_1px"] == 38 and a["clicks_saved_2px"] == 78 and a["clicks_saved_3px"] == 114
-    assert a["landmark_rms_median_px"] == pytest.approx(2.0)
+    assert a["contour_rms_median_px"] == pytest.approx(2.0) and a["landmark_rms_median_px"] == pytest.approx(4.0)
     assert s.loc["S02/index_white", "clicks_saved_1px"] == 30

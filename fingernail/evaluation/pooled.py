@@ -265,20 +265,24 @@ def paired_difference(table: pd.DataFrame, counts: Sequence[int]) -> pd.DataFram
 
 
 PREANNOTATION_TOLERANCES_PX = (1.0, 2.0, 3.0)
-"""Landmark RMS [px] within which a pre-annotation is counted as one the annotator would only check."""
+"""RMS distance from the person's own contours [px] within which a pre-annotation is counted as
+one the annotator would only check."""
 
 
 def preannotation_summary(table: pd.DataFrame, tolerances: Sequence[float] = PREANNOTATION_TOLERANCES_PX
                           ) -> pd.DataFrame:
-    """Per data set (``table``: one row per training image with ``dataset``, ``landmark_rms_px``
-    and ``clicks``), the generic AAM's pre-annotation error (median, 90th percentile) and, per
-    tolerance, the share of training images within it and the clicks they would have saved."""
+    """Per data set (``table``: one row per training image with ``dataset``, ``landmark_rms_px``,
+    ``contour_rms_px`` and ``clicks``), the generic AAM's pre-annotation error (median and 90th
+    percentile of both) and, per tolerance on the contour error (the outline an annotator
+    checks), the share of training images within it and the clicks they would have saved."""
     rows = []
     for ds, d in table.groupby("dataset", sort=False):
-        e = d["landmark_rms_px"].to_numpy(float)
+        e = d["contour_rms_px"].to_numpy(float)
+        lm = d["landmark_rms_px"].to_numpy(float)
         row = {"dataset": ds, "subject": d["subject"].iloc[0], "n_images": int(len(d)),
-               "clicks": int(d["clicks"].sum()), "landmark_rms_median_px": float(np.median(e)),
-               "landmark_rms_p90_px": float(np.percentile(e, 90))}
+               "clicks": int(d["clicks"].sum()), "contour_rms_median_px": float(np.median(e)),
+               "contour_rms_p90_px": float(np.percentile(e, 90)),
+               "landmark_rms_median_px": float(np.median(lm)), "landmark_rms_p90_px": float(np.percentile(lm, 90))}
         for tol in tolerances:
             ok = e <= tol
             row[f"within_{tol:g}px"] = float(ok.mean())

@@ -276,14 +276,17 @@ def preannotate_training(session_dirs: Sequence[str], landmarks_paths: Sequence[
     from the other subjects' training images and landmarks (their clicks smoothed, as each
     data set's own AAM is built; no refinement) pre-annotates its training images by the
     automatic initialisation alone, and each pre-annotation is compared with the landmarks of
-    the person's own clicks. One row per training image: ``dataset, subject, image,
-    landmark_rms_px`` (the RMS over landmarks) and ``clicks`` (the clicks it took)."""
+    the person's own clicks. One row per training image: ``dataset, subject, image``,
+    ``landmark_rms_px`` (the RMS over corresponding landmarks), ``contour_rms_px`` (the RMS
+    distance of each landmark from the person's own contour, finger or nail: what an annotator
+    checking the outline sees) and ``clicks`` (the clicks it took)."""
     from fingernail.aam import AAMParams
     from fingernail.aam import build_aam as build_appearance_model
     from fingernail.aam import initialise
     from fingernail.io import read_images, read_session
     from fingernail.landmarks.sources import read_used_annotations
     from fingernail.landmarks.table import finger_segments, landmark_points
+    from fingernail.registration.error import landmark_error_vs_truth
 
     subjects = [sid.split("/")[0] for sid in session_ids]
     if len(set(subjects)) < 2:
@@ -300,15 +303,19 @@ def preannotate_training(session_dirs: Sequence[str], landmarks_paths: Sequence[
                 [lm for j in others for lm in landmark_points(tables[j])], channel="rgb", params=AAMParams(),
                 n_finger=int(tables[k]["n_finger"].iloc[0]), finger_segments=finger_segments(tables[k]))
             clicks = read_used_annotations(annotations_dirs[k])
+            n_finger = int(tables[k]["n_finger"].iloc[0])
             for number, img, own in zip(tables[k]["image"].astype(int), images[k], landmark_points(tables[k])):
                 guess = initialise(model, img).landmarks
                 a = clicks[int(number)]
+                # along the person's own contours (finger open, nail closed): sliding is no error
+                contour = landmark_error_vs_truth(guess[None], n_finger, [own[:n_finger]], [own[n_finger:]])[0]
                 rows.append({"dataset": sid, "subject": subjects[k], "image": int(number),
                              "landmark_rms_px": float(np.sqrt(np.mean(np.sum((guess - own) ** 2, axis=1)))),
-                             "clicks": int(len(a.finger) + len(a.nail)), "n_others": len(others)})
+                             "contour_rms_px": float(contour), "clicks": int(len(a.finger) + len(a.nail)),
+                             "n_others": len(others)})
             bar.update(1)
     table = pd.DataFrame(rows)
     write_parquet(out_path, table, summary={"datasets": list(session_ids)})
-    log.info("generic AAM pre-annotation, landmark RMS per data set (px):\n%s",
-             table.groupby("dataset")["landmark_rms_px"].describe().round(2).to_string())
+    log.info("generic AAM pre-annotation, RMS distance from the own contours per data set (px):\n%s",
+             table.groupby("dataset")["contour_rms_px"].describe().round(2).to_string())
     return table
