@@ -81,12 +81,25 @@ def test_spread_per_placement_keeps_every_placements_share_within_one_image(size
     size = np.array(sizes, float)
     for k in range(1, placement.size + 1):
         taken = np.bincount(placement[order[:k]], minlength=len(sizes))
-        # the share chosen of every placement within one image of any other's
-        assert np.all(taken <= np.ceil(k * size / size.sum()) + 1)
+        # every placement within one image of its proportional share
+        assert np.all(taken <= k * size / size.sum() + 1)
     # within a placement, its first pick is the one nearest its mean force
     g = placement[order[0]]
     rows = np.flatnonzero(placement == g)
     assert order[0] == rows[np.argmin(np.linalg.norm(f[rows] - f[rows].mean(axis=0), axis=1))]
+
+
+def test_the_committee_never_picks_an_image_twice_when_forces_repeat():
+    rng = np.random.default_rng(8)
+    n = 150
+    placement = np.repeat(np.arange(5), 30)
+    f = np.round(grid_forces(rng, n) * 2) / 2          # a coarse grid: many images share a force
+    gram = EigenNail().prepare(placed_pixels(rng, f, placement))
+    pool = np.arange(n)
+    for kw in ({}, {"placement": placement}):
+        got = committee_order(gram, f, pool, n, DesignSettings(committee_size=3, block_fraction=0.5),
+                              np.random.default_rng(1), **kw)
+        assert sorted(got) == list(range(n))
 
 
 def test_coarse_grid_takes_evenly_spaced_images_of_the_recording():

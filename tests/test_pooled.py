@@ -10,7 +10,7 @@ import pytest
 from fingernail.aam.shape import centre_scale
 from fingernail.evaluation.pooled import (PER_SUBJECT, POOLED, DatasetPixels, PooledSettings, compare_pooled,
                                           cross_products, generic_shape, paired_difference, pooled_basis,
-                                          shrunk_head)
+                                          ridge_loo_residuals, shrunk_head)
 
 
 def similarity(shape: np.ndarray, scale: float, theta: float, shift: tuple[float, float]) -> np.ndarray:
@@ -53,25 +53,30 @@ def people(rng: np.random.Generator, n_subjects: int = 6, n: int = 160, m: int =
 def test_inner_products_give_the_pixel_space_pca_of_the_basis():
     rng = np.random.default_rng(1)
     data = people(rng, 3, n=60, m=120)
-    cp = cross_products(data, 25, np.random.default_rng(2))
+    cp = cross_products(data, 25, [np.random.default_rng(k) for k in range(3)])
     for d, xb, rows in zip(data, cp.xb, cp.basis_rows):
-        mean = d.x.astype(np.float64).mean(axis=0)
         assert xb.shape == (60, 75)
         assert np.isin(rows, np.arange(60)).all() and len(rows) == 25
     basis = np.concatenate([d.x[r].astype(np.float64) - d.x.astype(np.float64).mean(axis=0)
                             for d, r in zip(data, cp.basis_rows)])
     np.testing.assert_allclose(cp.bb, basis @ basis.T, rtol=1e-4, atol=1e-2)
     np.testing.assert_allclose(cp.xb[0], data[0].x.astype(np.float64) @ basis.T, rtol=1e-4, atol=1e-1)
-    fbar = [d.forces.mean(axis=0) for d in data]
-    fb = np.concatenate([d.forces[r] - m for d, r, m in zip(data, cp.basis_rows, fbar)])
-    pb = pooled_basis(cp, np.array([1, 2]), fb, 0.99)
+    pb = pooled_basis(cp, np.array([1, 2]), [d.forces - d.forces.mean(axis=0) for d in data], 0.99)
     # scores of a vector from its products: its projection on the pixel-space EigenNails
     rows = basis[pb.rows]
     centred = rows - rows.mean(axis=0)
     eigvec = centred.T @ pb.u / np.sqrt(pb.lam)                 # unit-norm EigenNails
     np.testing.assert_allclose(eigvec.T @ eigvec, np.eye(len(pb.lam)), atol=1e-6)
     z = data[0].x[:5].astype(np.float64) - 120.0
-    np.testing.assert_allclose(pb.scores(z @ rows.T), (z - rows.mean(axis=0)) @ eigvec, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(pb.scores(z @ rows.T), z @ eigvec, rtol=1e-6, atol=1e-6)
+    # a data set centred on its own mean keeps zero-mean scores (the basis rows' mean drops out)
+    own = data[0].x.astype(np.float64)
+    own -= own.mean(axis=0)
+    np.testing.assert_allclose(pb.scores(own @ rows.T).mean(axis=0), 0, atol=1e-6)
+    # the head: least squares on every image of the other data sets, each centred on its own means
+    w = np.concatenate([(d.x.astype(np.float64) - d.x.astype(np.float64).mean(axis=0)) @ eigvec for d in data[1:]])
+    f = np.concatenate([d.forces - d.forces.mean(axis=0) for d in data[1:]])
+    np.testing.assert_allclose(pb.coef, np.linalg.lstsq(w, f, rcond=None)[0], rtol=1e-3, atol=1e-5)
 
 
 def test_the_adapted_head_is_least_squares_unshrunk_and_the_prior_fully_shrunk():
@@ -92,15 +97,37 @@ def test_the_adapted_head_is_least_squares_unshrunk_and_the_prior_fully_shrunk()
     _, a_prior = shrunk_head(w, w @ truth + rng.normal(0, 1.0, (80, 3)), truth, [1e-3, 1e3], 1.0)
     assert a_data == 1e-3 and a_prior == 1e3
     # one image carries no slope: the prior stands
-    head, alpha = shrunk_head(w[:1] - w[:1], f[:1] - f[:1], truth, [1.0], 1.0)
-    np.testing.assert_array_equal(head, truth) and np.isnan(alpha)
+    head, alpha = shrunk_head(w[:1], f[:1], truth, [1.0], 1.0)
+    np.testing.assert_array_equal(head, truth)
+    assert np.isnan(alpha)
+    # its weight is the one refitting without each image, centring included, finds best
+    rng2 = np.random.default_rng(9)
+    ws = rng2.normal(0, 1, (12, 5)) + 0.3
+    fs = ws @ truth + rng2.normal(0, 1.5, (12, 3)) + 1.0
+    wc, fc = ws - ws.mean(axis=0), fs - fs.mean(axis=0)
+    grid = [0.01, 0.3, 3.0, 30.0, 300.0]
+
+    def brute(a):
+        err = []
+        for i in range(12):
+            keep = np.arange(12) != i
+            wk, fk = ws[keep] - ws[keep].mean(axis=0), fs[keep] - fs[keep].mean(axis=0)
+            coef = np.linalg.solve(wk.T @ wk + a * np.eye(5), wk.T @ fk)
+            err.append(fs[i] - fs[keep].mean(axis=0) - (ws[i] - ws[keep].mean(axis=0)) @ coef)
+        return float(np.mean(np.square(err)))
+
+    _, chosen = shrunk_head(wc, fc, np.zeros((5, 3)), grid, 1.0)
+    assert chosen == grid[int(np.argmin([brute(a) for a in grid]))]
+    uu, sv, _ = np.linalg.svd(wc, full_matrices=False)
+    for a in grid:
+        assert np.mean(ridge_loo_residuals(uu, sv, fc, a) ** 2) == pytest.approx(brute(a), rel=1e-9)
 
 
 def test_other_people_lend_a_new_subject_accuracy_when_it_has_few_images():
     rng = np.random.default_rng(4)
     data = people(rng)
     cfg = PooledSettings(counts=(0, 10, 25), n_repeats=2, basis_images=100)
-    table = compare_pooled(data, cfg, 7, "index_white")
+    table = compare_pooled(data, cfg, 7)
     assert set(table["model"]) == {POOLED, PER_SUBJECT}
     assert (table.loc[table["model"] == PER_SUBJECT, "n_images"] >= 3).all()
     mean = table.groupby(["model", "n_images", "whole_pool"])["rms_overall_N"].mean()
@@ -121,11 +148,11 @@ def test_pooling_needs_two_subjects_and_reproduces_itself():
     rng = np.random.default_rng(5)
     data = people(rng, 2, n=60, m=80)
     cfg = PooledSettings(counts=(0, 10), n_repeats=1, basis_images=30)
-    a = compare_pooled(data, cfg, 7, "thumb_green")
-    b = compare_pooled(data, cfg, 7, "thumb_green")
+    a = compare_pooled(data, cfg, 7)
+    b = compare_pooled(data, cfg, 7)
     pd.testing.assert_frame_equal(a, b)
     with pytest.raises(ValueError, match="at least two subjects"):
-        compare_pooled([data[0], DatasetPixels("S01/thumb_white", "S01", data[1].x, data[1].forces)], cfg, 7, "k")
+        compare_pooled([data[0], DatasetPixels("S01/thumb_white", "S01", data[1].x, data[1].forces)], cfg, 7)
     with pytest.raises(ValueError, match="counts must be"):
         PooledSettings(counts=(-1,))
 

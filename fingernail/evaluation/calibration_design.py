@@ -99,6 +99,8 @@ class DesignSettings(ConfigSettings):
             raise ValueError("start_fraction and block_fraction must be in (0, 1)")
         if self.committee_size < 2 or self.n_repeats < 1:
             raise ValueError("committee_size must be ≥ 2 and n_repeats ≥ 1")
+        if self.diversity_N <= 0 or len(set(self.strategies)) != len(self.strategies):
+            raise ValueError("diversity_N must be > 0 and each strategy named once")
 
 
 
@@ -230,22 +232,22 @@ def committee_order(gram: np.ndarray, forces: np.ndarray, pool: np.ndarray, n: i
                           for boot in (sel[rng.integers(0, sel.size, sel.size)]
                                        for _ in range(settings.committee_size))])
         score = preds.var(axis=0).sum(axis=1)          # trace of the committee's covariance
+        available = np.ones(rest.size, bool)           # (a pick's score is damped to 0 by its own force)
         if placement is not None:
             taken = np.array([(placement[sel] == g).sum() for g in labels], np.float64)
             where = np.searchsorted(labels, placement[rest])
         for _ in range(min(block, n - len(chosen))):
             if placement is None:
-                j = int(np.argmax(score))
+                j = int(np.argmax(np.where(available, score, -np.inf)))
             else:                                      # the least covered placement with candidates left
-                share = np.where(np.bincount(where[np.isfinite(score)], minlength=labels.size) > 0,
-                                 taken / sizes, np.inf)
+                share = np.where(np.bincount(where[available], minlength=labels.size) > 0, taken / sizes, np.inf)
                 g = int(np.lexsort((np.arange(labels.size), -sizes, share))[0])
-                j = int(np.argmax(np.where(where == g, score, -np.inf)))
+                j = int(np.argmax(np.where(available & (where == g), score, -np.inf)))
                 taken[g] += 1
             chosen.append(int(rest[j]))
+            available[j] = False
             d2 = np.sum((f[rest] - f[rest[j]]) ** 2, axis=1)
             score = score * (1.0 - np.exp(-0.5 * d2 / settings.diversity_N ** 2))
-            score[j] = -np.inf
     return np.asarray(chosen[:n], np.int64)
 
 
@@ -253,7 +255,8 @@ def committee_order(gram: np.ndarray, forces: np.ndarray, pool: np.ndarray, n: i
 
 
 def split_test_pool(n: int, test_fraction: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """Sorted ``(test, pool)`` indices: ``round(test_fraction · n)`` test images (at least 1)."""
+    """Sorted ``(test, pool)`` indices: ``round(test_fraction · n)`` test images (at least 1,
+    at most ``n − 3``: the pool keeps three)."""
     n_test = int(min(n - 3, max(1, round(test_fraction * n))))
     if n_test < 1:
         raise ValueError(f"need at least 4 images to hold out a test set, got {n}")

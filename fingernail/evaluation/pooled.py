@@ -8,7 +8,7 @@ same 75 landmarks; :func:`generic_shape`), so their green pixels correspond. For
 * the **pooled basis**: EigenNails (PCA, eq. 4.3) of the other subjects' images, each data set
   centred on its own mean image (what differs between people — skin, nail, placement — is
   mostly that mean), from up to ``basis_images`` images per data set;
-* the **pooled head**: eq. 4.4 on the other subjects' images, forces centred per data set too;
+* the **pooled head**: eq. 4.4 on all the other subjects' images, forces centred per data set too;
 * the **new subject's head**: with ``n`` of the new subject's images, their mean image and mean
   force centre the new images, and the head is refitted on them shrunk toward the pooled head
   (ridge on the difference, its weight chosen by leave-one-out over the ``n`` images). With
@@ -60,15 +60,17 @@ class PooledSettings(ConfigSettings):
             raise ValueError(f"counts must be image counts ≥ 0, got {self.counts}")
         if not 0 < self.test_fraction < 1 or self.n_repeats < 1 or self.basis_images < 3:
             raise ValueError("need 0 < test_fraction < 1, n_repeats ≥ 1 and basis_images ≥ 3")
+        if not self.ridge_grid or min(self.ridge_grid) <= 0:
+            raise ValueError(f"ridge_grid must be shrinkage weights > 0, got {self.ridge_grid}")
 
 
 
 def generic_shape(mean_shapes: Sequence[np.ndarray]) -> np.ndarray:
     """The generic frame's shape: the generalised Procrustes mean (B.3.1) of the data sets'
     AAM mean shapes, at their mean size (Frobenius norm about the centroid)."""
-    shapes = np.stack([np.asarray(s, np.float64) for s in mean_shapes])
-    if len(shapes) < 1:
+    if len(mean_shapes) < 1:
         raise ValueError("no mean shapes")
+    shapes = np.stack([np.asarray(s, np.float64) for s in mean_shapes])
     _, mean, _ = generalised_procrustes(shapes) if len(shapes) > 1 else (None, centre_scale(shapes[0])[1], 0)
     size = float(np.mean([centre_scale(s)[2] for s in shapes]))
     return mean * size
@@ -100,12 +102,15 @@ class CrossProducts:
     basis_rows: list[np.ndarray]
 
 
-def cross_products(data: Sequence[DatasetPixels], basis_images: int, rng: np.random.Generator,
+def cross_products(data: Sequence[DatasetPixels], basis_images: int, rngs: Sequence[np.random.Generator],
                    block: int = 256) -> CrossProducts:
     """The basis (up to ``basis_images`` random images per data set, centred on their data
-    set's mean) and every image's inner products with it, in float32 blocks summed in float64."""
+    set's mean, drawn by that data set's ``rngs`` entry) and every image's inner products with it
+    (float32 products, stored in float64; ≈ 1e-6 relative error at 20 k pixels)."""
+    if len(rngs) != len(data):
+        raise ValueError(f"{len(rngs)} generators for {len(data)} data sets")
     means = [d.x.mean(axis=0, dtype=np.float64) for d in data]
-    rows = [np.sort(rng.choice(len(d.x), min(basis_images, len(d.x)), replace=False)) for d in data]
+    rows = [np.sort(rng.choice(len(d.x), min(basis_images, len(d.x)), replace=False)) for d, rng in zip(data, rngs)]
     basis = np.concatenate([(d.x[r].astype(np.float64) - mu).astype(np.float32)
                             for d, r, mu in zip(data, rows, means)])
     owner = np.concatenate([np.full(len(r), i) for i, r in enumerate(rows)])
@@ -124,28 +129,27 @@ def cross_products(data: Sequence[DatasetPixels], basis_images: int, rng: np.ran
 class PooledBasis:
     """EigenNails and head from the basis rows ``rows`` (other subjects' images, each centred on
     its data set's mean image): eigenvectors ``u`` ``(nb_o, k)`` and eigenvalues ``lam`` ``(k,)``
-    of their Gram matrix centred on their mean ``b̄``, ``offset`` ``(nb_o,)`` = ``B_c b̄`` (the
-    centred rows' products with ``b̄``), and the head ``coef`` ``(k, 3)``."""
+    of their Gram matrix centred on their mean, and the head ``coef`` ``(k, 3)``."""
 
     rows: np.ndarray
     u: np.ndarray
     lam: np.ndarray
-    offset: np.ndarray
     coef: np.ndarray
 
     def scores(self, products: np.ndarray) -> np.ndarray:
         """Nail-Space coordinates ``(n, k)`` of images ``z`` centred on their data set's mean,
-        from their products ``B z`` with the basis rows ``(n, nb_o)``: the projections of
-        ``z − b̄`` on the EigenNails, ``Λ^{-1/2} Uᵀ B_c (z − b̄)`` with
-        ``B_c z = B z − 1 b̄ᵀz``."""
-        p = products - products.mean(axis=1, keepdims=True) - self.offset
-        return (p @ self.u) / np.sqrt(self.lam)
+        from their products ``B z`` with the basis rows ``(n, nb_o)``: the projections of ``z``
+        on the EigenNails ``B_cᵀ U Λ^{-1/2}``. As ``Uᵀ1 = 0`` (the eigenvectors of a centred Gram
+        matrix), ``Uᵀ B_c z = Uᵀ B z``: the basis rows' own mean drops out, and a data set's
+        images centred on its own mean keep zero-mean scores."""
+        return (products @ self.u) / np.sqrt(self.lam)
 
 
-def pooled_basis(cp: CrossProducts, others: np.ndarray, forces_centred: np.ndarray,
+def pooled_basis(cp: CrossProducts, others: np.ndarray, forces_centred_all: Sequence[np.ndarray],
                  variance_kept: float) -> PooledBasis:
-    """The basis and head of the data sets ``others`` (indices into the data sets):
-    ``forces_centred`` ``(nb, 3)`` are the basis rows' forces minus their data set's mean force."""
+    """The basis of the basis rows of the data sets ``others`` (indices into the data sets), and
+    the head fitted on all their images: ``forces_centred_all[d]`` ``(n_d, 3)`` are data set
+    ``d``'s forces minus its mean force, its images centred on its mean image likewise."""
     rows = np.flatnonzero(np.isin(cp.owner, others))
     g = cp.bb[np.ix_(rows, rows)]
     r = g.mean(axis=1)
@@ -155,18 +159,21 @@ def pooled_basis(cp: CrossProducts, others: np.ndarray, forces_centred: np.ndarr
     k = min(n_components_for(np.clip(ev, 0, None), variance_kept), len(rows) - 1)
     ok = usable_components(ev, len(rows), k)
     u, lam = u[:, :k][:, ok], np.clip(ev[:k], 0, None)[ok]
-    w = u * np.sqrt(lam)                                  # training scores: orthogonal columns
-    f = forces_centred[rows] - forces_centred[rows].mean(axis=0)
-    coef = (w.T @ f) / lam[:, None]                       # (WᵀW)⁻¹ Wᵀ F with WᵀW = Λ
-    return PooledBasis(rows, u, lam, r - r.mean(), coef)
+    basis = PooledBasis(rows, u, lam, np.zeros((len(lam), 3)))
+    # the head (eq. 4.4) on every image of those data sets, each centred on its data set's means
+    w = np.concatenate([basis.scores(cp.xb[d][:, rows] - cp.mean_b[d, rows]) for d in others])
+    f = np.concatenate([forces_centred_all[d] for d in others])
+    coef = np.linalg.lstsq(w, f, rcond=None)[0]
+    return PooledBasis(rows, u, lam, coef)
 
 
 def shrunk_head(w: np.ndarray, f: np.ndarray, prior: np.ndarray, grid: Sequence[float],
                 scale: float) -> tuple[np.ndarray, float]:
     """The head fitted on centred scores ``w`` ``(n, k)`` and forces ``f`` ``(n, 3)``, shrunk toward
     ``prior`` ``(k, 3)``: ``prior + (WᵀW + αI)⁻¹ Wᵀ (F − W prior)``, with α from ``grid`` × ``scale``
-    by leave-one-out in its hat-matrix form (``e_i / (1 − h_ii)``, the centring held fixed).
-    Returns the head and α (NaN when nothing is fitted: fewer than two images)."""
+    by exact leave-one-out in its hat-matrix form (``e_i / (1 − h_ii)``, with ``h_ii`` including
+    the ``1/n`` of the training mean that centres ``w`` and ``f``). Returns the head and α (NaN
+    when nothing is fitted: fewer than two images)."""
     y = f - w @ prior
     if len(w) < 2 or not np.any(y):
         return prior, float("nan")
@@ -175,17 +182,23 @@ def shrunk_head(w: np.ndarray, f: np.ndarray, prior: np.ndarray, grid: Sequence[
     best = (np.inf, None, None)
     for a in grid:
         alpha = a * scale
-        filt = s ** 2 / (s ** 2 + alpha)
-        fit = uu @ (filt[:, None] * uty)
-        h = np.einsum("ij,j,ij->i", uu, filt, uu)
-        loo = (y - fit) / np.maximum(1.0 - h, 1e-12)[:, None]
-        err = float(np.mean(loo ** 2))
+        err = float(np.mean(ridge_loo_residuals(uu, s, y, alpha) ** 2))
         if err < best[0]:
             best = (err, alpha, vt.T @ ((s / (s ** 2 + alpha))[:, None] * uty))
     return prior + best[2], float(best[1])
 
 
-def compare_pooled(data: Sequence[DatasetPixels], settings: PooledSettings, study_seed: int, key: str,
+def ridge_loo_residuals(uu: np.ndarray, s: np.ndarray, y: np.ndarray, alpha: float) -> np.ndarray:
+    """Leave-one-out residuals ``(n, 3)`` of ridge regression of centred ``y`` on centred scores
+    with SVD ``U S Vᵀ`` (``uu``, ``s``), the training mean refitted with each image left out:
+    ``e_i / (1 − h_ii)`` with the hat matrix ``1/n + U diag(s²/(s²+α)) Uᵀ``."""
+    filt = s ** 2 / (s ** 2 + alpha)
+    fit = uu @ (filt[:, None] * (uu.T @ y))
+    h = 1.0 / len(uu) + np.einsum("ij,j,ij->i", uu, filt, uu)
+    return (y - fit) / np.maximum(1.0 - h, 1e-12)[:, None]
+
+
+def compare_pooled(data: Sequence[DatasetPixels], settings: PooledSettings, study_seed: int,
                    progress: Callable[[int], None] | None = None) -> pd.DataFrame:
     """Leave one subject out over ``data`` (the data sets of one finger and LED): for each data
     set, the pooled model of the other subjects' data sets adapted with ``n`` of its images,
@@ -193,19 +206,20 @@ def compare_pooled(data: Sequence[DatasetPixels], settings: PooledSettings, stud
 
     Returns one row per data set, repeat, count and model: ``dataset, subject, repeat, n_images,
     whole_pool, model, rms_fx_N, rms_fy_N, rms_fz_N, rms_overall_N`` (and ``alpha``, the head's
-    shrinkage, for the pooled model). ``key`` (the finger and LED) seeds the basis; each data set's splits
-    and draws come from the study seed and its name.
+    shrinkage, for the pooled model). Each data set's basis images, splits and draws come from
+    the study seed and its name.
     """
     subjects = np.array([d.subject for d in data])
     if len(set(subjects)) < 2:
         raise ValueError(f"pooled models need data sets of at least two subjects, got {sorted(set(subjects))}")
-    cp = cross_products(data, settings.basis_images, derive_rng(study_seed, key, "pooled_basis"))
+    # each data set's basis images its own draw: the same whichever others are pooled with it
+    cp = cross_products(data, settings.basis_images, [derive_rng(study_seed, d.dataset, "pooled_basis") for d in data])
     fbar = np.stack([d.forces.mean(axis=0) for d in data])
-    f_basis = np.concatenate([d.forces[r] - fb for d, r, fb in zip(data, cp.basis_rows, fbar)])
+    f_centred = [d.forces - fb for d, fb in zip(data, fbar)]
     rows = []
     for t, target in enumerate(data):
         others = np.flatnonzero(subjects != target.subject)
-        basis = pooled_basis(cp, others, f_basis, settings.variance_kept)
+        basis = pooled_basis(cp, others, f_centred, settings.variance_kept)
         products = cp.xb[t][:, basis.rows]                          # the target's images · basis rows
         pooled_mean = cp.mean_b[np.ix_(others, basis.rows)].mean(axis=0)
         scale = float(np.mean(basis.lam))
@@ -242,8 +256,9 @@ def compare_pooled(data: Sequence[DatasetPixels], settings: PooledSettings, stud
 
 def paired_difference(table: pd.DataFrame, counts: Sequence[int]) -> pd.DataFrame:
     """At each of ``counts`` (``-1``: the whole pool), pooled minus per-subject test RMS, per
-    subject (mean over its data sets and repeats), with the paired t-test and Wilcoxon's
-    signed-rank test across subjects."""
+    subject (mean over its data sets and repeats), with the paired t-test and (from six subjects
+    on) Wilcoxon's signed-rank test across subjects. Counts without both models (0: per-subject
+    EigenNail needs three images) are left out."""
     from scipy import stats
 
     out = []
@@ -253,8 +268,9 @@ def paired_difference(table: pd.DataFrame, counts: Sequence[int]) -> pd.DataFram
         if POOLED not in wide or PER_SUBJECT not in wide:
             continue
         d = (wide[POOLED] - wide[PER_SUBJECT]).dropna()
-        row = {"n_images": int(c), "n_subjects": int(d.size), "pooled_N": float(wide[POOLED].mean()),
-               "per_subject_N": float(wide[PER_SUBJECT].mean()), "pooled_minus_per_subject_N": float(d.mean())}
+        row = {"n_images": int(c), "n_subjects": int(d.size), "pooled_N": float(wide.loc[d.index, POOLED].mean()),
+               "per_subject_N": float(wide.loc[d.index, PER_SUBJECT].mean()),
+               "pooled_minus_per_subject_N": float(d.mean())}
         if d.size >= 2 and d.std() > 0:
             t = stats.ttest_rel(wide.loc[d.index, POOLED], wide.loc[d.index, PER_SUBJECT])
             half = float(stats.t.ppf(0.975, d.size - 1) * d.std(ddof=1) / np.sqrt(d.size))
@@ -271,8 +287,8 @@ one the annotator would only check."""
 
 def preannotation_summary(table: pd.DataFrame, tolerances: Sequence[float] = PREANNOTATION_TOLERANCES_PX
                           ) -> pd.DataFrame:
-    """Per data set (``table``: one row per training image with ``dataset``, ``landmark_rms_px``,
-    ``contour_rms_px`` and ``clicks``), the generic AAM's pre-annotation error (median and 90th
+    """Per data set (``table``: one row per training image with ``dataset``, ``subject``,
+    ``landmark_rms_px``, ``contour_rms_px`` and ``clicks``), the generic AAM's pre-annotation error (median and 90th
     percentile of both) and, per tolerance on the contour error (the outline an annotator
     checks), the share of training images within it and the clicks they would have saved."""
     rows = []

@@ -201,7 +201,11 @@ def sample_generic_textures(session_dir: str, registration_path: str, forces_pat
     if landmarks.shape[1] != len(frame.shape):
         raise DataError(registration_path, f"{landmarks.shape[1]} landmarks per image, the generic frame "
                         f"{frame_path} has {len(frame.shape)}")
-    forces = read_forces(forces_path).set_index("image").loc[numbers, ["fx_N", "fy_N", "fz_N"]].to_numpy(np.float64)
+    table = read_forces(forces_path).set_index("image")
+    missing = sorted(set(numbers) - set(table.index.astype(int)))
+    if missing:
+        raise DataError(forces_path, f"lacks {len(missing)} registered image(s), e.g. {missing[:5]}")
+    forces = table.loc[numbers, ["fx_N", "fy_N", "fz_N"]].to_numpy(np.float64)
     read = image_reader(read_session(session_dir), decoded_dir)
     x = np.empty((len(numbers), frame.n_pixels), np.float16)
     for s in range(0, len(numbers), 64):
@@ -242,7 +246,7 @@ def compare_pooled_models(texture_paths: Sequence[str], session_ids: Sequence[st
     if len(widths) != 1:
         raise DataError(texture_paths[0], f"the data sets' generic-frame pixels differ in number {sorted(widths)}")
     with progress_bar(total=len(data), desc=f"pooled models {key}", disable=not progress) as bar:
-        table = compare_pooled(data, cfg, study_seed, key, progress=bar.update)
+        table = compare_pooled(data, cfg, study_seed, progress=bar.update)
     table.insert(0, "group", key)
     write_parquet(out_path, table, summary={"group": key, "datasets": list(session_ids), "settings": cfg.as_params()})
     log.info("%s pooled models (mean test RMS, N):\n%s", key,
