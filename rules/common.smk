@@ -217,7 +217,7 @@ def get_generic_frame_sessions(wildcards):
 
 def get_generic_frame_aams(wildcards):
     """The standard AAMs of those data sets (their mean shapes make the generic frame)."""
-    return PLAN.for_sessions(res(f"aam/{STANDARD_MODEL}.npz"), sessions=PLAN.sessions_with(wildcards.finger))
+    return _finger_files(wildcards, res(f"aam/{STANDARD_MODEL}.npz"))
 
 
 def get_pooled_sessions(wildcards):
@@ -227,10 +227,16 @@ def get_pooled_sessions(wildcards):
 
 def get_pooled_textures(wildcards):
     """Their generic-frame pixels, in the same order."""
-    return PLAN.for_sessions(res("pooled/textures.npz"), sessions=PLAN.sessions_with(wildcards.finger, wildcards.led))
+    return _pooled_files(wildcards, res("pooled/textures.npz"))
+
+
+def _finger_files(wildcards, pattern):
+    """``pattern`` for every data set of the wildcards' finger."""
+    return PLAN.for_sessions(pattern, sessions=PLAN.sessions_with(wildcards.finger))
 
 
 def _pooled_files(wildcards, pattern):
+    """``pattern`` for every data set of the wildcards' finger and LED."""
     return PLAN.for_sessions(pattern, sessions=PLAN.sessions_with(wildcards.finger, wildcards.led))
 
 

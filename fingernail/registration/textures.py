@@ -19,6 +19,7 @@ import numpy as np
 
 from fingernail.aam import AAM
 from fingernail.aam.texture import channel_mean, n_channels, to_channels
+from fingernail.aam.warp import Frame
 from fingernail.io.atomic import write_npz
 from fingernail.io.errors import DataError
 from fingernail.vocab import RGB
@@ -30,7 +31,8 @@ CHUNK_IMAGES = 64
 
 def sample_textures(model: AAM, read_images: Callable[[Sequence[int]], list[np.ndarray]],
                     numbers: Sequence[int], landmarks: np.ndarray, channel: str = "rgb") -> np.ndarray:
-    """Registered pixels of every image, ``(n, C · model.n_pixels)`` float16.
+    """Registered pixels of every image in the AAM's reference frame, ``(n, C · model.n_pixels)``
+    float16 (:func:`sample_frame_textures` with ``model``'s full-resolution frame).
 
     Parameters
     ----------
@@ -46,15 +48,21 @@ def sample_textures(model: AAM, read_images: Callable[[Sequence[int]], list[np.n
         The channels sampled (:func:`fingernail.aam.texture.to_channels`), independent of
         the channel the model registers on; channel-major within each row.
     """
+    return sample_frame_textures(model.levels[0].frame, read_images, numbers, landmarks, channel)
+
+
+def sample_frame_textures(frame: Frame, read_images: Callable[[Sequence[int]], list[np.ndarray]],
+                          numbers: Sequence[int], landmarks: np.ndarray, channel: str = "rgb") -> np.ndarray:
+    """Registered pixels of every image in ``frame`` (an AAM's, or the generic frame the pooled
+    models share), ``(n, C · frame.n_pixels)`` float16; the other arguments as :func:`sample_textures`."""
     numbers = list(numbers)
-    frame = model.levels[0].frame
     c = n_channels(channel)
-    x = np.empty((len(numbers), model.n_pixels * c), np.float16)
+    x = np.empty((len(numbers), frame.n_pixels * c), np.float16)
     for chunk in range(0, len(numbers), CHUNK_IMAGES):
         for j, img in enumerate(read_images(numbers[chunk:chunk + CHUNK_IMAGES])):
             # the (pixels, C) samples written channel-major straight into the row: 4× faster
             # than a transposed copy cast on assignment
-            x[chunk + j].reshape(c, model.n_pixels)[...] = frame.sample(to_channels(img, channel),
+            x[chunk + j].reshape(c, frame.n_pixels)[...] = frame.sample(to_channels(img, channel),
                                                                         landmarks[chunk + j]).T
     return x
 

@@ -22,13 +22,18 @@ log = logging.getLogger("fingernail")
 
 
 def calibration_settings(analysis: Mapping[str, Any]) -> dict[str, Any]:
-    """The strategies' settings from the configuration's ``analysis`` block: ``calibration``,
-    with ``variance_kept`` from ``validation`` (EigenNail as the study validates it); checked
-    (:class:`DesignSettings`), as plain lists for Snakemake's parameters."""
-    cfg = dict(analysis.get("calibration", {}))
+    """The strategies' settings from the configuration's ``analysis`` block (``calibration``),
+    checked, as plain values for Snakemake's parameters (:func:`_checked_settings`)."""
+    return _checked_settings(analysis, "calibration", DesignSettings)
+
+
+def _checked_settings(analysis: Mapping[str, Any], key: str, cls: type) -> dict[str, Any]:
+    """``analysis[key]`` with ``variance_kept`` from ``analysis.validation`` (EigenNail as the
+    study validates it), checked by ``cls`` and given back as plain values."""
+    cfg = dict(analysis.get(key, {}))
     if "variance_kept" in analysis.get("validation", {}):
         cfg["variance_kept"] = analysis["validation"]["variance_kept"]
-    return DesignSettings.from_config(cfg).as_params()
+    return cls.from_config(cfg).as_params()
 
 
 def recording_minutes_per_image(log_path: str, n_images: int) -> float:
@@ -185,12 +190,13 @@ def sample_generic_textures(session_dir: str, registration_path: str, forces_pat
                             out_path: str, session_id: str, decoded_dir: str | None = None) -> dict[str, np.ndarray]:
     """Rule sample_generic_textures: a data set's green pixels in its finger's generic frame,
     sampled through the standard registration's landmarks (the images it set aside left out)."""
-    from fingernail.aam.texture import to_channels
     from fingernail.io import read_session
     from fingernail.io.atomic import write_npz
     from fingernail.io.decoded import image_reader
     from fingernail.io.forces import read_forces
     from fingernail.landmarks.table import landmark_points
+    from fingernail.registration.textures import sample_frame_textures
+    from fingernail.vocab import FORCE_COLUMNS
 
     frame = load_generic_frame(frame_path)
     reg = pd.read_parquet(registration_path)
@@ -205,12 +211,9 @@ def sample_generic_textures(session_dir: str, registration_path: str, forces_pat
     missing = sorted(set(numbers) - set(table.index.astype(int)))
     if missing:
         raise DataError(forces_path, f"lacks {len(missing)} registered image(s), e.g. {missing[:5]}")
-    forces = table.loc[numbers, ["fx_N", "fy_N", "fz_N"]].to_numpy(np.float64)
-    read = image_reader(read_session(session_dir), decoded_dir)
-    x = np.empty((len(numbers), frame.n_pixels), np.float16)
-    for s in range(0, len(numbers), 64):
-        for j, img in enumerate(read(numbers[s:s + 64])):
-            x[s + j] = frame.sample(to_channels(img, "green"), landmarks[s + j])[:, 0]
+    forces = table.loc[numbers, list(FORCE_COLUMNS)].to_numpy(np.float64)
+    x = sample_frame_textures(frame, image_reader(read_session(session_dir), decoded_dir), numbers, landmarks,
+                              channel="green")
     arrays = {"textures": x, "image": np.asarray(numbers, np.int64), "forces": forces,
               "session": np.array(session_id)}
     write_npz(out_path, compressed=False, **arrays)
@@ -219,14 +222,11 @@ def sample_generic_textures(session_dir: str, registration_path: str, forces_pat
 
 
 def pooled_settings(analysis: Mapping[str, Any]) -> dict[str, Any]:
-    """The pooled models' settings from the configuration's ``analysis`` block (``pooled``, with
-    ``variance_kept`` from ``validation``), checked, as plain lists for Snakemake's parameters."""
+    """The pooled models' settings from the configuration's ``analysis`` block (``pooled``),
+    checked, as plain values for Snakemake's parameters (:func:`_checked_settings`)."""
     from fingernail.evaluation.pooled import PooledSettings
 
-    cfg = dict(analysis.get("pooled", {}))
-    if "variance_kept" in analysis.get("validation", {}):
-        cfg["variance_kept"] = analysis["validation"]["variance_kept"]
-    return PooledSettings.from_config(cfg).as_params()
+    return _checked_settings(analysis, "pooled", PooledSettings)
 
 
 def compare_pooled_models(texture_paths: Sequence[str], session_ids: Sequence[str], out_path: str, study_seed: int,
