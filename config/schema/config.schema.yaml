@@ -65,11 +65,12 @@ properties:
     default: {}
     properties:
       # visit name → the trajectories before which the finger is placed anew in a simulated
-      # visit ([]: never; [14]: once, half way); a lab records its visits into data/visits/<name>/raw/
+      # visit ([]: never; [14]: once, half way); a lab records its visits into data/visits/<name>/raw/;
+      # null drops a visit (a configuration file merges into config/config.yaml's visits)
       visits:
         type: object
         default: {}
-        additionalProperties: {type: array, items: {type: integer, minimum: 2, maximum: 27}}
+        additionalProperties: {type: [array, "null"], items: {type: integer, minimum: 2, maximum: 27}}
       subjects: {type: [array, "null"], items: {type: string}, default: null}
       # of those subjects' data sets, only these (null: all of them)
       datasets:
@@ -138,6 +139,23 @@ properties:
       session_drift:
         type: boolean
         default: true
+      calibration_design:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: full = every grid point (§4.3.3); random, spread or d_optimal = an adaptive session recording a share of each trajectory's region points, each block's targets chosen from the forces measured so far (visits always record the full grid)
+        properties:
+          strategy:
+            enum: [full, random, spread, d_optimal]
+            default: full
+          fraction:
+            type: number
+            exclusiveMinimum: 0
+            maximum: 1
+            default: 1.0
+          block_trajectories:
+            enum: [1, 3, 9, 27]
+            default: 9
       rig:
         type: object
         additionalProperties: false

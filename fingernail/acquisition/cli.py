@@ -5,6 +5,7 @@ Subcommands::
     fingernail-rig grid --type cartesian|cylindrical [--density full|coarse]
     fingernail-rig session --subject S03 --finger index --led white [--grid cartesian] --seed N --out data/raw
                            [--rig maglev|fixed_sensor] [--display [--speed 1] [--display-port PORT]]
+                           [--design random|spread|d_optimal --fraction 0.5 --block 9]
     fingernail-rig characterize --out results/controller
     fingernail-rig identify kinematic|inertial|all|coverage --out DIR [--study-seed N]
     fingernail-rig tune --out DIR [--study-seed N]
@@ -16,6 +17,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from fingernail.acquisition.adaptive import BLOCK_SIZES, STRATEGIES
 from fingernail.acquisition.grids import GRID_DENSITIES
 from fingernail.vocab import FINGERS, GRID_TYPES, LEDS
 
@@ -36,6 +38,7 @@ def _grid(args: argparse.Namespace) -> int:
 
 def _session(args: argparse.Namespace) -> int:
     from fingernail.acquisition.sim import CameraParams
+    from fingernail.acquisition.adaptive import DesignParams
     from fingernail.acquisition.sim.session import SessionConfig, run_session
 
     out = Path(args.out)
@@ -53,7 +56,9 @@ def _session(args: argparse.Namespace) -> int:
                                                          "frame_height": args.frame_height, "aoi": aoi,
                                                          "framing_reach_mm": args.reach_mm,
                                                          "finger_scale": args.finger_scale, "bits": args.bits}),
-                        forced_faults=faults, rest_s=args.rest_s, gap_s=args.gap_s, rig_kind=args.rig)
+                        forced_faults=faults, rest_s=args.rest_s, gap_s=args.gap_s, rig_kind=args.rig,
+                        design=DesignParams(args.design, args.fraction if args.design != "full" else 1.0,
+                                            args.block))
     if args.display:
         from fingernail.display import DisplayFeed, SessionDisplay, serving
 
@@ -204,6 +209,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--speed", type=float, default=1.0,
                    help="with --display: session seconds per wall-clock second (1: real time)")
     s.add_argument("--no-browser", action="store_true", help="with --display: print the page's address only")
+    s.add_argument("--design", choices=STRATEGIES, default="full",
+                   help="full: every grid point; random, spread or d_optimal: an adaptive session that records "
+                        "--fraction of each trajectory's points, each block's targets chosen from the forces "
+                        "measured so far")
+    s.add_argument("--fraction", type=float, default=0.5,
+                   help="with --design other than full: the share of the grid recorded (0.5)")
+    s.add_argument("--block", type=int, choices=BLOCK_SIZES, default=9,
+                   help="with --design other than full: trajectories recorded before the next targets are chosen "
+                        "(9: in the rests)")
     s.add_argument("--overwrite", action="store_true", help="replace an existing session")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_session)

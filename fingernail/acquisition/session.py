@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 
 import fingernail
+from fingernail.acquisition.adaptive import TargetChooser
 from fingernail.acquisition.devices import Camera, ForceRig, LedBox
 from fingernail.acquisition.grids import GRID_DENSITIES, GridSpec, make_grid, random_region_order, region_points
 from fingernail.acquisition.trajectory import Capture, LaneResult, TrajectoryParams, run_trajectories
@@ -55,7 +56,8 @@ class SessionPlan:
     grid_density: str
     region_order: str
     points: np.ndarray            # (n, 3) all grid points [N]
-    targets: list[np.ndarray]     # per trajectory, its region's points in visiting order
+    targets: list[np.ndarray]     # per trajectory, its region's points in visiting order (an adaptive
+                                  # session replaces each block's by the chosen share before it runs)
 
     @property
     def regions(self) -> list[int]:
@@ -186,7 +188,8 @@ def record_session(plan: SessionPlan, rig: ForceRig, camera: CaptureImages, raw:
                    rest_s: float = 120.0, gap_s: float = 5.0, forced_faults: tuple[tuple[int, int], ...] = (),
                    rig_info: dict | None = None, simulated: bool = False, progress: bool = False,
                    truth_dir: Path | None = None, display: SessionDisplay | None = None,
-                   before_trajectories: Callable[[int], None] | None = None) -> SessionSummary:
+                   before_trajectories: Callable[[int], None] | None = None,
+                   chooser: TargetChooser | None = None) -> SessionSummary:
     """Run and write one session (see the module docstring); ``raw`` must be cleared first.
 
     Parameters
@@ -220,12 +223,20 @@ def record_session(plan: SessionPlan, rig: ForceRig, camera: CaptureImages, raw:
     before_trajectories
         Called with the number (1–27) of the first trajectory of each group before it runs
         (a simulated subject tires through the session, :meth:`SimRig.set_fatigue`).
+    chooser
+        An adaptive session (:mod:`fingernail.acquisition.adaptive`): before each of its blocks
+        (a multiple of the rig's lanes) it chooses the block's targets from the trajectories
+        recorded so far, and they replace the plan's (which the camera's truth then reads).
     """
     t_wall0 = time.perf_counter()
     sid = plan.sid
     width = rig.n_lanes
     if REGION_ORDER_LENGTH % width:
         raise ValueError(f"a rig with {width} lanes cannot run the {REGION_ORDER_LENGTH} trajectories in equal groups")
+    if chooser is not None and chooser.block_trajectories % width:
+        raise ValueError(f"an adaptive block of {chooser.block_trajectories} trajectories cannot run on a rig "
+                         f"with {width} lanes (it must be a multiple of the lanes)")
+    region_points = list(plan.targets)        # each trajectory's full share, what a chooser picks from
     forced = forced_fault_lanes(plan, forced_faults)
     if display is not None:
         if width != 1:
@@ -235,11 +246,17 @@ def record_session(plan: SessionPlan, rig: ForceRig, camera: CaptureImages, raw:
     pbar = None
     if progress:
         from tqdm import tqdm
-        pbar = tqdm(total=sum(len(t) for t in plan.targets), desc=f"{sid} rig, 27 trajectories at 1 kHz", unit="img")
+        total = chooser.planned_images(region_points) if chooser is not None else sum(len(t) for t in plan.targets)
+        pbar = tqdm(total=total, desc=f"{sid} rig, 27 trajectories at 1 kHz", unit="img")
     lanes: list[LaneResult] = []
     t_end = 0.0  # end of the previous trajectory on the session timeline (the display's clock)
     # the trajectories are independent: a rig with 27 lanes runs them side by side, a real rig one by one
     for first in range(0, REGION_ORDER_LENGTH, width):
+        if chooser is not None and first % chooser.block_trajectories == 0:
+            # closed loop: the block's targets from the forces measured so far
+            chosen = chooser.choose(plan.regions, region_points, first, lanes)
+            plan.targets[first:first + len(chosen)] = chosen
+            forced = forced_fault_lanes(plan, forced_faults)
         if before_trajectories is not None:
             before_trajectories(first + 1)
         if display is not None:
@@ -299,7 +316,10 @@ def record_session(plan: SessionPlan, rig: ForceRig, camera: CaptureImages, raw:
         n_images=number, bits=bits, camera=camera.settings(),
         rig={**rig.settings(), "trajectory": trajectory.as_dict(), "grid_density": plan.grid_density,
              "grid_points": int(len(plan.points)), "rest_s": rest_s, "gap_s": gap_s,
-             "simulated_s": round(simulated_s, 3), "unsettled_captures": int(unsettled), **(rig_info or {})},
+             "simulated_s": round(simulated_s, 3), "unsettled_captures": int(unsettled),
+             **({"calibration_design": {**chooser.settings(), "planned_images": chooser.planned_images(region_points)}}
+                if chooser is not None else {}),
+             **(rig_info or {})},
         software_version=fingernail.__version__, start_time=start_time, faults=faults, simulated=simulated)
     write_session(raw, session)
     if display is not None:

@@ -8,6 +8,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from fingernail.acquisition.adaptive import DesignParams
 from fingernail.acquisition.session import SessionSummary
 from fingernail.acquisition.sim.camera import CameraParams
 from fingernail.acquisition.sim.ink import InkParams
@@ -51,7 +52,8 @@ def session_config(subject: str, finger: str, led: str, study_seed: int,
                          placement=PlacementParams(enabled=bool(simulation.get("placement", PlacementParams().enabled))),
                          rig_kind=(simulation.get("rig", {}) or {}).get("kind", "maglev"),
                          finger_impedance=finger_impedance((simulation.get("rig", {}) or {}).get("finger_impedance")),
-                         ink=InkParams(enabled=bool(simulation.get("fiducial_marks", False))))
+                         ink=InkParams(enabled=bool(simulation.get("fiducial_marks", False))),
+                         design=DesignParams.from_config(simulation.get("calibration_design")))
 
 
 def finger_impedance(spec: Mapping[str, Any] | None):
@@ -92,10 +94,13 @@ def simulate_visit(subject: str, finger: str, led: str, study_seed: int, simulat
     ``grid`` fixes the calibration grid (the first visit's, so that the forces span the same
     range); ``replace_at`` says before which trajectories the finger is lifted and placed anew
     (None: before every one, as in a calibration; ``(14,)``: once, half way; ``()``: never).
+    A visit records the full grid even when the calibration was adaptive
+    (``simulation.calibration_design``): it is the later use the calibration is tested on.
     """
     cfg = session_config(subject, finger, led, study_seed, simulation, identification)
     placement = replace(cfg.placement, replace_at=None if replace_at is None else tuple(int(k) for k in replace_at))
-    cfg = replace(cfg, visit=visit, grid=grid if grid is not None else cfg.grid, placement=placement)
+    cfg = replace(cfg, visit=visit, grid=grid if grid is not None else cfg.grid, placement=placement,
+                  design=DesignParams())
     return run_session(cfg, raw_root, truth_root, overwrite=overwrite)
 
 

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from fingernail.acquisition.adaptive import DesignChooser, DesignParams
 from fingernail.acquisition.session import (REST_EVERY, forced_fault_lanes, SessionPlan, SessionSummary, clear_session_dir, plan_session,
                                             record_session)
 from fingernail.acquisition.sim.camera import CameraParams
@@ -81,6 +82,7 @@ class SessionConfig:
     visit: str = ""                        # another visit of the same person (seed_key)
     finger_impedance: FingerImpedance | None = None   # the finger behind the pad (None: a kinematic anchor, §2.4.4)
     ink: InkParams = field(default_factory=InkParams)   # fiducial marks and the stereo pair (2-D-to-3-D, §3.2.1)
+    design: DesignParams = field(default_factory=DesignParams)   # the full grid, or an adaptive share of it
 
     def __post_init__(self) -> None:
         if self.rig_kind not in RIG_KINDS:
@@ -257,8 +259,8 @@ def _between_trajectories(cfg: SessionConfig, rig) -> Callable[[int], None] | No
             if k > 1:
                 rig.rest(cfg.gap_s + (cfg.rest_s if (k - 1) % REST_EVERY == 0 else 0.0))
         return recover
-    if rig.n_lanes == 1:
-        return lambda k: rig.set_fatigue(np.array([fatigue_at(k)]))
+    if rig.n_lanes < REGION_ORDER_LENGTH:   # lane i runs trajectory k + i of each group
+        return lambda k: rig.set_fatigue(np.array([fatigue_at(k + i) for i in range(rig.n_lanes)]))
     return None
 
 
@@ -296,12 +298,18 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
     display
         Show the session on the subject's display (:mod:`fingernail.display`): the
         trajectories then run one by one on a one-lane rig, paced as the display asks.
+
+    An adaptive design (``cfg.design``, :mod:`fingernail.acquisition.adaptive`) runs the maglev
+    rig with one lane per trajectory of a block (one with the display), so each block is
+    recorded before the next one's targets are chosen.
     """
     sid, seed = cfg.sid, cfg.study_seed
     raw = Path(raw_root) / sid.subject / sid.dataset
     tru = Path(truth_root) / sid.subject / sid.dataset
     clear_session_dir(raw, overwrite)
-    plan, rig = _session_rig(cfg, REGION_ORDER_LENGTH if display is None else 1)
+    chooser = DesignChooser(cfg.design, derive_rng(seed, cfg.seed_key, "design")) if cfg.design.adaptive else None
+    lanes = 1 if display is not None else (chooser.block_trajectories if chooser is not None else REGION_ORDER_LENGTH)
+    plan, rig = _session_rig(cfg, lanes)
     if cfg.forced_faults and cfg.rig_kind != "maglev":
         raise ValueError("forced faults knock the maglev's flotor out of its workspace; a fixed sensor has none")
     camera = SimulatedCaptures(cfg, plan, cfg.camera if cfg.camera is not None else default_camera(), tru)
@@ -315,4 +323,4 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
                           rest_s=cfg.rest_s, gap_s=cfg.gap_s, forced_faults=cfg.forced_faults,
                           rig_info={"finger_frame": finger_frame, "study_seed": int(seed)}, simulated=True,
                           progress=progress, truth_dir=tru, display=display,
-                          before_trajectories=_between_trajectories(cfg, rig))
+                          before_trajectories=_between_trajectories(cfg, rig), chooser=chooser)

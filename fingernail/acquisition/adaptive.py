@@ -1,0 +1,220 @@
+"""Adaptive calibration sessions: each block's targets chosen from what the session has recorded.
+
+A fixed session (§4.3.3) visits every grid point of a trajectory's region, three visits per
+region. An adaptive session records a share ``fraction`` of them, chosen in closed loop: the
+rig runs a block of ``block_trajectories`` trajectories, the chooser reads what the block
+recorded — the *measured* force of every capture, and so which targets faulted away or were
+skipped — and only then chooses the next block's targets. The first block is chosen from
+nothing recorded.
+
+What stays fixed, and why
+    - The region order, the placements (the finger is lifted before every trajectory), the
+      rests and the ramp-and-hold path: a chosen subset keeps its region's visiting order,
+      so consecutive targets stay close.
+    - Every trajectory records its share of its region's points (at least one): the
+      comparison of strategies on recorded sessions found that spreading each placement's
+      images (placements kept in proportion) is what lets half the images reach the full
+      pool's accuracy, and that spreading in force alone, blind to placements, is worse than
+      chance (``fingernail.evaluation.calibration_design``).
+    - Targets are grid points (inside the friction cone, within the rig's limits).
+
+Strategies (:data:`STRATEGIES`)
+    ``full``
+        Every point: the fixed grid.
+    ``random``
+        A random subset of the region's points: the baseline at the same image count.
+    ``spread``
+        Greedy maximin in force within the region: each pick farthest from the forces the
+        region's earlier visits *measured* and from the picks already made for it, so each
+        visit covers what the earlier ones left (a skipped target is left, and is chosen again).
+    ``d_optimal``
+        Greedy D-optimal for a quadratic response in force
+        (:func:`~fingernail.evaluation.calibration_design.quadratic_design`) over every force
+        the session measured so far: each pick the region's point of largest leverage.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from fingernail.vocab import REGION_ORDER_LENGTH
+
+STRATEGIES = ("full", "random", "spread", "d_optimal")
+"""The session modes: the fixed grid, and three ways of choosing a share of it."""
+BLOCK_SIZES = (1, 3, 9, 27)
+"""Trajectories per block: a divisor of the session's 27 (9: the model is refitted in the rests)."""
+
+
+@dataclass(frozen=True)
+class DesignParams:
+    """How an adaptive session chooses its targets (see the module docstring).
+
+    Attributes
+    ----------
+    strategy
+        One of :data:`STRATEGIES`.
+    fraction
+        Share of each trajectory's region points it records (``full``: 1).
+    block_trajectories
+        Trajectories run before the chooser looks again (one of :data:`BLOCK_SIZES`).
+    """
+
+    strategy: str = "full"
+    fraction: float = 1.0
+    block_trajectories: int = 9
+
+    def __post_init__(self) -> None:
+        if self.strategy not in STRATEGIES:
+            raise ValueError(f"calibration design strategy must be one of {STRATEGIES}, got {self.strategy!r}")
+        if not 0.0 < self.fraction <= 1.0:
+            raise ValueError(f"calibration design fraction must be in (0, 1], got {self.fraction}")
+        if self.block_trajectories not in BLOCK_SIZES:
+            raise ValueError(f"block_trajectories must be one of {BLOCK_SIZES}, got {self.block_trajectories}")
+
+    @classmethod
+    def from_config(cls, spec: dict[str, Any] | None) -> DesignParams:
+        """From the configuration's ``simulation.calibration_design`` (missing keys: defaults)."""
+        spec = dict(spec or {})
+        return cls(strategy=str(spec.get("strategy", "full")), fraction=float(spec.get("fraction", 1.0)),
+                   block_trajectories=int(spec.get("block_trajectories", 9)))
+
+    @property
+    def adaptive(self) -> bool:
+        """Whether the session chooses a share of the grid (anything but the full grid)."""
+        return self.strategy != "full" and self.fraction < 1.0
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"strategy": self.strategy, "fraction": self.fraction, "block_trajectories": self.block_trajectories}
+
+
+def share_count(n_points: int, fraction: float) -> int:
+    """Targets a trajectory of ``n_points`` region points records: ``round(fraction · n)``, at least 1."""
+    return int(min(n_points, max(1, round(fraction * n_points))))
+
+
+def measured_forces(lanes: Sequence[Any]) -> list[np.ndarray]:
+    """Each recorded trajectory's measured capture forces ``(n_k, 3)`` [N] (what the chooser sees)."""
+    return [np.array([c.measured_N for c in lane.captures], np.float64).reshape(-1, 3) for lane in lanes]
+
+
+# --- the choices: pure functions of the candidates and what is already there ------------------
+
+
+def maximin_choice(candidates: np.ndarray, existing: np.ndarray, n: int) -> np.ndarray:
+    """Greedy maximin: ``n`` indices into ``candidates`` ``(m, 3)``, each the candidate farthest
+    from ``existing`` ``(e, 3)`` and the earlier picks (ties: the lowest index). With nothing
+    existing, the first pick is the candidate nearest the candidates' mean. Sorted ascending."""
+    c = np.asarray(candidates, np.float64)
+    n = min(int(n), len(c))
+    if n <= 0:
+        return np.zeros(0, np.int64)
+    e = np.asarray(existing, np.float64).reshape(-1, 3)
+    if len(e):
+        nearest = np.min(np.linalg.norm(c[:, None, :] - e[None, :, :], axis=2), axis=1)
+    else:
+        nearest = np.full(len(c), np.inf)
+    picks = np.empty(n, np.int64)
+    for k in range(n):
+        if k == 0 and not len(e):
+            j = int(np.argmin(np.linalg.norm(c - c.mean(axis=0), axis=1)))
+        else:
+            j = int(np.argmax(nearest))
+        picks[k] = j
+        nearest = np.minimum(nearest, np.linalg.norm(c - c[j], axis=1))
+        nearest[j] = -1.0                       # chosen: never again
+    return np.sort(picks)
+
+
+def d_optimal_choice(candidates: np.ndarray, existing: np.ndarray, n: int, ridge: float = 1e-6) -> np.ndarray:
+    """Greedy D-optimal: ``n`` indices into ``candidates``, each maximising
+    ``det(XᵀX + εI)`` of the quadratic design of ``existing`` and the picks so far — the
+    candidate of largest leverage ``xᵀ M⁻¹ x``, ``M⁻¹`` updated by Sherman–Morrison. ``ε`` is
+    ``ridge`` times the candidates' mean squared design row (it only settles the first picks
+    while the design is rank-deficient). Sorted ascending."""
+    from fingernail.evaluation.calibration_design import quadratic_design
+
+    xc = quadratic_design(np.asarray(candidates, np.float64))
+    n = min(int(n), len(xc))
+    if n <= 0:
+        return np.zeros(0, np.int64)
+    xe = quadratic_design(np.asarray(existing, np.float64).reshape(-1, 3))
+    eps = ridge * float(np.mean(np.sum(xc * xc, axis=1)))
+    minv = np.linalg.inv(xe.T @ xe + eps * np.eye(xc.shape[1]))
+    free = np.ones(len(xc), bool)
+    picks = np.empty(n, np.int64)
+    for k in range(n):
+        lev = np.einsum("ij,jk,ik->i", xc, minv, xc)
+        lev[~free] = -np.inf
+        j = int(np.argmax(lev))
+        picks[k], free[j] = j, False
+        v = minv @ xc[j]
+        minv -= np.outer(v, v) / (1.0 + xc[j] @ v)
+    return np.sort(picks)
+
+
+# --- the chooser the session runner calls -----------------------------------------------------
+
+
+class TargetChooser(Protocol):
+    """Chooses each block's targets from what the session has recorded (the runner's hook)."""
+
+    block_trajectories: int
+
+    def choose(self, regions: Sequence[int], region_points: Sequence[np.ndarray], first: int,
+               recorded: Sequence[Any]) -> list[np.ndarray]:
+        """Targets of trajectories ``first + 1 … first + block`` (each a subset of its region's
+        points in their visiting order), given the :class:`~fingernail.acquisition.trajectory.LaneResult`
+        of every trajectory before ``first + 1``."""
+
+    def planned_images(self, region_points: Sequence[np.ndarray]) -> int:
+        """Images the session will ask for (before faults and skips)."""
+
+    def settings(self) -> dict[str, Any]:
+        """What ``session.json`` records about the design."""
+
+
+class DesignChooser:
+    """A :class:`TargetChooser` for :class:`DesignParams` (``rng`` draws the ``random`` subsets)."""
+
+    def __init__(self, params: DesignParams, rng: np.random.Generator) -> None:
+        self.params, self.rng = params, rng
+        self.block_trajectories = params.block_trajectories
+
+    def planned_images(self, region_points: Sequence[np.ndarray]) -> int:
+        return sum(share_count(len(p), self.params.fraction) for p in region_points)
+
+    def settings(self) -> dict[str, Any]:
+        return self.params.as_dict()
+
+    def choose(self, regions: Sequence[int], region_points: Sequence[np.ndarray], first: int,
+               recorded: Sequence[Any]) -> list[np.ndarray]:
+        if len(recorded) != first:
+            raise ValueError(f"the chooser needs the {first} trajectories before the block, got {len(recorded)}")
+        measured = measured_forces(recorded)
+        planned: list[np.ndarray] = []     # this block's choices so far (not measured yet: their targets)
+        out = []
+        for k in range(first, min(first + self.block_trajectories, REGION_ORDER_LENGTH)):
+            points = np.asarray(region_points[k], np.float64)
+            n = share_count(len(points), self.params.fraction)
+            out.append(points[self._pick(regions, k, points, n, measured, planned)])
+            planned.append(out[-1])
+        return out
+
+    def _pick(self, regions: Sequence[int], k: int, points: np.ndarray, n: int, measured: list[np.ndarray],
+              planned: list[np.ndarray]) -> np.ndarray:
+        s = self.params.strategy
+        if s == "full" or n >= len(points):
+            return np.arange(len(points))
+        if s == "random":
+            return np.sort(self.rng.choice(len(points), size=n, replace=False))
+        first = k - len(planned)
+        if s == "spread":
+            same = [f for j, f in enumerate(measured) if regions[j] == regions[k]]
+            same += [f for j, f in enumerate(planned) if regions[first + j] == regions[k]]
+            return maximin_choice(points, np.vstack(same) if same else np.zeros((0, 3)), n)
+        everything = measured + planned
+        return d_optimal_choice(points, np.vstack(everything) if everything else np.zeros((0, 3)), n)
