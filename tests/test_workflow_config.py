@@ -24,7 +24,7 @@ def _load(name):
 
 
 @pytest.mark.parametrize("name", ["config.yaml", "mini.yaml", "paper.yaml", "fixed_sensor.yaml", "fiducial_marks.yaml",
-                                  "calibration.yaml"])
+                                  "calibration.yaml", "adaptive.yaml"])
 def test_shipped_configs_validate(name):
     cfg = _load(name)
     validate(cfg, SCHEMA)
@@ -69,6 +69,27 @@ def test_the_calibration_study_has_eight_subjects_and_both_fingers_on_the_defaul
     assert r.returncode == 0, r.stdout + r.stderr
     jobs = r.stdout + r.stderr
     assert re.search(r"compare_calibration_strategies\s+16\b", jobs) and "evaluate_registration" not in jobs
+
+
+def test_the_adaptive_study_calibrates_on_its_sessions_and_predicts_one_full_grid_visit(tmp_path):
+    """config/adaptive.yaml: eight subjects × both fingers of the default camera; only the standard
+    registration, EigenNail and one later visit per data set (the default's visits dropped)."""
+    from fingernail import vocab
+
+    cfg = _load("adaptive.yaml")
+    default = _load("config.yaml")
+    assert len(cfg["study"]["subjects"]) >= 8 and set(cfg["study"]["fingers"]) == set(vocab.FINGERS)
+    assert cfg["simulation"]["camera"] == default["simulation"]["camera"]
+    assert cfg["data_dir"] != default["data_dir"] and cfg["results_dir"] != default["results_dir"]
+    override = tmp_path / "spread.yaml"
+    override.write_text(yaml.safe_dump({"simulation": {"calibration_design": {"strategy": "spread", "fraction": 0.5}},
+                                        "results_dir": "results/adaptive/spread"}))
+    r = _snakemake(tmp_path, "-n", "results/adaptive/spread/study/visits.parquet", "--configfile",
+                   str(REPO / "config" / "adaptive.yaml"), str(override))
+    assert r.returncode == 0, r.stdout + r.stderr
+    jobs = r.stdout + r.stderr
+    assert re.search(r"simulate_visit\s+16\b", jobs) and re.search(r"predict_visit\s+16\b", jobs)
+    assert re.search(r"evaluate_registration\s+16\b", jobs)
 
 
 def test_mini_has_groups_for_statistics():

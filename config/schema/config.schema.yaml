@@ -143,10 +143,10 @@ properties:
         type: object
         additionalProperties: false
         default: {}
-        description: full = every grid point (§4.3.3); random, spread or d_optimal = an adaptive session recording a share of each trajectory's region points, each block's targets chosen from the forces measured so far (visits always record the full grid)
+        description: full = every grid point (§4.3.3); random, spread, d_optimal or committee = an adaptive session recording a share of each trajectory's region points, each block's targets chosen from what it has recorded so far (committee = the disagreement of a bootstrap committee of EigenNails refitted on the recorded images; visits always record the full grid)
         properties:
           strategy:
-            enum: [full, random, spread, d_optimal]
+            enum: [full, random, spread, d_optimal, committee]
             default: full
           fraction:
             type: number

@@ -31,6 +31,15 @@ Strategies (:data:`STRATEGIES`)
         Greedy D-optimal for a quadratic response in force
         (:func:`~fingernail.evaluation.calibration_design.quadratic_design`) over every force
         the session measured so far: each pick the region's point of largest leverage.
+    ``committee``
+        The model's own uncertainty: after each block the session's model
+        (:class:`~fingernail.live.session_model.SessionModel`: the AAM built on the first
+        block's clicked training images, every recorded image registered, a bootstrap committee
+        of EigenNails) says how much its members disagree near each candidate force; each pick
+        maximises that disagreement times ``1 − exp(−d²/2h²)``, ``d`` the distance to the
+        region's recorded forces and earlier picks (``h`` the committee's bandwidth), so the
+        picks do not pile up where the model is unsure. The first block, with no model yet,
+        is ``spread``'s. This design needs the images as they are recorded.
 """
 
 from __future__ import annotations
@@ -43,8 +52,10 @@ import numpy as np
 
 from fingernail.vocab import REGION_ORDER_LENGTH
 
-STRATEGIES = ("full", "random", "spread", "d_optimal")
-"""The session modes: the fixed grid, and three ways of choosing a share of it."""
+STRATEGIES = ("full", "random", "spread", "d_optimal", "committee")
+"""The session modes: the fixed grid, and four ways of choosing a share of it."""
+MODEL_STRATEGIES = ("committee",)
+"""The designs that read the recorded images (the session runner hands them over block by block)."""
 BLOCK_SIZES = (1, 3, 9, 27)
 """Trajectories per block: a divisor of the session's 27 (9: the model is refitted in the rests)."""
 
@@ -156,6 +167,27 @@ def d_optimal_choice(candidates: np.ndarray, existing: np.ndarray, n: int, ridge
     return np.sort(picks)
 
 
+def uncertainty_choice(candidates: np.ndarray, uncertainty: np.ndarray, existing: np.ndarray, n: int,
+                       bandwidth_N: float) -> np.ndarray:
+    """Greedy: ``n`` indices into ``candidates``, each maximising ``uncertainty · (1 −
+    exp(−d²/2h²))`` with ``d`` its distance to ``existing`` and the earlier picks and ``h``
+    = ``bandwidth_N`` (ties: the lowest index). Sorted ascending."""
+    c = np.asarray(candidates, np.float64)
+    u = np.asarray(uncertainty, np.float64)
+    n = min(int(n), len(c))
+    e = np.asarray(existing, np.float64).reshape(-1, 3)
+    d2 = (np.min(np.sum((c[:, None, :] - e[None, :, :]) ** 2, axis=2), axis=1) if len(e)
+          else np.full(len(c), np.inf))
+    free = np.ones(len(c), bool)
+    picks = np.empty(max(n, 0), np.int64)
+    for k in range(n):
+        score = np.where(free, u * (1.0 - np.exp(-d2 / (2 * bandwidth_N ** 2))), -np.inf)
+        j = int(np.argmax(score))
+        picks[k], free[j] = j, False
+        d2 = np.minimum(d2, np.sum((c - c[j]) ** 2, axis=1))
+    return np.sort(picks)
+
+
 # --- the chooser the session runner calls -----------------------------------------------------
 
 
@@ -163,12 +195,14 @@ class TargetChooser(Protocol):
     """Chooses each block's targets from what the session has recorded (the runner's hook)."""
 
     block_trajectories: int
+    needs_images: bool            # the runner writes each block's images before the next choice
 
     def choose(self, regions: Sequence[int], region_points: Sequence[np.ndarray], first: int,
-               recorded: Sequence[Any]) -> list[np.ndarray]:
+               recorded: Sequence[Any], images: Sequence[np.ndarray] = ()) -> list[np.ndarray]:
         """Targets of trajectories ``first + 1 … first + block`` (each a subset of its region's
         points in their visiting order), given the :class:`~fingernail.acquisition.trajectory.LaneResult`
-        of every trajectory before ``first + 1``."""
+        of every trajectory before ``first + 1`` and (``needs_images``) the images written
+        since the last choice, in capture order."""
 
     def planned_images(self, region_points: Sequence[np.ndarray]) -> int:
         """Images the session will ask for (before faults and skips)."""
@@ -178,11 +212,17 @@ class TargetChooser(Protocol):
 
 
 class DesignChooser:
-    """A :class:`TargetChooser` for :class:`DesignParams` (``rng`` draws the ``random`` subsets)."""
+    """A :class:`TargetChooser` for :class:`DesignParams` (``rng`` draws the ``random`` subsets;
+    ``model`` is the ``committee``'s :class:`~fingernail.live.session_model.SessionModel`)."""
 
-    def __init__(self, params: DesignParams, rng: np.random.Generator) -> None:
-        self.params, self.rng = params, rng
+    def __init__(self, params: DesignParams, rng: np.random.Generator, model: Any = None) -> None:
+        if (params.strategy in MODEL_STRATEGIES) != (model is not None):
+            raise ValueError(f"the {params.strategy} design " + ("needs a session model" if model is None
+                                                                else "does not use a session model"))
+        self.params, self.rng, self.model = params, rng, model
         self.block_trajectories = params.block_trajectories
+        self.needs_images = model is not None
+        self._seen: list[np.ndarray] = []       # the trajectories the model has been given
 
     def planned_images(self, region_points: Sequence[np.ndarray]) -> int:
         return sum(share_count(len(p), self.params.fraction) for p in region_points)
@@ -191,10 +231,15 @@ class DesignChooser:
         return self.params.as_dict()
 
     def choose(self, regions: Sequence[int], region_points: Sequence[np.ndarray], first: int,
-               recorded: Sequence[Any]) -> list[np.ndarray]:
+               recorded: Sequence[Any], images: Sequence[np.ndarray] = ()) -> list[np.ndarray]:
         if len(recorded) != first:
             raise ValueError(f"the chooser needs the {first} trajectories before the block, got {len(recorded)}")
         measured = measured_forces(recorded)
+        if self.model is not None and first > 0:
+            # refit on what the last block recorded (its images, in capture order)
+            new = np.vstack(measured[len(self._seen):]) if len(measured) > len(self._seen) else np.zeros((0, 3))
+            self.model.update(list(images), new)
+            self._seen = list(measured)
         planned: list[np.ndarray] = []     # this block's choices so far (not measured yet: their targets)
         out = []
         for k in range(first, min(first + self.block_trajectories, REGION_ORDER_LENGTH)):
@@ -216,5 +261,13 @@ class DesignChooser:
             same = [f for j, f in enumerate(measured) if regions[j] == regions[k]]
             same += [f for j, f in enumerate(planned) if regions[first + j] == regions[k]]
             return maximin_choice(points, np.vstack(same) if same else np.zeros((0, 3)), n)
+        if s == "committee":
+            same = [f for j, f in enumerate(measured) if regions[j] == regions[k]]
+            same += [f for j, f in enumerate(planned) if regions[first + j] == regions[k]]
+            existing = np.vstack(same) if same else np.zeros((0, 3))
+            if not measured:                    # the first block: no model yet
+                return maximin_choice(points, existing, n)
+            return uncertainty_choice(points, self.model.uncertainty(points), existing, n,
+                                      self.model.params.bandwidth_N)
         everything = measured + planned
         return d_optimal_choice(points, np.vstack(everything) if everything else np.zeros((0, 3)), n)

@@ -5,7 +5,7 @@ Subcommands::
     fingernail-rig grid --type cartesian|cylindrical [--density full|coarse]
     fingernail-rig session --subject S03 --finger index --led white [--grid cartesian] --seed N --out data/raw
                            [--rig maglev|fixed_sensor] [--display [--speed 1] [--display-port PORT]]
-                           [--design random|spread|d_optimal --fraction 0.5 --block 9]
+                           [--design random|spread|d_optimal|committee --fraction 0.5 --block 9]
     fingernail-rig characterize --out results/controller
     fingernail-rig identify kinematic|inertial|all|coverage --out DIR [--study-seed N]
     fingernail-rig tune --out DIR [--study-seed N]
@@ -210,9 +210,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="with --display: session seconds per wall-clock second (1: real time)")
     s.add_argument("--no-browser", action="store_true", help="with --display: print the page's address only")
     s.add_argument("--design", choices=STRATEGIES, default="full",
-                   help="full: every grid point; random, spread or d_optimal: an adaptive session that records "
-                        "--fraction of each trajectory's points, each block's targets chosen from the forces "
-                        "measured so far")
+                   help="full: every grid point; random, spread, d_optimal or committee: an adaptive session that records "
+                        "--fraction of each trajectory's points, each block's targets chosen from what "
+                        "was recorded so far (committee: refits a bootstrap committee of EigenNails on the recorded images)")
     s.add_argument("--fraction", type=float, default=0.5,
                    help="with --design other than full: the share of the grid recorded (0.5)")
     s.add_argument("--block", type=int, choices=BLOCK_SIZES, default=9,

@@ -250,11 +250,15 @@ def record_session(plan: SessionPlan, rig: ForceRig, camera: CaptureImages, raw:
         pbar = tqdm(total=total, desc=f"{sid} rig, 27 trajectories at 1 kHz", unit="img")
     lanes: list[LaneResult] = []
     t_end = 0.0  # end of the previous trajectory on the session timeline (the display's clock)
+    images = _ImagePass(plan, camera, raw, int(camera.settings()["bits"]), rest_s, gap_s, progress, display)
     # the trajectories are independent: a rig with 27 lanes runs them side by side, a real rig one by one
     for first in range(0, REGION_ORDER_LENGTH, width):
         if chooser is not None and first % chooser.block_trajectories == 0:
-            # closed loop: the block's targets from the forces measured so far
-            chosen = chooser.choose(plan.regions, region_points, first, lanes)
+            # closed loop: the block's targets from what was recorded so far (a design that reads
+            # the images gets the last block's, written before it chooses)
+            new_images = images.write(lanes, planned=chooser.planned_images(region_points)) if (
+                chooser.needs_images and first > 0) else []
+            chosen = chooser.choose(plan.regions, region_points, first, lanes, new_images)
             plan.targets[first:first + len(chosen)] = chosen
             forced = forced_fault_lanes(plan, forced_faults)
         if before_trajectories is not None:
@@ -272,43 +276,15 @@ def record_session(plan: SessionPlan, rig: ForceRig, camera: CaptureImages, raw:
         t_end += lanes[-1].duration_s
     if pbar is not None:
         pbar.close()
-    t_phys = time.perf_counter()
-
-    starts, simulated_s = timeline(lanes, gap_s, rest_s)
+    images.write(lanes)
+    _, simulated_s = timeline(lanes, gap_s, rest_s)
     active_s = sum(len(lane.log["t_s"]) for lane in lanes) * rig.dt_s
-    bits = int(camera.settings()["bits"])
-    regions = plan.regions
-    n_total = sum(len(lane.captures) for lane in lanes)
-    number = 0
-    wall_write = 0.0
-    faults: list[dict] = []
-    for k, (lane, region, start) in enumerate(zip(lanes, regions, starts), start=1):
-        bar = None
-        if progress:
-            bar = tqdm(total=len(plan.targets[k - 1]), desc=f"{sid} traj {k:02d}/27 region {region}",
-                       unit="img", leave=False)
-        camera.begin_trajectory(k, lane, start)
-        capture_col = np.zeros(len(lane.log["t_s"]), np.int64)
-        for cap in lane.captures:
-            number += 1
-            image = camera.image(k, number, cap)
-            t_w = time.perf_counter()
-            write_image(raw / "images" / image_name(number), encode_force(image, cap.measured_N, bits))
-            wall_write += time.perf_counter() - t_w
-            capture_col[cap.row] = number
-            if bar is not None:
-                bar.update(1)
-            if display is not None:
-                display.images(number, n_total)
-        if bar is not None:
-            bar.close()
-        rest_before = rest_s if (k - 1) % REST_EVERY == 0 and k > 1 else 0.0
-        _write_log(raw, sid, k, region, regions[:k].count(region), plan.grid, start, lane, capture_col, rest_before)
-        faults += [dict(f, trajectory=k) for f in lane.faults]
+    bits, number, faults = images.bits, images.number, images.faults
     if number == 0:
         raise RuntimeError(f"{sid}: the session captured no image")
     camera.finish()
-    t_render = time.perf_counter()
+    t_done = time.perf_counter()
+    wall_render = images.wall_s
 
     unsettled = sum(not c.settled for lane in lanes for c in lane.captures)
     session = Session(
@@ -325,7 +301,62 @@ def record_session(plan: SessionPlan, rig: ForceRig, camera: CaptureImages, raw:
     if display is not None:
         display.done(number, sum(f["kind"] != "target_skipped" for f in faults))
     return SessionSummary(session, raw, truth_dir, simulated_s, active_s, time.perf_counter() - t_wall0,
-                          t_phys - t_wall0, t_render - t_phys, wall_write)
+                          t_done - t_wall0 - wall_render, wall_render, images.wall_write_s)
+
+
+class _ImagePass:
+    """The image pass of :func:`record_session`: each recorded trajectory's images, in capture
+    order, taken from the camera, encoded with the measured force and written, then its log.
+    Run once after the last trajectory, or after every block of a design that reads the images."""
+
+    def __init__(self, plan: SessionPlan, camera: CaptureImages, raw: Path, bits: int, rest_s: float, gap_s: float,
+                 progress: bool, display: SessionDisplay | None) -> None:
+        self.plan, self.camera, self.raw, self.bits = plan, camera, raw, bits
+        self.rest_s, self.gap_s, self.progress, self.display = rest_s, gap_s, progress, display
+        self.written = 0              # trajectories done
+        self.number = 0               # images written
+        self.faults: list[dict] = []
+        self.wall_s = self.wall_write_s = 0.0
+
+    def write(self, lanes: list[LaneResult], planned: int | None = None) -> list[np.ndarray]:
+        """Write the trajectories of ``lanes`` not written yet; returns their images as written.
+        ``planned``: the images the session will take (the display's count while it runs)."""
+        t0 = time.perf_counter()
+        starts, _ = timeline(lanes, self.gap_s, self.rest_s)
+        regions = self.plan.regions
+        n_total = planned if planned is not None else sum(len(lane.captures) for lane in lanes)
+        out = []
+        for k in range(self.written + 1, len(lanes) + 1):
+            lane, region, start = lanes[k - 1], regions[k - 1], starts[k - 1]
+            bar = None
+            if self.progress:
+                from tqdm import tqdm
+                bar = tqdm(total=len(self.plan.targets[k - 1]), desc=f"{self.plan.sid} traj {k:02d}/27 region {region}",
+                           unit="img", leave=False)
+            self.camera.begin_trajectory(k, lane, start)
+            capture_col = np.zeros(len(lane.log["t_s"]), np.int64)
+            for cap in lane.captures:
+                self.number += 1
+                rendered = self.camera.image(k, self.number, cap)
+                t_w = time.perf_counter()
+                image = encode_force(rendered, cap.measured_N, self.bits)
+                write_image(self.raw / "images" / image_name(self.number), image)
+                self.wall_write_s += time.perf_counter() - t_w
+                out.append(image)
+                capture_col[cap.row] = self.number
+                if bar is not None:
+                    bar.update(1)
+                if self.display is not None:
+                    self.display.images(self.number, n_total)
+            if bar is not None:
+                bar.close()
+            rest_before = self.rest_s if (k - 1) % REST_EVERY == 0 and k > 1 else 0.0
+            _write_log(self.raw, self.plan.sid, k, region, regions[:k].count(region), self.plan.grid, start, lane,
+                       capture_col, rest_before)
+            self.faults += [dict(f, trajectory=k) for f in lane.faults]
+        self.written = len(lanes)
+        self.wall_s += time.perf_counter() - t0
+        return out
 
 
 def _show_pause(display: SessionDisplay, k: int, t_end: float, gap_s: float, rest_s: float) -> float:

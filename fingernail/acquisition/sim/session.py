@@ -22,15 +22,17 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from fingernail.acquisition.adaptive import DesignChooser, DesignParams
+from fingernail.acquisition.adaptive import MODEL_STRATEGIES, DesignChooser, DesignParams
 from fingernail.acquisition.session import (REST_EVERY, forced_fault_lanes, SessionPlan, SessionSummary, clear_session_dir, plan_session,
                                             record_session)
-from fingernail.acquisition.sim.camera import CameraParams
+from fingernail.acquisition.sim.annotator import SimulatedAnnotator
+from fingernail.acquisition.sim.camera import CameraParams, RenderTruth
 from fingernail.acquisition.sim.devices import SimCamera, SimLedBox
 from fingernail.acquisition.sim.human import fatigue_at, subject_traits
 from fingernail.acquisition.sim.perfusion import Perfusion
 from fingernail.acquisition.sim.press import PRESS_TRAJECTORY, FixedSensorRig, press_traits
-from fingernail.acquisition.sim.pose import FingerMotionParams, PoseParams, PoseProcess, compose, finger_motion_pose
+from fingernail.acquisition.sim.pose import (FingerMotionParams, FingerPose, PoseParams, PoseProcess, compose,
+                                             finger_motion_pose)
 from fingernail.acquisition.sim.hardware import study_hardware
 from fingernail.acquisition.sim.ink import InkParams
 from fingernail.acquisition.sim.contact import FingerImpedance
@@ -204,6 +206,18 @@ class SimulatedCaptures:
             self.marks.append(truth.marks)
         return image
 
+    def truth_of(self, number: int) -> RenderTruth:
+        """What image ``number`` (already rendered) showed: the simulated annotator's view of it
+        while the session runs (an adaptive session's training clicks, made in its first rest)."""
+        if not 1 <= number <= len(self.rows) or self.rows[number - 1]["image"] != number:
+            raise ValueError(f"image {number} has not been rendered ({len(self.rows)} so far)")
+        r = self.rows[number - 1]
+        return RenderTruth(force_N=np.array([r["fx_N"], r["fy_N"], r["fz_N"]], np.float64),
+                           pose=FingerPose(tx_px=r["tx_px"], ty_px=r["ty_px"], theta_rad=r["theta_rad"],
+                                           scale=r["scale"]),
+                           finger=np.asarray(self.fingers[number - 1], np.float64),
+                           nail=np.asarray(self.nails[number - 1], np.float64))
+
     def stereo_pair(self, raw: Path) -> None:
         """Capture the stereo pair of the resting finger before the session and write it
         (``stereo/`` of the session, :mod:`fingernail.io.stereo`), its true mark centres to
@@ -264,6 +278,32 @@ def _between_trajectories(cfg: SessionConfig, rig) -> Callable[[int], None] | No
     return None
 
 
+class _SessionAnnotator(SimulatedAnnotator):
+    """The simulated annotator clicking images while their session runs (from the camera's
+    truth so far; the same clicks as the workflow's annotator would give the same image)."""
+
+    def __init__(self, camera: SimulatedCaptures, cfg: SessionConfig) -> None:
+        w, h = (int(v) for v in camera.settings()["aoi"][2:])
+        super().__init__(camera.truth_dir, str(cfg.sid), cfg.study_seed, (w, h))
+        self.camera = camera
+
+    def truth_of(self, number: int) -> RenderTruth:
+        return self.camera.truth_of(number)
+
+
+def _design_chooser(cfg: SessionConfig, camera: SimulatedCaptures) -> DesignChooser:
+    """The adaptive session's chooser; the ``committee`` design's model clicks its training
+    images through the simulated annotator."""
+    rng = derive_rng(cfg.study_seed, cfg.seed_key, "design")
+    model = None
+    if cfg.design.strategy in MODEL_STRATEGIES:
+        from fingernail.live.session_model import CommitteeParams, SessionModel
+
+        model = SessionModel(_SessionAnnotator(camera, cfg).annotate, CommitteeParams(),
+                             derive_rng(cfg.study_seed, cfg.seed_key, "session_model"))
+    return DesignChooser(cfg.design, rng, model)
+
+
 def run_rig_only(cfg: SessionConfig) -> pd.DataFrame:
     """The session's 27 trajectories on the simulated rig without the camera: its 1 kHz log
     (the ingested log's columns, ``trajectory`` 1–27) — for comparing controllers quickly.
@@ -307,14 +347,14 @@ def run_session(cfg: SessionConfig, raw_root: str | Path, truth_root: str | Path
     raw = Path(raw_root) / sid.subject / sid.dataset
     tru = Path(truth_root) / sid.subject / sid.dataset
     clear_session_dir(raw, overwrite)
-    chooser = DesignChooser(cfg.design, derive_rng(seed, cfg.seed_key, "design")) if cfg.design.adaptive else None
-    lanes = 1 if display is not None else (chooser.block_trajectories if chooser is not None else REGION_ORDER_LENGTH)
+    lanes = 1 if display is not None else (cfg.design.block_trajectories if cfg.design.adaptive else REGION_ORDER_LENGTH)
     plan, rig = _session_rig(cfg, lanes)
     if cfg.forced_faults and cfg.rig_kind != "maglev":
         raise ValueError("forced faults knock the maglev's flotor out of its workspace; a fixed sensor has none")
     camera = SimulatedCaptures(cfg, plan, cfg.camera if cfg.camera is not None else default_camera(), tru)
     if cfg.ink.enabled:
         camera.stereo_pair(raw)
+    chooser = _design_chooser(cfg, camera) if cfg.design.adaptive else None
     finger_frame = ("data frame = sensor frame" if sid.finger == "index" or cfg.rig_kind == "fixed_sensor" else
                     "rig at 90°: data = R_y(+90°)ᵀ · sensor (data z = flotor +x)")
     return record_session(plan, rig, camera, raw, trajectory=cfg.timing,

@@ -1,0 +1,180 @@
+"""The model an adaptive calibration session refits between blocks: its own uncertainty in force.
+
+The ``committee`` design of :mod:`fingernail.acquisition.adaptive` chooses targets where the
+current model is least sure. What the model is, block by block:
+
+1. After the first block, its training images — one per force-space group of the forces it
+   measured (§3.4.1) — are clicked during the rest (in a lab on the annotation page, in a
+   simulated session by its simulated annotator), and the standard AAM (``75_rgb``) is built
+   on them (§3.4.3–3.4.6). It stays the session's AAM.
+2. After every block, the block's images are registered, each searched from the previous
+   one (:func:`~fingernail.registration.sequential.fit_from_previous`, as the workflow and
+   live prediction register), and their green textures kept (the images are not).
+3. A committee of ``committee_size`` EigenNails (eq. 4.3–4.4) is fitted on bootstrap
+   resamples of every registered image; an image's *disagreement* is the RMS distance of
+   the members' predictions from their mean [N].
+4. Targets have no image yet, so the disagreement is carried to a candidate force ``c`` by a
+   Gaussian kernel in force (Nadaraya–Watson, bandwidth ``bandwidth_N``): the disagreement of
+   the recorded images near ``c``. A candidate far from every recorded force (kernel weight
+   below ``1e-3`` of one image's) counts as uncertain as the most uncertain image.
+
+Images that did not register (not converged, or the fit leaves the frame) train nothing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from fingernail.io.annotations import Annotation
+from fingernail.vocab import STANDARD_VARIANT
+
+
+@dataclass(frozen=True)
+class CommitteeParams:
+    """Settings of :class:`SessionModel` (see the module docstring)."""
+
+    committee_size: int = 8
+    bandwidth_N: float = 0.5
+    channel: str = "green"
+
+    def __post_init__(self) -> None:
+        if self.committee_size < 2 or self.bandwidth_N <= 0:
+            raise ValueError("committee_size must be ≥ 2 and bandwidth_N > 0")
+
+
+def kernel_uncertainty(candidates: np.ndarray, forces: np.ndarray, disagreement: np.ndarray,
+                       bandwidth_N: float) -> np.ndarray:
+    """Disagreement at ``candidates`` ``(m, 3)``: the Gaussian-kernel mean of the recorded
+    images' ``disagreement`` ``(n,)`` at ``forces`` ``(n, 3)``; where no recorded force is near
+    (total weight < 1e-3), the largest disagreement."""
+    c = np.asarray(candidates, np.float64)
+    f = np.asarray(forces, np.float64)
+    d = np.asarray(disagreement, np.float64)
+    if not len(f):
+        return np.ones(len(c))
+    w = np.exp(-np.sum((c[:, None, :] - f[None, :, :]) ** 2, axis=2) / (2 * bandwidth_N ** 2))
+    total = w.sum(axis=1)
+    u = (w @ d) / np.maximum(total, 1e-300)
+    return np.where(total < 1e-3, d.max(), u)
+
+
+def committee_disagreement(x: np.ndarray, f: np.ndarray, size: int, rng: np.random.Generator) -> np.ndarray:
+    """RMS distance [N] of ``size`` bootstrap EigenNails' predictions from their mean, per row of ``x``."""
+    from fingernail.models.eigennail import EigenNail
+
+    n = len(x)
+    preds = np.stack([EigenNail().fit(x[idx], f[idx]).predict(x)
+                      for idx in (rng.integers(0, n, n) for _ in range(size))])
+    return np.sqrt(np.mean(np.sum((preds - preds.mean(axis=0)) ** 2, axis=2), axis=0))
+
+
+class SessionModel:
+    """The session's AAM, its registered textures and the committee's disagreement.
+
+    Parameters
+    ----------
+    annotate
+        ``annotate(number)``: the clicks of image ``number`` (1-based, capture order), or
+        :meth:`Annotation.not_in_view <fingernail.io.annotations.Annotation.not_in_view>`.
+    params
+        :class:`CommitteeParams`.
+    rng
+        Draws the training images among their groups, the bootstrap resamples and the
+        automatic initialisation's interface.
+    """
+
+    def __init__(self, annotate: Callable[[int], Annotation], params: CommitteeParams,
+                 rng: np.random.Generator) -> None:
+        from fingernail.registration.sequential import RegistrationParams
+
+        self.annotate, self.params, self.rng = annotate, params, rng
+        self.registration = RegistrationParams()
+        self.aam = None
+        self.textures: list[np.ndarray | None] = []       # per recorded image, None if it did not register
+        self.forces = np.zeros((0, 3))
+        self.training: list[int] = []                     # image numbers the AAM was built on
+        self._previous = None
+        self._previous_view = None
+        self._residuals: list[float] = []
+        self._disagreement: np.ndarray | None = None       # the committee's, until the next update
+
+    @property
+    def n_registered(self) -> int:
+        return sum(t is not None for t in self.textures)
+
+    def update(self, images: Sequence[np.ndarray], forces: np.ndarray) -> None:
+        """Take the next recorded images (capture order, after those already taken) and their
+        measured forces ``(n, 3)``: build the AAM on the first call, register the images."""
+        forces = np.asarray(forces, np.float64).reshape(-1, 3)
+        if len(images) != len(forces):
+            raise ValueError(f"{len(images)} images for {len(forces)} forces")
+        first_number = len(self.textures) + 1
+        if self.aam is None:
+            self.aam = self._build(images, forces, first_number)
+        self.textures += [self._register(image) for image in images]
+        self.forces = np.vstack([self.forces, forces])
+        self._disagreement = None
+
+    def _build(self, images: Sequence[np.ndarray], forces: np.ndarray, first_number: int):
+        from fingernail.aam import build_aam
+        from fingernail.landmarks.table import finger_segments, landmark_points, smooth_landmarks_table
+        from fingernail.registration.training import select_training
+
+        table = select_training(forces, self.rng)
+        clicks: dict[int, Annotation] = {}
+        for group, members in table.groupby("group", sort=True):
+            # the chosen image, else the group's nearest in capture order whose finger is in view
+            chosen = int(members.loc[members["chosen"], "image_index"].iloc[0])
+            order = members["image_index"].to_numpy()
+            for i in order[np.argsort(np.abs(order - chosen), kind="stable")]:
+                annotation = self.annotate(first_number + int(i))
+                if annotation.in_view:
+                    clicks[first_number + int(i)] = annotation
+                    break
+        if len(clicks) < 3:
+            raise RuntimeError(f"only {len(clicks)} of the first block's training images could be clicked: "
+                               "an AAM needs at least 3")
+        landmarks = smooth_landmarks_table(clicks, STANDARD_VARIANT.points)
+        self.training = sorted(clicks)
+        imgs = [images[k - first_number] for k in landmarks["image"].astype(int)]
+        return build_aam(imgs, landmark_points(landmarks), channel=STANDARD_VARIANT.channel,
+                         params=self.registration.aam, n_finger=int(landmarks["n_finger"].iloc[0]),
+                         finger_segments=finger_segments(landmarks))
+
+    def _register(self, image: np.ndarray) -> np.ndarray | None:
+        from fingernail.aam.texture import to_channels
+        from fingernail.registration.sequential import fit_from_previous, frame_reason, motion_since
+
+        p = self.registration
+        typical = float(np.median(self._residuals)) if self._residuals else float("nan")
+        view, motion = motion_since(self._previous_view, image, p)
+        result, _ = fit_from_previous(self.aam, image, self._previous, typical, p, self.rng, motion)
+        h, w = image.shape[:2]
+        if not result.converged or frame_reason(result.landmarks, (w, h), p.frame_tolerance_px):
+            return None
+        self._previous, self._previous_view = result, view
+        self._residuals.append(float(result.residual))
+        frame = self.aam.levels[0].frame
+        return frame.sample(to_channels(image, self.params.channel), result.landmarks).ravel().astype(np.float32)
+
+    def disagreement(self) -> np.ndarray:
+        """The committee's disagreement [N] on every registered image (fitted once per update)."""
+        if self._disagreement is None:
+            if self.n_registered < 4:
+                raise RuntimeError(f"the session model has {self.n_registered} registered images: too few "
+                                   "for a committee")
+            x = np.stack([t for t in self.textures if t is not None])
+            self._disagreement = committee_disagreement(x, self.registered_forces(), self.params.committee_size,
+                                                        self.rng)
+        return self._disagreement
+
+    def registered_forces(self) -> np.ndarray:
+        """Measured forces ``(n, 3)`` of the registered images."""
+        return self.forces[np.array([t is not None for t in self.textures], bool)]
+
+    def uncertainty(self, candidates: np.ndarray) -> np.ndarray:
+        """The committee's disagreement carried to candidate forces ``(m, 3)`` [N] (module docstring, 3–4)."""
+        return kernel_uncertainty(candidates, self.registered_forces(), self.disagreement(), self.params.bandwidth_N)
