@@ -1,10 +1,11 @@
-# Adaptive calibration sessions tested on a later visit: each strategy of
-# fingernail/acquisition/adaptive.py records its calibration sessions, every data set is calibrated
-# on them (the standard AAM and EigenNail), and the same person's later full-grid session (the
-# same visit for every strategy: the finger placed anew before every trajectory, as in a
-# calibration) is predicted by live prediction. scripts/bench/bench_adaptive.py runs one copy of
-# this configuration per strategy (its own data and results directories, its
-# simulation.calibration_design) and compares them (docs/analysis.md: adaptive sessions).
+# Adaptive calibration sessions tested on later visits: each strategy of
+# fingernail/acquisition/adaptive.py records the calibration sessions, every data set is
+# calibrated on its session (the standard AAM and EigenNail), and the same person's later
+# full-grid sessions (the default study's visits: the finger steady, or placed anew half way;
+# the same visits for every strategy) are predicted by live prediction.
+# scripts/bench/bench_adaptive.py runs one copy of this configuration per strategy (its own data
+# and results directories and simulation.calibration_design) and compares them
+# (docs/analysis.md: adaptive calibration sessions).
 study:
   name: adaptive
   seed: 20140801
@@ -44,10 +45,11 @@ analysis:
     annotation_refinement_rounds: 1
     annotation_refinement_folds: 3
 monitoring:
+  # the default study's two later sessions of every data set: the finger steady, and placed anew
+  # before trajectory 14 (the same visits for every strategy)
   visits:
-    steady: null     # the default configuration's visits are not played
-    replaced: null
-    later: [2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27]
+    steady: []
+    replaced: [14]
   subjects: null
   model: eigennail
   intervals: placements

@@ -180,7 +180,9 @@ def _rows():
 def test_the_comparison_pairs_each_strategy_with_the_full_grid_on_the_same_people():
     visits, sessions, errors = _rows()
     rows = strategy_rows(visits, sessions)
-    summary = strategy_summary(rows).set_index("strategy")
+    table = strategy_summary(rows)
+    assert table["visit"].unique().tolist() == ["later"]
+    summary = table.set_index("strategy")
     assert list(summary.index) == ["full", "random", "spread"]
     assert summary.loc["full", "diff_N"] == 0 and summary.loc["full", "within_baseline_ci"]
     diff = np.subtract(errors["spread"], errors["full"])

@@ -130,9 +130,6 @@ def test_visits_are_played_for_the_configured_subjects_and_summarised_once():
                             "results/study/figures/visits.png"]
     assert set(targets) <= set(plan.final_targets())
     assert plan.visit_targets("S01") == []                                        # not a visited subject
-    # a configuration file drops a visit of the default configuration (which it merges into) by null
-    dropped = {**cfg, "monitoring": {**cfg["monitoring"], "visits": {"steady": None, "replaced": [14]}}}
-    assert StudyPlan.from_config(dropped).visit_names() == ["replaced"]
     assert plan.visit_raw("session.json") == "data/visits/{visit}/raw/{subject}/{finger}_{led}/session.json"
     # recorded: only the visits a lab has recorded are played
     cfg["data_source"] = "recorded"

@@ -73,7 +73,7 @@ def test_the_calibration_study_has_eight_subjects_and_both_fingers_on_the_defaul
 
 def test_the_adaptive_study_calibrates_on_its_sessions_and_predicts_one_full_grid_visit(tmp_path):
     """config/adaptive.yaml: eight subjects × both fingers of the default camera; only the standard
-    registration, EigenNail and one later visit per data set (the default's visits dropped)."""
+    registration, EigenNail and the default study's two later visits of every data set."""
     from fingernail import vocab
 
     cfg = _load("adaptive.yaml")
@@ -88,7 +88,7 @@ def test_the_adaptive_study_calibrates_on_its_sessions_and_predicts_one_full_gri
                    str(REPO / "config" / "adaptive.yaml"), str(override))
     assert r.returncode == 0, r.stdout + r.stderr
     jobs = r.stdout + r.stderr
-    assert re.search(r"simulate_visit\s+16\b", jobs) and re.search(r"predict_visit\s+16\b", jobs)
+    assert re.search(r"simulate_visit\s+32\b", jobs) and re.search(r"predict_visit\s+32\b", jobs)
     assert re.search(r"evaluate_registration\s+16\b", jobs)
 
 

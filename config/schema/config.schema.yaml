@@ -65,12 +65,11 @@ properties:
     default: {}
     properties:
       # visit name → the trajectories before which the finger is placed anew in a simulated
-      # visit ([]: never; [14]: once, half way); a lab records its visits into data/visits/<name>/raw/;
-      # null drops a visit (a configuration file merges into config/config.yaml's visits)
+      # visit ([]: never; [14]: once, half way); a lab records its visits into data/visits/<name>/raw/
       visits:
         type: object
         default: {}
-        additionalProperties: {type: [array, "null"], items: {type: integer, minimum: 2, maximum: 27}}
+        additionalProperties: {type: array, items: {type: integer, minimum: 2, maximum: 27}}
       subjects: {type: [array, "null"], items: {type: string}, default: null}
       # of those subjects' data sets, only these (null: all of them)
       datasets:

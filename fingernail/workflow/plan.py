@@ -245,8 +245,8 @@ class StudyPlan:
     # -- visits: later sessions of calibrated data sets ------------------------------------------
 
     def visit_names(self) -> list[str]:
-        """The configured visits (``monitoring.visits``, those not set to null), checked to be directory names."""
-        names = [n for n, at in (self.monitoring.get("visits") or {}).items() if at is not None]
+        """The configured visits (``monitoring.visits``), checked to be directory names."""
+        names = list((self.monitoring.get("visits") or {}))
         bad = [n for n in names if not re.fullmatch(VISIT_PATTERN, n)]
         if bad:
             raise ValueError(f"monitoring.visits names must match {VISIT_PATTERN}: {bad}")

@@ -1,10 +1,10 @@
-"""Adaptive calibration sessions tested on a later visit: one study per strategy, then the comparison.
+"""Adaptive calibration sessions tested on later visits: one study per strategy, then the comparison.
 
 For each strategy of ``fingernail.acquisition.adaptive`` (``full``, ``random``, ``spread``,
 ``d_optimal``) this writes a configuration beside the results (``OUT/configs/{strategy}.yaml``:
 ``config/adaptive.yaml`` with the strategy's ``simulation.calibration_design``, its own data
 and results directories, the chosen subjects and fingers), runs Snakemake on it for the
-visits' summary (simulation, the standard registration and EigenNail, the later visit through
+visits' summary (simulation, the standard registration and EigenNail, the later visits through
 live prediction), and then compares the strategies on the same visits
 (:mod:`fingernail.evaluation.adaptive_sessions`): ``OUT/adaptive_sessions.csv`` (a row per
 data set × strategy), ``OUT/adaptive_summary.csv`` and ``OUT/adaptive_sessions.png``.
@@ -13,8 +13,8 @@ data set × strategy), ``OUT/adaptive_summary.csv`` and ``OUT/adaptive_sessions.
     python scripts/bench/bench_adaptive.py --subjects S01 S02 S03 S04 --fingers index --cores 2
 
 A finished strategy is not rerun (Snakemake finds its outputs); the runs share ``logs/`` and
-``benchmarks/`` (one strategy's log of a data set replaces another's). Costs ≈ 4 min of one
-core per data set and strategy at the default camera.
+``benchmarks/`` (one strategy's log of a data set replaces another's). Costs ≈ 2–2.5 min of one
+core per data set and strategy at the default camera (the two visits ≈ 1.5 min of it).
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
     p.add_argument("--config", default="config/adaptive.yaml", help="the base configuration (config/adaptive.yaml)")
-    p.add_argument("--strategies", nargs="+", choices=STRATEGIES, default=list(STRATEGIES),
+    p.add_argument("--strategies", nargs="+", choices=STRATEGIES, default=["full", "random", "spread", "committee", "d_optimal"],
                    help="the calibration designs compared (full is the baseline and always run)")
     p.add_argument("--fraction", type=float, default=0.5, help="share of the grid the adaptive sessions record (0.5)")
     p.add_argument("--block", type=int, default=9, help="trajectories per block (9: the model is refitted in the rests)")
