@@ -52,8 +52,8 @@ def compare_calibration_strategies(session_dir: str, registration_path: str, fra
                                    progress: bool = True) -> pd.DataFrame:
     """Rule compare_calibration_strategies: every strategy at every budget on one data set.
 
-    EigenNail on the standard registration's green pixels (sampled here and kept in memory,
-    :func:`fingernail.workflow.register.extract_textures`), each image's placement its
+    EigenNail on the standard registration's green pixels (only they are sampled, and kept in
+    memory: :func:`fingernail.workflow.register.extract_textures`), each image's placement its
     trajectory (``forces_path``). The table (:func:`compare_strategies`, plus each row's
     ``session_min``: its images' recording time, :func:`recording_minutes_per_image`) goes to
     ``out_path``; its metadata holds the settings and the data set's summary per strategy and budget.
@@ -61,9 +61,10 @@ def compare_calibration_strategies(session_dir: str, registration_path: str, fra
     from fingernail.workflow.register import extract_textures
 
     cfg = DesignSettings.from_config(dict(settings or {}))
+    model = get_model("eigennail")
     tex = extract_textures(session_dir, registration_path, frame_aam_path, forces_path, None, "75_rgb",
-                           decoded_dir=decoded_dir)
-    feats = load_features(get_model("eigennail"), "75_rgb", f"the textures of {registration_path}", textures=tex)
+                           decoded_dir=decoded_dir, channel=model.channel)      # only the channel EigenNail reads
+    feats = load_features(model, "75_rgb", f"the textures of {registration_path}", textures=tex)
     forces = pd.read_parquet(forces_path, columns=["image", "trajectory"]).set_index("image")
     missing = ~np.isin(feats.numbers, forces.index.to_numpy())
     if missing.any():

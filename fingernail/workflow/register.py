@@ -463,10 +463,11 @@ def register_oracle(forces_path: str, truth_dir: str, out_path: str, points: str
 
 
 def extract_textures(session_dir: str, registration_path: str, aam_path: str, forces_path: str,
-                     out_path: str | None, registration: str | None = None, decoded_dir: str | None = None
-                     ) -> dict[str, np.ndarray]:
+                     out_path: str | None, registration: str | None = None, decoded_dir: str | None = None,
+                     channel: str = "rgb") -> dict[str, np.ndarray]:
     """The textures of rule evaluate_registration: registered RGB pixels (images × pixels per channel) + forces, in
-    the frame (mean shape, triangulation) of ``aam_path``, the registration's frame AAM.
+    the frame (mean shape, triangulation) of ``aam_path``, the registration's frame AAM
+    (``channel``: another channel choice, for a caller that needs only it).
     Images from the decoded copy ``decoded_dir`` (:mod:`fingernail.io.decoded`, made if missing)
     when given, else the PNGs. Returns the artefact's arrays (as
     :func:`fingernail.registration.textures.load_textures` would read them), written to
@@ -486,12 +487,12 @@ def extract_textures(session_dir: str, registration_path: str, aam_path: str, fo
         want = f" ({frame_variant(registration)} frame)" if registration else ""
         raise DataError(registration_path, f"{landmarks.shape[1]} landmarks per image, but the frame AAM "
                         f"{aam_path}{want} has {model.n_landmarks}")
-    x = sample_textures(model, image_reader(session, decoded_dir), numbers, landmarks)
+    x = sample_textures(model, image_reader(session, decoded_dir), numbers, landmarks, channel)
     f = forces[list(FORCE_COLUMNS)].to_numpy(np.float64)
     if out_path is None:
-        log.info("%s: RGB textures of %d images, %d pixels each", session.id, len(numbers), x.shape[1])
-        return textures_artefact(x, numbers, f, model)
-    arrays = write_textures(out_path, x, numbers, f, model)
-    log.info("%s: RGB textures of %d images, %d pixels each, written to %s", session.id, len(numbers), x.shape[1],
-             out_path)
+        log.info("%s: %s textures of %d images, %d pixels each", session.id, channel, len(numbers), x.shape[1])
+        return textures_artefact(x, numbers, f, model, channel)
+    arrays = write_textures(out_path, x, numbers, f, model, channel)
+    log.info("%s: %s textures of %d images, %d pixels each, written to %s", session.id, channel, len(numbers),
+             x.shape[1], out_path)
     return arrays
