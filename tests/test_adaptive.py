@@ -259,3 +259,21 @@ def test_every_design_is_a_configuration_choice():
     assert design["strategy"]["enum"] == list(STRATEGIES)
     with pytest.raises(ValueError, match="needs a session model"):
         DesignChooser(DesignParams("committee", 0.5), np.random.default_rng(0))
+
+
+def test_a_session_whose_model_cannot_be_built_goes_on_by_spread_and_says_so():
+    from fingernail.io.annotations import Annotation
+    from fingernail.live.session_model import CommitteeParams, SessionModel
+
+    regions, points = _region_plan(4)
+    model = SessionModel(lambda k: Annotation.not_in_view(f"{k:06d}.png", "nobody"), CommitteeParams(),
+                         np.random.default_rng(0))
+    chooser = DesignChooser(DesignParams("committee", 0.5, 1), np.random.default_rng(0), model)
+    spread = DesignChooser(DesignParams("spread", 0.5, 1), np.random.default_rng(0))
+    (first,) = chooser.choose(regions, points, 0, [])
+    images = [np.zeros((8, 8, 3), np.uint8)] * len(first)
+    (second,) = chooser.choose(regions, points, 1, [_lane(first)], images)
+    assert np.array_equal(second, spread.choose(regions, points, 1, [_lane(first)])[0])
+    (fallback,) = chooser.settings()["model_fallbacks"]
+    assert fallback.startswith("trajectories 2-2") and "could be clicked" in fallback
+    assert len(model.textures) == len(first)                 # the images still counted

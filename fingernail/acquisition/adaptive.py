@@ -44,6 +44,7 @@ Strategies (:data:`STRATEGIES`)
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -51,6 +52,8 @@ from typing import Any, Protocol
 import numpy as np
 
 from fingernail.vocab import REGION_ORDER_LENGTH
+
+log = logging.getLogger("fingernail")
 
 STRATEGIES = ("full", "random", "spread", "d_optimal", "committee")
 """The session modes: the fixed grid, and four ways of choosing a share of it."""
@@ -223,23 +226,37 @@ class DesignChooser:
         self.block_trajectories = params.block_trajectories
         self.needs_images = model is not None
         self._seen: list[np.ndarray] = []       # the trajectories the model has been given
+        self._model_ready = False
+        self.fallbacks: list[str] = []           # blocks chosen by spread because the model failed
 
     def planned_images(self, region_points: Sequence[np.ndarray]) -> int:
         return sum(share_count(len(p), self.params.fraction) for p in region_points)
 
     def settings(self) -> dict[str, Any]:
-        return self.params.as_dict()
+        out = self.params.as_dict()
+        if self.model is not None:
+            out["model_fallbacks"] = list(self.fallbacks)
+        return out
 
     def choose(self, regions: Sequence[int], region_points: Sequence[np.ndarray], first: int,
                recorded: Sequence[Any], images: Sequence[np.ndarray] = ()) -> list[np.ndarray]:
         if len(recorded) != first:
             raise ValueError(f"the chooser needs the {first} trajectories before the block, got {len(recorded)}")
         measured = measured_forces(recorded)
+        self._model_ready = False
         if self.model is not None and first > 0:
-            # refit on what the last block recorded (its images, in capture order)
+            # refit on what the last block recorded (its images, in capture order); a session
+            # whose model cannot be fitted goes on by spread, and says so in session.json
             new = np.vstack(measured[len(self._seen):]) if len(measured) > len(self._seen) else np.zeros((0, 3))
-            self.model.update(list(images), new)
             self._seen = list(measured)
+            try:
+                self.model.update(list(images), new)
+                self.model.disagreement()
+                self._model_ready = True
+            except RuntimeError as exc:
+                log.warning("trajectories %d–%d: no session model (%s); chosen by spread", first + 1,
+                            first + self.block_trajectories, exc)
+                self.fallbacks.append(f"trajectories {first + 1}-{first + self.block_trajectories}: {exc}")
         planned: list[np.ndarray] = []     # this block's choices so far (not measured yet: their targets)
         out = []
         for k in range(first, min(first + self.block_trajectories, REGION_ORDER_LENGTH)):
@@ -265,7 +282,7 @@ class DesignChooser:
             same = [f for j, f in enumerate(measured) if regions[j] == regions[k]]
             same += [f for j, f in enumerate(planned) if regions[first + j] == regions[k]]
             existing = np.vstack(same) if same else np.zeros((0, 3))
-            if not measured:                    # the first block: no model yet
+            if not self._model_ready:           # the first block (no model yet), or no model
                 return maximin_choice(points, existing, n)
             return uncertainty_choice(points, self.model.uncertainty(points), existing, n,
                                       self.model.params.bandwidth_N)

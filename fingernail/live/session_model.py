@@ -113,7 +113,13 @@ class SessionModel:
             raise ValueError(f"{len(images)} images for {len(forces)} forces")
         first_number = len(self.textures) + 1
         if self.aam is None:
-            self.aam = self._build(images, forces, first_number)
+            try:
+                self.aam = self._build(images, forces, first_number)
+            except RuntimeError:
+                # the images are kept in the count (image numbers stay right), unregistered
+                self.textures += [None] * len(images)
+                self.forces = np.vstack([self.forces, forces])
+                raise
         self.textures += [self._register(image) for image in images]
         self.forces = np.vstack([self.forces, forces])
         self._disagreement = None

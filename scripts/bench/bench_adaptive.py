@@ -12,7 +12,11 @@ data set × strategy), ``OUT/adaptive_summary.csv`` and ``OUT/adaptive_sessions.
     python scripts/bench/bench_adaptive.py                               # 8 subjects × both fingers
     python scripts/bench/bench_adaptive.py --subjects S01 S02 S03 S04 --fingers index --cores 2
 
-A finished strategy is not rerun (Snakemake finds its outputs); the runs share ``logs/`` and
+The visits are the same sessions for every strategy (the same seeds, and a visit records the
+full grid whatever the calibration's design), so they are simulated once, in the ``full``
+study, and copied into each other strategy's data directory after its calibration sessions
+(``--simulate-visits`` simulates them again in every study). A finished strategy is not rerun
+(Snakemake finds its outputs); the runs share ``logs/`` and
 ``benchmarks/`` (one strategy's log of a data set replaces another's). Costs ≈ 2–2.5 min of one
 core per data set and strategy at the default camera (the two visits ≈ 1.5 min of it).
 """
@@ -20,6 +24,7 @@ core per data set and strategy at the default camera (the two visits ≈ 1.5 min
 from __future__ import annotations
 
 import argparse
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -50,6 +55,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results/adaptive", help="where the configurations and the comparison go")
     p.add_argument("--data", default="data/adaptive", help="where each strategy's sessions go ({data}/{strategy})")
     p.add_argument("--compare-only", action="store_true", help="do not run Snakemake; compare what is there")
+    p.add_argument("--simulate-visits", action="store_true",
+                   help="simulate the visits in every strategy's study instead of copying the full study's")
     return p
 
 
@@ -66,6 +73,29 @@ def strategy_config(base: dict, strategy: str, args: argparse.Namespace) -> dict
                                                   "block_trajectories": int(args.block)}}}
 
 
+def session_files(base: dict, cfg: dict) -> list[str]:
+    """Every calibration session's ``session.json`` of a strategy's study."""
+    study = {**base["study"], **cfg["study"]}
+    return [f"{cfg['data_dir']}/raw/{s}/{f}_{led}/session.json"
+            for s in study["subjects"] for f in study["fingers"] for led in study["leds"]]
+
+
+def copy_visits(source: Path, dest: Path) -> None:
+    """The full study's simulated visits (raw and truth) into another study's data directory,
+    each data set's that is not there yet."""
+    if not source.is_dir():
+        raise FileNotFoundError(f"{source}: the full study's visits are missing (run the full strategy first)")
+    for dataset in sorted(p for p in source.glob("*/*/*/*") if p.is_dir()):   # {visit}/{raw,truth}/{subject}/{set}
+        target = dest / dataset.relative_to(source)
+        if not target.exists():
+            shutil.copytree(dataset, target)
+
+
+def run(cmd: list[str]) -> None:
+    print(" ".join(cmd), flush=True)
+    subprocess.run(cmd, cwd=ROOT, check=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     base = yaml.safe_load((ROOT / args.config).read_text())
@@ -78,10 +108,12 @@ def main(argv: list[str] | None = None) -> int:
         write_text(cfg_path, yaml.safe_dump(cfg, sort_keys=False))
         target = f"{cfg['results_dir']}/study/visits.parquet"
         if not args.compare_only:
-            cmd = [sys.executable, "-m", "snakemake", "-j", str(args.cores), target,
-                   "--configfile", str(ROOT / args.config), str(cfg_path)]
-            print(" ".join(cmd), flush=True)
-            subprocess.run(cmd, cwd=ROOT, check=True)
+            snakemake = [sys.executable, "-m", "snakemake", "-j", str(args.cores), "--rerun-incomplete", "--configfile",
+                         str(ROOT / args.config), str(cfg_path), "--"]
+            if strategy != "full" and not args.simulate_visits:
+                run(snakemake + session_files(base, cfg))     # the calibration sessions, then the shared visits
+                copy_visits(ROOT / f"{args.data}/full/visits", ROOT / cfg["data_dir"] / "visits")
+            run(snakemake + [target])
         visits[strategy] = pd.read_parquet(ROOT / target)
         sessions[strategy] = pd.DataFrame(
             [{"subject": r.subject, "finger": r.finger, "led": r.led,
