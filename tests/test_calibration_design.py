@@ -175,6 +175,12 @@ def test_the_efficiency_table_averages_each_subject_first_and_finds_the_reaching
     assert full["ci_low_N"] < 0.22 < full["ci_high_N"]
     assert smallest_reaching_budget(eff) == {"random": 0.5}
     assert not eff.set_index(["strategy", "budget"]).loc[("random", 0.2), "reaches_full"]
+    # images and minutes are weighted as the errors: a subject with more data sets counts once
+    uneven = pd.DataFrame([{"strategy": FULL, "budget": 1.0, "n_images": n, "session_min": n / 100,
+                            "rms_overall_N": 0.2, "minus_full_N": 0.0, "subject": subject}
+                           for subject, n in (("S01", 100), ("S01", 100), ("S02", 400))])
+    row = efficiency_table(uneven).iloc[0]
+    assert row["n_images_mean"] == pytest.approx(250) and row["session_min_mean"] == pytest.approx(2.5)
 
 
 def test_settings_come_from_the_configuration_and_are_checked():

@@ -371,11 +371,12 @@ def efficiency_table(per_dataset: pd.DataFrame, confidence: float = 0.95, by: st
             if "session_min" in d else d.groupby(by)[["rms_overall_N", "minus_full_N", "n_images"]].mean()
         m, h, _, k = mean_ci(per["rms_overall_N"], confidence)
         dm, dh, _, _ = mean_ci(per["minus_full_N"], confidence)
-        row = {"strategy": s, "budget": float(b), "n_images_mean": float(d["n_images"].mean()),
+        # images and minutes averaged as the errors are: over subjects, each subject's data sets first
+        row = {"strategy": s, "budget": float(b), "n_images_mean": float(per["n_images"].mean()),
                f"n_{by}s": k, "n_datasets": int(len(d)), "rms_overall_N": m, "ci_low_N": m - h, "ci_high_N": m + h,
                "minus_full_N": dm, "minus_full_ci_low_N": dm - dh, "minus_full_ci_high_N": dm + dh}
         if "session_min" in d:
-            row["session_min_mean"] = float(d["session_min"].mean())
+            row["session_min_mean"] = float(per["session_min"].mean())
         rows.append(row)
     out = pd.DataFrame(rows)
     full = out[out["strategy"] == FULL]
