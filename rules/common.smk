@@ -6,7 +6,8 @@ from fingernail.io.logs import trajectory_log_name
 from fingernail.io.stereo import STEREO_DIR, STEREO_FILES
 from fingernail.io.paths import SessionId
 from fingernail.models import MODELS, get_model
-from fingernail.workflow.plan import AAM_DIAGNOSTICS, COMPARISON_FIGURES, CONTROLLER_FILES, SID, VISIT_PATTERN, StudyPlan
+from fingernail.workflow.plan import (AAM_DIAGNOSTICS, COMPARISON_FIGURES, CONTROLLER_FILES, SID, VISIT_PATTERN,
+                                     StudyPlan, full_grid_simulation)
 
 PLAN = StudyPlan.from_config(config)
 SIMULATE = PLAN.simulate

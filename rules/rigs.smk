@@ -9,7 +9,7 @@ rule compare_rigs_on:
         row=f"{RESULTS}/rig_comparison/points/{{subject}}/{{finger}}_{{led}}.parquet",
     params:
         seed=config["study"]["seed"],
-        simulation=config.get("simulation", {}),
+        simulation=full_grid_simulation(config.get("simulation", {})),
         n_splits=config["rig_comparison"]["n_splits"],
     resources:
         mem_mb=by_attempt(2000),

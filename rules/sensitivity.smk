@@ -9,7 +9,7 @@ rule compute_sensitivity:
     params:
         datasets=PLAN.sensitivity_datasets(),
         seed=config["study"]["seed"],
-        simulation=config.get("simulation", {}),
+        simulation=full_grid_simulation(config.get("simulation", {})),
         n_splits=config["sensitivity"]["n_splits"],
     wildcard_constraints:
         effect="[a-z_]+",

@@ -20,7 +20,7 @@ if SIMULATE:
             contours=visit_truth("contours.npz"),
         params:
             seed=config["study"]["seed"],
-            simulation=config.get("simulation", {}),
+            simulation=full_grid_simulation(config.get("simulation", {})),
             replace_at=lambda w: PLAN.visit_replace_at(w.visit),
         wildcard_constraints:
             visit=VISIT_PATTERN,

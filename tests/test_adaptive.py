@@ -113,7 +113,15 @@ def test_design_params_refuse_what_a_session_cannot_run():
         DesignParams("spread", 0.0)
     with pytest.raises(ValueError, match="block_trajectories must be one of"):
         DesignParams("spread", 0.5, 4)
-    assert not DesignParams("spread", 1.0).adaptive and not DesignParams("full", 0.5).adaptive
+    with pytest.raises(ValueError, match="the full design records every grid point"):
+        DesignParams("full", 0.5)
+    with pytest.raises(ValueError, match="with one block of 27 trajectories it never would"):
+        DesignParams("committee", 0.5, 27)
+    with pytest.raises(ValueError, match="forced faults name targets of the fixed grid"):
+        run_session(SessionConfig("S02", "index", "white", 11, grid="cartesian", grid_density="coarse", camera=CAM,
+                                  design=DesignParams("spread", 0.5), forced_faults=((12, 0),)), "/nonexistent/raw",
+                    "/nonexistent/truth")
+    assert not DesignParams("spread", 1.0).adaptive and not DesignParams("full").adaptive
     assert DesignParams.from_config({"strategy": "d_optimal", "fraction": 0.3}) == DesignParams("d_optimal", 0.3, 9)
 
 
@@ -121,7 +129,7 @@ def test_design_params_refuse_what_a_session_cannot_run():
 def adaptive_session(tmp_path_factory):
     root = tmp_path_factory.mktemp("adaptive")
     cfg = SessionConfig("S02", "index", "white", 11, grid="cartesian", grid_density="coarse", camera=CAM,
-                        design=DesignParams("spread", 0.5, 9), forced_faults=((12, 0),))
+                        design=DesignParams("spread", 0.5, 9))
     return root, cfg, run_session(cfg, root / "raw", root / "truth")
 
 
@@ -135,7 +143,6 @@ def test_an_adaptive_session_records_its_share_in_the_data_contract(adaptive_ses
     skipped = sum(f["kind"] == "target_skipped" for f in ses.faults)
     assert design["planned_images"] == planned and ses.n_images == planned - skipped
     assert planned < 0.6 * 3 * len(pts)
-    assert any(f["trajectory"] == 12 for f in ses.faults)      # the forced fault ran in the second block
     table, _ = read_truth(root / "truth" / "S02" / "index_white")
     assert table["image"].tolist() == list(range(1, ses.n_images + 1))
     for (traj, region), g in table.groupby(["trajectory", "region"]):
@@ -143,12 +150,14 @@ def test_an_adaptive_session_records_its_share_in_the_data_contract(adaptive_ses
         targets = g[["target_fx_N", "target_fy_N", "target_fz_N"]].to_numpy()
         rows = [int(np.flatnonzero(np.all(np.isclose(region_pts, t), axis=1))[0]) for t in targets]
         assert rows == sorted(rows), f"trajectory {traj} left its region's visiting order"
-    # the same seed gives the same session
+    # the same seed gives the same session, every block of the closed loop
     again = run_session(cfg, root / "again" / "raw", root / "again" / "truth")
-    assert again.session.n_images == ses.n_images
-    first = sorted((root / "raw" / "S02" / "index_white" / "images").glob("*.png"))
-    assert [p.read_bytes() for p in first[:5]] == [
-        p.read_bytes() for p in sorted((again.raw_dir / "images").glob("*.png"))[:5]]
+
+    def files(top):
+        return {p.relative_to(top).as_posix(): p.read_bytes() for p in sorted(top.rglob("*")) if p.is_file()}
+
+    for part in ("raw", "truth"):
+        assert files(root / part) == files(root / "again" / part)
 
 
 def test_a_visit_of_an_adaptive_calibration_records_the_full_grid(adaptive_session, tmp_path):
@@ -237,6 +246,7 @@ def test_a_committee_session_builds_its_model_from_the_first_blocks_clicks(tmp_p
                             design=DesignParams(strategy, 0.5, 9))
         runs[strategy] = run_session(cfg, tmp_path / strategy / "raw", tmp_path / strategy / "truth")
     assert len(updates) == 2                                    # refitted before blocks 2 and 3
+    assert runs["committee"].session.rig["calibration_design"]["model_fallbacks"] == []
     (n1, reg1, seen1, training), (n2, reg2, seen2, _) = updates
     assert 3 <= len(training) <= 10 and max(training) <= n1     # clicked from the first block only
     assert seen2 == n1 + n2 and reg2 >= 0.9 * seen2             # every recorded image, nearly all registered
@@ -276,4 +286,52 @@ def test_a_session_whose_model_cannot_be_built_goes_on_by_spread_and_says_so():
     assert np.array_equal(second, spread.choose(regions, points, 1, [_lane(first)])[0])
     (fallback,) = chooser.settings()["model_fallbacks"]
     assert fallback.startswith("trajectories 2-2") and "could be clicked" in fallback
-    assert len(model.textures) == len(first)                 # the images still counted
+    assert model.n_recorded == len(first) and model.n_registered == 0      # the images still counted
+
+
+def test_a_model_that_fails_once_is_built_on_everything_recorded_with_the_right_image_numbers():
+    """A training image that cannot be clicked (an annotator's error, not a RuntimeError) leaves the
+    session going by spread; the next block's build sees every image recorded so far, numbered
+    from the session's first."""
+    from fingernail.io.annotations import Annotation
+    from fingernail.live.session_model import CommitteeParams, SessionModel
+
+    asked = []
+
+    def annotate(number):
+        asked.append(number)
+        if len(asked) <= 3:
+            raise ValueError("the contours cross: redrawn too often")    # skipped: the group's next image
+        return Annotation.not_in_view(f"{number:06d}.png", "nobody")
+
+    regions, points = _region_plan(4)
+    model = SessionModel(annotate, CommitteeParams(), np.random.default_rng(0))
+    chooser = DesignChooser(DesignParams("committee", 0.5, 1), np.random.default_rng(0), model)
+    recorded = []
+    for k in range(3):
+        (targets,) = chooser.choose(regions, points, k, recorded, [np.zeros((8, 8, 3), np.uint8)] * (
+            len(recorded[-1].captures) if recorded else 0))
+        recorded.append(_lane(targets))
+    fallbacks = chooser.settings()["model_fallbacks"]
+    assert len(fallbacks) == 2 and all("could be clicked" in f for f in fallbacks)
+    n1, n2 = (len(lane.captures) for lane in recorded[:2])
+    assert max(asked) > n1 and max(asked) <= n1 + n2            # the second try reached block 2's images
+    assert model.n_recorded == n1 + n2 and model.n_registered == 0
+
+
+def test_the_committee_judges_each_image_by_the_members_that_left_it_out():
+    from fingernail.live.session_model import committee_disagreement
+    from fingernail.models.eigennail import EigenNail
+
+    rng = np.random.default_rng(2)
+    x, f = rng.normal(size=(60, 40)), rng.normal(size=(60, 3))
+    d = committee_disagreement(x, f, 8, np.random.default_rng(0))
+    draw = np.random.default_rng(0)                           # the members' resamples, drawn the same way
+    samples = [draw.integers(0, 60, 60) for _ in range(8)]
+    preds = np.stack([EigenNail().fit(x[i], f[i]).predict(x) for i in samples])
+    for image in (0, 17, 42):
+        out = [b for b, i in enumerate(samples) if image not in i]
+        assert len(out) >= 2
+        p = preds[out, image]
+        assert d[image] == pytest.approx(np.sqrt(np.mean(np.sum((p - p.mean(axis=0)) ** 2, axis=1))))
+    assert np.array_equal(d, committee_disagreement(x, f, 8, np.random.default_rng(0)))

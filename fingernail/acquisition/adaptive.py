@@ -51,9 +51,14 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from fingernail.io.errors import DataError
 from fingernail.vocab import REGION_ORDER_LENGTH
 
 log = logging.getLogger("fingernail")
+
+MODEL_FAILURES = (RuntimeError, ValueError, DataError, np.linalg.LinAlgError)
+"""What a session model may fail with (too few clickable or registered images, a training image
+that cannot be clicked or smoothed, a singular fit): the session then goes on by ``spread``."""
 
 STRATEGIES = ("full", "random", "spread", "d_optimal", "committee")
 """The session modes: the fixed grid, and four ways of choosing a share of it."""
@@ -86,8 +91,13 @@ class DesignParams:
             raise ValueError(f"calibration design strategy must be one of {STRATEGIES}, got {self.strategy!r}")
         if not 0.0 < self.fraction <= 1.0:
             raise ValueError(f"calibration design fraction must be in (0, 1], got {self.fraction}")
+        if self.strategy == "full" and self.fraction != 1.0:
+            raise ValueError(f"the full design records every grid point: its fraction is 1, got {self.fraction}")
         if self.block_trajectories not in BLOCK_SIZES:
             raise ValueError(f"block_trajectories must be one of {BLOCK_SIZES}, got {self.block_trajectories}")
+        if self.strategy in MODEL_STRATEGIES and self.block_trajectories == REGION_ORDER_LENGTH:
+            raise ValueError(f"the {self.strategy} design refits its model between blocks: with one block of "
+                             f"{REGION_ORDER_LENGTH} trajectories it never would")
 
     @classmethod
     def from_config(cls, spec: dict[str, Any] | None) -> DesignParams:
@@ -98,7 +108,7 @@ class DesignParams:
 
     @property
     def adaptive(self) -> bool:
-        """Whether the session chooses a share of the grid (anything but the full grid)."""
+        """Whether the session chooses a share of the grid (a fraction of 1 is the full grid, whatever the strategy)."""
         return self.strategy != "full" and self.fraction < 1.0
 
     def as_dict(self) -> dict[str, Any]:
@@ -106,8 +116,9 @@ class DesignParams:
 
 
 def share_count(n_points: int, fraction: float) -> int:
-    """Targets a trajectory of ``n_points`` region points records: ``round(fraction · n)``, at least 1."""
-    return int(min(n_points, max(1, round(fraction * n_points))))
+    """Targets a trajectory of ``n_points`` region points records: ``fraction · n`` rounded half
+    up, at least 1."""
+    return int(min(n_points, max(1, np.floor(fraction * n_points + 0.5))))
 
 
 def measured_forces(lanes: Sequence[Any]) -> list[np.ndarray]:
@@ -253,7 +264,7 @@ class DesignChooser:
                 self.model.update(list(images), new)
                 self.model.disagreement()
                 self._model_ready = True
-            except RuntimeError as exc:
+            except MODEL_FAILURES as exc:
                 log.warning("trajectories %d–%d: no session model (%s); chosen by spread", first + 1,
                             first + self.block_trajectories, exc)
                 self.fallbacks.append(f"trajectories {first + 1}-{first + self.block_trajectories}: {exc}")

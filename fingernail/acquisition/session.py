@@ -233,6 +233,9 @@ def record_session(plan: SessionPlan, rig: ForceRig, camera: CaptureImages, raw:
     width = rig.n_lanes
     if REGION_ORDER_LENGTH % width:
         raise ValueError(f"a rig with {width} lanes cannot run the {REGION_ORDER_LENGTH} trajectories in equal groups")
+    if chooser is not None and forced_faults:
+        raise ValueError("forced faults name targets of the fixed grid, which an adaptive session does not "
+                         "visit: force faults in a fixed session")
     if chooser is not None and chooser.block_trajectories % width:
         raise ValueError(f"an adaptive block of {chooser.block_trajectories} trajectories cannot run on a rig "
                          f"with {width} lanes (it must be a multiple of the lanes)")
@@ -251,6 +254,7 @@ def record_session(plan: SessionPlan, rig: ForceRig, camera: CaptureImages, raw:
     lanes: list[LaneResult] = []
     t_end = 0.0  # end of the previous trajectory on the session timeline (the display's clock)
     images = _ImagePass(plan, camera, raw, int(camera.settings()["bits"]), rest_s, gap_s, progress, display)
+    wall_choose = 0.0            # an adaptive session's choices (and its model)
     # the trajectories are independent: a rig with 27 lanes runs them side by side, a real rig one by one
     for first in range(0, REGION_ORDER_LENGTH, width):
         if chooser is not None and first % chooser.block_trajectories == 0:
@@ -258,9 +262,10 @@ def record_session(plan: SessionPlan, rig: ForceRig, camera: CaptureImages, raw:
             # the images gets the last block's, written before it chooses)
             new_images = images.write(lanes, planned=chooser.planned_images(region_points)) if (
                 chooser.needs_images and first > 0) else []
+            t_choose = time.perf_counter()
             chosen = chooser.choose(plan.regions, region_points, first, lanes, new_images)
+            wall_choose += time.perf_counter() - t_choose
             plan.targets[first:first + len(chosen)] = chosen
-            forced = forced_fault_lanes(plan, forced_faults)
         if before_trajectories is not None:
             before_trajectories(first + 1)
         if display is not None:
@@ -276,15 +281,17 @@ def record_session(plan: SessionPlan, rig: ForceRig, camera: CaptureImages, raw:
         t_end += lanes[-1].duration_s
     if pbar is not None:
         pbar.close()
+    t_phys = time.perf_counter()
+    wall_physics = t_phys - t_wall0 - images.wall_s - wall_choose
     images.write(lanes)
     _, simulated_s = timeline(lanes, gap_s, rest_s)
     active_s = sum(len(lane.log["t_s"]) for lane in lanes) * rig.dt_s
     bits, number, faults = images.bits, images.number, images.faults
     if number == 0:
         raise RuntimeError(f"{sid}: the session captured no image")
+    t_finish = time.perf_counter()
     camera.finish()
-    t_done = time.perf_counter()
-    wall_render = images.wall_s
+    wall_render = images.wall_s + time.perf_counter() - t_finish     # every image pass and the camera's finish
 
     unsettled = sum(not c.settled for lane in lanes for c in lane.captures)
     session = Session(
@@ -301,7 +308,7 @@ def record_session(plan: SessionPlan, rig: ForceRig, camera: CaptureImages, raw:
     if display is not None:
         display.done(number, sum(f["kind"] != "target_skipped" for f in faults))
     return SessionSummary(session, raw, truth_dir, simulated_s, active_s, time.perf_counter() - t_wall0,
-                          t_done - t_wall0 - wall_render, wall_render, images.wall_write_s)
+                          wall_physics, wall_render, images.wall_write_s)
 
 
 class _ImagePass:

@@ -101,6 +101,7 @@ def eigennail_rms(textures: Path, keep: np.ndarray, study_seed: int, sid: str, r
 def compare_dataset(sid: SessionId, study_seed: int, simulation: Mapping[str, Any], n_splits: int = 100,
                     workdir: str | Path | None = None) -> pd.DataFrame:
     """Both rigs on data set ``sid``: one row per rig (see the module docstring)."""
+    from fingernail.acquisition.adaptive import DesignParams
     from fingernail.acquisition.session import plan_session
     from fingernail.acquisition.sim.session import run_session
     from fingernail.acquisition.trajectory import cap_targets
@@ -111,7 +112,9 @@ def compare_dataset(sid: SessionId, study_seed: int, simulation: Mapping[str, An
         root = Path(workdir) if workdir is not None else Path(tmp)
         sessions = {}
         for rig in RIGS:
-            cfg = replace(session_config(sid.subject, sid.finger, sid.led, study_seed, simulation), rig_kind=rig)
+            # the full grid on both rigs (coverage below counts the grid's targets), whatever the study's design
+            cfg = replace(session_config(sid.subject, sid.finger, sid.led, study_seed, simulation), rig_kind=rig,
+                          design=DesignParams())
             summary = run_session(cfg, root / rig / "raw", root / rig / "truth", overwrite=True)
             sessions[rig] = (cfg, summary)
         T = min(s.simulated_s for _, s in sessions.values())

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import logging
 import tempfile
+from dataclasses import replace
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -64,6 +65,7 @@ def run_point(effect: str, magnitude: float, sid: SessionId, study_seed: int, si
     ``workdir`` keeps the simulated session and the intermediate files (a temporary directory,
     removed afterwards, if None).
     """
+    from fingernail.acquisition.adaptive import DesignParams
     from fingernail.acquisition.sim.effects import apply_effect
     from fingernail.acquisition.sim.session import run_session
     from fingernail.workflow.evaluate import validate_model
@@ -72,7 +74,9 @@ def run_point(effect: str, magnitude: float, sid: SessionId, study_seed: int, si
     with tempfile.TemporaryDirectory(prefix="sensitivity_") as tmp:
         work = Path(workdir) if workdir is not None else Path(tmp)
         work.mkdir(parents=True, exist_ok=True)
-        cfg = apply_effect(session_config(sid.subject, sid.finger, sid.led, study_seed, simulation), effect, magnitude)
+        # the full grid, whatever the study's design: the effects are compared on the same sessions
+        cfg = apply_effect(replace(session_config(sid.subject, sid.finger, sid.led, study_seed, simulation),
+                                   design=DesignParams()), effect, magnitude)
         run_session(cfg, work / "raw", work / "truth", overwrite=True)
         textures, reg = oracle_textures(work / "raw" / sid.subject / sid.dataset,
                                         work / "truth" / sid.subject / sid.dataset, work)

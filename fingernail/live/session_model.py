@@ -6,13 +6,14 @@ current model is least sure. What the model is, block by block:
 1. After the first block, its training images — one per force-space group of the forces it
    measured (§3.4.1) — are clicked during the rest (in a lab on the annotation page, in a
    simulated session by its simulated annotator), and the standard AAM (``75_rgb``) is built
-   on them (§3.4.3–3.4.6). It stays the session's AAM.
+   on them (§3.4.3–3.4.6). It stays the session's AAM. (If fewer than three can be clicked,
+   the next block's images are added and the build is tried again.)
 2. After every block, the block's images are registered, each searched from the previous
    one (:func:`~fingernail.registration.sequential.fit_from_previous`, as the workflow and
    live prediction register), and their green textures kept (the images are not).
 3. A committee of ``committee_size`` EigenNails (eq. 4.3–4.4) is fitted on bootstrap
    resamples of every registered image; an image's *disagreement* is the RMS distance of
-   the members' predictions from their mean [N].
+   the predictions of the members that left it out from their mean [N] (out of bag).
 4. Targets have no image yet, so the disagreement is carried to a candidate force ``c`` by a
    Gaussian kernel in force (Nadaraya–Watson, bandwidth ``bandwidth_N``): the disagreement of
    the recorded images near ``c``. A candidate far from every recorded force (kernel weight
@@ -26,10 +27,15 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import logging
+
 import numpy as np
 
 from fingernail.io.annotations import Annotation
+from fingernail.io.errors import DataError
 from fingernail.vocab import STANDARD_VARIANT
+
+log = logging.getLogger("fingernail")
 
 
 @dataclass(frozen=True)
@@ -62,13 +68,22 @@ def kernel_uncertainty(candidates: np.ndarray, forces: np.ndarray, disagreement:
 
 
 def committee_disagreement(x: np.ndarray, f: np.ndarray, size: int, rng: np.random.Generator) -> np.ndarray:
-    """RMS distance [N] of ``size`` bootstrap EigenNails' predictions from their mean, per row of ``x``."""
+    """RMS distance [N] of ``size`` bootstrap EigenNails' predictions from their mean, per row of ``x``.
+
+    Out of bag: an image is judged by the members whose resample left it out (a member that
+    was fitted on an image agrees with the others there too easily); an image fewer than two
+    members left out is judged by every member."""
     from fingernail.models.eigennail import EigenNail
 
     n = len(x)
-    preds = np.stack([EigenNail().fit(x[idx], f[idx]).predict(x)
-                      for idx in (rng.integers(0, n, n) for _ in range(size))])
-    return np.sqrt(np.mean(np.sum((preds - preds.mean(axis=0)) ** 2, axis=2), axis=0))
+    samples = [rng.integers(0, n, n) for _ in range(size)]
+    preds = np.stack([EigenNail().fit(x[idx], f[idx]).predict(x) for idx in samples])    # (size, n, 3)
+    out_of_bag = np.ones((size, n), bool)
+    for b, idx in enumerate(samples):
+        out_of_bag[b, idx] = False
+    use = np.where(out_of_bag.sum(axis=0) >= 2, out_of_bag, True)[:, :, None]
+    mean = np.sum(preds * use, axis=0) / use.sum(axis=0)
+    return np.sqrt(np.sum(np.sum((preds - mean) ** 2, axis=2) * use[:, :, 0], axis=0) / use[:, :, 0].sum(axis=0))
 
 
 class SessionModel:
@@ -100,6 +115,13 @@ class SessionModel:
         self._previous_view = None
         self._residuals: list[float] = []
         self._disagreement: np.ndarray | None = None       # the committee's, until the next update
+        self._pending: list[np.ndarray] = []              # images recorded before the AAM exists
+        self._pending_forces = np.zeros((0, 3))
+
+    @property
+    def n_recorded(self) -> int:
+        """Images taken so far (registered or not, or waiting for the AAM)."""
+        return len(self.textures) + len(self._pending)
 
     @property
     def n_registered(self) -> int:
@@ -111,18 +133,19 @@ class SessionModel:
         forces = np.asarray(forces, np.float64).reshape(-1, 3)
         if len(images) != len(forces):
             raise ValueError(f"{len(images)} images for {len(forces)} forces")
-        first_number = len(self.textures) + 1
+        self._disagreement = None
         if self.aam is None:
-            try:
-                self.aam = self._build(images, forces, first_number)
-            except RuntimeError:
-                # the images are kept in the count (image numbers stay right), unregistered
-                self.textures += [None] * len(images)
-                self.forces = np.vstack([self.forces, forces])
-                raise
+            # until an AAM is built, every image recorded waits for it (a failed build is tried
+            # again with the next block's images added)
+            self._pending += list(images)
+            self._pending_forces = np.vstack([self._pending_forces, forces])
+            if not self._pending:
+                raise RuntimeError("no image recorded yet to build the session's AAM on")
+            self.aam = self._build(self._pending, self._pending_forces, 1)
+            images, forces = self._pending, self._pending_forces
+            self._pending, self._pending_forces = [], np.zeros((0, 3))
         self.textures += [self._register(image) for image in images]
         self.forces = np.vstack([self.forces, forces])
-        self._disagreement = None
 
     def _build(self, images: Sequence[np.ndarray], forces: np.ndarray, first_number: int):
         from fingernail.aam import build_aam
@@ -136,13 +159,17 @@ class SessionModel:
             chosen = int(members.loc[members["chosen"], "image_index"].iloc[0])
             order = members["image_index"].to_numpy()
             for i in order[np.argsort(np.abs(order - chosen), kind="stable")]:
-                annotation = self.annotate(first_number + int(i))
+                try:
+                    annotation = self.annotate(first_number + int(i))
+                except (ValueError, DataError) as exc:      # not clickable: the group's next image
+                    log.warning("training image %06d.png could not be clicked (%s)", first_number + int(i), exc)
+                    continue
                 if annotation.in_view:
                     clicks[first_number + int(i)] = annotation
                     break
         if len(clicks) < 3:
-            raise RuntimeError(f"only {len(clicks)} of the first block's training images could be clicked: "
-                               "an AAM needs at least 3")
+            raise RuntimeError(f"only {len(clicks)} of the {len(images)} recorded images' training images could "
+                               "be clicked: an AAM needs at least 3")
         landmarks = smooth_landmarks_table(clicks, STANDARD_VARIANT.points)
         self.training = sorted(clicks)
         imgs = [images[k - first_number] for k in landmarks["image"].astype(int)]

@@ -59,6 +59,13 @@ NOMINAL_RIG = ("nominal", "table_2_2")
 """The simulated rig's compensation and gains that need no identification run first."""
 
 
+def full_grid_simulation(simulation: Mapping[str, Any]) -> dict[str, Any]:
+    """``simulation`` without its ``calibration_design``: the settings of sessions that record the
+    full grid whatever the study's design (visits, the rig comparison, the sensitivity target),
+    so that changing the design does not rerun them."""
+    return {k: v for k, v in simulation.items() if k != "calibration_design"}
+
+
 @dataclass(frozen=True)
 class StudyPlan:
     """What one configuration computes.

@@ -1,7 +1,7 @@
 """Adaptive calibration sessions tested on later visits: one study per strategy, then the comparison.
 
 For each strategy of ``fingernail.acquisition.adaptive`` (``full``, ``random``, ``spread``,
-``d_optimal``) this writes a configuration beside the results (``OUT/configs/{strategy}.yaml``:
+``committee``, ``d_optimal``) this writes a configuration beside the results (``OUT/configs/{strategy}.yaml``:
 ``config/adaptive.yaml`` with the strategy's ``simulation.calibration_design``, its own data
 and results directories, the chosen subjects and fingers), runs Snakemake on it for the
 visits' summary (simulation, the standard registration and EigenNail, the later visits through
@@ -88,7 +88,9 @@ def copy_visits(source: Path, dest: Path) -> None:
     for dataset in sorted(p for p in source.glob("*/*/*/*") if p.is_dir()):   # {visit}/{raw,truth}/{subject}/{set}
         target = dest / dataset.relative_to(source)
         if not target.exists():
-            shutil.copytree(dataset, target)
+            # copied now, so newer than the calibration session they follow (else Snakemake would
+            # simulate them again)
+            shutil.copytree(dataset, target, copy_function=shutil.copy)
 
 
 def run(cmd: list[str]) -> None:
@@ -108,7 +110,9 @@ def main(argv: list[str] | None = None) -> int:
         write_text(cfg_path, yaml.safe_dump(cfg, sort_keys=False))
         target = f"{cfg['results_dir']}/study/visits.parquet"
         if not args.compare_only:
-            snakemake = [sys.executable, "-m", "snakemake", "-j", str(args.cores), "--rerun-incomplete", "--configfile",
+            # rerun by file times and inputs: an unrelated edit of a rule's params or code must not redo a strategy
+            snakemake = [sys.executable, "-m", "snakemake", "-j", str(args.cores), "--rerun-incomplete",
+                         "--rerun-triggers", "mtime", "input", "--configfile",
                          str(ROOT / args.config), str(cfg_path), "--"]
             if strategy != "full" and not args.simulate_visits:
                 run(snakemake + session_files(base, cfg))     # the calibration sessions, then the shared visits

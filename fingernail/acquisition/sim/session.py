@@ -215,8 +215,10 @@ class SimulatedCaptures:
         return RenderTruth(force_N=np.array([r["fx_N"], r["fy_N"], r["fz_N"]], np.float64),
                            pose=FingerPose(tx_px=r["tx_px"], ty_px=r["ty_px"], theta_rad=r["theta_rad"],
                                            scale=r["scale"]),
-                           finger=np.asarray(self.fingers[number - 1], np.float64),
-                           nail=np.asarray(self.nails[number - 1], np.float64))
+                           # as truth.parquet / contours.npz store them (float32), so the clicks are
+                           # the workflow's simulated annotator's
+                           finger=np.asarray(self.fingers[number - 1], np.float32).astype(np.float64),
+                           nail=np.asarray(self.nails[number - 1], np.float32).astype(np.float64))
 
     def stereo_pair(self, raw: Path) -> None:
         """Capture the stereo pair of the resting finger before the session and write it
