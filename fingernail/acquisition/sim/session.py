@@ -249,9 +249,10 @@ def _session_rig(cfg: SessionConfig, lanes: int = REGION_ORDER_LENGTH):
     """The session's plan and simulated rig.
 
     The maglev rig: 27 lanes run the trajectories side by side (lane ``k`` tired as trajectory
-    ``k + 1``); one lane runs them one by one, as a display shows them, tired by
-    :meth:`SimRig.set_fatigue` before each (its noise is drawn in another order, so its numbers
-    differ from the 27-lane session's of the same seed, not its statistics). The fixed sensor
+    ``k + 1``); one lane runs them one by one, as a display shows them, and an adaptive session's
+    block of 1, 3 or 9 lanes runs one block at a time, each lane tired as its trajectory by
+    :meth:`SimRig.set_fatigue` before each group (the noise is drawn in another order, so the
+    numbers differ from the 27-lane session's of the same seed, not their statistics). The fixed sensor
     always has one lane: its subject's fatigue carries from one trajectory to the next.
     """
     sid, seed, key = cfg.sid, cfg.study_seed, cfg.seed_key
@@ -311,7 +312,8 @@ def run_rig_only(cfg: SessionConfig) -> pd.DataFrame:
     (the ingested log's columns, ``trajectory`` 1–27) — for comparing controllers quickly.
 
     Same plan, subject and rig as :func:`run_session`, so the forces are those of the
-    recorded session.
+    recorded session (of a fixed session: an adaptive design chooses its targets on the way
+    and is not run here).
     """
     plan, rig = _session_rig(cfg)
     if cfg.rig_kind != "maglev":
