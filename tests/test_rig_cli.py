@@ -17,8 +17,23 @@ def test_help_reads_well(capsys):
         build_parser().parse_args(["session", "--help"])
     assert e.value.code == 0
     text = capsys.readouterr().out
-    for flag in ("--subject", "--finger", "--led", "--grid", "--seed", "--out", "--aoi", "--force-fault"):
+    for flag in ("--subject", "--finger", "--led", "--grid", "--seed", "--out", "--aoi", "--force-fault",
+                 "--design", "--fraction", "--block"):
         assert flag in text
+
+
+def test_an_adaptive_session_from_the_command_line(tmp_path, capsys):
+    from fingernail.io import read_session
+
+    rc = main(["session", "--subject", "S03", "--finger", "index", "--led", "white", "--seed", "4", "--grid",
+               "cartesian", "--density", "coarse", "--frame-width", "320", "--frame-height", "240", "--aoi", "0", "0",
+               "320", "240", "--finger-scale", "0.4", "--design", "spread", "--fraction", "0.5", "--block", "3",
+               "--out", str(tmp_path / "raw"), "--quiet"])
+    assert rc == 0
+    ses = read_session(tmp_path / "raw" / "S03" / "index_white")
+    design = ses.rig["calibration_design"]
+    assert design["strategy"] == "spread" and design["block_trajectories"] == 3
+    assert ses.n_images < 0.6 * 3 * 35 and f"{ses.n_images} images" in capsys.readouterr().out   # 35 coarse points
 
 
 def test_bad_arguments_are_rejected(capsys):
