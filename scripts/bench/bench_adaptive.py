@@ -13,9 +13,13 @@ data set × strategy), ``OUT/adaptive_summary.csv`` and ``OUT/adaptive_sessions.
     python scripts/bench/bench_adaptive.py --subjects S01 S02 S03 S04 --fingers index --cores 2
 
 The visits are the same sessions for every strategy (the same seeds, and a visit records the
-full grid whatever the calibration's design), so they are simulated once, in the ``full``
-study, and copied into each other strategy's data directory after its calibration sessions
-(``--simulate-visits`` simulates them again in every study). A finished strategy is not rerun
+full grid whatever the calibration's design; a default data set's two visits take ≈ 1.4 GB),
+so only the ``full`` study simulates them, through Snakemake. Every other strategy's study runs
+up to its data sets' fitted models, and the full study's visit sessions are then predicted
+with them here, as rule ``predict_visit`` does (:func:`fingernail.workflow.visits.predict_visit`,
+``--cores`` at a time), into the strategy's ``{data set}/visits/{visit}.parquet`` and its
+study's ``visits.parquet`` (:func:`fingernail.workflow.visits.summarize_visits`).
+A finished strategy is not rerun
 (Snakemake finds its outputs); the runs share ``logs/`` and
 ``benchmarks/`` (one strategy's log of a data set replaces another's). Costs ≈ 2–2.5 min of one
 core per data set and strategy at the default camera (the two visits ≈ 1.5 min of it).
@@ -24,7 +28,6 @@ core per data set and strategy at the default camera (the two visits ≈ 1.5 min
 from __future__ import annotations
 
 import argparse
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -55,8 +58,6 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results/adaptive", help="where the configurations and the comparison go")
     p.add_argument("--data", default="data/adaptive", help="where each strategy's sessions go ({data}/{strategy})")
     p.add_argument("--compare-only", action="store_true", help="do not run Snakemake; compare what is there")
-    p.add_argument("--simulate-visits", action="store_true",
-                   help="simulate the visits in every strategy's study instead of copying the full study's")
     return p
 
 
@@ -73,24 +74,57 @@ def strategy_config(base: dict, strategy: str, args: argparse.Namespace) -> dict
                                                   "block_trajectories": int(args.block)}}}
 
 
-def session_files(base: dict, cfg: dict) -> list[str]:
-    """Every calibration session's ``session.json`` of a strategy's study."""
+def datasets(base: dict, cfg: dict) -> list[tuple[str, str, str]]:
+    """Every ``(subject, finger, led)`` of a strategy's study."""
     study = {**base["study"], **cfg["study"]}
-    return [f"{cfg['data_dir']}/raw/{s}/{f}_{led}/session.json"
-            for s in study["subjects"] for f in study["fingers"] for led in study["leds"]]
+    return [(s, f, led) for s in study["subjects"] for f in study["fingers"] for led in study["leds"]]
 
 
-def copy_visits(source: Path, dest: Path) -> None:
-    """The full study's simulated visits (raw and truth) into another study's data directory,
-    each data set's that is not there yet."""
-    if not source.is_dir():
-        raise FileNotFoundError(f"{source}: the full study's visits are missing (run the full strategy first)")
-    for dataset in sorted(p for p in source.glob("*/*/*/*") if p.is_dir()):   # {visit}/{raw,truth}/{subject}/{set}
-        target = dest / dataset.relative_to(source)
-        if not target.exists():
-            # copied now, so newer than the calibration session they follow (else Snakemake would
-            # simulate them again)
-            shutil.copytree(dataset, target, copy_function=shutil.copy)
+def model_files(base: dict, cfg: dict) -> list[str]:
+    """Each data set's fitted model of the standard registration (what a visit is predicted with)."""
+    model = base["monitoring"]["model"]
+    return [f"{cfg['results_dir']}/{s}/{f}_{led}/models/{model}/75_rgb.npz" for s, f, led in datasets(base, cfg)]
+
+
+def _predict(job: tuple[str, str, str, dict]) -> str:
+    from fingernail.threads import one_blas_thread
+
+    one_blas_thread()
+    from fingernail.workflow.visits import predict_visit
+
+    visit_dir, dataset_dir, out, kw = job
+    predict_visit(visit_dir, dataset_dir, out, **kw)
+    return out
+
+
+def predict_shared_visits(base: dict, cfg: dict, visits_root: Path, cores: int) -> None:
+    """The full study's visit sessions predicted with a strategy's models, ``cores`` at a time,
+    then the strategy's visits summary (what rules predict_visit and summarize_visits write)."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from fingernail.workflow.visits import summarize_visits
+
+    monitoring = base["monitoring"]
+    jobs, tables, names = [], [], []
+    for s, f, led in datasets(base, cfg):
+        for visit, replace_at in monitoring["visits"].items():
+            visit_dir = visits_root / visit / "raw" / s / f"{f}_{led}"
+            if not (visit_dir / "session.json").is_file():
+                raise FileNotFoundError(f"{visit_dir}: the full study's visit is missing (run the full strategy first)")
+            out = ROOT / cfg["results_dir"] / s / f"{f}_{led}" / "visits" / f"{visit}.parquet"
+            tables.append(str(out))
+            names.append(visit)
+            if not out.is_file():
+                jobs.append((str(visit_dir), str(out.parents[1]), str(out),
+                             {"variant": "75_rgb", "model": monitoring["model"], "intervals": monitoring["intervals"],
+                              "replace_at": list(replace_at), "registration": base["analysis"]["registration"]}))
+    print(f"{cfg['results_dir']}: {len(jobs)} visit predictions ({len(tables) - len(jobs)} done before)", flush=True)
+    with ProcessPoolExecutor(max_workers=max(1, cores)) as pool:
+        for done in pool.map(_predict, jobs):
+            print(f"  {done}", flush=True)
+    study = ROOT / cfg["results_dir"] / "study"
+    summarize_visits(tables, names, str(study / "visits.parquet"), str(study / "visits.csv"),
+                     str(study / "figures" / "visits.png"))
 
 
 def run(cmd: list[str]) -> None:
@@ -114,10 +148,11 @@ def main(argv: list[str] | None = None) -> int:
             snakemake = [sys.executable, "-m", "snakemake", "-j", str(args.cores), "--rerun-incomplete",
                          "--rerun-triggers", "mtime", "input", "--configfile",
                          str(ROOT / args.config), str(cfg_path), "--"]
-            if strategy != "full" and not args.simulate_visits:
-                run(snakemake + session_files(base, cfg))     # the calibration sessions, then the shared visits
-                copy_visits(ROOT / f"{args.data}/full/visits", ROOT / cfg["data_dir"] / "visits")
-            run(snakemake + [target])
+            if strategy == "full":
+                run(snakemake + [target])
+            else:
+                run(snakemake + model_files(base, cfg))
+                predict_shared_visits(base, cfg, ROOT / f"{args.data}/full/visits", args.cores)
         visits[strategy] = pd.read_parquet(ROOT / target)
         sessions[strategy] = pd.DataFrame(
             [{"subject": r.subject, "finger": r.finger, "led": r.led,
