@@ -112,7 +112,7 @@ def figure_adaptive(rows: pd.DataFrame, summary: pd.DataFrame, path: str) -> Non
     from fingernail.io.atomic import write_figure
 
     visits = list(dict.fromkeys(summary["visit"]))
-    fig, axes = plt.subplots(1, len(visits), figsize=(max(7, 5 * len(visits)), 4), sharey=True, squeeze=False)
+    fig, axes = plt.subplots(1, len(visits), figsize=(max(7, 5 * len(visits)), 4), squeeze=False)
     strategies = list(dict.fromkeys(summary["strategy"]))
     colours = dict(zip(strategies, plt.rcParams["axes.prop_cycle"].by_key()["color"]))
     for ax, visit in zip(axes[0], visits):
@@ -131,7 +131,8 @@ def figure_adaptive(rows: pd.DataFrame, summary: pd.DataFrame, path: str) -> Non
         ax.set_xlabel("calibration images")
         ax.grid(alpha=0.3)
         ax.legend(title="calibration design (session)", fontsize=8)
-    axes[0][0].set_ylabel("RMS force error on the later visit [N]")
+    for ax in axes[0]:
+        ax.set_ylabel("RMS force error on the later visit [N]")
     fig.suptitle("Adaptive calibration sessions: the same people's later sessions predicted "
                  f"(grey: {summary.iloc[0]['strategy']}'s 95 % interval over subjects)", fontsize=10)
     write_figure(path, fig, dpi=120)
