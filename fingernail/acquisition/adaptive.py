@@ -284,18 +284,14 @@ class DesignChooser:
             return np.arange(len(points))
         if s == "random":
             return np.sort(self.rng.choice(len(points), size=n, replace=False))
+        if s == "d_optimal":
+            everything = measured + planned
+            return d_optimal_choice(points, np.vstack(everything) if everything else np.zeros((0, 3)), n)
+        # spread and committee: what the region's earlier visits measured and this block's picks for it
         first = k - len(planned)
-        if s == "spread":
-            same = [f for j, f in enumerate(measured) if regions[j] == regions[k]]
-            same += [f for j, f in enumerate(planned) if regions[first + j] == regions[k]]
-            return maximin_choice(points, np.vstack(same) if same else np.zeros((0, 3)), n)
-        if s == "committee":
-            same = [f for j, f in enumerate(measured) if regions[j] == regions[k]]
-            same += [f for j, f in enumerate(planned) if regions[first + j] == regions[k]]
-            existing = np.vstack(same) if same else np.zeros((0, 3))
-            if not self._model_ready:           # the first block (no model yet), or no model
-                return maximin_choice(points, existing, n)
-            return uncertainty_choice(points, self.model.uncertainty(points), existing, n,
-                                      self.model.params.bandwidth_N)
-        everything = measured + planned
-        return d_optimal_choice(points, np.vstack(everything) if everything else np.zeros((0, 3)), n)
+        same = ([f for j, f in enumerate(measured) if regions[j] == regions[k]]
+                + [f for j, f in enumerate(planned) if regions[first + j] == regions[k]])
+        existing = np.vstack(same) if same else np.zeros((0, 3))
+        if s == "spread" or not self._model_ready:     # committee: the first block (no model yet), or no model
+            return maximin_choice(points, existing, n)
+        return uncertainty_choice(points, self.model.uncertainty(points), existing, n, self.model.params.bandwidth_N)
