@@ -28,6 +28,7 @@ include: "rules/sensitivity.smk"
 include: "rules/rigs.smk"
 include: "rules/visits.smk"
 include: "rules/calibration.smk"
+include: "rules/adaptive.smk"
 
 
 rule all:
@@ -42,10 +43,12 @@ rule sensitivity:
         rules.summarize_sensitivity.output,
 
 
-# `snakemake -j2 calibration_efficiency`: which images to calibrate on (rules/calibration.smk)
+# `snakemake -j2 calibration_efficiency`: which images to calibrate on, and adaptive sessions
+# (rules/calibration.smk, rules/adaptive.smk)
 rule calibration_efficiency:
     input:
         rules.summarize_calibration.output,
+        get_adaptive_comparison(),
 
 
 # `snakemake -j2 compare_rigs`: the maglev rig against a fixed force sensor (rules/rigs.smk)
@@ -72,3 +75,6 @@ onsuccess:
         from fingernail.io.decoded import remove_copies
 
         remove_copies(RESULTS)
+        # the adaptive designs' copies of the study (rules/adaptive.smk) keep theirs beneath
+        for _design in ADAPTIVE_DESIGNS:
+            remove_copies(design_dir(RESULTS, design_name(config, _design)))

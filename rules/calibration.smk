@@ -48,9 +48,9 @@ rule build_generic_frame:
         mem_mb=by_attempt(1000),
         runtime=by_attempt(10),
     log:
-        "logs/build_generic_frame/{finger}.log",
+        log_file("build_generic_frame", what="{finger}"),
     benchmark:
-        "benchmarks/build_generic_frame/{finger}.tsv"
+        benchmark_file("build_generic_frame", what="{finger}")
     script:
         "../scripts/build_generic_frame.py"
 
@@ -90,9 +90,9 @@ rule compare_pooled_models:
         mem_mb=by_attempt(4000),
         runtime=by_attempt(30),
     log:
-        "logs/compare_pooled_models/{finger}_{led}.log",
+        log_file("compare_pooled_models", what="{finger}_{led}"),
     benchmark:
-        "benchmarks/compare_pooled_models/{finger}_{led}.tsv"
+        benchmark_file("compare_pooled_models", what="{finger}_{led}")
     script:
         "../scripts/compare_pooled_models.py"
 
@@ -111,9 +111,9 @@ rule preannotate_training:
         mem_mb=by_attempt(3000),
         runtime=by_attempt(30),
     log:
-        "logs/preannotate_training/{finger}_{led}.log",
+        log_file("preannotate_training", what="{finger}_{led}"),
     benchmark:
-        "benchmarks/preannotate_training/{finger}_{led}.tsv"
+        benchmark_file("preannotate_training", what="{finger}_{led}")
     script:
         "../scripts/preannotate_training.py"
 
@@ -150,8 +150,8 @@ rule summarize_calibration:
         mem_mb=by_attempt(1000),
         runtime=by_attempt(10),
     log:
-        "logs/summarize_calibration/study.log",
+        log_file("summarize_calibration", what="study"),
     benchmark:
-        "benchmarks/summarize_calibration/study.tsv"
+        benchmark_file("summarize_calibration", what="study")
     script:
         "../scripts/summarize_calibration.py"

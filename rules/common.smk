@@ -36,14 +36,19 @@ def by_attempt(base):
     return lambda wildcards, attempt: base * 2 ** (attempt - 1)
 
 
-def log_file(rule_name, suffix=""):
-    """logs/<rule>/{subject}/{finger}_{led}<suffix>.log"""
-    return f"logs/{rule_name}/{SID}{suffix}.log"
+LOG_TAG = config.get("log_tag", "")
+"""What a copy of the study (an adaptive design, rules/adaptive.smk) puts between a log's rule and
+its name, so that its logs and benchmarks stand beside the study's: ``designs/<design>/``."""
 
 
-def benchmark_file(rule_name, suffix=""):
-    """benchmarks/<rule>/{subject}/{finger}_{led}<suffix>.tsv"""
-    return f"benchmarks/{rule_name}/{SID}{suffix}.tsv"
+def log_file(rule_name, suffix="", what=SID):
+    """logs/<rule>/<tag>{subject}/{finger}_{led}<suffix>.log (``what``: another name than the data set's)"""
+    return f"logs/{rule_name}/{LOG_TAG}{what}{suffix}.log"
+
+
+def benchmark_file(rule_name, suffix="", what=SID):
+    """benchmarks/<rule>/<tag>{subject}/{finger}_{led}<suffix>.tsv"""
+    return f"benchmarks/{rule_name}/{LOG_TAG}{what}{suffix}.tsv"
 
 
 def magnitude_label(m):

@@ -15,9 +15,9 @@ rule compare_rigs_on:
         mem_mb=by_attempt(2000),
         runtime=by_attempt(60),
     log:
-        "logs/compare_rigs_on/{subject}/{finger}_{led}.log",
+        log_file("compare_rigs_on"),
     benchmark:
-        "benchmarks/compare_rigs_on/{subject}/{finger}_{led}.tsv"
+        benchmark_file("compare_rigs_on")
     script:
         "../scripts/compare_rigs_on.py"
 
@@ -36,8 +36,8 @@ rule summarize_rig_comparison:
         mem_mb=by_attempt(1000),
         runtime=by_attempt(10),
     log:
-        "logs/summarize_rig_comparison/rigs.log",
+        log_file("summarize_rig_comparison", what="rigs"),
     benchmark:
-        "benchmarks/summarize_rig_comparison/rigs.tsv"
+        benchmark_file("summarize_rig_comparison", what="rigs")
     script:
         "../scripts/summarize_rig_comparison.py"

@@ -18,9 +18,9 @@ rule compute_sensitivity:
         mem_mb=by_attempt(2000),
         runtime=by_attempt(60),
     log:
-        "logs/compute_sensitivity/{effect}_{magnitude}.log",
+        log_file("compute_sensitivity", what="{effect}_{magnitude}"),
     benchmark:
-        "benchmarks/compute_sensitivity/{effect}_{magnitude}.tsv"
+        benchmark_file("compute_sensitivity", what="{effect}_{magnitude}")
     script:
         "../scripts/compute_sensitivity.py"
 
@@ -38,8 +38,8 @@ rule summarize_sensitivity:
         mem_mb=by_attempt(1000),
         runtime=by_attempt(10),
     log:
-        "logs/summarize_sensitivity/sensitivity.log",
+        log_file("summarize_sensitivity", what="sensitivity"),
     benchmark:
-        "benchmarks/summarize_sensitivity/sensitivity.tsv"
+        benchmark_file("summarize_sensitivity", what="sensitivity")
     script:
         "../scripts/summarize_sensitivity.py"

@@ -24,9 +24,9 @@ if SIMULATE:
             mem_mb=by_attempt(1500),
             runtime=by_attempt(30),
         log:
-            "logs/identify_rig/rig.log",
+            log_file("identify_rig", what="rig"),
         benchmark:
-            "benchmarks/identify_rig/rig.tsv"
+            benchmark_file("identify_rig", what="rig")
         script:
             "../scripts/identify_rig.py"
 

@@ -36,9 +36,9 @@ rule summarize_study:
         mem_mb=by_attempt(2000),
         runtime=by_attempt(20),
     log:
-        "logs/summarize_study/study.log",
+        log_file("summarize_study", what="study"),
     benchmark:
-        "benchmarks/summarize_study/study.tsv"
+        benchmark_file("summarize_study", what="study")
     script:
         "../scripts/summarize_study.py"
 
@@ -72,9 +72,9 @@ rule compute_statistics:
         mem_mb=by_attempt(2000),
         runtime=by_attempt(20),
     log:
-        "logs/compute_statistics/study.log",
+        log_file("compute_statistics", what="study"),
     benchmark:
-        "benchmarks/compute_statistics/study.tsv"
+        benchmark_file("compute_statistics", what="study")
     script:
         "../scripts/compute_statistics.py"
 
@@ -94,9 +94,9 @@ rule draw_comparisons:
         mem_mb=by_attempt(1000),
         runtime=by_attempt(10),
     log:
-        "logs/draw_comparisons/study.log",
+        log_file("draw_comparisons", what="study"),
     benchmark:
-        "benchmarks/draw_comparisons/study.tsv"
+        benchmark_file("draw_comparisons", what="study")
     script:
         "../scripts/draw_comparisons.py"
 
@@ -118,8 +118,8 @@ rule characterize_controller:
         mem_mb=by_attempt(1500),
         runtime=by_attempt(30),
     log:
-        "logs/characterize_controller/controller.log",
+        log_file("characterize_controller", what="controller"),
     benchmark:
-        "benchmarks/characterize_controller/controller.tsv"
+        benchmark_file("characterize_controller", what="controller")
     script:
         "../scripts/characterize_controller.py"

@@ -2,11 +2,12 @@
 # with its 95 % interval, and the re-placement monitor (fingernail/workflow/visits.py).
 # `monitoring.visits` names them; with data_source: simulate they are simulated here (the same
 # person another day, re-placed before the listed trajectories), a lab records its own into
-# {data}/visits/{visit}/raw/.
+# {data}/visits/{visit}/raw/. A copy of the study that predicts the study's visits
+# (monitoring.visits_data_dir: an adaptive design, rules/adaptive.smk) leaves their recording to it.
 
 visit_raw, visit_truth = PLAN.visit_raw, PLAN.visit_truth
 
-if SIMULATE:
+if PLAN.records_visits:
 
     rule simulate_visit:
         input:
@@ -79,8 +80,8 @@ rule summarize_visits:
         mem_mb=by_attempt(1000),
         runtime=by_attempt(10),
     log:
-        "logs/summarize_visits/study.log",
+        log_file("summarize_visits", what="study"),
     benchmark:
-        "benchmarks/summarize_visits/study.tsv"
+        benchmark_file("summarize_visits", what="study")
     script:
         "../scripts/summarize_visits.py"

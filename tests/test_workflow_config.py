@@ -24,7 +24,7 @@ def _load(name):
 
 
 @pytest.mark.parametrize("name", ["config.yaml", "mini.yaml", "paper.yaml", "fixed_sensor.yaml", "fiducial_marks.yaml",
-                                  "calibration.yaml", "adaptive.yaml"])
+                                  "calibration.yaml"])
 def test_shipped_configs_validate(name):
     cfg = _load(name)
     validate(cfg, SCHEMA)
@@ -57,7 +57,9 @@ def test_the_fiducial_marks_study_compares_the_2d_to_3d_registration_in_its_own_
 
 def test_the_calibration_study_has_eight_subjects_and_both_fingers_on_the_default_camera(tmp_path):
     """Pooled and adaptive calibration are judged over people: at least eight subjects × both
-    fingers, on the default camera, in directories of their own."""
+    fingers, on the default camera, in directories of their own. Each adaptive design records
+    every data set's session again in a directory of its own, and its calibration predicts the
+    study's own later visits (recorded once, by the study)."""
     from fingernail import vocab
 
     cfg = _load("calibration.yaml")
@@ -65,31 +67,20 @@ def test_the_calibration_study_has_eight_subjects_and_both_fingers_on_the_defaul
     assert len(cfg["study"]["subjects"]) >= 8 and set(cfg["study"]["fingers"]) == set(vocab.FINGERS)
     assert cfg["simulation"]["camera"] == default["simulation"]["camera"]
     assert cfg["data_dir"] != default["data_dir"] and cfg["results_dir"] != default["results_dir"]
+    designs, n_visits = cfg["adaptive_sessions"]["designs"], len(cfg["monitoring"]["visits"])
+    assert {"spread", "committee"} <= set(designs) and n_visits == 2
     r = _snakemake(tmp_path, "-n", "calibration_efficiency", "--configfile", str(REPO / "config" / "calibration.yaml"))
     assert r.returncode == 0, r.stdout + r.stderr
     jobs = r.stdout + r.stderr
-    assert re.search(r"compare_calibration_strategies\s+16\b", jobs) and "evaluate_registration" not in jobs
-
-
-def test_the_adaptive_study_calibrates_on_its_sessions_and_predicts_one_full_grid_visit(tmp_path):
-    """config/adaptive.yaml: eight subjects × both fingers of the default camera; only the standard
-    registration, EigenNail and the default study's two later visits of every data set."""
-    from fingernail import vocab
-
-    cfg = _load("adaptive.yaml")
-    default = _load("config.yaml")
-    assert len(cfg["study"]["subjects"]) >= 8 and set(cfg["study"]["fingers"]) == set(vocab.FINGERS)
-    assert cfg["simulation"]["camera"] == default["simulation"]["camera"]
-    assert cfg["data_dir"] != default["data_dir"] and cfg["results_dir"] != default["results_dir"]
-    override = tmp_path / "spread.yaml"
-    override.write_text(yaml.safe_dump({"simulation": {"calibration_design": {"strategy": "spread", "fraction": 0.5}},
-                                        "results_dir": "results/adaptive/spread"}))
-    r = _snakemake(tmp_path, "-n", "results/adaptive/spread/study/visits.parquet", "--configfile",
-                   str(REPO / "config" / "adaptive.yaml"), str(override))
-    assert r.returncode == 0, r.stdout + r.stderr
-    jobs = r.stdout + r.stderr
-    assert re.search(r"simulate_visit\s+32\b", jobs) and re.search(r"predict_visit\s+32\b", jobs)
-    assert re.search(r"evaluate_registration\s+16\b", jobs)
+    assert re.search(r"compare_calibration_strategies\s+16\b", jobs)
+    assert re.search(rf"\ssimulate_visit\s+{16 * n_visits}\b", jobs) and re.search(r"compare_adaptive_sessions\s+1\b", jobs)
+    share = f"{100 * cfg['adaptive_sessions']['fraction']:g}"
+    for design in designs:
+        assert re.search(rf"{design}_simulate_session\s+16\b", jobs), design
+        assert re.search(rf"{design}_predict_visit\s+{16 * n_visits}\b", jobs), design
+        assert f"{design}_simulate_visit" not in jobs and f"{design}_compare_calibration_strategies" not in jobs
+        assert f"{cfg['data_dir']}/designs/{design}_{share}/raw/S01/index_white/session.json" in jobs
+        assert f"logs/simulate_session/designs/{design}_{share}/S01/index_white.log" in jobs
 
 
 def test_mini_has_groups_for_statistics():

@@ -45,6 +45,32 @@ properties:
   results_dir:
     type: string
     default: results
+  log_tag:
+    type: string
+    default: ""
+    pattern: "^([a-z0-9_]+/)*$"
+    description: put between a log's (and benchmark's) rule and its name, logs/<rule>/<tag>…; a copy of the study for an adaptive design writes designs/<design>/ (set by rules/adaptive.smk)
+  adaptive_sessions:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: the `calibration_efficiency` target records every data set's calibration session again with each design (simulated studies only; the study's own full-grid sessions are the baseline) and scores each on the study's later visits (monitoring.visits)
+    properties:
+      designs:
+        type: array
+        uniqueItems: true
+        items: {enum: [random, spread, d_optimal, committee]}
+        default: []
+      fraction:
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 0.5
+        description: share of each trajectory's grid points an adaptive session records
+      block_trajectories:
+        enum: [1, 3, 9, 27]
+        default: 9
+        description: trajectories per block; the design chooses the next block's targets in the rest before it (committee needs fewer than 27)
   rig_comparison:
     type: object
     additionalProperties: false
@@ -79,6 +105,10 @@ properties:
         default: null
       model: {type: string, default: eigennail}
       intervals: {enum: [placements, images], default: placements}
+      visits_data_dir:
+        type: [string, "null"]
+        default: null
+        description: where the visits' sessions are ({dir}/visits/<visit>/raw/); null = data_dir. A copy of the study for an adaptive design predicts the study's visits (set by rules/adaptive.smk)
   sensitivity:
     type: object
     additionalProperties: false

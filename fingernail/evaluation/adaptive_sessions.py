@@ -25,6 +25,7 @@ import pandas as pd
 from scipy import stats
 
 from fingernail.io import read_session
+from fingernail.study.stats import mean_ci
 
 
 def session_facts(session_dir: str) -> dict[str, float]:
@@ -61,12 +62,9 @@ def strategy_rows(visits: Mapping[str, pd.DataFrame], sessions: Mapping[str, pd.
 
 
 def _interval(x: np.ndarray, confidence: float) -> tuple[float, float, float]:
-    x = np.asarray(x, np.float64)
-    m = float(np.mean(x))
-    if len(x) < 2:
-        return m, float("nan"), float("nan")
-    h = float(stats.t.ppf(0.5 + confidence / 2, len(x) - 1) * np.std(x, ddof=1) / np.sqrt(len(x)))
-    return m, m - h, m + h
+    """Mean and the ends of its t interval (NaN ends for fewer than two values)."""
+    m, half, _, _ = mean_ci(x, confidence)
+    return m, m - half, m + half
 
 
 def strategy_summary(rows: pd.DataFrame, baseline: str = "full", confidence: float = 0.95) -> pd.DataFrame:

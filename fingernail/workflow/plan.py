@@ -270,21 +270,32 @@ class StudyPlan:
         return [s for s in self.sessions if (not subjects or s.subject in subjects)
                 and (datasets is None or str(s) in datasets)]
 
+    @property
+    def visits_dir(self) -> str:
+        """The root of the visits' sessions: ``{data}/visits``, or under
+        ``monitoring.visits_data_dir`` (a copy of the study that predicts another's visits)."""
+        return f"{self.monitoring.get('visits_data_dir') or self.data_dir}/visits"
+
+    @property
+    def records_visits(self) -> bool:
+        """Whether this workflow simulates its visits (a simulated study whose visits are its own)."""
+        return self.simulate and self.monitoring.get("visits_data_dir") in (None, self.data_dir)
+
     def visit_pairs(self) -> list[tuple[SessionId, str]]:
         """Each (data set, visit) played: every configured pair when the study simulates them,
         else those a lab has recorded (``{data}/visits/{visit}/raw/{subject}/{finger}_{led}/``)."""
         pairs = [(s, v) for s in self.visit_sessions() for v in self.visit_names()]
         if self.simulate:
             return pairs
-        return [(s, v) for s, v in pairs if self.has_visit_dir(f"{self.data_dir}/visits/{v}/raw/{s}")]
+        return [(s, v) for s, v in pairs if self.has_visit_dir(f"{self.visits_dir}/{v}/raw/{s}")]
 
     def visit_raw(self, name: str = "") -> str:
         """A file of a visit's raw session: ``{data}/visits/{visit}/raw/{subject}/{finger}_{led}/<name>``."""
-        return f"{self.data_dir}/visits/{{visit}}/raw/{SID}/{name}".rstrip("/")
+        return f"{self.visits_dir}/{{visit}}/raw/{SID}/{name}".rstrip("/")
 
     def visit_truth(self, name: str) -> str:
         """A file of a simulated visit's ground truth."""
-        return f"{self.data_dir}/visits/{{visit}}/truth/{SID}/{name}"
+        return f"{self.visits_dir}/{{visit}}/truth/{SID}/{name}"
 
     def visit_targets(self, subject: str | None = None) -> list[str]:
         """Each visited data set's prediction per visit, and (for the study) the visits' summary."""
