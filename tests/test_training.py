@@ -104,7 +104,7 @@ def test_a_training_image_out_of_view_is_swapped_for_its_nearest_group_mate():
     import pandas as pd
 
     from fingernail.io import DataError
-    from fingernail.workflow.register import in_view_member
+    from fingernail.registration.training import in_view_member
 
     training = pd.DataFrame({"image": [1, 2, 3, 4, 5, 6], "group": [1, 1, 1, 2, 2, 2],
                              "chosen": [False, True, False, False, False, True]})

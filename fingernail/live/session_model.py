@@ -28,8 +28,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import logging
+from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from fingernail.io.annotations import Annotation
 from fingernail.io.errors import DataError
@@ -150,23 +152,32 @@ class SessionModel:
     def _build(self, images: Sequence[np.ndarray], forces: np.ndarray, first_number: int):
         from fingernail.aam import build_aam
         from fingernail.landmarks.table import finger_segments, landmark_points, smooth_landmarks_table
-        from fingernail.registration.training import select_training
+        from fingernail.registration.training import in_view_member, select_training
 
         table = select_training(forces, self.rng)
-        clicks: dict[int, Annotation] = {}
-        for group, members in table.groupby("group", sort=True):
-            # the chosen image, else the group's nearest in capture order whose finger is in view
-            chosen = int(members.loc[members["chosen"], "image_index"].iloc[0])
-            order = members["image_index"].to_numpy()
-            for i in order[np.argsort(np.abs(order - chosen), kind="stable")]:
+        training = pd.DataFrame({"image": first_number + table["image_index"].to_numpy(np.int64),
+                                 "group": table["group"].to_numpy()})
+        tried: dict[int, Annotation | None] = {}
+
+        def clickable(number: int) -> bool:
+            """Whether the image can be clicked with its finger wholly in view (clicked once)."""
+            if number not in tried:
                 try:
-                    annotation = self.annotate(first_number + int(i))
-                except (ValueError, DataError) as exc:      # not clickable: the group's next image
-                    log.warning("training image %06d.png could not be clicked (%s)", first_number + int(i), exc)
-                    continue
-                if annotation.in_view:
-                    clicks[first_number + int(i)] = annotation
-                    break
+                    tried[number] = self.annotate(number)
+                except (ValueError, DataError) as exc:
+                    log.warning("training image %06d.png could not be clicked (%s)", number, exc)
+                    tried[number] = None
+            return tried[number] is not None and tried[number].in_view
+
+        clicks: dict[int, Annotation] = {}
+        chosen_images = training["image"][table["chosen"].to_numpy(bool)]
+        for chosen in chosen_images.iloc[np.argsort(training["group"][chosen_images.index].to_numpy(), kind="stable")]:
+            try:
+                number = in_view_member(training, int(chosen), clickable, lambda k: Path(f"{k:06d}.png"))
+            except DataError as exc:          # no image of the group can be clicked: the others go on
+                log.warning("%s", exc)
+                continue
+            clicks[number] = tried[number]
         if len(clicks) < 3:
             raise RuntimeError(f"only {len(clicks)} of the {len(images)} recorded images' training images could "
                                "be clicked: an AAM needs at least 3")

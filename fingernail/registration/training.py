@@ -18,12 +18,18 @@ enough that one near-zero-shear image cannot represent it; it is off by default.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import logging
+from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from fingernail.io.errors import DataError
+
 from fingernail.vocab import CORE_SHEAR_N, N_REGIONS, region_of
+
+log = logging.getLogger("fingernail")
 
 #: Groups produced by :func:`group_images` for the "force" method (the 9 calibration
 #: regions: 1 core + 8 wedges), before any normal-force split of the core.
@@ -163,3 +169,21 @@ def select_training(
         "angle_deg": np.rad2deg(np.arctan2(f[:, 1], f[:, 0])),
         "chosen": chosen,
     })
+
+
+def in_view_member(training: pd.DataFrame, chosen: int, in_view: Callable[[int], bool],
+                   image_path: Callable[[int], Path]) -> int:
+    """``chosen``, or, if its finger is not wholly in the image (nobody can click it), the
+    member of its training group nearest to it in capture order whose finger is; a
+    :class:`DataError` naming the image if there is none."""
+    if in_view(chosen):
+        return chosen
+    t = training.set_index("image")
+    members = t.index[t["group"] == t.at[chosen, "group"]].to_numpy(np.int64)
+    for k in members[np.argsort(np.abs(members - chosen), kind="stable")]:
+        if in_view(int(k)):
+            log.warning("training image %06d.png: the finger is partly outside the frame; its group's "
+                        "image %06d.png is annotated instead", chosen, int(k))
+            return int(k)
+    raise DataError(image_path(chosen), "the finger is partly outside the frame in this and every other image of "
+                    f"its training group ({int(t.at[chosen, 'group'])}): frame the camera wider")

@@ -80,7 +80,7 @@ def annotate_training(session_dir: str, training_path: str, truth_dir: str | Non
     """
     src = AnnotationSource.for_session(session_dir, truth_dir, allow_simulated, study_seed)
     training = pd.read_parquet(training_path)
-    numbers = [in_view_member(training, int(k), src.in_view, src.session.image_path)
+    numbers = [training_selection.in_view_member(training, int(k), src.in_view, src.session.image_path)
                for k in training.loc[training["chosen"], "image"].astype(int)]
     # every other image the session's annotator clicked trains the model too (an image added by
     # an earlier run's refinement, or a registration corrected by hand)
@@ -94,24 +94,6 @@ def annotate_training(session_dir: str, training_path: str, truth_dir: str | Non
     sources = write_used_annotations(out_dir, {k: src.get(k) for k in numbers})
     log.info("annotations of %d training images; sources: %s", len(sources), dict(Counter(sources.values())))
     return sources
-
-
-def in_view_member(training: pd.DataFrame, chosen: int, in_view: Callable[[int], bool],
-                   image_path: Callable[[int], Path]) -> int:
-    """``chosen``, or, if its finger is not wholly in the image (nobody can click it), the
-    member of its training group nearest to it in capture order whose finger is; a
-    :class:`DataError` naming the image if there is none."""
-    if in_view(chosen):
-        return chosen
-    t = training.set_index("image")
-    members = t.index[t["group"] == t.at[chosen, "group"]].to_numpy(np.int64)
-    for k in members[np.argsort(np.abs(members - chosen), kind="stable")]:
-        if in_view(int(k)):
-            log.warning("training image %06d.png: the finger is partly outside the frame; its group's "
-                        "image %06d.png is annotated instead", chosen, int(k))
-            return int(k)
-    raise DataError(image_path(chosen), "the finger is partly outside the frame in this and every other image of "
-                    f"its training group ({int(t.at[chosen, 'group'])}): frame the camera wider")
 
 
 def smooth_contours(annotations_dir: str, variant: str, out_path: str, interpolation: str = "linear",
