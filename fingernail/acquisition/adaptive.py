@@ -132,35 +132,20 @@ def measured_forces(lanes: Sequence[Any]) -> list[np.ndarray]:
 def maximin_choice(candidates: np.ndarray, existing: np.ndarray, n: int) -> np.ndarray:
     """Greedy maximin: ``n`` indices into ``candidates`` ``(m, 3)``, each the candidate farthest
     from ``existing`` ``(e, 3)`` and the earlier picks (ties: the lowest index). With nothing
-    existing, the first pick is the candidate nearest the candidates' mean. Sorted ascending."""
-    c = np.asarray(candidates, np.float64)
-    n = min(int(n), len(c))
-    if n <= 0:
-        return np.zeros(0, np.int64)
-    e = np.asarray(existing, np.float64).reshape(-1, 3)
-    if len(e):
-        nearest = np.min(np.linalg.norm(c[:, None, :] - e[None, :, :], axis=2), axis=1)
-    else:
-        nearest = np.full(len(c), np.inf)
-    picks = np.empty(n, np.int64)
-    for k in range(n):
-        if k == 0 and not len(e):
-            j = int(np.argmin(np.linalg.norm(c - c.mean(axis=0), axis=1)))
-        else:
-            j = int(np.argmax(nearest))
-        picks[k] = j
-        nearest = np.minimum(nearest, np.linalg.norm(c - c[j], axis=1))
-        nearest[j] = -1.0                       # chosen: never again
-    return np.sort(picks)
+    existing, the first pick is the candidate nearest the candidates' mean. Sorted ascending
+    (:func:`fingernail.evaluation.calibration_design.space_filling_order`)."""
+    from fingernail.evaluation.calibration_design import space_filling_order
+
+    return np.sort(space_filling_order(candidates, n, existing=existing))
 
 
 def d_optimal_choice(candidates: np.ndarray, existing: np.ndarray, n: int, ridge: float = 1e-6) -> np.ndarray:
     """Greedy D-optimal: ``n`` indices into ``candidates``, each maximising
     ``det(XᵀX + εI)`` of the quadratic design of ``existing`` and the picks so far — the
-    candidate of largest leverage ``xᵀ M⁻¹ x``, ``M⁻¹`` updated by Sherman–Morrison. ``ε`` is
-    ``ridge`` times the candidates' mean squared design row (it only settles the first picks
-    while the design is rank-deficient). Sorted ascending."""
-    from fingernail.evaluation.calibration_design import quadratic_design
+    candidate of largest leverage (:func:`fingernail.evaluation.calibration_design.greedy_d_optimal`).
+    ``ε`` is ``ridge`` times the candidates' mean squared design row (it only settles the first
+    picks while the design is rank-deficient). Sorted ascending."""
+    from fingernail.evaluation.calibration_design import greedy_d_optimal, quadratic_design
 
     xc = quadratic_design(np.asarray(candidates, np.float64))
     n = min(int(n), len(xc))
@@ -168,17 +153,7 @@ def d_optimal_choice(candidates: np.ndarray, existing: np.ndarray, n: int, ridge
         return np.zeros(0, np.int64)
     xe = quadratic_design(np.asarray(existing, np.float64).reshape(-1, 3))
     eps = ridge * float(np.mean(np.sum(xc * xc, axis=1)))
-    minv = np.linalg.inv(xe.T @ xe + eps * np.eye(xc.shape[1]))
-    free = np.ones(len(xc), bool)
-    picks = np.empty(n, np.int64)
-    for k in range(n):
-        lev = np.einsum("ij,jk,ik->i", xc, minv, xc)
-        lev[~free] = -np.inf
-        j = int(np.argmax(lev))
-        picks[k], free[j] = j, False
-        v = minv @ xc[j]
-        minv -= np.outer(v, v) / (1.0 + xc[j] @ v)
-    return np.sort(picks)
+    return np.sort(greedy_d_optimal(xc, np.linalg.inv(xe.T @ xe + eps * np.eye(xc.shape[1])), n))
 
 
 def uncertainty_choice(candidates: np.ndarray, uncertainty: np.ndarray, existing: np.ndarray, n: int,

@@ -112,22 +112,27 @@ def budget_count(n_pool: int, fraction: float) -> int:
 # --- orderings from the forces alone ----------------------------------------------------------
 
 
-def space_filling_order(forces: np.ndarray, n: int | None = None) -> np.ndarray:
-    """Greedy maximin order of ``forces`` ``(m, 3)`` [N]: first the image nearest the mean
-    force, then each time the one farthest from all chosen (ties: the lowest index). Returns
-    the first ``n`` (default all) indices; every prefix is that size's greedy choice."""
+def space_filling_order(forces: np.ndarray, n: int | None = None, existing: np.ndarray | None = None) -> np.ndarray:
+    """Greedy maximin order of ``forces`` ``(m, 3)`` [N]: each time the one farthest from all
+    chosen and from ``existing`` ``(e, 3)`` forces (ties: the lowest index); with nothing
+    existing, the first is the one nearest the mean force. Returns the first ``n`` (default all)
+    indices; every prefix is that size's greedy choice."""
     f = np.asarray(forces, np.float64)
     m = len(f)
     n = m if n is None else min(int(n), m)
     if n <= 0:
         return np.zeros(0, np.int64)
+    e = np.zeros((0, 3)) if existing is None else np.asarray(existing, np.float64).reshape(-1, 3)
+    if len(e):
+        nearest = np.min(np.linalg.norm(f[:, None, :] - e[None, :, :], axis=2), axis=1)
+    else:
+        nearest = np.full(m, np.inf)
     order = np.empty(n, np.int64)
-    order[0] = int(np.argmin(np.linalg.norm(f - f.mean(axis=0), axis=1)))
-    nearest = np.linalg.norm(f - f[order[0]], axis=1)
-    for k in range(1, n):
-        nearest[order[k - 1]] = -1.0           # chosen: never again
-        order[k] = int(np.argmax(nearest))
+    for k in range(n):
+        order[k] = int(np.argmin(np.linalg.norm(f - f.mean(axis=0), axis=1))) if k == 0 and not len(e) \
+            else int(np.argmax(nearest))
         nearest = np.minimum(nearest, np.linalg.norm(f - f[order[k]], axis=1))
+        nearest[order[k]] = -1.0               # chosen: never again
     return order
 
 
@@ -162,28 +167,34 @@ def quadratic_design(forces: np.ndarray) -> np.ndarray:
 
 def d_optimal_order(forces: np.ndarray, n: int | None = None, ridge: float = 1e-6) -> np.ndarray:
     """Greedy D-optimal order for :func:`quadratic_design`: starting from the space-filling
-    first image, each next image maximises ``det(XᵀX + εI)`` — the one of largest leverage
-    ``xᵀ M⁻¹ x`` — with ``M⁻¹`` updated by Sherman–Morrison. ``ridge`` ε (relative to the
-    design's scale) makes the first steps well posed; once ``M`` is full rank it no longer matters."""
+    first image, each next image maximises ``det(XᵀX + εI)`` (:func:`greedy_d_optimal`).
+    ``ridge`` ε (relative to the design's scale) makes the first steps well posed; once ``M`` is
+    full rank it no longer matters."""
     x = quadratic_design(forces)
     m, p = x.shape
     n = m if n is None else min(int(n), m)
     if n <= 0:
         return np.zeros(0, np.int64)
     eps = ridge * float(np.mean(np.sum(x * x, axis=1)))
-    minv = np.eye(p) / eps
+    return greedy_d_optimal(x, np.eye(p) / eps, n, first=int(space_filling_order(forces, 1)[0]))
+
+
+def greedy_d_optimal(x: np.ndarray, information_inverse: np.ndarray, n: int, first: int | None = None) -> np.ndarray:
+    """``n`` rows of the design ``x`` ``(m, p)`` in greedy D-optimal order: each the row of
+    largest leverage ``xᵀ M⁻¹ x`` not yet chosen (ties: the lowest index), so ``det M`` grows
+    most; ``M⁻¹`` starts at ``information_inverse`` (of what is already there, ridged) and is
+    updated by Sherman–Morrison. ``first``: the first row, given instead."""
+    minv = np.array(information_inverse, np.float64)
     order = np.empty(n, np.int64)
-    chosen = np.zeros(m, bool)
-    first = space_filling_order(forces, 1)[0]
+    free = np.ones(len(x), bool)
     for k in range(n):
-        if k == 0:
+        if k == 0 and first is not None:
             j = first
         else:
             lev = np.einsum("ij,jk,ik->i", x, minv, x)
-            lev[chosen] = -np.inf
+            lev[~free] = -np.inf
             j = int(np.argmax(lev))
-        order[k] = j
-        chosen[j] = True
+        order[k], free[j] = j, False
         v = minv @ x[j]
         minv -= np.outer(v, v) / (1.0 + x[j] @ v)
     return order
