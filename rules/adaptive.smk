@@ -93,6 +93,7 @@ if ADAPTIVE_DESIGNS:
                           category="Calibration", subcategory="Adaptive sessions"),
         params:
             designs=[BASELINE] + ADAPTIVE_DESIGNS,
+            visits=PLAN.visit_names(),
             session_dirs=get_adaptive_session_dirs(),
         resources:
             mem_mb=by_attempt(1000),

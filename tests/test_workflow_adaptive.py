@@ -95,9 +95,9 @@ def test_the_comparison_scores_every_design_on_the_same_visits_against_the_full_
     files = comparison_files({"adaptive_sessions": {"fraction": 0.5}})
     assert files["summary"] == "calibration/adaptive_50/summary.csv"
     out = {n: str(tmp_path / "study" / f) for n, f in files.items()}
-    summary = compare_adaptive_sessions(visit_tables, session_dirs, out)
+    summary = compare_adaptive_sessions(visit_tables, session_dirs, out, visit_order=["steady", "replaced"])
     assert all(Path(p).is_file() for p in out.values())
-    assert set(summary["visit"]) == {"steady", "replaced"}
+    assert list(dict.fromkeys(summary["visit"])) == ["steady", "replaced"]     # the configuration's order
     steady = summary[summary["visit"] == "steady"].set_index("strategy")
     assert list(steady.index) == ["full", "random", "spread"]
     assert steady.loc["spread", "diff_N"] == pytest.approx(np.mean(np.subtract(errors["spread"], errors["full"])))

@@ -116,7 +116,8 @@ def comparison_files(config: Mapping[str, Any]) -> dict[str, str]:
 
 
 def compare_adaptive_sessions(visit_tables: Mapping[str, str], session_dirs: Mapping[str, Sequence[str]],
-                              out: Mapping[str, str], confidence: float = 0.95) -> pd.DataFrame:
+                              out: Mapping[str, str], visit_order: Sequence[str] = (),
+                              confidence: float = 0.95) -> pd.DataFrame:
     """Rule compare_adaptive_sessions: every design's calibration scored on the same later visits.
 
     Parameters
@@ -129,6 +130,9 @@ def compare_adaptive_sessions(visit_tables: Mapping[str, str], session_dirs: Map
         Paths: ``rows`` (a data set × design × visit), ``summary`` (per visit and design, with the
         paired difference to the full grid), ``groups``, ``anova``, ``tukey`` (the designs at equal
         image counts, each visit on its own, blocked by data set) and ``figure``.
+    visit_order
+        The visits in the order the tables and the figure show them (the configuration's);
+        visits not named follow in name order.
 
     Returns
     -------
@@ -150,6 +154,9 @@ def compare_adaptive_sessions(visit_tables: Mapping[str, str], session_dirs: Map
         sessions[d] = pd.DataFrame(facts)
     rows = strategy_rows(visits, sessions)
     summary = strategy_summary(rows, baseline=BASELINE, confidence=confidence)
+    rank = {v: i for i, v in enumerate(visit_order)}
+    summary = summary.sort_values("visit", key=lambda v: v.map(lambda x: (rank.get(x, len(rank)), x)),
+                                  kind="stable", ignore_index=True)
     # the adaptive designs at equal image counts (the same share of the grid), each visit on its own
     designs = [d for d in visit_tables if d != BASELINE]
     groups, anovas, tukeys = [], [], []
