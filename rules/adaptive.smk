@@ -5,7 +5,8 @@
 # Each design is this workflow loaded again as a module on its own configuration (its data,
 # results, logs and benchmarks under the study's: designs/<design>_<share %>/), its rules named
 # <design>_<rule>; the study's `all` is not the design's.
-from fingernail.workflow.adaptive import BASELINE, adaptive_designs, comparison_files, design_config, design_dir, design_name
+from fingernail.workflow.adaptive import (BASELINE, adaptive_designs, comparison_files, design_config, design_dir,
+                                         design_name)
 
 ADAPTIVE_DESIGNS = adaptive_designs(config)
 ADAPTIVE_OUTPUTS = {k: study(v) for k, v in comparison_files(config).items()}

@@ -70,6 +70,8 @@ def test_designs_that_cannot_be_compared_are_refused_with_the_reason():
         adaptive_designs(own)
     with pytest.raises(ValueError, match="set monitoring.visits"):
         adaptive_designs({**cfg, "monitoring": {**cfg["monitoring"], "visits": {}}})
+    with pytest.raises(ValueError, match="adaptive_sessions: the committee design refits its model between blocks"):
+        adaptive_designs({**cfg, "adaptive_sessions": {**cfg["adaptive_sessions"], "block_trajectories": 27}})
     with pytest.raises(ValueError, match="'committee' is not one of"):
         design_config({**cfg, "adaptive_sessions": {**cfg["adaptive_sessions"], "designs": ["spread"]}}, "committee")
 

@@ -25,7 +25,7 @@ from typing import Any
 
 import pandas as pd
 
-from fingernail.acquisition.adaptive import STRATEGIES
+from fingernail.acquisition.adaptive import STRATEGIES, DesignParams
 from fingernail.io.atomic import write_csv
 
 log = logging.getLogger(__name__)
@@ -48,8 +48,8 @@ def adaptive_designs(config: Mapping[str, Any]) -> list[str]:
     """The designs of ``adaptive_sessions`` a configuration compares, checked to be comparable.
 
     Raises ValueError when the designs cannot be compared: the study does not simulate its
-    sessions, its own sessions are not the full grid (the baseline), or it plays no visits (the
-    test sessions every design is scored on)."""
+    sessions, its own sessions are not the full grid (the baseline), it plays no visits (the
+    test sessions every design is scored on), or the rig cannot run a design's sessions."""
     designs = list((config.get("adaptive_sessions") or {}).get("designs") or [])
     if not designs:
         return []
@@ -66,6 +66,12 @@ def adaptive_designs(config: Mapping[str, Any]) -> list[str]:
     if not (config.get("monitoring") or {}).get("visits"):
         raise ValueError("adaptive_sessions.designs scores every design on the study's later visits: "
                          "set monitoring.visits (for example steady: [] and replaced: [14])")
+    settings = config["adaptive_sessions"]
+    for d in designs:      # a session the rig cannot run is refused now, not after the study's sessions
+        try:
+            DesignParams(d, float(settings.get("fraction", 0.5)), int(settings.get("block_trajectories", 9)))
+        except ValueError as exc:
+            raise ValueError(f"adaptive_sessions: {exc}") from None
     return designs
 
 
