@@ -38,7 +38,7 @@ def by_attempt(base):
 
 LOG_TAG = config.get("log_tag", "")
 """What a copy of the study (an adaptive design, rules/adaptive.smk) puts between a log's rule and
-its name, so that its logs and benchmarks stand beside the study's: ``designs/<design>/``."""
+its name, so that its logs and benchmarks stand beside the study's: ``designs/<design>_<share %>/``."""
 
 
 def log_file(rule_name, suffix="", what=SID):

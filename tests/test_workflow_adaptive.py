@@ -56,6 +56,11 @@ def test_a_designs_copy_records_its_own_sessions_and_predicts_the_studys_visits(
         assert own.records_visits and not plan.records_visits
         assert plan.raw("session.json") != own.raw("session.json")
     assert cfg["simulation"].get("calibration_design", {}).get("strategy", BASELINE) == BASELINE  # untouched
+    # a share that is not a whole percentage still names valid directories and log tags
+    eighth = {**cfg, "adaptive_sessions": {**cfg["adaptive_sessions"], "fraction": 0.125}}
+    d = design_config(eighth, "spread")
+    assert d["log_tag"] == "designs/spread_12.5/"
+    validate(copy.deepcopy(d), SCHEMA)
 
 
 def test_designs_that_cannot_be_compared_are_refused_with_the_reason():

@@ -48,8 +48,8 @@ properties:
   log_tag:
     type: string
     default: ""
-    pattern: "^([a-z0-9_]+/)*$"
-    description: put between a log's (and benchmark's) rule and its name, logs/<rule>/<tag>…; a copy of the study for an adaptive design writes designs/<design>/ (set by rules/adaptive.smk)
+    pattern: "^([a-z0-9_]+(\\.[0-9]+)?/)*$"
+    description: put between a log's (and benchmark's) rule and its name, logs/<rule>/<tag>…; a copy of the study for an adaptive design writes designs/<design>_<share %>/ (set by rules/adaptive.smk)
   adaptive_sessions:
     type: object
     additionalProperties: false

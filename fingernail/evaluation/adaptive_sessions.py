@@ -86,6 +86,7 @@ def strategy_summary(rows: pd.DataFrame, baseline: str = "full", confidence: flo
             mean, lo, hi = _interval(g["rms_N"].to_numpy(), confidence)
             common = g.index.intersection(base.index)
             d = g.loc[common, "rms_N"].to_numpy() - base.loc[common, "rms_N"].to_numpy()
+            d = d[np.isfinite(d)]      # the interval leaves out a missing subject: so do the tests
             dm, dlo, dhi = _interval(d, confidence)
             testable = len(d) > 1 and bool(np.any(d != 0))
             out.append({"visit": visit, "strategy": strategy, "n_subjects": len(g), "rms_N": mean, "rms_lo_N": lo,

@@ -113,10 +113,24 @@ def budget_count(n_pool: int, fraction: float) -> int:
 
 
 def space_filling_order(forces: np.ndarray, n: int | None = None, existing: np.ndarray | None = None) -> np.ndarray:
-    """Greedy maximin order of ``forces`` ``(m, 3)`` [N]: each time the one farthest from all
-    chosen and from ``existing`` ``(e, 3)`` forces (ties: the lowest index); with nothing
-    existing, the first is the one nearest the mean force. Returns the first ``n`` (default all)
-    indices; every prefix is that size's greedy choice."""
+    """Greedy maximin order of forces: each next the one farthest from all chosen and from what
+    exists (eq. 3.8's distance; ties: the lowest index).
+
+    Parameters
+    ----------
+    forces
+        The candidates ``(m, 3)`` [N].
+    n
+        How many to order (default all); every prefix is that size's greedy choice.
+    existing
+        Forces already there ``(e, 3)`` [N]; with none, the first is the candidate nearest the
+        candidates' mean force.
+
+    Returns
+    -------
+    ndarray
+        ``n`` indices into ``forces``, in the order chosen.
+    """
     f = np.asarray(forces, np.float64)
     m = len(f)
     n = m if n is None else min(int(n), m)
@@ -180,10 +194,27 @@ def d_optimal_order(forces: np.ndarray, n: int | None = None, ridge: float = 1e-
 
 
 def greedy_d_optimal(x: np.ndarray, information_inverse: np.ndarray, n: int, first: int | None = None) -> np.ndarray:
-    """``n`` rows of the design ``x`` ``(m, p)`` in greedy D-optimal order: each the row of
-    largest leverage ``xᵀ M⁻¹ x`` not yet chosen (ties: the lowest index), so ``det M`` grows
-    most; ``M⁻¹`` starts at ``information_inverse`` (of what is already there, ridged) and is
-    updated by Sherman–Morrison. ``first``: the first row, given instead."""
+    """Rows of a design in greedy D-optimal order.
+
+    Each next row is the one of largest leverage ``xᵀ M⁻¹ x`` not yet chosen (ties: the lowest
+    index), the one that makes ``det M`` grow most; ``M⁻¹`` is updated by Sherman–Morrison.
+
+    Parameters
+    ----------
+    x
+        The candidates' design rows ``(m, p)``.
+    information_inverse
+        ``M⁻¹`` ``(p, p)`` of what is already there (ridged so that it exists).
+    n
+        How many rows to choose (at most ``m``).
+    first
+        The first row, given instead of chosen.
+
+    Returns
+    -------
+    ndarray
+        ``n`` row indices, in the order chosen.
+    """
     minv = np.array(information_inverse, np.float64)
     order = np.empty(n, np.int64)
     free = np.ones(len(x), bool)

@@ -173,7 +173,9 @@ class SessionModel:
         chosen_images = training["image"][table["chosen"].to_numpy(bool)]
         for chosen in chosen_images.iloc[np.argsort(training["group"][chosen_images.index].to_numpy(), kind="stable")]:
             try:
-                number = in_view_member(training, int(chosen), clickable, lambda k: Path(f"{k:06d}.png"))
+                number = in_view_member(training, int(chosen), clickable, lambda k: Path(f"{k:06d}.png"),
+                                        why="the image could not be clicked with its finger in view",
+                                        remedy="the group is left out of the session's AAM")
             except DataError as exc:          # no image of the group can be clicked: the others go on
                 log.warning("%s", exc)
                 continue

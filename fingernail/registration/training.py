@@ -172,18 +172,39 @@ def select_training(
 
 
 def in_view_member(training: pd.DataFrame, chosen: int, in_view: Callable[[int], bool],
-                   image_path: Callable[[int], Path]) -> int:
-    """``chosen``, or, if its finger is not wholly in the image (nobody can click it), the
-    member of its training group nearest to it in capture order whose finger is; a
-    :class:`DataError` naming the image if there is none."""
+                   image_path: Callable[[int], Path], why: str = "the finger is partly outside the frame",
+                   remedy: str = "frame the camera wider") -> int:
+    """The training image to click for ``chosen``'s group.
+
+    ``chosen`` itself, or, if its finger is not wholly in the image (nobody can click it), the
+    member of its training group nearest to it in capture order whose finger is.
+
+    Parameters
+    ----------
+    training
+        The training table: ``image`` (number) and ``group`` per image (§3.4.1).
+    chosen
+        The group's randomly chosen image.
+    in_view
+        Whether an image can be clicked.
+    image_path
+        An image's file, for the error.
+    why, remedy
+        What ``in_view`` refusing means and what to do, for the warning and the error.
+
+    Raises
+    ------
+    DataError
+        Naming ``chosen``'s image, when no image of the group can be clicked.
+    """
     if in_view(chosen):
         return chosen
     t = training.set_index("image")
     members = t.index[t["group"] == t.at[chosen, "group"]].to_numpy(np.int64)
     for k in members[np.argsort(np.abs(members - chosen), kind="stable")]:
         if in_view(int(k)):
-            log.warning("training image %06d.png: the finger is partly outside the frame; its group's "
-                        "image %06d.png is annotated instead", chosen, int(k))
+            log.warning("training image %06d.png: %s; its group's image %06d.png is annotated instead",
+                        chosen, why, int(k))
             return int(k)
-    raise DataError(image_path(chosen), "the finger is partly outside the frame in this and every other image of "
-                    f"its training group ({int(t.at[chosen, 'group'])}): frame the camera wider")
+    raise DataError(image_path(chosen), f"{why} in this and every other image of its training group "
+                    f"({int(t.at[chosen, 'group'])}): {remedy}")

@@ -47,9 +47,23 @@ percentage of the grid the designs record (:func:`share_label`)."""
 def adaptive_designs(config: Mapping[str, Any]) -> list[str]:
     """The designs of ``adaptive_sessions`` a configuration compares, checked to be comparable.
 
-    Raises ValueError when the designs cannot be compared: the study does not simulate its
-    sessions, its own sessions are not the full grid (the baseline), it plays no visits (the
-    test sessions every design is scored on), or the rig cannot run a design's sessions."""
+    Parameters
+    ----------
+    config
+        The study's validated configuration.
+
+    Returns
+    -------
+    list of str
+        ``adaptive_sessions.designs`` (empty: the target compares no adaptive sessions).
+
+    Raises
+    ------
+    ValueError
+        When the designs cannot be compared: the study does not simulate its sessions, its own
+        sessions are not the full grid (the baseline), it plays no visits (the test sessions
+        every design is scored on), or the rig cannot run a design's sessions.
+    """
     designs = list((config.get("adaptive_sessions") or {}).get("designs") or [])
     if not designs:
         return []
@@ -78,10 +92,21 @@ def adaptive_designs(config: Mapping[str, Any]) -> list[str]:
 def design_config(config: Mapping[str, Any], design: str) -> dict[str, Any]:
     """The configuration of one design's copy of the study.
 
-    The study's own (validated) configuration with: its sessions recorded by ``design`` at
-    ``adaptive_sessions.fraction`` of the grid in blocks of ``adaptive_sessions.block_trajectories``;
-    data, results, logs and benchmarks of its own under the study's; the study's visits (the
-    same sessions for every design, recorded once by the study); and no designs of its own.
+    Parameters
+    ----------
+    config
+        The study's validated configuration.
+    design
+        One of its ``adaptive_sessions.designs``.
+
+    Returns
+    -------
+    dict
+        A deep copy of ``config`` with: its sessions recorded by ``design`` at
+        ``adaptive_sessions.fraction`` of the grid in blocks of
+        ``adaptive_sessions.block_trajectories``; data, results, logs and benchmarks of its own
+        under the study's (:func:`design_name`); the study's visits (the same sessions for every
+        design, recorded once by the study); and no designs of its own.
     """
     if design not in adaptive_designs(config):
         raise ValueError(f"{design!r} is not one of adaptive_sessions.designs {adaptive_designs(config)}")
