@@ -11,6 +11,9 @@ from fingernail.workflow.adaptive import (BASELINE, adaptive_designs, comparison
 ADAPTIVE_DESIGNS = adaptive_designs(config)
 ADAPTIVE_OUTPUTS = {k: study(v) for k, v in comparison_files(config).items()}
 
+# one block per design, not a loop: a module's name and its rules' prefix are names in
+# Snakemake's syntax, not values
+
 if "random" in ADAPTIVE_DESIGNS:
 
     module design_random:

@@ -143,10 +143,13 @@ def space_filling_order(forces: np.ndarray, n: int | None = None, existing: np.n
         nearest = np.full(m, np.inf)
     order = np.empty(n, np.int64)
     for k in range(n):
-        order[k] = int(np.argmin(np.linalg.norm(f - f.mean(axis=0), axis=1))) if k == 0 and not len(e) \
-            else int(np.argmax(nearest))
-        nearest = np.minimum(nearest, np.linalg.norm(f - f[order[k]], axis=1))
-        nearest[order[k]] = -1.0               # chosen: never again
+        if k == 0 and not len(e):
+            j = int(np.argmin(np.linalg.norm(f - f.mean(axis=0), axis=1)))
+        else:
+            j = int(np.argmax(nearest))
+        order[k] = j
+        nearest = np.minimum(nearest, np.linalg.norm(f - f[j], axis=1))
+        nearest[j] = -1.0                      # chosen: never again
     return order
 
 

@@ -143,20 +143,22 @@ class SessionModel:
             self._pending_forces = np.vstack([self._pending_forces, forces])
             if not self._pending:
                 raise RuntimeError("no image recorded yet to build the session's AAM on")
-            self.aam = self._build(self._pending, self._pending_forces, 1)
+            self.aam = self._build(self._pending, self._pending_forces)
             images, forces = self._pending, self._pending_forces
             self._pending, self._pending_forces = [], np.zeros((0, 3))
         self.textures += [self._register(image) for image in images]
         self.forces = np.vstack([self.forces, forces])
 
-    def _build(self, images: Sequence[np.ndarray], forces: np.ndarray, first_number: int):
+    def _build(self, images: Sequence[np.ndarray], forces: np.ndarray):
+        """The session's AAM from the training images among every image recorded so far
+        (numbered from 1, as the session writes them)."""
         from fingernail.aam import build_aam
         from fingernail.landmarks.table import finger_segments, landmark_points, smooth_landmarks_table
         from fingernail.registration.training import in_view_member, select_training
 
         table = select_training(forces, self.rng)
-        training = pd.DataFrame({"image": first_number + table["image_index"].to_numpy(np.int64),
-                                 "group": table["group"].to_numpy()})
+        training = pd.DataFrame({"image": 1 + table["image_index"].to_numpy(np.int64),
+                                 "group": table["group"].to_numpy(), "chosen": table["chosen"].to_numpy(bool)})
         tried: dict[int, Annotation | None] = {}
 
         def clickable(number: int) -> bool:
@@ -170,8 +172,7 @@ class SessionModel:
             return tried[number] is not None and tried[number].in_view
 
         clicks: dict[int, Annotation] = {}
-        chosen_images = training["image"][table["chosen"].to_numpy(bool)]
-        for chosen in chosen_images.iloc[np.argsort(training["group"][chosen_images.index].to_numpy(), kind="stable")]:
+        for chosen in training[training["chosen"]].sort_values("group", kind="stable")["image"]:
             try:
                 number = in_view_member(training, int(chosen), clickable, lambda k: Path(f"{k:06d}.png"),
                                         why="the image could not be clicked with its finger in view",
@@ -185,7 +186,7 @@ class SessionModel:
                                "be clicked: an AAM needs at least 3")
         landmarks = smooth_landmarks_table(clicks, STANDARD_VARIANT.points)
         self.training = sorted(clicks)
-        imgs = [images[k - first_number] for k in landmarks["image"].astype(int)]
+        imgs = [images[k - 1] for k in landmarks["image"].astype(int)]
         return build_aam(imgs, landmark_points(landmarks), channel=STANDARD_VARIANT.channel,
                          params=self.registration.aam, n_finger=int(landmarks["n_finger"].iloc[0]),
                          finger_segments=finger_segments(landmarks))
